@@ -1,0 +1,139 @@
+//! Geometry: planar polygons and Minkowski sums, binary grids and contours,
+//! triangle meshes.
+//!
+//! [`MinkowskiSum`] and [`ContourTracer`] are the traits the planner uses; the
+//! CGAL and OpenCV wrappers implement them and pure-Rust versions can be swapped in.
+
+pub mod mesh;
+pub mod sphere;
+
+pub use mesh::TriangleMesh;
+pub use sphere::{SphericalAngles, ViewSphere};
+
+use nalgebra::Point2;
+use serde::{Deserialize, Serialize};
+
+use crate::Result;
+
+/// A simple polygon given by its vertices in order, without repeating the first.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Polygon {
+    /// Vertices in order.
+    pub vertices: Vec<Point2<f64>>,
+}
+
+impl Polygon {
+    /// A polygon from `(x, y)` pairs.
+    pub fn from_xy(points: &[(f64, f64)]) -> Self {
+        Polygon { vertices: points.iter().map(|&(x, y)| Point2::new(x, y)).collect() }
+    }
+
+    /// Signed area (shoelace): positive when counter-clockwise.
+    pub fn signed_area(&self) -> f64 {
+        let n = self.vertices.len();
+        (0..n)
+            .map(|i| {
+                let (a, b) = (self.vertices[i], self.vertices[(i + 1) % n]);
+                a.x * b.y - b.x * a.y
+            })
+            .sum::<f64>()
+            / 2.0
+    }
+
+    /// Absolute area.
+    pub fn area(&self) -> f64 {
+        self.signed_area().abs()
+    }
+}
+
+/// A polygon with holes: a counter-clockwise outer boundary and clockwise holes.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct PolygonWithHoles {
+    /// Outer boundary.
+    pub outer: Polygon,
+    /// Holes inside it.
+    pub holes: Vec<Polygon>,
+}
+
+impl PolygonWithHoles {
+    /// Area of the outer boundary minus the holes.
+    pub fn area(&self) -> f64 {
+        self.outer.area() - self.holes.iter().map(Polygon::area).sum::<f64>()
+    }
+}
+
+/// Minkowski sum of a polygonal region with a convex polygon (paper §IV-B).
+pub trait MinkowskiSum: Send + Sync {
+    /// `region ⊕ convex`, as polygons with holes. Errors on a non-simple,
+    /// degenerate or non-finite input, or a non-convex `convex`.
+    fn minkowski_sum(&self, region: &PolygonWithHoles, convex: &Polygon) -> Result<Vec<PolygonWithHoles>>;
+}
+
+/// A binary image, row-major; non-zero means set.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct BinaryGrid {
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+    /// `width * height` cells, row `y` at `y * width`.
+    pub cells: Vec<u8>,
+}
+
+impl BinaryGrid {
+    /// An all-clear grid.
+    pub fn new(width: usize, height: usize) -> Self {
+        BinaryGrid { width, height, cells: vec![0; width * height] }
+    }
+
+    /// Cell `(x, y)` (column, row).
+    pub fn get(&self, x: usize, y: usize) -> bool {
+        self.cells[y * self.width + x] != 0
+    }
+
+    /// Sets cell `(x, y)`.
+    pub fn set(&mut self, x: usize, y: usize, value: bool) {
+        self.cells[y * self.width + x] = u8::from(value);
+    }
+
+    /// Number of set cells.
+    pub fn count(&self) -> usize {
+        self.cells.iter().filter(|&&c| c != 0).count()
+    }
+}
+
+/// One traced contour, in pixel coordinates `(x = column, y = row)`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Contour {
+    /// Boundary pixels in order.
+    pub points: Vec<(i32, i32)>,
+    /// True for the boundary of a hole inside a set component.
+    pub is_hole: bool,
+    /// Index of the enclosing contour (a hole's outer boundary), if any.
+    pub parent: Option<usize>,
+}
+
+/// Structuring element for erosion and dilation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Kernel {
+    /// A `size x size` square.
+    Square(usize),
+    /// A cross (plus sign) of arm length `size / 2`.
+    Cross(usize),
+    /// An ellipse inscribed in a `size x size` square.
+    Ellipse(usize),
+}
+
+/// Contour tracing and morphology on binary grids (paper §IV-B).
+pub trait ContourTracer: Send + Sync {
+    /// All contours with their hierarchy: outer boundaries and holes.
+    fn contours(&self, grid: &BinaryGrid) -> Result<Vec<Contour>>;
+    /// Morphological erosion, `iterations` times.
+    fn erode(&self, grid: &BinaryGrid, kernel: Kernel, iterations: usize) -> Result<BinaryGrid>;
+    /// Morphological dilation, `iterations` times.
+    fn dilate(&self, grid: &BinaryGrid, kernel: Kernel, iterations: usize) -> Result<BinaryGrid>;
+    /// Fills polygons (pixel coordinates; holes by even-odd) into a `width x height` grid.
+    fn fill_polygons(&self, width: usize, height: usize, polygons: &[Polygon]) -> Result<BinaryGrid>;
+    /// Convex hull of points, counter-clockwise.
+    fn convex_hull(&self, points: &[Point2<f64>]) -> Result<Polygon>;
+}

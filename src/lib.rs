@@ -1,0 +1,24 @@
+#![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
+
+pub mod error;
+pub mod geometry;
+pub mod map;
+pub mod render;
+pub mod sensor;
+
+#[cfg(feature = "native")]
+mod ffi;
+
+pub use error::{Error, Result};
+
+/// Versions of the linked native libraries, as `(library, version)`.
+#[cfg(feature = "native")]
+pub fn native_versions() -> Vec<(&'static str, String)> {
+    vec![
+        ("octomap", ffi::octomap::ffi::library_version()),
+        ("cgal", ffi::cgal::ffi::library_version()),
+        ("opencv", ffi::opencv::ffi::library_version()),
+        ("embree", ffi::embree::ffi::library_version()),
+    ]
+}

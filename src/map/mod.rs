@@ -1,0 +1,157 @@
+//! Occupancy maps: the paper's `M: R^3 -> {-1, 0, 1}` (§IV, §IV-A).
+//!
+//! [`OccupancyMap`] is the trait the planner uses; the OctoMap wrapper
+//! (`map::octomap`) implements it, and a pure-Rust backend can be swapped in.
+
+use nalgebra::{Point3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::Result;
+
+/// Label of a point in the map (the paper's -1 / 0 / 1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Occupancy {
+    /// Never observed.
+    Unknown,
+    /// Observed empty.
+    Free,
+    /// Observed occupied.
+    Occupied,
+}
+
+impl Occupancy {
+    /// The paper's label: -1 unknown, 0 free, 1 occupied.
+    pub fn label(self) -> i8 {
+        match self {
+            Occupancy::Unknown => -1,
+            Occupancy::Free => 0,
+            Occupancy::Occupied => 1,
+        }
+    }
+}
+
+/// How a ray treats cells that were never observed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum UnknownPolicy {
+    /// Stop at the first unknown cell and report [`RayOutcome::Unknown`].
+    Block,
+    /// Walk through unknown cells; only occupied cells stop the ray. AVPLUG's
+    /// outward rays start in unknown space and need this.
+    PassThrough,
+}
+
+/// The three-way answer of a ray cast.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum RayOutcome {
+    /// The ray met an occupied cell; `point` is that cell's centre.
+    Occupied {
+        /// Centre of the occupied cell that was hit.
+        point: Point3<f64>,
+        /// Distance from the ray origin to `point`.
+        distance: f64,
+    },
+    /// The ray reached an unknown cell (only with [`UnknownPolicy::Block`]).
+    Unknown {
+        /// Centre of the first unknown cell.
+        point: Point3<f64>,
+        /// Distance from the ray origin to `point`.
+        distance: f64,
+    },
+    /// Nothing blocked the ray up to the maximum range.
+    Clear,
+}
+
+impl RayOutcome {
+    /// True for [`RayOutcome::Clear`].
+    pub fn is_clear(&self) -> bool {
+        matches!(self, RayOutcome::Clear)
+    }
+}
+
+/// An axis-aligned box, `min <= max` component-wise.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Aabb {
+    /// Lower corner.
+    pub min: Point3<f64>,
+    /// Upper corner.
+    pub max: Point3<f64>,
+}
+
+impl Aabb {
+    /// A box from two corners; errors if not finite or `min > max` anywhere.
+    pub fn new(min: Point3<f64>, max: Point3<f64>) -> Result<Self> {
+        crate::error::ensure_finite("box corner", &[min.x, min.y, min.z, max.x, max.y, max.z])?;
+        if (0..3).any(|i| min[i] > max[i]) {
+            return Err(crate::Error::invalid("box", format!("min {min:?} exceeds max {max:?}")));
+        }
+        Ok(Aabb { min, max })
+    }
+
+    /// True when `p` lies inside or on the box.
+    pub fn contains(&self, p: &Point3<f64>) -> bool {
+        (0..3).all(|i| p[i] >= self.min[i] && p[i] <= self.max[i])
+    }
+}
+
+/// Options for [`OccupancyMap::insert_point_cloud`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct InsertOptions {
+    /// Points farther than this from the origin are truncated to free-space
+    /// rays of this length (`None`: no limit).
+    pub max_range: Option<f64>,
+    /// Merge points that fall in the same voxel before ray tracing (OctoMap's
+    /// `discretize`): much faster, slightly different free-space carving.
+    pub discretize: bool,
+    /// Only update cells inside this box (skips carving far outside the
+    /// workspace). `None`: update everything the rays cross.
+    pub bounds: Option<Aabb>,
+}
+
+impl Default for InsertOptions {
+    fn default() -> Self {
+        InsertOptions { max_range: None, discretize: false, bounds: None }
+    }
+}
+
+/// One leaf of the map.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Leaf {
+    /// Centre of the leaf cell.
+    pub center: Point3<f64>,
+    /// Edge length of the (cubic) cell; larger than the resolution for pruned leaves.
+    pub size: f64,
+    /// Free or occupied (leaves are never unknown).
+    pub occupancy: Occupancy,
+}
+
+/// A 3-D occupancy map.
+///
+/// Queries take `&self` and may run from many threads; inserts take `&mut self`.
+pub trait OccupancyMap: Send + Sync {
+    /// Edge length of the smallest cell, metres.
+    fn resolution(&self) -> f64;
+
+    /// Inserts a point cloud observed from `origin`: cells at the points become
+    /// more occupied, cells on the rays from `origin` to them more free.
+    fn insert_point_cloud(&mut self, points: &[Point3<f64>], origin: Point3<f64>, options: &InsertOptions)
+        -> Result<()>;
+
+    /// The label of the cell containing `p`.
+    fn classify(&self, p: Point3<f64>) -> Result<Occupancy>;
+
+    /// Casts a ray from `origin` along `direction` (need not be unit length,
+    /// must be non-zero) for at most `max_range` metres (must be > 0).
+    fn cast_ray(&self, origin: Point3<f64>, direction: Vector3<f64>, max_range: f64, unknown: UnknownPolicy)
+        -> Result<RayOutcome>;
+
+    /// All known leaves whose centres lie in `bounds`.
+    fn leaves_in_box(&self, bounds: &Aabb) -> Result<Vec<Leaf>>;
+
+    /// Classifies many points (parallel where the backend allows).
+    fn classify_many(&self, points: &[Point3<f64>]) -> Result<Vec<Occupancy>> {
+        points.iter().map(|p| self.classify(*p)).collect()
+    }
+}

@@ -1,0 +1,150 @@
+//! The RGBD sensor: pinhole intrinsics, camera poses on the view sphere, depth
+//! images and their deprojection to world points.
+//!
+//! Camera frames use OpenCV axes: x right, y down, z forward (the optical axis).
+//! A camera pose is `T_world_camera`, mapping camera coordinates to world.
+
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::{Error, Result};
+
+/// Pinhole intrinsics in pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Intrinsics {
+    /// Image width.
+    pub width: usize,
+    /// Image height.
+    pub height: usize,
+    /// Focal length along x.
+    pub fx: f64,
+    /// Focal length along y.
+    pub fy: f64,
+    /// Principal point x.
+    pub cx: f64,
+    /// Principal point y.
+    pub cy: f64,
+}
+
+impl Default for Intrinsics {
+    /// 640x480 with f = 525 px: a 62.7 deg x 49.1 deg field of view, the
+    /// PrimeSense/Kinect-class RGBD camera of the paper's era (and of Dex-Net).
+    fn default() -> Self {
+        Intrinsics { width: 640, height: 480, fx: 525.0, fy: 525.0, cx: 319.5, cy: 239.5 }
+    }
+}
+
+impl Intrinsics {
+    /// Checks that sizes are positive and focal lengths positive and finite.
+    pub fn validate(&self) -> Result<()> {
+        if self.width == 0 || self.height == 0 {
+            return Err(Error::invalid("intrinsics", format!("image size {}x{} is empty", self.width, self.height)));
+        }
+        crate::error::ensure_finite("intrinsics", &[self.fx, self.fy, self.cx, self.cy])?;
+        if self.fx <= 0.0 || self.fy <= 0.0 {
+            return Err(Error::invalid("intrinsics", format!("focal lengths ({}, {}) must be > 0", self.fx, self.fy)));
+        }
+        Ok(())
+    }
+
+    /// Ray direction in the camera frame through pixel centre `(u, v)`, with z = 1.
+    pub fn pixel_ray(&self, u: f64, v: f64) -> Vector3<f64> {
+        Vector3::new((u - self.cx) / self.fx, (v - self.cy) / self.fy, 1.0)
+    }
+}
+
+/// A depth image in metres along the optical axis (z in the camera frame),
+/// row-major. [`DepthImage::NO_RETURN`] marks pixels without a measurement.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DepthImage {
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+    /// `width * height` depths.
+    pub depth: Vec<f32>,
+}
+
+impl DepthImage {
+    /// Marker for "no return" (the same 0 that 16-bit depth PNGs use).
+    pub const NO_RETURN: f32 = 0.0;
+
+    /// Checks the size and that every value is finite and non-negative, naming
+    /// the first bad pixel.
+    pub fn validate(&self, what: &str) -> Result<()> {
+        if self.depth.len() != self.width * self.height {
+            return Err(Error::invalid(
+                what,
+                format!("{} values for a {}x{} image", self.depth.len(), self.width, self.height),
+            ));
+        }
+        if let Some(i) = self.depth.iter().position(|d| !d.is_finite() || *d < 0.0) {
+            return Err(Error::invalid(
+                what,
+                format!("pixel ({}, {}) has depth {}", i % self.width, i / self.width, self.depth[i]),
+            ));
+        }
+        Ok(())
+    }
+
+    /// World points of every pixel with a return (optionally only where
+    /// `mask` is set), using `intrinsics` and `T_world_camera`.
+    pub fn deproject(
+        &self,
+        intrinsics: &Intrinsics,
+        world_from_camera: &Isometry3<f64>,
+        mask: Option<&[bool]>,
+    ) -> Result<Vec<Point3<f64>>> {
+        intrinsics.validate()?;
+        self.validate("depth image")?;
+        if (intrinsics.width, intrinsics.height) != (self.width, self.height) {
+            return Err(Error::invalid(
+                "depth image",
+                format!(
+                    "size {}x{} does not match the intrinsics' {}x{}",
+                    self.width, self.height, intrinsics.width, intrinsics.height
+                ),
+            ));
+        }
+        if let Some(m) = mask {
+            if m.len() != self.depth.len() {
+                return Err(Error::invalid("mask", format!("{} values for {} pixels", m.len(), self.depth.len())));
+            }
+        }
+        let mut out = Vec::with_capacity(self.depth.len());
+        for (i, &d) in self.depth.iter().enumerate() {
+            if d == Self::NO_RETURN || mask.is_some_and(|m| !m[i]) {
+                continue;
+            }
+            let (u, v) = ((i % self.width) as f64, (i / self.width) as f64);
+            let p = Point3::from(intrinsics.pixel_ray(u, v) * f64::from(d));
+            out.push(world_from_camera * p);
+        }
+        Ok(out)
+    }
+}
+
+/// The camera pose looking from `eye` at `target` with no roll: image "up"
+/// (-y) is world +z projected into the image. When the view is vertical,
+/// `up_hint` (a horizontal direction) stands in for +z.
+pub fn look_at(eye: &Point3<f64>, target: &Point3<f64>, up_hint: &Vector3<f64>) -> Result<Isometry3<f64>> {
+    crate::error::ensure_finite("camera eye", eye.coords.as_slice())?;
+    crate::error::ensure_finite("camera target", target.coords.as_slice())?;
+    let forward = target - eye;
+    let len = forward.norm();
+    if len < 1e-9 {
+        return Err(Error::invalid("camera pose", "eye and target coincide"));
+    }
+    let z = forward / len;
+    let mut x = z.cross(&Vector3::z());
+    if x.norm() < 1e-9 {
+        x = z.cross(up_hint);
+        if x.norm() < 1e-9 {
+            return Err(Error::invalid("camera pose", "view is vertical and the up hint is parallel to it"));
+        }
+    }
+    let x = x.normalize();
+    let y = z.cross(&x);
+    let rot = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+    Ok(Isometry3::from_parts(Translation3::from(eye.coords), UnitQuaternion::from_rotation_matrix(&rot)))
+}
