@@ -4,6 +4,7 @@
 pub mod error;
 pub mod geometry;
 pub mod map;
+pub mod planner;
 pub mod render;
 pub mod sensor;
 

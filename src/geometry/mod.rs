@@ -8,7 +8,7 @@ pub mod mesh;
 pub mod sphere;
 
 pub use mesh::TriangleMesh;
-pub use sphere::{SphericalAngles, ViewSphere};
+pub use sphere::{SphericalAngles, ViewBounds, ViewSphere};
 
 use nalgebra::Point2;
 use serde::{Deserialize, Serialize};

@@ -1,0 +1,152 @@
+//! Every tunable of the planners in one place, with the paper's values as
+//! defaults where the paper gives them. Loadable from a TOML file; unknown
+//! keys are rejected so a typo does not silently leave a default in force.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::{Error, Result};
+
+/// How outward ray directions are chosen from each candidate location (§IV-C).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum DirectionSampling {
+    /// The directions of a regular grid over the view bounds with this spacing
+    /// (degrees), the same grid the expected-quality map is binned on.
+    Grid {
+        /// Grid spacing in degrees.
+        step_deg: f64,
+    },
+    /// This many directions drawn uniformly over the view bounds (seeded).
+    Random {
+        /// Directions per candidate location.
+        count: usize,
+    },
+}
+
+/// How equally scored candidate views are ordered.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TieBreak {
+    /// The one nearest the current camera position (less travel).
+    Nearest,
+    /// The first found (location, then direction order).
+    First,
+}
+
+/// Configuration of AVPLUG and the baselines.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlannerConfig {
+    /// Octree resolution R in metres (paper §V-A: 0.01).
+    pub resolution: f64,
+    /// Size of the candidate location set |U| (not given in the paper).
+    pub candidate_locations: usize,
+    /// Ray directions cast from each candidate location.
+    pub directions: DirectionSampling,
+    /// Yaw bins per stable pose for the Minkowski sums (paper: 8).
+    pub yaw_bins: usize,
+    /// Tolerance psi between a grasp's approach and the optical axis, degrees
+    /// (§IV; not given in the paper).
+    pub psi_deg: f64,
+    /// Grasp quality threshold for success (paper §V-D: 0.75 in simulation).
+    pub quality_threshold: f64,
+    /// Horizon H in steps (paper §V-D: 212).
+    pub max_steps: usize,
+    /// Grid spacing of GridSearch, degrees (paper §V-C: 5).
+    pub grid_step_deg: f64,
+    /// Equal-score ordering of candidate views.
+    pub tie_break: TieBreak,
+    /// Scores within this of the best count as equal.
+    pub score_tolerance: f64,
+    /// Candidate rays start this high above the worksurface, metres: a ray
+    /// that starts on the table runs inside the table's own voxel layer.
+    pub ray_start_height: f64,
+    /// Occupied voxels within this distance of a grasp contact are the target
+    /// itself and do not block its approach ray, metres.
+    pub contact_clearance: f64,
+    /// Merge points per voxel before inserting (OctoMap `discretize`).
+    pub discretize: bool,
+    /// Only update the map inside the workspace box above the worksurface.
+    pub limit_to_workspace: bool,
+    /// Height of that workspace box, metres.
+    pub workspace_height: f64,
+    /// Views closer than this (degrees, on the sphere) to a visited view are
+    /// not proposed again.
+    pub revisit_deg: f64,
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        PlannerConfig {
+            resolution: 0.01,
+            candidate_locations: 20,
+            directions: DirectionSampling::Grid { step_deg: 5.0 },
+            yaw_bins: 8,
+            psi_deg: 15.0,
+            quality_threshold: 0.75,
+            max_steps: 212,
+            grid_step_deg: 5.0,
+            tie_break: TieBreak::Nearest,
+            score_tolerance: 1e-6,
+            ray_start_height: 0.03,
+            contact_clearance: 0.02,
+            discretize: true,
+            limit_to_workspace: true,
+            workspace_height: 0.4,
+            revisit_deg: 2.5,
+        }
+    }
+}
+
+impl PlannerConfig {
+    /// Reads a TOML file; missing keys keep their defaults.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let cfg: PlannerConfig = toml::from_str(&text).map_err(|e| Error::bad_file(path, e.to_string()))?;
+        cfg.validate().map_err(|e| Error::bad_file(path, e.to_string()))?;
+        Ok(cfg)
+    }
+
+    /// Checks every value's range.
+    pub fn validate(&self) -> Result<()> {
+        let positive = |what: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(Error::invalid(what, format!("{v} must be positive and finite")))
+            }
+        };
+        positive("resolution", self.resolution)?;
+        positive("grid_step_deg", self.grid_step_deg)?;
+        positive("ray_start_height", self.ray_start_height)?;
+        positive("workspace_height", self.workspace_height)?;
+        if !(self.contact_clearance.is_finite() && self.contact_clearance >= 0.0) {
+            return Err(Error::invalid("contact_clearance", format!("{} must be >= 0", self.contact_clearance)));
+        }
+        if !(0.0..=90.0).contains(&self.psi_deg) {
+            return Err(Error::invalid("psi_deg", format!("{} must lie in [0, 90]", self.psi_deg)));
+        }
+        if !(0.0..=1.0).contains(&self.quality_threshold) {
+            return Err(Error::invalid("quality_threshold", format!("{} must lie in [0, 1]", self.quality_threshold)));
+        }
+        if !(self.score_tolerance.is_finite() && self.score_tolerance >= 0.0) {
+            return Err(Error::invalid("score_tolerance", format!("{} must be >= 0", self.score_tolerance)));
+        }
+        if !(self.revisit_deg.is_finite() && self.revisit_deg >= 0.0) {
+            return Err(Error::invalid("revisit_deg", format!("{} must be >= 0", self.revisit_deg)));
+        }
+        for (what, v) in [("candidate_locations", self.candidate_locations), ("yaw_bins", self.yaw_bins), ("max_steps", self.max_steps)] {
+            if v == 0 {
+                return Err(Error::invalid(what, "must be at least 1"));
+            }
+        }
+        match self.directions {
+            DirectionSampling::Grid { step_deg } => positive("directions.step_deg", step_deg)?,
+            DirectionSampling::Random { count: 0 } => return Err(Error::invalid("directions.count", "must be at least 1")),
+            DirectionSampling::Random { .. } => {}
+        }
+        Ok(())
+    }
+}

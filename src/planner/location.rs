@@ -1,0 +1,345 @@
+//! Where can the hidden target be? (paper §IV-B, Fig. 3(b))
+//!
+//! The known part of the worksurface slice (occupied, free, or off the
+//! worksurface) is traced into polygons; each is summed with the reflected
+//! target footprint: a footprint `F` placed at `u` overlaps the known set `K`
+//! exactly when `u` lies in `K ⊕ (−F)`. The cells outside every such inflated
+//! set, and unknown, are feasible target locations. One sum per stable pose and
+//! yaw bin, weighted by the pose probability / number of bins, summed and
+//! normalised, gives the location distribution from which the candidate set U
+//! is drawn.
+//!
+//! Traced contours run through pixel centres, so the region they bound is the
+//! known cells shrunk by half a cell; the footprint is grown by the cell square
+//! to compensate. Contours that are not simple polygons (1-pixel spurs and
+//! necks) are smoothed by an opening (erosion then dilation); known cells that
+//! the smoothed contours no longer cover are summed as the exact rectangles of
+//! their row runs, so no known cell is ever dropped.
+
+use nalgebra::Point2;
+use rand::Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::{BinaryGrid, ContourTracer, Kernel, MinkowskiSum, Polygon, PolygonWithHoles};
+use crate::map::Occupancy;
+use crate::planner::slice::{SliceGrid, WorksurfaceSlice};
+use crate::{Error, Result};
+
+/// One target footprint hypothesis: a stable pose at one yaw bin.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Footprint {
+    /// Prior weight (stable-pose probability / number of yaw bins).
+    pub weight: f64,
+    /// Convex footprint on the worksurface, relative to the target's reference
+    /// point (the location being estimated).
+    pub polygon: Polygon,
+}
+
+/// What the estimate did, for logs.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct LocationStats {
+    /// Known regions summed exactly by the Minkowski-sum backend.
+    pub regions: usize,
+    /// Whether the known grid had to be smoothed.
+    pub smoothed: bool,
+    /// Row-run rectangles summed for cells the smoothed contours missed.
+    pub rectangles: usize,
+    /// Minkowski sums computed.
+    pub minkowski_sums: usize,
+    /// Feasible cells (non-zero probability).
+    pub feasible_cells: usize,
+}
+
+/// A probability per worksurface cell for the target's location.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LocationDistribution {
+    /// The slice grid the probabilities live on.
+    pub grid: SliceGrid,
+    /// Probability per cell, row-major; sums to 1 unless no cell is feasible.
+    pub probability: Vec<f64>,
+    /// What the estimate did.
+    pub stats: LocationStats,
+}
+
+impl LocationDistribution {
+    /// True when no cell is feasible.
+    pub fn is_empty(&self) -> bool {
+        self.stats.feasible_cells == 0
+    }
+
+    /// Draws up to `n` distinct cells, each with probability proportional to
+    /// its mass among the cells not yet drawn; returns their centres.
+    pub fn sample(&self, n: usize, rng: &mut impl Rng) -> Vec<Point2<f64>> {
+        let mut weights: Vec<(usize, f64)> =
+            self.probability.iter().copied().enumerate().filter(|(_, p)| *p > 0.0).collect();
+        let mut out = Vec::with_capacity(n.min(weights.len()));
+        while out.len() < n && !weights.is_empty() {
+            let total: f64 = weights.iter().map(|w| w.1).sum();
+            let mut x = rng.random::<f64>() * total;
+            let mut k = weights.len() - 1;
+            for (idx, w) in weights.iter().enumerate() {
+                if x < w.1 {
+                    k = idx;
+                    break;
+                }
+                x -= w.1;
+            }
+            let (cell, _) = weights.swap_remove(k);
+            out.push(self.grid.center(cell % self.grid.width, cell / self.grid.width));
+        }
+        out
+    }
+}
+
+/// Estimates the hidden target's location distribution from the slice.
+pub fn estimate_location(
+    slice: &WorksurfaceSlice,
+    footprints: &[Footprint],
+    tracer: &dyn ContourTracer,
+    minkowski: &dyn MinkowskiSum,
+) -> Result<LocationDistribution> {
+    if footprints.is_empty() {
+        return Err(Error::invalid("target footprints", "none given"));
+    }
+    let g = &slice.grid;
+    let mut known = BinaryGrid::new(g.width, g.height);
+    for (k, (label, on)) in slice.labels.iter().zip(&slice.on_worksurface).enumerate() {
+        known.cells[k] = u8::from(*label != Occupancy::Unknown || !*on);
+    }
+
+    let mut stats = LocationStats::default();
+    let (mut regions, all_simple) = simple_regions(&known, tracer, g)?;
+    if !all_simple {
+        stats.smoothed = true;
+        let opened = tracer.dilate(&tracer.erode(&known, Kernel::Square(3), 1)?, Kernel::Square(3), 1)?;
+        regions = simple_regions(&opened, tracer, g)?.0;
+    }
+    // Known cells the region polygons do not cover are summed as rectangles.
+    let mut covered = BinaryGrid::new(g.width, g.height);
+    for r in &regions {
+        let filled = tracer.fill_polygons(g.width, g.height, &region_in_pixels(r, g))?;
+        for (c, f) in covered.cells.iter_mut().zip(&filled.cells) {
+            *c |= *f;
+        }
+    }
+    let rectangles = row_runs(&known, &covered, g);
+    stats.regions = regions.len();
+    stats.rectangles = rectangles.len();
+
+    let half = 0.5 * g.cell;
+    let cell_square = [(-half, -half), (half, -half), (half, half), (-half, half)];
+    let per_footprint: Vec<Result<(Vec<f64>, usize)>> = footprints
+        .par_iter()
+        .map(|fp| {
+            if !(fp.weight.is_finite() && fp.weight >= 0.0) {
+                return Err(Error::invalid("footprint weight", format!("{} must be finite and >= 0", fp.weight)));
+            }
+            // −F grown by the cell square (contours run through cell centres).
+            let reflected: Vec<Point2<f64>> = fp
+                .polygon
+                .vertices
+                .iter()
+                .flat_map(|v| cell_square.iter().map(move |(dx, dy)| Point2::new(-v.x + dx, -v.y + dy)))
+                .collect();
+            let grown = convex_hull(&reflected);
+            let mut inflated = BinaryGrid::new(g.width, g.height);
+            let mut sums = 0;
+            for r in &regions {
+                for piece in minkowski.minkowski_sum(r, &grown)? {
+                    sums += 1;
+                    or_into(&mut inflated, &tracer.fill_polygons(g.width, g.height, &region_in_pixels(&piece, g))?);
+                }
+            }
+            let reflected_raw: Vec<Point2<f64>> = fp.polygon.vertices.iter().map(|v| Point2::new(-v.x, -v.y)).collect();
+            for rect in &rectangles {
+                let pts: Vec<Point2<f64>> =
+                    rect.iter().flat_map(|c| reflected_raw.iter().map(move |v| Point2::new(c.x + v.x, c.y + v.y))).collect();
+                let hull = convex_hull(&pts);
+                or_into(&mut inflated, &tracer.fill_polygons(g.width, g.height, &[to_pixels(&hull, g)])?);
+            }
+            let mut mass = vec![0.0; g.len()];
+            for k in 0..g.len() {
+                if slice.labels[k] == Occupancy::Unknown && slice.on_worksurface[k] && inflated.cells[k] == 0 {
+                    mass[k] = fp.weight;
+                }
+            }
+            Ok((mass, sums))
+        })
+        .collect();
+
+    let mut probability = vec![0.0; g.len()];
+    for r in per_footprint {
+        let (mass, sums) = r?;
+        stats.minkowski_sums += sums;
+        for (p, m) in probability.iter_mut().zip(mass) {
+            *p += m;
+        }
+    }
+    let total: f64 = probability.iter().sum();
+    if total > 0.0 {
+        probability.iter_mut().for_each(|p| *p /= total);
+    }
+    stats.feasible_cells = probability.iter().filter(|p| **p > 0.0).count();
+    Ok(LocationDistribution { grid: g.clone(), probability, stats })
+}
+
+/// Traced regions of `grid` in world coordinates whose boundaries are simple
+/// polygons with area, and whether every traced contour qualified.
+fn simple_regions(grid: &BinaryGrid, tracer: &dyn ContourTracer, g: &SliceGrid) -> Result<(Vec<PolygonWithHoles>, bool)> {
+    let contours = tracer.contours(grid)?;
+    let to_world = |pts: &[(i32, i32)]| Polygon {
+        vertices: pts.iter().map(|&(x, y)| g.to_world(f64::from(x), f64::from(y))).collect(),
+    };
+    let usable = |p: &Polygon| p.vertices.len() >= 3 && p.area() > 0.25 * g.cell * g.cell && is_simple(p);
+    let mut all_simple = true;
+    let mut regions = Vec::new();
+    for (i, c) in contours.iter().enumerate() {
+        if c.is_hole {
+            continue;
+        }
+        let outer = to_world(&c.points);
+        if !usable(&outer) {
+            all_simple = false;
+            continue;
+        }
+        let mut holes = Vec::new();
+        let mut ok = true;
+        for h in contours.iter().filter(|h| h.is_hole && h.parent == Some(i)) {
+            let hole = to_world(&h.points);
+            if hole.vertices.len() >= 3 && hole.area() > 0.0 && !is_simple(&hole) {
+                ok = false;
+            } else if usable(&hole) {
+                holes.push(hole);
+            }
+            // Holes too small to be a polygon are unknown slivers: treating them
+            // as known can only shrink the feasible set by cells the target
+            // could not fit in anyway.
+        }
+        if ok {
+            regions.push(PolygonWithHoles { outer, holes });
+        } else {
+            all_simple = false;
+        }
+    }
+    Ok((regions, all_simple))
+}
+
+/// Rectangles (world corners) of the row runs of `known` cells not in `covered`.
+fn row_runs(known: &BinaryGrid, covered: &BinaryGrid, g: &SliceGrid) -> Vec<[Point2<f64>; 4]> {
+    let mut out = Vec::new();
+    let h = 0.5 * g.cell;
+    for y in 0..known.height {
+        let mut x = 0;
+        while x < known.width {
+            let open = |x: usize| known.get(x, y) && !covered.get(x, y);
+            if !open(x) {
+                x += 1;
+                continue;
+            }
+            let start = x;
+            while x < known.width && open(x) {
+                x += 1;
+            }
+            let (a, b) = (g.center(start, y), g.center(x - 1, y));
+            out.push([
+                Point2::new(a.x - h, a.y - h),
+                Point2::new(b.x + h, a.y - h),
+                Point2::new(b.x + h, a.y + h),
+                Point2::new(a.x - h, a.y + h),
+            ]);
+        }
+    }
+    out
+}
+
+fn or_into(acc: &mut BinaryGrid, add: &BinaryGrid) {
+    for (a, b) in acc.cells.iter_mut().zip(&add.cells) {
+        *a |= *b;
+    }
+}
+
+fn to_pixels(p: &Polygon, g: &SliceGrid) -> Polygon {
+    Polygon {
+        vertices: p
+            .vertices
+            .iter()
+            .map(|v| Point2::new((v.x - g.min.x) / g.cell - 0.5, (v.y - g.min.y) / g.cell - 0.5))
+            .collect(),
+    }
+}
+
+fn region_in_pixels(r: &PolygonWithHoles, g: &SliceGrid) -> Vec<Polygon> {
+    std::iter::once(&r.outer).chain(&r.holes).map(|p| to_pixels(p, g)).collect()
+}
+
+/// Convex hull (Andrew's monotone chain), counter-clockwise, no collinear points.
+pub fn convex_hull(points: &[Point2<f64>]) -> Polygon {
+    let mut pts: Vec<Point2<f64>> = points.iter().copied().filter(|p| p.x.is_finite() && p.y.is_finite()).collect();
+    pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    pts.dedup();
+    if pts.len() < 3 {
+        return Polygon { vertices: pts };
+    }
+    let cross = |o: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>| (a - o).perp(&(b - o));
+    let mut hull: Vec<Point2<f64>> = Vec::with_capacity(2 * pts.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &Point2<f64>>> =
+            if pass == 0 { Box::new(pts.iter()) } else { Box::new(pts.iter().rev()) };
+        for p in iter {
+            while hull.len() >= start + 2 && cross(&hull[hull.len() - 2], &hull[hull.len() - 1], p) <= 0.0 {
+                hull.pop();
+            }
+            hull.push(*p);
+        }
+        hull.pop();
+    }
+    Polygon { vertices: hull }
+}
+
+/// True when no two non-adjacent edges of the closed polygon touch or cross.
+pub fn is_simple(p: &Polygon) -> bool {
+    let v = &p.vertices;
+    let n = v.len();
+    if n < 3 {
+        return false;
+    }
+    let orient = |a: &Point2<f64>, b: &Point2<f64>, c: &Point2<f64>| (b - a).perp(&(c - a));
+    let on_segment = |a: &Point2<f64>, b: &Point2<f64>, c: &Point2<f64>| {
+        c.x >= a.x.min(b.x) && c.x <= a.x.max(b.x) && c.y >= a.y.min(b.y) && c.y <= a.y.max(b.y)
+    };
+    let intersects = |a: &Point2<f64>, b: &Point2<f64>, c: &Point2<f64>, d: &Point2<f64>| {
+        let (o1, o2, o3, o4) = (orient(a, b, c), orient(a, b, d), orient(c, d, a), orient(c, d, b));
+        if o1 * o2 < 0.0 && o3 * o4 < 0.0 {
+            return true;
+        }
+        (o1 == 0.0 && on_segment(a, b, c))
+            || (o2 == 0.0 && on_segment(a, b, d))
+            || (o3 == 0.0 && on_segment(c, d, a))
+            || (o4 == 0.0 && on_segment(c, d, b))
+    };
+    // Repeated vertices make zero-length edges: not simple.
+    if (0..n).any(|i| v[i] == v[(i + 1) % n]) {
+        return false;
+    }
+    for i in 0..n {
+        let (a, b) = (&v[i], &v[(i + 1) % n]);
+        for j in i + 1..n {
+            if j == i + 1 || (i == 0 && j == n - 1) {
+                // Adjacent edges share a vertex; they must not fold back onto each other.
+                let (c, d) = (&v[j], &v[(j + 1) % n]);
+                let shared_is_b = j == i + 1;
+                let (p, q, r) = if shared_is_b { (a, b, d) } else { (b, a, c) };
+                if orient(p, q, r) == 0.0 && (q - p).dot(&(r - q)) < 0.0 {
+                    return false;
+                }
+                continue;
+            }
+            if intersects(a, b, &v[j], &v[(j + 1) % n]) {
+                return false;
+            }
+        }
+    }
+    true
+}

@@ -1,0 +1,133 @@
+use std::collections::HashSet;
+
+use avplug::geometry::{Polygon, SphericalAngles, ViewBounds, ViewSphere};
+use avplug::map::Occupancy;
+use avplug::planner::location::{convex_hull, is_simple};
+use avplug::planner::slice::combine;
+use avplug::planner::{GridSweep, PlannerConfig, SliceGrid, View};
+use nalgebra::{Point2, Point3, Vector3};
+
+fn key(a: &SphericalAngles) -> (i64, i64) {
+    ((a.polar_deg * 10.0).round() as i64, (a.azimuth_deg * 10.0).round() as i64)
+}
+
+#[test]
+fn counter_grid_has_seven_rows_of_37_views() {
+    let rows = ViewBounds::COUNTER.grid(5.0).unwrap();
+    assert_eq!(rows.len(), 7);
+    assert!(rows.iter().all(|r| r.len() == 37));
+    // The tabletop's pole row collapses to one view.
+    let rows = ViewBounds::TABLETOP.grid(5.0).unwrap();
+    assert_eq!(rows.len(), 18);
+    assert_eq!(rows[0].len(), 1);
+    assert_eq!(rows.iter().map(Vec::len).sum::<usize>(), 1 + 17 * 37);
+}
+
+#[test]
+fn grid_sweep_is_a_serpentine_visiting_every_view_once() {
+    let bounds = ViewBounds::COUNTER;
+    let sweep = GridSweep::new(&bounds, 5.0, 2, 30).unwrap();
+    assert_eq!(sweep.len(), 7 * 37);
+    let unique: HashSet<_> = sweep.angles().iter().map(key).collect();
+    assert_eq!(unique.len(), sweep.len());
+    let a = sweep.angles();
+    // Starts at row 2 from the bottom (polar 75), column 30 (azimuth 60), sweeps right.
+    assert_eq!(key(&a[0]), (750, 600));
+    assert_eq!(key(&a[6]), (750, 900));
+    // Then up one row (polar 70), sweeping left from the right end.
+    assert_eq!(key(&a[7]), (700, 900));
+    assert_eq!(key(&a[7 + 36]), (700, -900));
+    // After the top row (polar 55) it continues at the bottom row (polar 85).
+    let top_row_end = 7 + 37 * 4; // rows 70, 65, 60, 55
+    assert_eq!(a[top_row_end - 1].polar_deg.round() as i64, 55);
+    assert_eq!(a[top_row_end].polar_deg.round() as i64, 85);
+    // The start row's left part comes last.
+    assert_eq!(a.last().unwrap().polar_deg.round() as i64, 75);
+}
+
+#[test]
+fn grid_sweep_rejects_a_start_outside_the_grid() {
+    assert!(GridSweep::new(&ViewBounds::COUNTER, 5.0, 7, 0).is_err());
+    assert!(GridSweep::new(&ViewBounds::COUNTER, 5.0, 0, 37).is_err());
+    assert!(GridSweep::new(&ViewBounds::COUNTER, 0.0, 0, 0).is_err());
+}
+
+#[test]
+fn nearest_grid_view_finds_the_start() {
+    let a = SphericalAngles { polar_deg: 71.0, azimuth_deg: -44.0 };
+    let (r, c) = GridSweep::nearest_grid_view(&ViewBounds::COUNTER, 5.0, a).unwrap();
+    let sweep = GridSweep::new(&ViewBounds::COUNTER, 5.0, r, c).unwrap();
+    assert_eq!(key(&sweep.angles()[0]), (700, -450));
+}
+
+#[test]
+fn views_point_their_optical_axis_at_the_focal_point() {
+    let sphere = ViewSphere::new(0.6).unwrap();
+    let v = View::on_sphere(&sphere, SphericalAngles { polar_deg: 60.0, azimuth_deg: 30.0 }, Point3::new(0.05, -0.02, 0.3));
+    assert_eq!(v.focal_point.z, 0.0);
+    assert!((v.position.coords.norm() - 0.6).abs() < 1e-12);
+    let pose = v.pose().unwrap();
+    let axis = pose.rotation * Vector3::z();
+    assert!((axis - v.approach().normalize()).norm() < 1e-12);
+    // Top-down views are well defined too.
+    let top = View::on_sphere(&sphere, SphericalAngles { polar_deg: 0.0, azimuth_deg: 0.0 }, Point3::origin());
+    assert!(top.pose().is_ok());
+    let along = View::looking_along(Point3::new(0.0, 0.0, 0.5), Vector3::new(0.1, 0.0, -1.0)).unwrap();
+    assert!((along.focal_point - Point3::new(0.05, 0.0, 0.0)).norm() < 1e-12);
+    assert!(View::looking_along(Point3::new(0.0, 0.0, 0.5), Vector3::new(1.0, 0.0, 0.0)).is_err());
+}
+
+#[test]
+fn slice_grid_cells_are_voxel_columns() {
+    let g = SliceGrid::covering([0.2, 0.2], 0.05, 0.01).unwrap();
+    assert_eq!((g.width, g.height), (50, 50));
+    let c = g.center(0, 0);
+    assert!((c.x - -0.245).abs() < 1e-12 && (c.y - -0.245).abs() < 1e-12);
+    assert_eq!(g.cell_of(Point2::new(0.0049, -0.0001)), Some((25, 24)));
+    assert_eq!(g.cell_of(Point2::new(1.0, 0.0)), None);
+    assert!(SliceGrid::covering([0.2, 0.2], 0.0, 0.0).is_err());
+}
+
+#[test]
+fn slice_labels_do_not_depend_on_which_side_of_z0_a_table_point_fell() {
+    use Occupancy::*;
+    assert_eq!(combine(Occupied, Unknown), Occupied);
+    assert_eq!(combine(Unknown, Occupied), Occupied);
+    assert_eq!(combine(Occupied, Free), Occupied);
+    assert_eq!(combine(Free, Occupied), Occupied);
+    assert_eq!(combine(Free, Unknown), Free);
+    assert_eq!(combine(Unknown, Unknown), Unknown);
+}
+
+#[test]
+fn convex_hull_and_simplicity_have_known_answers() {
+    let pts: Vec<Point2<f64>> = [(0.0, 0.0), (2.0, 0.0), (1.0, 1.0), (2.0, 2.0), (0.0, 2.0), (1.0, 0.0)]
+        .iter()
+        .map(|&(x, y)| Point2::new(x, y))
+        .collect();
+    let hull = convex_hull(&pts);
+    assert_eq!(hull.vertices.len(), 4);
+    assert!((hull.signed_area() - 4.0).abs() < 1e-12);
+    assert!(is_simple(&Polygon::from_xy(&[(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)])));
+    assert!(!is_simple(&Polygon::from_xy(&[(0.0, 0.0), (1.0, 1.0), (1.0, 0.0), (0.0, 1.0)])), "bowtie");
+    // A spur: the boundary goes out and back along the same pixels.
+    assert!(!is_simple(&Polygon::from_xy(&[(0.0, 0.0), (2.0, 0.0), (3.0, 0.0), (2.0, 0.0), (2.0, 1.0), (0.0, 1.0)])));
+}
+
+#[test]
+fn planner_config_defaults_are_the_papers_and_bad_values_are_named() {
+    let c = PlannerConfig::default();
+    assert_eq!((c.resolution, c.yaw_bins, c.max_steps, c.quality_threshold), (0.01, 8, 212, 0.75));
+    c.validate().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("planner.toml");
+    std::fs::write(&path, "resolution = 0.02\ndirections = { kind = \"random\", count = 50 }\n").unwrap();
+    let c = PlannerConfig::from_file(&path).unwrap();
+    assert_eq!(c.resolution, 0.02);
+    std::fs::write(&path, "resolutoin = 0.02\n").unwrap();
+    let e = PlannerConfig::from_file(&path).unwrap_err().to_string();
+    assert!(e.contains("resolutoin"), "{e}");
+    std::fs::write(&path, "psi_deg = 120.0\n").unwrap();
+    let e = PlannerConfig::from_file(&path).unwrap_err().to_string();
+    assert!(e.contains("psi_deg"), "{e}");
+}
