@@ -3,6 +3,12 @@
 //! [`OccupancyMap`] is the trait the planner uses; the OctoMap wrapper
 //! (`map::octomap`) implements it, and a pure-Rust backend can be swapped in.
 
+#[cfg(feature = "native")]
+pub mod octomap;
+
+#[cfg(feature = "native")]
+pub use octomap::{OcTree, SensorModel};
+
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
