@@ -74,28 +74,28 @@ void Tree::set_sensor_model(const SensorModelParams& m) {
   tree_.setClampingThresMax(m.clamping_max);
 }
 
-void Tree::insert_point_cloud(rust::Slice<const double> xyz, const Vec3& origin, double max_range, bool discretize,
-                              bool use_bounds, const Vec3& bounds_min, const Vec3& bounds_max) {
+void Tree::insert_point_cloud(rust::Slice<const double> xyz, const InsertParams& params) {
+  const double max_range = params.max_range;
   if (xyz.size() % 3 != 0) invalid("point cloud", std::to_string(xyz.size()) + " values are not xyz triples");
   if (!(std::isfinite(max_range) && (max_range > 0.0 || max_range == -1.0))) {
     invalid("max range", std::to_string(max_range) + " must be finite and > 0 (or -1 for none)");
   }
-  ::octomap::point3d sensor = checked_point(origin, "sensor origin");
+  ::octomap::point3d sensor = checked_point(params.origin, "sensor origin");
   ::octomap::Pointcloud cloud;
   cloud.reserve(xyz.size() / 3);
   for (std::size_t i = 0; i < xyz.size(); i += 3) {
     cloud.push_back(checked_point(Vec3{xyz[i], xyz[i + 1], xyz[i + 2]}, "point cloud"));
   }
   BbxGuard guard{tree_};
-  if (use_bounds) {
-    ::octomap::point3d lo = checked_point(bounds_min, "insert bounds");
-    ::octomap::point3d hi = checked_point(bounds_max, "insert bounds");
+  if (params.use_bounds) {
+    ::octomap::point3d lo = checked_point(params.bounds_min, "insert bounds");
+    ::octomap::point3d hi = checked_point(params.bounds_max, "insert bounds");
     if (lo.x() > hi.x() || lo.y() > hi.y() || lo.z() > hi.z()) invalid("insert bounds", "min exceeds max");
     tree_.setBBXMin(lo);
     tree_.setBBXMax(hi);
     tree_.useBBXLimit(true);
   }
-  tree_.insertPointCloud(cloud, sensor, max_range, /*lazy_eval=*/false, discretize);
+  tree_.insertPointCloud(cloud, sensor, max_range, /*lazy_eval=*/false, params.discretize);
 }
 
 void Tree::classify(rust::Slice<const double> xyz, rust::Slice<int8_t> labels) const {

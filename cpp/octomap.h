@@ -12,6 +12,7 @@
 namespace avplug::octomap {
 struct Vec3;
 struct SensorModelParams;
+struct InsertParams;
 struct RayReport;
 struct LeafReport;
 struct MetricBounds;
@@ -27,8 +28,7 @@ public:
   double resolution() const;
   double coordinate_limit() const;
   void set_sensor_model(const SensorModelParams& params);
-  void insert_point_cloud(rust::Slice<const double> xyz, const Vec3& origin, double max_range, bool discretize,
-                          bool use_bounds, const Vec3& bounds_min, const Vec3& bounds_max);
+  void insert_point_cloud(rust::Slice<const double> xyz, const InsertParams& params);
   void classify(rust::Slice<const double> xyz, rust::Slice<int8_t> labels) const;
   RayReport cast_ray(const Vec3& origin, const Vec3& direction, bool ignore_unknown, double max_range) const;
   rust::Vec<LeafReport> leaves_in_box(const Vec3& min, const Vec3& max) const;

@@ -5,7 +5,7 @@
 //! every coordinate is kept off cell boundaries so no answer depends on
 //! rounding.
 
-use avplug::map::{Aabb, InsertOptions, Occupancy, OccupancyMap, OcTree, RayOutcome, SensorModel, UnknownPolicy};
+use avplug::map::{Aabb, InsertOptions, OcTree, Occupancy, OccupancyMap, RayOutcome, SensorModel, UnknownPolicy};
 use avplug::Error;
 use nalgebra::{Point3, Vector3};
 
@@ -137,10 +137,7 @@ fn face_layer_leaves_are_the_seen_cells() {
     assert!(leaves.iter().all(|l| (l.center.x - 1.01).abs() < 1e-6));
     // The known cells span the sensor cell to the face layer.
     let bounds = map.metric_bounds().unwrap();
-    for (got, want) in [
-        (bounds.min, Point3::new(0.0, -0.2, -0.2)),
-        (bounds.max, Point3::new(1.02, 0.22, 0.22)),
-    ] {
+    for (got, want) in [(bounds.min, Point3::new(0.0, -0.2, -0.2)), (bounds.max, Point3::new(1.02, 0.22, 0.22))] {
         assert!((got - want).norm() < 1e-5, "{got:?} vs {want:?}");
     }
     assert!(map.memory_usage() > 0);
@@ -234,6 +231,20 @@ fn batched_rays_match_single_casts() {
 }
 
 #[test]
+fn per_ray_ranges_stop_each_ray_at_its_own_range() {
+    let map = box_map(&InsertOptions::default());
+    // The same ray towards the face, short of it and past it.
+    let rays = [(sensor(), Vector3::x(), 0.9), (sensor(), Vector3::x(), 1.2), (sensor(), Vector3::y(), 0.5)];
+    let got = map.cast_rays_with_ranges(&rays, UnknownPolicy::PassThrough).unwrap();
+    assert_eq!(got[0], RayOutcome::Clear);
+    assert!(matches!(got[1], RayOutcome::Occupied { distance, .. } if (distance - 1.0).abs() < 1e-6));
+    assert_eq!(got[2], RayOutcome::Clear);
+    let bad = [(sensor(), Vector3::x(), 1.0), (sensor(), Vector3::x(), f64::NAN)];
+    let what = invalid_what(map.cast_rays_with_ranges(&bad, UnknownPolicy::Block));
+    assert_eq!(what, "max range of ray 1");
+}
+
+#[test]
 fn bt_round_trip_keeps_labels_and_leaves() {
     let map = box_map(&InsertOptions::default());
     let dir = tempfile::tempdir().unwrap();
@@ -255,8 +266,10 @@ fn bt_round_trip_keeps_labels_and_leaves() {
     for label in [Occupancy::Unknown, Occupancy::Free, Occupancy::Occupied] {
         assert!(a.contains(&label), "grid never sees {label:?}");
     }
-    assert_eq!(back.cast_ray(sensor(), Vector3::x(), 3.0, UnknownPolicy::Block).unwrap(),
-               map.cast_ray(sensor(), Vector3::x(), 3.0, UnknownPolicy::Block).unwrap());
+    assert_eq!(
+        back.cast_ray(sensor(), Vector3::x(), 3.0, UnknownPolicy::Block).unwrap(),
+        map.cast_ray(sensor(), Vector3::x(), 3.0, UnknownPolicy::Block).unwrap()
+    );
     // An empty tree round-trips too.
     let empty_path = dir.path().join("empty.bt");
     OcTree::new(0.05).unwrap().write_bt(&empty_path).unwrap();
@@ -276,7 +289,8 @@ fn damaged_bt_files_are_errors_naming_the_path() {
     let truncated = dir.path().join("truncated.bt");
     std::fs::write(&truncated, &bytes[..bytes.len() - 100]).unwrap();
     let garbage = dir.path().join("garbage.bt");
-    std::fs::write(&garbage, b"# Octomap OcTree binary file\nid OcTree\nsize 99\nres 0.02\ndata\n\xff\xff\xff\xff").unwrap();
+    std::fs::write(&garbage, b"# Octomap OcTree binary file\nid OcTree\nsize 99\nres 0.02\ndata\n\xff\xff\xff\xff")
+        .unwrap();
     let not_bt = dir.path().join("not.bt");
     std::fs::write(&not_bt, b"ply\nformat ascii 1.0\n").unwrap();
     let bad_res = dir.path().join("res.bt");
@@ -306,7 +320,9 @@ fn bounding_box_limited_insert_leaves_outside_cells_unknown() {
     let mut unbounded = OcTree::new(RES).unwrap();
     unbounded.insert_point_cloud(&cloud, sensor(), &InsertOptions::default()).unwrap();
     let mut bounded = OcTree::new(RES).unwrap();
-    bounded.insert_point_cloud(&cloud, sensor(), &InsertOptions { bounds: Some(workspace), ..Default::default() }).unwrap();
+    bounded
+        .insert_point_cloud(&cloud, sensor(), &InsertOptions { bounds: Some(workspace), ..Default::default() })
+        .unwrap();
 
     assert_eq!(unbounded.classify(on_axis(0.21)).unwrap(), Occupancy::Free);
     assert_eq!(bounded.classify(on_axis(0.21)).unwrap(), Occupancy::Unknown);
@@ -349,7 +365,10 @@ fn discretize_keeps_the_occupied_set_of_a_one_point_per_voxel_cloud() {
     // Four points per cell, off-centre, merge to the same cells when discretized.
     let quads: Vec<_> = centres
         .iter()
-        .flat_map(|c| [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)].map(|(a, b)| c + Vector3::new(0.003, a * 0.004, b * 0.004)))
+        .flat_map(|c| {
+            [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)]
+                .map(|(a, b)| c + Vector3::new(0.003, a * 0.004, b * 0.004))
+        })
         .collect();
     let occupied = |cloud: &[Point3<f64>], discretize: bool| {
         let mut map = OcTree::new(RES).unwrap();
@@ -374,7 +393,10 @@ fn discretize_keeps_the_occupied_set_of_a_one_point_per_voxel_cloud() {
 #[test]
 fn sensor_model_defaults_and_validation() {
     let d = SensorModel::default();
-    assert_eq!((d.prob_hit, d.prob_miss, d.occupancy_threshold, d.clamping_min, d.clamping_max), (0.7, 0.4, 0.5, 0.1192, 0.971));
+    assert_eq!(
+        (d.prob_hit, d.prob_miss, d.occupancy_threshold, d.clamping_min, d.clamping_max),
+        (0.7, 0.4, 0.5, 0.1192, 0.971)
+    );
     assert_eq!(OcTree::new(RES).unwrap().sensor_model(), d);
     let bad = [
         ("prob_hit", SensorModel { prob_hit: 0.4, ..d }),
@@ -469,6 +491,7 @@ fn selftest_runs_the_octomap_check() {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_avplug")).arg("selftest").output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "selftest failed:\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
-    let line = stdout.lines().find(|l| l.starts_with("octomap") && l.contains("ray")).unwrap_or_else(|| panic!("{stdout}"));
+    let line =
+        stdout.lines().find(|l| l.starts_with("octomap") && l.contains("ray")).unwrap_or_else(|| panic!("{stdout}"));
     assert!(line.trim_end().ends_with("ok"), "{line}");
 }

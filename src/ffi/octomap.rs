@@ -21,6 +21,21 @@ pub(crate) mod ffi {
         clamping_max: f64,
     }
 
+    /// Arguments of one `insertPointCloud`.
+    #[derive(Debug, Clone, Copy)]
+    struct InsertParams {
+        /// Sensor origin.
+        origin: Vec3,
+        /// `maxrange`; -1 for none.
+        max_range: f64,
+        /// Merge points per cell first.
+        discretize: bool,
+        /// Set OctoMap's BBX limit to `[bounds_min, bounds_max]` for this insert only.
+        use_bounds: bool,
+        bounds_min: Vec3,
+        bounds_max: Vec3,
+    }
+
     /// What `castRay` reported, plus facts about its end cell that tell an
     /// unknown cell from the maximum range (castRay returns false for both).
     #[derive(Debug, Clone, Copy)]
@@ -71,19 +86,8 @@ pub(crate) mod ffi {
         fn coordinate_limit(self: &Tree) -> f64;
         /// Sets all five sensor-model parameters; throws if out of range.
         fn set_sensor_model(self: Pin<&mut Tree>, params: &SensorModelParams) -> Result<()>;
-        /// `insertPointCloud` of `xyz` (flat x, y, z triples) from `origin`;
-        /// `max_range < 0` means none; with `use_bounds` the BBX limit is set
-        /// to `[bounds_min, bounds_max]` for this insert only.
-        fn insert_point_cloud(
-            self: Pin<&mut Tree>,
-            xyz: &[f64],
-            origin: &Vec3,
-            max_range: f64,
-            discretize: bool,
-            use_bounds: bool,
-            bounds_min: &Vec3,
-            bounds_max: &Vec3,
-        ) -> Result<()>;
+        /// `insertPointCloud` of `xyz` (flat x, y, z triples) with `params`.
+        fn insert_point_cloud(self: Pin<&mut Tree>, xyz: &[f64], params: &InsertParams) -> Result<()>;
         /// Labels of the cells containing `xyz` (flat triples): -1 no node,
         /// 0 free, 1 occupied by the tree's threshold.
         fn classify(self: &Tree, xyz: &[f64], labels: &mut [i8]) -> Result<()>;

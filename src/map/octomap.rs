@@ -43,7 +43,13 @@ pub struct SensorModel {
 impl Default for SensorModel {
     /// OctoMap's defaults: 0.7 / 0.4 / 0.5 / 0.1192 / 0.971.
     fn default() -> Self {
-        SensorModel { prob_hit: 0.7, prob_miss: 0.4, occupancy_threshold: 0.5, clamping_min: 0.1192, clamping_max: 0.971 }
+        SensorModel {
+            prob_hit: 0.7,
+            prob_miss: 0.4,
+            occupancy_threshold: 0.5,
+            clamping_min: 0.1192,
+            clamping_max: 0.971,
+        }
     }
 }
 
@@ -221,10 +227,24 @@ impl OcTree {
             .enumerate()
             .with_min_len(64)
             .map(|(i, (origin, direction))| {
-                self.cast_ray(*origin, *direction, max_range, unknown).map_err(|e| match e {
-                    Error::InvalidInput { what, problem } => Error::invalid(format!("{what} of ray {i}"), problem),
-                    other => other,
-                })
+                self.cast_ray(*origin, *direction, max_range, unknown).map_err(|e| name_ray(e, i))
+            })
+            .collect()
+    }
+
+    /// [`OcTree::cast_rays`] with a range per ray, as `(origin, direction,
+    /// max_range)`: for rays that must stop where each leaves a region (e.g.
+    /// the view sphere), so that nothing beyond it can block them.
+    pub fn cast_rays_with_ranges(
+        &self,
+        rays: &[(Point3<f64>, Vector3<f64>, f64)],
+        unknown: UnknownPolicy,
+    ) -> Result<Vec<RayOutcome>> {
+        rays.par_iter()
+            .enumerate()
+            .with_min_len(64)
+            .map(|(i, (origin, direction, max_range))| {
+                self.cast_ray(*origin, *direction, *max_range, unknown).map_err(|e| name_ray(e, i))
             })
             .collect()
     }
@@ -315,10 +335,15 @@ impl OccupancyMap for OcTree {
             self.check_point_named(p, || format!("point cloud (point {i})"))?;
             xyz.extend_from_slice(p.coords.as_slice());
         }
-        self.tree
-            .pin_mut()
-            .insert_point_cloud(&xyz, &to_ffi(&origin), max_range, options.discretize, use_bounds, &bounds_min, &bounds_max)
-            .map_err(native)
+        let params = ffi::InsertParams {
+            origin: to_ffi(&origin),
+            max_range,
+            discretize: options.discretize,
+            use_bounds,
+            bounds_min,
+            bounds_max,
+        };
+        self.tree.pin_mut().insert_point_cloud(&xyz, &params).map_err(native)
     }
 
     /// No node: `Unknown`; otherwise `Occupied` at or above the sensor model's
@@ -349,7 +374,10 @@ impl OccupancyMap for OcTree {
         let far = origin + dir * (max_range + 2.0 * self.resolution());
         let limit = self.coordinate_limit() - self.resolution();
         if far.coords.iter().any(|c| c.abs() > limit) {
-            return Err(Error::invalid("max range", format!("{max_range} m from {origin:?} leaves the map's range of ±{limit} m")));
+            return Err(Error::invalid(
+                "max range",
+                format!("{max_range} m from {origin:?} leaves the map's range of ±{limit} m"),
+            ));
         }
         let ignore_unknown = unknown == UnknownPolicy::PassThrough;
         let report = self
@@ -398,6 +426,14 @@ impl OccupancyMap for OcTree {
             .zip(xyz.par_chunks(3 * CHUNK))
             .try_for_each(|(out, coords)| self.tree.classify(coords, out).map_err(native))?;
         Ok(labels.into_iter().map(occupancy_of).collect())
+    }
+}
+
+/// Adds the ray's index to the name of an invalid input.
+fn name_ray(e: Error, index: usize) -> Error {
+    match e {
+        Error::InvalidInput { what, problem } => Error::invalid(format!("{what} of ray {index}"), problem),
+        other => other,
     }
 }
 
@@ -503,4 +539,63 @@ fn walk_bt_node(data: &[u8], offset: &mut usize, depth: usize) -> std::result::R
         }
     }
     Ok(count)
+}
+
+#[cfg(test)]
+mod tests {
+    //! The shim's own checks, which the safe wrapper normally pre-empts:
+    //! each must come back as a typed error, never an abort.
+    use super::*;
+
+    fn invalid_what<T>(r: std::result::Result<T, cxx::Exception>) -> String {
+        match r.map_err(native) {
+            Err(Error::InvalidInput { what, .. }) => what,
+            Err(other) => panic!("expected InvalidInput, got {other:?}"),
+            Ok(_) => panic!("expected an error"),
+        }
+    }
+
+    #[test]
+    fn shim_rejects_bad_input_with_typed_errors() {
+        assert_eq!(invalid_what(ffi::new_tree(0.0)), "resolution");
+        assert_eq!(invalid_what(ffi::new_tree(f64::NAN)), "resolution");
+        let mut tree = ffi::new_tree(0.05).unwrap();
+        let zero = vec3(0.0, 0.0, 0.0);
+        let bad_model = SensorModel { prob_hit: 0.3, ..SensorModel::default() }.to_ffi();
+        assert_eq!(invalid_what(tree.pin_mut().set_sensor_model(&bad_model)), "sensor model");
+        let params = ffi::InsertParams {
+            origin: zero,
+            max_range: -1.0,
+            discretize: false,
+            use_bounds: false,
+            bounds_min: zero,
+            bounds_max: zero,
+        };
+        assert_eq!(invalid_what(tree.pin_mut().insert_point_cloud(&[1.0, 2.0], &params)), "point cloud");
+        assert_eq!(invalid_what(tree.pin_mut().insert_point_cloud(&[f64::NAN, 0.0, 0.0], &params)), "point cloud");
+        assert_eq!(invalid_what(tree.pin_mut().insert_point_cloud(&[1e9, 0.0, 0.0], &params)), "point cloud");
+        let no_range = ffi::InsertParams { max_range: 0.0, ..params };
+        assert_eq!(invalid_what(tree.pin_mut().insert_point_cloud(&[], &no_range)), "max range");
+        let inverted = ffi::InsertParams { use_bounds: true, bounds_min: vec3(1.0, 0.0, 0.0), ..params };
+        assert_eq!(invalid_what(tree.pin_mut().insert_point_cloud(&[], &inverted)), "insert bounds");
+        assert_eq!(invalid_what(tree.classify(&[0.0; 6], &mut [0i8; 1])), "query points");
+        assert_eq!(invalid_what(tree.classify(&[f64::INFINITY, 0.0, 0.0], &mut [0i8; 1])), "query point");
+        assert_eq!(invalid_what(tree.cast_ray(&zero, &zero, false, 1.0)), "ray direction");
+        assert_eq!(invalid_what(tree.cast_ray(&zero, &vec3(1.0, 0.0, 0.0), false, 0.0)), "max range");
+        assert_eq!(invalid_what(tree.cast_ray(&vec3(f64::NAN, 0.0, 0.0), &zero, false, 1.0)), "ray origin");
+        assert_eq!(invalid_what(tree.leaves_in_box(&vec3(1.0, 1.0, 1.0), &zero)), "query box");
+        assert!(ffi::read_binary(b"not an octree").is_err());
+        // The tree is still usable after every rejected call.
+        tree.pin_mut().insert_point_cloud(&[1.0, 0.0, 0.0], &params).unwrap();
+        assert!(tree.num_leaf_nodes() > 0);
+    }
+
+    #[test]
+    fn bt_check_accepts_what_octomap_writes() {
+        let mut map = OcTree::new(0.05).unwrap();
+        map.insert_point_cloud(&[Point3::new(1.0, 0.2, 0.1)], Point3::origin(), &InsertOptions::default()).unwrap();
+        let bytes = map.tree.write_binary().unwrap();
+        assert_eq!(check_bt(&bytes), Ok(()));
+        assert!(check_bt(&bytes[..bytes.len() - 1]).unwrap_err().contains("truncated"));
+    }
 }

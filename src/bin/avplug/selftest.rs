@@ -1,7 +1,7 @@
 //! `avplug selftest`: a smoke run of every native bridge.
 
 use anyhow::{bail, Result};
-use avplug::map::{InsertOptions, Occupancy, OccupancyMap, OcTree, RayOutcome, UnknownPolicy};
+use avplug::map::{InsertOptions, OcTree, Occupancy, OccupancyMap, RayOutcome, UnknownPolicy};
 use nalgebra::{Point3, Vector3};
 
 /// Arguments of `avplug selftest`.

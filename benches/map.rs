@@ -1,0 +1,118 @@
+//! OctoMap benchmarks: inserting a synthetic 640x480 frame at 1 cm (plain,
+//! discretized, limited to a workspace box) and 10k ray casts (serial and
+//! batched in parallel).
+//!
+//! The frame is analytic: a camera on the 0.6 m view sphere (polar angle
+//! 35 deg) looks at the origin of a 1.2 m x 1.2 m table (z = 0) with three
+//! boxes on it; each pixel's depth is the nearest ray hit.
+use std::hint::black_box;
+
+use avplug::map::{Aabb, InsertOptions, OcTree, OccupancyMap, UnknownPolicy};
+use avplug::sensor::{look_at, DepthImage, Intrinsics};
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use nalgebra::{Point3, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+const RESOLUTION: f64 = 0.01;
+const VIEW_RADIUS: f64 = 0.6;
+
+/// Ray parameter of the first hit of `origin + t dir` with the box, if any.
+fn ray_box(origin: &Point3<f64>, dir: &Vector3<f64>, min: &Point3<f64>, max: &Point3<f64>) -> Option<f64> {
+    let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+    for i in 0..3 {
+        let inv = 1.0 / dir[i];
+        let (a, b) = ((min[i] - origin[i]) * inv, (max[i] - origin[i]) * inv);
+        t0 = t0.max(a.min(b));
+        t1 = t1.min(a.max(b));
+    }
+    (t0 <= t1 && t0 > 0.0).then_some(t0)
+}
+
+/// Camera position and the frame's world points.
+fn synthetic_frame() -> (Point3<f64>, Vec<Point3<f64>>) {
+    let k = Intrinsics::default();
+    let polar = 35f64.to_radians();
+    let eye = Point3::new(VIEW_RADIUS * polar.sin(), 0.0, VIEW_RADIUS * polar.cos());
+    let pose = look_at(&eye, &Point3::origin(), &Vector3::x()).unwrap();
+    let table = (Point3::new(-0.6, -0.6, -1.0), Point3::new(0.6, 0.6, 0.0));
+    let boxes = [
+        (Point3::new(-0.10, -0.05, 0.0), Point3::new(0.00, 0.05, 0.12)),
+        (Point3::new(0.04, 0.05, 0.0), Point3::new(0.12, 0.15, 0.08)),
+        (Point3::new(-0.05, -0.18, 0.0), Point3::new(0.05, -0.10, 0.20)),
+    ];
+    let mut depth = vec![DepthImage::NO_RETURN; k.width * k.height];
+    for v in 0..k.height {
+        for u in 0..k.width {
+            // Camera-frame z of the pixel ray is 1, so the ray parameter is the depth.
+            let dir = pose.rotation * k.pixel_ray(u as f64, v as f64);
+            let hit = std::iter::once(&table)
+                .chain(&boxes)
+                .filter_map(|(lo, hi)| ray_box(&eye, &dir, lo, hi))
+                .fold(f64::INFINITY, f64::min);
+            if hit.is_finite() {
+                depth[v * k.width + u] = hit as f32;
+            }
+        }
+    }
+    let image = DepthImage { width: k.width, height: k.height, depth };
+    (eye, image.deproject(&k, &pose, None).unwrap())
+}
+
+fn inserts(c: &mut Criterion) {
+    let (eye, points) = synthetic_frame();
+    let workspace = Aabb::new(Point3::new(-0.25, -0.25, -0.02), Point3::new(0.25, 0.25, 0.28)).unwrap();
+    let mut group = c.benchmark_group("octomap_insert_640x480_1cm");
+    group.sample_size(10);
+    let cases = [
+        ("plain", InsertOptions::default()),
+        ("discretized", InsertOptions { discretize: true, ..Default::default() }),
+        ("box_limited", InsertOptions { bounds: Some(workspace), ..Default::default() }),
+    ];
+    for (name, options) in cases {
+        group.bench_function(name, |b| {
+            b.iter_batched(
+                || OcTree::new(RESOLUTION).unwrap(),
+                |mut map| {
+                    map.insert_point_cloud(black_box(&points), eye, &options).unwrap();
+                    map
+                },
+                BatchSize::PerIteration,
+            )
+        });
+    }
+    group.finish();
+}
+
+fn ray_casts(c: &mut Criterion) {
+    let (eye, points) = synthetic_frame();
+    let mut map = OcTree::new(RESOLUTION).unwrap();
+    map.insert_point_cloud(&points, eye, &InsertOptions::default()).unwrap();
+    // Planner-like queries: from just above the worksurface outward over the
+    // upper hemisphere, unknown cells passable, up to the view sphere.
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let rays: Vec<_> = (0..10_000)
+        .map(|_| {
+            let origin = Point3::new(rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2), 0.015);
+            let (polar, azimuth) = (rng.random_range(0.0..85f64.to_radians()), rng.random_range(-1.6..1.6));
+            let dir = Vector3::new(polar.sin() * f64::cos(azimuth), polar.sin() * f64::sin(azimuth), polar.cos());
+            (origin, dir)
+        })
+        .collect();
+    let mut group = c.benchmark_group("octomap_cast_10k_rays");
+    group.sample_size(20);
+    group.bench_function("serial", |b| {
+        b.iter(|| {
+            for (o, d) in &rays {
+                black_box(map.cast_ray(*o, *d, VIEW_RADIUS, UnknownPolicy::PassThrough).unwrap());
+            }
+        })
+    });
+    group.bench_function("batched_parallel", |b| {
+        b.iter(|| black_box(map.cast_rays(&rays, VIEW_RADIUS, UnknownPolicy::PassThrough).unwrap()))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, inserts, ray_casts);
+criterion_main!(benches);
