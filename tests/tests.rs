@@ -1,4 +1,5 @@
 //! The one integration-test binary (every extra binary relinks the native libraries).
 
+#[cfg(feature = "native")]
 mod map;
 mod sensor;

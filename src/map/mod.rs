@@ -160,4 +160,26 @@ pub trait OccupancyMap: Send + Sync {
     fn classify_many(&self, points: &[Point3<f64>]) -> Result<Vec<Occupancy>> {
         points.iter().map(|p| self.classify(*p)).collect()
     }
+
+    /// Casts many `(origin, direction)` rays with one range and policy
+    /// (parallel where the backend allows); answers in input order.
+    fn cast_rays(
+        &self,
+        rays: &[(Point3<f64>, Vector3<f64>)],
+        max_range: f64,
+        unknown: UnknownPolicy,
+    ) -> Result<Vec<RayOutcome>> {
+        rays.iter().map(|(o, d)| self.cast_ray(*o, *d, max_range, unknown)).collect()
+    }
+
+    /// Casts many `(origin, direction, max_range)` rays, each with its own
+    /// range (e.g. up to where it leaves the view sphere, so nothing beyond
+    /// can block it); parallel where the backend allows, answers in input order.
+    fn cast_rays_with_ranges(
+        &self,
+        rays: &[(Point3<f64>, Vector3<f64>, f64)],
+        unknown: UnknownPolicy,
+    ) -> Result<Vec<RayOutcome>> {
+        rays.iter().map(|(o, d, r)| self.cast_ray(*o, *d, *r, unknown)).collect()
+    }
 }

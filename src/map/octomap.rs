@@ -83,8 +83,9 @@ impl SensorModel {
 
 /// An OctoMap occupancy octree.
 ///
-/// Queries (`&self`) may run from many threads at once; [`OcTree::cast_rays`]
-/// and [`OccupancyMap::classify_many`] do so with rayon.
+/// Queries (`&self`) may run from many threads at once;
+/// [`OccupancyMap::cast_rays`], [`OccupancyMap::cast_rays_with_ranges`] and
+/// [`OccupancyMap::classify_many`] do so with rayon.
 pub struct OcTree {
     tree: UniquePtr<ffi::Tree>,
     sensor_model: SensorModel,
@@ -211,42 +212,6 @@ impl OcTree {
             return Err(Error::invalid("ray direction", "zero length"));
         }
         Ok((direction / scale).normalize())
-    }
-
-    /// Casts many rays in parallel (rayon), all with the same `max_range` and
-    /// policy; the answers come back in input order. An invalid ray fails the
-    /// whole batch with an error naming its index.
-    pub fn cast_rays(
-        &self,
-        rays: &[(Point3<f64>, Vector3<f64>)],
-        max_range: f64,
-        unknown: UnknownPolicy,
-    ) -> Result<Vec<RayOutcome>> {
-        Self::check_max_range(max_range)?;
-        rays.par_iter()
-            .enumerate()
-            .with_min_len(64)
-            .map(|(i, (origin, direction))| {
-                self.cast_ray(*origin, *direction, max_range, unknown).map_err(|e| name_ray(e, i))
-            })
-            .collect()
-    }
-
-    /// [`OcTree::cast_rays`] with a range per ray, as `(origin, direction,
-    /// max_range)`: for rays that must stop where each leaves a region (e.g.
-    /// the view sphere), so that nothing beyond it can block them.
-    pub fn cast_rays_with_ranges(
-        &self,
-        rays: &[(Point3<f64>, Vector3<f64>, f64)],
-        unknown: UnknownPolicy,
-    ) -> Result<Vec<RayOutcome>> {
-        rays.par_iter()
-            .enumerate()
-            .with_min_len(64)
-            .map(|(i, (origin, direction, max_range))| {
-                self.cast_ray(*origin, *direction, *max_range, unknown).map_err(|e| name_ray(e, i))
-            })
-            .collect()
     }
 
     /// Writes the tree as an OctoMap binary `.bt` file (opens in octovis and
@@ -410,6 +375,40 @@ impl OccupancyMap for OcTree {
             })
             .filter(|l| bounds.contains(&l.center))
             .collect())
+    }
+
+    /// In parallel (rayon); the answers come back in input order. An invalid
+    /// ray fails the whole batch with an error naming its index.
+    fn cast_rays(
+        &self,
+        rays: &[(Point3<f64>, Vector3<f64>)],
+        max_range: f64,
+        unknown: UnknownPolicy,
+    ) -> Result<Vec<RayOutcome>> {
+        Self::check_max_range(max_range)?;
+        rays.par_iter()
+            .enumerate()
+            .with_min_len(64)
+            .map(|(i, (origin, direction))| {
+                self.cast_ray(*origin, *direction, max_range, unknown).map_err(|e| name_ray(e, i))
+            })
+            .collect()
+    }
+
+    /// In parallel (rayon), like [`OccupancyMap::cast_rays`]; an invalid ray
+    /// fails the batch with an error naming its index.
+    fn cast_rays_with_ranges(
+        &self,
+        rays: &[(Point3<f64>, Vector3<f64>, f64)],
+        unknown: UnknownPolicy,
+    ) -> Result<Vec<RayOutcome>> {
+        rays.par_iter()
+            .enumerate()
+            .with_min_len(64)
+            .map(|(i, (origin, direction, max_range))| {
+                self.cast_ray(*origin, *direction, *max_range, unknown).map_err(|e| name_ray(e, i))
+            })
+            .collect()
     }
 
     /// Classifies in parallel chunks (rayon).

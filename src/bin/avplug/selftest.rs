@@ -1,7 +1,9 @@
 //! `avplug selftest`: a smoke run of every native bridge.
 
 use anyhow::{bail, Result};
+#[cfg(feature = "native")]
 use avplug::map::{InsertOptions, OcTree, Occupancy, OccupancyMap, RayOutcome, UnknownPolicy};
+#[cfg(feature = "native")]
 use nalgebra::{Point3, Vector3};
 
 /// Arguments of `avplug selftest`.
@@ -12,7 +14,8 @@ pub fn run(_args: Args) -> Result<()> {
     for (lib, version) in avplug::native_versions() {
         println!("{lib:8} {version}");
     }
-    let mut failures = Vec::new();
+    let mut failures: Vec<String> = Vec::new();
+    #[cfg(feature = "native")]
     octomap_check(&mut failures)?;
     if !failures.is_empty() {
         bail!("selftest failed: {}", failures.join("; "));
@@ -20,6 +23,7 @@ pub fn run(_args: Args) -> Result<()> {
     Ok(())
 }
 
+#[cfg(feature = "native")]
 fn verdict(ok: bool, failures: &mut Vec<String>, name: &str) -> &'static str {
     if ok {
         "ok"
@@ -32,6 +36,7 @@ fn verdict(ok: bool, failures: &mut Vec<String>, name: &str) -> &'static str {
 /// Known answer: in a map of 1 cm cells a sensor sees the near face of a box at x = 0.5025 m
 /// (a synthetic cloud on a 2.5 mm grid); a ray along +x must hit the face
 /// within one cell, the space before it must be free and behind it unknown.
+#[cfg(feature = "native")]
 fn octomap_check(failures: &mut Vec<String>) -> Result<()> {
     const RES: f64 = 0.01;
     const FACE_X: f64 = 0.5025;
