@@ -218,7 +218,10 @@ impl OcTree {
     /// ROS tools). The file holds labels only (free / occupied), not log-odds.
     pub fn write_bt(&self, path: impl AsRef<Path>) -> Result<()> {
         let path = path.as_ref();
-        let bytes = self.tree.write_binary().map_err(|e| Error::bad_file(path, e.what().to_string()))?;
+        let bytes = self.tree.write_binary().map_err(|e| Error::Native {
+            library: LIBRARY,
+            message: format!("serialising the tree for {}: {}", path.display(), e.what()),
+        })?;
         std::fs::write(path, bytes).map_err(|e| Error::io(path, e))
     }
 
