@@ -4,9 +4,13 @@
 //! [`MinkowskiSum`] and [`ContourTracer`] are the traits the planner uses; the
 //! CGAL and OpenCV wrappers implement them and pure-Rust versions can be swapped in.
 
+pub mod contour;
 pub mod mesh;
 pub mod sphere;
 
+#[cfg(feature = "native")]
+pub use contour::OpenCvContours;
+pub use contour::{regions_from_contours, simple_regions, ChainApproximation, Smoothing, TracedRegions};
 pub use mesh::TriangleMesh;
 pub use sphere::{SphericalAngles, ViewSphere};
 

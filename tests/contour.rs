@@ -1,0 +1,556 @@
+//! Contours, morphology, polygon fill and convex hulls on binary grids
+//! (OpenCV bridge) and the polygon helpers the planner uses (paper §IV-B).
+
+use avplug::geometry::{
+    regions_from_contours, simple_regions, BinaryGrid, ChainApproximation, Contour, ContourTracer, Kernel,
+    OpenCvContours, Polygon, PolygonWithHoles, Smoothing,
+};
+use avplug::Error;
+use nalgebra::Point2;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn tracer() -> OpenCvContours {
+    OpenCvContours::new()
+}
+
+/// A grid with the cells of the given half-open rectangles set.
+fn grid_with(width: usize, height: usize, rects: &[(usize, usize, usize, usize)]) -> BinaryGrid {
+    let mut g = BinaryGrid::new(width, height);
+    for &(x0, y0, x1, y1) in rects {
+        for y in y0..y1 {
+            for x in x0..x1 {
+                g.set(x, y, true);
+            }
+        }
+    }
+    g
+}
+
+/// A 7x7 block at (2, 2) with its 3x3 centre cleared: a ring two cells thick.
+fn ring() -> BinaryGrid {
+    let mut g = grid_with(12, 12, &[(2, 2, 9, 9)]);
+    for y in 4..7 {
+        for x in 4..7 {
+            g.set(x, y, false);
+        }
+    }
+    g
+}
+
+fn set_cells(g: &BinaryGrid) -> Vec<(usize, usize)> {
+    (0..g.height).flat_map(|y| (0..g.width).map(move |x| (x, y))).filter(|&(x, y)| g.get(x, y)).collect()
+}
+
+fn perimeter(p: &Polygon) -> f64 {
+    let n = p.vertices.len();
+    (0..n).map(|i| (p.vertices[(i + 1) % n] - p.vertices[i]).norm()).sum()
+}
+
+fn pixel_polygon(c: &Contour) -> Polygon {
+    Polygon { vertices: c.points.iter().map(|&(x, y)| Point2::new(f64::from(x), f64::from(y))).collect() }
+}
+
+fn assert_invalid<T: std::fmt::Debug>(result: avplug::Result<T>, what: &str) {
+    match result {
+        Err(Error::InvalidInput { what: w, problem }) => {
+            assert!(w.contains(what), "expected an error about {what}, got {w}: {problem}")
+        }
+        other => panic!("expected invalid {what}, got {other:?}"),
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Contours and hierarchy
+// ---------------------------------------------------------------------------
+
+#[test]
+fn a_ring_gives_one_outer_and_one_hole_whose_parent_is_the_outer() {
+    let contours = tracer().contours(&ring()).unwrap();
+    assert_eq!(contours.len(), 2, "{contours:?}");
+    let outer = contours.iter().position(|c| !c.is_hole).expect("an outer contour");
+    let hole = contours.iter().position(|c| c.is_hole).expect("a hole");
+    assert_eq!(contours[outer].parent, None);
+    assert_eq!(contours[hole].parent, Some(outer));
+    // OpenCV's orientation: outer negative, hole positive on the raw numbers.
+    assert!(contours[outer].doubled_signed_area() < 0);
+    assert!(contours[hole].doubled_signed_area() > 0);
+    // The outer boundary runs through the block's border cells, 6 x 6 between centres.
+    assert_eq!(contours[outer].doubled_signed_area(), -2 * 36);
+    assert!(contours[outer].points.iter().all(|&(x, y)| x == 2 || x == 8 || y == 2 || y == 8));
+    // The hole boundary runs through the ring's inner cells, next to the hole.
+    assert!(contours[hole].points.iter().all(|&(x, y)| (3..=7).contains(&x) && (3..=7).contains(&y)));
+}
+
+#[test]
+fn two_separate_blobs_give_two_outers_and_no_holes() {
+    let g = grid_with(20, 10, &[(1, 1, 5, 5), (10, 3, 18, 9)]);
+    let contours = tracer().contours(&g).unwrap();
+    assert_eq!(contours.len(), 2);
+    assert!(contours.iter().all(|c| !c.is_hole && c.parent.is_none()));
+    let mut areas: Vec<i64> = contours.iter().map(|c| -c.doubled_signed_area()).collect();
+    areas.sort();
+    assert_eq!(areas, vec![2 * 9, 2 * 35]); // 3x3 and 7x5 between centres
+}
+
+#[test]
+fn diagonal_neighbours_are_one_component() {
+    // 8-connected foreground: cells touching at a corner are one blob.
+    let g = grid_with(8, 8, &[(1, 1, 3, 3), (3, 3, 5, 5)]);
+    let contours = tracer().contours(&g).unwrap();
+    assert_eq!(contours.len(), 1);
+}
+
+#[test]
+fn an_island_inside_a_hole_is_an_outer_without_parent() {
+    let mut g = grid_with(15, 15, &[(1, 1, 14, 14)]);
+    for y in 3..12 {
+        for x in 3..12 {
+            g.set(x, y, false);
+        }
+    }
+    for y in 6..9 {
+        for x in 6..9 {
+            g.set(x, y, true);
+        }
+    }
+    let contours = tracer().contours(&g).unwrap();
+    assert_eq!(contours.len(), 3);
+    assert_eq!(contours.iter().filter(|c| c.is_hole).count(), 1);
+    assert_eq!(contours.iter().filter(|c| !c.is_hole && c.parent.is_none()).count(), 2);
+    let regions = regions_from_contours(&contours, 1.0, Point2::origin()).unwrap();
+    assert_eq!(regions.len(), 2);
+    assert_eq!(regions.iter().map(|r| r.holes.len()).sum::<usize>(), 1);
+}
+
+#[test]
+fn a_filled_ten_by_ten_square_has_its_corners_and_perimeter() {
+    let g = grid_with(20, 20, &[(3, 3, 13, 13)]);
+    let all = tracer().contours(&g).unwrap();
+    assert_eq!(all.len(), 1);
+    // Every border cell once: 4 * 9 points, perimeter 36 between centres.
+    assert_eq!(all[0].points.len(), 36);
+    assert!((perimeter(&pixel_polygon(&all[0])) - 36.0).abs() < 1e-12);
+    let corners = [(3, 3), (12, 3), (12, 12), (3, 12)];
+    assert!(corners.iter().all(|c| all[0].points.contains(c)));
+    assert!(all[0].is_simple());
+
+    let simple = OpenCvContours::with_approximation(ChainApproximation::Simple).contours(&g).unwrap();
+    let mut points = simple[0].points.clone();
+    points.sort();
+    let mut expected = corners.to_vec();
+    expected.sort();
+    assert_eq!(points, expected);
+}
+
+#[test]
+fn cells_on_the_grid_border_are_traced() {
+    let g = grid_with(6, 4, &[(0, 0, 6, 4)]);
+    let contours = tracer().contours(&g).unwrap();
+    assert_eq!(contours.len(), 1);
+    assert_eq!(contours[0].doubled_signed_area(), -2 * 15); // 5 x 3 between centres
+}
+
+#[test]
+fn an_empty_grid_has_no_contours_and_the_input_is_untouched() {
+    assert!(tracer().contours(&BinaryGrid::new(5, 5)).unwrap().is_empty());
+    let g = ring();
+    let before = g.clone();
+    tracer().contours(&g).unwrap();
+    assert_eq!(g, before);
+}
+
+// ---------------------------------------------------------------------------
+// Metric polygons
+// ---------------------------------------------------------------------------
+
+#[test]
+fn a_square_contour_maps_to_a_counter_clockwise_metric_square() {
+    let g = grid_with(20, 20, &[(3, 3, 13, 13)]);
+    let contour = &tracer().contours(&g).unwrap()[0];
+    let cell = 0.01;
+    let origin = Point2::new(-0.2, -0.2);
+    let p = contour.to_polygon(cell, origin).unwrap();
+    assert_eq!(p.vertices.len(), 4, "straight runs are dropped: {p:?}");
+    assert!(p.signed_area() > 0.0);
+    assert!((p.area() - (9.0 * cell) * (9.0 * cell)).abs() < 1e-12);
+    // Cell (3, 3)'s centre: origin + 3.5 cells.
+    let lo = -0.2 + 3.5 * cell;
+    let hi = -0.2 + 12.5 * cell;
+    for corner in [(lo, lo), (hi, lo), (hi, hi), (lo, hi)] {
+        assert!(
+            p.vertices.iter().any(|v| (v.x - corner.0).abs() < 1e-12 && (v.y - corner.1).abs() < 1e-12),
+            "missing corner {corner:?} in {p:?}"
+        );
+    }
+    assert!(p.is_simple());
+}
+
+#[test]
+fn a_ring_maps_to_a_counter_clockwise_outer_with_a_clockwise_hole() {
+    let regions = regions_from_contours(&tracer().contours(&ring()).unwrap(), 0.5, Point2::new(1.0, 2.0)).unwrap();
+    assert_eq!(regions.len(), 1);
+    let r = &regions[0];
+    assert_eq!(r.holes.len(), 1);
+    assert!(r.outer.signed_area() > 0.0);
+    assert!(r.holes[0].signed_area() < 0.0);
+    // Outer 6x6 cells between centres; the hole octagon through the inner
+    // ring cells: 4x4 minus four corner triangles of 1/2.
+    assert!((r.outer.area() - 36.0 * 0.25).abs() < 1e-12);
+    assert!((r.holes[0].area() - 14.0 * 0.25).abs() < 1e-12);
+    assert!(r.is_simple());
+}
+
+#[test]
+fn a_bad_frame_is_an_error() {
+    let c = Contour { points: vec![(0, 0), (1, 0), (1, 1)], is_hole: false, parent: None };
+    assert_invalid(c.to_polygon(0.0, Point2::origin()), "cell size");
+    assert_invalid(c.to_polygon(f64::NAN, Point2::origin()), "cell size");
+    assert_invalid(c.to_polygon(0.01, Point2::new(f64::INFINITY, 0.0)), "grid origin");
+    let orphan = Contour { points: vec![(0, 0), (1, 0), (1, 1)], is_hole: true, parent: Some(7) };
+    assert_invalid(regions_from_contours(&[orphan], 0.01, Point2::origin()), "contour 0");
+}
+
+// ---------------------------------------------------------------------------
+// Simplicity
+// ---------------------------------------------------------------------------
+
+#[test]
+fn polygon_simplicity_known_cases() {
+    let simple = [
+        Polygon::from_xy(&[(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]),
+        Polygon::from_xy(&[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]),
+        // Clockwise is still simple.
+        Polygon::from_xy(&[(0.0, 0.0), (0.0, 1.0), (1.0, 1.0), (1.0, 0.0)]),
+        // Non-convex L, with a collinear vertex on the way.
+        Polygon::from_xy(&[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (2.0, 1.0), (1.0, 1.0), (1.0, 2.0), (0.0, 2.0)]),
+    ];
+    for p in &simple {
+        assert!(p.is_simple(), "{p:?}");
+    }
+    let not_simple = [
+        // Bowtie.
+        Polygon::from_xy(&[(0.0, 0.0), (1.0, 1.0), (1.0, 0.0), (0.0, 1.0)]),
+        // A vertex touching a non-adjacent edge.
+        Polygon::from_xy(&[(0.0, 0.0), (4.0, 0.0), (4.0, 4.0), (2.0, 0.0), (0.0, 4.0)]),
+        // The same point visited twice (pinch).
+        Polygon::from_xy(&[
+            (0.0, 0.0),
+            (1.0, 0.0),
+            (1.0, 1.0),
+            (2.0, 1.0),
+            (2.0, 2.0),
+            (1.0, 2.0),
+            (1.0, 1.0),
+            (0.0, 1.0),
+        ]),
+        // A spur: out and back along one segment.
+        Polygon::from_xy(&[(0.0, 0.0), (2.0, 0.0), (3.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0)]),
+        // Repeated vertex, too few vertices, all collinear, not finite.
+        Polygon::from_xy(&[(0.0, 0.0), (1.0, 0.0), (1.0, 0.0), (0.0, 1.0)]),
+        Polygon::from_xy(&[(0.0, 0.0), (1.0, 0.0)]),
+        Polygon::from_xy(&[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)]),
+        Polygon::from_xy(&[(0.0, 0.0), (1.0, 0.0), (f64::NAN, 1.0)]),
+        Polygon::default(),
+    ];
+    for p in &not_simple {
+        assert!(!p.is_simple(), "{p:?}");
+    }
+}
+
+#[test]
+fn simplicity_is_exact_for_metric_coordinates() {
+    // A vertex on a non-adjacent edge after mapping with an inexact cell size.
+    let cell = 0.01;
+    let origin = Point2::new(-0.2, 0.1);
+    let map = |x: f64, y: f64| (origin.x + (x + 0.5) * cell, origin.y + (y + 0.5) * cell);
+    let pts = [map(0.0, 0.0), map(30.0, 0.0), map(30.0, 30.0), map(10.0, 0.0), map(0.0, 30.0)];
+    let touching = Polygon::from_xy(&pts);
+    let on_edge = {
+        // Only meaningful if the mapped vertex is exactly on the mapped edge.
+        let (a, b, p) = (touching.vertices[0], touching.vertices[1], touching.vertices[3]);
+        a.y == p.y && p.y == b.y
+    };
+    assert!(on_edge);
+    assert!(!touching.is_simple());
+    // Nudged off the edge by one ulp it is simple again.
+    let mut nudged = touching.clone();
+    nudged.vertices[3].y = f64::from_bits(nudged.vertices[3].y.to_bits() + 1);
+    assert!(nudged.is_simple());
+}
+
+#[test]
+fn holes_touching_the_outer_boundary_are_not_simple() {
+    let outer = Polygon::from_xy(&[(0.0, 0.0), (4.0, 0.0), (4.0, 4.0), (0.0, 4.0)]);
+    let inside = Polygon::from_xy(&[(1.0, 1.0), (1.0, 3.0), (3.0, 3.0), (3.0, 1.0)]);
+    let touching = Polygon::from_xy(&[(0.0, 1.0), (1.0, 3.0), (3.0, 3.0), (3.0, 1.0)]);
+    assert!(PolygonWithHoles { outer: outer.clone(), holes: vec![inside.clone()] }.is_simple());
+    assert!(!PolygonWithHoles { outer: outer.clone(), holes: vec![touching] }.is_simple());
+    assert!(!PolygonWithHoles { outer, holes: vec![inside.clone(), inside] }.is_simple());
+}
+
+#[test]
+fn a_one_cell_spur_is_not_simple_and_one_opening_removes_it() {
+    let square = grid_with(16, 16, &[(3, 3, 11, 11)]);
+    let mut spurred = square.clone();
+    for x in 11..14 {
+        spurred.set(x, 6, true);
+    }
+    let t = tracer();
+    let contours = t.contours(&spurred).unwrap();
+    assert_eq!(contours.len(), 1);
+    assert!(!contours[0].is_simple());
+    assert!(!contours[0].to_polygon(0.01, Point2::origin()).unwrap().is_simple());
+
+    let opened = t.dilate(&t.erode(&spurred, Kernel::Square(3), 1).unwrap(), Kernel::Square(3), 1).unwrap();
+    assert_eq!(opened, square, "opening keeps the square and drops the spur");
+    let contours = t.contours(&opened).unwrap();
+    assert!(contours[0].is_simple());
+
+    let traced =
+        simple_regions(&t, &spurred, 0.01, Point2::origin(), Smoothing::Opening, Kernel::Square(3), 3).unwrap();
+    assert_eq!(traced.rounds, 1);
+    assert_eq!(traced.grid, square);
+    assert_eq!(traced.regions.len(), 1);
+    assert!((traced.regions[0].area() - 0.07 * 0.07).abs() < 1e-12);
+}
+
+#[test]
+fn pinches_and_thin_rings_are_smoothed_until_simple() {
+    let t = tracer();
+    // Two blocks touching at a corner: one contour through the same cell twice.
+    let pinch = grid_with(12, 12, &[(1, 1, 5, 5), (5, 5, 9, 9)]);
+    let regions = regions_from_contours(&t.contours(&pinch).unwrap(), 1.0, Point2::origin()).unwrap();
+    assert_eq!(regions.len(), 1);
+    assert!(!regions[0].is_simple());
+    let traced = simple_regions(&t, &pinch, 1.0, Point2::origin(), Smoothing::Dilation, Kernel::Square(3), 2).unwrap();
+    assert_eq!(traced.rounds, 1);
+    assert!(traced.regions.iter().all(PolygonWithHoles::is_simple));
+
+    // A ring one cell thick: its outer boundary and hole coincide.
+    let mut thin = grid_with(10, 10, &[(2, 2, 8, 8)]);
+    for y in 3..7 {
+        for x in 3..7 {
+            thin.set(x, y, false);
+        }
+    }
+    let regions = regions_from_contours(&t.contours(&thin).unwrap(), 1.0, Point2::origin()).unwrap();
+    assert_eq!(regions.len(), 1);
+    assert_eq!(regions[0].holes.len(), 1);
+    assert!(regions[0].outer.is_simple() && regions[0].holes[0].is_simple());
+    assert!(!regions[0].is_simple());
+
+    // Nothing to do on an already simple grid; a budget of zero rounds on a
+    // non-simple one is an error.
+    let traced = simple_regions(&t, &ring(), 1.0, Point2::origin(), Smoothing::Opening, Kernel::Square(3), 0).unwrap();
+    assert_eq!(traced.rounds, 0);
+    assert_invalid(
+        simple_regions(&t, &thin, 1.0, Point2::origin(), Smoothing::Closing, Kernel::Square(3), 0),
+        "occupied grid",
+    );
+}
+
+// ---------------------------------------------------------------------------
+// Morphology
+// ---------------------------------------------------------------------------
+
+#[test]
+fn erosion_and_dilation_of_a_square_by_a_square_kernel() {
+    let t = tracer();
+    let five = grid_with(15, 15, &[(5, 5, 10, 10)]);
+    assert_eq!(t.erode(&five, Kernel::Square(3), 1).unwrap(), grid_with(15, 15, &[(6, 6, 9, 9)]));
+    assert_eq!(t.dilate(&five, Kernel::Square(3), 1).unwrap(), grid_with(15, 15, &[(4, 4, 11, 11)]));
+    assert_eq!(t.dilate(&five, Kernel::Square(3), 2).unwrap(), grid_with(15, 15, &[(3, 3, 12, 12)]));
+    assert_eq!(t.dilate(&five, Kernel::Square(5), 1).unwrap(), grid_with(15, 15, &[(3, 3, 12, 12)]));
+    assert_eq!(t.erode(&five, Kernel::Square(3), 3).unwrap().count(), 0);
+    assert_eq!(t.erode(&five, Kernel::Square(3), 0).unwrap(), five);
+    assert_eq!(t.dilate(&five, Kernel::Square(1), 4).unwrap(), five);
+}
+
+#[test]
+fn cross_and_square_kernels_differ_as_expected() {
+    let t = tracer();
+    let five = grid_with(15, 15, &[(5, 5, 10, 10)]);
+    // Dilation by a cross does not fill the corners: 7x7 minus 4.
+    let cross = t.dilate(&five, Kernel::Cross(3), 1).unwrap();
+    assert_eq!(cross.count(), 49 - 4);
+    assert!(!cross.get(4, 4) && cross.get(4, 5) && cross.get(5, 4));
+    // A plus sign survives erosion by a cross in its centre only, and
+    // vanishes under a square.
+    let plus = grid_with(9, 9, &[(4, 3, 5, 6), (3, 4, 6, 5)]);
+    assert_eq!(set_cells(&t.erode(&plus, Kernel::Cross(3), 1).unwrap()), vec![(4, 4)]);
+    assert_eq!(t.erode(&plus, Kernel::Square(3), 1).unwrap().count(), 0);
+    // A single cell dilated takes the kernel's shape.
+    let dot = grid_with(9, 9, &[(4, 4, 5, 5)]);
+    assert_eq!(t.dilate(&dot, Kernel::Square(5), 1).unwrap().count(), 25);
+    assert_eq!(t.dilate(&dot, Kernel::Cross(5), 1).unwrap().count(), 9);
+    let ellipse = t.dilate(&dot, Kernel::Ellipse(5), 1).unwrap();
+    assert!(ellipse.count() > 9 && ellipse.count() < 25, "{}", ellipse.count());
+    assert!(!ellipse.get(2, 2) && ellipse.get(4, 2) && ellipse.get(3, 3));
+}
+
+#[test]
+fn morphology_outputs_zero_or_one_and_treats_any_non_zero_as_set() {
+    let mut g = grid_with(9, 9, &[(2, 2, 7, 7)]);
+    for c in &mut g.cells {
+        *c *= 200;
+    }
+    g.cells[3 * 9 + 3] = 7;
+    let e = tracer().erode(&g, Kernel::Square(3), 1).unwrap();
+    assert!(e.cells.iter().all(|&c| c <= 1));
+    assert_eq!(e, grid_with(9, 9, &[(3, 3, 6, 6)]));
+}
+
+// ---------------------------------------------------------------------------
+// Polygon fill
+// ---------------------------------------------------------------------------
+
+#[test]
+fn filling_a_lattice_triangle_sets_the_cells_with_centres_inside_or_on_it() {
+    // Cells whose centre is in the closed triangle (0,0) (40,0) (0,40):
+    // by Pick, area + boundary / 2 + 1 = 800 + 60 + 1.
+    let tri = Polygon::from_xy(&[(0.0, 0.0), (40.0, 0.0), (0.0, 40.0)]);
+    let g = tracer().fill_polygons(50, 50, &[tri]).unwrap();
+    assert_eq!(g.count(), 861);
+    assert!(g.get(0, 40) && g.get(20, 20) && !g.get(21, 20));
+}
+
+#[test]
+fn filling_a_general_triangle_sets_its_area_within_half_a_cell_all_round() {
+    let tri = Polygon::from_xy(&[(2.3, 1.7), (35.2, 4.1), (10.6, 30.9)]);
+    let g = tracer().fill_polygons(40, 40, std::slice::from_ref(&tri)).unwrap();
+    let area = tri.area();
+    let grown = area + perimeter(&tri) / 2.0;
+    let n = g.count() as f64;
+    // Centres inside: about the area; edges snapped to centres add up to
+    // half a cell along the boundary.
+    assert!(n >= area && n <= grown + 1.0, "{n} cells for area {area}, grown {grown}");
+    assert!((n - area) / area < 0.1);
+}
+
+#[test]
+fn fill_is_even_odd_and_round_trips_traced_contours() {
+    let t = tracer();
+    let outer = Polygon::from_xy(&[(0.0, 0.0), (9.0, 0.0), (9.0, 9.0), (0.0, 9.0)]);
+    let inner = Polygon::from_xy(&[(3.0, 3.0), (6.0, 3.0), (6.0, 6.0), (3.0, 6.0)]);
+    let g = t.fill_polygons(12, 12, &[outer.clone(), inner]).unwrap();
+    // Hole boundary cells stay set; the 2x2 strictly inside is cleared.
+    assert_eq!(g.count(), 100 - 4);
+    assert!(!g.get(4, 4) && g.get(3, 3));
+    // Overlapping squares cancel where they overlap.
+    let a = Polygon::from_xy(&[(0.0, 0.0), (6.0, 0.0), (6.0, 6.0), (0.0, 6.0)]);
+    let b = Polygon::from_xy(&[(3.0, 3.0), (9.0, 3.0), (9.0, 9.0), (3.0, 9.0)]);
+    let g = t.fill_polygons(12, 12, &[a, b]).unwrap();
+    assert!(!g.get(4, 4) && g.get(1, 1) && g.get(8, 8));
+
+    let r = ring();
+    let polygons: Vec<Polygon> = t.contours(&r).unwrap().iter().map(pixel_polygon).collect();
+    assert_eq!(t.fill_polygons(r.width, r.height, &polygons).unwrap(), r);
+    assert_eq!(t.fill_polygons(4, 3, &[]).unwrap(), BinaryGrid::new(4, 3));
+}
+
+// ---------------------------------------------------------------------------
+// Convex hull
+// ---------------------------------------------------------------------------
+
+#[test]
+fn convex_hull_of_a_square_with_inner_and_edge_points() {
+    let mut pts = vec![Point2::new(2.0, -1.0), Point2::new(-1.0, -1.0), Point2::new(-1.0, 3.0), Point2::new(2.0, 3.0)];
+    pts.extend([Point2::new(0.5, 1.0), Point2::new(0.0, 0.0), Point2::new(2.0, 1.0), Point2::new(0.5, -1.0)]);
+    let hull = tracer().convex_hull(&pts).unwrap();
+    assert_eq!(hull.vertices.len(), 4, "{hull:?}");
+    assert!(hull.signed_area() > 0.0);
+    assert!((hull.area() - 12.0).abs() < 1e-12);
+    for corner in &pts[..4] {
+        assert!(hull.vertices.contains(corner));
+    }
+}
+
+#[test]
+fn convex_hull_of_a_random_cloud_contains_it_and_turns_left() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let pts: Vec<Point2<f64>> = (0..500)
+        .map(|_| {
+            let (r, a): (f64, f64) = (rng.random::<f64>().sqrt() * 0.1, rng.random::<f64>() * std::f64::consts::TAU);
+            Point2::new(0.3 + r * a.cos(), -0.2 + r * a.sin())
+        })
+        .collect();
+    let hull = tracer().convex_hull(&pts).unwrap();
+    let n = hull.vertices.len();
+    assert!(n >= 10);
+    let cross = |a: Point2<f64>, b: Point2<f64>, c: Point2<f64>| (b - a).perp(&(c - a));
+    for i in 0..n {
+        let (a, b, c) = (hull.vertices[i], hull.vertices[(i + 1) % n], hull.vertices[(i + 2) % n]);
+        assert!(cross(a, b, c) > 0.0, "vertex {i} is not a left turn");
+        assert!(pts.iter().all(|&p| cross(a, b, p) >= -1e-9), "a point lies outside edge {i}");
+        assert!(pts.contains(&a), "hull vertices are input points");
+    }
+    // The disk of radius 0.1: the hull of 500 samples is close to it.
+    assert!(hull.area() > 0.9 * std::f64::consts::PI * 0.01);
+    assert!(hull.area() <= std::f64::consts::PI * 0.01);
+}
+
+#[test]
+fn degenerate_or_bad_hull_input_is_an_error() {
+    let t = tracer();
+    assert_invalid(t.convex_hull(&[]), "points");
+    let collinear: Vec<Point2<f64>> = (0..5).map(|i| Point2::new(f64::from(i), 2.0 * f64::from(i))).collect();
+    assert_invalid(t.convex_hull(&collinear), "points");
+    assert_invalid(t.convex_hull(&[Point2::new(1.0, 1.0); 4]), "points");
+    assert_invalid(
+        t.convex_hull(&[Point2::new(0.0, 0.0), Point2::new(1.0, 0.0), Point2::new(f64::NAN, 1.0)]),
+        "point 2",
+    );
+    assert_invalid(t.convex_hull(&[Point2::new(0.0, 0.0), Point2::new(1e300, 0.0), Point2::new(0.0, 1.0)]), "point 1");
+}
+
+// ---------------------------------------------------------------------------
+// Bad input
+// ---------------------------------------------------------------------------
+
+#[test]
+fn wrong_buffer_sizes_are_errors() {
+    let t = tracer();
+    let bad = BinaryGrid { width: 4, height: 3, cells: vec![1; 11] };
+    assert_invalid(t.contours(&bad), "grid");
+    assert_invalid(t.erode(&bad, Kernel::Square(3), 1), "grid");
+    assert_invalid(t.dilate(&bad, Kernel::Cross(3), 1), "grid");
+    let err = t.contours(&bad).unwrap_err().to_string();
+    assert!(err.contains("12") && err.contains("11"), "{err}");
+}
+
+#[test]
+fn zero_sizes_are_errors() {
+    let t = tracer();
+    assert_invalid(t.contours(&BinaryGrid::new(0, 5)), "grid");
+    assert_invalid(t.contours(&BinaryGrid::new(5, 0)), "grid");
+    assert_invalid(t.erode(&BinaryGrid::new(0, 0), Kernel::Square(3), 1), "grid");
+    assert_invalid(t.fill_polygons(0, 3, &[]), "grid");
+    assert_invalid(t.fill_polygons(usize::MAX, 3, &[]), "grid");
+    let huge = BinaryGrid { width: 1 << 32, height: 1, cells: vec![] };
+    assert_invalid(t.contours(&huge), "grid");
+}
+
+#[test]
+fn zero_kernels_and_bad_polygons_are_errors() {
+    let t = tracer();
+    let g = ring();
+    assert_invalid(t.erode(&g, Kernel::Square(0), 1), "kernel");
+    assert_invalid(t.dilate(&g, Kernel::Cross(0), 1), "kernel");
+    assert_invalid(t.dilate(&g, Kernel::Ellipse(0), 1), "kernel");
+    assert_invalid(t.erode(&g, Kernel::Square(3), usize::MAX), "iterations");
+    let two = Polygon::from_xy(&[(0.0, 0.0), (3.0, 3.0)]);
+    assert_invalid(t.fill_polygons(5, 5, &[two]), "polygon 0");
+    let nan = Polygon::from_xy(&[(0.0, 0.0), (3.0, f64::NAN), (0.0, 3.0)]);
+    assert_invalid(t.fill_polygons(5, 5, &[nan]), "polygon vertex 1");
+    let far = Polygon::from_xy(&[(0.0, 0.0), (1e9, 0.0), (0.0, 3.0)]);
+    assert_invalid(t.fill_polygons(5, 5, &[far]), "polygon vertex 1");
+}
+
+#[test]
+fn selftest_reports_the_opencv_check_ok() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_avplug")).arg("selftest").output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.lines().any(|l| l.starts_with("opencv") && l.contains(" ok: ")), "{stdout}");
+}
