@@ -43,6 +43,9 @@ fn contour(c: &mut Criterion) {
         b.iter(|| all.dilate(black_box(&grid), Kernel::Ellipse(7), 1).unwrap())
     });
     let contours = all.contours(&grid).unwrap();
+    let holes = contours.iter().filter(|k| k.is_hole).count();
+    let simple_count = contours.iter().filter(|k| k.is_simple()).count();
+    eprintln!("grid: {} set cells, {} contours ({holes} holes, {simple_count} simple)", grid.count(), contours.len());
     c.bench_function("to_polygon_and_is_simple_400x400", |b| {
         b.iter(|| {
             contours

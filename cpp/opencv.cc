@@ -4,6 +4,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cfloat>
 #include <climits>
 #include <cmath>
@@ -88,7 +89,12 @@ void morphology(rust::Slice<const uint8_t> src, rust::Slice<uint8_t> dst, size_t
                                std::to_string(src.size()));
   }
   if (size == 0) invalid("kernel", "size is 0 (must be at least 1)");
-  if (size > static_cast<size_t>(INT_MAX)) invalid("kernel", "size " + std::to_string(size) + " exceeds 32 bits");
+  // A larger kernel only costs memory: centred on any cell it already spans the grid.
+  const size_t largest = 2 * std::max(width, height) + 1;
+  if (size > largest) {
+    invalid("kernel", "size " + std::to_string(size) + " exceeds twice the grid size plus one (" +
+                          std::to_string(largest) + ")");
+  }
   if (iterations > static_cast<size_t>(INT_MAX)) {
     invalid("iterations", std::to_string(iterations) + " exceeds 32 bits");
   }

@@ -539,6 +539,8 @@ fn zero_kernels_and_bad_polygons_are_errors() {
     assert_invalid(t.dilate(&g, Kernel::Cross(0), 1), "kernel");
     assert_invalid(t.dilate(&g, Kernel::Ellipse(0), 1), "kernel");
     assert_invalid(t.erode(&g, Kernel::Square(3), usize::MAX), "iterations");
+    assert_invalid(t.dilate(&g, Kernel::Square(1 << 40), 1), "kernel");
+    assert_eq!(t.dilate(&g, Kernel::Square(25), 1).unwrap().count(), 144);
     let two = Polygon::from_xy(&[(0.0, 0.0), (3.0, 3.0)]);
     assert_invalid(t.fill_polygons(5, 5, &[two]), "polygon 0");
     let nan = Polygon::from_xy(&[(0.0, 0.0), (3.0, f64::NAN), (0.0, 3.0)]);

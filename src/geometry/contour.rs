@@ -456,6 +456,8 @@ mod native {
     /// * Erosion and dilation use OpenCV's default border: cells outside the
     ///   grid count as set for erosion and as clear for dilation, so a region
     ///   touching the border is not eroded from that side. Results are 0/1.
+    ///   Kernel sizes run from 1 to `2 * max(width, height) + 1` (a larger
+    ///   kernel spans the grid from every cell anyway); 0 iterations copy.
     /// * [`ContourTracer::fill_polygons`]: pixel coordinates with cell centres
     ///   at integers (the coordinates of [`Contour`] points), vertices passed
     ///   to OpenCV in fixed point with 1/256 cell precision. All polygons are
