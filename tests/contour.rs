@@ -556,3 +556,32 @@ fn selftest_reports_the_opencv_check_ok() {
     assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     assert!(stdout.lines().any(|l| l.starts_with("opencv") && l.contains(" ok: ")), "{stdout}");
 }
+
+#[test]
+fn only_dilation_resolves_a_pinch_between_thick_parts() {
+    let t = tracer();
+    let smooth = |g: &BinaryGrid, s: Smoothing| simple_regions(&t, g, 1.0, Point2::origin(), s, Kernel::Square(3), 3);
+    // Both blocks are open and closed under a 3x3 square: the corner contact stays.
+    let pinch = grid_with(12, 12, &[(1, 1, 5, 5), (5, 5, 9, 9)]);
+    assert_invalid(smooth(&pinch, Smoothing::Opening), "occupied grid");
+    assert_invalid(smooth(&pinch, Smoothing::Closing), "occupied grid");
+    assert_eq!(smooth(&pinch, Smoothing::Dilation).unwrap().rounds, 1);
+    // A ring one cell thick: opening erases it, closing keeps it thin,
+    // dilation thickens it into a simple ring.
+    let mut thin = grid_with(10, 10, &[(2, 2, 8, 8)]);
+    for y in 3..7 {
+        for x in 3..7 {
+            thin.set(x, y, false);
+        }
+    }
+    let opened = smooth(&thin, Smoothing::Opening).unwrap();
+    assert_eq!((opened.rounds, opened.regions.len(), opened.grid.count()), (1, 0, 0));
+    assert_invalid(smooth(&thin, Smoothing::Closing), "occupied grid");
+    let dilated = smooth(&thin, Smoothing::Dilation).unwrap();
+    assert_eq!((dilated.rounds, dilated.regions.len()), (1, 1));
+    assert_eq!(dilated.regions[0].holes.len(), 1);
+    // Outer 7x7 between centres (cells 1 to 8); the 2x2 hole (cells 4, 5) is
+    // bounded by the octagon through the cells around it: 3x3 minus four
+    // corner triangles of 1/2.
+    assert!((dilated.regions[0].area() - (49.0 - 7.0)).abs() < 1e-12);
+}

@@ -52,13 +52,7 @@ impl Contour {
     /// Twice the signed shoelace area in raw `(column, row)` pixel numbers
     /// (exact). Negative for OpenCV's outer boundaries, positive for holes.
     pub fn doubled_signed_area(&self) -> i64 {
-        let n = self.points.len();
-        (0..n)
-            .map(|i| {
-                let (a, b) = (self.points[i], self.points[(i + 1) % n]);
-                i64::from(a.0) * i64::from(b.1) - i64::from(b.0) * i64::from(a.1)
-            })
-            .sum()
+        doubled_signed_area(&self.points)
     }
 
     /// Whether the contour, as a closed polygon through its pixel centres, is
@@ -79,15 +73,7 @@ impl Contour {
     pub fn to_polygon(&self, cell_size: f64, origin: Point2<f64>) -> Result<Polygon> {
         check_frame(cell_size, origin)?;
         let mut points = without_straight_runs(&self.points);
-        let twice_area: i64 = {
-            let n = points.len();
-            (0..n)
-                .map(|i| {
-                    let (a, b) = (points[i], points[(i + 1) % n]);
-                    i64::from(a.0) * i64::from(b.1) - i64::from(b.0) * i64::from(a.1)
-                })
-                .sum()
-        };
+        let twice_area = doubled_signed_area(&points);
         if (self.is_hole && twice_area > 0) || (!self.is_hole && twice_area < 0) {
             points.reverse();
         }
@@ -99,6 +85,16 @@ impl Contour {
             .collect();
         Ok(Polygon { vertices })
     }
+}
+
+fn doubled_signed_area(points: &[(i32, i32)]) -> i64 {
+    let n = points.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (points[i], points[(i + 1) % n]);
+            i64::from(a.0) * i64::from(b.1) - i64::from(b.0) * i64::from(a.1)
+        })
+        .sum()
 }
 
 fn check_frame(cell_size: f64, origin: Point2<f64>) -> Result<()> {
@@ -176,15 +172,25 @@ pub fn regions_from_contours(
 }
 
 /// How [`simple_regions`] smooths a grid whose contours are not simple.
+///
+/// With a 3x3 square kernel (measured in the tests): a 1-cell spur goes
+/// under [`Smoothing::Opening`] and [`Smoothing::Dilation`]; a corner contact
+/// between two parts at least 3 cells thick (a diagonal pinch) survives both
+/// opening and closing and goes only under dilation; a 1-cell-wide ring is
+/// erased by opening, kept as it is by closing and thickened into a simple
+/// ring by dilation. Dilation is the one that always ends in simple contours
+/// (the grid fills up eventually) and never loses an obstacle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Smoothing {
-    /// Erosion then dilation: removes spurs, 1-cell walls and pinches, but
-    /// also features thinner than the kernel (the region shrinks).
+    /// Erosion then dilation: removes spurs and features thinner than the
+    /// kernel (they are lost, the region shrinks); keeps pinches between
+    /// thick parts.
     Opening,
-    /// Dilation then erosion: closes pinches and small gaps, keeps spurs.
+    /// Dilation then erosion: fills gaps and notches thinner than the
+    /// kernel; keeps spurs, thin walls and pinches between thick parts.
     Closing,
-    /// Dilation only: removes spurs and pinches by growing the region
-    /// (conservative for collision purposes).
+    /// Dilation only: grows every region by the kernel, which removes spurs,
+    /// pinches and 1-cell walls (conservative for collision purposes).
     Dilation,
 }
 
