@@ -585,3 +585,29 @@ fn only_dilation_resolves_a_pinch_between_thick_parts() {
     // corner triangles of 1/2.
     assert!((dilated.regions[0].area() - (49.0 - 7.0)).abs() < 1e-12);
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 200, ..Default::default() })]
+
+    /// For grids whose traced regions are simple, filling the traced contours
+    /// (pixel coordinates, even-odd) gives back exactly the grid.
+    #[test]
+    fn filling_simple_traced_contours_round_trips(
+        rects in proptest::collection::vec((0usize..14, 0usize..14, 3usize..8, 3usize..8, proptest::bool::ANY), 1..7)
+    ) {
+        let mut g = BinaryGrid::new(20, 20);
+        for (x0, y0, w, h, set) in rects {
+            for y in y0..(y0 + h).min(20) {
+                for x in x0..(x0 + w).min(20) {
+                    g.set(x, y, set);
+                }
+            }
+        }
+        let t = tracer();
+        let contours = t.contours(&g).unwrap();
+        let regions = regions_from_contours(&contours, 1.0, Point2::origin()).unwrap();
+        proptest::prop_assume!(regions.iter().all(PolygonWithHoles::is_simple));
+        let polygons: Vec<Polygon> = contours.iter().map(pixel_polygon).collect();
+        proptest::prop_assert_eq!(t.fill_polygons(20, 20, &polygons).unwrap(), g);
+    }
+}
