@@ -4,3 +4,4 @@
 mod map;
 mod planner;
 mod sensor;
+mod contour;

@@ -1,76 +1,109 @@
-//! `avplug selftest`: a smoke run of every native bridge.
+//! `avplug selftest`: every native bridge on a small problem with a known answer.
 
 use anyhow::{bail, Result};
-#[cfg(feature = "native")]
-use avplug::map::{InsertOptions, OcTree, Occupancy, OccupancyMap, RayOutcome, UnknownPolicy};
-#[cfg(feature = "native")]
-use nalgebra::{Point3, Vector3};
 
 /// Arguments of `avplug selftest`.
 #[derive(clap::Args)]
 pub struct Args {}
 
+/// A known-answer check of one bridge: a one-line summary, or what went wrong.
+#[cfg(feature = "native")]
+type Check = fn() -> Result<String>;
+
 pub fn run(_args: Args) -> Result<()> {
-    for (lib, version) in avplug::native_versions() {
-        println!("{lib:8} {version}");
+    #[cfg(not(feature = "native"))]
+    {
+        println!("built without the native backends (feature `native`): nothing to check");
+        Ok(())
     }
-    let mut failures: Vec<String> = Vec::new();
     #[cfg(feature = "native")]
-    octomap_check(&mut failures)?;
-    if !failures.is_empty() {
-        bail!("selftest failed: {}", failures.join("; "));
+    {
+        for (lib, version) in avplug::native_versions() {
+            println!("{lib:8} {version}");
+        }
+        let checks: &[(&str, Check)] = &[
+            ("octomap", check_octomap),
+            ("opencv", check_opencv),
+        ];
+        let mut failed = Vec::new();
+        for (name, check) in checks {
+            match check() {
+                Ok(summary) => println!("{name:8} ok: {summary}"),
+                Err(e) => {
+                    println!("{name:8} FAIL: {e:#}");
+                    failed.push(*name);
+                }
+            }
+        }
+        if !failed.is_empty() {
+            bail!("selftest failed: {}", failed.join(", "));
+        }
+        Ok(())
     }
-    Ok(())
 }
 
+/// OctoMap, 1 cm cells: a sensor sees the near face of a box at x = 0.5025 m
+/// (a synthetic cloud on a 2.5 mm grid); a ray along +x hits the face within
+/// one cell, the space before it is free and behind it unknown.
 #[cfg(feature = "native")]
-fn verdict(ok: bool, failures: &mut Vec<String>, name: &str) -> &'static str {
-    if ok {
-        "ok"
-    } else {
-        failures.push(name.to_string());
-        "FAIL"
-    }
-}
-
-/// Known answer: in a map of 1 cm cells a sensor sees the near face of a box at x = 0.5025 m
-/// (a synthetic cloud on a 2.5 mm grid); a ray along +x must hit the face
-/// within one cell, the space before it must be free and behind it unknown.
-#[cfg(feature = "native")]
-fn octomap_check(failures: &mut Vec<String>) -> Result<()> {
+fn check_octomap() -> Result<String> {
+    use anyhow::ensure;
+    use avplug::map::{InsertOptions, OcTree, Occupancy, OccupancyMap, RayOutcome, UnknownPolicy};
+    use nalgebra::{Point3, Vector3};
     const RES: f64 = 0.01;
     const FACE_X: f64 = 0.5025;
     let sensor = Point3::new(0.005, 0.005, 0.005);
     let n = 60;
     let cloud: Vec<_> = (0..=n)
-        .flat_map(|i| {
-            (0..=n).map(move |j| Point3::new(FACE_X, -0.0725 + 0.0025 * i as f64, -0.0725 + 0.0025 * j as f64))
-        })
+        .flat_map(|i| (0..=n).map(move |j| Point3::new(FACE_X, -0.0725 + 0.0025 * i as f64, -0.0725 + 0.0025 * j as f64)))
         .collect();
     let mut map = OcTree::new(RES)?;
     map.insert_point_cloud(&cloud, sensor, &InsertOptions::default())?;
-
     let expected = FACE_X - sensor.x;
-    let outcome = map.cast_ray(sensor, Vector3::x(), 1.0, UnknownPolicy::Block)?;
-    let (text, ok) = match outcome {
-        RayOutcome::Occupied { distance, .. } => {
-            (format!("hit at {distance:.4} m"), (distance - expected).abs() <= RES)
-        }
-        other => (format!("{other:?}"), false),
+    let distance = match map.cast_ray(sensor, Vector3::x(), 1.0, UnknownPolicy::Block)? {
+        RayOutcome::Occupied { distance, .. } => distance,
+        other => bail!("ray into the box: {other:?}, expected a hit at {expected:.4} m"),
     };
-    println!(
-        "{:8} ray into a box: {text}, expected {expected:.4} m ± {RES} m: {}",
-        "octomap",
-        verdict(ok, failures, "octomap ray")
-    );
-
+    ensure!((distance - expected).abs() <= RES, "hit at {distance:.4} m, expected {expected:.4} ± {RES} m");
     let before = map.classify(Point3::new(0.25, sensor.y, sensor.z))?;
     let behind = map.classify(Point3::new(0.75, sensor.y, sensor.z))?;
-    let ok = before == Occupancy::Free && behind == Occupancy::Unknown;
-    println!(
-        "{:8} labels: {before:?} before the face (want Free), {behind:?} behind it (want Unknown): {}",
-        "octomap",
-        verdict(ok, failures, "octomap labels")
-    );
-    Ok(())
+    ensure!(before == Occupancy::Free && behind == Occupancy::Unknown, "labels {before:?} before / {behind:?} behind the face");
+    Ok(format!("ray hits a box face at {distance:.4} m (expected {expected:.4} ± {RES}); free before it, unknown behind"))
+}
+
+/// OpenCV: a drawn ring traces to one outer boundary and one hole inside it,
+/// a 5x5 square erodes to 3x3 under a 3x3 kernel, and the hull of a square's
+/// corners and centre is the square.
+#[cfg(feature = "native")]
+fn check_opencv() -> Result<String> {
+    use anyhow::ensure;
+    use avplug::geometry::{BinaryGrid, ContourTracer, Kernel, OpenCvContours};
+    use nalgebra::Point2;
+    let tracer = OpenCvContours::new();
+    let mut ring = BinaryGrid::new(12, 12);
+    for y in 2..9 {
+        for x in 2..9 {
+            let inner = (4..7).contains(&x) && (4..7).contains(&y);
+            ring.set(x, y, !inner);
+        }
+    }
+    let contours = tracer.contours(&ring)?;
+    let outers: Vec<usize> = (0..contours.len()).filter(|&i| !contours[i].is_hole).collect();
+    let holes: Vec<usize> = (0..contours.len()).filter(|&i| contours[i].is_hole).collect();
+    ensure!(outers.len() == 1 && holes.len() == 1, "ring: {} outer(s), {} hole(s)", outers.len(), holes.len());
+    ensure!(contours[holes[0]].parent == Some(outers[0]), "ring: the hole's parent is not the outer boundary");
+
+    let mut square = BinaryGrid::new(9, 9);
+    for y in 2..7 {
+        for x in 2..7 {
+            square.set(x, y, true);
+        }
+    }
+    let eroded = tracer.erode(&square, Kernel::Square(3), 1)?;
+    ensure!(eroded.count() == 9 && eroded.get(3, 3) && eroded.get(5, 5), "erosion: {} cells, not 3x3", eroded.count());
+
+    let corners = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0), (0.5, 0.5)].map(|(x, y)| Point2::new(x, y));
+    let hull = tracer.convex_hull(&corners)?;
+    ensure!(hull.vertices.len() == 4 && (hull.signed_area() - 1.0).abs() < 1e-12, "hull: {hull:?}");
+    Ok("ring -> 1 outer + 1 hole, 5x5 eroded -> 3x3, hull of a square".into())
 }
