@@ -5,9 +5,15 @@
 //! CGAL and OpenCV wrappers implement them and pure-Rust versions can be swapped in.
 
 pub mod mesh;
+pub mod minkowski;
+pub mod polygon;
 pub mod sphere;
 
 pub use mesh::TriangleMesh;
+#[cfg(feature = "native")]
+pub use minkowski::CgalMinkowski;
+pub use minkowski::check_minkowski_operands;
+pub use polygon::{convex_hull, PointLocation};
 pub use sphere::{SphericalAngles, ViewSphere};
 
 use nalgebra::Point2;
