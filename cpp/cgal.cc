@@ -24,6 +24,11 @@ using Segment = Kernel::Segment_2;
 using Polygon = CGAL::Polygon_2<Kernel>;
 using PolygonWithHoles = CGAL::Polygon_with_holes_2<Kernel>;
 
+// Larger coordinates make squared terms overflow the interval filter and
+// crash CGAL's sweep (measured: fine at 1e153, segfault at 1e155). Mirrors
+// avplug::geometry::minkowski::MAX_COORDINATE.
+constexpr double kMaxCoordinate = 1e100;
+
 [[noreturn]] void reject(const std::string& what, const std::string& problem) {
   throw std::invalid_argument("invalid input: " + what + ": " + problem);
 }
@@ -37,7 +42,7 @@ std::string point_text(double x, double y) {
   return s.str();
 }
 
-// One ring, checked in isolation: enough vertices, finite, no repeated
+// One ring, checked in isolation: enough vertices, finite and bounded, no repeated
 // consecutive vertex, non-zero area, simple. Returns it counter-clockwise.
 Polygon checked_ring(const std::string& what, const double* xy, std::size_t n) {
   if (n < 3) reject(what, "has " + std::to_string(n) + " vertices (needs at least 3)");
@@ -45,6 +50,8 @@ Polygon checked_ring(const std::string& what, const double* xy, std::size_t n) {
     double x = xy[2 * i], y = xy[2 * i + 1];
     if (!std::isfinite(x) || !std::isfinite(y))
       reject(what, "vertex " + std::to_string(i) + " is " + point_text(x, y) + " (must be finite)");
+    if (std::abs(x) > kMaxCoordinate || std::abs(y) > kMaxCoordinate)
+      reject(what, "vertex " + std::to_string(i) + " is " + point_text(x, y) + " (coordinates are limited to +-1e100)");
   }
   for (std::size_t i = 0; i < n; ++i) {
     std::size_t j = (i + 1) % n;

@@ -96,6 +96,49 @@ fn a_hole_shrinks_by_half_the_footprint_and_then_closes() {
 }
 
 #[test]
+fn closing_a_slot_makes_a_new_hole() {
+    // A 10x10 plate with a 4x4 cavity at [3,7]^2 that opens to the top edge
+    // through a slot 1 wide (x in [4.5, 5.5]).
+    let c_shape = Polygon::from_xy(&[
+        (0.0, 0.0),
+        (10.0, 0.0),
+        (10.0, 10.0),
+        (5.5, 10.0),
+        (5.5, 7.0),
+        (7.0, 7.0),
+        (7.0, 3.0),
+        (3.0, 3.0),
+        (3.0, 7.0),
+        (4.5, 7.0),
+        (4.5, 10.0),
+        (0.0, 10.0),
+    ]);
+    // Growing every wall by 1 closes the slot; the cavity shrinks to [4,6]^2.
+    let out = sum(&PolygonWithHoles::without_holes(c_shape), &centred_square(2.0));
+    assert_same_ring(&out.outer, &[(-1.0, -1.0), (11.0, -1.0), (11.0, 11.0), (-1.0, 11.0)]);
+    assert_eq!(out.holes.len(), 1);
+    assert_same_ring(&out.holes[0].to_counter_clockwise(), &[(4.0, 4.0), (6.0, 4.0), (6.0, 6.0), (4.0, 6.0)]);
+    assert!((out.area() - (144.0 - 4.0)).abs() < 1e-12);
+}
+
+#[test]
+fn sums_run_in_parallel_with_the_same_answers() {
+    let plate = region(square(0.0, 0.0, 10.0), vec![square(4.0, 4.0, 2.0), square(1.0, 1.0, 1.0)]);
+    let footprints: Vec<Polygon> = (1..=16).map(|i| centred_square(0.05 * i as f64)).collect();
+    let sequential: Vec<PolygonWithHoles> = footprints.iter().map(|f| sum(&plate, f)).collect();
+    let parallel: Vec<PolygonWithHoles> = std::thread::scope(|s| {
+        let handles: Vec<_> = footprints.iter().map(|f| s.spawn(|| sum(&plate, f))).collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    assert_eq!(sequential, parallel);
+    for (f, out) in footprints.iter().zip(&sequential) {
+        let side = f.vertices[1].x - f.vertices[0].x;
+        let expected = (10.0 + side).powi(2) - (2.0 - side).powi(2) - (1.0 - side).powi(2);
+        assert!((out.area() - expected).abs() < 1e-9, "side {side}: {} vs {expected}", out.area());
+    }
+}
+
+#[test]
 fn clockwise_input_is_reoriented() {
     let cw = |p: Polygon| Polygon { vertices: p.vertices.into_iter().rev().collect() };
     let region_cw = region(cw(square(0.0, 0.0, 4.0)), vec![square(1.0, 1.0, 2.0)]); // hole counter-clockwise
@@ -153,6 +196,12 @@ fn invalid_operands_are_errors_naming_the_ring() {
     let problem = expect_invalid(m.minkowski_sum(&plain(flat.clone()), &unit), "region outer boundary");
     assert!(problem.contains("zero area"), "{problem}");
     expect_invalid(m.minkowski_sum(&plain(square(0.0, 0.0, 1.0)), &flat), "footprint");
+
+    // Beyond the kernel's working range (these once crashed CGAL's sweep).
+    let huge = Polygon::from_xy(&[(0.0, 0.0), (1e200, 0.0), (0.0, 1e200)]);
+    let problem = expect_invalid(m.minkowski_sum(&plain(huge.clone()), &unit), "region outer boundary");
+    assert!(problem.contains("limited"), "{problem}");
+    expect_invalid(m.minkowski_sum(&plain(square(0.0, 0.0, 1.0)), &huge), "footprint");
 
     let repeated = Polygon::from_xy(&[(0.0, 0.0), (1.0, 0.0), (1.0, 0.0), (0.0, 1.0)]);
     let problem = expect_invalid(m.minkowski_sum(&plain(repeated), &unit), "region outer boundary");
@@ -249,6 +298,23 @@ fn convex_polygon() -> impl Strategy<Value = Polygon> {
     })
 }
 
+/// A random star-shaped (so simple, generally non-convex) polygon around the
+/// origin: 5..40 vertices at increasing angles with random radii.
+fn star_polygon() -> impl Strategy<Value = Polygon> {
+    prop::collection::vec((0.2..1.0f64, 0.5..5.0f64), 5..40).prop_map(|spokes| {
+        let total: f64 = spokes.iter().map(|s| s.0).sum();
+        let mut angle = 0.0;
+        let vertices = spokes
+            .iter()
+            .map(|&(step, radius)| {
+                angle += std::f64::consts::TAU * step / total;
+                Point2::new(radius * angle.cos(), radius * angle.sin())
+            })
+            .collect();
+        Polygon { vertices }
+    })
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
@@ -269,5 +335,28 @@ proptest! {
         // For convex operands the sum is the hull of the vertex sums.
         let hull = convex_hull(&vertex_sums).unwrap();
         prop_assert!((hull.area() - out.outer.area()).abs() < 1e-9 * hull.area().max(1.0));
+    }
+
+    #[test]
+    fn star_sums_obey_brunn_minkowski_and_contain_vertex_sums(a in star_polygon(), b in convex_polygon()) {
+        let out = sum(&PolygonWithHoles::without_holes(a.clone()), &b);
+        prop_assert!(out.outer.is_counter_clockwise());
+        prop_assert!(out.holes.iter().all(|h| !h.is_counter_clockwise()));
+        // Brunn-Minkowski: sqrt(area(A ⊕ B)) >= sqrt(area(A)) + sqrt(area(B)).
+        prop_assert!(out.area().sqrt() >= a.area().sqrt() + b.area().sqrt() - 1e-9);
+        for p in &a.vertices {
+            for q in &b.vertices {
+                let s = Point2::new(p.x + q.x, p.y + q.y);
+                prop_assert_ne!(out.locate(&s, 1e-9), PointLocation::Outside, "{:?} outside the sum", s);
+            }
+        }
+        // A ⊕ B lies inside hull(A) ⊕ B, the hull of all vertex sums.
+        let all: Vec<Point2<f64>> = a
+            .vertices
+            .iter()
+            .flat_map(|p| b.vertices.iter().map(move |q| Point2::new(p.x + q.x, p.y + q.y)))
+            .collect();
+        let hull = convex_hull(&all).unwrap();
+        prop_assert!(out.outer.vertices.iter().all(|v| hull.locate(v, 1e-9) != PointLocation::Outside));
     }
 }
