@@ -6,6 +6,7 @@
 #include <CGAL/Polygon_with_holes_2.h>
 #include <CGAL/box_intersection_d.h>
 #include <CGAL/minkowski_sum_2.h>
+#include <CGAL/Minkowski_sum_2/Minkowski_sum_by_reduced_convolution_2.h>
 #include <CGAL/version.h>
 
 #include <cmath>
@@ -107,6 +108,15 @@ void check_rings_apart(const std::vector<Polygon>& rings) {
   }
 }
 
+// True when the hole's bounding box is narrower or lower than the footprint's:
+// no translate of the footprint fits inside, so the sum covers the hole. The
+// criterion of CGAL's own Hole_filter_2, evaluated exactly.
+bool hole_closes(const Polygon& hole, const Polygon& footprint) {
+  auto width = [](const Polygon& p) { return p.right_vertex()->x() - p.left_vertex()->x(); };
+  auto height = [](const Polygon& p) { return p.top_vertex()->y() - p.bottom_vertex()->y(); };
+  return width(hole) < width(footprint) || height(hole) < height(footprint);
+}
+
 // A vertex strictly between its neighbours on one line adds nothing.
 bool redundant(const Point& prev, const Point& cur, const Point& next) {
   return CGAL::collinear(prev, cur, next) && CGAL::collinear_are_strictly_ordered_along_line(prev, cur, next);
@@ -167,19 +177,27 @@ FlatPolygonsWithHoles minkowski_sum_with_convex(rust::Slice<const double> region
   Polygon footprint = checked_ring("footprint", convex_xy.data(), convex_xy.size() / 2);
   if (!footprint.is_convex()) reject("footprint", "is not convex");
 
+  // CGAL 5.5's minkowski_sum_2 first drops the holes that close (Hole_filter_2),
+  // erasing them from a std::deque while it still holds iterators into it: with
+  // two or more such holes it reads freed memory (CGAL issue #7304, fixed in
+  // 5.6). So the same filter runs here and the reduced convolution, which is
+  // what minkowski_sum_2 calls next, is called directly.
   PolygonWithHoles region(rings[0]);
   for (std::size_t h = 1; h < rings.size(); ++h) {
+    if (hole_closes(rings[h], footprint)) continue;
     rings[h].reverse_orientation();  // holes clockwise
     region.add_hole(rings[h]);
   }
 
-  PolygonWithHoles sum = CGAL::minkowski_sum_2(region, footprint);
+  CGAL::Minkowski_sum_by_reduced_convolution_2<Kernel, Polygon::Container> reduced_convolution;
+  Polygon sum_outer;
+  std::vector<Polygon> sum_holes;
+  reduced_convolution(footprint, region, sum_outer, std::back_inserter(sum_holes));
 
   FlatPolygonsWithHoles out;
-  if (sum.is_unbounded()) throw std::runtime_error("Minkowski sum came out unbounded");
-  append_ring(sum.outer_boundary(), out);
-  for (auto h = sum.holes_begin(); h != sum.holes_end(); ++h) append_ring(*h, out);
-  out.rings_per_polygon.push_back(1 + sum.number_of_holes());
+  append_ring(sum_outer, out);
+  for (const Polygon& h : sum_holes) append_ring(h, out);
+  out.rings_per_polygon.push_back(1 + sum_holes.size());
   return out;
 }
 

@@ -96,6 +96,28 @@ fn a_hole_shrinks_by_half_the_footprint_and_then_closes() {
 }
 
 #[test]
+fn many_closing_holes_among_open_ones() {
+    // Interleaved holes: side 3 (shrink to side 2) and side 0.5 (close under a
+    // unit footprint). CGAL 5.5's own hole filter read freed memory on this.
+    let mut holes = Vec::new();
+    for x in [2.0, 8.0, 14.0] {
+        holes.push(square(x, 2.0, 3.0));
+        holes.push(square(x, 10.0, 0.5));
+    }
+    let plate = region(square(0.0, 0.0, 20.0), holes);
+    let out = sum(&plate, &centred_square(1.0));
+    assert_eq!(out.holes.len(), 3);
+    assert!((out.area() - (21.0 * 21.0 - 3.0 * 4.0)).abs() < 1e-12);
+    for x in [2.5, 8.5, 14.5] {
+        let found = out.holes.iter().any(|h| {
+            let h = h.to_counter_clockwise();
+            h.vertices.len() == 4 && h.vertices.iter().any(|v| (v.x - x).abs() < 1e-12 && (v.y - 2.5).abs() < 1e-12)
+        });
+        assert!(found, "no shrunken hole at x = {x}: {:?}", out.holes);
+    }
+}
+
+#[test]
 fn closing_a_slot_makes_a_new_hole() {
     // A 10x10 plate with a 4x4 cavity at [3,7]^2 that opens to the top edge
     // through a slot 1 wide (x in [4.5, 5.5]).
