@@ -70,8 +70,16 @@ pub fn check_minkowski_operands(region: &PolygonWithHoles, convex: &Polygon) -> 
 /// counter-clockwise and its holes clockwise. A sum of one polygon with holes
 /// is one polygon with holes, so the result has exactly one element; holes of
 /// the region shrink, and vanish once the footprint is wide enough to close them.
-/// Invalid input (see [`MinkowskiSum::minkowski_sum`]) gives
-/// [`Error::InvalidInput`] naming the ring.
+/// Invalid input (see [`MinkowskiSum::minkowski_sum`]; also coordinates beyond
+/// [`MAX_COORDINATE`] and holes that touch the outer boundary or each other)
+/// gives [`Error::InvalidInput`] naming the ring. Output rings carry no
+/// vertex that merely continues a straight edge.
+///
+/// Works around CGAL 5.5's hole filter (CGAL issue #7304: a use-after-erase
+/// when two or more holes close) by filtering the same way before the call.
+/// Not worked around: CGAL issue #5830 (fixed in 5.6), where the reduced
+/// convolution can, rarely, miss a hole of the sum; the planner then loses
+/// some feasible locations but never gains infeasible ones.
 #[cfg(feature = "native")]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct CgalMinkowski;
