@@ -5,3 +5,4 @@ mod map;
 mod planner;
 mod sensor;
 mod contour;
+mod minkowski;

@@ -6,6 +6,8 @@
 
 pub mod contour;
 pub mod mesh;
+pub mod minkowski;
+pub mod polygon;
 pub mod sphere;
 
 #[cfg(feature = "native")]
@@ -13,6 +15,10 @@ pub use contour::OpenCvContours;
 pub use contour::{regions_from_contours, simple_regions, ChainApproximation, Smoothing, TracedRegions};
 pub use mesh::TriangleMesh;
 pub use sphere::{SphericalAngles, ViewBounds, ViewSphere};
+#[cfg(feature = "native")]
+pub use minkowski::CgalMinkowski;
+pub use minkowski::check_minkowski_operands;
+pub use polygon::{convex_hull, PointLocation};
 
 use nalgebra::Point2;
 use serde::{Deserialize, Serialize};

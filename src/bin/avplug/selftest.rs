@@ -23,6 +23,7 @@ pub fn run(_args: Args) -> Result<()> {
         }
         let checks: &[(&str, Check)] = &[
             ("octomap", check_octomap),
+            ("cgal", check_cgal),
             ("opencv", check_opencv),
         ];
         let mut failed = Vec::new();
@@ -69,6 +70,25 @@ fn check_octomap() -> Result<String> {
     let behind = map.classify(Point3::new(0.75, sensor.y, sensor.z))?;
     ensure!(before == Occupancy::Free && behind == Occupancy::Unknown, "labels {before:?} before / {behind:?} behind the face");
     Ok(format!("ray hits a box face at {distance:.4} m (expected {expected:.4} ± {RES}); free before it, unknown behind"))
+}
+
+/// CGAL: unit square ⊕ unit square is a square of side 2 (area 4, four
+/// vertices, no holes).
+#[cfg(feature = "native")]
+fn check_cgal() -> Result<String> {
+    use anyhow::ensure;
+    use avplug::geometry::{CgalMinkowski, MinkowskiSum, Polygon, PolygonWithHoles};
+    let unit = Polygon::from_xy(&[(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]);
+    let sum = CgalMinkowski.minkowski_sum(&PolygonWithHoles::without_holes(unit.clone()), &unit)?;
+    ensure!(sum.len() == 1, "{} polygons, expected 1", sum.len());
+    let area = sum[0].area();
+    ensure!(
+        (area - 4.0).abs() < 1e-12 && sum[0].outer.vertices.len() == 4 && sum[0].holes.is_empty(),
+        "area {area}, {} vertices, {} holes",
+        sum[0].outer.vertices.len(),
+        sum[0].holes.len()
+    );
+    Ok(format!("unit square ⊕ unit square: area {area} (expected 4), 4 vertices"))
 }
 
 /// OpenCV: a drawn ring traces to one outer boundary and one hole inside it,
