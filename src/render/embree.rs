@@ -1,0 +1,421 @@
+//! The Embree 3 ray caster: [`EmbreeDevice`] -> [`SceneBuilder`] ->
+//! [`SceneBuilder::commit`] -> [`EmbreeScene`].
+//!
+//! Only a committed scene can be queried, and once committed it cannot be
+//! changed: rebuild it (building is cheap next to rendering) when the world
+//! changes. A scene keeps its device alive, so the [`EmbreeDevice`] handle may
+//! be dropped while its scenes are in use.
+//!
+//! # Precision
+//! Embree works in `f32`. Vertices, ray origins and directions are rounded to
+//! `f32` (relative error 6e-8) and hit distances come back as `f32`, so for a
+//! scene within a few metres of the origin distances and depths carry a
+//! relative error of about 1e-6 (a few micrometres at 1 m) and hit points land
+//! within about 1e-7 m of the surface, on either side. Inputs whose `f32`
+//! rounding overflows are rejected. Geometric normals are renormalised in
+//! `f64`.
+//!
+//! # Threads
+//! [`RayCaster::render`] splits the image rows over rayon's pool and traces
+//! coherent 8-ray packets along each row; [`RayCaster::intersect`] and
+//! [`RayCaster::occluded`] split large batches the same way.
+
+use std::collections::BTreeSet;
+use std::pin::Pin;
+
+use cxx::UniquePtr;
+use nalgebra::{Isometry3, Vector3};
+use rayon::prelude::*;
+
+use super::{Ray, RayCaster, RayHit, RenderedFrame, NO_HIT};
+use crate::ffi::embree::ffi;
+use crate::geometry::TriangleMesh;
+use crate::sensor::{DepthImage, Intrinsics};
+use crate::{Error, Result};
+
+/// Largest geometry id accepted. Embree keeps geometries in an array indexed
+/// by id, so ids should be small; this bound keeps that array under 8 MB.
+pub const MAX_GEOMETRY_ID: u32 = (1 << 20) - 1;
+
+/// Largest image (in pixels) [`EmbreeScene`] renders: 64 Mpixel.
+pub const MAX_RENDER_PIXELS: usize = 1 << 26;
+
+/// Rays per native call when a batch is split across threads.
+const RAYS_PER_TASK: usize = 1024;
+
+/// Image rows per native call when a render is split across threads.
+const ROWS_PER_TASK: usize = 4;
+
+fn native(e: cxx::Exception) -> Error {
+    Error::from_native("embree", e)
+}
+
+/// An Embree device: the factory for scenes.
+pub struct EmbreeDevice {
+    inner: UniquePtr<ffi::Device>,
+}
+
+// SAFETY: the device is only used to create scenes (`rtcNewScene`), which
+// makes a new, separate object. Embree's API is thread-safe for calls on
+// different objects, its reference counts are atomic, and device errors are
+// kept per thread (`rtcGetDeviceError` reports the calling thread's error; the
+// shim's error callback stores its message thread-locally), so the handle can
+// move between and be shared by threads.
+unsafe impl Send for EmbreeDevice {}
+// SAFETY: see `Send` above; no method mutates the device.
+unsafe impl Sync for EmbreeDevice {}
+
+impl std::fmt::Debug for EmbreeDevice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EmbreeDevice").finish_non_exhaustive()
+    }
+}
+
+impl EmbreeDevice {
+    /// A device with Embree's default configuration (all hardware threads
+    /// build acceleration structures).
+    pub fn new() -> Result<Self> {
+        Self::with_config("")
+    }
+
+    /// A device with an Embree configuration string such as `"threads=1"`
+    /// (see `rtcNewDevice(3)`); an unusable configuration is an
+    /// [`Error::Native`].
+    pub fn with_config(config: &str) -> Result<Self> {
+        let inner = ffi::new_device(config).map_err(native)?;
+        Ok(EmbreeDevice { inner })
+    }
+
+    /// An empty scene to add meshes to.
+    pub fn scene_builder(&self) -> Result<SceneBuilder> {
+        let inner = ffi::new_scene(&self.inner).map_err(native)?;
+        Ok(SceneBuilder { inner, ids: BTreeSet::new(), triangles: 0 })
+    }
+}
+
+/// A scene under construction: add meshes, then [`commit`](Self::commit).
+pub struct SceneBuilder {
+    inner: UniquePtr<ffi::Scene>,
+    ids: BTreeSet<u32>,
+    triangles: usize,
+}
+
+// SAFETY: an uncommitted scene is only touched through `&mut self` (attach,
+// commit), so there is never concurrent access; Embree objects are not tied to
+// the thread that created them.
+unsafe impl Send for SceneBuilder {}
+
+impl std::fmt::Debug for SceneBuilder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SceneBuilder").field("geometry_ids", &self.ids).field("triangles", &self.triangles).finish()
+    }
+}
+
+impl SceneBuilder {
+    /// Adds `mesh` under the next free id (one more than the largest id used
+    /// so far, 0 for the first mesh) and returns that id.
+    pub fn add_mesh(&mut self, mesh: &TriangleMesh) -> Result<u32> {
+        let id = self.next_id()?;
+        self.attach(id, mesh, None)
+    }
+
+    /// Adds `mesh` under `id` (at most [`MAX_GEOMETRY_ID`], not yet used);
+    /// hits on it report `id`.
+    pub fn add_mesh_with_id(&mut self, id: u32, mesh: &TriangleMesh) -> Result<u32> {
+        self.attach(id, mesh, None)
+    }
+
+    /// Adds `mesh` moved by `pose` under the next free id (see
+    /// [`add_mesh`](Self::add_mesh)), without copying the mesh in `f64`.
+    pub fn add_posed_mesh(&mut self, mesh: &TriangleMesh, pose: &Isometry3<f64>) -> Result<u32> {
+        let id = self.next_id()?;
+        self.attach(id, mesh, Some(pose))
+    }
+
+    /// Adds `mesh` moved by `pose` under `id`.
+    pub fn add_posed_mesh_with_id(&mut self, id: u32, mesh: &TriangleMesh, pose: &Isometry3<f64>) -> Result<u32> {
+        self.attach(id, mesh, Some(pose))
+    }
+
+    /// Ids of the meshes added so far, ascending.
+    pub fn geometry_ids(&self) -> impl Iterator<Item = u32> + '_ {
+        self.ids.iter().copied()
+    }
+
+    /// Number of meshes added.
+    pub fn len(&self) -> usize {
+        self.ids.len()
+    }
+
+    /// Whether no mesh was added.
+    pub fn is_empty(&self) -> bool {
+        self.ids.is_empty()
+    }
+
+    /// Builds the acceleration structure. An empty scene is allowed (every
+    /// ray misses).
+    pub fn commit(mut self) -> Result<EmbreeScene> {
+        self.scene_mut().commit().map_err(native)?;
+        Ok(EmbreeScene { inner: self.inner, ids: self.ids.into_iter().collect(), triangles: self.triangles })
+    }
+
+    fn next_id(&self) -> Result<u32> {
+        match self.ids.last() {
+            None => Ok(0),
+            Some(&last) if last < MAX_GEOMETRY_ID => Ok(last + 1),
+            Some(_) => Err(Error::invalid("geometry id", format!("no id above {MAX_GEOMETRY_ID} is available"))),
+        }
+    }
+
+    fn scene_mut(&mut self) -> Pin<&mut ffi::Scene> {
+        self.inner.pin_mut()
+    }
+
+    fn attach(&mut self, id: u32, mesh: &TriangleMesh, pose: Option<&Isometry3<f64>>) -> Result<u32> {
+        let what = format!("mesh {id}");
+        if id > MAX_GEOMETRY_ID {
+            return Err(Error::invalid(what, format!("geometry id {id} exceeds {MAX_GEOMETRY_ID}")));
+        }
+        if self.ids.contains(&id) {
+            return Err(Error::invalid(what, "geometry id is already in use"));
+        }
+        if let Some(p) = pose {
+            let m = p.to_homogeneous();
+            crate::error::ensure_finite(&format!("pose of mesh {id}"), m.as_slice())?;
+        }
+        let (vertices, indices) = mesh_buffers(&what, mesh, pose)?;
+        self.scene_mut().attach_triangle_mesh(id, &vertices, &indices).map_err(native)?;
+        self.ids.insert(id);
+        self.triangles += mesh.triangles.len();
+        Ok(id)
+    }
+}
+
+/// Checks `mesh` and packs it (optionally posed) as `f32` xyz and `u32` indices.
+fn mesh_buffers(what: &str, mesh: &TriangleMesh, pose: Option<&Isometry3<f64>>) -> Result<(Vec<f32>, Vec<u32>)> {
+    if mesh.vertices.is_empty() || mesh.triangles.is_empty() {
+        return Err(Error::invalid(
+            what,
+            format!("mesh is empty ({} vertices, {} triangles)", mesh.vertices.len(), mesh.triangles.len()),
+        ));
+    }
+    let n = mesh.vertices.len();
+    if n > u32::MAX as usize {
+        return Err(Error::invalid(what, format!("{n} vertices exceed the u32 index range")));
+    }
+    let mut vertices = Vec::with_capacity(3 * n);
+    for (i, v) in mesh.vertices.iter().enumerate() {
+        if !v.iter().all(|c| c.is_finite()) {
+            return Err(Error::invalid(what, format!("vertex {i} is not finite: ({}, {}, {})", v.x, v.y, v.z)));
+        }
+        let p = pose.map_or(*v, |p| p * v);
+        let f = [p.x as f32, p.y as f32, p.z as f32];
+        if !f.iter().all(|c| c.is_finite()) {
+            return Err(Error::invalid(what, format!("vertex {i} ({}, {}, {}) overflows f32", p.x, p.y, p.z)));
+        }
+        vertices.extend_from_slice(&f);
+    }
+    let mut indices = Vec::with_capacity(3 * mesh.triangles.len());
+    for (i, t) in mesh.triangles.iter().enumerate() {
+        if t.iter().any(|&k| k as usize >= n) {
+            return Err(Error::invalid(what, format!("triangle {i} {t:?} indexes past the {n} vertices")));
+        }
+        indices.extend_from_slice(t);
+    }
+    Ok((vertices, indices))
+}
+
+/// A committed Embree scene: immutable, queried from any number of threads.
+pub struct EmbreeScene {
+    inner: UniquePtr<ffi::Scene>,
+    ids: Vec<u32>,
+    triangles: usize,
+}
+
+// SAFETY: a committed scene is never modified again (the wrapper exposes no
+// mutating method), and Embree documents that `rtcIntersect*`/`rtcOccluded*`
+// on a committed scene may be called from many threads at once. The shim's
+// query functions are `const` and keep no shared mutable state (the error
+// message buffer is thread-local).
+unsafe impl Send for EmbreeScene {}
+// SAFETY: see `Send` above.
+unsafe impl Sync for EmbreeScene {}
+
+impl std::fmt::Debug for EmbreeScene {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EmbreeScene").field("geometry_ids", &self.ids).field("triangles", &self.triangles).finish()
+    }
+}
+
+impl EmbreeScene {
+    /// Ids of the scene's meshes, ascending.
+    pub fn geometry_ids(&self) -> &[u32] {
+        &self.ids
+    }
+
+    /// Total number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.triangles
+    }
+
+    /// The first hit of one ray.
+    pub fn intersect_one(&self, ray: &Ray) -> Result<Option<RayHit>> {
+        Ok(self.intersect(std::slice::from_ref(ray))?.pop().flatten())
+    }
+
+    /// Renders into caller-owned buffers (row-major, `width * height` each):
+    /// planar depth in metres ([`DepthImage::NO_RETURN`] where nothing is hit)
+    /// and geometry ids ([`NO_HIT`] where nothing is hit). Lets a caller reuse
+    /// buffers across frames.
+    pub fn render_into(
+        &self,
+        intrinsics: &Intrinsics,
+        world_from_camera: &Isometry3<f64>,
+        depth: &mut [f32],
+        ids: &mut [u32],
+    ) -> Result<()> {
+        let camera = pinhole(intrinsics, world_from_camera)?;
+        let pixels = intrinsics.width * intrinsics.height;
+        for (what, len) in [("depth buffer", depth.len()), ("id buffer", ids.len())] {
+            if len != pixels {
+                return Err(Error::invalid(
+                    what,
+                    format!("{len} values for a {}x{} image", intrinsics.width, intrinsics.height),
+                ));
+            }
+        }
+        let band = ROWS_PER_TASK * intrinsics.width;
+        depth.par_chunks_mut(band).zip(ids.par_chunks_mut(band)).enumerate().try_for_each(|(k, (d, i))| {
+            let first = (k * ROWS_PER_TASK) as u32;
+            let rows = (d.len() / intrinsics.width) as u32;
+            self.inner.render_rows(&camera, first, first + rows, d, i).map_err(native)
+        })
+    }
+
+    fn intersect_chunk(&self, rays: &[Ray], first: usize) -> Result<Vec<Option<RayHit>>> {
+        let packed = pack_rays(rays, first)?;
+        let n = rays.len();
+        let (mut distance, mut geometry, mut primitive, mut normal) =
+            (vec![0f32; n], vec![0u32; n], vec![0u32; n], vec![0f32; 3 * n]);
+        self.inner.intersect(&packed, &mut distance, &mut geometry, &mut primitive, &mut normal).map_err(native)?;
+        Ok((0..n)
+            .map(|i| {
+                if geometry[i] == NO_HIT {
+                    return None;
+                }
+                let ng = Vector3::new(normal[3 * i] as f64, normal[3 * i + 1] as f64, normal[3 * i + 2] as f64);
+                // Embree does not hit zero-area triangles, but the f32 normal of
+                // a sliver can underflow; facing the ray is the only honest choice then.
+                let normal = ng.try_normalize(0.0).unwrap_or_else(|| -rays[i].direction.normalize());
+                Some(RayHit {
+                    distance: distance[i] as f64,
+                    geometry_id: geometry[i],
+                    primitive_id: primitive[i],
+                    normal,
+                })
+            })
+            .collect())
+    }
+
+    fn occluded_chunk(&self, rays: &[Ray], first: usize) -> Result<Vec<bool>> {
+        let packed = pack_rays(rays, first)?;
+        let mut flags = vec![0u8; rays.len()];
+        self.inner.occluded(&packed, &mut flags).map_err(native)?;
+        Ok(flags.into_iter().map(|f| f != 0).collect())
+    }
+}
+
+impl RayCaster for EmbreeScene {
+    fn intersect(&self, rays: &[Ray]) -> Result<Vec<Option<RayHit>>> {
+        if rays.len() <= RAYS_PER_TASK {
+            return self.intersect_chunk(rays, 0);
+        }
+        let parts: Vec<Vec<Option<RayHit>>> = rays
+            .par_chunks(RAYS_PER_TASK)
+            .enumerate()
+            .map(|(k, chunk)| self.intersect_chunk(chunk, k * RAYS_PER_TASK))
+            .collect::<Result<_>>()?;
+        Ok(parts.concat())
+    }
+
+    fn occluded(&self, rays: &[Ray]) -> Result<Vec<bool>> {
+        if rays.len() <= RAYS_PER_TASK {
+            return self.occluded_chunk(rays, 0);
+        }
+        let parts: Vec<Vec<bool>> = rays
+            .par_chunks(RAYS_PER_TASK)
+            .enumerate()
+            .map(|(k, chunk)| self.occluded_chunk(chunk, k * RAYS_PER_TASK))
+            .collect::<Result<_>>()?;
+        Ok(parts.concat())
+    }
+
+    fn render(&self, intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>) -> Result<RenderedFrame> {
+        pinhole(intrinsics, world_from_camera)?;
+        let pixels = intrinsics.width * intrinsics.height;
+        let mut depth = vec![DepthImage::NO_RETURN; pixels];
+        let mut ids = vec![NO_HIT; pixels];
+        self.render_into(intrinsics, world_from_camera, &mut depth, &mut ids)?;
+        Ok(RenderedFrame { depth: DepthImage { width: intrinsics.width, height: intrinsics.height, depth }, ids })
+    }
+}
+
+/// Checks the camera and packs it for the shim.
+fn pinhole(intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>) -> Result<ffi::PinholeCamera> {
+    intrinsics.validate()?;
+    let (w, h) = (intrinsics.width, intrinsics.height);
+    if w.checked_mul(h).map_or(true, |p| p > MAX_RENDER_PIXELS) {
+        return Err(Error::invalid("intrinsics", format!("image size {w}x{h} exceeds {MAX_RENDER_PIXELS} pixels")));
+    }
+    let m = world_from_camera.to_homogeneous();
+    crate::error::ensure_finite("camera pose", m.as_slice())?;
+    let mut world_from_camera = [0.0; 12];
+    for r in 0..3 {
+        for c in 0..4 {
+            world_from_camera[4 * r + c] = m[(r, c)];
+        }
+    }
+    Ok(ffi::PinholeCamera {
+        width: w as u32,
+        height: h as u32,
+        fx: intrinsics.fx,
+        fy: intrinsics.fy,
+        cx: intrinsics.cx,
+        cy: intrinsics.cy,
+        world_from_camera,
+    })
+}
+
+/// Checks rays and packs them as 8 floats each (origin, t_near, direction,
+/// t_far); `first` is the index of `rays[0]` in the caller's batch, for errors.
+fn pack_rays(rays: &[Ray], first: usize) -> Result<Vec<f32>> {
+    let mut out = Vec::with_capacity(8 * rays.len());
+    for (k, r) in rays.iter().enumerate() {
+        let what = || format!("ray {}", first + k);
+        let o = r.origin;
+        let d = r.direction;
+        if !o.iter().all(|c| c.is_finite()) {
+            return Err(Error::invalid(what(), format!("origin ({}, {}, {}) is not finite", o.x, o.y, o.z)));
+        }
+        if !d.iter().all(|c| c.is_finite()) {
+            return Err(Error::invalid(what(), format!("direction ({}, {}, {}) is not finite", d.x, d.y, d.z)));
+        }
+        if r.t_near.is_nan() || r.t_far.is_nan() || !r.t_near.is_finite() || r.t_near < 0.0 || r.t_far < r.t_near {
+            return Err(Error::invalid(
+                what(),
+                format!("segment [{}, {}] needs finite 0 <= t_near <= t_far", r.t_near, r.t_far),
+            ));
+        }
+        let of = [o.x as f32, o.y as f32, o.z as f32];
+        let df = [d.x as f32, d.y as f32, d.z as f32];
+        if !of.iter().chain(&df).all(|c| c.is_finite()) {
+            return Err(Error::invalid(what(), "origin or direction overflows f32"));
+        }
+        if df.iter().all(|&c| c == 0.0) {
+            return Err(Error::invalid(what(), format!("direction ({}, {}, {}) is zero", d.x, d.y, d.z)));
+        }
+        let (near, far) = (r.t_near as f32, r.t_far as f32);
+        out.extend_from_slice(&[of[0], of[1], of[2], near, df[0], df[1], df[2], far]);
+    }
+    Ok(out)
+}
