@@ -98,6 +98,56 @@ void load_ray(const float* r, RTCRay& ray) {
   ray.flags = 0;
 }
 
+// Traces rows [row_begin, row_end) in TW x TH pixel tiles, one coherent
+// packet per tile (lanes outside the image are masked off).
+template <typename Packet, int TW, int TH>
+void render_tiles(RTCScene scene, void (*trace)(const int*, RTCScene, RTCIntersectContext*, Packet*),
+                  const PinholeCamera& camera, uint32_t row_begin, uint32_t row_end, rust::Slice<float> depth,
+                  rust::Slice<uint32_t> ids) {
+  constexpr int N = TW * TH;
+  const auto& m = camera.world_from_camera;  // row-major 3x4 [R | t]
+  const float ox = static_cast<float>(m[3]), oy = static_cast<float>(m[7]), oz = static_cast<float>(m[11]);
+  const uint32_t w = camera.width;
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  alignas(64) Packet packet;
+  alignas(64) int valid[N];
+  for (uint32_t v0 = row_begin; v0 < row_end; v0 += TH) {
+    for (uint32_t u0 = 0; u0 < w; u0 += TW) {
+      for (int k = 0; k < N; ++k) {
+        const uint32_t u = u0 + k % TW, v = v0 + k / TW;
+        valid[k] = (u < w && v < row_end) ? -1 : 0;
+        // The camera-frame direction has z = 1, so the hit parameter is the planar depth.
+        const double xc = (static_cast<double>(u) - camera.cx) / camera.fx;
+        const double yc = (static_cast<double>(v) - camera.cy) / camera.fy;
+        packet.ray.org_x[k] = ox;
+        packet.ray.org_y[k] = oy;
+        packet.ray.org_z[k] = oz;
+        packet.ray.tnear[k] = 0.0f;
+        packet.ray.dir_x[k] = static_cast<float>(m[0] * xc + m[1] * yc + m[2]);
+        packet.ray.dir_y[k] = static_cast<float>(m[4] * xc + m[5] * yc + m[6]);
+        packet.ray.dir_z[k] = static_cast<float>(m[8] * xc + m[9] * yc + m[10]);
+        packet.ray.time[k] = 0.0f;
+        packet.ray.tfar[k] = INFINITY;
+        packet.ray.mask[k] = 0xFFFFFFFFu;
+        packet.ray.id[k] = 0;
+        packet.ray.flags[k] = 0;
+        packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+        packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+      }
+      trace(valid, scene, &context, &packet);
+      for (int k = 0; k < N; ++k) {
+        if (!valid[k]) continue;
+        const size_t i = static_cast<size_t>(v0 + k / TW - row_begin) * w + u0 + k % TW;
+        const bool hit = packet.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
+        depth[i] = hit ? packet.ray.tfar[k] : 0.0f;
+        ids[i] = packet.hit.geomID[k];
+      }
+    }
+  }
+}
+
 }  // namespace
 
 rust::String library_version() { return rust::String(std::string("Embree ") + RTC_VERSION_STRING); }
@@ -120,7 +170,10 @@ std::unique_ptr<Device> new_device(rust::Str config) {
   return owned;
 }
 
-Scene::Scene(RTCDevice device, RTCScene scene) : device_(device), scene_(scene) { rtcRetainDevice(device_); }
+Scene::Scene(RTCDevice device, RTCScene scene, uint32_t packet_width)
+    : device_(device), scene_(scene), packet_width_(packet_width) {
+  rtcRetainDevice(device_);
+}
 Scene::~Scene() {
   rtcReleaseScene(scene_);
   rtcReleaseDevice(device_);
@@ -131,7 +184,17 @@ std::unique_ptr<Scene> new_scene(const Device& device) {
   RTCScene scene = rtcNewScene(dev);
   check(dev, "rtcNewScene");
   if (!scene) throw std::runtime_error("rtcNewScene returned no scene");
-  auto owned = std::make_unique<Scene>(dev, scene);
+  // The widest packet the device's ISA traces natively: 4x4 tiles with
+  // AVX-512, 4x2 with AVX, 2x2 with SSE (rtcIntersect16/8 are errors where
+  // unsupported). On the AVX-512 machine here 4x4 costs ~15 % less CPU than
+  // 8-ray strips and half of single rays.
+  uint32_t packet_width = 4;
+  if (rtcGetDeviceProperty(dev, RTC_DEVICE_PROPERTY_NATIVE_RAY16_SUPPORTED))
+    packet_width = 16;
+  else if (rtcGetDeviceProperty(dev, RTC_DEVICE_PROPERTY_NATIVE_RAY8_SUPPORTED))
+    packet_width = 8;
+  check(dev, "rtcGetDeviceProperty");
+  auto owned = std::make_unique<Scene>(dev, scene, packet_width);
   // Robust traversal: no pixel leaks through shared edges of watertight meshes.
   rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
   check(dev, "rtcSetSceneFlags");
@@ -255,47 +318,20 @@ void Scene::render_rows(const PinholeCamera& camera, uint32_t row_begin, uint32_
   require_size("depth buffer", depth.size(), pixels);
   require_size("id buffer", ids.size(), pixels);
 
-  const auto& m = camera.world_from_camera;  // row-major 3x4 [R | t]
-  const float ox = static_cast<float>(m[3]), oy = static_cast<float>(m[7]), oz = static_cast<float>(m[11]);
   FastFloatMode mode;
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
-  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  alignas(32) RTCRayHit8 packet;
-  alignas(32) int valid[8];
-  for (uint32_t v = row_begin; v < row_end; ++v) {
-    const double yc = (static_cast<double>(v) - cy) / fy;
-    const size_t row = (v - row_begin) * w;
-    for (size_t u0 = 0; u0 < w; u0 += 8) {
-      for (int k = 0; k < 8; ++k) {
-        const size_t u = u0 + k;
-        valid[k] = u < w ? -1 : 0;
-        // The camera-frame direction has z = 1, so the hit parameter is the planar depth.
-        const double xc = (static_cast<double>(u) - cx) / fx;
-        packet.ray.org_x[k] = ox;
-        packet.ray.org_y[k] = oy;
-        packet.ray.org_z[k] = oz;
-        packet.ray.tnear[k] = 0.0f;
-        packet.ray.dir_x[k] = static_cast<float>(m[0] * xc + m[1] * yc + m[2]);
-        packet.ray.dir_y[k] = static_cast<float>(m[4] * xc + m[5] * yc + m[6]);
-        packet.ray.dir_z[k] = static_cast<float>(m[8] * xc + m[9] * yc + m[10]);
-        packet.ray.time[k] = 0.0f;
-        packet.ray.tfar[k] = INFINITY;
-        packet.ray.mask[k] = 0xFFFFFFFFu;
-        packet.ray.id[k] = 0;
-        packet.ray.flags[k] = 0;
-        packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
-        packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
-      }
-      rtcIntersect8(valid, scene_, &context, &packet);
-      for (int k = 0; k < 8 && u0 + k < w; ++k) {
-        const bool hit = packet.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
-        depth[row + u0 + k] = hit ? packet.ray.tfar[k] : 0.0f;
-        ids[row + u0 + k] = packet.hit.geomID[k];
-      }
-    }
+  switch (packet_width_) {
+    case 16:
+      render_tiles<RTCRayHit16, 4, 4>(scene_, rtcIntersect16, camera, row_begin, row_end, depth, ids);
+      check(device_, "rtcIntersect16");
+      break;
+    case 8:
+      render_tiles<RTCRayHit8, 4, 2>(scene_, rtcIntersect8, camera, row_begin, row_end, depth, ids);
+      check(device_, "rtcIntersect8");
+      break;
+    default:
+      render_tiles<RTCRayHit4, 2, 2>(scene_, rtcIntersect4, camera, row_begin, row_end, depth, ids);
+      check(device_, "rtcIntersect4");
   }
-  check(device_, "rtcIntersect8");
 }
 
 }  // namespace avplug::embree

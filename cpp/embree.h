@@ -34,7 +34,7 @@ class Device {
 
 class Scene {
  public:
-  Scene(RTCDevice device, RTCScene scene);
+  Scene(RTCDevice device, RTCScene scene, uint32_t packet_width);
   ~Scene();
   Scene(const Scene&) = delete;
   Scene& operator=(const Scene&) = delete;
@@ -56,11 +56,14 @@ class Scene {
   // return) and geometry id (RTC_INVALID_GEOMETRY_ID = none), row-major.
   void render_rows(const PinholeCamera& camera, uint32_t row_begin, uint32_t row_end, rust::Slice<float> depth,
                    rust::Slice<uint32_t> ids) const;
+  // Rays per coherent packet in render_rows.
+  uint32_t packet_width() const { return packet_width_; }
 
  private:
   void require_committed(const char* what) const;
   RTCDevice device_;
   RTCScene scene_;
+  uint32_t packet_width_;  // rays per render packet: 16, 8 or 4
   bool committed_ = false;
   std::unordered_set<uint32_t> geometry_ids_;
 };

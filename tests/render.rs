@@ -111,7 +111,10 @@ fn cuboid(lo: Point3<f64>, hi: Point3<f64>) -> TriangleMesh {
 }
 
 fn scene_of(meshes: &[(u32, &TriangleMesh)]) -> EmbreeScene {
-    let device = EmbreeDevice::new().unwrap();
+    scene_on(&EmbreeDevice::new().unwrap(), meshes)
+}
+
+fn scene_on(device: &EmbreeDevice, meshes: &[(u32, &TriangleMesh)]) -> EmbreeScene {
     let mut builder = device.scene_builder().unwrap();
     for (id, mesh) in meshes {
         assert_eq!(builder.add_mesh_with_id(*id, mesh).unwrap(), *id);
@@ -512,4 +515,39 @@ fn bad_device_configuration_is_a_native_error() {
         Err(Error::Native { library, .. }) => assert_eq!(library, "embree"),
         other => panic!("expected a native error, got {other:?}"),
     }
+}
+
+#[test]
+fn every_packet_width_renders_the_same_frame() {
+    let sphere = icosphere(Point3::new(0.0, 0.02, 0.08), 0.08, 3);
+    let table = square_at_z(0.0, 0.5);
+    let k = Intrinsics { width: 203, height: 101, fx: 180.0, fy: 180.0, cx: 101.0, cy: 50.0 }; // odd sizes: partial tiles
+    let pose = look_at(&Point3::new(0.3, -0.3, 0.4), &Point3::origin(), &Vector3::x()).unwrap();
+    let mut frames = Vec::new();
+    // Restricting the ISA selects narrower packets (AVX-512: 16, AVX2: 8, SSE: 4),
+    // as far as this CPU offers them.
+    let meshes = [(1, &sphere), (0, &table)];
+    for config in ["", "isa=avx2", "isa=sse4.2"] {
+        let scene = scene_on(&EmbreeDevice::with_config(config).unwrap(), &meshes);
+        frames.push((scene.render_packet_width(), scene.render(&k, &pose).unwrap()));
+    }
+    let widths: Vec<u32> = frames.iter().map(|f| f.0).collect();
+    assert!(widths[0] >= widths[1] && widths[1] <= 8 && widths[2] == 4, "packet widths {widths:?}");
+    let reference = ViaIntersect(&scene_of(&meshes)).render(&k, &pose).unwrap();
+    for (width, frame) in &frames {
+        assert_eq!(frame.ids, reference.ids, "packet width {width}");
+        for (a, b) in frame.depth.depth.iter().zip(&reference.depth.depth) {
+            assert!((a - b).abs() <= 1e-6 * b.max(1.0), "packet width {width}: {a} vs {b}");
+        }
+        assert!(frame.ids.contains(&1) && frame.ids.contains(&0) && frame.ids.contains(&NO_HIT));
+    }
+}
+
+#[test]
+fn selftest_reports_the_embree_check_ok() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_avplug")).arg("selftest").output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    let line = stdout.lines().find(|l| l.starts_with("embree") && l.contains("plane")).expect("embree check line");
+    assert!(line.ends_with(": ok"), "{line}");
 }

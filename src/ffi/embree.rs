@@ -58,6 +58,8 @@ pub(crate) mod ffi {
         ) -> Result<()>;
         /// 1 where a ray's segment meets a surface, else 0.
         fn occluded(self: &Scene, rays: &[f32], occluded: &mut [u8]) -> Result<()>;
+        /// Rays per coherent packet `render_rows` traces (16, 8 or 4).
+        fn packet_width(self: &Scene) -> u32;
         /// Rows `[row_begin, row_end)` of a planar-depth and id render.
         fn render_rows(
             self: &Scene,

@@ -17,7 +17,7 @@
 //!
 //! # Threads
 //! [`RayCaster::render`] splits the image rows over rayon's pool and traces
-//! coherent 8-ray packets along each row; [`RayCaster::intersect`] and
+//! coherent packets of 4x4, 4x2 or 2x2 pixels (the widest the CPU has); [`RayCaster::intersect`] and
 //! [`RayCaster::occluded`] split large batches the same way.
 
 use std::collections::BTreeSet;
@@ -78,8 +78,8 @@ impl EmbreeDevice {
         Self::with_config("")
     }
 
-    /// A device with an Embree configuration string such as `"threads=1"`
-    /// (see `rtcNewDevice(3)`); an unusable configuration is an
+    /// A device with an Embree configuration string such as `"threads=1"` or
+    /// `"isa=avx2"` (see `rtcNewDevice(3)`); an unusable configuration is an
     /// [`Error::Native`].
     pub fn with_config(config: &str) -> Result<Self> {
         let inner = ffi::new_device(config).map_err(native)?;
@@ -256,6 +256,12 @@ impl EmbreeScene {
     /// Total number of triangles.
     pub fn triangle_count(&self) -> usize {
         self.triangles
+    }
+
+    /// Rays per coherent packet the native render traces: 16 (4x4 pixel
+    /// tiles) where the device's ISA has AVX-512, 8 (4x2) with AVX, else 4 (2x2).
+    pub fn render_packet_width(&self) -> u32 {
+        self.inner.packet_width()
     }
 
     /// The first hit of one ray.
