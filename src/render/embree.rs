@@ -226,6 +226,7 @@ fn mesh_buffers(what: &str, mesh: &TriangleMesh, pose: Option<&Isometry3<f64>>) 
 }
 
 /// A committed Embree scene: immutable, queried from any number of threads.
+/// Dropping it releases the native scene (and its hold on the device).
 pub struct EmbreeScene {
     inner: UniquePtr<ffi::Scene>,
     ids: Vec<u32>,
@@ -272,7 +273,9 @@ impl EmbreeScene {
     /// Renders into caller-owned buffers (row-major, `width * height` each):
     /// planar depth in metres ([`DepthImage::NO_RETURN`] where nothing is hit)
     /// and geometry ids ([`NO_HIT`] where nothing is hit). Lets a caller reuse
-    /// buffers across frames.
+    /// buffers across frames. Depth is the hit parameter of the ray with
+    /// camera-frame direction `(x, y, 1)`, i.e. the camera z of the hit, not
+    /// the ray length.
     pub fn render_into(
         &self,
         intrinsics: &Intrinsics,
