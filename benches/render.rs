@@ -3,7 +3,7 @@
 use std::f64::consts::PI;
 
 use avplug::geometry::TriangleMesh;
-use avplug::render::{EmbreeDevice, EmbreeScene, Ray, RayCaster, RayHit};
+use avplug::render::{BuildQuality, EmbreeDevice, EmbreeScene, Ray, RayCaster, RayHit};
 use avplug::sensor::{look_at, Intrinsics};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Point3, Vector3};
@@ -85,9 +85,8 @@ fn clutter() -> Vec<TriangleMesh> {
     meshes
 }
 
-fn build(meshes: &[TriangleMesh]) -> EmbreeScene {
-    let device = EmbreeDevice::new().unwrap();
-    let mut b = device.scene_builder().unwrap();
+fn build(device: &EmbreeDevice, meshes: &[TriangleMesh], quality: BuildQuality) -> EmbreeScene {
+    let mut b = device.scene_builder_with_quality(quality).unwrap();
     for m in meshes {
         b.add_mesh(m).unwrap();
     }
@@ -106,7 +105,8 @@ fn render(c: &mut Criterion) {
     let meshes = clutter();
     let triangles: Vec<usize> = meshes[1..].iter().map(|m| m.triangles.len()).collect();
     eprintln!("objects' triangles: {triangles:?} (total {})", triangles.iter().sum::<usize>());
-    let scene = build(&meshes);
+    let device = EmbreeDevice::new().unwrap();
+    let scene = build(&device, &meshes, BuildQuality::default());
     let k = Intrinsics::default();
     let eye = Point3::new(0.3, -0.2, 0.5);
     let pose = look_at(&eye, &Point3::origin(), &Vector3::x()).unwrap();
@@ -129,7 +129,9 @@ fn render(c: &mut Criterion) {
     c.bench_function("embree_occluded_10k_rays", |b| b.iter(|| scene.occluded(&rays).unwrap()));
     let mut g = c.benchmark_group("embree_build");
     g.sample_size(10);
-    g.bench_function("embree_build_10_objects", |b| b.iter(|| build(&meshes)));
+    for q in [BuildQuality::Low, BuildQuality::Medium] {
+        g.bench_function(format!("embree_build_10_objects_{q:?}"), |b| b.iter(|| build(&device, &meshes, q)));
+    }
     g.finish();
 }
 

@@ -170,8 +170,8 @@ std::unique_ptr<Device> new_device(rust::Str config) {
   return owned;
 }
 
-Scene::Scene(RTCDevice device, RTCScene scene, uint32_t packet_width)
-    : device_(device), scene_(scene), packet_width_(packet_width) {
+Scene::Scene(RTCDevice device, RTCScene scene, uint32_t packet_width, RTCBuildQuality quality)
+    : device_(device), scene_(scene), packet_width_(packet_width), quality_(quality) {
   rtcRetainDevice(device_);
 }
 Scene::~Scene() {
@@ -179,7 +179,11 @@ Scene::~Scene() {
   rtcReleaseDevice(device_);
 }
 
-std::unique_ptr<Scene> new_scene(const Device& device) {
+std::unique_ptr<Scene> new_scene(const Device& device, uint8_t build_quality) {
+  if (build_quality > 2) invalid("build quality", std::to_string(build_quality) + " is not 0 (low), 1 (medium) or 2 (high)");
+  const RTCBuildQuality quality = build_quality == 0   ? RTC_BUILD_QUALITY_LOW
+                                  : build_quality == 1 ? RTC_BUILD_QUALITY_MEDIUM
+                                                       : RTC_BUILD_QUALITY_HIGH;
   RTCDevice dev = device.raw();
   RTCScene scene = rtcNewScene(dev);
   check(dev, "rtcNewScene");
@@ -194,11 +198,11 @@ std::unique_ptr<Scene> new_scene(const Device& device) {
   else if (rtcGetDeviceProperty(dev, RTC_DEVICE_PROPERTY_NATIVE_RAY8_SUPPORTED))
     packet_width = 8;
   check(dev, "rtcGetDeviceProperty");
-  auto owned = std::make_unique<Scene>(dev, scene, packet_width);
+  auto owned = std::make_unique<Scene>(dev, scene, packet_width, quality);
   // Robust traversal: no pixel leaks through shared edges of watertight meshes.
   rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
   check(dev, "rtcSetSceneFlags");
-  rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_MEDIUM);
+  rtcSetSceneBuildQuality(scene, quality);
   check(dev, "rtcSetSceneBuildQuality");
   return owned;
 }
@@ -234,6 +238,8 @@ void Scene::attach_triangle_mesh(uint32_t geometry_id, rust::Slice<const float> 
   if (!vb || !ib) throw std::runtime_error("rtcSetNewGeometryBuffer returned no buffer");
   std::memcpy(vb, vertices.data(), vertices.size() * sizeof(float));
   std::memcpy(ib, indices.data(), indices.size() * sizeof(uint32_t));
+  rtcSetGeometryBuildQuality(geom.geometry, quality_);
+  check(device_, "rtcSetGeometryBuildQuality");
   rtcCommitGeometry(geom.geometry);
   check(device_, "rtcCommitGeometry");
   rtcAttachGeometryByID(scene_, geom.geometry, geometry_id);

@@ -34,7 +34,7 @@ class Device {
 
 class Scene {
  public:
-  Scene(RTCDevice device, RTCScene scene, uint32_t packet_width);
+  Scene(RTCDevice device, RTCScene scene, uint32_t packet_width, RTCBuildQuality quality);
   ~Scene();
   Scene(const Scene&) = delete;
   Scene& operator=(const Scene&) = delete;
@@ -64,11 +64,13 @@ class Scene {
   RTCDevice device_;
   RTCScene scene_;
   uint32_t packet_width_;  // rays per render packet: 16, 8 or 4
+  RTCBuildQuality quality_;  // for the scene and each of its geometries
   bool committed_ = false;
   std::unordered_set<uint32_t> geometry_ids_;
 };
 
 std::unique_ptr<Device> new_device(rust::Str config);
-std::unique_ptr<Scene> new_scene(const Device& device);
+// build_quality: 0 low, 1 medium, 2 high (RTCBuildQuality).
+std::unique_ptr<Scene> new_scene(const Device& device, uint8_t build_quality);
 
 }  // namespace avplug::embree

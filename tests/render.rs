@@ -1,7 +1,7 @@
 //! Known-answer tests of the Embree ray caster.
 
 use avplug::geometry::TriangleMesh;
-use avplug::render::{EmbreeDevice, EmbreeScene, Ray, RayCaster, RayHit, RenderedFrame, NO_HIT};
+use avplug::render::{BuildQuality, EmbreeDevice, EmbreeScene, Ray, RayCaster, RayHit, RenderedFrame, NO_HIT};
 use avplug::sensor::{look_at, DepthImage, Intrinsics};
 use avplug::Error;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
@@ -550,4 +550,29 @@ fn selftest_reports_the_embree_check_ok() {
     assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     let line = stdout.lines().find(|l| l.starts_with("embree") && l.contains("plane")).expect("embree check line");
     assert!(line.ends_with(": ok"), "{line}");
+}
+
+#[test]
+fn every_build_quality_gives_the_same_hits() {
+    let sphere = icosphere(Point3::new(0.0, 0.0, 0.1), 0.1, 3);
+    let block = cuboid(Point3::new(0.12, -0.05, 0.0), Point3::new(0.2, 0.05, 0.3));
+    let table = square_at_z(0.0, 0.5);
+    let k = small_intrinsics();
+    let pose = look_at(&Point3::new(0.4, -0.3, 0.5), &Point3::origin(), &Vector3::x()).unwrap();
+    let device = EmbreeDevice::new().unwrap();
+    let frames: Vec<RenderedFrame> = [BuildQuality::Low, BuildQuality::Medium, BuildQuality::High]
+        .into_iter()
+        .map(|q| {
+            let mut b = device.scene_builder_with_quality(q).unwrap();
+            for (id, m) in [(3, &sphere), (4, &block), (0, &table)] {
+                b.add_mesh_with_id(id, m).unwrap();
+            }
+            b.commit().unwrap().render(&k, &pose).unwrap()
+        })
+        .collect();
+    for f in &frames[1..] {
+        assert_eq!(f.ids, frames[0].ids);
+        assert!(f.depth.depth.iter().zip(&frames[0].depth.depth).all(|(a, b)| (a - b).abs() <= 1e-6 * b.max(1.0)));
+    }
+    assert!([3, 4, 0, NO_HIT].iter().all(|id| frames[0].ids.contains(id)));
 }

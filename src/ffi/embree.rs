@@ -31,8 +31,9 @@ pub(crate) mod ffi {
 
         /// `rtcNewDevice(config)` with an error callback installed.
         fn new_device(config: &str) -> Result<UniquePtr<Device>>;
-        /// A new, empty, robust scene on `device`.
-        fn new_scene(device: &Device) -> Result<UniquePtr<Scene>>;
+        /// A new, empty, robust scene on `device`; `build_quality` 0, 1, 2 is
+        /// `RTC_BUILD_QUALITY_LOW`, `_MEDIUM`, `_HIGH` for the scene and its meshes.
+        fn new_scene(device: &Device, build_quality: u8) -> Result<UniquePtr<Scene>>;
 
         /// Copies a triangle mesh (3 floats per vertex, 3 indices per
         /// triangle) into the scene under `geometry_id`.

@@ -13,7 +13,7 @@ use crate::Result;
 #[cfg(feature = "native")]
 pub mod embree;
 #[cfg(feature = "native")]
-pub use embree::{EmbreeDevice, EmbreeScene, SceneBuilder};
+pub use embree::{BuildQuality, EmbreeDevice, EmbreeScene, SceneBuilder};
 
 /// Geometry id of a pixel or ray that hit nothing.
 pub const NO_HIT: u32 = u32::MAX;
