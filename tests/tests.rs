@@ -1,8 +1,12 @@
 //! The one integration-test binary (every extra binary relinks the native libraries).
 
 #[cfg(feature = "native")]
-mod map;
-mod planner;
-mod sensor;
 mod contour;
+#[cfg(feature = "native")]
+mod map;
+#[cfg(feature = "native")]
 mod minkowski;
+mod planner;
+#[cfg(feature = "native")]
+mod render;
+mod sensor;

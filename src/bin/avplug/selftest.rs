@@ -25,6 +25,7 @@ pub fn run(_args: Args) -> Result<()> {
             ("octomap", check_octomap),
             ("cgal", check_cgal),
             ("opencv", check_opencv),
+            ("embree", check_embree),
         ];
         let mut failed = Vec::new();
         for (name, check) in checks {
@@ -126,4 +127,41 @@ fn check_opencv() -> Result<String> {
     let hull = tracer.convex_hull(&corners)?;
     ensure!(hull.vertices.len() == 4 && (hull.signed_area() - 1.0).abs() < 1e-12, "hull: {hull:?}");
     Ok("ring -> 1 outer + 1 hole, 5x5 eroded -> 3x3, hull of a square".into())
+}
+
+/// Embree: a plane 0.75 m in front of the default camera renders to that
+/// depth at every pixel, with its id everywhere.
+#[cfg(feature = "native")]
+fn check_embree() -> Result<String> {
+    use anyhow::ensure;
+    use avplug::geometry::TriangleMesh;
+    use avplug::render::{EmbreeDevice, RayCaster};
+    use avplug::sensor::Intrinsics;
+    use nalgebra::{Isometry3, Point3};
+    let distance = 0.75;
+    let h = 5.0;
+    let plane = TriangleMesh::new(
+        "plane",
+        vec![
+            Point3::new(-h, -h, distance),
+            Point3::new(h, -h, distance),
+            Point3::new(h, h, distance),
+            Point3::new(-h, h, distance),
+        ],
+        vec![[0, 1, 2], [0, 2, 3]],
+    )?;
+    let device = EmbreeDevice::new()?;
+    let mut builder = device.scene_builder()?;
+    builder.add_mesh_with_id(7, &plane)?;
+    let scene = builder.commit()?;
+    let start = std::time::Instant::now();
+    let frame = scene.render(&Intrinsics::default(), &Isometry3::identity())?;
+    let elapsed = start.elapsed();
+    let worst = frame.depth.depth.iter().map(|&d| (f64::from(d) - distance).abs()).fold(0.0, f64::max);
+    ensure!(frame.ids.iter().all(|&id| id == 7), "some pixels do not show the plane's id 7");
+    ensure!(worst <= 1e-6 * distance, "max depth error {worst:.1e} m");
+    Ok(format!(
+        "plane at {distance} m, 640x480: max depth error {worst:.1e} m, all ids 7, {:.1} ms",
+        elapsed.as_secs_f64() * 1e3
+    ))
 }
