@@ -550,14 +550,6 @@ fn zero_kernels_and_bad_polygons_are_errors() {
 }
 
 #[test]
-fn selftest_reports_the_opencv_check_ok() {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_avplug")).arg("selftest").output().unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
-    assert!(stdout.lines().any(|l| l.starts_with("opencv") && l.contains(" ok: ")), "{stdout}");
-}
-
-#[test]
 fn only_dilation_resolves_a_pinch_between_thick_parts() {
     let t = tracer();
     let smooth = |g: &BinaryGrid, s: Smoothing| simple_regions(&t, g, 1.0, Point2::origin(), s, Kernel::Square(3), 3);

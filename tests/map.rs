@@ -486,12 +486,3 @@ fn bad_inputs_are_errors_naming_the_input() {
     assert_eq!(map.classify(on_axis(1.01)).unwrap(), Occupancy::Occupied);
 }
 
-#[test]
-fn selftest_runs_the_octomap_check() {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_avplug")).arg("selftest").output().unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "selftest failed:\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
-    let line =
-        stdout.lines().find(|l| l.starts_with("octomap") && l.contains("ray")).unwrap_or_else(|| panic!("{stdout}"));
-    assert!(line.trim_end().ends_with("ok"), "{line}");
-}

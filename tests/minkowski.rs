@@ -304,14 +304,6 @@ fn polygon_helpers_know_their_answers() {
     assert!(matches!(convex_hull(&[Point2::new(f64::NAN, 0.0)]), Err(Error::InvalidInput { .. })));
 }
 
-#[test]
-fn selftest_reports_the_cgal_check() {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_avplug")).arg("selftest").output().unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let line = stdout.lines().find(|l| l.contains("minkowski")).unwrap_or_else(|| panic!("no cgal line in {stdout}"));
-    assert!(line.ends_with(" ok"), "{line}");
-}
-
 /// A random convex polygon: the hull of 3..12 points in a box.
 fn convex_polygon() -> impl Strategy<Value = Polygon> {
     prop::collection::vec((-10.0..10.0f64, -10.0..10.0f64), 3..12).prop_filter_map("degenerate hull", |pts| {

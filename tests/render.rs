@@ -544,15 +544,6 @@ fn every_packet_width_renders_the_same_frame() {
 }
 
 #[test]
-fn selftest_reports_the_embree_check_ok() {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_avplug")).arg("selftest").output().unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
-    let line = stdout.lines().find(|l| l.starts_with("embree") && l.contains("plane")).expect("embree check line");
-    assert!(line.ends_with(": ok"), "{line}");
-}
-
-#[test]
 fn every_build_quality_gives_the_same_hits() {
     let sphere = icosphere(Point3::new(0.0, 0.0, 0.1), 0.1, 3);
     let block = cuboid(Point3::new(0.12, -0.05, 0.0), Point3::new(0.2, 0.05, 0.3));

@@ -1,5 +1,7 @@
 //! The one integration-test binary (every extra binary relinks the native libraries).
 
+mod cli;
+
 #[cfg(feature = "native")]
 mod contour;
 #[cfg(feature = "native")]
