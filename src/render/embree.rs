@@ -2,9 +2,11 @@
 //! [`SceneBuilder::commit`] -> [`EmbreeScene`].
 //!
 //! Only a committed scene can be queried, and once committed it cannot be
-//! changed: rebuild it (building is cheap next to rendering) when the world
-//! changes. A scene keeps its device alive, so the [`EmbreeDevice`] handle may
-//! be dropped while its scenes are in use.
+//! changed: rebuild it when the world changes (with [`BuildQuality::Low`], a
+//! 300k-triangle scene costs about two 640x480 renders). A scene keeps its
+//! device alive, so the [`EmbreeDevice`] handle may be dropped while its
+//! scenes are in use. Scenes use Embree's robust traversal, so rays do not
+//! leak through the shared edges of a watertight mesh.
 //!
 //! # Precision
 //! Embree works in `f32`. Vertices, ray origins and directions are rounded to
@@ -17,8 +19,9 @@
 //!
 //! # Threads
 //! [`RayCaster::render`] splits the image rows over rayon's pool and traces
-//! coherent packets of 4x4, 4x2 or 2x2 pixels (the widest the CPU has); [`RayCaster::intersect`] and
-//! [`RayCaster::occluded`] split large batches the same way.
+//! coherent packets of 4x4, 4x2 or 2x2 pixels (the widest the CPU has);
+//! [`RayCaster::intersect`] and [`RayCaster::occluded`] split large batches
+//! the same way. Committing a scene uses Embree's own (TBB) worker threads.
 
 use std::collections::BTreeSet;
 use std::pin::Pin;
