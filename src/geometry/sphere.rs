@@ -61,7 +61,7 @@ impl ViewSphere {
     /// origin inside it. `None` when the origin is outside or `dir` is zero.
     pub fn exit_point(&self, origin: &Point3<f64>, dir: &Vector3<f64>) -> Option<(Point3<f64>, f64)> {
         let n = dir.norm();
-        if !(n > 0.0) {
+        if n.is_nan() || n <= 0.0 {
             return None;
         }
         let d = dir / n;

@@ -103,7 +103,7 @@ impl Aabb {
 }
 
 /// Options for [`OccupancyMap::insert_point_cloud`].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct InsertOptions {
     /// Points farther than this from the origin are truncated to free-space
     /// rays of this length (`None`: no limit).
@@ -114,12 +114,6 @@ pub struct InsertOptions {
     /// Only update cells inside this box (skips carving far outside the
     /// workspace). `None`: update everything the rays cross.
     pub bounds: Option<Aabb>,
-}
-
-impl Default for InsertOptions {
-    fn default() -> Self {
-        InsertOptions { max_range: None, discretize: false, bounds: None }
-    }
 }
 
 /// One leaf of the map.

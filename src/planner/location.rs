@@ -158,12 +158,13 @@ pub fn estimate_location(
                 let hull = convex_hull(&pts);
                 or_into(&mut inflated, &tracer.fill_polygons(g.width, g.height, &[to_pixels(&hull, g)])?);
             }
-            let mut mass = vec![0.0; g.len()];
-            for k in 0..g.len() {
-                if slice.labels[k] == Occupancy::Unknown && slice.on_worksurface[k] && inflated.cells[k] == 0 {
-                    mass[k] = fp.weight;
-                }
-            }
+            let mass: Vec<f64> = (0..g.len())
+                .map(|k| {
+                    let feasible =
+                        slice.labels[k] == Occupancy::Unknown && slice.on_worksurface[k] && inflated.cells[k] == 0;
+                    if feasible { fp.weight } else { 0.0 }
+                })
+                .collect();
             Ok((mass, sums))
         })
         .collect();

@@ -27,7 +27,7 @@ impl View {
     /// descend toward the worksurface.
     pub fn looking_along(position: Point3<f64>, direction: Vector3<f64>) -> Result<Self> {
         crate::error::ensure_finite("view position", position.coords.as_slice())?;
-        if !(direction.z < -1e-9) {
+        if direction.z.is_nan() || direction.z >= -1e-9 {
             return Err(Error::invalid("view direction", format!("{direction:?} does not point down to the worksurface")));
         }
         let s = -position.z / direction.z;
