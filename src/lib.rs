@@ -5,6 +5,7 @@ pub mod error;
 pub mod geometry;
 pub mod map;
 pub mod render;
+pub mod scene;
 pub mod sensor;
 
 #[cfg(feature = "native")]

@@ -56,4 +56,47 @@ impl TriangleMesh {
         }
         (lo, hi)
     }
+    /// Total surface area.
+    pub fn area(&self) -> f64 {
+        self.triangles.iter().map(|t| self.triangle_area(t)).sum()
+    }
+
+    /// Area of one triangle of this mesh.
+    pub fn triangle_area(&self, t: &[u32; 3]) -> f64 {
+        let [a, b, c] = t.map(|k| self.vertices[k as usize]);
+        (b - a).cross(&(c - a)).norm() / 2.0
+    }
+
+    /// Signed enclosed volume (divergence theorem): positive for a closed mesh
+    /// whose triangles are counter-clockwise seen from outside.
+    pub fn signed_volume(&self) -> f64 {
+        let origin = self.vertices.first().map_or(Point3::origin(), |v| *v);
+        self.triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|k| self.vertices[k as usize] - origin);
+                a.dot(&b.cross(&c))
+            })
+            .sum::<f64>()
+            / 6.0
+    }
+
+    /// True when every edge is shared by exactly two triangles that use it in
+    /// opposite directions (closed, consistently oriented surface).
+    pub fn is_watertight(&self) -> bool {
+        let mut directed = std::collections::HashMap::with_capacity(self.triangles.len() * 3);
+        for t in &self.triangles {
+            for i in 0..3 {
+                *directed.entry((t[i], t[(i + 1) % 3])).or_insert(0u32) += 1;
+            }
+        }
+        directed.iter().all(|(&(a, b), &n)| n == 1 && directed.get(&(b, a)) == Some(&1))
+    }
+
+    /// Appends `other`'s vertices and triangles (a separate shell of this mesh).
+    pub fn append(&mut self, other: &TriangleMesh) {
+        let offset = self.vertices.len() as u32;
+        self.vertices.extend_from_slice(&other.vertices);
+        self.triangles.extend(other.triangles.iter().map(|t| t.map(|k| k + offset)));
+    }
 }

@@ -1,6 +1,7 @@
 //! The `avplug` command line: parses arguments and calls the library.
 
 mod selftest;
+mod stable_poses;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -17,6 +18,10 @@ struct Cli {
 enum Command {
     /// Run each native bridge on a small problem with a known answer.
     Selftest(selftest::Args),
+    /// Stable resting poses of a mesh file or built-in object, as JSON.
+    StablePoses(stable_poses::Args),
+    /// The built-in objects: sizes, triangles, masses, stable poses.
+    Objects(stable_poses::ObjectsArgs),
 }
 
 fn main() -> Result<()> {
@@ -26,5 +31,7 @@ fn main() -> Result<()> {
         .init();
     match Cli::parse().command {
         Command::Selftest(args) => selftest::run(args),
+        Command::StablePoses(args) => stable_poses::run(args),
+        Command::Objects(args) => stable_poses::run_objects(args),
     }
 }

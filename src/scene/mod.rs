@@ -1,0 +1,24 @@
+//! The object world: meshes from files, the built-in objects of the paper's
+//! scenes, mass properties, stable poses and footprints (paper §V-B, NOTES §5–6).
+//!
+//! ```no_run
+//! use avplug::scene::BuiltinObject;
+//! let bulb = BuiltinObject::Lightbulb.model()?;
+//! let poses = bulb.stable_poses()?;
+//! let footprint = poses[0].footprint(&bulb.mesh.vertices, 0.3)?;
+//! println!("{} kg, {} poses, footprint {:.1} cm^2", bulb.mass.mass, poses.len(), footprint.area() * 1e4);
+//! # Ok::<(), avplug::Error>(())
+//! ```
+
+pub mod hull;
+pub mod mass;
+pub mod mesh_io;
+pub mod objects;
+pub mod shapes;
+pub mod stable_poses;
+
+pub use hull::{convex_hull_2d, convex_hull_3d, footprint, ConvexHull3};
+pub use mass::MassProperties;
+pub use mesh_io::{check_closed, check_surface, load_mesh, weld, write_obj, MeshFormat};
+pub use objects::{BuiltinObject, ObjectModel, ObjectPart, DEFAULT_SEGMENTS};
+pub use stable_poses::{prune_poses, stable_poses, stable_poses_of_points, StablePose};
