@@ -580,3 +580,31 @@ fn cli_reports_bad_meshes_and_lists_objects() {
     let names: Vec<&str> = rows.as_array().unwrap().iter().map(|r| r["name"].as_str().unwrap()).collect();
     assert_eq!(names, ["lightbulb", "cfl", "flashlight", "spray_bottle", "fire_extinguisher"]);
 }
+
+#[test]
+fn poses_equal_up_to_yaw_merge() {
+    use avplug::scene::merge_similar_poses;
+    let cube = unit_box(0.1, 0.1, 0.1);
+    let merged = merge_similar_poses(&poses_of(&cube, Point3::origin()), &cube.vertices, 0.01).unwrap();
+    assert_eq!(merged.len(), 1);
+    assert!((merged[0].probability - 1.0).abs() < 1e-9);
+
+    let brick = unit_box(0.4, 0.2, 0.1);
+    let poses = poses_of(&brick, Point3::origin());
+    let merged = merge_similar_poses(&poses, &brick.vertices, 0.01).unwrap();
+    assert_eq!(merged.len(), 3, "opposite faces pair up");
+    let flat = pose_with_normal(&poses, Vector3::z()).unwrap().probability;
+    assert!((merged[0].probability - 2.0 * flat).abs() < 1e-9);
+
+    let (r, h, segments) = (0.03, 0.2, 48);
+    let cylinder = revolve(&[(0.0, -h / 2.0), (r, -h / 2.0), (r, h / 2.0), (0.0, h / 2.0)], segments, |r, _, _| r).unwrap();
+    let poses = poses_of(&cylinder, Point3::origin());
+    let merged = merge_similar_poses(&poses, &cylinder.vertices, 0.01).unwrap();
+    assert_eq!(merged.len(), 2, "sides and caps");
+    let sides: f64 = poses.iter().filter(|p| p.normal.z.abs() < 1e-9).map(|p| p.probability).sum();
+    assert!((merged[0].probability - sides).abs() < 1e-9);
+    // An off-centre COM tells the caps apart.
+    let com = Point3::new(0.0, 0.0, 0.03);
+    let merged = merge_similar_poses(&poses_of(&cylinder, com), &cylinder.vertices, 0.01).unwrap();
+    assert_eq!(merged.len(), 3);
+}

@@ -223,6 +223,62 @@ pub fn prune_poses(poses: &[StablePose], min_probability: f64) -> Vec<StablePose
     kept
 }
 
+/// Merges poses that are the same up to a yaw as far as the worksurface can
+/// tell: equal centre-of-mass height and footprints of equal area and equal
+/// principal second moments, each within `tolerance` (relative, e.g. 0.02).
+/// The most likely pose of each group stands for it and carries the group's
+/// summed probability. For a faceted solid of revolution this folds the
+/// dozens of side-facet poses into one "lying" pose, and both caps of a
+/// symmetric cylinder into one — what a planner that handles yaw separately
+/// (footprints per yaw bin) wants. `points` are the object's mesh vertices.
+pub fn merge_similar_poses(poses: &[StablePose], points: &[Point3<f64>], tolerance: f64) -> Result<Vec<StablePose>> {
+    if !(tolerance.is_finite() && tolerance >= 0.0) {
+        return Err(Error::invalid("pose tolerance", format!("{tolerance} (must be finite and non-negative)")));
+    }
+    let close = |a: f64, b: f64, floor: f64| (a - b).abs() <= tolerance * a.abs().max(b.abs()).max(floor);
+    let mut groups: Vec<(StablePose, [f64; 4])> = Vec::new();
+    let (lo, hi) = bounds(points);
+    let size = (hi - lo).norm();
+    for pose in poses {
+        let signature = footprint_signature(&pose.footprint(points, 0.0)?, pose.com_height);
+        let floors = [size, size * size, size.powi(4), size.powi(4)];
+        match groups.iter_mut().find(|(_, g)| (0..4).all(|i| close(g[i], signature[i], 1e-3 * floors[i]))) {
+            Some((kept, _)) => kept.probability += pose.probability,
+            None => groups.push((pose.clone(), signature)),
+        }
+    }
+    let mut merged: Vec<StablePose> = groups.into_iter().map(|(p, _)| p).collect();
+    merged.sort_by(|a, b| b.probability.total_cmp(&a.probability));
+    Ok(merged)
+}
+
+/// (COM height, area, larger and smaller principal second moment) of a footprint.
+fn footprint_signature(polygon: &Polygon, com_height: f64) -> [f64; 4] {
+    let v = &polygon.vertices;
+    let n = v.len();
+    let (mut area, mut cx, mut cy) = (0.0, 0.0, 0.0);
+    let (mut ixx, mut iyy, mut ixy) = (0.0, 0.0, 0.0);
+    for i in 0..n {
+        let (a, b) = (v[i], v[(i + 1) % n]);
+        let cross = a.x * b.y - b.x * a.y;
+        area += cross;
+        cx += (a.x + b.x) * cross;
+        cy += (a.y + b.y) * cross;
+        ixx += (a.y * a.y + a.y * b.y + b.y * b.y) * cross;
+        iyy += (a.x * a.x + a.x * b.x + b.x * b.x) * cross;
+        ixy += (a.x * b.y + 2.0 * a.x * a.y + 2.0 * b.x * b.y + b.x * a.y) * cross;
+    }
+    area /= 2.0;
+    let (cx, cy) = (cx / (6.0 * area), cy / (6.0 * area));
+    // Second moments about the centroid.
+    let ixx = ixx / 12.0 - area * cy * cy;
+    let iyy = iyy / 12.0 - area * cx * cx;
+    let ixy = ixy / 24.0 - area * cx * cy;
+    let mean = (ixx + iyy) / 2.0;
+    let spread = (((ixx - iyy) / 2.0).powi(2) + ixy * ixy).sqrt();
+    [com_height, area, mean + spread, mean - spread]
+}
+
 /// A merged hull face.
 struct Face {
     normal: Vector3<f64>,

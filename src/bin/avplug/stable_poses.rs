@@ -18,6 +18,10 @@ pub struct Args {
     /// Drop poses less likely than this (the rest are rescaled to sum to 1).
     #[arg(long, default_value_t = 0.0)]
     min_probability: f64,
+    /// Merge poses that look the same from above up to a yaw (equal COM
+    /// height and footprint within this relative tolerance, e.g. 0.02).
+    #[arg(long)]
+    merge_similar: Option<f64>,
 }
 
 #[derive(Serialize)]
@@ -47,7 +51,11 @@ pub fn load_object(spec: &str, scale: f64) -> Result<ObjectModel> {
 
 pub fn run(args: Args) -> Result<()> {
     let object = load_object(&args.mesh, args.scale)?;
-    let poses = scene::prune_poses(&object.stable_poses()?, args.min_probability);
+    let mut poses = object.stable_poses()?;
+    if let Some(tolerance) = args.merge_similar {
+        poses = scene::merge_similar_poses(&poses, &object.mesh.vertices, tolerance)?;
+    }
+    let poses = scene::prune_poses(&poses, args.min_probability);
     let out: Vec<PoseJson> = poses
         .iter()
         .map(|p: &StablePose| PoseJson {
@@ -83,7 +91,11 @@ struct ObjectJson {
     mass_kg: f64,
     center_of_mass: [f64; 3],
     stable_poses: usize,
+    /// Poses left after merging those equal up to yaw (2 % tolerance).
+    distinct_poses: usize,
     most_likely_pose: f64,
+    /// Probability of the most likely pose after merging.
+    most_likely_distinct_pose: f64,
 }
 
 pub fn run_objects(args: ObjectsArgs) -> Result<()> {
@@ -95,6 +107,7 @@ pub fn run_objects(args: ObjectsArgs) -> Result<()> {
             scene::write_obj(dir.join(format!("{}.obj", builtin.name())), &object.mesh)?;
         }
         let poses = object.stable_poses()?;
+        let distinct = scene::merge_similar_poses(&poses, &object.mesh.vertices, 0.02)?;
         let size = object.size();
         let c = object.mass.center_of_mass;
         rows.push(ObjectJson {
@@ -105,16 +118,21 @@ pub fn run_objects(args: ObjectsArgs) -> Result<()> {
             center_of_mass: [c.x, c.y, c.z],
             stable_poses: poses.len(),
             most_likely_pose: poses[0].probability,
+            distinct_poses: distinct.len(),
+            most_likely_distinct_pose: distinct[0].probability,
         });
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&rows)?);
         return Ok(());
     }
-    println!("{:18} {:>20} {:>9} {:>9} {:>16} {:>6} {:>8}", "object", "size mm (x y z)", "triangles", "mass g", "COM z mm", "poses", "top p");
+    println!(
+        "{:18} {:>20} {:>9} {:>9} {:>8} {:>6} {:>8} {:>9} {:>8}",
+        "object", "size mm (x y z)", "triangles", "mass g", "COM z mm", "poses", "top p", "distinct", "top p"
+    );
     for r in rows {
         println!(
-            "{:18} {:>6.1} {:>6.1} {:>6.1} {:>9} {:>9.1} {:>16.1} {:>6} {:>8.3}",
+            "{:18} {:>6.1} {:>6.1} {:>6.1} {:>9} {:>9.1} {:>8.1} {:>6} {:>8.3} {:>9} {:>8.3}",
             r.name,
             r.size_m[0] * 1e3,
             r.size_m[1] * 1e3,
@@ -123,7 +141,9 @@ pub fn run_objects(args: ObjectsArgs) -> Result<()> {
             r.mass_kg * 1e3,
             r.center_of_mass[2] * 1e3,
             r.stable_poses,
-            r.most_likely_pose
+            r.most_likely_pose,
+            r.distinct_poses,
+            r.most_likely_distinct_pose
         );
     }
     Ok(())
