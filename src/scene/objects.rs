@@ -35,9 +35,9 @@ pub enum BuiltinObject {
     /// bulb and neck on an E26 screw base. The paper's target.
     Lightbulb,
     /// A spiral compact fluorescent bulb: a double-helix glass tube on a
-    /// plastic ballast housing and an E26 screw base, 42 mm wide, 125 mm tall.
+    /// plastic ballast housing and an E26 screw base, 42 mm wide, 118 mm tall.
     Cfl,
-    /// A flashlight: a knurled 30 mm body with a 43 mm head, 170 mm long.
+    /// A flashlight: a 30 mm body with grip grooves and a 43 mm head, 170 mm long.
     Flashlight,
     /// A trigger spray bottle: 66 mm bottle, neck, trigger head with a nozzle
     /// and a trigger lever, 242 mm tall.
