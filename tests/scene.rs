@@ -174,6 +174,20 @@ fn obj_round_trip_keeps_the_solid_and_applies_the_scale() {
 }
 
 #[test]
+fn builtin_objects_survive_an_obj_round_trip_closed() {
+    let dir = tempfile::tempdir().unwrap();
+    for object in BuiltinObject::ALL {
+        let model = object.model().unwrap();
+        let path = dir.path().join(format!("{}.obj", object.name()));
+        write_obj(&path, &model.mesh).unwrap();
+        let loaded = load_mesh(&path, 1.0).unwrap();
+        check_closed(object.name(), &loaded).unwrap();
+        let user = ObjectModel::from_mesh(object.name(), loaded, "uniform", 1000.0).unwrap();
+        assert!((user.mass.volume / model.mass.volume - 1.0).abs() < 1e-6, "{}", object.name());
+    }
+}
+
+#[test]
 fn stl_triangle_soup_is_welded_into_a_closed_mesh() {
     let dir = tempfile::tempdir().unwrap();
     let mesh = unit_box(0.1, 0.2, 0.3);
@@ -607,4 +621,30 @@ fn poses_equal_up_to_yaw_merge() {
     let com = Point3::new(0.0, 0.0, 0.03);
     let merged = merge_similar_poses(&poses_of(&cylinder, com), &cylinder.vertices, 0.01).unwrap();
     assert_eq!(merged.len(), 3);
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+    /// Random point clouds: whatever the hull, the poses keep their promises
+    /// and every face's solid angle ends up somewhere.
+    #[test]
+    fn random_hulls_give_consistent_poses(seed in 0u64..1_000_000, count in 4usize..200, flat in 0.05f64..1.0) {
+        use avplug::scene::stable_poses_of_points;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut points: Vec<Point3<f64>> = (0..count)
+            .map(|_| Point3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), flat * rng.random_range(-1.0..1.0)))
+            .collect();
+        // A tetrahedron around the origin keeps the COM strictly inside.
+        points.extend([
+            Point3::new(1.5, 0.0, -flat),
+            Point3::new(-1.0, 1.2, -flat),
+            Point3::new(-1.0, -1.2, -flat),
+            Point3::new(0.0, 0.0, 1.5 * flat),
+        ]);
+        let com = Point3::new(0.0, 0.0, 0.0);
+        let poses = stable_poses_of_points("cloud", &points, &com).unwrap();
+        let hull = TriangleMesh { vertices: points.clone(), triangles: vec![[0, 1, 2]] };
+        check_pose_invariants(&hull, &com, &poses);
+        proptest::prop_assert!(!poses.is_empty());
+    }
 }
