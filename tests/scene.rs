@@ -516,8 +516,10 @@ fn builtin_stable_poses_are_consistent_and_the_bulb_lies_on_its_side() {
         let footprint = poses[0].footprint(&model.mesh.vertices, 0.7).unwrap();
         assert!(footprint.signed_area() > 0.0);
     }
-    let bulb = BuiltinObject::Lightbulb.model().unwrap();
-    let poses = bulb.stable_poses().unwrap();
+    let prepared = BuiltinObject::Lightbulb.prepared().unwrap();
+    let (bulb, poses) = (&prepared.model, &prepared.poses);
+    assert!(std::ptr::eq(prepared, BuiltinObject::Lightbulb.prepared().unwrap()), "built once");
+    assert_eq!(*poses, bulb.stable_poses().unwrap());
     // Tilt of the bulb's axis from vertical in each pose: lying poses dominate.
     let lying: f64 = poses.iter().filter(|p| p.normal.z.abs() < 0.9).map(|p| p.probability).sum();
     assert!(lying > 0.8, "lying on the side: {lying}");

@@ -20,5 +20,5 @@ pub mod stable_poses;
 pub use hull::{convex_hull_2d, convex_hull_3d, footprint, ConvexHull3};
 pub use mass::MassProperties;
 pub use mesh_io::{check_closed, check_surface, load_mesh, weld, write_obj, MeshFormat};
-pub use objects::{BuiltinObject, ObjectModel, ObjectPart, DEFAULT_SEGMENTS};
+pub use objects::{BuiltinObject, ObjectModel, ObjectPart, PreparedObject, DEFAULT_SEGMENTS};
 pub use stable_poses::{merge_similar_poses, prune_poses, stable_poses, stable_poses_of_points, StablePose};

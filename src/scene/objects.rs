@@ -12,6 +12,7 @@
 
 use std::f64::consts::{PI, TAU};
 use std::str::FromStr;
+use std::sync::OnceLock;
 
 use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -77,6 +78,24 @@ impl BuiltinObject {
         })
     }
 
+    /// The object at the default resolution with its stable poses, built on
+    /// first use and shared afterwards (generating an object takes a few
+    /// milliseconds and its stable poses tens: samplers should use this).
+    pub fn prepared(self) -> Result<&'static PreparedObject> {
+        static CACHE: [OnceLock<std::result::Result<PreparedObject, String>>; 5] =
+            [OnceLock::new(), OnceLock::new(), OnceLock::new(), OnceLock::new(), OnceLock::new()];
+        let slot = &CACHE[Self::ALL.iter().position(|&o| o == self).unwrap_or(0)];
+        let entry = slot.get_or_init(|| {
+            let build = || -> Result<PreparedObject> {
+                let model = self.model()?;
+                let poses = model.stable_poses()?;
+                Ok(PreparedObject { model, poses })
+            };
+            build().map_err(|e| e.to_string())
+        });
+        entry.as_ref().map_err(|e| Error::Mesh { name: self.name().into(), problem: e.clone() })
+    }
+
     /// The object at the default resolution.
     pub fn model(self) -> Result<ObjectModel> {
         self.model_with_segments(DEFAULT_SEGMENTS)
@@ -111,6 +130,15 @@ impl std::fmt::Display for BuiltinObject {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
     }
+}
+
+/// An object model together with its stable poses (most likely first).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PreparedObject {
+    /// The object.
+    pub model: ObjectModel,
+    /// Its stable poses, as [`ObjectModel::stable_poses`] gives them.
+    pub poses: Vec<StablePose>,
 }
 
 /// One closed shell of an object, of one material.
