@@ -520,6 +520,18 @@ fn builtin_stable_poses_are_consistent_and_the_bulb_lies_on_its_side() {
     let (bulb, poses) = (&prepared.model, &prepared.poses);
     assert!(std::ptr::eq(prepared, BuiltinObject::Lightbulb.prepared().unwrap()), "built once");
     assert_eq!(*poses, bulb.stable_poses().unwrap());
+    for (i, pose) in poses.iter().enumerate().take(5) {
+        let from_hull = pose.footprint(&prepared.hull_vertices, 0.4).unwrap();
+        let from_mesh = pose.footprint(&bulb.mesh.vertices, 0.4).unwrap();
+        assert_eq!(from_hull.vertices.len(), from_mesh.vertices.len(), "pose {i}");
+        assert!((from_hull.area() - from_mesh.area()).abs() < 1e-12);
+        // Placed at (0.1, -0.05) with a yaw: COM above that point, resting on z = 0.
+        let world = pose.placement(0.1, -0.05, 1.2);
+        let c = world * bulb.mass.center_of_mass;
+        assert!((c.x - 0.1).abs() < 1e-12 && (c.y + 0.05).abs() < 1e-12 && (c.z - pose.com_height).abs() < 1e-12);
+        let low = bulb.mesh.vertices.iter().map(|v| (world * v).z).fold(f64::INFINITY, f64::min);
+        assert!(low.abs() < 1e-12);
+    }
     // Tilt of the bulb's axis from vertical in each pose: lying poses dominate.
     let lying: f64 = poses.iter().filter(|p| p.normal.z.abs() < 0.9).map(|p| p.probability).sum();
     assert!(lying > 0.8, "lying on the side: {lying}");

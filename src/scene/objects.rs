@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::geometry::TriangleMesh;
 use crate::scene::mass::MassProperties;
+use crate::scene::hull::convex_hull_3d;
 use crate::scene::mesh_io::check_closed;
 use crate::scene::shapes::{prism_xz, revolve, sweep_tube, z_onto};
 use crate::scene::stable_poses::{stable_poses, StablePose};
@@ -89,7 +90,8 @@ impl BuiltinObject {
             let build = || -> Result<PreparedObject> {
                 let model = self.model()?;
                 let poses = model.stable_poses()?;
-                Ok(PreparedObject { model, poses })
+                let hull_vertices = convex_hull_3d(&model.name, &model.mesh.vertices)?.vertices;
+                Ok(PreparedObject { model, poses, hull_vertices })
             };
             build().map_err(|e| e.to_string())
         });
@@ -139,6 +141,9 @@ pub struct PreparedObject {
     pub model: ObjectModel,
     /// Its stable poses, as [`ObjectModel::stable_poses`] gives them.
     pub poses: Vec<StablePose>,
+    /// Vertices of its convex hull (object frame): footprints from these
+    /// equal those from the whole mesh and cost less.
+    pub hull_vertices: Vec<Point3<f64>>,
 }
 
 /// One closed shell of an object, of one material.

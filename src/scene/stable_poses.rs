@@ -55,6 +55,13 @@ impl StablePose {
         std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
     }
 
+    /// The object's pose in the world when it rests this way with its centre
+    /// of mass above `(x, y)` on the worksurface, turned by `yaw` radians.
+    pub fn placement(&self, x: f64, y: f64, yaw: f64) -> Isometry3<f64> {
+        let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
+        Isometry3::from_parts(Translation3::new(x, y, 0.0), turn) * self.transform
+    }
+
     /// Footprint of `points` (e.g. the object's mesh vertices) in this pose
     /// turned by `yaw` radians about the vertical through the centre of
     /// mass, on z = 0, counter-clockwise.
