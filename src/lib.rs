@@ -6,6 +6,7 @@ pub mod geometry;
 pub mod map;
 pub mod planner;
 pub mod render;
+pub mod scene;
 pub mod sensor;
 
 #[cfg(feature = "native")]

@@ -11,4 +11,5 @@ mod minkowski;
 mod planner;
 #[cfg(feature = "native")]
 mod render;
+mod scene;
 mod sensor;
