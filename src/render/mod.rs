@@ -3,6 +3,8 @@
 //! [`RayCaster`] is the trait the simulator and the gripper checks use; the
 //! Embree wrapper implements it and a pure-Rust caster can be swapped in.
 
+pub mod bvh;
+
 use nalgebra::{Isometry3, Point3, Vector3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};

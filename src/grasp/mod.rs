@@ -1,0 +1,81 @@
+//! Suction grasping (paper §III, §IV-D, §V-A): the Dex-Net 3.0 suction
+//! quality model, grasp sets over an object mesh, and the expected grasp
+//! quality map over approach directions.
+//!
+//! Everything here works in the object's own frame on plain inputs — a mesh,
+//! its mass and centre of mass ([`ObjectModel`]) and, for the map, a list of
+//! stable poses with probabilities ([`WeightedPose`]) — so it does not depend
+//! on where those come from.
+//!
+//! Conventions: an *approach* is a unit vector pointing from the tool into
+//! the object (the direction the cup moves); the contact frame has z along
+//! the approach.
+
+pub mod cup;
+pub mod model;
+pub mod quality_map;
+pub mod set;
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::ensure_finite;
+use crate::geometry::mesh::TriangleMesh;
+use crate::{Error, Result};
+
+pub use cup::SuctionCup;
+pub use model::{Gravity, SampleOutcome, Seal, SealFailure, SuctionModel, WrenchCheck};
+pub use quality_map::QualityMap;
+pub use set::{CacheOutcome, GraspSet, GraspSetParams};
+
+/// An object as the grasp model sees it: geometry in metres (object frame)
+/// and mass properties.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ObjectModel {
+    /// The surface, counter-clockwise winding seen from outside.
+    pub mesh: TriangleMesh,
+    /// Mass in kilograms.
+    pub mass_kg: f64,
+    /// Centre of mass in the object frame.
+    pub center_of_mass: Point3<f64>,
+}
+
+impl ObjectModel {
+    /// An object from parts, validated.
+    pub fn new(mesh: TriangleMesh, mass_kg: f64, center_of_mass: Point3<f64>) -> Result<Self> {
+        let o = ObjectModel { mesh, mass_kg, center_of_mass };
+        o.validate()?;
+        Ok(o)
+    }
+
+    /// Checks the mesh, a positive finite mass and a finite centre of mass.
+    pub fn validate(&self) -> Result<()> {
+        self.mesh.validate("grasp object")?;
+        if !(self.mass_kg.is_finite() && self.mass_kg > 0.0) {
+            return Err(Error::invalid("object mass", format!("{} kg must be positive and finite", self.mass_kg)));
+        }
+        ensure_finite("object centre of mass", self.center_of_mass.coords.as_slice())
+    }
+}
+
+/// A suction grasp on an object, in the object frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SuctionGrasp {
+    /// Contact point on the surface.
+    pub contact: Point3<f64>,
+    /// Unit approach direction (into the object).
+    pub approach: Vector3<f64>,
+    /// Robust quality in [0, 1].
+    pub quality: f64,
+}
+
+/// A stable resting pose of the object and how likely it is: the object
+/// frame's placement in a world frame with z up (only the rotation matters
+/// for approach directions).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WeightedPose {
+    /// Probability (or any non-negative weight; weights are normalised).
+    pub probability: f64,
+    /// World-from-object pose.
+    pub pose: Isometry3<f64>,
+}

@@ -1,0 +1,395 @@
+//! The Dex-Net 3.0 suction contact model: seal formation, wrench resistance
+//! and the robust quality.
+
+use nalgebra::{Point3, Unit, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+
+use super::cup::{SuctionCup, GRAVITY};
+use super::ObjectModel;
+use crate::error::ensure_finite;
+use crate::render::bvh::MeshRayCaster;
+use crate::render::Ray;
+use crate::{Error, Result};
+
+/// Largest perimeter supported (matches [`SuctionCup::validate`]).
+const MAX_VERTICES: usize = 64;
+/// The cone segments stop this far (metres) short of the surface, so the
+/// surface they end on does not count as a collision.
+const CONE_END_TOLERANCE_M: f64 = 1e-4;
+
+/// Which way gravity pulls on the object, in the object's frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub enum Gravity {
+    /// Along the grasp's nominal approach: the tool approached straight down
+    /// and lifts the object straight up, so the weight pulls the object off
+    /// the cup. The default for pose-free grasp sets, where the object's
+    /// orientation in the world is not known yet.
+    #[default]
+    AlongApproach,
+    /// A fixed direction in the object frame (normalised when used), e.g.
+    /// the object frame's image of world -z for a known pose.
+    Direction(Vector3<f64>),
+}
+
+/// Why a suction contact does not seal.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum SealFailure {
+    /// The approach line through the contact misses the object.
+    ContactMissed,
+    /// The approach line meets the object from inside (back face): the cup
+    /// would start inside the object.
+    InsideObject,
+    /// Perimeter vertex `vertex` projects onto no surface (hole, edge, a
+    /// part narrower than the cup).
+    RingOffSurface {
+        /// Index of the perimeter vertex.
+        vertex: usize,
+    },
+    /// A spring is stretched or compressed beyond the strain limit.
+    SpringStrain {
+        /// The worst relative length change seen.
+        strain: f64,
+    },
+    /// The cone from the apex to perimeter vertex `vertex` passes through the object.
+    ConeCollides {
+        /// Index of the perimeter vertex.
+        vertex: usize,
+    },
+}
+
+/// A formed seal: where the cup touches.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Seal {
+    /// The contact point on the surface (the approach line's hit).
+    pub contact: Point3<f64>,
+    /// The perimeter projected onto the surface, counter-clockwise about the approach.
+    pub ring: Vec<Point3<f64>>,
+    /// The cone apex, `cone_height` behind the contact along the approach.
+    pub apex: Point3<f64>,
+    /// Largest relative spring length change.
+    pub max_strain: f64,
+}
+
+/// The wrench the cup must exert to hold the object, in the contact frame
+/// (z along the approach, into the object), and whether the cup can.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WrenchCheck {
+    /// Contact force on the object (N): `(f_x, f_y, f_z)`.
+    pub force: Vector3<f64>,
+    /// Contact torque on the object about the contact point (N·m).
+    pub torque: Vector3<f64>,
+    /// Whether the wrench lies in the suction contact's wrench space.
+    pub resisted: bool,
+}
+
+/// Outcome of one perturbed sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SampleOutcome {
+    /// The cup sealed.
+    pub sealed: bool,
+    /// The seal holds the gravity wrench (false when not sealed).
+    pub resisted: bool,
+}
+
+/// An orthonormal contact frame `(x, y, z = approach)`, right-handed.
+#[derive(Debug, Clone, Copy)]
+struct Frame {
+    x: Vector3<f64>,
+    y: Vector3<f64>,
+    z: Vector3<f64>,
+}
+
+impl Frame {
+    fn new(z: Vector3<f64>) -> Frame {
+        let helper = if z.x.abs() <= z.y.abs() && z.x.abs() <= z.z.abs() {
+            Vector3::x()
+        } else if z.y.abs() <= z.z.abs() {
+            Vector3::y()
+        } else {
+            Vector3::z()
+        };
+        let x = z.cross(&helper).normalize();
+        let y = z.cross(&x);
+        Frame { x, y, z }
+    }
+}
+
+/// The suction model of one object: its ray caster, mass properties and cup.
+#[derive(Debug, Clone)]
+pub struct SuctionModel {
+    object: ObjectModel,
+    cup: SuctionCup,
+    caster: MeshRayCaster,
+}
+
+/// Tests the contact wrench `(force, torque)` (contact frame, on the object)
+/// against Dex-Net 3.0's suction wrench space: with `f_N = f_z + V`,
+/// `f_z >= -V`, `sqrt3 |f_x|, sqrt3 |f_y| <= mu f_N`, `sqrt3 |tau_z| <= r mu f_N`,
+/// `sqrt2 |tau_x|, sqrt2 |tau_y| <= pi r kappa`. `f_z > 0` pushes the object
+/// away from the cup (the lip presses on it); the vacuum adds a pull of `V`,
+/// so `f_N` is the lip's compressive normal force, which friction scales with.
+pub fn in_suction_wrench_space(cup: &SuctionCup, force: &Vector3<f64>, torque: &Vector3<f64>) -> bool {
+    let (s2, s3) = (std::f64::consts::SQRT_2, 3f64.sqrt());
+    let f_n = force.z + cup.vacuum_force_n;
+    let friction = cup.friction * f_n;
+    let bending = std::f64::consts::PI * cup.radius_m * cup.bending_kappa_n;
+    force.z >= -cup.vacuum_force_n
+        && s3 * force.x.abs() <= friction
+        && s3 * force.y.abs() <= friction
+        && s3 * torque.z.abs() <= cup.radius_m * friction
+        && s2 * torque.x.abs() <= bending
+        && s2 * torque.y.abs() <= bending
+}
+
+impl SuctionModel {
+    /// A model for `object` gripped with `cup` (both validated).
+    pub fn new(object: ObjectModel, cup: SuctionCup) -> Result<Self> {
+        object.validate()?;
+        cup.validate()?;
+        let caster = MeshRayCaster::new(std::slice::from_ref(&object.mesh))?;
+        Ok(SuctionModel { object, cup, caster })
+    }
+
+    /// The object.
+    pub fn object(&self) -> &ObjectModel {
+        &self.object
+    }
+
+    /// The cup.
+    pub fn cup(&self) -> &SuctionCup {
+        &self.cup
+    }
+
+    /// The ray caster over the object's mesh.
+    pub fn caster(&self) -> &MeshRayCaster {
+        &self.caster
+    }
+
+    /// How far behind the contact the projection rays start (and twice that
+    /// is how far they reach): the cup's size, so surface within the cup's
+    /// reach in front of the lip is found first.
+    fn back_off(&self) -> f64 {
+        self.cup.cone_height_m + self.cup.radius_m
+    }
+
+    /// Seal formation for the cup approaching `contact` along `approach`
+    /// (object frame; the approach points into the object and is normalised
+    /// here). The contact is first projected onto the surface along the
+    /// approach.
+    pub fn seal(&self, contact: &Point3<f64>, approach: &Vector3<f64>) -> Result<std::result::Result<Seal, SealFailure>> {
+        let a = unit_approach(approach)?;
+        ensure_finite("grasp contact", contact.coords.as_slice())?;
+        let mut ring = [Point3::origin(); MAX_VERTICES];
+        Ok(self.seal_inner(contact, &a, &Frame::new(a), &mut ring).map(|(p, strain)| Seal {
+            contact: p,
+            ring: ring[..self.cup.perimeter_vertices].to_vec(),
+            apex: p - a * self.cup.cone_height_m,
+            max_strain: strain,
+        }))
+    }
+
+    /// Core of [`SuctionModel::seal`] on a unit approach; fills `ring`.
+    fn seal_inner(
+        &self,
+        contact: &Point3<f64>,
+        a: &Vector3<f64>,
+        frame: &Frame,
+        ring: &mut [Point3<f64>; MAX_VERTICES],
+    ) -> std::result::Result<(Point3<f64>, f64), SealFailure> {
+        let cup = &self.cup;
+        let back = self.back_off();
+        let project = |q: &Point3<f64>| -> Option<std::result::Result<Point3<f64>, SealFailure>> {
+            let origin = q - a * back;
+            let ray = Ray { origin, direction: *a, t_near: 0.0, t_far: 2.0 * back };
+            let hit = self.caster.intersect_one(&ray)?;
+            if hit.normal.dot(a) >= 0.0 {
+                return Some(Err(SealFailure::InsideObject));
+            }
+            Some(Ok(origin + a * hit.distance))
+        };
+        let p = match project(contact) {
+            None => return Err(SealFailure::ContactMissed),
+            Some(r) => r?,
+        };
+        let n = cup.perimeter_vertices;
+        for (i, v) in ring.iter_mut().enumerate().take(n) {
+            let theta = std::f64::consts::TAU * i as f64 / n as f64;
+            let q = p + (frame.x * theta.cos() + frame.y * theta.sin()) * cup.radius_m;
+            *v = match project(&q) {
+                None => return Err(SealFailure::RingOffSurface { vertex: i }),
+                Some(r) => r?,
+            };
+        }
+        let apex = p - a * cup.cone_height_m;
+        let (l_per, l_flex, l_cone) = (cup.perimeter_rest_length(), cup.flexion_rest_length(), cup.cone_rest_length());
+        let mut strain: f64 = 0.0;
+        for i in 0..n {
+            let v = &ring[i];
+            strain = strain
+                .max(((v - ring[(i + 1) % n]).norm() - l_per).abs() / l_per)
+                .max(((v - ring[(i + 2) % n]).norm() - l_flex).abs() / l_flex)
+                .max(((v - apex).norm() - l_cone).abs() / l_cone);
+        }
+        if strain > cup.max_spring_strain {
+            return Err(SealFailure::SpringStrain { strain });
+        }
+        for (i, v) in ring.iter().enumerate().take(n) {
+            let d = v - apex;
+            let len = d.norm();
+            let ray = Ray { origin: apex, direction: d, t_near: 0.0, t_far: 1.0 - CONE_END_TOLERANCE_M / len };
+            if self.caster.occluded_one(&ray) {
+                return Err(SealFailure::ConeCollides { vertex: i });
+            }
+        }
+        Ok((p, strain))
+    }
+
+    /// The contact wrench needed to hold the object's weight (pulling along
+    /// `gravity_dir`, object frame) from a cup at `contact` approaching along
+    /// `approach`, with the centre of mass at `com`, and whether the cup can
+    /// exert it. The gravity wrench about the contact is
+    /// `w = (F, (com - contact) x F)` with `F = m g gravity_dir`; the contact
+    /// must supply `-w`, expressed in the contact frame.
+    pub fn wrench(
+        &self,
+        contact: &Point3<f64>,
+        approach: &Vector3<f64>,
+        com: &Point3<f64>,
+        gravity_dir: &Vector3<f64>,
+    ) -> Result<WrenchCheck> {
+        let a = unit_approach(approach)?;
+        ensure_finite("grasp contact", contact.coords.as_slice())?;
+        ensure_finite("centre of mass", com.coords.as_slice())?;
+        let g = unit_vector("gravity direction", gravity_dir)?;
+        Ok(self.wrench_inner(contact, &Frame::new(a), com, &g))
+    }
+
+    fn wrench_inner(&self, contact: &Point3<f64>, frame: &Frame, com: &Point3<f64>, g: &Vector3<f64>) -> WrenchCheck {
+        let f_world = g * (self.object.mass_kg * GRAVITY);
+        let tau_world = (com - contact).cross(&f_world);
+        let to_frame = |v: &Vector3<f64>| Vector3::new(v.dot(&frame.x), v.dot(&frame.y), v.dot(&frame.z));
+        let force = -to_frame(&f_world);
+        let torque = -to_frame(&tau_world);
+        WrenchCheck { force, torque, resisted: in_suction_wrench_space(&self.cup, &force, &torque) }
+    }
+
+    /// One perturbed sample of the grasp (see [`SuctionModel::quality`]).
+    pub fn sample<R: Rng + ?Sized>(
+        &self,
+        contact: &Point3<f64>,
+        approach: &Vector3<f64>,
+        gravity: Gravity,
+        rng: &mut R,
+    ) -> Result<SampleOutcome> {
+        let a = unit_approach(approach)?;
+        ensure_finite("grasp contact", contact.coords.as_slice())?;
+        let g = self.gravity_dir(&a, gravity)?;
+        Ok(self.sample_inner(contact, &a, &g, rng))
+    }
+
+    fn gravity_dir(&self, a: &Vector3<f64>, gravity: Gravity) -> Result<Vector3<f64>> {
+        match gravity {
+            Gravity::AlongApproach => Ok(*a),
+            Gravity::Direction(d) => unit_vector("gravity direction", &d),
+        }
+    }
+
+    fn sample_inner<R: Rng + ?Sized>(
+        &self,
+        contact: &Point3<f64>,
+        a: &Vector3<f64>,
+        g: &Vector3<f64>,
+        rng: &mut R,
+    ) -> SampleOutcome {
+        let cup = &self.cup;
+        let com0 = self.object.center_of_mass;
+        // Object pose error, applied to the grasp in the object's own frame:
+        // the grasp and gravity move by the inverse of the object's motion.
+        let t_p = gauss3(rng, cup.pose_translation_sigma_m);
+        let axis_p = gauss3(rng, 1.0);
+        let angle_p = gauss(rng, cup.pose_rotation_sigma_rad);
+        let rot_inv = match Unit::try_new(axis_p, 1e-12) {
+            Some(axis) if angle_p != 0.0 => UnitQuaternion::from_axis_angle(&axis, -angle_p),
+            _ => UnitQuaternion::identity(),
+        };
+        let c1 = com0 + rot_inv * (contact - com0 - t_p);
+        let a1 = rot_inv * a;
+        let g1 = rot_inv * g;
+        // Approach tilt about a random axis orthogonal to it.
+        let f1 = Frame::new(a1);
+        let phi = rng.random::<f64>() * std::f64::consts::TAU;
+        let tilt = gauss(rng, cup.approach_sigma_rad);
+        let a2 = if tilt == 0.0 {
+            a1
+        } else {
+            let axis = Unit::new_normalize(f1.x * phi.cos() + f1.y * phi.sin());
+            (UnitQuaternion::from_axis_angle(&axis, tilt) * a1).normalize()
+        };
+        let c2 = c1 + gauss3(rng, cup.contact_sigma_m);
+        let com = com0 + gauss3(rng, cup.com_sigma_m);
+        let frame = Frame::new(a2);
+        let mut ring = [Point3::origin(); MAX_VERTICES];
+        match self.seal_inner(&c2, &a2, &frame, &mut ring) {
+            Err(_) => SampleOutcome { sealed: false, resisted: false },
+            Ok((p, _)) => SampleOutcome { sealed: true, resisted: self.wrench_inner(&p, &frame, &com, &g1).resisted },
+        }
+    }
+
+    /// Robust quality in [0, 1]: the fraction of `cup.samples` perturbed
+    /// samples (object pose, approach, contact point, centre of mass; see
+    /// [`SuctionCup`]) whose cup seals and holds the gravity wrench.
+    pub fn quality<R: Rng + ?Sized>(
+        &self,
+        contact: &Point3<f64>,
+        approach: &Vector3<f64>,
+        gravity: Gravity,
+        rng: &mut R,
+    ) -> Result<f64> {
+        let a = unit_approach(approach)?;
+        ensure_finite("grasp contact", contact.coords.as_slice())?;
+        let g = self.gravity_dir(&a, gravity)?;
+        let n = self.cup.samples;
+        let good = (0..n).filter(|_| self.sample_inner(contact, &a, &g, rng).resisted).count();
+        Ok(good as f64 / n as f64)
+    }
+
+    /// [`SuctionModel::quality`] with a ChaCha8 generator seeded by `seed`:
+    /// the same seed gives the same quality.
+    pub fn quality_seeded(&self, contact: &Point3<f64>, approach: &Vector3<f64>, gravity: Gravity, seed: u64) -> Result<f64> {
+        self.quality(contact, approach, gravity, &mut ChaCha8Rng::seed_from_u64(seed))
+    }
+}
+
+/// A draw from N(0, s²); no draw for s = 0.
+fn gauss<R: Rng + ?Sized>(rng: &mut R, s: f64) -> f64 {
+    if s == 0.0 {
+        0.0
+    } else {
+        rng.sample::<f64, _>(StandardNormal) * s
+    }
+}
+
+/// A draw from N(0, s² I) in 3-D.
+fn gauss3<R: Rng + ?Sized>(rng: &mut R, s: f64) -> Vector3<f64> {
+    if s == 0.0 {
+        Vector3::zeros()
+    } else {
+        Vector3::new(rng.sample::<f64, _>(StandardNormal), rng.sample(StandardNormal), rng.sample(StandardNormal)) * s
+    }
+}
+
+fn unit_vector(what: &str, v: &Vector3<f64>) -> Result<Vector3<f64>> {
+    ensure_finite(what, v.as_slice())?;
+    let n = v.norm();
+    if !(n > 1e-12) {
+        return Err(Error::invalid(what, format!("{v:?} has no direction")));
+    }
+    Ok(v / n)
+}
+
+fn unit_approach(v: &Vector3<f64>) -> Result<Vector3<f64>> {
+    unit_vector("grasp approach", v)
+}
