@@ -1,0 +1,614 @@
+//! Known-answer tests of the pure-Rust ray caster, the suction quality model,
+//! grasp sets and the expected grasp quality map.
+
+use std::f64::consts::PI;
+
+use avplug::geometry::mesh::TriangleMesh;
+use avplug::grasp::model::in_suction_wrench_space;
+use avplug::grasp::quality_map::{quality_colour, AZIMUTH_BINS, POLAR_BINS};
+use avplug::grasp::{
+    CacheOutcome, Gravity, GraspSet, GraspSetParams, ObjectModel, QualityMap, SealFailure, SuctionCup, SuctionGrasp,
+    SuctionModel, WeightedPose,
+};
+use avplug::render::bvh::MeshRayCaster;
+use avplug::render::{Ray, RayCaster};
+use avplug::Error;
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+// ---------------------------------------------------------------- shapes
+
+/// An axis-aligned box centred at `c` with half-extents `h`, wound outward.
+fn cuboid(c: [f64; 3], h: [f64; 3]) -> TriangleMesh {
+    let mut vertices = Vec::new();
+    let mut triangles = Vec::new();
+    for axis in 0..3 {
+        for sign in [-1.0, 1.0] {
+            let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+            let base = vertices.len() as u32;
+            for (su, sv) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+                let mut p = c;
+                p[axis] += sign * h[axis];
+                p[u] += su * h[u];
+                p[v] += sv * h[v];
+                vertices.push(Point3::from(p));
+            }
+            // (u, v, axis) is right-handed, so u->v is counter-clockwise seen from +axis.
+            if sign > 0.0 {
+                triangles.extend([[base, base + 1, base + 2], [base, base + 2, base + 3]]);
+            } else {
+                triangles.extend([[base, base + 2, base + 1], [base, base + 3, base + 2]]);
+            }
+        }
+    }
+    TriangleMesh::new("cuboid", vertices, triangles).unwrap()
+}
+
+fn merge(meshes: &[TriangleMesh]) -> TriangleMesh {
+    let mut out = TriangleMesh::default();
+    for m in meshes {
+        let base = out.vertices.len() as u32;
+        out.vertices.extend(&m.vertices);
+        out.triangles.extend(m.triangles.iter().map(|t| t.map(|i| i + base)));
+    }
+    out
+}
+
+/// A closed surface of revolution about z; `profile` runs from the bottom
+/// pole to the top pole as `(radius, z)`, both poles with radius 0.
+fn revolution(profile: &[(f64, f64)], segments: usize) -> TriangleMesh {
+    let rings = &profile[1..profile.len() - 1];
+    let mut vertices = vec![Point3::new(0.0, 0.0, profile[0].1)];
+    for &(r, z) in rings {
+        for j in 0..segments {
+            let phi = 2.0 * PI * j as f64 / segments as f64;
+            vertices.push(Point3::new(r * phi.cos(), r * phi.sin(), z));
+        }
+    }
+    let top = vertices.len() as u32;
+    vertices.push(Point3::new(0.0, 0.0, profile[profile.len() - 1].1));
+    let idx = |k: usize, j: usize| (1 + k * segments + j % segments) as u32;
+    let mut triangles = Vec::new();
+    for j in 0..segments {
+        triangles.push([0, idx(0, j + 1), idx(0, j)]);
+        for k in 0..rings.len() - 1 {
+            triangles.push([idx(k, j), idx(k, j + 1), idx(k + 1, j + 1)]);
+            triangles.push([idx(k, j), idx(k + 1, j + 1), idx(k + 1, j)]);
+        }
+        triangles.push([top, idx(rings.len() - 1, j), idx(rings.len() - 1, j + 1)]);
+    }
+    TriangleMesh::new("revolution", vertices, triangles).unwrap()
+}
+
+fn sphere(radius: f64, segments: usize, stacks: usize) -> TriangleMesh {
+    let profile: Vec<(f64, f64)> = (0..=stacks)
+        .map(|k| {
+            let t = PI * (1.0 - k as f64 / stacks as f64);
+            (if k == 0 || k == stacks { 0.0 } else { radius * t.sin() }, radius * t.cos())
+        })
+        .collect();
+    revolution(&profile, segments)
+}
+
+/// A cylinder about z, `length` long, centred at the origin.
+fn cylinder(radius: f64, length: f64, segments: usize) -> TriangleMesh {
+    let h = length / 2.0;
+    let mut profile = vec![(0.0, -h), (radius, -h)];
+    for k in 1..20 {
+        profile.push((radius, -h + length * k as f64 / 20.0));
+    }
+    profile.extend([(radius, h), (0.0, h)]);
+    revolution(&profile, segments)
+}
+
+fn model(mesh: TriangleMesh, mass_kg: f64, com: Point3<f64>) -> SuctionModel {
+    SuctionModel::new(ObjectModel::new(mesh, mass_kg, com).unwrap(), SuctionCup::default()).unwrap()
+}
+
+/// A 10 cm cube of 50 g (a cardboard box) centred at the origin.
+fn cube_model() -> SuctionModel {
+    model(cuboid([0.0; 3], [0.05; 3]), 0.05, Point3::origin())
+}
+
+fn q(m: &SuctionModel, contact: [f64; 3], approach: [f64; 3]) -> f64 {
+    m.quality_seeded(&Point3::from(contact), &Vector3::from(approach), Gravity::AlongApproach, 7).unwrap()
+}
+
+// ---------------------------------------------------------------- ray caster
+
+/// Reference: every triangle tested, nearest hit kept.
+fn brute_force(mesh: &TriangleMesh, ray: &Ray) -> Option<(f64, u32)> {
+    let mut best: Option<(f64, u32)> = None;
+    for (i, t) in mesh.triangles.iter().enumerate() {
+        let [a, b, c] = t.map(|k| mesh.vertices[k as usize]);
+        let (e1, e2) = (b - a, c - a);
+        let p = ray.direction.cross(&e2);
+        let det = e1.dot(&p);
+        if det.abs() < 1e-300 {
+            continue;
+        }
+        let s = ray.origin - a;
+        let u = s.dot(&p) / det;
+        let q = s.cross(&e1);
+        let v = ray.direction.dot(&q) / det;
+        let t = e2.dot(&q) / det;
+        if u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t >= ray.t_near && t <= ray.t_far && best.map_or(true, |b| t < b.0)
+        {
+            best = Some((t, i as u32));
+        }
+    }
+    best
+}
+
+#[test]
+fn ray_hits_a_triangle_at_the_known_point_with_the_winding_normal() {
+    let tri = TriangleMesh::new(
+        "tri",
+        vec![Point3::new(0.0, 0.0, 1.0), Point3::new(1.0, 0.0, 1.0), Point3::new(0.0, 1.0, 1.0)],
+        vec![[0, 1, 2]],
+    )
+    .unwrap();
+    let caster = MeshRayCaster::new(&[tri]).unwrap();
+    let down = Ray::new(Point3::new(0.25, 0.25, 3.0), Vector3::new(0.0, 0.0, -2.0));
+    let hit = caster.intersect_one(&down).unwrap();
+    // t is in units of the direction's length: 2 m away at |d| = 2 is t = 1.
+    assert!((hit.distance - 1.0).abs() < 1e-15);
+    assert_eq!((hit.geometry_id, hit.primitive_id), (0, 0));
+    // Counter-clockwise seen from +z: normal +z, also when hit from below.
+    assert_eq!(hit.normal, Vector3::z());
+    let up = Ray::new(Point3::new(0.25, 0.25, -1.0), Vector3::z());
+    let hit_up = caster.intersect_one(&up).unwrap();
+    assert!((hit_up.distance - 2.0).abs() < 1e-15);
+    assert_eq!(hit_up.normal, Vector3::z());
+    // Outside the triangle, beyond t_far, and a parallel ray: misses.
+    assert!(caster.intersect_one(&Ray::new(Point3::new(0.6, 0.6, 3.0), -Vector3::z())).is_none());
+    assert!(caster.intersect_one(&Ray { t_far: 1.9, ..Ray::new(Point3::new(0.2, 0.2, 3.0), -Vector3::z()) }).is_none());
+    assert!(caster.intersect_one(&Ray::new(Point3::new(-1.0, 0.2, 1.0), Vector3::x())).is_none());
+    // Exactly on the hypotenuse and on a vertex: hit.
+    assert!(caster.intersect_one(&Ray::new(Point3::new(0.5, 0.5, 3.0), -Vector3::z())).is_some());
+    assert!(caster.intersect_one(&Ray::new(Point3::new(0.0, 0.0, 3.0), -Vector3::z())).is_some());
+    assert_eq!(caster.occluded(&[down, Ray::segment(Point3::new(0.2, 0.2, 3.0), Point3::new(0.2, 0.2, 1.5))]).unwrap(), vec![true, false]);
+}
+
+#[test]
+fn rays_hit_the_faces_of_a_box_and_ids_follow_insertion_order() {
+    let a = cuboid([0.0; 3], [0.5, 1.0, 2.0]);
+    let b = cuboid([10.0, 0.0, 0.0], [1.0; 3]);
+    let caster = MeshRayCaster::new(&[a, b]).unwrap();
+    assert_eq!(caster.mesh_count(), 2);
+    let rays = [
+        Ray::new(Point3::new(-5.0, 0.1, 0.2), Vector3::x()),
+        Ray::new(Point3::new(0.1, 0.2, 9.0), -Vector3::z()),
+        Ray::new(Point3::new(0.0, 0.0, 0.0), Vector3::y()),
+        Ray::new(Point3::new(5.0, 0.3, -0.4), Vector3::x()),
+        Ray::new(Point3::new(5.0, 5.0, 5.0), Vector3::x()),
+    ];
+    let hits = caster.intersect(&rays).unwrap();
+    let h: Vec<_> = hits.iter().map(|h| h.map(|h| (h.distance, h.geometry_id, h.normal))).collect();
+    assert_eq!(h[0], Some((4.5, 0, -Vector3::x())));
+    assert_eq!(h[1], Some((7.0, 0, Vector3::z())));
+    // From inside: the far face, its normal pointing along the ray (outward).
+    assert_eq!(h[2], Some((1.0, 0, Vector3::y())));
+    assert_eq!(h[3], Some((4.0, 1, -Vector3::x())));
+    assert_eq!(h[4], None);
+    // A ray along the box's top face diagonal edge region hits exactly.
+    let diag = caster.intersect_one(&Ray::new(Point3::new(0.25, 0.5, 5.0), -Vector3::z())).unwrap();
+    assert_eq!(diag.distance, 3.0);
+}
+
+#[test]
+fn sphere_hits_match_brute_force_and_the_radius() {
+    let r = 0.3;
+    let mesh = sphere(r, 48, 24);
+    let caster = MeshRayCaster::new(std::slice::from_ref(&mesh)).unwrap();
+    assert_eq!(caster.triangle_count(), mesh.triangles.len());
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut hits = 0;
+    for _ in 0..2000 {
+        let o = Point3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+        let target = Point3::new(rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3));
+        let ray = Ray::new(o, target - o);
+        let got = caster.intersect_one(&ray);
+        let want = brute_force(&mesh, &ray);
+        match (got, want) {
+            (Some(g), Some((t, _))) => {
+                assert!((g.distance - t).abs() < 1e-12, "{ray:?}: {} vs {t}", g.distance);
+                let p = ray.origin + ray.direction * g.distance;
+                // Inscribed facets: within the tessellation sag of the radius.
+                assert!(p.coords.norm() <= r + 1e-12 && p.coords.norm() > r * 0.99);
+                hits += 1;
+            }
+            (None, None) => {}
+            (g, w) => panic!("{ray:?}: caster {g:?}, brute force {w:?}"),
+        }
+    }
+    assert!(hits > 500);
+    // Straight at the centre from 1 m: the pole is a vertex at exactly r.
+    let top = caster.intersect_one(&Ray::new(Point3::new(0.0, 0.0, 1.0), -Vector3::z())).unwrap();
+    assert!((top.distance - (1.0 - r)).abs() < 1e-12);
+    assert!(top.normal.z > 0.99);
+}
+
+#[test]
+fn bad_rays_and_meshes_are_errors() {
+    let caster = MeshRayCaster::new(&[cuboid([0.0; 3], [1.0; 3])]).unwrap();
+    let zero = Ray::new(Point3::origin(), Vector3::zeros());
+    let nan = Ray::new(Point3::new(f64::NAN, 0.0, 0.0), Vector3::x());
+    assert!(matches!(caster.intersect(&[zero]), Err(Error::InvalidInput { .. })));
+    assert!(matches!(caster.occluded(&[nan]), Err(Error::InvalidInput { .. })));
+    assert!(caster.intersect_one(&zero).is_none());
+    assert!(matches!(MeshRayCaster::new(&[TriangleMesh::default()]), Err(Error::Mesh { .. })));
+}
+
+// ---------------------------------------------------------------- seal and wrench
+
+#[test]
+fn the_centre_of_a_flat_face_seals_with_quality_near_one() {
+    let m = cube_model();
+    let seal = m.seal(&Point3::new(0.0, 0.0, 0.05), &-Vector3::z()).unwrap().unwrap();
+    assert!(seal.max_strain < 1e-12);
+    assert_eq!(seal.ring.len(), 8);
+    assert!((seal.apex - Point3::new(0.0, 0.0, 0.07)).norm() < 1e-12);
+    let quality = q(&m, [0.0, 0.0, 0.05], [0.0, 0.0, -1.0]);
+    assert!(quality >= 0.95, "q = {quality}");
+    let nominal = SuctionModel::new(m.object().clone(), m.cup().without_perturbation()).unwrap();
+    assert_eq!(q(&nominal, [0.0, 0.0, 0.05], [0.0, 0.0, -1.0]), 1.0);
+    // Every face, approached along its inward normal.
+    for (c, a) in [([0.05, 0.0, 0.0], [-1.0, 0.0, 0.0]), ([0.0, -0.05, 0.0], [0.0, 1.0, 0.0])] {
+        assert!(q(&m, c, a) >= 0.95);
+    }
+}
+
+#[test]
+fn edges_and_corners_do_not_seal() {
+    let m = cube_model();
+    let edge = Point3::new(0.05, 0.0, 0.05);
+    assert!(matches!(m.seal(&edge, &-Vector3::z()).unwrap(), Err(SealFailure::RingOffSurface { .. })));
+    let bisector = Vector3::new(-1.0, 0.0, -1.0);
+    assert!(matches!(m.seal(&edge, &bisector).unwrap(), Err(SealFailure::SpringStrain { .. })));
+    // The object pose error (0.1 rad about the centre of mass, 7 cm away)
+    // shifts the grasp by up to a cup radius, so a rare sample still seals.
+    assert!(q(&m, [0.05, 0.0, 0.05], [0.0, 0.0, -1.0]) <= 0.05);
+    assert!(q(&m, [0.05, 0.0, 0.05], [-1.0, 0.0, -1.0]) <= 0.05);
+    let corner = [0.05, 0.05, 0.05];
+    assert!(m.seal(&Point3::from(corner), &Vector3::new(-1.0, -1.0, -1.0)).unwrap().is_err());
+    assert!(q(&m, corner, [-1.0, -1.0, -1.0]) <= 0.05);
+    assert!(q(&m, corner, [0.0, 0.0, -1.0]) <= 0.05);
+    // 4 mm from the edge the ring (7.5 mm) hangs over it.
+    assert!(m.seal(&Point3::new(0.046, 0.0, 0.05), &-Vector3::z()).unwrap().is_err());
+}
+
+#[test]
+fn a_cylinder_narrower_than_the_cup_does_not_seal() {
+    let m = model(cylinder(0.003, 0.1, 32), 0.01, Point3::origin());
+    let side = Point3::new(0.003, 0.0, 0.0);
+    assert!(matches!(m.seal(&side, &-Vector3::x()).unwrap(), Err(SealFailure::RingOffSurface { .. })));
+    assert_eq!(q(&m, [0.003, 0.0, 0.0], [-1.0, 0.0, 0.0]), 0.0);
+    // Its 6 mm end cap is smaller than the cup too.
+    assert_eq!(q(&m, [0.0, 0.0, 0.05], [0.0, 0.0, -1.0]), 0.0);
+}
+
+#[test]
+fn spheres_seal_when_much_larger_than_the_cup_only() {
+    let big = model(sphere(0.05, 96, 48), 0.1, Point3::origin());
+    let q_big = q(&big, [0.0, 0.0, 0.05], [0.0, 0.0, -1.0]);
+    assert!(q_big >= 0.9, "q = {q_big}");
+    // Off the pole too (the contact lies on a facet, approach toward the centre).
+    let dir = Vector3::new(1.0, 0.5, 0.3).normalize();
+    let hit = big.caster().intersect_one(&Ray::new(Point3::from(dir * 0.2), -dir)).unwrap();
+    let contact = Point3::from(dir * (0.2 - hit.distance));
+    assert!(big.quality_seeded(&contact, &-dir, Gravity::AlongApproach, 1).unwrap() >= 0.9);
+    // Radius 9 mm: the ring lands on it but the cone springs stretch > 10 %.
+    let mid = model(sphere(0.009, 96, 48), 0.01, Point3::origin());
+    assert!(matches!(
+        mid.seal(&Point3::new(0.0, 0.0, 0.009), &-Vector3::z()).unwrap(),
+        Err(SealFailure::SpringStrain { .. })
+    ));
+    let small = model(sphere(0.004, 48, 24), 0.01, Point3::origin());
+    assert!(matches!(
+        small.seal(&Point3::new(0.0, 0.0, 0.004), &-Vector3::z()).unwrap(),
+        Err(SealFailure::RingOffSurface { .. })
+    ));
+    assert_eq!(q(&small, [0.0, 0.0, 0.004], [0.0, 0.0, -1.0]), 0.0);
+}
+
+#[test]
+fn an_overhang_inside_the_cone_blocks_the_seal() {
+    // A floor with a thin bar 9-11 mm above it, 3.5-4.5 mm to the side: no
+    // perimeter vertex lies under it, but the cone's edges pass through it.
+    let floor = cuboid([0.0, 0.0, -0.01], [0.05, 0.05, 0.01]);
+    let bar = cuboid([0.0, 0.004, 0.01], [0.02, 0.0005, 0.001]);
+    let m = model(merge(&[floor.clone(), bar]), 0.1, Point3::new(0.0, 0.0, -0.01));
+    assert!(matches!(
+        m.seal(&Point3::origin(), &-Vector3::z()).unwrap(),
+        Err(SealFailure::ConeCollides { .. })
+    ));
+    let open = model(floor, 0.1, Point3::new(0.0, 0.0, -0.01));
+    assert!(open.seal(&Point3::origin(), &-Vector3::z()).unwrap().is_ok());
+}
+
+#[test]
+fn a_heavy_object_held_far_from_its_centre_of_mass_is_not_resisted() {
+    // A 30 x 4 x 4 cm bar; the cup on its top face.
+    let bar = cuboid([0.0; 3], [0.15, 0.02, 0.02]);
+    // 500 g is heavy for a 15 mm cup: half its vacuum force.
+    let heavy = model(bar.clone(), 0.5, Point3::origin());
+    let light = model(bar, 0.05, Point3::origin());
+    let (far, centre, down) = (Point3::new(0.13, 0.0, 0.02), Point3::new(0.0, 0.0, 0.02), -Vector3::z());
+    let w = heavy.wrench(&far, &down, &Point3::origin(), &down).unwrap();
+    let mg = 0.5 * 9.81;
+    // The cup pulls the object toward itself (-z of the contact frame) by its
+    // weight and holds the 0.13 m lever's moment, beyond the bending limit.
+    assert!((w.force - Vector3::new(0.0, 0.0, -mg)).norm() < 1e-12);
+    assert!((w.torque.norm() - 0.13 * mg).abs() < 1e-12 && w.torque.z.abs() < 1e-12);
+    assert!(!w.resisted);
+    assert!(heavy.wrench(&centre, &down, &Point3::origin(), &down).unwrap().resisted);
+    assert!(q(&heavy, [0.13, 0.0, 0.02], [0.0, 0.0, -1.0]) <= 0.05);
+    assert!(q(&heavy, [0.0, 0.0, 0.02], [0.0, 0.0, -1.0]) >= 0.95);
+    // Even the light one cannot be held by its end (0.13 m x 0.49 N > 0.04 N m).
+    assert!(q(&light, [0.13, 0.0, 0.02], [0.0, 0.0, -1.0]) <= 0.05);
+    assert!(q(&light, [0.05, 0.0, 0.02], [0.0, 0.0, -1.0]) >= 0.95);
+    assert!(q(&light, [0.0, 0.0, 0.02], [0.0, 0.0, -1.0]) >= 0.95);
+    // Both seal: the failure is the wrench, not the seal.
+    assert!(heavy.seal(&far, &down).unwrap().is_ok());
+}
+
+#[test]
+fn the_wrench_space_limits_are_the_published_inequalities() {
+    let cup = SuctionCup::default();
+    let v = cup.vacuum_force_n;
+    assert!((v - 60_000.0 * PI * 0.0075 * 0.0075).abs() < 1e-12);
+    // Pulling off: up to the vacuum force.
+    assert!(in_suction_wrench_space(&cup, &Vector3::new(0.0, 0.0, -0.99 * v), &Vector3::zeros()));
+    assert!(!in_suction_wrench_space(&cup, &Vector3::new(0.0, 0.0, -1.01 * v), &Vector3::zeros()));
+    // Shear: sqrt3 |f_x| <= mu (f_z + V).
+    let shear = cup.friction * v / 3f64.sqrt();
+    assert!(in_suction_wrench_space(&cup, &Vector3::new(0.99 * shear, 0.0, 0.0), &Vector3::zeros()));
+    assert!(!in_suction_wrench_space(&cup, &Vector3::new(0.0, 1.01 * shear, 0.0), &Vector3::zeros()));
+    // Pressing the object into the cup raises the friction limit.
+    assert!(in_suction_wrench_space(&cup, &Vector3::new(1.5 * shear, 0.0, v), &Vector3::zeros()));
+    // Torsion and bending.
+    let torsion = cup.radius_m * cup.friction * v / 3f64.sqrt();
+    assert!(!in_suction_wrench_space(&cup, &Vector3::zeros(), &Vector3::new(0.0, 0.0, 1.01 * torsion)));
+    let bend = PI * cup.radius_m * cup.bending_kappa_n / 2f64.sqrt();
+    assert!(in_suction_wrench_space(&cup, &Vector3::zeros(), &Vector3::new(0.99 * bend, 0.0, 0.0)));
+    assert!(!in_suction_wrench_space(&cup, &Vector3::zeros(), &Vector3::new(0.0, -1.01 * bend, 0.0)));
+    // A side grasp on a 1 cm plate holds by friction: 200 g yes, 500 g no
+    // (the 5 mm lever keeps the bending moment within its limit for both).
+    let side = |mass| {
+        let m = model(cuboid([0.0; 3], [0.005, 0.05, 0.05]), mass, Point3::origin());
+        m.wrench(&Point3::new(0.005, 0.0, 0.0), &-Vector3::x(), &Point3::origin(), &-Vector3::z()).unwrap().resisted
+    };
+    assert!(side(0.2) && !side(0.5));
+    // On a 10 cm cube the 5 cm lever of the same 200 g bends the cup off.
+    let cube = model(cuboid([0.0; 3], [0.05; 3]), 0.2, Point3::origin());
+    let w = cube.wrench(&Point3::new(0.05, 0.0, 0.0), &-Vector3::x(), &Point3::origin(), &-Vector3::z()).unwrap();
+    assert!(!w.resisted && (w.torque.norm() - 0.05 * 0.2 * 9.81).abs() < 1e-12);
+    // Too heavy for the vacuum even at the centre of mass.
+    let m = model(cuboid([0.0; 3], [0.05; 3]), 1.5, Point3::origin());
+    let w = m.wrench(&Point3::new(0.0, 0.0, 0.05), &-Vector3::z(), &Point3::origin(), &-Vector3::z()).unwrap();
+    assert!(!w.resisted && w.torque.norm() < 1e-12);
+}
+
+#[test]
+fn quality_is_deterministic_for_a_seed() {
+    let m = model(sphere(0.02, 64, 32), 0.05, Point3::origin());
+    let (c, a) = (Point3::new(0.0, 0.0, 0.02), -Vector3::z());
+    let q1 = m.quality_seeded(&c, &a, Gravity::AlongApproach, 11).unwrap();
+    assert_eq!(q1, m.quality_seeded(&c, &a, Gravity::AlongApproach, 11).unwrap());
+    assert!((0.0..=1.0).contains(&q1));
+}
+
+#[test]
+fn bad_cups_and_grasps_are_rejected() {
+    for bad in [
+        SuctionCup { radius_m: 0.0, ..SuctionCup::default() },
+        SuctionCup { perimeter_vertices: 2, ..SuctionCup::default() },
+        SuctionCup { friction: f64::NAN, ..SuctionCup::default() },
+        SuctionCup { max_spring_strain: 1.0, ..SuctionCup::default() },
+        SuctionCup { samples: 0, ..SuctionCup::default() },
+        SuctionCup { com_sigma_m: -1.0, ..SuctionCup::default() },
+    ] {
+        assert!(matches!(bad.validate(), Err(Error::InvalidInput { .. })), "{bad:?}");
+    }
+    let m = cube_model();
+    assert!(matches!(m.seal(&Point3::origin(), &Vector3::zeros()), Err(Error::InvalidInput { .. })));
+    assert!(matches!(
+        m.quality_seeded(&Point3::new(f64::NAN, 0.0, 0.0), &Vector3::z(), Gravity::AlongApproach, 0),
+        Err(Error::InvalidInput { .. })
+    ));
+    let g = Gravity::Direction(Vector3::zeros());
+    assert!(m.quality_seeded(&Point3::origin(), &Vector3::z(), g, 0).is_err());
+    assert!(ObjectModel::new(cuboid([0.0; 3], [1.0; 3]), -1.0, Point3::origin()).is_err());
+}
+
+// ---------------------------------------------------------------- grasp sets
+
+fn set_params(count: usize, seed: u64) -> GraspSetParams {
+    GraspSetParams { count, seed, ..GraspSetParams::default() }
+}
+
+#[test]
+fn grasp_sets_on_a_cube_sample_the_faces_and_are_deterministic() {
+    let m = cube_model();
+    let set = GraspSet::compute(&m, &set_params(300, 5)).unwrap();
+    assert_eq!(set.grasps.len(), 300);
+    for g in &set.grasps {
+        // On the surface, approach = inward face normal (one axis, pointing to the centre).
+        assert!((g.contact.coords.amax() - 0.05).abs() < 1e-12);
+        assert!((g.approach.norm() - 1.0).abs() < 1e-12 && (g.approach.amax() - 1.0).abs() < 1e-12);
+        assert!(g.approach.dot(&g.contact.coords) < 0.0);
+        assert!((0.0..=1.0).contains(&g.quality));
+        // The two coordinates within the face: near its centre the cup seals
+        // and holds; within 2 mm of an edge its ring hangs over.
+        let in_face: Vec<f64> = g.contact.coords.iter().filter(|c| c.abs() < 0.05 - 1e-9).map(|c| c.abs()).collect();
+        if in_face.len() == 2 && in_face.iter().all(|&c| c < 0.025) {
+            assert!(g.quality >= 0.95, "{g:?}");
+        }
+        if in_face.iter().any(|&c| c > 0.048) {
+            assert!(g.quality <= 0.2, "{g:?}");
+        }
+    }
+    assert_eq!(set, GraspSet::compute(&m, &set_params(300, 5)).unwrap());
+    let other = GraspSet::compute(&m, &set_params(300, 6)).unwrap();
+    assert_ne!(set.key, other.key);
+    assert_ne!(set.grasps, other.grasps);
+    let hist = set.quality_histogram(10);
+    assert_eq!(hist.iter().sum::<usize>(), 300);
+    // Most of a 10 cm face lies more than a cup radius from its edges.
+    assert!(set.fraction_at_least(0.75) > 0.55 && set.fraction_at_least(0.75) < 0.85, "{hist:?}");
+}
+
+#[test]
+fn jittered_approaches_tilt_away_from_the_normal() {
+    let m = cube_model();
+    let p = GraspSetParams { approach_jitter_rad: 0.2, ..set_params(200, 1) };
+    let set = GraspSet::compute(&m, &p).unwrap();
+    let tilted = set.grasps.iter().filter(|g| (g.approach.amax() - 1.0).abs() > 1e-6).count();
+    assert!(tilted > 190);
+    assert!(set.grasps.iter().all(|g| (g.approach.norm() - 1.0).abs() < 1e-12));
+    assert!(GraspSet::compute(&m, &GraspSetParams { approach_jitter_rad: f64::NAN, ..p }).is_err());
+    assert!(GraspSet::compute(&m, &set_params(0, 1)).is_err());
+}
+
+#[test]
+fn grasp_set_cache_round_trips_and_recomputes_corrupt_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = cube_model();
+    let p = set_params(120, 9);
+    let (first, how) = GraspSet::load_or_compute(&m, &p, dir.path()).unwrap();
+    assert_eq!(how, CacheOutcome::Computed);
+    let (again, how) = GraspSet::load_or_compute(&m, &p, dir.path()).unwrap();
+    assert_eq!(how, CacheOutcome::Loaded);
+    assert_eq!(first, again);
+    let path = GraspSet::cache_path(dir.path(), &GraspSet::cache_key(&m, &p).unwrap());
+    assert_eq!(std::fs::metadata(&path).unwrap().len(), 52 + 120 * 56 + 32);
+    // A flipped bit in a quality: the checksum catches it.
+    let mut bytes = std::fs::read(&path).unwrap();
+    bytes[52 + 6 * 8] ^= 0x10;
+    std::fs::write(&path, &bytes).unwrap();
+    let (fixed, how) = GraspSet::load_or_compute(&m, &p, dir.path()).unwrap();
+    assert!(matches!(how, CacheOutcome::Recomputed(ref r) if r.contains("checksum")), "{how:?}");
+    assert_eq!(fixed, first);
+    // Truncated, and garbage: recomputed too; the rewritten file loads.
+    std::fs::write(&path, &bytes[..100]).unwrap();
+    assert!(matches!(GraspSet::load_or_compute(&m, &p, dir.path()).unwrap().1, CacheOutcome::Recomputed(_)));
+    std::fs::write(&path, b"not a grasp file").unwrap();
+    assert!(matches!(GraspSet::load_or_compute(&m, &p, dir.path()).unwrap().1, CacheOutcome::Recomputed(_)));
+    assert_eq!(GraspSet::load_or_compute(&m, &p, dir.path()).unwrap().1, CacheOutcome::Loaded);
+    // Any changed input is another key: cup, mass, mesh, count.
+    let k = GraspSet::cache_key(&m, &p).unwrap();
+    let heavier = model(cuboid([0.0; 3], [0.05; 3]), 0.3, Point3::origin());
+    assert_ne!(k, GraspSet::cache_key(&heavier, &p).unwrap());
+    let wider = SuctionModel::new(m.object().clone(), SuctionCup { radius_m: 0.01, ..SuctionCup::default() }).unwrap();
+    assert_ne!(k, GraspSet::cache_key(&wider, &p).unwrap());
+    assert_ne!(k, GraspSet::cache_key(&m, &set_params(121, 9)).unwrap());
+}
+
+// ---------------------------------------------------------------- quality map
+
+fn synthetic_set(grasps: Vec<SuctionGrasp>) -> GraspSet {
+    GraspSet { key: String::new(), cup: SuctionCup::default(), params: set_params(grasps.len(), 0), grasps }
+}
+
+fn upright() -> Vec<WeightedPose> {
+    vec![WeightedPose { probability: 1.0, pose: Isometry3::identity() }]
+}
+
+#[test]
+fn a_single_top_down_grasp_fills_the_bottom_polar_ring() {
+    let set = synthetic_set(vec![SuctionGrasp { contact: Point3::origin(), approach: -Vector3::z(), quality: 0.8 }]);
+    let map = QualityMap::compute(&set, &upright()).unwrap();
+    assert_eq!(map.values.len(), POLAR_BINS * AZIMUTH_BINS);
+    // 4 pi / Omega(ring) * q with Omega(ring) = 2 pi (1 - cos 5 deg).
+    let want = 2.0 * 0.8 / (1.0 - 5f64.to_radians().cos());
+    assert!((map.value(&-Vector3::z()).unwrap() - want).abs() < 1e-9);
+    assert!((map.value(&Vector3::new(0.05, 0.0, -1.0)).unwrap() - want).abs() < 1e-9);
+    assert_eq!(map.value(&Vector3::z()).unwrap(), 0.0);
+    assert_eq!(map.value(&Vector3::x()).unwrap(), 0.0);
+    assert_eq!(map.max_value, map.value(&-Vector3::z()).unwrap());
+    assert_eq!(map.normalized_value(&-Vector3::z()).unwrap(), 1.0);
+    assert!(map.value(&Vector3::zeros()).is_err());
+}
+
+#[test]
+fn perfect_grasps_facing_every_way_score_one_everywhere() {
+    // Approaches uniform on the sphere (Fibonacci lattice), all q = 1.
+    let n = 200_000;
+    let grasps = (0..n)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+            let phi = i as f64 * PI * (3.0 - 5f64.sqrt());
+            let s = (1.0 - z * z).sqrt();
+            SuctionGrasp { contact: Point3::origin(), approach: Vector3::new(s * phi.cos(), s * phi.sin(), z), quality: 1.0 }
+        })
+        .collect();
+    let map = QualityMap::compute(&synthetic_set(grasps), &upright()).unwrap();
+    for v in &map.values {
+        assert!((v - 1.0).abs() < 0.05, "{v}");
+    }
+}
+
+#[test]
+fn the_map_is_yaw_invariant_and_weights_poses_by_probability() {
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let grasps: Vec<SuctionGrasp> = (0..500)
+        .map(|_| {
+            let a = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            SuctionGrasp { contact: Point3::origin(), approach: a.normalize(), quality: rng.random() }
+        })
+        .collect();
+    let set = synthetic_set(grasps);
+    let tilt = UnitQuaternion::from_euler_angles(0.7, -0.2, 0.0);
+    let pose = |r: UnitQuaternion<f64>, p| WeightedPose { probability: p, pose: Isometry3::from_parts(Translation3::new(0.1, 0.0, 0.0), r) };
+    let base = QualityMap::compute(&set, &[pose(tilt, 1.0)]).unwrap();
+    let yawed = QualityMap::compute(&set, &[pose(UnitQuaternion::from_euler_angles(0.0, 0.0, 1.1) * tilt, 1.0)]).unwrap();
+    for (a, b) in base.values.iter().zip(&yawed.values) {
+        assert!((a - b).abs() < 1e-9);
+    }
+    // Depends on the polar angle only.
+    for i in 0..POLAR_BINS {
+        let row = &base.values[i * AZIMUTH_BINS..(i + 1) * AZIMUTH_BINS];
+        assert!(row.iter().all(|v| *v == row[0]));
+    }
+    let flat = QualityMap::compute(&set, &[pose(UnitQuaternion::identity(), 1.0)]).unwrap();
+    let mixed = QualityMap::compute(&set, &[pose(tilt, 3.0), pose(UnitQuaternion::identity(), 1.0)]).unwrap();
+    for k in 0..mixed.values.len() {
+        assert!((mixed.values[k] - (0.75 * base.values[k] + 0.25 * flat.values[k])).abs() < 1e-9);
+    }
+    assert!(QualityMap::compute(&set, &[]).is_err());
+    assert!(QualityMap::compute(&set, &[pose(tilt, -1.0)]).is_err());
+    assert!(QualityMap::compute(&set, &[pose(tilt, 0.0)]).is_err());
+}
+
+#[test]
+fn a_cube_map_peaks_at_its_faces_and_draws_red_to_green() {
+    let m = cube_model();
+    let set = GraspSet::compute(&m, &set_params(600, 2)).unwrap();
+    let map = QualityMap::compute(&set, &upright()).unwrap();
+    // Top face: approach straight down (polar 180); sides: the equator ring
+    // (bins 85-90 and 90-95 share the side faces' exact 90 deg, which falls in 90-95).
+    let top = map.value(&-Vector3::z()).unwrap();
+    let side = map.value(&Vector3::new(1.0, 0.0, -1e-9)).unwrap();
+    assert!(top > 50.0 && side > 5.0 && top > side, "top {top}, side {side}");
+    assert_eq!(map.value(&Vector3::new(1.0, 0.0, -1.0)).unwrap(), 0.0);
+    let json = serde_json::to_string(&map).unwrap();
+    let back: QualityMap = serde_json::from_str(&json).unwrap();
+    // serde_json's default float parser may be off by an ulp.
+    assert!(back.values.iter().zip(&map.values).all(|(a, b)| (a - b).abs() <= 1e-12 * b.abs()));
+    assert_eq!((back.polar_bins, back.azimuth_bins, back.bin_deg), (36, 72, 5.0));
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("map.png");
+    map.write_png(&png, 4).unwrap();
+    let img = image::open(&png).unwrap().to_rgb8();
+    assert_eq!(img.height(), 36 * 4);
+    assert!(img.width() > 72 * 4);
+    // Bottom row (polar 175-180, the top face): green (the bottom face's row
+    // 0-5 is about as high); a 45 deg row: red.
+    assert_eq!(*img.get_pixel(2 * 4 + 1, 35 * 4 + 1), quality_colour(top / map.max_value));
+    assert!(top / map.max_value > 0.7);
+    assert_eq!(*img.get_pixel(2 * 4 + 1, 27 * 4 + 1), quality_colour(0.0));
+    assert!(quality_colour(0.0).0[0] > 200 && quality_colour(1.0).0[1] > 150);
+    assert!(map.to_image(0).is_err());
+}
