@@ -7,7 +7,7 @@ use avplug::geometry::mesh::TriangleMesh;
 use avplug::grasp::model::in_suction_wrench_space;
 use avplug::grasp::quality_map::{quality_colour, AZIMUTH_BINS, POLAR_BINS};
 use avplug::grasp::{
-    CacheOutcome, Gravity, GraspSet, GraspSetParams, ObjectModel, QualityMap, SealFailure, SuctionCup, SuctionGrasp,
+    CacheOutcome, GraspSet, GraspSetParams, Gravity, ObjectModel, QualityMap, SealFailure, SuctionCup, SuctionGrasp,
     SuctionModel, WeightedPose,
 };
 use avplug::render::bvh::MeshRayCaster;
@@ -133,8 +133,7 @@ fn brute_force(mesh: &TriangleMesh, ray: &Ray) -> Option<(f64, u32)> {
         let q = s.cross(&e1);
         let v = ray.direction.dot(&q) / det;
         let t = e2.dot(&q) / det;
-        if u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t >= ray.t_near && t <= ray.t_far && best.map_or(true, |b| t < b.0)
-        {
+        if u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t >= ray.t_near && t <= ray.t_far && best.map_or(true, |b| t < b.0) {
             best = Some((t, i as u32));
         }
     }
@@ -168,7 +167,10 @@ fn ray_hits_a_triangle_at_the_known_point_with_the_winding_normal() {
     // Exactly on the hypotenuse and on a vertex: hit.
     assert!(caster.intersect_one(&Ray::new(Point3::new(0.5, 0.5, 3.0), -Vector3::z())).is_some());
     assert!(caster.intersect_one(&Ray::new(Point3::new(0.0, 0.0, 3.0), -Vector3::z())).is_some());
-    assert_eq!(caster.occluded(&[down, Ray::segment(Point3::new(0.2, 0.2, 3.0), Point3::new(0.2, 0.2, 1.5))]).unwrap(), vec![true, false]);
+    assert_eq!(
+        caster.occluded(&[down, Ray::segment(Point3::new(0.2, 0.2, 3.0), Point3::new(0.2, 0.2, 1.5))]).unwrap(),
+        vec![true, false]
+    );
 }
 
 #[test]
@@ -320,10 +322,7 @@ fn an_overhang_inside_the_cone_blocks_the_seal() {
     let floor = cuboid([0.0, 0.0, -0.01], [0.05, 0.05, 0.01]);
     let bar = cuboid([0.0, 0.004, 0.01], [0.02, 0.0005, 0.001]);
     let m = model(merge(&[floor.clone(), bar]), 0.1, Point3::new(0.0, 0.0, -0.01));
-    assert!(matches!(
-        m.seal(&Point3::origin(), &-Vector3::z()).unwrap(),
-        Err(SealFailure::ConeCollides { .. })
-    ));
+    assert!(matches!(m.seal(&Point3::origin(), &-Vector3::z()).unwrap(), Err(SealFailure::ConeCollides { .. })));
     let open = model(floor, 0.1, Point3::new(0.0, 0.0, -0.01));
     assert!(open.seal(&Point3::origin(), &-Vector3::z()).unwrap().is_ok());
 }
@@ -541,7 +540,11 @@ fn perfect_grasps_facing_every_way_score_one_everywhere() {
             let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
             let phi = i as f64 * PI * (3.0 - 5f64.sqrt());
             let s = (1.0 - z * z).sqrt();
-            SuctionGrasp { contact: Point3::origin(), approach: Vector3::new(s * phi.cos(), s * phi.sin(), z), quality: 1.0 }
+            SuctionGrasp {
+                contact: Point3::origin(),
+                approach: Vector3::new(s * phi.cos(), s * phi.sin(), z),
+                quality: 1.0,
+            }
         })
         .collect();
     let map = QualityMap::compute(&synthetic_set(grasps), &upright()).unwrap();
@@ -561,9 +564,13 @@ fn the_map_is_yaw_invariant_and_weights_poses_by_probability() {
         .collect();
     let set = synthetic_set(grasps);
     let tilt = UnitQuaternion::from_euler_angles(0.7, -0.2, 0.0);
-    let pose = |r: UnitQuaternion<f64>, p| WeightedPose { probability: p, pose: Isometry3::from_parts(Translation3::new(0.1, 0.0, 0.0), r) };
+    let pose = |r: UnitQuaternion<f64>, p| WeightedPose {
+        probability: p,
+        pose: Isometry3::from_parts(Translation3::new(0.1, 0.0, 0.0), r),
+    };
     let base = QualityMap::compute(&set, &[pose(tilt, 1.0)]).unwrap();
-    let yawed = QualityMap::compute(&set, &[pose(UnitQuaternion::from_euler_angles(0.0, 0.0, 1.1) * tilt, 1.0)]).unwrap();
+    let yawed =
+        QualityMap::compute(&set, &[pose(UnitQuaternion::from_euler_angles(0.0, 0.0, 1.1) * tilt, 1.0)]).unwrap();
     for (a, b) in base.values.iter().zip(&yawed.values) {
         assert!((a - b).abs() < 1e-9);
     }

@@ -90,7 +90,8 @@ impl SuctionCup {
     /// Checks every field against its documented range.
     pub fn validate(&self) -> Result<()> {
         let range = |what: &str, v: f64, lo: f64, lo_open: bool, hi: f64, hi_open: bool| -> Result<()> {
-            let ok = v.is_finite() && (if lo_open { v > lo } else { v >= lo }) && (if hi_open { v < hi } else { v <= hi });
+            let ok =
+                v.is_finite() && (if lo_open { v > lo } else { v >= lo }) && (if hi_open { v < hi } else { v <= hi });
             if ok {
                 Ok(())
             } else {

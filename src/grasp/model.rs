@@ -179,11 +179,15 @@ impl SuctionModel {
     /// (object frame; the approach points into the object and is normalised
     /// here). The contact is first projected onto the surface along the
     /// approach.
-    pub fn seal(&self, contact: &Point3<f64>, approach: &Vector3<f64>) -> Result<std::result::Result<Seal, SealFailure>> {
+    pub fn seal(
+        &self,
+        contact: &Point3<f64>,
+        approach: &Vector3<f64>,
+    ) -> Result<std::result::Result<Seal, SealFailure>> {
         let a = unit_approach(approach)?;
         ensure_finite("grasp contact", contact.coords.as_slice())?;
         let mut ring = [Point3::origin(); MAX_VERTICES];
-        Ok(self.seal_inner(contact, &a, &Frame::new(a), &mut ring).map(|(p, strain)| Seal {
+        Ok(self.seal_inner(contact, &a, &Frame::new(a), &mut ring, true).map(|(p, strain)| Seal {
             contact: p,
             ring: ring[..self.cup.perimeter_vertices].to_vec(),
             apex: p - a * self.cup.cone_height_m,
@@ -198,6 +202,7 @@ impl SuctionModel {
         a: &Vector3<f64>,
         frame: &Frame,
         ring: &mut [Point3<f64>; MAX_VERTICES],
+        diagnose: bool,
     ) -> std::result::Result<(Point3<f64>, f64), SealFailure> {
         let cup = &self.cup;
         let back = self.back_off();
@@ -214,16 +219,29 @@ impl SuctionModel {
             None => return Err(SealFailure::ContactMissed),
             Some(r) => r?,
         };
+        // Perimeter rays start in the apex plane and stop where the cone
+        // spring would exceed its strain limit: a vertex landing farther away
+        // fails the strain test anyway, so a miss there is the same verdict.
+        let (h, r) = (cup.cone_height_m, cup.radius_m);
+        let reach = (((1.0 + cup.max_spring_strain) * cup.cone_rest_length()).powi(2) - r * r).sqrt();
         let n = cup.perimeter_vertices;
         for (i, v) in ring.iter_mut().enumerate().take(n) {
             let theta = std::f64::consts::TAU * i as f64 / n as f64;
-            let q = p + (frame.x * theta.cos() + frame.y * theta.sin()) * cup.radius_m;
-            *v = match project(&q) {
-                None => return Err(SealFailure::RingOffSurface { vertex: i }),
-                Some(r) => r?,
+            let origin = p + (frame.x * theta.cos() + frame.y * theta.sin()) * r - a * h;
+            let ray = Ray { origin, direction: *a, t_near: 0.0, t_far: reach * (1.0 + 1e-9) };
+            let Some(hit) = self.caster.intersect_one(&ray) else {
+                return Err(if diagnose {
+                    self.classify_ring_miss(&p, &(origin + a * h), a, i)
+                } else {
+                    SealFailure::RingOffSurface { vertex: i }
+                });
             };
+            if hit.normal.dot(a) >= 0.0 {
+                return Err(SealFailure::InsideObject);
+            }
+            *v = origin + a * hit.distance;
         }
-        let apex = p - a * cup.cone_height_m;
+        let apex = p - a * h;
         let (l_per, l_flex, l_cone) = (cup.perimeter_rest_length(), cup.flexion_rest_length(), cup.cone_rest_length());
         let mut strain: f64 = 0.0;
         for i in 0..n {
@@ -245,6 +263,29 @@ impl SuctionModel {
             }
         }
         Ok((p, strain))
+    }
+
+    /// Tells a perimeter vertex with no surface within the strain limit's
+    /// reach from one whose surface is there but too far (for [`SuctionModel::seal`]'s report).
+    fn classify_ring_miss(
+        &self,
+        contact: &Point3<f64>,
+        q: &Point3<f64>,
+        a: &Vector3<f64>,
+        vertex: usize,
+    ) -> SealFailure {
+        let back = self.back_off();
+        let origin = q - a * back;
+        let ray = Ray { origin, direction: *a, t_near: 0.0, t_far: 2.0 * back };
+        match self.caster.intersect_one(&ray) {
+            Some(hit) => {
+                let apex = contact - a * self.cup.cone_height_m;
+                let l0 = self.cup.cone_rest_length();
+                let v = origin + a * hit.distance;
+                SealFailure::SpringStrain { strain: ((v - apex).norm() - l0).abs() / l0 }
+            }
+            None => SealFailure::RingOffSurface { vertex },
+        }
     }
 
     /// The contact wrench needed to hold the object's weight (pulling along
@@ -332,7 +373,7 @@ impl SuctionModel {
         let com = com0 + gauss3(rng, cup.com_sigma_m);
         let frame = Frame::new(a2);
         let mut ring = [Point3::origin(); MAX_VERTICES];
-        match self.seal_inner(&c2, &a2, &frame, &mut ring) {
+        match self.seal_inner(&c2, &a2, &frame, &mut ring, false) {
             Err(_) => SampleOutcome { sealed: false, resisted: false },
             Ok((p, _)) => SampleOutcome { sealed: true, resisted: self.wrench_inner(&p, &frame, &com, &g1).resisted },
         }
@@ -358,7 +399,13 @@ impl SuctionModel {
 
     /// [`SuctionModel::quality`] with a ChaCha8 generator seeded by `seed`:
     /// the same seed gives the same quality.
-    pub fn quality_seeded(&self, contact: &Point3<f64>, approach: &Vector3<f64>, gravity: Gravity, seed: u64) -> Result<f64> {
+    pub fn quality_seeded(
+        &self,
+        contact: &Point3<f64>,
+        approach: &Vector3<f64>,
+        gravity: Gravity,
+        seed: u64,
+    ) -> Result<f64> {
         self.quality(contact, approach, gravity, &mut ChaCha8Rng::seed_from_u64(seed))
     }
 }

@@ -99,7 +99,7 @@ pub struct MeshRayCaster {
 /// A ray with precomputed reciprocal direction.
 struct Prepared {
     o: [f64; 3],
-    d: [f64; 3],
+    parallel: [bool; 3],
     inv: [f64; 3],
     origin: Vector3<f64>,
     dir: Vector3<f64>,
@@ -409,7 +409,7 @@ fn prepare(ray: &Ray) -> Option<Prepared> {
     }
     Some(Prepared {
         o: [ray.origin.x, ray.origin.y, ray.origin.z],
-        d: [d.x, d.y, d.z],
+        parallel: [d.x == 0.0, d.y == 0.0, d.z == 0.0],
         inv: [1.0 / d.x, 1.0 / d.y, 1.0 / d.z],
         origin: ray.origin.coords,
         dir: d,
@@ -421,7 +421,8 @@ fn prepare(ray: &Ray) -> Option<Prepared> {
 fn slab(b: &Aabb, r: &Prepared, t0: f64, t1: f64) -> Option<f64> {
     let (mut lo, mut hi) = (t0, t1);
     for k in 0..3 {
-        if r.d[k] == 0.0 {
+        if r.parallel[k] {
+            // 0 * inf would be NaN: test the origin against the slab instead.
             if r.o[k] < b.lo[k] || r.o[k] > b.hi[k] {
                 return None;
             }
@@ -429,14 +430,10 @@ fn slab(b: &Aabb, r: &Prepared, t0: f64, t1: f64) -> Option<f64> {
         }
         let a = (b.lo[k] - r.o[k]) * r.inv[k];
         let c = (b.hi[k] - r.o[k]) * r.inv[k];
-        let (n, f) = if a < c { (a, c) } else { (c, a) };
-        lo = lo.max(n);
-        hi = hi.min(f);
-        if lo > hi {
-            return None;
-        }
+        lo = lo.max(a.min(c));
+        hi = hi.min(a.max(c));
     }
-    Some(lo)
+    (lo <= hi).then_some(lo)
 }
 
 /// Möller–Trumbore: the ray parameter of the hit within `[t0, t1]`.

@@ -1,0 +1,106 @@
+//! Benchmarks of the suction grasp model: one robust quality (100 samples),
+//! a 2,000-grasp set on a ~10k-triangle light-bulb-like surface, and loading
+//! that set from the cache.
+use std::f64::consts::PI;
+use std::hint::black_box;
+use std::time::Duration;
+
+use avplug::geometry::mesh::TriangleMesh;
+use avplug::grasp::{GraspSet, GraspSetParams, Gravity, ObjectModel, SuctionCup, SuctionModel};
+use avplug::render::bvh::MeshRayCaster;
+use avplug::render::{Ray, RayCaster};
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::{Point3, Vector3};
+
+/// A closed surface of revolution about z from a `(radius, z)` profile that
+/// starts and ends on the axis.
+fn revolution(profile: &[(f64, f64)], segments: usize) -> TriangleMesh {
+    let rings = &profile[1..profile.len() - 1];
+    let mut vertices = vec![Point3::new(0.0, 0.0, profile[0].1)];
+    for &(r, z) in rings {
+        for j in 0..segments {
+            let phi = 2.0 * PI * j as f64 / segments as f64;
+            vertices.push(Point3::new(r * phi.cos(), r * phi.sin(), z));
+        }
+    }
+    let top = vertices.len() as u32;
+    vertices.push(Point3::new(0.0, 0.0, profile[profile.len() - 1].1));
+    let idx = |k: usize, j: usize| (1 + k * segments + j % segments) as u32;
+    let mut triangles = Vec::new();
+    for j in 0..segments {
+        triangles.push([0, idx(0, j + 1), idx(0, j)]);
+        for k in 0..rings.len() - 1 {
+            triangles.push([idx(k, j), idx(k, j + 1), idx(k + 1, j + 1)]);
+            triangles.push([idx(k, j), idx(k + 1, j + 1), idx(k + 1, j)]);
+        }
+        triangles.push([top, idx(rings.len() - 1, j), idx(rings.len() - 1, j + 1)]);
+    }
+    TriangleMesh::new("bulb", vertices, triangles).unwrap()
+}
+
+/// An A19-like bulb: 60 mm glass dome on a neck and a 26 mm screw base, 110 mm tall.
+fn bulb() -> TriangleMesh {
+    let mut p = vec![(0.0, 0.0), (0.0125, 0.0)];
+    for k in 0..=8 {
+        p.push((0.013, 0.002 + 0.023 * k as f64 / 8.0));
+    }
+    for k in 1..=10 {
+        let s = k as f64 / 10.0;
+        p.push((0.013 + s * (0.0224 - 0.013), 0.025 + s * 0.035));
+    }
+    let t0 = (-0.02f64 / 0.03).asin();
+    for k in 1..36 {
+        let t = t0 + (PI / 2.0 - t0) * k as f64 / 36.0;
+        p.push((0.03 * t.cos(), 0.08 + 0.03 * t.sin()));
+    }
+    p.push((0.0, 0.11));
+    revolution(&p, 96)
+}
+
+fn bulb_model() -> SuctionModel {
+    let object = ObjectModel::new(bulb(), 0.03, Point3::new(0.0, 0.0, 0.065)).unwrap();
+    SuctionModel::new(object, SuctionCup::default()).unwrap()
+}
+
+fn benches(c: &mut Criterion) {
+    let model = bulb_model();
+    let triangles = model.object().mesh.triangles.len();
+    let top = Point3::new(0.0, 0.0, 0.11);
+    c.bench_function(&format!("grasp_quality_100_samples_bulb_{triangles}_tris"), |b| {
+        b.iter(|| model.quality_seeded(black_box(&top), &-Vector3::z(), Gravity::AlongApproach, 1).unwrap())
+    });
+
+    let rays: Vec<Ray> = (0..10_000)
+        .map(|i| {
+            let t = i as f64 * 0.618;
+            Ray::new(Point3::new(0.2 * t.cos(), 0.2 * t.sin(), 0.06), Vector3::new(-t.cos(), -t.sin(), 0.1 * t.sin()))
+        })
+        .collect();
+    let caster = MeshRayCaster::new(std::slice::from_ref(&model.object().mesh)).unwrap();
+    c.bench_function("bvh_intersect_10k_rays_bulb", |b| b.iter(|| caster.intersect(black_box(&rays)).unwrap()));
+    c.bench_function("bvh_build_bulb", |b| {
+        b.iter(|| MeshRayCaster::new(std::slice::from_ref(black_box(&model.object().mesh))).unwrap())
+    });
+
+    let params = GraspSetParams { count: 2000, seed: 1, ..GraspSetParams::default() };
+    let mut group = c.benchmark_group("grasp_set");
+    group.sample_size(10);
+    group.bench_function("compute_2000_bulb", |b| b.iter(|| GraspSet::compute(&model, black_box(&params)).unwrap()));
+    let dir = tempfile::tempdir().unwrap();
+    GraspSet::load_or_compute(&model, &params, dir.path()).unwrap();
+    group.bench_function("cache_load_2000_bulb", |b| {
+        b.iter(|| {
+            let (set, _) = GraspSet::load_or_compute(&model, black_box(&params), dir.path()).unwrap();
+            assert_eq!(set.grasps.len(), 2000);
+            set
+        })
+    });
+    group.finish();
+}
+
+criterion_group! {
+    name = grasp;
+    config = Criterion::default().warm_up_time(Duration::from_secs(1));
+    targets = benches
+}
+criterion_main!(grasp);
