@@ -233,6 +233,36 @@ fn sphere_hits_match_brute_force_and_the_radius() {
 }
 
 #[test]
+fn degenerate_inputs_build_a_usable_tree() {
+    // 3000 copies of one triangle (coincident centroids), a zero-area
+    // triangle, and triangles spaced geometrically along x (lopsided splits).
+    let mut vertices = vec![Point3::new(0.0, 0.0, 0.0), Point3::new(1.0, 0.0, 0.0), Point3::new(0.0, 1.0, 0.0)];
+    let mut triangles = vec![[0, 1, 2]; 3000];
+    vertices.push(Point3::new(5.0, 5.0, 5.0));
+    triangles.push([3, 3, 3]);
+    for k in 0..200 {
+        let x = 2.0 + 1.1f64.powi(k);
+        let b = vertices.len() as u32;
+        vertices.extend([Point3::new(x, -1.0, -1.0), Point3::new(x, 1.0, -1.0), Point3::new(x, 0.0, 1.0)]);
+        triangles.push([b, b + 1, b + 2]);
+    }
+    let mesh = TriangleMesh::new("degenerate", vertices, triangles).unwrap();
+    let caster = MeshRayCaster::new(std::slice::from_ref(&mesh)).unwrap();
+    assert_eq!(caster.triangle_count(), 3200);
+    let down = caster.intersect_one(&Ray::new(Point3::new(0.2, 0.2, 1.0), -Vector3::z())).unwrap();
+    assert_eq!(down.distance, 1.0);
+    assert!(down.primitive_id < 3000);
+    let along = Ray::new(Point3::new(0.5, 0.0, 0.0), Vector3::x());
+    let hit = caster.intersect_one(&along).unwrap();
+    assert_eq!(Some((hit.distance, hit.primitive_id)), brute_force(&mesh, &along).map(|(t, i)| (t, i)));
+    assert!((hit.distance - 2.5).abs() < 1e-12);
+    let far = Ray { t_near: 100.0, ..along };
+    let h = caster.intersect_one(&far).unwrap();
+    assert_eq!(Some((h.distance, h.primitive_id)), brute_force(&mesh, &far));
+    assert!(caster.occluded_one(&far) && !caster.occluded_one(&Ray { t_far: 1.9, ..along }));
+}
+
+#[test]
 fn bad_rays_and_meshes_are_errors() {
     let caster = MeshRayCaster::new(&[cuboid([0.0; 3], [1.0; 3])]).unwrap();
     let zero = Ray::new(Point3::origin(), Vector3::zeros());

@@ -78,7 +78,7 @@ impl QualityMap {
         let mut total = 0.0;
         for (i, p) in poses.iter().enumerate() {
             let finite = p.pose.rotation.coords.iter().all(|v| v.is_finite());
-            if !(p.probability.is_finite() && p.probability >= 0.0) || !finite {
+            if !(p.probability.is_finite() && p.probability >= 0.0 && finite) {
                 return Err(Error::invalid(
                     "stable poses",
                     format!("pose {i} has probability {} or a non-finite rotation", p.probability),

@@ -29,6 +29,9 @@ use crate::{Error, Result};
 const EDGE_TOLERANCE: f64 = 1e-10;
 /// Maximum triangles in a leaf.
 const LEAF_SIZE: usize = 4;
+/// Deepest node level; deeper subtrees become (larger) leaves, which bounds
+/// the traversal stacks (64 entries) for any input.
+const MAX_DEPTH: usize = 56;
 /// SAH bins per axis.
 const BINS: usize = 16;
 /// Batches at least this long are traced in parallel.
@@ -99,7 +102,6 @@ pub struct MeshRayCaster {
 /// A ray with precomputed reciprocal direction.
 struct Prepared {
     o: [f64; 3],
-    parallel: [bool; 3],
     inv: [f64; 3],
     origin: Vector3<f64>,
     dir: Vector3<f64>,
@@ -150,7 +152,7 @@ impl MeshRayCaster {
             .collect();
         let mut order: Vec<usize> = (0..n).collect();
         let mut nodes = Vec::with_capacity(2 * n / LEAF_SIZE + 1);
-        build_node(&mut nodes, &mut order, 0, &boxes, &centroids);
+        build_node(&mut nodes, &mut order, 0, 0, &boxes, &centroids);
         self.tris = order.iter().map(|&i| self.tris[i]).collect();
         self.nodes = nodes;
     }
@@ -167,9 +169,7 @@ impl MeshRayCaster {
         let mut stack = [0u32; 64];
         let mut top = 0usize;
         let mut node = 0usize;
-        if slab(&self.nodes[0].bounds, &r, t_near, t_far).is_none() {
-            return None;
-        }
+        slab(&self.nodes[0].bounds, &r, t_near, t_far)?;
         loop {
             let nd = &self.nodes[node];
             if nd.count > 0 {
@@ -187,10 +187,9 @@ impl MeshRayCaster {
                 match (hl, hr) {
                     (Some(a), Some(b)) => {
                         let (near, far) = if a <= b { (l, rr) } else { (rr, l) };
-                        if top < stack.len() {
-                            stack[top] = far as u32;
-                            top += 1;
-                        }
+                        // Depth is capped at MAX_DEPTH < 64 at build, so this fits.
+                        stack[top] = far as u32;
+                        top += 1;
                         node = near;
                         continue;
                     }
@@ -252,7 +251,7 @@ impl MeshRayCaster {
                 {
                     return true;
                 }
-            } else if top + 2 <= stack.len() {
+            } else {
                 stack[top] = nd.index;
                 stack[top + 1] = idx as u32 + 1;
                 top += 2;
@@ -303,7 +302,14 @@ fn tri_bounds(t: &Tri) -> Aabb {
 
 /// Builds the subtree over `order[..]` (triangles `offset..offset + len` of the
 /// final order) and returns its node index.
-fn build_node(nodes: &mut Vec<Node>, order: &mut [usize], offset: usize, boxes: &[Aabb], cents: &[[f64; 3]]) -> usize {
+fn build_node(
+    nodes: &mut Vec<Node>,
+    order: &mut [usize],
+    offset: usize,
+    depth: usize,
+    boxes: &[Aabb],
+    cents: &[[f64; 3]],
+) -> usize {
     let mut bounds = Aabb::EMPTY;
     let mut cbounds = Aabb::EMPTY;
     for &i in order.iter() {
@@ -318,7 +324,7 @@ fn build_node(nodes: &mut Vec<Node>, order: &mut [usize], offset: usize, boxes: 
     }
     let me = nodes.len();
     nodes.push(Node { bounds, index: offset as u32, count: order.len() as u32 });
-    if order.len() <= LEAF_SIZE {
+    if order.len() <= LEAF_SIZE || depth >= MAX_DEPTH {
         return me;
     }
     let Some(split) = sah_split(order, boxes, cents, &cbounds, &bounds) else {
@@ -332,8 +338,8 @@ fn build_node(nodes: &mut Vec<Node>, order: &mut [usize], offset: usize, boxes: 
         mid = order.len() / 2;
     }
     let (left, right) = order.split_at_mut(mid);
-    build_node(nodes, left, offset, boxes, cents);
-    let r = build_node(nodes, right, offset + mid, boxes, cents);
+    build_node(nodes, left, offset, depth + 1, boxes, cents);
+    let r = build_node(nodes, right, offset + mid, depth + 1, boxes, cents);
     nodes[me].index = r as u32;
     nodes[me].count = 0;
     me
@@ -409,7 +415,6 @@ fn prepare(ray: &Ray) -> Option<Prepared> {
     }
     Some(Prepared {
         o: [ray.origin.x, ray.origin.y, ray.origin.z],
-        parallel: [d.x == 0.0, d.y == 0.0, d.z == 0.0],
         inv: [1.0 / d.x, 1.0 / d.y, 1.0 / d.z],
         origin: ray.origin.coords,
         dir: d,
@@ -417,17 +422,16 @@ fn prepare(ray: &Ray) -> Option<Prepared> {
 }
 
 /// Entry parameter of the ray into the box within `[t0, t1]`, if any.
-#[inline]
+///
+/// Branch-free. For an axis-parallel ray `inv` is infinite: an origin inside
+/// the slab gives `(-inf, inf)`, one outside gives two infinities of one sign
+/// and a rejection. An origin exactly on a slab plane gives `0 * inf = NaN`,
+/// which `min`/`max` turn into a rejection; that is exact, because every box
+/// is padded beyond its triangles, so such a ray cannot touch them.
+#[inline(always)]
 fn slab(b: &Aabb, r: &Prepared, t0: f64, t1: f64) -> Option<f64> {
     let (mut lo, mut hi) = (t0, t1);
     for k in 0..3 {
-        if r.parallel[k] {
-            // 0 * inf would be NaN: test the origin against the slab instead.
-            if r.o[k] < b.lo[k] || r.o[k] > b.hi[k] {
-                return None;
-            }
-            continue;
-        }
         let a = (b.lo[k] - r.o[k]) * r.inv[k];
         let c = (b.hi[k] - r.o[k]) * r.inv[k];
         lo = lo.max(a.min(c));
