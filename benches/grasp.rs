@@ -57,6 +57,22 @@ fn bulb() -> TriangleMesh {
     revolution(&p, 96)
 }
 
+/// A 10 cm cube centred at the origin (two triangles a face).
+fn cube() -> TriangleMesh {
+    let v: Vec<Point3<f64>> = (0..8)
+        .map(|i| {
+            Point3::new(
+                if i & 1 == 0 { -0.05 } else { 0.05 },
+                if i & 2 == 0 { -0.05 } else { 0.05 },
+                if i & 4 == 0 { -0.05 } else { 0.05 },
+            )
+        })
+        .collect();
+    let faces = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+    let t = faces.iter().flat_map(|f| [[f[0], f[1], f[2]], [f[0], f[2], f[3]]]).collect();
+    TriangleMesh::new("cube", v, t).unwrap()
+}
+
 fn bulb_model() -> SuctionModel {
     let object = ObjectModel::new(bulb(), 0.03, Point3::new(0.0, 0.0, 0.065)).unwrap();
     SuctionModel::new(object, SuctionCup::default()).unwrap()
@@ -65,9 +81,22 @@ fn bulb_model() -> SuctionModel {
 fn benches(c: &mut Criterion) {
     let model = bulb_model();
     let triangles = model.object().mesh.triangles.len();
-    let top = Point3::new(0.0, 0.0, 0.11);
-    c.bench_function(&format!("grasp_quality_100_samples_bulb_{triangles}_tris"), |b| {
-        b.iter(|| model.quality_seeded(black_box(&top), &-Vector3::z(), Gravity::AlongApproach, 1).unwrap())
+    // The bulb's pole, where 96 fan triangles meet (the costliest spot), and
+    // the side of its dome.
+    for (name, contact, approach) in [
+        ("pole", Point3::new(0.0, 0.0, 0.11), -Vector3::z()),
+        ("dome_side", Point3::new(0.03, 0.0, 0.08), -Vector3::x()),
+    ] {
+        c.bench_function(&format!("grasp_quality_100_samples_bulb_{triangles}_tris_{name}"), |b| {
+            b.iter(|| model.quality_seeded(black_box(&contact), &approach, Gravity::AlongApproach, 1).unwrap())
+        });
+    }
+    let cube =
+        SuctionModel::new(ObjectModel::new(cube(), 0.05, Point3::origin()).unwrap(), SuctionCup::default()).unwrap();
+    c.bench_function("grasp_quality_100_samples_cube_12_tris", |b| {
+        b.iter(|| {
+            cube.quality_seeded(black_box(&Point3::new(0.0, 0.0, 0.05)), &-Vector3::z(), Gravity::AlongApproach, 1)
+        })
     });
 
     let rays: Vec<Ray> = (0..10_000)

@@ -430,6 +430,28 @@ fn quality_is_deterministic_for_a_seed() {
 }
 
 #[test]
+fn quality_is_the_fraction_of_samples_that_seal_and_resist() {
+    // The quality loop skips the seal's rays when the wrench already fails;
+    // replaying the same random stream sample by sample must agree with it.
+    let bar = model(cuboid([0.0; 3], [0.15, 0.02, 0.02]), 0.2, Point3::origin());
+    for x in [0.0, 0.02, 0.03, 0.14] {
+        let (c, a) = (Point3::new(x, 0.0, 0.02), -Vector3::z());
+        let q = bar.quality(&c, &a, Gravity::AlongApproach, &mut ChaCha8Rng::seed_from_u64(5)).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let outcomes: Vec<_> =
+            (0..100).map(|_| bar.sample(&c, &a, Gravity::AlongApproach, &mut rng).unwrap()).collect();
+        assert_eq!(q, outcomes.iter().filter(|o| o.resisted).count() as f64 / 100.0);
+        assert!(outcomes.iter().all(|o| o.sealed || !o.resisted));
+        if x == 0.02 {
+            // 2 cm off the centre of mass a 200 g bar is sometimes sealed but
+            // not held: the full path evaluates the seal on its own.
+            assert!(outcomes.iter().any(|o| o.sealed && !o.resisted));
+            assert!(outcomes.iter().any(|o| o.resisted));
+        }
+    }
+}
+
+#[test]
 fn bad_cups_and_grasps_are_rejected() {
     for bad in [
         SuctionCup { radius_m: 0.0, ..SuctionCup::default() },

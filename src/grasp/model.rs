@@ -204,34 +204,56 @@ impl SuctionModel {
         ring: &mut [Point3<f64>; MAX_VERTICES],
         diagnose: bool,
     ) -> std::result::Result<(Point3<f64>, f64), SealFailure> {
-        let cup = &self.cup;
+        let p = self.project_contact(contact, a)?;
+        let strain = self.seal_ring(&p, a, frame, ring, diagnose)?;
+        Ok((p, strain))
+    }
+
+    /// The contact: where the approach line through `contact` meets the surface.
+    fn project_contact(
+        &self,
+        contact: &Point3<f64>,
+        a: &Vector3<f64>,
+    ) -> std::result::Result<Point3<f64>, SealFailure> {
         let back = self.back_off();
-        let project = |q: &Point3<f64>| -> Option<std::result::Result<Point3<f64>, SealFailure>> {
-            let origin = q - a * back;
-            let ray = Ray { origin, direction: *a, t_near: 0.0, t_far: 2.0 * back };
-            let hit = self.caster.intersect_one(&ray)?;
-            if hit.normal.dot(a) >= 0.0 {
-                return Some(Err(SealFailure::InsideObject));
-            }
-            Some(Ok(origin + a * hit.distance))
-        };
-        let p = match project(contact) {
-            None => return Err(SealFailure::ContactMissed),
-            Some(r) => r?,
-        };
+        let origin = contact - a * back;
+        let ray = Ray { origin, direction: *a, t_near: 0.0, t_far: 2.0 * back };
+        let hit = self.caster.intersect_one(&ray).ok_or(SealFailure::ContactMissed)?;
+        if hit.normal.dot(a) >= 0.0 {
+            return Err(SealFailure::InsideObject);
+        }
+        Ok(origin + a * hit.distance)
+    }
+
+    /// Projects the perimeter around contact `p`, checks the springs (each as
+    /// soon as both its ends are known, so a failing sample stops early) and
+    /// the cone; returns the largest strain.
+    fn seal_ring(
+        &self,
+        p: &Point3<f64>,
+        a: &Vector3<f64>,
+        frame: &Frame,
+        ring: &mut [Point3<f64>; MAX_VERTICES],
+        diagnose: bool,
+    ) -> std::result::Result<f64, SealFailure> {
+        let cup = &self.cup;
+        let (h, r, limit) = (cup.cone_height_m, cup.radius_m, cup.max_spring_strain);
+        let (l_per, l_flex, l_cone) = (cup.perimeter_rest_length(), cup.flexion_rest_length(), cup.cone_rest_length());
+        let apex = p - a * h;
         // Perimeter rays start in the apex plane and stop where the cone
         // spring would exceed its strain limit: a vertex landing farther away
         // fails the strain test anyway, so a miss there is the same verdict.
-        let (h, r) = (cup.cone_height_m, cup.radius_m);
-        let reach = (((1.0 + cup.max_spring_strain) * cup.cone_rest_length()).powi(2) - r * r).sqrt();
+        let reach = (((1.0 + limit) * l_cone).powi(2) - r * r).sqrt();
         let n = cup.perimeter_vertices;
-        for (i, v) in ring.iter_mut().enumerate().take(n) {
+        let spring = |u: &Point3<f64>, v: &Point3<f64>, rest: f64| ((u - v).norm() - rest).abs() / rest;
+        let mut strain: f64 = 0.0;
+        for i in 0..n {
             let theta = std::f64::consts::TAU * i as f64 / n as f64;
             let origin = p + (frame.x * theta.cos() + frame.y * theta.sin()) * r - a * h;
             let ray = Ray { origin, direction: *a, t_near: 0.0, t_far: reach * (1.0 + 1e-9) };
             let Some(hit) = self.caster.intersect_one(&ray) else {
                 return Err(if diagnose {
-                    self.classify_ring_miss(&p, &(origin + a * h), a, i)
+                    self.classify_ring_miss(p, &(origin + a * h), a, i)
                 } else {
                     SealFailure::RingOffSurface { vertex: i }
                 });
@@ -239,19 +261,24 @@ impl SuctionModel {
             if hit.normal.dot(a) >= 0.0 {
                 return Err(SealFailure::InsideObject);
             }
-            *v = origin + a * hit.distance;
+            let v = origin + a * hit.distance;
+            ring[i] = v;
+            strain = strain.max(spring(&v, &apex, l_cone));
+            if i >= 1 {
+                strain = strain.max(spring(&v, &ring[i - 1], l_per));
+            }
+            if i >= 2 {
+                strain = strain.max(spring(&v, &ring[i - 2], l_flex));
+            }
+            if strain > limit {
+                return Err(SealFailure::SpringStrain { strain });
+            }
         }
-        let apex = p - a * h;
-        let (l_per, l_flex, l_cone) = (cup.perimeter_rest_length(), cup.flexion_rest_length(), cup.cone_rest_length());
-        let mut strain: f64 = 0.0;
-        for i in 0..n {
-            let v = &ring[i];
-            strain = strain
-                .max(((v - ring[(i + 1) % n]).norm() - l_per).abs() / l_per)
-                .max(((v - ring[(i + 2) % n]).norm() - l_flex).abs() / l_flex)
-                .max(((v - apex).norm() - l_cone).abs() / l_cone);
-        }
-        if strain > cup.max_spring_strain {
+        strain = strain
+            .max(spring(&ring[n - 1], &ring[0], l_per))
+            .max(spring(&ring[n - 2], &ring[0], l_flex))
+            .max(spring(&ring[n - 1], &ring[1], l_flex));
+        if strain > limit {
             return Err(SealFailure::SpringStrain { strain });
         }
         for (i, v) in ring.iter().enumerate().take(n) {
@@ -262,7 +289,7 @@ impl SuctionModel {
                 return Err(SealFailure::ConeCollides { vertex: i });
             }
         }
-        Ok((p, strain))
+        Ok(strain)
     }
 
     /// Tells a perimeter vertex with no surface within the strain limit's
@@ -328,7 +355,7 @@ impl SuctionModel {
         let a = unit_approach(approach)?;
         ensure_finite("grasp contact", contact.coords.as_slice())?;
         let g = self.gravity_dir(&a, gravity)?;
-        Ok(self.sample_inner(contact, &a, &g, rng))
+        Ok(self.sample_inner(contact, &a, &g, true, rng))
     }
 
     fn gravity_dir(&self, a: &Vector3<f64>, gravity: Gravity) -> Result<Vector3<f64>> {
@@ -343,6 +370,7 @@ impl SuctionModel {
         contact: &Point3<f64>,
         a: &Vector3<f64>,
         g: &Vector3<f64>,
+        full: bool,
         rng: &mut R,
     ) -> SampleOutcome {
         let cup = &self.cup;
@@ -372,10 +400,18 @@ impl SuctionModel {
         let c2 = c1 + gauss3(rng, cup.contact_sigma_m);
         let com = com0 + gauss3(rng, cup.com_sigma_m);
         let frame = Frame::new(a2);
+        let failed = SampleOutcome { sealed: false, resisted: false };
+        let Ok(p) = self.project_contact(&c2, &a2) else { return failed };
+        // The wrench test is cheap and needs only the contact: when only the
+        // verdict counts, a wrench the cup cannot hold skips the seal's rays.
+        let resisted = self.wrench_inner(&p, &frame, &com, &g1).resisted;
+        if !resisted && !full {
+            return failed;
+        }
         let mut ring = [Point3::origin(); MAX_VERTICES];
-        match self.seal_inner(&c2, &a2, &frame, &mut ring, false) {
-            Err(_) => SampleOutcome { sealed: false, resisted: false },
-            Ok((p, _)) => SampleOutcome { sealed: true, resisted: self.wrench_inner(&p, &frame, &com, &g1).resisted },
+        match self.seal_ring(&p, &a2, &frame, &mut ring, false) {
+            Err(_) => failed,
+            Ok(_) => SampleOutcome { sealed: true, resisted },
         }
     }
 
@@ -393,7 +429,7 @@ impl SuctionModel {
         ensure_finite("grasp contact", contact.coords.as_slice())?;
         let g = self.gravity_dir(&a, gravity)?;
         let n = self.cup.samples;
-        let good = (0..n).filter(|_| self.sample_inner(contact, &a, &g, rng).resisted).count();
+        let good = (0..n).filter(|_| self.sample_inner(contact, &a, &g, false, rng).resisted).count();
         Ok(good as f64 / n as f64)
     }
 
