@@ -293,6 +293,21 @@ fn the_centre_of_a_flat_face_seals_with_quality_near_one() {
 }
 
 #[test]
+fn a_tilted_approach_seals_up_to_the_cone_spring_limit() {
+    // On a plane tilted by a from the cup, vertex i lands r tan(a) cos(theta_i)
+    // off the contact plane; the cone springs (h = 20 mm, r = 7.5 mm) reach
+    // 10 % strain at tan(a) = 0.303, a = 16.9 deg.
+    let m = cube_model();
+    let tilted = |deg: f64| Vector3::new(0.0, deg.to_radians().sin(), -deg.to_radians().cos());
+    let seal = m.seal(&Point3::new(0.0, 0.0, 0.05), &tilted(16.0)).unwrap().unwrap();
+    assert!(seal.max_strain > 0.08 && seal.max_strain < 0.1, "{}", seal.max_strain);
+    assert!(matches!(
+        m.seal(&Point3::new(0.0, 0.0, 0.05), &tilted(17.5)).unwrap(),
+        Err(SealFailure::SpringStrain { .. })
+    ));
+}
+
+#[test]
 fn edges_and_corners_do_not_seal() {
     let m = cube_model();
     let edge = Point3::new(0.05, 0.0, 0.05);
