@@ -1,6 +1,8 @@
 //! The one integration-test binary (every extra binary relinks the native libraries).
 
 mod cli;
+mod grasp;
+
 
 #[cfg(feature = "native")]
 mod contour;
