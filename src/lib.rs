@@ -3,6 +3,7 @@
 
 pub mod error;
 pub mod geometry;
+pub mod grasp;
 pub mod map;
 pub mod planner;
 pub mod render;

@@ -97,3 +97,90 @@ impl GridSweep {
         self.views.get(k).map(|a| View::on_sphere(sphere, *a, Point3::origin()))
     }
 }
+
+/// The GridSearch policy: the sweep, with the same map-checked grasp
+/// evaluation as AVPLUG at every view.
+pub struct GridSearch {
+    config: crate::planner::PlannerConfig,
+    workspace: crate::planner::avplug::Workspace,
+    sweep: GridSweep,
+    next: usize,
+    map: Box<dyn crate::map::OccupancyMap>,
+    book: crate::planner::grasps::GraspBook,
+}
+
+impl GridSearch {
+    /// A sweep starting at the grid view nearest `initial`.
+    pub fn new(
+        config: crate::planner::PlannerConfig,
+        workspace: crate::planner::avplug::Workspace,
+        map: Box<dyn crate::map::OccupancyMap>,
+        initial: &View,
+    ) -> Result<Self> {
+        config.validate()?;
+        let (r, c) = GridSweep::nearest_grid_view(&workspace.bounds, config.grid_step_deg, initial.angles()?)?;
+        let sweep = GridSweep::new(&workspace.bounds, config.grid_step_deg, r, c)?;
+        Ok(GridSearch { config, workspace, sweep, next: 0, map, book: Default::default() })
+    }
+
+    /// The sweep being followed.
+    pub fn sweep(&self) -> &GridSweep {
+        &self.sweep
+    }
+
+    /// The occupancy map built so far.
+    pub fn map(&self) -> &dyn crate::map::OccupancyMap {
+        self.map.as_ref()
+    }
+}
+
+impl crate::planner::Policy for GridSearch {
+    fn name(&self) -> &'static str {
+        "gridsearch"
+    }
+
+    fn plan(
+        &mut self,
+        _view: &View,
+        observation: &crate::planner::Observation,
+        grasps: &[crate::grasp::SuctionGrasp],
+    ) -> Result<crate::planner::StepPlan> {
+        use crate::planner::{Decision, Reasons, StepPlan, Stopwatch};
+        let mut watch = Stopwatch::default();
+        let mut reasons = Reasons { branch: "sweep".into(), ..Default::default() };
+        let cfg = &self.config;
+        let pad = cfg.resolution;
+        watch.time("map_update", || {
+            crate::planner::avplug::insert_observation(self.map.as_mut(), observation, cfg, &self.workspace, pad)
+        })?;
+        reasons.target_pixels = observation.visible_target_pixels();
+        self.book.add(grasps, cfg.quality_threshold);
+        let choice = watch.time("grasp_check", || {
+            self.book.first_clear(self.map.as_ref(), &self.workspace.sphere, &self.workspace.bounds, cfg.contact_clearance)
+        })?;
+        reasons.grasps_known = self.book.len();
+        reasons.grasps_colliding = choice.colliding;
+        if let Some((grasp, view)) = choice.chosen {
+            reasons.branch = "grasp".into();
+            reasons.chosen_score = Some(grasp.quality);
+            reasons.note = format!("grasp q={:.3} clear in the map", grasp.quality);
+            return Ok(StepPlan { decision: Decision::Grasp { grasp, view }, stages: watch.into_stages(), reasons });
+        }
+        self.next += 1;
+        let decision = match self.sweep.view(&self.workspace.sphere, self.next) {
+            Some(v) => {
+                reasons.note = format!("grid view {} of {}", self.next + 1, self.sweep.len());
+                Decision::Move { view: v }
+            }
+            None => {
+                reasons.note = format!("all {} grid views visited", self.sweep.len());
+                Decision::Fail
+            }
+        };
+        Ok(StepPlan { decision, stages: watch.into_stages(), reasons })
+    }
+
+    fn grasp_failed(&mut self, grasp: &crate::grasp::SuctionGrasp) {
+        self.book.mark_failed(grasp);
+    }
+}

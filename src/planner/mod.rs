@@ -1,14 +1,24 @@
 //! The planners: AVPLUG (paper §IV), the GridSearch baseline (§V-C) and the
-//! visibility variant (§V-F), over the crate's backend traits.
+//! visibility variant (§V-F), over the crate's backend traits, and the rollout
+//! loop that runs them in a [`World`].
 
+pub mod avplug;
+pub mod candidates;
 pub mod config;
+pub mod grasps;
 pub mod gridsearch;
 pub mod location;
+pub mod policy;
+pub mod rollout;
 pub mod slice;
 pub mod view;
 
+pub use avplug::{Avplug, Backends, Scoring, TargetPrior, Workspace};
+pub use candidates::{ApproachScorer, CandidateView};
 pub use config::{DirectionSampling, PlannerConfig, TieBreak};
-pub use gridsearch::GridSweep;
+pub use gridsearch::{GridSearch, GridSweep};
 pub use location::{estimate_location, Footprint, LocationDistribution};
+pub use policy::{Decision, Observation, Policy, Reasons, StageTime, StepPlan, Stopwatch};
+pub use rollout::{rollout, AttemptOutcome, RolloutResult, StepRecord, World};
 pub use slice::{SliceGrid, WorksurfaceSlice};
 pub use view::View;

@@ -1,0 +1,154 @@
+//! What a policy sees, what it decides, and why.
+
+use std::time::{Duration, Instant};
+
+use nalgebra::Isometry3;
+use serde::{Deserialize, Serialize};
+
+use crate::grasp::SuctionGrasp;
+use crate::planner::View;
+use crate::sensor::{DepthImage, Intrinsics};
+use crate::{Error, Result};
+
+/// One RGBD observation as the planner needs it: depth, the target detector's
+/// mask, and the camera.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Observation {
+    /// Camera intrinsics.
+    pub intrinsics: Intrinsics,
+    /// `T_world_camera` (OpenCV axes).
+    pub world_from_camera: Isometry3<f64>,
+    /// Depth in metres along the optical axis (0 = no return).
+    pub depth: DepthImage,
+    /// Target mask, one flag per pixel.
+    pub target_mask: Vec<bool>,
+}
+
+impl Observation {
+    /// Checks that sizes agree and depths are valid, naming what is wrong.
+    pub fn validate(&self) -> Result<()> {
+        self.intrinsics.validate()?;
+        self.depth.validate("depth image")?;
+        let n = self.intrinsics.width * self.intrinsics.height;
+        if (self.depth.width, self.depth.height) != (self.intrinsics.width, self.intrinsics.height) {
+            return Err(Error::invalid(
+                "depth image",
+                format!(
+                    "size {}x{} does not match the camera's {}x{}",
+                    self.depth.width, self.depth.height, self.intrinsics.width, self.intrinsics.height
+                ),
+            ));
+        }
+        if self.target_mask.len() != n {
+            return Err(Error::invalid("target mask", format!("{} values for {n} pixels", self.target_mask.len())));
+        }
+        Ok(())
+    }
+
+    /// Pixels of the target that have a depth return.
+    pub fn visible_target_pixels(&self) -> usize {
+        self.target_mask.iter().zip(&self.depth.depth).filter(|(m, d)| **m && **d != DepthImage::NO_RETURN).count()
+    }
+}
+
+/// What the policy wants next.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum Decision {
+    /// Align the tool with this grasp's approach (from `view`) and attempt it.
+    Grasp {
+        /// The grasp, world frame.
+        grasp: SuctionGrasp,
+        /// The camera state aligned with the approach.
+        view: View,
+    },
+    /// Move the camera here and observe.
+    Move {
+        /// The next view.
+        view: View,
+    },
+    /// No candidate remains.
+    Fail,
+}
+
+/// Time spent in one named stage of a step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageTime {
+    /// Stage name (e.g. "map_update", "location", "rays").
+    pub stage: String,
+    /// Milliseconds.
+    pub ms: f64,
+}
+
+/// Why the policy decided what it did.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Reasons {
+    /// Target pixels with depth in this observation.
+    pub target_pixels: usize,
+    /// Which branch ran: "grasp", "visible-target", "hidden-target", "sweep".
+    pub branch: String,
+    /// Grasps known (visible now or cached) above the quality threshold.
+    pub grasps_known: usize,
+    /// Of those, how many the map declared colliding.
+    pub grasps_colliding: usize,
+    /// Feasible target-location cells (hidden branch).
+    pub feasible_cells: usize,
+    /// Candidate locations cast from.
+    pub candidate_locations: usize,
+    /// Clear candidate views found.
+    pub candidate_views: usize,
+    /// Score of the chosen view or grasp quality of the chosen grasp.
+    pub chosen_score: Option<f64>,
+    /// Free-form explanation.
+    pub note: String,
+}
+
+/// A policy's answer for one observation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepPlan {
+    /// The decision.
+    pub decision: Decision,
+    /// Per-stage timings.
+    pub stages: Vec<StageTime>,
+    /// The reasons.
+    pub reasons: Reasons,
+}
+
+/// A view-planning policy.
+pub trait Policy: Send {
+    /// Short name ("avplug", "gridsearch", "visibility").
+    fn name(&self) -> &'static str;
+
+    /// Takes the observation made from `view` (and the grasps the planner G
+    /// found in it, world frame) and decides what to do next.
+    fn plan(&mut self, view: &View, observation: &Observation, grasps: &[SuctionGrasp]) -> Result<StepPlan>;
+
+    /// The grasp returned last failed when attempted; it is not proposed again.
+    fn grasp_failed(&mut self, grasp: &SuctionGrasp);
+}
+
+/// Collects stage timings.
+#[derive(Debug, Default)]
+pub struct Stopwatch {
+    stages: Vec<StageTime>,
+}
+
+impl Stopwatch {
+    /// Runs `f` as stage `name`.
+    pub fn time<T>(&mut self, name: &str, f: impl FnOnce() -> T) -> T {
+        let t = Instant::now();
+        let out = f();
+        self.record(name, t.elapsed());
+        out
+    }
+
+    /// Records a stage's duration.
+    pub fn record(&mut self, name: &str, d: Duration) {
+        self.stages.push(StageTime { stage: name.to_string(), ms: d.as_secs_f64() * 1e3 });
+    }
+
+    /// The stages recorded.
+    pub fn into_stages(self) -> Vec<StageTime> {
+        self.stages
+    }
+}

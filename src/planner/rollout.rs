@@ -1,0 +1,182 @@
+//! The rollout loop: observe, let the policy decide, move or attempt a grasp,
+//! until a grasp succeeds, the policy gives up, or the horizon H is reached.
+//!
+//! Metrics, as defined here: `steps` counts camera moves after the initial
+//! view (each move is followed by one observation); aligning the tool with a
+//! chosen grasp and executing it is not a step. `distance_m` sums the straight
+//! camera displacements of those moves; the final alignment is reported apart
+//! as `align_distance_m`.
+
+use std::time::Instant;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::grasp::SuctionGrasp;
+use crate::planner::{Decision, Observation, Policy, Reasons, StageTime, View};
+use crate::Result;
+
+/// The outcome of attempting a grasp.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AttemptOutcome {
+    /// Whether the target was grasped and extracted.
+    pub success: bool,
+    /// Why it failed, or a note on the success.
+    pub reason: String,
+}
+
+/// Where observations, grasps and attempts come from: the simulator, or a robot.
+pub trait World {
+    /// The observation from `view`.
+    fn observe(&mut self, view: &View) -> Result<Observation>;
+    /// The grasp planner G on that observation (world-frame grasps with quality).
+    fn plan_grasps(&mut self, view: &View, observation: &Observation) -> Result<Vec<SuctionGrasp>>;
+    /// Attempts `grasp`, aligned from `view`.
+    fn attempt(&mut self, grasp: &SuctionGrasp, view: &View) -> Result<AttemptOutcome>;
+}
+
+/// One record of the per-step log.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepRecord {
+    /// Steps taken before this record (0 = the initial view).
+    pub step: usize,
+    /// The view observed from.
+    pub view: View,
+    /// What the policy decided.
+    pub decision: Decision,
+    /// Policy timings.
+    pub stages: Vec<StageTime>,
+    /// Total policy time, milliseconds.
+    pub planning_ms: f64,
+    /// Time spent in the grasp planner G, milliseconds.
+    pub grasp_planner_ms: f64,
+    /// Grasps G returned.
+    pub grasps_found: usize,
+    /// Why.
+    pub reasons: Reasons,
+    /// The attempt's outcome, for grasp decisions.
+    pub attempt: Option<AttemptOutcome>,
+}
+
+/// The result of one rollout.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RolloutResult {
+    /// Policy name.
+    pub policy: String,
+    /// Whether a grasp succeeded within the horizon.
+    pub success: bool,
+    /// Camera moves after the initial view.
+    pub steps: usize,
+    /// Summed camera displacement of those moves, metres.
+    pub distance_m: f64,
+    /// Displacement of the final alignment with the successful grasp, metres.
+    pub align_distance_m: f64,
+    /// Grasp attempts.
+    pub attempts: usize,
+    /// The successful approach vector (unit, toward the target).
+    pub approach: Option<Vector3<f64>>,
+    /// Mean policy time per planning call, milliseconds.
+    pub planning_ms_mean: f64,
+    /// Why the rollout ended.
+    pub ended: String,
+    /// The per-step log.
+    pub records: Vec<StepRecord>,
+}
+
+/// Attempts per observation before the rollout stops trusting the policy.
+const MAX_ATTEMPTS_PER_VIEW: usize = 64;
+
+/// Runs `policy` in `world` from `initial` for at most `horizon` moves,
+/// calling `on_record` after every record.
+pub fn rollout(
+    world: &mut dyn World,
+    policy: &mut dyn Policy,
+    initial: View,
+    horizon: usize,
+    mut on_record: impl FnMut(&StepRecord),
+) -> Result<RolloutResult> {
+    let mut view = initial;
+    let mut result = RolloutResult {
+        policy: policy.name().to_string(),
+        success: false,
+        steps: 0,
+        distance_m: 0.0,
+        align_distance_m: 0.0,
+        attempts: 0,
+        approach: None,
+        planning_ms_mean: 0.0,
+        ended: String::new(),
+        records: Vec::new(),
+    };
+    let mut planning_total = 0.0;
+    let mut planning_calls = 0usize;
+    'outer: loop {
+        let observation = world.observe(&view)?;
+        let t = Instant::now();
+        let grasps = world.plan_grasps(&view, &observation)?;
+        let grasp_planner_ms = t.elapsed().as_secs_f64() * 1e3;
+        let mut fed: &[SuctionGrasp] = &grasps;
+        for _ in 0..MAX_ATTEMPTS_PER_VIEW {
+            let t = Instant::now();
+            let plan = policy.plan(&view, &observation, fed)?;
+            let planning_ms = t.elapsed().as_secs_f64() * 1e3;
+            planning_total += planning_ms;
+            planning_calls += 1;
+            let mut record = StepRecord {
+                step: result.steps,
+                view,
+                decision: plan.decision,
+                stages: plan.stages,
+                planning_ms,
+                grasp_planner_ms,
+                grasps_found: grasps.len(),
+                reasons: plan.reasons,
+                attempt: None,
+            };
+            match plan.decision {
+                Decision::Grasp { grasp, view: aligned } => {
+                    result.attempts += 1;
+                    let outcome = world.attempt(&grasp, &aligned)?;
+                    let success = outcome.success;
+                    record.attempt = Some(outcome);
+                    on_record(&record);
+                    result.records.push(record);
+                    if success {
+                        result.success = true;
+                        result.align_distance_m = view.distance_to(&aligned);
+                        result.approach = Some(grasp.approach.normalize());
+                        result.ended = "grasp succeeded".into();
+                        break 'outer;
+                    }
+                    policy.grasp_failed(&grasp);
+                    // Re-plan on the same observation; its grasps are in the book already.
+                    fed = &[];
+                }
+                Decision::Move { view: next } => {
+                    on_record(&record);
+                    result.records.push(record);
+                    if result.steps >= horizon {
+                        result.ended = format!("horizon of {horizon} steps reached");
+                        break 'outer;
+                    }
+                    result.steps += 1;
+                    result.distance_m += view.distance_to(&next);
+                    view = next;
+                    continue 'outer;
+                }
+                Decision::Fail => {
+                    result.ended = format!("policy found no candidate: {}", record.reasons.note);
+                    on_record(&record);
+                    result.records.push(record);
+                    break 'outer;
+                }
+            }
+        }
+        if !result.success && result.ended.is_empty() {
+            result.ended = format!("{MAX_ATTEMPTS_PER_VIEW} failed attempts from one view");
+        }
+        break;
+    }
+    result.planning_ms_mean = if planning_calls > 0 { planning_total / planning_calls as f64 } else { 0.0 };
+    Ok(result)
+}
