@@ -9,11 +9,11 @@ use std::process::Command;
 use avplug::geometry::TriangleMesh;
 use avplug::scene::shapes::{cuboid, prism_xz, revolve, uv_sphere};
 use avplug::scene::{
-    check_closed, convex_hull_2d, footprint, load_mesh, stable_poses, write_obj, BuiltinObject, MassProperties,
+    check_closed, footprint, load_mesh, stable_poses, write_obj, BuiltinObject, MassProperties,
     ObjectModel, StablePose,
 };
 use avplug::Error;
-use nalgebra::{Point2, Point3, Vector3};
+use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -406,20 +406,6 @@ fn stable_poses_reject_open_meshes_and_outside_com() {
 
 #[test]
 fn footprints_are_ccw_hulls_turned_by_yaw() {
-    let square = convex_hull_2d(&[
-        Point2::new(0.0, 0.0),
-        Point2::new(1.0, 0.0),
-        Point2::new(0.5, 0.0),
-        Point2::new(1.0, 1.0),
-        Point2::new(0.0, 1.0),
-        Point2::new(0.3, 0.6),
-    ])
-    .unwrap();
-    assert_eq!(square.vertices.len(), 4, "interior and collinear points dropped");
-    assert!((square.signed_area() - 1.0).abs() < 1e-12);
-    assert!(convex_hull_2d(&[Point2::new(0.0, 0.0), Point2::new(1.0, 1.0), Point2::new(2.0, 2.0)]).is_err());
-    assert!(convex_hull_2d(&[Point2::new(f64::NAN, 0.0), Point2::new(1.0, 0.0), Point2::new(0.0, 1.0)]).is_err());
-
     let mesh = unit_box(0.4, 0.2, 0.1);
     let poses = poses_of(&mesh, Point3::origin());
     let flat = pose_with_normal(&poses, -Vector3::z()).unwrap();

@@ -3,7 +3,6 @@
 mod cli;
 mod grasp;
 
-
 #[cfg(feature = "native")]
 mod contour;
 #[cfg(feature = "native")]

@@ -21,7 +21,7 @@ use rand::Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::{BinaryGrid, ContourTracer, Kernel, MinkowskiSum, Polygon, PolygonWithHoles};
+use crate::geometry::{convex_hull, BinaryGrid, ContourTracer, Kernel, MinkowskiSum, Polygon, PolygonWithHoles};
 use crate::map::Occupancy;
 use crate::planner::slice::{SliceGrid, WorksurfaceSlice};
 use crate::{Error, Result};
@@ -142,7 +142,7 @@ pub fn estimate_location(
                 .iter()
                 .flat_map(|v| cell_square.iter().map(move |(dx, dy)| Point2::new(-v.x + dx, -v.y + dy)))
                 .collect();
-            let grown = convex_hull(&reflected);
+            let grown = convex_hull(&reflected)?;
             let mut inflated = BinaryGrid::new(g.width, g.height);
             let mut sums = 0;
             for r in &regions {
@@ -155,7 +155,7 @@ pub fn estimate_location(
             for rect in &rectangles {
                 let pts: Vec<Point2<f64>> =
                     rect.iter().flat_map(|c| reflected_raw.iter().map(move |v| Point2::new(c.x + v.x, c.y + v.y))).collect();
-                let hull = convex_hull(&pts);
+                let hull = convex_hull(&pts)?;
                 or_into(&mut inflated, &tracer.fill_polygons(g.width, g.height, &[to_pixels(&hull, g)])?);
             }
             let mass: Vec<f64> = (0..g.len())
@@ -192,7 +192,7 @@ fn simple_regions(grid: &BinaryGrid, tracer: &dyn ContourTracer, g: &SliceGrid) 
     let to_world = |pts: &[(i32, i32)]| Polygon {
         vertices: pts.iter().map(|&(x, y)| g.to_world(f64::from(x), f64::from(y))).collect(),
     };
-    let usable = |p: &Polygon| p.vertices.len() >= 3 && p.area() > 0.25 * g.cell * g.cell && is_simple(p);
+    let usable = |p: &Polygon| p.vertices.len() >= 3 && p.area() > 0.25 * g.cell * g.cell && p.is_simple();
     let mut all_simple = true;
     let mut regions = Vec::new();
     for (i, c) in contours.iter().enumerate() {
@@ -208,7 +208,7 @@ fn simple_regions(grid: &BinaryGrid, tracer: &dyn ContourTracer, g: &SliceGrid) 
         let mut ok = true;
         for h in contours.iter().filter(|h| h.is_hole && h.parent == Some(i)) {
             let hole = to_world(&h.points);
-            if hole.vertices.len() >= 3 && hole.area() > 0.0 && !is_simple(&hole) {
+            if hole.vertices.len() >= 3 && hole.area() > 0.0 && !hole.is_simple() {
                 ok = false;
             } else if usable(&hole) {
                 holes.push(hole);
@@ -272,75 +272,4 @@ fn to_pixels(p: &Polygon, g: &SliceGrid) -> Polygon {
 
 fn region_in_pixels(r: &PolygonWithHoles, g: &SliceGrid) -> Vec<Polygon> {
     std::iter::once(&r.outer).chain(&r.holes).map(|p| to_pixels(p, g)).collect()
-}
-
-/// Convex hull (Andrew's monotone chain), counter-clockwise, no collinear points.
-pub fn convex_hull(points: &[Point2<f64>]) -> Polygon {
-    let mut pts: Vec<Point2<f64>> = points.iter().copied().filter(|p| p.x.is_finite() && p.y.is_finite()).collect();
-    pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
-    pts.dedup();
-    if pts.len() < 3 {
-        return Polygon { vertices: pts };
-    }
-    let cross = |o: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>| (a - o).perp(&(b - o));
-    let mut hull: Vec<Point2<f64>> = Vec::with_capacity(2 * pts.len());
-    for pass in 0..2 {
-        let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &Point2<f64>>> =
-            if pass == 0 { Box::new(pts.iter()) } else { Box::new(pts.iter().rev()) };
-        for p in iter {
-            while hull.len() >= start + 2 && cross(&hull[hull.len() - 2], &hull[hull.len() - 1], p) <= 0.0 {
-                hull.pop();
-            }
-            hull.push(*p);
-        }
-        hull.pop();
-    }
-    Polygon { vertices: hull }
-}
-
-/// True when no two non-adjacent edges of the closed polygon touch or cross.
-pub fn is_simple(p: &Polygon) -> bool {
-    let v = &p.vertices;
-    let n = v.len();
-    if n < 3 {
-        return false;
-    }
-    let orient = |a: &Point2<f64>, b: &Point2<f64>, c: &Point2<f64>| (b - a).perp(&(c - a));
-    let on_segment = |a: &Point2<f64>, b: &Point2<f64>, c: &Point2<f64>| {
-        c.x >= a.x.min(b.x) && c.x <= a.x.max(b.x) && c.y >= a.y.min(b.y) && c.y <= a.y.max(b.y)
-    };
-    let intersects = |a: &Point2<f64>, b: &Point2<f64>, c: &Point2<f64>, d: &Point2<f64>| {
-        let (o1, o2, o3, o4) = (orient(a, b, c), orient(a, b, d), orient(c, d, a), orient(c, d, b));
-        if o1 * o2 < 0.0 && o3 * o4 < 0.0 {
-            return true;
-        }
-        (o1 == 0.0 && on_segment(a, b, c))
-            || (o2 == 0.0 && on_segment(a, b, d))
-            || (o3 == 0.0 && on_segment(c, d, a))
-            || (o4 == 0.0 && on_segment(c, d, b))
-    };
-    // Repeated vertices make zero-length edges: not simple.
-    if (0..n).any(|i| v[i] == v[(i + 1) % n]) {
-        return false;
-    }
-    for i in 0..n {
-        let (a, b) = (&v[i], &v[(i + 1) % n]);
-        for j in i + 1..n {
-            if j == i + 1 || (i == 0 && j == n - 1) {
-                // Adjacent edges share a vertex; they must not fold back onto each other.
-                let (c, d) = (&v[j], &v[(j + 1) % n]);
-                let shared_is_b = j == i + 1;
-                let (p, q, r) = if shared_is_b { (a, b, d) } else { (b, a, c) };
-                if orient(p, q, r) == 0.0 && (q - p).dot(&(r - q)) < 0.0 {
-                    return false;
-                }
-                continue;
-            }
-            if intersects(a, b, &v[j], &v[(j + 1) % n]) {
-                return false;
-            }
-        }
-    }
-    true
 }

@@ -46,38 +46,6 @@ pub fn convex_hull_3d(name: &str, points: &[Point3<f64>]) -> Result<ConvexHull3>
     Ok(ConvexHull3 { vertices, triangles })
 }
 
-/// The convex hull of planar points, counter-clockwise, without collinear
-/// vertices. Errors on non-finite points or when the points are all collinear.
-pub fn convex_hull_2d(points: &[Point2<f64>]) -> Result<Polygon> {
-    if let Some(i) = points.iter().position(|p| !(p.x.is_finite() && p.y.is_finite())) {
-        return Err(Error::invalid("hull points", format!("point {i} is not finite")));
-    }
-    let mut sorted: Vec<Point2<f64>> = points.to_vec();
-    sorted.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
-    sorted.dedup();
-    if sorted.len() < 3 {
-        return Err(Error::invalid("hull points", format!("{} distinct points span no area", sorted.len())));
-    }
-    let cross = |o: Point2<f64>, a: Point2<f64>, b: Point2<f64>| (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x);
-    let mut hull: Vec<Point2<f64>> = Vec::with_capacity(2 * sorted.len());
-    for pass in 0..2 {
-        let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &Point2<f64>>> =
-            if pass == 0 { Box::new(sorted.iter()) } else { Box::new(sorted.iter().rev()) };
-        for &p in iter {
-            while hull.len() >= start + 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
-                hull.pop();
-            }
-            hull.push(p);
-        }
-        hull.pop(); // the last point starts the other chain
-    }
-    if hull.len() < 3 {
-        return Err(Error::invalid("hull points", "all points are collinear: the hull has no area"));
-    }
-    Ok(Polygon { vertices: hull })
-}
-
 /// The footprint of an object on the worksurface: the convex hull of
 /// `points` (its mesh or hull vertices, object frame) after `pose` (a
 /// resting transform) and then a rotation by `yaw` radians about the world
@@ -95,5 +63,5 @@ pub fn footprint(points: &[Point3<f64>], pose: &Isometry3<f64>, yaw: f64) -> Res
             Point2::new(q.x, q.y)
         })
         .collect();
-    convex_hull_2d(&projected)
+    crate::geometry::convex_hull(&projected)
 }

@@ -17,7 +17,7 @@ pub mod objects;
 pub mod shapes;
 pub mod stable_poses;
 
-pub use hull::{convex_hull_2d, convex_hull_3d, footprint, ConvexHull3};
+pub use hull::{convex_hull_3d, footprint, ConvexHull3};
 pub use mass::MassProperties;
 pub use mesh_io::{check_closed, check_surface, load_mesh, weld, write_obj, MeshFormat};
 pub use objects::{BuiltinObject, ObjectModel, ObjectPart, PreparedObject, DEFAULT_SEGMENTS};

@@ -22,7 +22,8 @@ use nalgebra::{Isometry3, Point2, Point3, Translation3, UnitQuaternion, Vector3}
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::{Polygon, TriangleMesh};
-use crate::scene::hull::{convex_hull_2d, convex_hull_3d, footprint};
+use crate::geometry::convex_hull as convex_hull_2d;
+use crate::scene::hull::{convex_hull_3d, footprint};
 use crate::scene::mesh_io::check_closed;
 use crate::{Error, Result};
 
