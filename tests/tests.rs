@@ -6,6 +6,8 @@ mod grasp;
 #[cfg(feature = "native")]
 mod contour;
 #[cfg(feature = "native")]
+mod location;
+#[cfg(feature = "native")]
 mod map;
 #[cfg(feature = "native")]
 mod minkowski;

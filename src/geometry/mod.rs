@@ -8,6 +8,7 @@ pub mod contour;
 pub mod mesh;
 pub mod minkowski;
 pub mod polygon;
+pub mod raster;
 pub mod sphere;
 
 #[cfg(feature = "native")]

@@ -21,6 +21,7 @@ use rand::Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::geometry::raster::fill_centres;
 use crate::geometry::{convex_hull, BinaryGrid, ContourTracer, Kernel, MinkowskiSum, Polygon, PolygonWithHoles};
 use crate::map::Occupancy;
 use crate::planner::slice::{SliceGrid, WorksurfaceSlice};
@@ -118,9 +119,16 @@ pub fn estimate_location(
     // Known cells the region polygons do not cover are summed as rectangles.
     let mut covered = BinaryGrid::new(g.width, g.height);
     for r in &regions {
-        let filled = tracer.fill_polygons(g.width, g.height, &region_in_pixels(r, g))?;
-        for (c, f) in covered.cells.iter_mut().zip(&filled.cells) {
-            *c |= *f;
+        // Region polygons run through the centres of their boundary cells.
+        let mut filled = BinaryGrid::new(g.width, g.height);
+        fill_centres(&mut filled, &region_in_pixels(r, g));
+        or_into(&mut covered, &filled);
+        for p in std::iter::once(&r.outer).chain(&r.holes) {
+            for v in &p.vertices {
+                if let Some((i, j)) = g.cell_of(*v) {
+                    covered.set(i, j, true);
+                }
+            }
         }
     }
     let rectangles = row_runs(&known, &covered, g);
@@ -148,7 +156,7 @@ pub fn estimate_location(
             for r in &regions {
                 for piece in minkowski.minkowski_sum(r, &grown)? {
                     sums += 1;
-                    or_into(&mut inflated, &tracer.fill_polygons(g.width, g.height, &region_in_pixels(&piece, g))?);
+                    fill_centres(&mut inflated, &region_in_pixels(&piece, g));
                 }
             }
             let reflected_raw: Vec<Point2<f64>> = fp.polygon.vertices.iter().map(|v| Point2::new(-v.x, -v.y)).collect();
@@ -156,7 +164,7 @@ pub fn estimate_location(
                 let pts: Vec<Point2<f64>> =
                     rect.iter().flat_map(|c| reflected_raw.iter().map(move |v| Point2::new(c.x + v.x, c.y + v.y))).collect();
                 let hull = convex_hull(&pts)?;
-                or_into(&mut inflated, &tracer.fill_polygons(g.width, g.height, &[to_pixels(&hull, g)])?);
+                fill_centres(&mut inflated, &[to_pixels(&hull, g)]);
             }
             let mass: Vec<f64> = (0..g.len())
                 .map(|k| {
@@ -217,8 +225,10 @@ fn simple_regions(grid: &BinaryGrid, tracer: &dyn ContourTracer, g: &SliceGrid) 
             // as known can only shrink the feasible set by cells the target
             // could not fit in anyway.
         }
-        if ok {
-            regions.push(PolygonWithHoles { outer, holes });
+        // Rings must also keep apart from each other (diagonally touching holes do not).
+        let region = PolygonWithHoles { outer, holes };
+        if ok && region.is_simple() {
+            regions.push(region);
         } else {
             all_simple = false;
         }
