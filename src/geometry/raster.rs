@@ -18,28 +18,43 @@ pub fn fill_centres(grid: &mut BinaryGrid, rings: &[Polygon]) {
     if !(lo.is_finite() && hi.is_finite()) {
         return;
     }
-    let mut xs: Vec<f64> = Vec::new();
+    // A centre on a horizontal edge is inside on one side only: sample just
+    // below and just above each row and keep the cells inside on both.
+    const EPS: f64 = 1e-9;
+    let mut below = vec![false; grid.width];
+    let mut above = vec![false; grid.width];
     for y in (lo.ceil().max(0.0) as i64)..=(hi.floor().min((h - 1) as f64) as i64) {
         let yc = y as f64;
-        xs.clear();
-        for ring in rings {
-            let n = ring.vertices.len();
-            for i in 0..n {
-                let (a, b) = (ring.vertices[i], ring.vertices[(i + 1) % n]);
-                // Half-open in y so a vertex on the scanline counts once.
-                if (a.y <= yc) != (b.y <= yc) {
-                    xs.push(a.x + (yc - a.y) * (b.x - a.x) / (b.y - a.y));
-                }
+        row_inside(rings, yc - EPS, w, &mut below);
+        row_inside(rings, yc + EPS, w, &mut above);
+        for x in 0..grid.width {
+            if below[x] && above[x] {
+                grid.set(x, y as usize, true);
             }
         }
-        xs.sort_by(f64::total_cmp);
-        for pair in xs.chunks_exact(2) {
-            // Strictly inside: centres on an edge are not set.
-            let first = (pair[0].floor() as i64 + 1).max(0);
-            let last = (pair[1].ceil() as i64 - 1).min(w - 1);
-            for x in first..=last {
-                grid.set(x as usize, y as usize, true);
+    }
+}
+
+/// Marks the cells of a scanline at height `y` whose centres lie strictly inside.
+fn row_inside(rings: &[Polygon], y: f64, w: i64, out: &mut [bool]) {
+    out.iter_mut().for_each(|c| *c = false);
+    let mut xs: Vec<f64> = Vec::new();
+    for ring in rings {
+        let n = ring.vertices.len();
+        for i in 0..n {
+            let (a, b) = (ring.vertices[i], ring.vertices[(i + 1) % n]);
+            if (a.y <= y) != (b.y <= y) {
+                xs.push(a.x + (y - a.y) * (b.x - a.x) / (b.y - a.y));
             }
+        }
+    }
+    xs.sort_by(f64::total_cmp);
+    for pair in xs.chunks_exact(2) {
+        // Strictly inside: centres on an edge are not set.
+        let first = (pair[0].floor() as i64 + 1).max(0);
+        let last = (pair[1].ceil() as i64 - 1).min(w - 1);
+        for x in first..=last {
+            out[x as usize] = true;
         }
     }
 }
