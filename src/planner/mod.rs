@@ -11,6 +11,7 @@ pub mod location;
 pub mod policy;
 pub mod rollout;
 pub mod slice;
+pub mod target;
 pub mod view;
 
 pub use avplug::{Avplug, Backends, Scoring, TargetPrior, Workspace};
@@ -21,4 +22,5 @@ pub use location::{estimate_location, Footprint, LocationDistribution};
 pub use policy::{Decision, Observation, Policy, Reasons, StageTime, StepPlan, Stopwatch};
 pub use rollout::{rollout, AttemptOutcome, RolloutResult, StepRecord, World};
 pub use slice::{SliceGrid, WorksurfaceSlice};
+pub use target::TargetKnowledge;
 pub use view::View;

@@ -1,0 +1,79 @@
+//! What AVPLUG knows about the target before it sees a scene (§IV-B, §IV-D):
+//! its stable poses, their footprints per yaw bin, its grasp set and the
+//! expected grasp quality map over approach directions.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use nalgebra::Vector3;
+
+use crate::grasp::{GraspSet, GraspSetParams, QualityMap, SuctionCup, SuctionModel, WeightedPose};
+use crate::planner::{ApproachScorer, TargetPrior};
+use crate::scene::{merge_similar_poses, PreparedObject, StablePose};
+use crate::Result;
+
+impl ApproachScorer for QualityMap {
+    /// The bin value of the approach; a direction that cannot be binned
+    /// (zero or non-finite) scores nothing.
+    fn score(&self, approach: &Vector3<f64>) -> f64 {
+        self.value(approach).unwrap_or(0.0)
+    }
+}
+
+/// Poses within this relative tolerance look alike from above and share footprints.
+const POSE_MERGE_TOLERANCE: f64 = 0.02;
+
+/// The target's precomputed knowledge.
+#[derive(Clone)]
+pub struct TargetKnowledge {
+    /// Stable poses merged up to yaw (the ones footprints are made of).
+    pub poses: Vec<StablePose>,
+    /// The target's grasp set, object frame.
+    pub grasps: Arc<GraspSet>,
+    /// The expected grasp quality map.
+    pub quality_map: Arc<QualityMap>,
+    /// The planner's prior: footprints and scorer.
+    pub prior: TargetPrior,
+}
+
+impl TargetKnowledge {
+    /// Computes (or loads from `cache_dir`) the grasp set of `object` and
+    /// derives the rest. `yaw_bins` footprints per merged stable pose.
+    pub fn prepare(
+        object: &PreparedObject,
+        cup: SuctionCup,
+        params: &GraspSetParams,
+        cache_dir: Option<&Path>,
+        yaw_bins: usize,
+    ) -> Result<Self> {
+        let body = crate::grasp::ObjectModel::new(
+            object.model.mesh.clone(),
+            object.model.mass.mass,
+            object.model.mass.center_of_mass,
+        )?;
+        let model = SuctionModel::new(body, cup)?;
+        let grasps = match cache_dir {
+            Some(dir) => GraspSet::load_or_compute(&model, params, dir)?.0,
+            None => GraspSet::compute(&model, params)?,
+        };
+        // The quality map averages over every stable pose: yaw is averaged
+        // exactly, so poses that differ only by yaw need no merging there.
+        let weighted: Vec<WeightedPose> =
+            object.poses.iter().map(|p| WeightedPose { probability: p.probability, pose: p.transform }).collect();
+        let quality_map = QualityMap::compute(&grasps, &weighted)?;
+        let poses = merge_similar_poses(&object.poses, &object.hull_vertices, POSE_MERGE_TOLERANCE)?;
+        let shapes: Vec<(f64, crate::geometry::Polygon)> = poses
+            .iter()
+            .map(|p| Ok((p.probability, p.footprint(&object.hull_vertices, 0.0)?)))
+            .collect::<Result<_>>()?;
+        let footprints = TargetPrior::footprints_from_poses(&shapes, yaw_bins)?;
+        let radius = object
+            .hull_vertices
+            .iter()
+            .map(|v| (v - object.model.mass.center_of_mass).norm())
+            .fold(0.0, f64::max);
+        let quality_map = Arc::new(quality_map);
+        let prior = TargetPrior { footprints, scorer: quality_map.clone(), radius };
+        Ok(TargetKnowledge { poses, grasps: Arc::new(grasps), quality_map, prior })
+    }
+}
