@@ -1,0 +1,39 @@
+//! Experiments: rollouts of the policies in simulated scenes, their rows,
+//! and the paper's tables.
+
+pub mod summary;
+
+use serde::{Deserialize, Serialize};
+
+pub use summary::{summarize, SummaryRow};
+
+/// One finished rollout, as a row of `rollouts.jsonl`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RolloutRow {
+    /// Environment ("tabletop", "counter").
+    pub env: String,
+    /// Tier (0 for a user object set).
+    pub tier: u32,
+    /// Policy name.
+    pub policy: String,
+    /// Index of the scene within its cell.
+    pub scene_index: usize,
+    /// Seed of the scene and the initial view.
+    pub seed: u64,
+    /// Whether a grasp succeeded within the horizon.
+    pub success: bool,
+    /// Camera moves after the initial view.
+    pub steps: usize,
+    /// Summed camera displacement, metres.
+    pub distance_m: f64,
+    /// Displacement of the final alignment with the grasp, metres.
+    pub align_distance_m: f64,
+    /// Grasp attempts.
+    pub attempts: usize,
+    /// Mean policy planning time per call, milliseconds.
+    pub planning_ms: f64,
+    /// Initial view (polar, azimuth) in degrees.
+    pub initial_view_deg: [f64; 2],
+    /// Why the rollout ended.
+    pub ended: String,
+}

@@ -1,0 +1,192 @@
+//! The paper's Table I layout: per environment, tier and policy, the median
+//! and interquartile range of steps and distance over successful rollouts,
+//! with the success rate, planning time and attempts, next to the paper's
+//! numbers.
+
+use serde::{Deserialize, Serialize};
+
+use crate::experiment::RolloutRow;
+
+/// One cell of the table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SummaryRow {
+    /// Environment name.
+    pub env: String,
+    /// Tier (0 for a user object set).
+    pub tier: u32,
+    /// Policy name.
+    pub policy: String,
+    /// Rollouts run.
+    pub rollouts: usize,
+    /// Rollouts that succeeded.
+    pub successes: usize,
+    /// Median steps over successful rollouts.
+    pub steps_median: Option<f64>,
+    /// Interquartile range of steps.
+    pub steps_iqr: Option<f64>,
+    /// Median camera distance, metres.
+    pub distance_median: Option<f64>,
+    /// Interquartile range of distance.
+    pub distance_iqr: Option<f64>,
+    /// Mean policy time per planning call, milliseconds.
+    pub planning_ms_mean: f64,
+    /// 95th percentile of the rollouts' mean planning time, milliseconds.
+    pub planning_ms_p95: f64,
+    /// Mean grasp attempts per rollout.
+    pub attempts_mean: f64,
+    /// The paper's (median steps, IQR steps, median distance, IQR distance), if it reports this cell.
+    pub paper: Option<[f64; 4]>,
+}
+
+impl SummaryRow {
+    /// Success rate in [0, 1].
+    pub fn success_rate(&self) -> f64 {
+        if self.rollouts == 0 { 0.0 } else { self.successes as f64 / self.rollouts as f64 }
+    }
+}
+
+/// The `q`-quantile (linear interpolation between order statistics, as numpy's default).
+pub fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
+    if sorted.is_empty() {
+        return None;
+    }
+    let pos = q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    Some(sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64))
+}
+
+fn median_iqr(mut v: Vec<f64>) -> (Option<f64>, Option<f64>) {
+    v.sort_by(f64::total_cmp);
+    let iqr = quantile(&v, 0.75).zip(quantile(&v, 0.25)).map(|(a, b)| a - b);
+    (quantile(&v, 0.5), iqr)
+}
+
+/// Table I of the paper: (env, tier, policy) -> median steps, IQR steps,
+/// median distance, IQR distance.
+pub fn paper_table_i(env: &str, tier: u32, policy: &str) -> Option<[f64; 4]> {
+    let rows: &[(&str, u32, &str, [f64; 4])] = &[
+        ("tabletop", 1, "gridsearch", [16.0, 22.2, 0.8, 1.0]),
+        ("tabletop", 1, "avplug", [1.0, 1.0, 0.6, 0.4]),
+        ("tabletop", 2, "gridsearch", [20.0, 26.0, 1.0, 1.4]),
+        ("tabletop", 2, "avplug", [1.0, 1.0, 0.7, 0.6]),
+        ("tabletop", 3, "gridsearch", [16.0, 16.0, 0.8, 0.9]),
+        ("tabletop", 3, "avplug", [1.0, 1.0, 0.7, 0.8]),
+        ("counter", 1, "gridsearch", [14.5, 19.0, 0.7, 0.9]),
+        ("counter", 1, "avplug", [1.0, 1.0, 0.7, 0.8]),
+        ("counter", 2, "gridsearch", [15.5, 18.0, 0.7, 0.9]),
+        ("counter", 2, "avplug", [2.0, 2.0, 0.8, 1.0]),
+        ("counter", 3, "gridsearch", [18.0, 19.5, 0.9, 1.0]),
+        ("counter", 3, "avplug", [2.0, 1.0, 0.9, 1.2]),
+    ];
+    rows.iter().find(|r| r.0 == env && r.1 == tier && r.2 == policy).map(|r| r.3)
+}
+
+/// Groups rows by (env, tier, policy), in first-seen order of env and
+/// policy and increasing tier.
+pub fn summarize(rows: &[RolloutRow]) -> Vec<SummaryRow> {
+    let mut keys: Vec<(String, u32, String)> = Vec::new();
+    for r in rows {
+        let k = (r.env.clone(), r.tier, r.policy.clone());
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    let env_order: Vec<String> = keys.iter().fold(Vec::new(), |mut v, k| {
+        if !v.contains(&k.0) {
+            v.push(k.0.clone());
+        }
+        v
+    });
+    keys.sort_by_key(|k| (env_order.iter().position(|e| *e == k.0), k.1, k.2 != "gridsearch", k.2.clone()));
+    keys.into_iter()
+        .map(|(env, tier, policy)| {
+            let cell: Vec<&RolloutRow> = rows.iter().filter(|r| r.env == env && r.tier == tier && r.policy == policy).collect();
+            let ok: Vec<&&RolloutRow> = cell.iter().filter(|r| r.success).collect();
+            let (steps_median, steps_iqr) = median_iqr(ok.iter().map(|r| r.steps as f64).collect());
+            let (distance_median, distance_iqr) = median_iqr(ok.iter().map(|r| r.distance_m).collect());
+            let n = cell.len().max(1) as f64;
+            let mut plan: Vec<f64> = cell.iter().map(|r| r.planning_ms).collect();
+            plan.sort_by(f64::total_cmp);
+            SummaryRow {
+                paper: paper_table_i(&env, tier, &policy),
+                rollouts: cell.len(),
+                successes: ok.len(),
+                steps_median,
+                steps_iqr,
+                distance_median,
+                distance_iqr,
+                planning_ms_mean: plan.iter().sum::<f64>() / n,
+                planning_ms_p95: quantile(&plan, 0.95).unwrap_or(0.0),
+                attempts_mean: cell.iter().map(|r| r.attempts as f64).sum::<f64>() / n,
+                env,
+                tier,
+                policy,
+            }
+        })
+        .collect()
+}
+
+fn fmt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("–".to_string(), |x| format!("{x:.digits$}"))
+}
+
+/// The table as Markdown.
+pub fn to_markdown(rows: &[SummaryRow]) -> String {
+    let mut s = String::from(
+        "| Scene | Tier | Policy | Steps median | Steps IQR | Distance median [m] | Distance IQR [m] | Success | Attempts | Planning ms/step (mean, p95) | Paper: steps median / IQR, distance median / IQR |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let paper = r.paper.map_or("–".to_string(), |p| format!("{:.1} / {:.1}, {:.1} / {:.1}", p[0], p[1], p[2], p[3]));
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {}/{} ({:.0} %) | {:.2} | {:.1}, {:.1} | {} |\n",
+            r.env,
+            r.tier,
+            r.policy,
+            fmt(r.steps_median, 1),
+            fmt(r.steps_iqr, 1),
+            fmt(r.distance_median, 2),
+            fmt(r.distance_iqr, 2),
+            r.successes,
+            r.rollouts,
+            100.0 * r.success_rate(),
+            r.attempts_mean,
+            r.planning_ms_mean,
+            r.planning_ms_p95,
+            paper
+        ));
+    }
+    s
+}
+
+/// The table as CSV.
+pub fn to_csv(rows: &[SummaryRow]) -> String {
+    let mut s = String::from(
+        "env,tier,policy,rollouts,successes,success_rate,steps_median,steps_iqr,distance_median_m,distance_iqr_m,attempts_mean,planning_ms_mean,planning_ms_p95,paper_steps_median,paper_steps_iqr,paper_distance_median_m,paper_distance_iqr_m\n",
+    );
+    let o = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
+    for r in rows {
+        let p = |i: usize| r.paper.map_or(String::new(), |p| format!("{}", p[i]));
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            r.env,
+            r.tier,
+            r.policy,
+            r.rollouts,
+            r.successes,
+            r.success_rate(),
+            o(r.steps_median),
+            o(r.steps_iqr),
+            o(r.distance_median),
+            o(r.distance_iqr),
+            r.attempts_mean,
+            r.planning_ms_mean,
+            r.planning_ms_p95,
+            p(0),
+            p(1),
+            p(2),
+            p(3)
+        ));
+    }
+    s
+}
