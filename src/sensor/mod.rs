@@ -9,6 +9,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::{Error, Result};
 
+pub mod frames;
+pub mod noise;
+
+pub use frames::{read_frame, write_frame, Frame};
+pub use noise::DepthNoise;
+
 /// Pinhole intrinsics in pixels.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Intrinsics {

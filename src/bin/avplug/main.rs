@@ -1,5 +1,8 @@
 //! The `avplug` command line: parses arguments and calls the library.
 
+mod inspect;
+mod render;
+mod scene;
 mod selftest;
 mod stable_poses;
 
@@ -22,6 +25,12 @@ enum Command {
     StablePoses(stable_poses::Args),
     /// The built-in objects: sizes, triangles, masses, stable poses.
     Objects(stable_poses::ObjectsArgs),
+    /// Scene files: sample scenes of the paper's tiers or of an object set.
+    Scene(scene::Args),
+    /// Render a scene from a view: depth, target mask, camera, ids and a preview.
+    Render(render::Args),
+    /// A scene's objects, sizes and poses, and what a view sees of the target.
+    Inspect(inspect::Args),
 }
 
 fn main() -> Result<()> {
@@ -33,5 +42,8 @@ fn main() -> Result<()> {
         Command::Selftest(args) => selftest::run(args),
         Command::StablePoses(args) => stable_poses::run(args),
         Command::Objects(args) => stable_poses::run_objects(args),
+        Command::Scene(args) => scene::run(args),
+        Command::Render(args) => render::run(args),
+        Command::Inspect(args) => inspect::run(args),
     }
 }

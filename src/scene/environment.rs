@@ -1,0 +1,194 @@
+//! The environments of the paper's simulated scenes (§V-B) as real geometry.
+//!
+//! World frame (NOTES §1): origin at the centre of the worksurface, z up, the
+//! worksurface top at z = 0. The camera and the robot are on the +x side
+//! (azimuths in [-90, 90] deg put the camera at x >= 0), looking toward -x.
+//!
+//! - **Tabletop**: a 1.2 m x 1.2 m table slab, 40 mm thick, top at z = 0.
+//! - **Counter**: a counter top at z = 0 against a back wall at
+//!   x = -(worksurface/2 + 50 mm), with a cabinet hanging from the wall above
+//!   it. The cabinet's underside sits 5 mm above the highest camera position
+//!   the view bounds allow (`r cos(polar_min)`: 0.349 m for the paper's
+//!   polar >= 55 deg at r = 0.6 m) and it reaches out past the view sphere, so
+//!   every camera position on V with a polar angle below about 54.4 deg is
+//!   inside the cabinet: those views, and approaches from there, are blocked
+//!   by geometry, not only by the bounds. Allowed views see under it.
+
+use nalgebra::Point3;
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::{TriangleMesh, ViewBounds};
+use crate::sensor::Intrinsics;
+use crate::{Error, Result};
+
+/// Which environment a scene is set in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EnvironmentKind {
+    /// A table: views from polar 0 to 85 deg.
+    Tabletop,
+    /// A counter with a back wall and a cabinet above: views from polar 55 to 85 deg.
+    Counter,
+}
+
+impl EnvironmentKind {
+    /// Both environments.
+    pub const ALL: [EnvironmentKind; 2] = [EnvironmentKind::Tabletop, EnvironmentKind::Counter];
+
+    /// The name scene files and the CLI use.
+    pub fn name(self) -> &'static str {
+        match self {
+            EnvironmentKind::Tabletop => "tabletop",
+            EnvironmentKind::Counter => "counter",
+        }
+    }
+
+    /// The environment named `name`.
+    pub fn from_name(name: &str) -> Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|e| e.name() == name)
+            .ok_or_else(|| Error::invalid("environment", format!("'{name}' is not an environment (known: tabletop, counter)")))
+    }
+
+    /// The paper's allowed views in this environment.
+    pub fn default_view_bounds(self) -> ViewBounds {
+        match self {
+            EnvironmentKind::Tabletop => ViewBounds::TABLETOP,
+            EnvironmentKind::Counter => ViewBounds::COUNTER,
+        }
+    }
+}
+
+impl std::fmt::Display for EnvironmentKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// An environment with its data: worksurface, view sphere, allowed views and
+/// camera. The defaults are the paper's (§V-B).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Environment {
+    /// Which environment.
+    pub kind: EnvironmentKind,
+    /// Worksurface size `[x, y]` in metres, centred on the origin.
+    pub worksurface: [f64; 2],
+    /// Radius of the view sphere V, metres.
+    pub sphere_radius: f64,
+    /// Allowed slice of V.
+    pub view_bounds: ViewBounds,
+    /// Camera intrinsics.
+    pub intrinsics: Intrinsics,
+}
+
+/// The paper's worksurface: 0.4 m x 0.4 m.
+pub const DEFAULT_WORKSURFACE: [f64; 2] = [0.4, 0.4];
+/// The paper's simulated view sphere radius, metres.
+pub const DEFAULT_SPHERE_RADIUS: f64 = 0.6;
+/// Thickness of the table and counter slabs, metres.
+pub const SLAB_THICKNESS: f64 = 0.04;
+/// Clearance between the highest allowed camera position and the cabinet's underside, metres.
+pub const CABINET_CLEARANCE: f64 = 0.005;
+
+impl Environment {
+    /// `kind` with the paper's worksurface, sphere, view bounds and the default camera.
+    pub fn new(kind: EnvironmentKind) -> Self {
+        Environment {
+            kind,
+            worksurface: DEFAULT_WORKSURFACE,
+            sphere_radius: DEFAULT_SPHERE_RADIUS,
+            view_bounds: kind.default_view_bounds(),
+            intrinsics: Intrinsics::default(),
+        }
+    }
+
+    /// Checks sizes, radius, bounds and intrinsics.
+    pub fn validate(&self) -> Result<()> {
+        let [wx, wy] = self.worksurface;
+        if !(wx.is_finite() && wy.is_finite() && wx > 0.0 && wy > 0.0) {
+            return Err(Error::invalid("worksurface", format!("size [{wx}, {wy}] must be positive and finite")));
+        }
+        if !(self.sphere_radius.is_finite() && self.sphere_radius > 0.0) {
+            return Err(Error::invalid("sphere radius", format!("{} must be positive and finite", self.sphere_radius)));
+        }
+        let half_diagonal = 0.5 * (wx * wx + wy * wy).sqrt();
+        if self.sphere_radius <= half_diagonal {
+            return Err(Error::invalid(
+                "sphere radius",
+                format!("{} m does not clear the worksurface's corners ({half_diagonal:.3} m away)", self.sphere_radius),
+            ));
+        }
+        self.view_bounds.validate()?;
+        self.intrinsics.validate()?;
+        if self.kind == EnvironmentKind::Counter && self.view_bounds.polar_deg[0] <= 0.0 {
+            return Err(Error::invalid("view bounds", "a counter's cabinet needs a minimum polar angle above 0 deg"));
+        }
+        Ok(())
+    }
+
+    /// Height of the counter cabinet's underside: just above the highest
+    /// camera position the bounds allow.
+    pub fn cabinet_underside(&self) -> f64 {
+        self.sphere_radius * self.view_bounds.polar_deg[0].to_radians().cos() + CABINET_CLEARANCE
+    }
+
+    /// The environment's geometry as named boxes (closed, outward-wound meshes).
+    pub fn pieces(&self) -> Result<Vec<(&'static str, TriangleMesh)>> {
+        self.validate()?;
+        let r = self.sphere_radius;
+        let [wx, wy] = self.worksurface;
+        let t = SLAB_THICKNESS;
+        Ok(match self.kind {
+            EnvironmentKind::Tabletop => {
+                let hx = (wx / 2.0 + 0.4).max(0.6);
+                let hy = (wy / 2.0 + 0.4).max(0.6);
+                vec![("table", box_mesh([-hx, -hy, -t], [hx, hy, 0.0]))]
+            }
+            EnvironmentKind::Counter => {
+                let wall_x = -(wx / 2.0 + 0.05);
+                let reach = r + 0.05;
+                let hy = (wy / 2.0).max(r) + 0.1;
+                let under = self.cabinet_underside();
+                vec![
+                    ("counter", box_mesh([wall_x, -hy, -t], [reach, hy, 0.0])),
+                    ("back wall", box_mesh([wall_x - 0.05, -hy, -t], [wall_x, hy, under + 0.4])),
+                    ("cabinet", box_mesh([wall_x, -hy, under], [reach, hy, under + 0.3])),
+                ]
+            }
+        })
+    }
+
+    /// Every piece of [`Environment::pieces`] in one mesh.
+    pub fn mesh(&self) -> Result<TriangleMesh> {
+        let mut mesh = TriangleMesh::default();
+        for (_, piece) in self.pieces()? {
+            mesh.append(&piece);
+        }
+        Ok(mesh)
+    }
+}
+
+/// A closed axis-aligned box from `lo` to `hi`, triangles wound
+/// counter-clockwise seen from outside.
+pub fn box_mesh(lo: [f64; 3], hi: [f64; 3]) -> TriangleMesh {
+    let corner = |i: usize| {
+        Point3::new(
+            if i & 1 == 0 { lo[0] } else { hi[0] },
+            if i & 2 == 0 { lo[1] } else { hi[1] },
+            if i & 4 == 0 { lo[2] } else { hi[2] },
+        )
+    };
+    let vertices = (0..8).map(corner).collect();
+    // Corner index bits: x = 1, y = 2, z = 4.
+    let quads: [[u32; 4]; 6] = [
+        [0, 2, 3, 1], // z = lo
+        [4, 5, 7, 6], // z = hi
+        [0, 1, 5, 4], // y = lo
+        [2, 6, 7, 3], // y = hi
+        [0, 4, 6, 2], // x = lo
+        [1, 3, 7, 5], // x = hi
+    ];
+    let triangles = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
+    TriangleMesh { vertices, triangles }
+}

@@ -1,0 +1,349 @@
+//! Scene files (TOML): everything needed to rerun a scene exactly.
+//!
+//! ```toml
+//! environment = "tabletop"        # or "counter"
+//! worksurface = [0.4, 0.4]        # metres, centred on the origin
+//! sphere_radius = 0.6             # view sphere V, metres
+//! view_bounds = { polar_deg = [0.0, 85.0], azimuth_deg = [-90.0, 90.0] }
+//! intrinsics = { width = 640, height = 480, fx = 525.0, fy = 525.0, cx = 319.5, cy = 239.5 }
+//!
+//! [[objects]]
+//! builtin = "lightbulb"           # or mesh = "meshes/mug.obj" (relative to this file), or box = [x, y, z]
+//! target = true                   # exactly one object
+//! pose = { x = 0.0, y = 0.0, yaw_deg = 30.0, stable_pose = 0 }
+//!
+//! [[objects]]
+//! mesh = "meshes/mug.obj"
+//! scale = 0.001                   # mesh files only (default 1)
+//! density = 800.0                 # kg/m^3 (mesh files and boxes; default 1000)
+//! pose = { transform = [[1.0, 0.0, 0.0, 0.1], [0.0, 1.0, 0.0, 0.1], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]] }
+//! ```
+//!
+//! Every field but `environment` and `objects` defaults to the environment's
+//! (see [`Environment::new`]). A pose is either a stable pose of the object
+//! (index into its stable poses after [`POSE_MERGE_TOLERANCE`] merging, most
+//! likely first) at `x, y` (where its centre of mass goes) turned by
+//! `yaw_deg`, or an explicit object-to-world `transform` (4x4 row-major,
+//! rigid). The sampler writes transforms, so a sampled scene reruns bit for
+//! bit; unknown fields are errors.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::ViewBounds;
+use crate::scene::environment::{Environment, EnvironmentKind, DEFAULT_SPHERE_RADIUS, DEFAULT_WORKSURFACE};
+use crate::sensor::Intrinsics;
+use crate::{Error, Result};
+
+/// Relative tolerance with which stable poses equal up to a yaw are merged
+/// before they are indexed or sampled (see [`crate::scene::merge_similar_poses`]).
+pub const POSE_MERGE_TOLERANCE: f64 = 0.02;
+/// Merged stable poses less likely than this are dropped before indexing or sampling.
+pub const POSE_MIN_PROBABILITY: f64 = 0.01;
+
+/// A scene file's contents.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// The environment.
+    pub environment: EnvironmentKind,
+    /// Worksurface size `[x, y]`, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub worksurface: Option<[f64; 2]>,
+    /// View sphere radius, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sphere_radius: Option<f64>,
+    /// Allowed slice of the view sphere.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub view_bounds: Option<ViewBounds>,
+    /// Camera intrinsics.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub intrinsics: Option<Intrinsics>,
+    /// The objects, in geometry-id order (object `k` renders as id `k + 1`).
+    pub objects: Vec<ObjectEntry>,
+}
+
+/// One object of a scene file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectEntry {
+    /// A built-in object's name.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub builtin: Option<String>,
+    /// A mesh file (.obj, .stl, .ply), relative to the scene file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh: Option<PathBuf>,
+    /// A box of this size `[x, y, z]`, metres, centred on its axis, bottom at z = 0.
+    #[serde(default, rename = "box", skip_serializing_if = "Option::is_none")]
+    pub box_size: Option<[f64; 3]>,
+    /// Multiplies a mesh file's vertices (e.g. 0.001 for millimetres).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale: Option<f64>,
+    /// Density of a mesh file's or box's solid, kg/m^3.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density: Option<f64>,
+    /// Whether this is the target (exactly one object is).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub target: bool,
+    /// Where the object is.
+    pub pose: PoseEntry,
+}
+
+/// An object's pose: a stable pose placed at `x, y, yaw_deg`, or a transform.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoseEntry {
+    /// Index of the stable pose (merged and pruned, most likely first).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stable_pose: Option<usize>,
+    /// World x of the centre of mass, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x: Option<f64>,
+    /// World y of the centre of mass, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub y: Option<f64>,
+    /// Turn about world z, degrees.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub yaw_deg: Option<f64>,
+    /// Object-to-world transform, 4x4 row-major.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transform: Option<[[f64; 4]; 4]>,
+}
+
+/// Where an object's geometry comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ObjectSource {
+    /// A built-in object.
+    Builtin(crate::scene::BuiltinObject),
+    /// A mesh file (path as resolved against the scene file's folder), its scale and density.
+    Mesh {
+        /// The file.
+        path: PathBuf,
+        /// Vertex scale.
+        scale: f64,
+        /// Density, kg/m^3.
+        density: f64,
+    },
+    /// A uniform box.
+    Box {
+        /// Size `[x, y, z]`, metres.
+        size: [f64; 3],
+        /// Density, kg/m^3.
+        density: f64,
+    },
+}
+
+/// A checked pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PoseSpec {
+    /// A stable pose at a place.
+    Stable {
+        /// Index into the object's merged, pruned stable poses.
+        index: usize,
+        /// Centre of mass x.
+        x: f64,
+        /// Centre of mass y.
+        y: f64,
+        /// Yaw, degrees.
+        yaw_deg: f64,
+    },
+    /// A rigid transform (row-major 4x4).
+    Transform([[f64; 4]; 4]),
+}
+
+/// Default density of mesh files and boxes, kg/m^3.
+pub const DEFAULT_DENSITY: f64 = 1000.0;
+
+impl SceneFile {
+    /// The environment with this file's overrides applied.
+    pub fn environment(&self) -> Environment {
+        let mut env = Environment::new(self.environment);
+        env.worksurface = self.worksurface.unwrap_or(DEFAULT_WORKSURFACE);
+        env.sphere_radius = self.sphere_radius.unwrap_or(DEFAULT_SPHERE_RADIUS);
+        if let Some(b) = self.view_bounds {
+            env.view_bounds = b;
+        }
+        if let Some(i) = self.intrinsics {
+            env.intrinsics = i;
+        }
+        env
+    }
+
+    /// A file for `env` with every environment field written out.
+    pub fn new(env: &Environment, objects: Vec<ObjectEntry>) -> Self {
+        SceneFile {
+            environment: env.kind,
+            worksurface: Some(env.worksurface),
+            sphere_radius: Some(env.sphere_radius),
+            view_bounds: Some(env.view_bounds),
+            intrinsics: Some(env.intrinsics),
+            objects,
+        }
+    }
+
+    /// Parses TOML. `origin` names the file in errors.
+    pub fn parse(text: &str, origin: &Path) -> Result<Self> {
+        let file: SceneFile = toml::from_str(text).map_err(|e| Error::bad_file(origin, e.to_string()))?;
+        file.check(origin)?;
+        Ok(file)
+    }
+
+    /// Reads and parses `path` (structure only; [`crate::scene::Scene::load`]
+    /// also loads the meshes and checks placements).
+    pub fn read(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Self::parse(&text, path)
+    }
+
+    /// The file as TOML.
+    pub fn to_toml(&self) -> Result<String> {
+        toml::to_string(self).map_err(|e| Error::invalid("scene file", e.to_string()))
+    }
+
+    /// Writes the file to `path`.
+    pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
+        let path = path.as_ref();
+        self.check(path)?;
+        std::fs::write(path, self.to_toml()?).map_err(|e| Error::io(path, e))
+    }
+
+    /// Checks everything that needs no mesh: environment data, one target,
+    /// each object's source and pose. Errors name `origin` and the object.
+    pub fn check(&self, origin: &Path) -> Result<()> {
+        let bad = |problem: String| Error::bad_file(origin, problem);
+        self.environment().validate().map_err(|e| bad(e.to_string()))?;
+        if self.objects.is_empty() {
+            return Err(bad("the scene has no objects".into()));
+        }
+        let targets: Vec<usize> = self.objects.iter().enumerate().filter(|(_, o)| o.target).map(|(i, _)| i).collect();
+        match targets.len() {
+            0 => return Err(bad("no object is the target (set `target = true` on one)".into())),
+            1 => {}
+            _ => return Err(bad(format!("objects {targets:?} are all marked as the target; exactly one may be"))),
+        }
+        for (i, o) in self.objects.iter().enumerate() {
+            o.source(Path::new("")).map_err(|e| bad(format!("object {i} ({}): {e}", o.label())))?;
+            o.pose.spec().map_err(|e| bad(format!("object {i} ({}): {e}", o.label())))?;
+        }
+        Ok(())
+    }
+
+    /// Index of the target object (after [`SceneFile::check`]).
+    pub fn target_index(&self) -> Option<usize> {
+        self.objects.iter().position(|o| o.target)
+    }
+}
+
+impl ObjectEntry {
+    /// A built-in object at a transform.
+    pub fn builtin(object: crate::scene::BuiltinObject, transform: [[f64; 4]; 4], target: bool) -> Self {
+        ObjectEntry {
+            builtin: Some(object.name().into()),
+            mesh: None,
+            box_size: None,
+            scale: None,
+            density: None,
+            target,
+            pose: PoseEntry { transform: Some(transform), ..Default::default() },
+        }
+    }
+
+    /// A short name for messages: the built-in name, mesh path or "box".
+    pub fn label(&self) -> String {
+        match (&self.builtin, &self.mesh, &self.box_size) {
+            (Some(b), _, _) => b.clone(),
+            (None, Some(m), _) => m.display().to_string(),
+            (None, None, Some(s)) => format!("box {}x{}x{}", s[0], s[1], s[2]),
+            _ => "unnamed".into(),
+        }
+    }
+
+    /// The checked source, mesh paths resolved against `base_dir`.
+    pub fn source(&self, base_dir: &Path) -> Result<ObjectSource> {
+        let density = self.density.unwrap_or(DEFAULT_DENSITY);
+        let positive = |what: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(Error::invalid(what, format!("{v} must be positive and finite")))
+            }
+        };
+        match (&self.builtin, &self.mesh, &self.box_size) {
+            (Some(name), None, None) => {
+                if self.scale.is_some() || self.density.is_some() {
+                    return Err(Error::invalid("object", "scale and density apply to mesh files and boxes, not built-in objects"));
+                }
+                Ok(ObjectSource::Builtin(crate::scene::BuiltinObject::from_name(name)?))
+            }
+            (None, Some(path), None) => {
+                let scale = self.scale.unwrap_or(1.0);
+                positive("scale", scale)?;
+                positive("density", density)?;
+                Ok(ObjectSource::Mesh { path: base_dir.join(path), scale, density })
+            }
+            (None, None, Some(size)) => {
+                if self.scale.is_some() {
+                    return Err(Error::invalid("object", "scale applies to mesh files; give a box its size"));
+                }
+                for &s in size {
+                    positive("box size", s)?;
+                }
+                positive("density", density)?;
+                Ok(ObjectSource::Box { size: *size, density })
+            }
+            (None, None, None) => Err(Error::invalid("object", "needs one of `builtin`, `mesh` or `box`")),
+            _ => Err(Error::invalid("object", "give only one of `builtin`, `mesh` and `box`")),
+        }
+    }
+}
+
+impl PoseEntry {
+    /// The checked pose: either all of `stable_pose, x, y, yaw_deg` or only
+    /// `transform` (finite, rigid, last row 0 0 0 1).
+    pub fn spec(&self) -> Result<PoseSpec> {
+        let placed = [self.stable_pose.is_some(), self.x.is_some(), self.y.is_some(), self.yaw_deg.is_some()];
+        match (self.transform, placed) {
+            (Some(m), [false, false, false, false]) => {
+                check_rigid(&m)?;
+                Ok(PoseSpec::Transform(m))
+            }
+            (Some(_), _) => Err(Error::invalid("pose", "give either `transform` or `stable_pose, x, y, yaw_deg`, not both")),
+            (None, [true, true, true, true]) => {
+                let (x, y, yaw_deg) = (self.x.unwrap_or(0.0), self.y.unwrap_or(0.0), self.yaw_deg.unwrap_or(0.0));
+                crate::error::ensure_finite("pose (x, y, yaw_deg)", &[x, y, yaw_deg])?;
+                Ok(PoseSpec::Stable { index: self.stable_pose.unwrap_or(0), x, y, yaw_deg })
+            }
+            (None, _) => Err(Error::invalid("pose", "needs `stable_pose`, `x`, `y` and `yaw_deg` together, or a `transform`")),
+        }
+    }
+}
+
+/// Checks that a row-major 4x4 is a finite rigid transform.
+pub fn check_rigid(m: &[[f64; 4]; 4]) -> Result<()> {
+    let flat: Vec<f64> = m.iter().flatten().copied().collect();
+    crate::error::ensure_finite("transform", &flat)?;
+    if m[3] != [0.0, 0.0, 0.0, 1.0] {
+        return Err(Error::invalid("transform", format!("last row {:?} must be [0, 0, 0, 1]", m[3])));
+    }
+    let r = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
+    let err = (r.transpose() * r - nalgebra::Matrix3::identity()).abs().max();
+    if err > 1e-6 || r.determinant() < 0.0 {
+        return Err(Error::invalid("transform", format!("rotation part is not a rotation (|R^T R - I| = {err:.2e}, det = {:.3})", r.determinant())));
+    }
+    Ok(())
+}
+
+/// The rigid transform of a checked row-major 4x4.
+pub fn isometry_of_rows(m: &[[f64; 4]; 4]) -> nalgebra::Isometry3<f64> {
+    let r = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
+    let rotation = nalgebra::UnitQuaternion::from_matrix(&r);
+    nalgebra::Isometry3::from_parts(nalgebra::Translation3::new(m[0][3], m[1][3], m[2][3]), rotation)
+}
+
+/// Row-major 4x4 of an isometry.
+pub fn rows_of_isometry(pose: &nalgebra::Isometry3<f64>) -> [[f64; 4]; 4] {
+    let m = pose.to_homogeneous();
+    std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
+}
