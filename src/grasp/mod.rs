@@ -7,12 +7,19 @@
 //! stable poses with probabilities ([`WeightedPose`]) — so it does not depend
 //! on where those come from.
 //!
+//! The planners return world-frame grasps: [`oracle_grasps`] (simulation,
+//! §V-A) and [`plan_depth_grasps`] (the robot's, §V-E); [`gripper`] holds
+//! the tool model and the ground-truth and predicted collision checks (§V-G).
+//!
 //! Conventions: an *approach* is a unit vector pointing from the tool into
 //! the object (the direction the cup moves); the contact frame has z along
 //! the approach.
 
 pub mod cup;
+pub mod depth_planner;
+pub mod gripper;
 pub mod model;
+pub mod oracle;
 pub mod quality_map;
 pub mod set;
 
@@ -24,6 +31,12 @@ use crate::geometry::mesh::TriangleMesh;
 use crate::{Error, Result};
 
 pub use cup::SuctionCup;
+pub use depth_planner::{plan_depth_grasps, DepthGrasp, DepthPlannerParams};
+pub use gripper::{
+    compare_checks, octree_ray_check, CheckDisagreement, CheckTally, GroundTruthChecker, GroundTruthParams,
+    GroundTruthVerdict, OctreeRayParams, PointCloudCheckParams, PointCloudChecker, PointCloudVerdict, ToolModel,
+};
+pub use oracle::{oracle_grasps, OracleParams, VisibleGrasp};
 pub use model::{Gravity, SampleOutcome, Seal, SealFailure, SuctionModel, WrenchCheck};
 pub use quality_map::QualityMap;
 pub use set::{CacheOutcome, GraspSet, GraspSetParams};

@@ -1,5 +1,6 @@
 //! The `avplug` command line: parses arguments and calls the library.
 
+mod grasps;
 mod selftest;
 mod stable_poses;
 
@@ -22,6 +23,10 @@ enum Command {
     StablePoses(stable_poses::Args),
     /// The built-in objects: sizes, triangles, masses, stable poses.
     Objects(stable_poses::ObjectsArgs),
+    /// A suction grasp set on a mesh: statistics, quality histogram, picture, JSON.
+    Grasps(grasps::GraspsArgs),
+    /// The expected grasp quality map over approach directions, as JSON (and PNG).
+    QualityMap(grasps::QualityMapArgs),
 }
 
 fn main() -> Result<()> {
@@ -33,5 +38,7 @@ fn main() -> Result<()> {
         Command::Selftest(args) => selftest::run(args),
         Command::StablePoses(args) => stable_poses::run(args),
         Command::Objects(args) => stable_poses::run_objects(args),
+        Command::Grasps(args) => grasps::run_grasps(args),
+        Command::QualityMap(args) => grasps::run_quality_map(args),
     }
 }
