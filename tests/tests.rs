@@ -2,6 +2,7 @@
 
 mod cli;
 mod grasp;
+mod grasp_planners;
 
 
 #[cfg(feature = "native")]

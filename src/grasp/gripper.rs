@@ -117,6 +117,11 @@ fn unit_approach(contact: &Point3<f64>, approach: &Vector3<f64>) -> Result<Vecto
     Ok(approach / n)
 }
 
+/// Segments start this far (0.1 mm) from the surface they start on, so a
+/// surface that is only touched — the table under the target as it lifts,
+/// a neighbour the target leans on — does not count as a collision.
+pub const START_GAP_M: f64 = 1e-4;
+
 /// Sampling of the ground-truth check.
 ///
 /// # Why no gap is missed
@@ -266,7 +271,7 @@ impl<'a> GroundTruthChecker<'a> {
         let (mut cup, mut shaft) = (Vec::new(), Vec::new());
         let mut push = |r: f64, phi: f64, t0: f64, into_shaft: bool| {
             let origin = contact + (u * phi.cos() + w * phi.sin()) * r + back * t0;
-            let ray = Ray { origin, direction: back, t_near: 0.0, t_far: t_end - t0 };
+            let ray = Ray { origin, direction: back, t_near: START_GAP_M, t_far: t_end - t0 };
             if into_shaft {
                 shaft.push(ray)
             } else {
@@ -307,7 +312,7 @@ impl<'a> GroundTruthChecker<'a> {
         let up = Vector3::z();
         let mut starts = tool_upward_points(&self.tool, contact, a, self.params.surface_spacing_m);
         starts.extend_from_slice(&self.target_top);
-        starts.into_iter().map(|p| Ray { origin: p, direction: up, t_near: 0.0, t_far: lift }).collect()
+        starts.into_iter().map(|p| Ray { origin: p, direction: up, t_near: START_GAP_M, t_far: lift }).collect()
     }
 
     /// Checks one attempt: the tool along `approach` (world, into the target)
@@ -442,8 +447,11 @@ pub fn octree_ray_check(
 /// The sub-voxel predicted check's parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PointCloudCheckParams {
-    /// Extra clearance the tool needs beyond its radius, metres (sensor
-    /// noise and arm error). 1 mm by default.
+    /// Extra clearance the tool needs beyond its radius, metres. 0 by
+    /// default: simulated depth is exact to micrometres, and every margin
+    /// refuses grasps that truly clear (1 mm refused 6 of 240 clear and
+    /// colliding grasps in the clutter test). On a real sensor set it to the
+    /// depth noise plus the arm's error (a few millimetres).
     pub clearance_m: f64,
     /// Target points within this distance of the contact are the surface
     /// being grasped and never block, metres. Default 15 mm: twice the cup's
@@ -462,7 +470,7 @@ pub struct PointCloudCheckParams {
 impl Default for PointCloudCheckParams {
     fn default() -> Self {
         PointCloudCheckParams {
-            clearance_m: 0.001,
+            clearance_m: 0.0,
             target_exclusion_m: 0.015,
             floor_m: 0.002,
             view_sphere_radius_m: 0.6,
@@ -550,6 +558,13 @@ impl PointCloudChecker {
         let c = self.params.clearance_m;
         let lift = self.params.extraction_lift_m;
         let excl2 = self.params.target_exclusion_m.powi(2);
+        // Box around the tool lifted straight up: points outside cannot be
+        // in its extraction sweep.
+        let reach = self.tool.max_radius() + c;
+        let far = contact + back * self.tool.length();
+        let lo = contact.inf(&far) - Vector3::repeat(reach);
+        let hi = contact.sup(&far) + Vector3::new(reach, reach, reach + lift);
+        let in_lift_box = |p: &Point3<f64>| (0..3).all(|i| p[i] >= lo[i] && p[i] <= hi[i]);
         let (mut approach_points, mut extraction_points) = (0, 0);
         for (p, &target) in self.points.iter().zip(&self.is_target) {
             let d = p - contact;
@@ -569,7 +584,7 @@ impl PointCloudChecker {
             }
             // Extraction: the lifted tool meets p iff p - s z lies in the tool
             // for some s in [0, lift]; target points move with the tool.
-            if lift > 0.0 && !target && self.in_lifted_tool(&d, &back, lift, c) {
+            if lift > 0.0 && !target && in_lift_box(p) && self.in_lifted_tool(&d, &back, lift, c) {
                 extraction_points += 1;
             }
         }
@@ -595,6 +610,8 @@ impl PointCloudChecker {
 pub struct CheckTally {
     /// Grasps compared.
     pub total: usize,
+    /// Of those, the ones the ground truth found clear.
+    pub truly_clear: usize,
     /// Predicted colliding, truly clear (Fig. 8's failure: a good grasp refused).
     pub false_collisions: usize,
     /// Predicted clear, truly colliding (an attempt that would fail).
@@ -605,6 +622,7 @@ impl CheckTally {
     /// Adds one comparison.
     pub fn add(&mut self, truly_clear: bool, predicted_clear: bool) {
         self.total += 1;
+        self.truly_clear += usize::from(truly_clear);
         match (truly_clear, predicted_clear) {
             (true, false) => self.false_collisions += 1,
             (false, true) => self.missed_collisions += 1,
