@@ -1,5 +1,6 @@
 //! The `avplug` command line: parses arguments and calls the library.
 
+mod grasps;
 mod inspect;
 mod render;
 mod scene;
@@ -31,6 +32,10 @@ enum Command {
     Render(render::Args),
     /// A scene's objects, sizes and poses, and what a view sees of the target.
     Inspect(inspect::Args),
+    /// A suction grasp set on a mesh: statistics, quality histogram, picture, JSON.
+    Grasps(grasps::GraspsArgs),
+    /// The expected grasp quality map over approach directions, as JSON (and PNG).
+    QualityMap(grasps::QualityMapArgs),
 }
 
 fn main() -> Result<()> {
@@ -45,5 +50,7 @@ fn main() -> Result<()> {
         Command::Scene(args) => scene::run(args),
         Command::Render(args) => render::run(args),
         Command::Inspect(args) => inspect::run(args),
+        Command::Grasps(args) => grasps::run_grasps(args),
+        Command::QualityMap(args) => grasps::run_quality_map(args),
     }
 }
