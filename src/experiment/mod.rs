@@ -1,11 +1,15 @@
 //! Experiments: rollouts of the policies in simulated scenes, their rows,
 //! and the paper's tables.
 
+pub mod runner;
 pub mod summary;
+pub mod world;
 
 use serde::{Deserialize, Serialize};
 
+pub use runner::{run_rollout, PolicyKind, RolloutSetup};
 pub use summary::{summarize, SummaryRow};
+pub use world::{initial_view, obstacle_caster, workspace_of, SimWorld};
 
 /// One finished rollout, as a row of `rollouts.jsonl`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -150,6 +150,12 @@ pub trait OccupancyMap: Send + Sync {
     /// All known leaves whose centres lie in `bounds`.
     fn leaves_in_box(&self, bounds: &Aabb) -> Result<Vec<Leaf>>;
 
+    /// Writes the map as an OctoMap `.bt` file (opens in octovis). Backends
+    /// that cannot say so.
+    fn write_bt_file(&self, path: &std::path::Path) -> Result<()> {
+        Err(crate::Error::invalid("map export", format!("this map backend cannot write {}", path.display())))
+    }
+
     /// Classifies many points (parallel where the backend allows).
     fn classify_many(&self, points: &[Point3<f64>]) -> Result<Vec<Occupancy>> {
         points.iter().map(|p| self.classify(*p)).collect()

@@ -261,6 +261,10 @@ impl OcTree {
 }
 
 impl OccupancyMap for OcTree {
+    fn write_bt_file(&self, path: &Path) -> Result<()> {
+        self.write_bt(path)
+    }
+
     fn resolution(&self) -> f64 {
         self.tree.resolution()
     }

@@ -152,11 +152,6 @@ impl Avplug {
         })
     }
 
-    /// The occupancy map built so far.
-    pub fn map(&self) -> &dyn OccupancyMap {
-        self.map.as_ref()
-    }
-
     /// The last hidden-target location distribution, if one was computed.
     pub fn last_location(&self) -> Option<&crate::planner::LocationDistribution> {
         self.last_location.as_ref()
@@ -299,6 +294,10 @@ impl Policy for Avplug {
 
     fn grasp_failed(&mut self, grasp: &SuctionGrasp) {
         self.book.mark_failed(grasp);
+    }
+
+    fn map(&self) -> Option<&dyn OccupancyMap> {
+        Some(self.map.as_ref())
     }
 }
 

@@ -128,10 +128,6 @@ impl GridSearch {
         &self.sweep
     }
 
-    /// The occupancy map built so far.
-    pub fn map(&self) -> &dyn crate::map::OccupancyMap {
-        self.map.as_ref()
-    }
 }
 
 impl crate::planner::Policy for GridSearch {
@@ -182,5 +178,9 @@ impl crate::planner::Policy for GridSearch {
 
     fn grasp_failed(&mut self, grasp: &crate::grasp::SuctionGrasp) {
         self.book.mark_failed(grasp);
+    }
+
+    fn map(&self) -> Option<&dyn crate::map::OccupancyMap> {
+        Some(self.map.as_ref())
     }
 }

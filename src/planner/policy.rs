@@ -125,6 +125,11 @@ pub trait Policy: Send {
 
     /// The grasp returned last failed when attempted; it is not proposed again.
     fn grasp_failed(&mut self, grasp: &SuctionGrasp);
+
+    /// The occupancy map the policy has built, if it keeps one.
+    fn map(&self) -> Option<&dyn crate::map::OccupancyMap> {
+        None
+    }
 }
 
 /// Collects stage timings.

@@ -87,13 +87,13 @@ pub struct RolloutResult {
 const MAX_ATTEMPTS_PER_VIEW: usize = 64;
 
 /// Runs `policy` in `world` from `initial` for at most `horizon` moves,
-/// calling `on_record` after every record.
+/// calling `on_record` after every record (with the policy, to inspect its state).
 pub fn rollout(
     world: &mut dyn World,
     policy: &mut dyn Policy,
     initial: View,
     horizon: usize,
-    mut on_record: impl FnMut(&StepRecord),
+    mut on_record: impl FnMut(&StepRecord, &dyn Policy),
 ) -> Result<RolloutResult> {
     let mut view = initial;
     let mut result = RolloutResult {
@@ -139,7 +139,7 @@ pub fn rollout(
                     let outcome = world.attempt(&grasp, &aligned)?;
                     let success = outcome.success;
                     record.attempt = Some(outcome);
-                    on_record(&record);
+                    on_record(&record, &*policy);
                     result.records.push(record);
                     if success {
                         result.success = true;
@@ -153,7 +153,7 @@ pub fn rollout(
                     fed = &[];
                 }
                 Decision::Move { view: next } => {
-                    on_record(&record);
+                    on_record(&record, &*policy);
                     result.records.push(record);
                     if result.steps >= horizon {
                         result.ended = format!("horizon of {horizon} steps reached");
@@ -166,7 +166,7 @@ pub fn rollout(
                 }
                 Decision::Fail => {
                     result.ended = format!("policy found no candidate: {}", record.reasons.note);
-                    on_record(&record);
+                    on_record(&record, &*policy);
                     result.records.push(record);
                     break 'outer;
                 }

@@ -5,11 +5,11 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use nalgebra::Vector3;
+use nalgebra::{Point3, Vector3};
 
 use crate::grasp::{GraspSet, GraspSetParams, QualityMap, SuctionCup, SuctionModel, WeightedPose};
 use crate::planner::{ApproachScorer, TargetPrior};
-use crate::scene::{merge_similar_poses, PreparedObject, StablePose};
+use crate::scene::{merge_similar_poses, ObjectModel, StablePose};
 use crate::Result;
 
 impl ApproachScorer for QualityMap {
@@ -38,19 +38,18 @@ pub struct TargetKnowledge {
 
 impl TargetKnowledge {
     /// Computes (or loads from `cache_dir`) the grasp set of `object` and
-    /// derives the rest. `yaw_bins` footprints per merged stable pose.
+    /// derives the rest: `hull_vertices` and stable `poses` as the scene
+    /// module gives them, `yaw_bins` footprints per merged stable pose.
     pub fn prepare(
-        object: &PreparedObject,
+        object: &ObjectModel,
+        hull_vertices: &[Point3<f64>],
+        poses: &[StablePose],
         cup: SuctionCup,
         params: &GraspSetParams,
         cache_dir: Option<&Path>,
         yaw_bins: usize,
     ) -> Result<Self> {
-        let body = crate::grasp::ObjectModel::new(
-            object.model.mesh.clone(),
-            object.model.mass.mass,
-            object.model.mass.center_of_mass,
-        )?;
+        let body = crate::grasp::ObjectModel::new(object.mesh.clone(), object.mass.mass, object.mass.center_of_mass)?;
         let model = SuctionModel::new(body, cup)?;
         let grasps = match cache_dir {
             Some(dir) => GraspSet::load_or_compute(&model, params, dir)?.0,
@@ -59,18 +58,17 @@ impl TargetKnowledge {
         // The quality map averages over every stable pose: yaw is averaged
         // exactly, so poses that differ only by yaw need no merging there.
         let weighted: Vec<WeightedPose> =
-            object.poses.iter().map(|p| WeightedPose { probability: p.probability, pose: p.transform }).collect();
+            poses.iter().map(|p| WeightedPose { probability: p.probability, pose: p.transform }).collect();
         let quality_map = QualityMap::compute(&grasps, &weighted)?;
-        let poses = merge_similar_poses(&object.poses, &object.hull_vertices, POSE_MERGE_TOLERANCE)?;
+        let poses = merge_similar_poses(poses, hull_vertices, POSE_MERGE_TOLERANCE)?;
         let shapes: Vec<(f64, crate::geometry::Polygon)> = poses
             .iter()
-            .map(|p| Ok((p.probability, p.footprint(&object.hull_vertices, 0.0)?)))
+            .map(|p| Ok((p.probability, p.footprint(hull_vertices, 0.0)?)))
             .collect::<Result<_>>()?;
         let footprints = TargetPrior::footprints_from_poses(&shapes, yaw_bins)?;
-        let radius = object
-            .hull_vertices
+        let radius = hull_vertices
             .iter()
-            .map(|v| (v - object.model.mass.center_of_mass).norm())
+            .map(|v| (v - object.mass.center_of_mass).norm())
             .fold(0.0, f64::max);
         let quality_map = Arc::new(quality_map);
         let prior = TargetPrior { footprints, scorer: quality_map.clone(), radius };

@@ -3,6 +3,7 @@
 mod grasps;
 mod inspect;
 mod render;
+mod rollout;
 mod scene;
 mod selftest;
 mod stable_poses;
@@ -32,6 +33,8 @@ enum Command {
     Render(render::Args),
     /// A scene's objects, sizes and poses, and what a view sees of the target.
     Inspect(inspect::Args),
+    /// One rollout of a policy in a scene: per-step log, JSONL trace, octree exports.
+    Rollout(rollout::Args),
     /// A suction grasp set on a mesh: statistics, quality histogram, picture, JSON.
     Grasps(grasps::GraspsArgs),
     /// The expected grasp quality map over approach directions, as JSON (and PNG).
@@ -50,6 +53,7 @@ fn main() -> Result<()> {
         Command::Scene(args) => scene::run(args),
         Command::Render(args) => render::run(args),
         Command::Inspect(args) => inspect::run(args),
+        Command::Rollout(args) => rollout::run(args),
         Command::Grasps(args) => grasps::run_grasps(args),
         Command::QualityMap(args) => grasps::run_quality_map(args),
     }

@@ -1,0 +1,131 @@
+//! `avplug rollout SCENE`: one rollout with a per-step log and a JSONL trace.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use avplug::experiment::runner::{prepare_target, run_rollout, PolicyKind, RolloutSetup};
+use avplug::geometry::SphericalAngles;
+use avplug::planner::{Decision, PlannerConfig, StepRecord};
+use avplug::scene::SimScene;
+
+/// Arguments of `avplug rollout`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scene file (TOML).
+    scene: PathBuf,
+    /// Policy: avplug, gridsearch or visibility.
+    #[arg(long, default_value = "avplug")]
+    policy: String,
+    /// Seed of the initial view and the policy's sampling.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Planner configuration file (TOML; missing keys keep their defaults).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Write the per-step trace here (JSON lines: one per step, then the result).
+    #[arg(long)]
+    trace: Option<PathBuf>,
+    /// Write the octree as `.bt` files (open in octovis) into this folder.
+    #[arg(long)]
+    export_map: Option<PathBuf>,
+    /// Steps at which to export the map (comma-separated; default: every step).
+    #[arg(long, value_delimiter = ',')]
+    export_steps: Vec<usize>,
+    /// Print the result as JSON instead of the log.
+    #[arg(long)]
+    json: bool,
+}
+
+fn describe(r: &StepRecord) -> String {
+    let angles = SphericalAngles::of(&r.view.position.coords).map_or(String::new(), |a| {
+        format!("view ({:5.1}, {:6.1}) deg", a.polar_deg, a.azimuth_deg)
+    });
+    let stages: Vec<String> = r.stages.iter().map(|s| format!("{} {:.1}", s.stage, s.ms)).collect();
+    let decision = match r.decision {
+        Decision::Grasp { grasp, .. } => format!("grasp q={:.3}", grasp.quality),
+        Decision::Move { view } => {
+            let a = SphericalAngles::of(&view.position.coords).ok();
+            a.map_or("move".into(), |a| format!("move to ({:.1}, {:.1})", a.polar_deg, a.azimuth_deg))
+        }
+        Decision::Fail => "give up".into(),
+    };
+    let attempt = r.attempt.as_ref().map_or(String::new(), |a| {
+        format!(" -> {} ({})", if a.success { "SUCCESS" } else { "failed" }, a.reason)
+    });
+    format!(
+        "step {:3} {angles} | target px {:6} | G: {} grasps | {:13} | {decision}{attempt}\n         {} | {:.1} ms [{}]",
+        r.step,
+        r.reasons.target_pixels,
+        r.grasps_found,
+        r.reasons.branch,
+        r.reasons.note,
+        r.planning_ms,
+        stages.join(", ")
+    )
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let kind: PolicyKind = args.policy.parse()?;
+    let mut setup = RolloutSetup::default();
+    if let Some(path) = &args.config {
+        setup.planner = PlannerConfig::from_file(path)?;
+        setup.oracle.psi_deg = setup.planner.psi_deg;
+    }
+    let sim = SimScene::load(&args.scene)?;
+    let target = prepare_target(&sim, &setup)?;
+    let mut trace = match &args.trace {
+        Some(p) => Some(std::io::BufWriter::new(
+            std::fs::File::create(p).with_context(|| format!("cannot create trace {}", p.display()))?,
+        )),
+        None => None,
+    };
+    if let Some(dir) = &args.export_map {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    let mut failure: Option<anyhow::Error> = None;
+    let result = run_rollout(&sim, kind, &setup, &target, args.seed, |record, policy| {
+        if !args.json {
+            println!("{}", describe(record));
+        }
+        if let Some(t) = trace.as_mut() {
+            if let Err(e) = serde_json::to_writer(&mut *t, record).map_err(anyhow::Error::from).and_then(|_| Ok(writeln!(t)?)) {
+                failure.get_or_insert(e);
+            }
+        }
+        if let (Some(dir), Some(map)) = (&args.export_map, policy.map()) {
+            if args.export_steps.is_empty() || args.export_steps.contains(&record.step) {
+                let path = dir.join(format!("step{:03}.bt", record.step));
+                if let Err(e) = map.write_bt_file(&path) {
+                    failure.get_or_insert(e.into());
+                }
+            }
+        }
+    })?;
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    if let Some(mut t) = trace {
+        let mut summary = result.clone();
+        summary.records.clear();
+        serde_json::to_writer(&mut t, &summary)?;
+        writeln!(t)?;
+        t.flush()?;
+    }
+    if args.json {
+        let mut summary = result.clone();
+        summary.records.clear();
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!(
+            "{}: {} after {} steps, {:.2} m travelled, {} attempts; {}",
+            result.policy,
+            if result.success { "success" } else { "failure" },
+            result.steps,
+            result.distance_m,
+            result.attempts,
+            result.ended
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,170 @@
+//! One rollout of a policy in a simulated scene, and what it needs.
+
+use std::path::PathBuf;
+use std::str::FromStr;
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use crate::experiment::world::{initial_view, obstacle_caster, workspace_of, SimWorld};
+use crate::grasp::gripper::ToolModel;
+use crate::grasp::oracle::OracleParams;
+use crate::grasp::{GraspSetParams, SuctionCup};
+use crate::map::OccupancyMap;
+use crate::planner::{
+    rollout, Avplug, Backends, GridSearch, PlannerConfig, Policy, RolloutResult, Scoring, StepRecord, TargetKnowledge,
+    View,
+};
+use crate::scene::SimScene;
+use crate::{Error, Result};
+
+/// The policies of the paper.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PolicyKind {
+    /// AVPLUG (§IV).
+    Avplug,
+    /// The GridSearch baseline (§V-C).
+    Gridsearch,
+    /// AVPLUG scoring views by information gain (§V-F).
+    Visibility,
+}
+
+impl PolicyKind {
+    /// Every policy.
+    pub const ALL: [PolicyKind; 3] = [PolicyKind::Avplug, PolicyKind::Gridsearch, PolicyKind::Visibility];
+
+    /// The policy's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            PolicyKind::Avplug => "avplug",
+            PolicyKind::Gridsearch => "gridsearch",
+            PolicyKind::Visibility => "visibility",
+        }
+    }
+}
+
+impl FromStr for PolicyKind {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        PolicyKind::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| Error::invalid("policy", format!("'{s}' (expected avplug, gridsearch or visibility)")))
+    }
+}
+
+/// Everything a rollout is configured by besides the scene and the seed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RolloutSetup {
+    /// The planners' configuration.
+    pub planner: PlannerConfig,
+    /// The simulation's grasp oracle.
+    pub oracle: OracleParams,
+    /// The tool checked for collisions.
+    pub tool: ToolModel,
+    /// The suction cup of the grasp model.
+    pub cup: SuctionCup,
+    /// The target's grasp set sampling.
+    pub grasp_set: GraspSetParams,
+    /// Where grasp sets are cached (`None`: compute every time).
+    pub cache_dir: Option<PathBuf>,
+}
+
+impl Default for RolloutSetup {
+    fn default() -> Self {
+        let planner = PlannerConfig::default();
+        let oracle = OracleParams { psi_deg: planner.psi_deg, ..OracleParams::default() };
+        RolloutSetup {
+            planner,
+            oracle,
+            tool: ToolModel::default(),
+            cup: SuctionCup::default(),
+            grasp_set: GraspSetParams::default(),
+            cache_dir: Some(default_cache_dir()),
+        }
+    }
+}
+
+/// `$AVPLUG_CACHE`, else `$XDG_CACHE_HOME/avplug`, else `~/.cache/avplug`, else `./.avplug-cache`.
+pub fn default_cache_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("AVPLUG_CACHE") {
+        return PathBuf::from(d);
+    }
+    if let Some(d) = std::env::var_os("XDG_CACHE_HOME") {
+        return PathBuf::from(d).join("avplug");
+    }
+    if let Some(h) = std::env::var_os("HOME") {
+        return PathBuf::from(h).join(".cache").join("avplug");
+    }
+    PathBuf::from(".avplug-cache")
+}
+
+/// The target knowledge of `sim`'s target under `setup`.
+pub fn prepare_target(sim: &SimScene, setup: &RolloutSetup) -> Result<TargetKnowledge> {
+    let t = &sim.scene().target().object;
+    TargetKnowledge::prepare(
+        &t.model,
+        &t.hull_vertices,
+        &t.poses,
+        setup.cup,
+        &setup.grasp_set,
+        setup.cache_dir.as_deref(),
+        setup.planner.yaw_bins,
+    )
+}
+
+/// The contour, Minkowski-sum and map backends the policies run on.
+pub fn default_backends(resolution: f64) -> Result<(Backends, Box<dyn OccupancyMap>)> {
+    #[cfg(feature = "native")]
+    {
+        let backends = Backends {
+            contours: Arc::new(crate::geometry::OpenCvContours::new()),
+            minkowski: Arc::new(crate::geometry::CgalMinkowski),
+        };
+        Ok((backends, Box::new(crate::map::OcTree::new(resolution)?)))
+    }
+    #[cfg(not(feature = "native"))]
+    {
+        let _ = resolution;
+        Err(Error::invalid("backends", "this build has no native backends and no pure-Rust ones are wired in"))
+    }
+}
+
+/// A fresh policy of `kind` for a scene.
+pub fn make_policy(
+    kind: PolicyKind,
+    setup: &RolloutSetup,
+    sim: &SimScene,
+    target: &TargetKnowledge,
+    initial: &View,
+    seed: u64,
+) -> Result<Box<dyn Policy>> {
+    let workspace = workspace_of(sim)?;
+    let (backends, map) = default_backends(setup.planner.resolution)?;
+    Ok(match kind {
+        PolicyKind::Gridsearch => Box::new(GridSearch::new(setup.planner.clone(), workspace, map, initial)?),
+        PolicyKind::Avplug | PolicyKind::Visibility => {
+            let scoring = if kind == PolicyKind::Avplug { Scoring::ExpectedQuality } else { Scoring::InformationGain };
+            Box::new(Avplug::new(setup.planner.clone(), workspace, target.prior.clone(), backends, map, scoring, seed)?)
+        }
+    })
+}
+
+/// Runs one rollout of `kind` in `sim` from the initial view drawn with `seed`.
+pub fn run_rollout(
+    sim: &SimScene,
+    kind: PolicyKind,
+    setup: &RolloutSetup,
+    target: &TargetKnowledge,
+    seed: u64,
+    on_record: impl FnMut(&StepRecord, &dyn Policy),
+) -> Result<RolloutResult> {
+    let workspace = workspace_of(sim)?;
+    let initial = initial_view(&workspace, setup.planner.grid_step_deg, seed)?;
+    let mut policy = make_policy(kind, setup, sim, target, &initial, seed)?;
+    let obstacles = obstacle_caster(sim)?;
+    let mut world =
+        SimWorld::new(sim, obstacles.as_ref(), target.grasps.clone(), setup.oracle, setup.tool, setup.planner.quality_threshold)?;
+    rollout(&mut world, policy.as_mut(), initial, setup.planner.max_steps, on_record)
+}

@@ -1,0 +1,134 @@
+//! The simulator as a rollout [`World`]: renders the scene, runs the oracle
+//! grasp planner on what the camera sees (§V-A), and judges grasp attempts
+//! against the true meshes (the tool's swept volume on approach and
+//! extraction must clear everything but the target).
+
+use std::sync::Arc;
+
+use nalgebra::Point3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::geometry::{ViewSphere, SphericalAngles};
+use crate::grasp::oracle::{oracle_grasps, OracleParams};
+use crate::grasp::gripper::{GroundTruthChecker, GroundTruthParams, ToolModel};
+use crate::grasp::{GraspSet, SuctionGrasp};
+use crate::planner::{AttemptOutcome, Observation, View, Workspace, World};
+use crate::render::{RayCaster, RenderedFrame};
+use crate::scene::world::{object_id, SimScene, ENVIRONMENT_ID};
+use crate::{Error, Result};
+
+/// A ray caster over everything in the scene but the target: what the tool
+/// must not touch.
+pub fn obstacle_caster(sim: &SimScene) -> Result<Box<dyn RayCaster>> {
+    let scene = sim.scene();
+    let env = scene.environment.mesh()?;
+    #[cfg(feature = "native")]
+    {
+        let device = crate::render::EmbreeDevice::new()?;
+        let mut builder = device.scene_builder()?;
+        builder.add_mesh_with_id(ENVIRONMENT_ID, &env)?;
+        for (k, o) in scene.objects.iter().enumerate().filter(|(k, _)| *k != scene.target) {
+            builder.add_posed_mesh_with_id(object_id(k), &o.object.model.mesh, &o.pose)?;
+        }
+        Ok(Box::new(builder.commit()?))
+    }
+    #[cfg(not(feature = "native"))]
+    {
+        let mut meshes = vec![env];
+        meshes.extend(scene.objects.iter().enumerate().filter(|(k, _)| *k != scene.target).map(|(_, o)| o.world_mesh()));
+        Ok(Box::new(crate::render::bvh::MeshRayCaster::new(&meshes)?))
+    }
+}
+
+/// The planner's view of a scene's environment.
+pub fn workspace_of(sim: &SimScene) -> Result<Workspace> {
+    let env = &sim.scene().environment;
+    Ok(Workspace {
+        sphere: ViewSphere::new(env.sphere_radius)?,
+        bounds: env.view_bounds,
+        half_size: [env.worksurface[0] / 2.0, env.worksurface[1] / 2.0],
+    })
+}
+
+/// A random view of the 5 deg grid over the environment's bounds, looking at
+/// the worksurface centre (the paper randomises the initial view; drawing it
+/// from the grid lets GridSearch start exactly there).
+pub fn initial_view(workspace: &Workspace, grid_step_deg: f64, seed: u64) -> Result<View> {
+    let views: Vec<SphericalAngles> = workspace.bounds.grid(grid_step_deg)?.into_iter().flatten().collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x1_417_1a1);
+    let a = views[rng.random_range(0..views.len())];
+    Ok(View::on_sphere(&workspace.sphere, a, Point3::origin()))
+}
+
+/// The simulated world of one scene.
+pub struct SimWorld<'a> {
+    sim: &'a SimScene,
+    checker: GroundTruthChecker<'a>,
+    grasps: Arc<GraspSet>,
+    oracle: OracleParams,
+    quality_threshold: f64,
+    last_frame: Option<RenderedFrame>,
+}
+
+impl<'a> SimWorld<'a> {
+    /// A world over `sim`, whose `obstacles` caster holds everything but the
+    /// target ([`obstacle_caster`]); `grasps` is the target's grasp set.
+    pub fn new(
+        sim: &'a SimScene,
+        obstacles: &'a dyn RayCaster,
+        grasps: Arc<GraspSet>,
+        oracle: OracleParams,
+        tool: ToolModel,
+        quality_threshold: f64,
+    ) -> Result<Self> {
+        let scene = sim.scene();
+        let target = scene.target();
+        let params = GroundTruthParams { view_sphere_radius_m: scene.environment.sphere_radius, ..Default::default() };
+        let checker = GroundTruthChecker::new(obstacles, &target.world_mesh(), tool, params)?;
+        Ok(SimWorld { sim, checker, grasps, oracle, quality_threshold, last_frame: None })
+    }
+}
+
+impl World for SimWorld<'_> {
+    fn observe(&mut self, view: &View) -> Result<Observation> {
+        let o = self.sim.render(view)?;
+        self.last_frame = Some(RenderedFrame { depth: o.depth.clone(), ids: o.ids });
+        Ok(Observation {
+            intrinsics: o.intrinsics,
+            world_from_camera: o.world_from_camera,
+            depth: o.depth,
+            target_mask: o.target_mask,
+        })
+    }
+
+    fn plan_grasps(&mut self, _view: &View, observation: &Observation) -> Result<Vec<SuctionGrasp>> {
+        let frame = self.last_frame.as_ref().ok_or_else(|| Error::invalid("grasp planning", "nothing observed yet"))?;
+        let target = self.sim.scene().target();
+        let visible = oracle_grasps(
+            &self.grasps.grasps,
+            &target.pose,
+            frame,
+            self.sim.target_id(),
+            &observation.intrinsics,
+            &observation.world_from_camera,
+            &self.oracle,
+        )?;
+        Ok(visible.into_iter().map(|v| v.grasp).collect())
+    }
+
+    fn attempt(&mut self, grasp: &SuctionGrasp, _view: &View) -> Result<AttemptOutcome> {
+        if grasp.quality < self.quality_threshold {
+            return Ok(AttemptOutcome {
+                success: false,
+                reason: format!("quality {:.3} below {:.2}", grasp.quality, self.quality_threshold),
+            });
+        }
+        let verdict = self.checker.check(&grasp.contact, &grasp.approach)?;
+        Ok(if verdict.is_clear() {
+            AttemptOutcome { success: true, reason: format!("q={:.3}, approach and extraction clear", grasp.quality) }
+        } else {
+            AttemptOutcome { success: false, reason: format!("collision: {verdict:?}") }
+        })
+    }
+}
