@@ -200,7 +200,7 @@ pub fn plan_depth_grasps(
             for k in 0..params.ring_samples {
                 let phi = TAU * k as f64 / params.ring_samples as f64;
                 let q = p0 + (e1 * phi.cos() + e2 * phi.sin()) * cup.radius_m;
-                if !(q.z > 0.0) {
+                if q.z.is_nan() || q.z <= 0.0 {
                     continue;
                 }
                 let (qu, qv) = (intrinsics.fx * q.x / q.z + intrinsics.cx, intrinsics.fy * q.y / q.z + intrinsics.cy);

@@ -111,7 +111,7 @@ fn unit_approach(contact: &Point3<f64>, approach: &Vector3<f64>) -> Result<Vecto
     ensure_finite("grasp contact", contact.coords.as_slice())?;
     ensure_finite("grasp approach", approach.as_slice())?;
     let n = approach.norm();
-    if !(n > 1e-12) {
+    if n.is_nan() || n <= 1e-12 {
         return Err(Error::invalid("grasp approach", "is the zero vector"));
     }
     Ok(approach / n)
@@ -188,7 +188,7 @@ impl GroundTruthParams {
             return Err(Error::invalid("side lines", format!("{} is outside 8..=4096", self.side_lines)));
         }
         for (what, v) in [("interior spacing", self.interior_spacing_m), ("surface spacing", self.surface_spacing_m)] {
-            if !(v.is_finite() && v >= 1e-4 && v <= 0.05) {
+            if !(1e-4..=0.05).contains(&v) {
                 return Err(Error::invalid(what, format!("{v} m is outside [0.0001, 0.05]")));
             }
         }
@@ -380,21 +380,31 @@ fn tool_upward_points(tool: &ToolModel, contact: &Point3<f64>, a: &Vector3<f64>,
 }
 
 /// Points on the triangles of `mesh` that face up (normal z >= 0), at most
-/// `spacing` apart: each triangle's vertices and a barycentric grid.
+/// `spacing` apart: their vertices (each once) and, on triangles larger than
+/// `spacing`, a barycentric grid.
 fn upward_surface_points(mesh: &TriangleMesh, spacing: f64) -> Vec<Point3<f64>> {
+    let mut used = vec![false; mesh.vertices.len()];
     let mut out = Vec::new();
     for t in &mesh.triangles {
         let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
         let n = (b - a).cross(&(c - a));
-        if !(n.z >= 0.0) || n.norm() == 0.0 {
+        if n.z.is_nan() || n.z < 0.0 || n.norm() == 0.0 {
             continue;
+        }
+        for &i in t {
+            if !std::mem::replace(&mut used[i as usize], true) {
+                out.push(mesh.vertices[i as usize]);
+            }
         }
         let longest = (b - a).norm().max((c - b).norm()).max((a - c).norm());
         let k = ((longest / spacing).ceil() as usize).clamp(1, 1000);
         for i in 0..=k {
             for j in 0..=(k - i) {
-                let (s, r) = (i as f64 / k as f64, j as f64 / k as f64);
-                out.push(a + (b - a) * s + (c - a) * r);
+                let corner = (i == 0 && j == 0) || i == k || j == k;
+                if !corner {
+                    let (s, r) = (i as f64 / k as f64, j as f64 / k as f64);
+                    out.push(a + (b - a) * s + (c - a) * r);
+                }
             }
         }
     }

@@ -110,11 +110,11 @@ pub fn oracle_grasps(
         // The optical axis is camera +z, so the approach's cosine to it is its z.
         let a_cam = camera_from_object.rotation * g.approach;
         let norm = a_cam.norm();
-        if !(norm > 0.0) || a_cam.z / norm < cos_psi {
+        if norm.is_nan() || norm <= 0.0 || a_cam.z / norm < cos_psi {
             continue;
         }
         let p: Point3<f64> = camera_from_object * g.contact;
-        if !(p.z > 0.0) {
+        if p.z.is_nan() || p.z <= 0.0 {
             continue;
         }
         let u = intrinsics.fx * p.x / p.z + intrinsics.cx;
