@@ -532,9 +532,10 @@ mod octree {
         assert!(!octree_ray_check(&map, &contact, &down, &OctreeRayParams::default()).unwrap().is_clear());
     }
 
-    /// A target box among random neighbour boxes, observed from above and
-    /// two oblique views; grasps on its top with random tilts.
-    fn clutter_disagreement(seed: u64, res: f64) -> CheckDisagreement {
+    /// A target box among random neighbour boxes (at least `min_gap` from
+    /// it), observed from above and two oblique views; grasps on its top
+    /// tilted by up to `max_tilt_deg`.
+    fn clutter_disagreement(seed: u64, res: f64, tool: ToolModel, min_gap: f64, max_tilt_deg: f64) -> CheckDisagreement {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let target = block([-0.015, -0.015, 0.0], [0.015, 0.015, 0.06]);
         let mut meshes = vec![target.clone()];
@@ -545,7 +546,7 @@ mod octree {
             // Keep a few millimetres between the neighbour and the target.
             let gap_x = (f64::abs(x) - hx - 0.015).max(0.0);
             let gap_y = (f64::abs(y) - hy - 0.015).max(0.0);
-            if gap_x < 0.003 && gap_y < 0.003 {
+            if gap_x < min_gap && gap_y < min_gap {
                 continue;
             }
             let b = block([x - hx, y - hy, 0.0], [x + hx, y + hy, hz]);
@@ -562,14 +563,13 @@ mod octree {
             })
             .collect();
         let (map, points, flags) = observe(&meshes, &cameras, res);
-        let tool = ToolModel::default();
         let cloud = PointCloudChecker::new(points, flags, tool, PointCloudCheckParams::default()).unwrap();
         let obstacle_caster = MeshRayCaster::new(&obstacles).unwrap();
         let truth = GroundTruthChecker::new(&obstacle_caster, &target, tool, GroundTruthParams::default()).unwrap();
         let grasps: Vec<(Point3<f64>, Vector3<f64>)> = (0..60)
             .map(|_| {
                 let c = Point3::new(rng.random_range(-0.007..0.007), rng.random_range(-0.007..0.007), 0.06);
-                let (tilt, az) = (rng.random_range(0.0f64..40.0).to_radians(), rng.random_range(0.0..std::f64::consts::TAU));
+                let (tilt, az) = (rng.random_range(0.0..max_tilt_deg).to_radians(), rng.random_range(0.0..std::f64::consts::TAU));
                 (c, -Vector3::new(tilt.sin() * az.cos(), tilt.sin() * az.sin(), tilt.cos()))
             })
             .collect();
@@ -578,22 +578,7 @@ mod octree {
 
     #[test]
     fn over_cluttered_scenes_the_sub_voxel_check_disagrees_with_the_ground_truth_less_than_the_octree_ray() {
-        let mut total = CheckDisagreement::default();
-        for seed in 0..4 {
-            let d = clutter_disagreement(seed, 0.01);
-            for (sum, part) in [(&mut total.octree_ray, d.octree_ray), (&mut total.point_cloud, d.point_cloud)] {
-                sum.total += part.total;
-                sum.truly_clear += part.truly_clear;
-                sum.false_collisions += part.false_collisions;
-                sum.missed_collisions += part.missed_collisions;
-            }
-        }
-        eprintln!("disagreement with the ground truth over {} grasps: {total:?}", total.octree_ray.total);
-        eprintln!(
-            "octree ray {:.1} %, sub-voxel {:.1} %",
-            100.0 * total.octree_ray.disagreement_rate(),
-            100.0 * total.point_cloud.disagreement_rate()
-        );
+        let total = clutter_total(ToolModel::default(), 0.003, 40.0);
         assert_eq!(total.octree_ray.total, 240);
         // Both classes occur: tilted approaches that hit a neighbour and ones that clear.
         assert!(total.octree_ray.truly_clear > 20 && total.octree_ray.truly_clear < 220, "{total:?}");
@@ -601,6 +586,41 @@ mod octree {
         assert!(total.octree_ray.missed_collisions > 0, "{total:?}");
         assert!(total.point_cloud.false_collisions <= total.octree_ray.false_collisions, "{total:?}");
         assert!(total.point_cloud.disagreement_rate() < total.octree_ray.disagreement_rate(), "{total:?}");
+    }
+
+    #[test]
+    fn with_a_thin_tool_in_tight_clutter_the_sub_voxel_check_still_disagrees_less() {
+        // A tool no wider than the cup (7.5 mm), neighbours from 0.5 mm
+        // away, approaches tilted up to 30 deg.
+        let thin = ToolModel { shaft_radius_m: 0.0075, ..ToolModel::default() };
+        let total = clutter_total(thin, 0.0005, 30.0);
+        assert!(total.octree_ray.truly_clear > 20 && total.octree_ray.truly_clear < 235, "{total:?}");
+        assert!(total.point_cloud.false_collisions <= total.octree_ray.false_collisions, "{total:?}");
+        assert!(total.point_cloud.disagreement_rate() < total.octree_ray.disagreement_rate(), "{total:?}");
+    }
+
+    fn clutter_total(tool: ToolModel, min_gap: f64, max_tilt_deg: f64) -> CheckDisagreement {
+        let mut total = CheckDisagreement::default();
+        for seed in 0..4 {
+            let d = clutter_disagreement(seed, 0.01, tool, min_gap, max_tilt_deg);
+            for (sum, part) in [(&mut total.octree_ray, d.octree_ray), (&mut total.point_cloud, d.point_cloud)] {
+                sum.total += part.total;
+                sum.truly_clear += part.truly_clear;
+                sum.false_collisions += part.false_collisions;
+                sum.missed_collisions += part.missed_collisions;
+            }
+        }
+        eprintln!(
+            "tool radius {} mm, gaps >= {} mm, tilts <= {max_tilt_deg} deg: {total:?}",
+            tool.shaft_radius_m * 1e3,
+            min_gap * 1e3
+        );
+        eprintln!(
+            "octree ray {:.1} %, sub-voxel {:.1} %",
+            100.0 * total.octree_ray.disagreement_rate(),
+            100.0 * total.point_cloud.disagreement_rate()
+        );
+        total
     }
 }
 
