@@ -145,10 +145,11 @@ pub struct GroundTruthParams {
     /// the paper's simulation). The swept volume runs from the contact to
     /// where the axis leaves this sphere, plus the tool's length.
     pub view_sphere_radius_m: f64,
-    /// Height of the upward extraction, metres. 0.15 m lifts the bulb clear
-    /// of the paper's tallest clutter near it (spray bottle 0.24 m, fire
-    /// extinguisher 0.27 m) only partly; set it per scene (a counter's
-    /// cabinet bounds it from above).
+    /// Height of the upward extraction, metres (the paper gives none).
+    /// 0.15 m: more than the bulb's own height (0.11 m), so the lifted bulb
+    /// leaves the zone of the smaller clutter; taller neighbours (spray
+    /// bottle 0.24 m, extinguisher 0.27 m) still count beside the path. Set
+    /// it per scene: a counter's cabinet bounds it from above.
     pub extraction_lift_m: f64,
     /// Segments on each cylinder's surface (at least 8).
     pub side_lines: usize,
