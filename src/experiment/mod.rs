@@ -1,12 +1,14 @@
 //! Experiments: rollouts of the policies in simulated scenes, their rows,
 //! and the paper's tables.
 
+pub mod batch;
 pub mod runner;
 pub mod summary;
 pub mod world;
 
 use serde::{Deserialize, Serialize};
 
+pub use batch::{run_batch, BatchSpec, Progress, SceneSource};
 pub use runner::{run_rollout, PolicyKind, RolloutSetup};
 pub use summary::{summarize, SummaryRow};
 pub use world::{initial_view, obstacle_caster, workspace_of, SimWorld};

@@ -143,8 +143,14 @@ pub const START_GAP_M: f64 = 1e-4;
 pub struct GroundTruthParams {
     /// Radius of the view sphere the approach starts from, metres (0.6 in
     /// the paper's simulation). The swept volume runs from the contact to
-    /// where the axis leaves this sphere, plus the tool's length.
+    /// where the axis leaves this sphere, plus `beyond_sphere_m`.
     pub view_sphere_radius_m: f64,
+    /// How far past the view sphere the approach sweep continues, metres.
+    /// Default 0: the sweep ends at the camera's start position, since the
+    /// environment's view bounds are what it guarantees reachable (a counter's
+    /// cabinet sits just above the highest allowed camera position, so the
+    /// tool's 0.25 m behind that position would always meet it).
+    pub beyond_sphere_m: f64,
     /// Height of the upward extraction, metres (the paper gives none).
     /// 0.15 m: more than the bulb's own height (0.11 m), so the lifted bulb
     /// leaves the zone of the smaller clutter; taller neighbours (spray
@@ -167,6 +173,7 @@ impl Default for GroundTruthParams {
     fn default() -> Self {
         GroundTruthParams {
             view_sphere_radius_m: 0.6,
+            beyond_sphere_m: 0.0,
             extraction_lift_m: 0.15,
             side_lines: 128,
             interior_spacing_m: 0.0025,
@@ -184,6 +191,9 @@ impl GroundTruthParams {
         }
         if !(self.extraction_lift_m.is_finite() && self.extraction_lift_m >= 0.0) {
             return Err(Error::invalid("extraction lift", format!("{} m must be >= 0", self.extraction_lift_m)));
+        }
+        if !(self.beyond_sphere_m.is_finite() && self.beyond_sphere_m >= 0.0) {
+            return Err(Error::invalid("sweep past the sphere", format!("{} m must be >= 0", self.beyond_sphere_m)));
         }
         if !(8..=4096).contains(&self.side_lines) {
             return Err(Error::invalid("side lines", format!("{} is outside 8..=4096", self.side_lines)));
@@ -267,7 +277,7 @@ impl<'a> GroundTruthChecker<'a> {
         let back = -a;
         let sphere = ViewSphere { radius: self.params.view_sphere_radius_m };
         let to_sphere = sphere.exit_point(contact, &back).map_or(0.0, |(_, s)| s);
-        let t_end = to_sphere + self.tool.length();
+        let t_end = to_sphere + self.params.beyond_sphere_m;
         let (u, w) = perpendicular_frame(a);
         let (mut cup, mut shaft) = (Vec::new(), Vec::new());
         let mut push = |r: f64, phi: f64, t0: f64, into_shaft: bool| {

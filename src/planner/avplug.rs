@@ -189,19 +189,21 @@ impl Policy for Avplug {
         }
     }
 
-    fn plan(&mut self, view: &View, observation: &Observation, grasps: &[SuctionGrasp]) -> Result<StepPlan> {
+    fn plan(&mut self, view: &View, observation: &Observation, grasps: &[SuctionGrasp], fresh: bool) -> Result<StepPlan> {
         let mut watch = Stopwatch::default();
         let mut reasons = Reasons::default();
         if !self.visited.iter().any(|v| v.distance_to(view) < 1e-9) {
             self.visited.push(*view);
         }
-        watch.time("map_update", || self.update_map(observation))?;
+        if fresh {
+            watch.time("map_update", || self.update_map(observation))?;
+        }
         reasons.target_pixels = observation.visible_target_pixels();
 
         // §IV-E: visible grasps, best first, checked in the map.
         self.book.add(grasps, self.config.quality_threshold);
         let choice = watch.time("grasp_check", || {
-            self.book.first_clear(self.map.as_ref(), &self.workspace.sphere, &self.workspace.bounds, self.config.contact_clearance)
+            self.book.first_clear(self.map.as_ref(), &self.workspace.sphere, &self.workspace.bounds, self.config.contact_clearance, self.config.tool_radius, self.config.tool_rays)
         })?;
         reasons.grasps_known = self.book.len();
         reasons.grasps_colliding = choice.colliding;

@@ -66,6 +66,13 @@ pub struct PlannerConfig {
     /// Occupied voxels within this distance of a grasp contact are the target
     /// itself and do not block its approach ray, metres.
     pub contact_clearance: f64,
+    /// Radius of the tool's body for the map's grasp check, metres: besides
+    /// the paper's single ray along the approach axis, `tool_rays` parallel
+    /// rays on a circle of this radius must be clear too. 0 is the paper's
+    /// check alone.
+    pub tool_radius: f64,
+    /// Rays on that circle.
+    pub tool_rays: usize,
     /// Merge points per voxel before inserting (OctoMap `discretize`).
     pub discretize: bool,
     /// Only update the map inside the workspace box above the worksurface.
@@ -92,10 +99,12 @@ impl Default for PlannerConfig {
             score_tolerance: 1e-6,
             ray_start_height: 0.03,
             contact_clearance: 0.02,
+            tool_radius: 0.015,
+            tool_rays: 8,
             discretize: true,
             limit_to_workspace: true,
             workspace_height: 0.4,
-            revisit_deg: 2.5,
+            revisit_deg: 10.0,
         }
     }
 }
@@ -130,6 +139,9 @@ impl PlannerConfig {
         }
         if !(0.0..=1.0).contains(&self.quality_threshold) {
             return Err(Error::invalid("quality_threshold", format!("{} must lie in [0, 1]", self.quality_threshold)));
+        }
+        if !(self.tool_radius.is_finite() && self.tool_radius >= 0.0) {
+            return Err(Error::invalid("tool_radius", format!("{} must be >= 0", self.tool_radius)));
         }
         if !(self.score_tolerance.is_finite() && self.score_tolerance >= 0.0) {
             return Err(Error::invalid("score_tolerance", format!("{} must be >= 0", self.score_tolerance)));

@@ -73,15 +73,20 @@ impl GraspBook {
         self.len() == 0
     }
 
-    /// The best open grasp whose approach is clear in `map`. The ray starts
+    /// The best open grasp whose approach is clear in `map`. The rays start
     /// `clearance` metres out from the contact so the target's own voxels do
-    /// not block it, and ends on the view sphere.
+    /// not block them, and end on the view sphere: the approach axis itself
+    /// (the paper's check) and, with `tool_radius > 0`, `ring` more rays
+    /// parallel to it on a circle of that radius (the tool's body).
+    #[allow(clippy::too_many_arguments)]
     pub fn first_clear(
         &self,
         map: &dyn OccupancyMap,
         sphere: &ViewSphere,
         bounds: &ViewBounds,
         clearance: f64,
+        tool_radius: f64,
+        ring: usize,
     ) -> Result<GraspChoice> {
         let mut choice = GraspChoice { chosen: None, colliding: 0, unreachable: 0 };
         for g in self.open() {
@@ -99,7 +104,22 @@ impl GraspBook {
                 continue;
             };
             let start = g.contact + out * clearance;
-            if map.cast_ray(start, out, range - clearance, UnknownPolicy::PassThrough)?.is_clear() {
+            let mut rays = vec![(start, out, range - clearance)];
+            if tool_radius > 0.0 && ring > 0 {
+                let u = out.cross(&if out.x.abs() < 0.9 { nalgebra::Vector3::x() } else { nalgebra::Vector3::y() }).normalize();
+                let v = out.cross(&u);
+                for k in 0..ring {
+                    let a = k as f64 * std::f64::consts::TAU / ring as f64;
+                    let o = start + (u * a.cos() + v * a.sin()) * tool_radius;
+                    // Parallel rays end on the sphere too (or are cut where they leave it).
+                    let r = sphere.exit_point(&o, &out).map_or(0.0, |(_, s)| s);
+                    if r > 0.0 {
+                        rays.push((o, out, r));
+                    }
+                }
+            }
+            let outcomes = map.cast_rays_with_ranges(&rays, UnknownPolicy::PassThrough)?;
+            if outcomes.iter().all(|o| o.is_clear()) {
                 choice.chosen = Some((*g, view));
                 return Ok(choice);
             }

@@ -140,19 +140,22 @@ impl crate::planner::Policy for GridSearch {
         _view: &View,
         observation: &crate::planner::Observation,
         grasps: &[crate::grasp::SuctionGrasp],
+        fresh: bool,
     ) -> Result<crate::planner::StepPlan> {
         use crate::planner::{Decision, Reasons, StepPlan, Stopwatch};
         let mut watch = Stopwatch::default();
         let mut reasons = Reasons { branch: "sweep".into(), ..Default::default() };
         let cfg = &self.config;
         let pad = cfg.resolution;
-        watch.time("map_update", || {
-            crate::planner::avplug::insert_observation(self.map.as_mut(), observation, cfg, &self.workspace, pad)
-        })?;
+        if fresh {
+            watch.time("map_update", || {
+                crate::planner::avplug::insert_observation(self.map.as_mut(), observation, cfg, &self.workspace, pad)
+            })?;
+        }
         reasons.target_pixels = observation.visible_target_pixels();
         self.book.add(grasps, cfg.quality_threshold);
         let choice = watch.time("grasp_check", || {
-            self.book.first_clear(self.map.as_ref(), &self.workspace.sphere, &self.workspace.bounds, cfg.contact_clearance)
+            self.book.first_clear(self.map.as_ref(), &self.workspace.sphere, &self.workspace.bounds, cfg.contact_clearance, cfg.tool_radius, cfg.tool_rays)
         })?;
         reasons.grasps_known = self.book.len();
         reasons.grasps_colliding = choice.colliding;
@@ -162,6 +165,7 @@ impl crate::planner::Policy for GridSearch {
             reasons.note = format!("grasp q={:.3} clear in the map", grasp.quality);
             return Ok(StepPlan { decision: Decision::Grasp { grasp, view }, stages: watch.into_stages(), reasons });
         }
+        // Failed attempts re-plan from the same view; only then does the sweep move on.
         self.next += 1;
         let decision = match self.sweep.view(&self.workspace.sphere, self.next) {
             Some(v) => {

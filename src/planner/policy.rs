@@ -120,8 +120,10 @@ pub trait Policy: Send {
     fn name(&self) -> &'static str;
 
     /// Takes the observation made from `view` (and the grasps the planner G
-    /// found in it, world frame) and decides what to do next.
-    fn plan(&mut self, view: &View, observation: &Observation, grasps: &[SuctionGrasp]) -> Result<StepPlan>;
+    /// found in it, world frame) and decides what to do next. `fresh` is false
+    /// when re-planning on the same observation after a failed attempt: the
+    /// policy has already taken it in.
+    fn plan(&mut self, view: &View, observation: &Observation, grasps: &[SuctionGrasp], fresh: bool) -> Result<StepPlan>;
 
     /// The grasp returned last failed when attempted; it is not proposed again.
     fn grasp_failed(&mut self, grasp: &SuctionGrasp);

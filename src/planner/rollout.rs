@@ -116,9 +116,9 @@ pub fn rollout(
         let grasps = world.plan_grasps(&view, &observation)?;
         let grasp_planner_ms = t.elapsed().as_secs_f64() * 1e3;
         let mut fed: &[SuctionGrasp] = &grasps;
-        for _ in 0..MAX_ATTEMPTS_PER_VIEW {
+        for attempt in 0..MAX_ATTEMPTS_PER_VIEW {
             let t = Instant::now();
-            let plan = policy.plan(&view, &observation, fed)?;
+            let plan = policy.plan(&view, &observation, fed, attempt == 0)?;
             let planning_ms = t.elapsed().as_secs_f64() * 1e3;
             planning_total += planning_ms;
             planning_calls += 1;

@@ -1,5 +1,6 @@
 //! The `avplug` command line: parses arguments and calls the library.
 
+mod experiment;
 mod grasps;
 mod inspect;
 mod render;
@@ -35,6 +36,8 @@ enum Command {
     Inspect(inspect::Args),
     /// One rollout of a policy in a scene: per-step log, JSONL trace, octree exports.
     Rollout(rollout::Args),
+    /// Rollouts over environments, tiers and policies: the paper's Table I.
+    Experiment(experiment::Args),
     /// A suction grasp set on a mesh: statistics, quality histogram, picture, JSON.
     Grasps(grasps::GraspsArgs),
     /// The expected grasp quality map over approach directions, as JSON (and PNG).
@@ -54,6 +57,7 @@ fn main() -> Result<()> {
         Command::Render(args) => render::run(args),
         Command::Inspect(args) => inspect::run(args),
         Command::Rollout(args) => rollout::run(args),
+        Command::Experiment(args) => experiment::run(args),
         Command::Grasps(args) => grasps::run_grasps(args),
         Command::QualityMap(args) => grasps::run_quality_map(args),
     }

@@ -1,0 +1,112 @@
+//! `avplug experiment`: the paper's Table I from one command.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use avplug::experiment::batch::{run_batch, BatchSpec, Progress, SceneSource};
+use avplug::experiment::runner::{PolicyKind, RolloutSetup};
+use avplug::experiment::summary::{summarize, to_csv, to_markdown};
+use avplug::experiment::RolloutRow;
+use avplug::planner::PlannerConfig;
+use avplug::scene::EnvironmentKind;
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+
+/// Arguments of `avplug experiment`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Environments (comma-separated): tabletop, counter.
+    #[arg(long, value_delimiter = ',', default_value = "tabletop,counter")]
+    envs: Vec<String>,
+    /// The paper's tiers (comma-separated).
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
+    tiers: Vec<u32>,
+    /// Sample the scenes from this object set file instead of the tiers.
+    #[arg(long)]
+    objects: Option<PathBuf>,
+    /// Policies (comma-separated): avplug, gridsearch, visibility.
+    #[arg(long, value_delimiter = ',', default_value = "avplug,gridsearch")]
+    policies: Vec<String>,
+    /// Scenes per environment and tier (each run by every policy).
+    #[arg(long, default_value_t = 100)]
+    rollouts: usize,
+    /// Base seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output folder: rollouts.jsonl, summary.md, summary.csv, summary.json.
+    #[arg(long, default_value = "results/experiment")]
+    out: PathBuf,
+    /// Run a deterministic slice I/N of the scenes (for batch queues); join with `avplug merge`.
+    #[arg(long, default_value = "0/1")]
+    shard: String,
+    /// Planner configuration file (TOML).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// No progress bars.
+    #[arg(long)]
+    quiet: bool,
+}
+
+struct Bars {
+    overall: ProgressBar,
+}
+
+impl Progress for Bars {
+    fn finished(&self, row: &RolloutRow) {
+        self.overall.inc(1);
+        self.overall.set_message(format!("last: {} {} tier {} -> {} steps", row.env, row.policy, row.tier, row.steps));
+    }
+}
+
+fn parse_shard(s: &str) -> Result<(usize, usize)> {
+    let (i, n) = s.split_once('/').context("--shard must be I/N, e.g. 0/4")?;
+    let (i, n): (usize, usize) = (i.parse()?, n.parse()?);
+    if n == 0 || i >= n {
+        bail!("--shard {s}: need 0 <= I < N");
+    }
+    Ok((i, n))
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let envs = args.envs.iter().map(|e| EnvironmentKind::from_name(e)).collect::<avplug::Result<Vec<_>>>()?;
+    let policies = args.policies.iter().map(|p| p.parse()).collect::<avplug::Result<Vec<PolicyKind>>>()?;
+    let scenes = match &args.objects {
+        Some(path) => SceneSource::Objects(path.clone()),
+        None => SceneSource::Tiers(args.tiers.clone()),
+    };
+    let spec = BatchSpec { envs, scenes, policies, rollouts: args.rollouts, seed: args.seed, shard: parse_shard(&args.shard)? };
+    let mut setup = RolloutSetup::default();
+    if let Some(path) = &args.config {
+        setup.planner = PlannerConfig::from_file(path)?;
+        setup.oracle.psi_deg = setup.planner.psi_deg;
+    }
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    let multi = MultiProgress::new();
+    let overall = multi.add(ProgressBar::new(spec.total() as u64));
+    overall.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} rollouts, ETA {eta} {msg}")
+            .expect("progress template")
+            .progress_chars("=> "),
+    );
+    if args.quiet {
+        overall.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let start = Instant::now();
+    let rows = run_batch(&spec, &setup, &args.out.join("rollouts.jsonl"), &Bars { overall: overall.clone() })?;
+    overall.finish_and_clear();
+    let wall = start.elapsed().as_secs_f64();
+    let summary = summarize(&rows);
+    let md = to_markdown(&summary);
+    std::fs::write(args.out.join("summary.md"), &md)?;
+    std::fs::write(args.out.join("summary.csv"), to_csv(&summary))?;
+    std::fs::write(args.out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
+    print!("{md}");
+    println!(
+        "{} rollouts in {:.1} s ({:.2} rollouts/s); results in {}",
+        rows.len(),
+        wall,
+        rows.len() as f64 / wall.max(1e-9),
+        args.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,227 @@
+//! Batches of rollouts: environments x tiers x policies x N scenes, the same
+//! scenes and initial views for every policy, run in parallel, each finished
+//! rollout appended at once to `rollouts.jsonl` so an interrupted run resumes
+//! where it stopped.
+
+use std::collections::HashSet;
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::experiment::runner::{prepare_target, run_rollout, PolicyKind, RolloutSetup};
+use crate::experiment::RolloutRow;
+use crate::planner::TargetKnowledge;
+use crate::scene::{sample_scene, Environment, EnvironmentKind, ObjectSet, SamplerOptions, Scene, SimScene};
+use crate::{Error, Result};
+
+/// Where a batch's scenes come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum SceneSource {
+    /// The paper's tiers.
+    Tiers(Vec<u32>),
+    /// A user's object set file (reported as tier 0).
+    Objects(PathBuf),
+}
+
+/// What to run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BatchSpec {
+    /// Environments.
+    pub envs: Vec<EnvironmentKind>,
+    /// Scenes.
+    pub scenes: SceneSource,
+    /// Policies, each run on every scene.
+    pub policies: Vec<PolicyKind>,
+    /// Scenes per (environment, tier).
+    pub rollouts: usize,
+    /// Base seed: scene `k` of a cell uses a seed derived from it, the cell and `k`.
+    pub seed: u64,
+    /// Run only the jobs with `index % shard.1 == shard.0`.
+    pub shard: (usize, usize),
+}
+
+/// One scene of the batch, run by every policy.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+struct Job {
+    env: EnvironmentKind,
+    tier: u32,
+    index: usize,
+    seed: u64,
+}
+
+/// A seed from the base seed and the job's coordinates (SplitMix64 steps).
+fn derive_seed(base: u64, parts: &[u64]) -> u64 {
+    let mut x = base;
+    for p in parts {
+        x = x.wrapping_add(0x9e37_79b9_7f4a_7c15).wrapping_add(*p);
+        x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        x ^= x >> 31;
+    }
+    x
+}
+
+impl BatchSpec {
+    fn jobs(&self) -> Vec<Job> {
+        let tiers = match &self.scenes {
+            SceneSource::Tiers(t) => t.clone(),
+            SceneSource::Objects(_) => vec![0],
+        };
+        let mut jobs = Vec::new();
+        for &env in &self.envs {
+            for &tier in &tiers {
+                for index in 0..self.rollouts {
+                    let seed = derive_seed(self.seed, &[env as u64, u64::from(tier), index as u64]);
+                    jobs.push(Job { env, tier, index, seed });
+                }
+            }
+        }
+        jobs.into_iter().enumerate().filter(|(i, _)| i % self.shard.1 == self.shard.0).map(|(_, j)| j).collect()
+    }
+
+    /// Total rollouts in this shard.
+    pub fn total(&self) -> usize {
+        self.jobs().len() * self.policies.len()
+    }
+
+    fn object_set(&self, tier: u32) -> Result<ObjectSet> {
+        match &self.scenes {
+            SceneSource::Tiers(_) => ObjectSet::tier(tier),
+            SceneSource::Objects(path) => ObjectSet::read(path),
+        }
+    }
+}
+
+/// Samples the job's scene; when the objects do not fit, later derived seeds
+/// are tried (deterministically) before giving up.
+fn job_scene(spec: &BatchSpec, job: &Job) -> Result<(Scene, u64)> {
+    let env = Environment::new(job.env);
+    let set = spec.object_set(job.tier)?;
+    let mut last = None;
+    for retry in 0..8u64 {
+        let seed = if retry == 0 { job.seed } else { derive_seed(job.seed, &[retry]) };
+        match sample_scene(&env, &set, seed, &SamplerOptions::default()) {
+            Ok(file) => return Ok((Scene::from_file(file, Path::new(""), Path::new("sampled scene"))?, seed)),
+            Err(e) => last = Some(e),
+        }
+    }
+    Err(last.unwrap_or_else(|| Error::invalid("scene", "could not be sampled")))
+}
+
+/// Rows already in `path` (a missing file has none); a torn last line from an
+/// interrupted write is dropped.
+pub fn read_rows(path: &Path) -> Result<Vec<RolloutRow>> {
+    let file = match std::fs::File::open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(Error::io(path, e)),
+    };
+    let mut rows = Vec::new();
+    for (i, line) in std::io::BufReader::new(file).lines().enumerate() {
+        let line = line.map_err(|e| Error::io(path, e))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        match serde_json::from_str::<RolloutRow>(&line) {
+            Ok(r) => rows.push(r),
+            Err(e) => tracing::warn!("{}: line {} is not a rollout row ({e}); it will be rerun", path.display(), i + 1),
+        }
+    }
+    Ok(rows)
+}
+
+/// Progress reports of a batch.
+pub trait Progress: Sync {
+    /// A rollout finished (or was found done when resuming).
+    fn finished(&self, row: &RolloutRow);
+}
+
+/// Runs the batch, appending to `rows_path`; rollouts already recorded there
+/// are not run again. Returns every row of the batch (old and new), in job order.
+pub fn run_batch(spec: &BatchSpec, setup: &RolloutSetup, rows_path: &Path, progress: &dyn Progress) -> Result<Vec<RolloutRow>> {
+    if spec.shard.1 == 0 || spec.shard.0 >= spec.shard.1 {
+        return Err(Error::invalid("shard", format!("{}/{} (need I/N with I < N)", spec.shard.0, spec.shard.1)));
+    }
+    if spec.rollouts == 0 || spec.policies.is_empty() || spec.envs.is_empty() {
+        return Err(Error::invalid("experiment", "needs at least one environment, policy and rollout"));
+    }
+    let existing = read_rows(rows_path)?;
+    let key = |env: &str, tier: u32, index: usize, policy: &str| (env.to_string(), tier, index, policy.to_string());
+    let done: HashSet<_> = existing.iter().map(|r| key(&r.env, r.tier, r.scene_index, &r.policy)).collect();
+    for r in &existing {
+        progress.finished(r);
+    }
+    if let Some(dir) = rows_path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    }
+    let out = std::fs::OpenOptions::new().create(true).append(true).open(rows_path).map_err(|e| Error::io(rows_path, e))?;
+    let out = Mutex::new(out);
+    // The target's knowledge depends on the target only: prepare it once per object set.
+    let targets: Mutex<Vec<(String, TargetKnowledge)>> = Mutex::new(Vec::new());
+    let jobs = spec.jobs();
+    jobs.par_iter().try_for_each(|job| -> Result<()> {
+        let pending: Vec<PolicyKind> = spec
+            .policies
+            .iter()
+            .copied()
+            .filter(|p| !done.contains(&key(job.env.name(), job.tier, job.index, p.name())))
+            .collect();
+        if pending.is_empty() {
+            return Ok(());
+        }
+        let (scene, seed) = job_scene(spec, job)?;
+        let target_name = scene.target().object.model.name.clone();
+        let sim = SimScene::new(scene)?;
+        let target = {
+            let cached = targets.lock().expect("target cache").iter().find(|t| t.0 == target_name).map(|t| t.1.clone());
+            match cached {
+                Some(t) => t,
+                None => {
+                    let t = prepare_target(&sim, setup)?;
+                    targets.lock().expect("target cache").push((target_name, t.clone()));
+                    t
+                }
+            }
+        };
+        for policy in pending {
+            let result = run_rollout(&sim, policy, setup, &target, seed, |_, _| {})?;
+            let initial = result.records.first().and_then(|r| crate::geometry::SphericalAngles::of(&r.view.position.coords).ok());
+            let row = RolloutRow {
+                env: job.env.name().to_string(),
+                tier: job.tier,
+                policy: policy.name().to_string(),
+                scene_index: job.index,
+                seed,
+                success: result.success,
+                steps: result.steps,
+                distance_m: result.distance_m,
+                align_distance_m: result.align_distance_m,
+                attempts: result.attempts,
+                planning_ms: result.planning_ms_mean,
+                initial_view_deg: initial.map_or([f64::NAN; 2], |a| [a.polar_deg, a.azimuth_deg]),
+                ended: result.ended,
+            };
+            let line = serde_json::to_string(&row).map_err(|e| Error::invalid("rollout row", e.to_string()))?;
+            {
+                let mut f = out.lock().expect("rows file");
+                writeln!(f, "{line}").and_then(|_| f.flush()).map_err(|e| Error::io(rows_path, e))?;
+            }
+            progress.finished(&row);
+        }
+        Ok(())
+    })?;
+    // Every row of this batch, in job order.
+    let all = read_rows(rows_path)?;
+    let mut ordered = Vec::new();
+    for job in &jobs {
+        for p in &spec.policies {
+            if let Some(r) = all.iter().find(|r| key(&r.env, r.tier, r.scene_index, &r.policy) == key(job.env.name(), job.tier, job.index, p.name())) {
+                ordered.push(r.clone());
+            }
+        }
+    }
+    Ok(ordered)
+}
