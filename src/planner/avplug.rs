@@ -314,7 +314,12 @@ pub fn insert_observation(
     pad: f64,
 ) -> Result<()> {
     observation.validate()?;
-    let points = observation.depth.deproject(&observation.intrinsics, &observation.world_from_camera, None)?;
+    let points = observation.depth.deproject_strided(
+        &observation.intrinsics,
+        &observation.world_from_camera,
+        None,
+        config.insert_stride,
+    )?;
     let origin = Point3::from(observation.world_from_camera.translation.vector);
     let bounds = if config.limit_to_workspace {
         Some(workspace.map_bounds(config.workspace_height, pad, config.resolution)?)

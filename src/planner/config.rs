@@ -73,6 +73,10 @@ pub struct PlannerConfig {
     pub tool_radius: f64,
     /// Rays on that circle.
     pub tool_rays: usize,
+    /// Insert every n-th pixel in both directions. At the view sphere's 0.6 m
+    /// one 1 cm voxel spans about 9 pixels of the default camera, so a stride
+    /// of 2 still puts several points in every surface voxel it sees.
+    pub insert_stride: usize,
     /// Merge points per voxel before inserting (OctoMap `discretize`).
     pub discretize: bool,
     /// Only update the map inside the workspace box above the worksurface.
@@ -101,6 +105,7 @@ impl Default for PlannerConfig {
             contact_clearance: 0.02,
             tool_radius: 0.015,
             tool_rays: 8,
+            insert_stride: 2,
             discretize: true,
             limit_to_workspace: true,
             workspace_height: 0.4,
@@ -149,7 +154,7 @@ impl PlannerConfig {
         if !(self.revisit_deg.is_finite() && self.revisit_deg >= 0.0) {
             return Err(Error::invalid("revisit_deg", format!("{} must be >= 0", self.revisit_deg)));
         }
-        for (what, v) in [("candidate_locations", self.candidate_locations), ("yaw_bins", self.yaw_bins), ("max_steps", self.max_steps)] {
+        for (what, v) in [("candidate_locations", self.candidate_locations), ("yaw_bins", self.yaw_bins), ("insert_stride", self.insert_stride), ("max_steps", self.max_steps)] {
             if v == 0 {
                 return Err(Error::invalid(what, "must be at least 1"));
             }

@@ -101,6 +101,20 @@ impl DepthImage {
         world_from_camera: &Isometry3<f64>,
         mask: Option<&[bool]>,
     ) -> Result<Vec<Point3<f64>>> {
+        self.deproject_strided(intrinsics, world_from_camera, mask, 1)
+    }
+
+    /// [`DepthImage::deproject`] of every `stride`-th pixel in both directions.
+    pub fn deproject_strided(
+        &self,
+        intrinsics: &Intrinsics,
+        world_from_camera: &Isometry3<f64>,
+        mask: Option<&[bool]>,
+        stride: usize,
+    ) -> Result<Vec<Point3<f64>>> {
+        if stride == 0 {
+            return Err(Error::invalid("deprojection stride", "must be at least 1"));
+        }
         intrinsics.validate()?;
         self.validate("depth image")?;
         if (intrinsics.width, intrinsics.height) != (self.width, self.height) {
@@ -117,12 +131,13 @@ impl DepthImage {
                 return Err(Error::invalid("mask", format!("{} values for {} pixels", m.len(), self.depth.len())));
             }
         }
-        let mut out = Vec::with_capacity(self.depth.len());
+        let mut out = Vec::with_capacity(self.depth.len() / (stride * stride));
         for (i, &d) in self.depth.iter().enumerate() {
-            if d == Self::NO_RETURN || mask.is_some_and(|m| !m[i]) {
+            let (x, y) = (i % self.width, i / self.width);
+            if d == Self::NO_RETURN || mask.is_some_and(|m| !m[i]) || x % stride != 0 || y % stride != 0 {
                 continue;
             }
-            let (u, v) = ((i % self.width) as f64, (i / self.width) as f64);
+            let (u, v) = (x as f64, y as f64);
             let p = Point3::from(intrinsics.pixel_ray(u, v) * f64::from(d));
             out.push(world_from_camera * p);
         }
