@@ -15,3 +15,4 @@ mod planner;
 mod render;
 mod scene;
 mod sensor;
+mod sim;

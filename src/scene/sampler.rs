@@ -2,13 +2,21 @@
 //! uniformly on the worksurface, each in a stable pose drawn by probability
 //! with a uniform yaw, none overlapping another and none hanging over the edge.
 //!
-//! Non-interpenetration is tested on footprints: the convex footprints of
-//! two objects (their convex hulls projected to the worksurface) that are
-//! disjoint in the plane mean disjoint convex hulls in space, so disjoint
-//! objects. That is conservative (two objects never interleave) and fast.
+//! Non-interpenetration is tested on footprints: convex footprints (convex
+//! hulls projected to the worksurface) disjoint in the plane mean disjoint
+//! convex hulls in space, so disjoint objects. Whole-object footprints are
+//! tested first (fast); when they overlap, the footprints of every pair of
+//! parts (each part's convex hull: bulb glass, base, extinguisher hose,
+//! ...) decide, which lets a lying bottle's neck pass beside an
+//! extinguisher's hose. Both tests are conservative: objects never touch.
 //! Placement is rejection sampling: the centre of mass is drawn uniformly
 //! where the footprint fits on the worksurface, and redrawn (pose, yaw and
-//! place) when it overlaps an object already placed.
+//! place) when it overlaps an object already placed. When an object finds
+//! no place within a bounded number of draws, the last one to three
+//! placements are taken back (a bounded number of times; then the sampler
+//! gives up with an error). Redrawing conditions the scene on fitting: in
+//! crowded sets, compact poses (a standing flashlight) come up more often
+//! than their drop probability alone would say.
 //!
 //! Object sets are TOML files:
 //!
@@ -156,17 +164,17 @@ impl ObjectSetEntry {
 /// Limits of the rejection sampler.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SamplerOptions {
-    /// Draws (pose, yaw, place) per object before the scene is restarted.
+    /// Draws (pose, yaw, place) for one object before placements are taken back.
     pub tries_per_object: usize,
-    /// Scene restarts before giving up.
-    pub restarts: usize,
+    /// How often the last one to three placements may be taken back before giving up.
+    pub backtracks: usize,
     /// Minimum gap between footprints, metres.
     pub gap: f64,
 }
 
 impl Default for SamplerOptions {
     fn default() -> Self {
-        SamplerOptions { tries_per_object: 200, restarts: 50, gap: 0.001 }
+        SamplerOptions { tries_per_object: 100, backtracks: 1000, gap: 0.001 }
     }
 }
 
@@ -202,59 +210,155 @@ pub fn sample_scene(env: &Environment, set: &ObjectSet, seed: u64, options: &Sam
                 .map_err(|err| Error::invalid("stable poses", format!("{}: {err}", e.label())))
         })
         .collect::<Result<_>>()?;
+    // Footprints at yaw 0 (about the centre of mass); turning the object
+    // about the vertical turns its footprint.
+    let footprints: Vec<Vec<Footprints>> = items
+        .iter()
+        .map(|(_, o)| o.poses.iter().map(|p| Footprints::of(o, p)).collect::<Result<_>>())
+        .collect::<Result<_>>()?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let half = [env.worksurface[0] / 2.0, env.worksurface[1] / 2.0];
-    'restart: for _ in 0..=options.restarts {
-        let mut placed: Vec<(usize, Polygon, [[f64; 4]; 4])> = Vec::with_capacity(items.len());
-        for &k in &order {
-            let object = &items[k].1;
-            let mut done = false;
-            for _ in 0..options.tries_per_object {
-                let pose = &object.poses[weights[k].sample(&mut rng)];
-                let yaw = rng.random::<f64>() * std::f64::consts::TAU;
-                let fp = pose.footprint(&object.hull_vertices, yaw)?;
-                let (lo, hi) = bounds_2d(&fp);
-                let (x0, x1) = (-half[0] - lo.x, half[0] - hi.x);
-                let (y0, y1) = (-half[1] - lo.y, half[1] - hi.y);
-                if x0 > x1 || y0 > y1 {
-                    continue;
-                }
-                let x = x0 + rng.random::<f64>() * (x1 - x0);
-                let y = y0 + rng.random::<f64>() * (y1 - y0);
-                let fp = translated(&fp, Vector2::new(x, y));
-                if placed.iter().any(|(_, other, _)| !convex_separated(&fp, other, options.gap)) {
-                    continue;
-                }
-                placed.push((k, fp, rows_of_isometry(&pose.placement(x, y, yaw))));
-                done = true;
-                break;
+    let mut placed: Vec<(usize, Footprints, [[f64; 4]; 4])> = Vec::with_capacity(items.len());
+    let mut backtracks = 0;
+    while placed.len() < order.len() {
+        let k = order[placed.len()];
+        let object = &items[k].1;
+        let mut spot = None;
+        for _ in 0..options.tries_per_object {
+            let index = weights[k].sample(&mut rng);
+            let yaw = rng.random::<f64>() * std::f64::consts::TAU;
+            let shape = &footprints[k][index];
+            let whole = bounded(rotated(&shape.whole.0, yaw));
+            let (lo, hi) = whole.1;
+            let (x0, x1) = (-half[0] - lo.x, half[0] - hi.x);
+            let (y0, y1) = (-half[1] - lo.y, half[1] - hi.y);
+            if x0 > x1 || y0 > y1 {
+                continue;
             }
-            if !done {
-                continue 'restart;
+            let x = x0 + rng.random::<f64>() * (x1 - x0);
+            let y = y0 + rng.random::<f64>() * (y1 - y0);
+            let shift = Vector2::new(x, y);
+            let whole = shifted(whole, shift);
+            // Part footprints only when a whole footprint overlaps.
+            let place_parts = || -> Vec<Bounded> { shape.parts.iter().map(|p| shifted(bounded(rotated(&p.0, yaw)), shift)).collect() };
+            let mut parts: Option<Vec<Bounded>> = None;
+            let free = placed.iter().all(|(_, other, _)| {
+                if separated(&whole, &other.whole, options.gap) {
+                    return true;
+                }
+                let parts = parts.get_or_insert_with(place_parts);
+                parts.iter().all(|a| {
+                    separated(a, &other.whole, options.gap) || other.parts.iter().all(|b| separated(a, b, options.gap))
+                })
+            });
+            if !free {
+                continue;
             }
+            let fp = Footprints { whole, parts: parts.unwrap_or_else(place_parts) };
+            spot = Some((fp, rows_of_isometry(&object.poses[index].placement(x, y, yaw))));
+            break;
         }
-        placed.sort_by_key(|(k, _, _)| *k);
-        let objects = placed
-            .into_iter()
-            .map(|(k, _, transform)| {
-                let mut entry = items[k].0.clone();
-                entry.pose = PoseEntry { transform: Some(transform), ..Default::default() };
-                entry
-            })
-            .collect();
-        return Ok(SceneFile::new(env, objects));
+        match spot {
+            Some((fp, transform)) => placed.push((k, fp, transform)),
+            None if backtracks < options.backtracks => {
+                // Take back the last one to three placements and go on from there.
+                backtracks += 1;
+                let back = rng.random_range(1..=3).min(placed.len());
+                placed.truncate(placed.len() - back);
+            }
+            None => return Err(Error::invalid(
+                "object set",
+                format!(
+                    "could not place all {} objects on the {} m x {} m worksurface without overlaps ({} tries per object, {} backtracks, seed {seed})",
+                    items.len(),
+                    env.worksurface[0],
+                    env.worksurface[1],
+                    options.tries_per_object,
+                    options.backtracks
+                ),
+            )),
+        }
     }
-    Err(Error::invalid(
-        "object set",
-        format!(
-            "could not place all {} objects on the {} m x {} m worksurface without overlaps ({} restarts of {} tries per object, seed {seed})",
-            items.len(),
-            env.worksurface[0],
-            env.worksurface[1],
-            options.restarts,
-            options.tries_per_object
-        ),
-    ))
+    placed.sort_by_key(|(k, _, _)| *k);
+    let objects = placed
+        .into_iter()
+        .map(|(k, _, transform)| {
+            let mut entry = items[k].0.clone();
+            entry.pose = PoseEntry { transform: Some(transform), ..Default::default() };
+            entry
+        })
+        .collect();
+    Ok(SceneFile::new(env, objects))
+}
+
+/// Sides of the outer polygons footprints are replaced with (a circle's grows by 0.9%).
+const OUTER_SIDES: usize = 24;
+
+/// The `sides`-gon with edge normals at equal angles circumscribing convex
+/// `p` (each edge on a supporting line): contains `p`, so tests with it stay
+/// conservative, and keeps separating-axis tests cheap.
+fn outer_polygon(p: &Polygon, sides: usize) -> Polygon {
+    if p.vertices.len() <= sides {
+        return p.clone();
+    }
+    // Aligned with the longest edge, so boxes and rods keep their exact outline.
+    let n = p.vertices.len();
+    let longest = (0..n).map(|i| p.vertices[(i + 1) % n] - p.vertices[i]).max_by(|a, b| a.norm_squared().total_cmp(&b.norm_squared()));
+    let start = longest.map_or(0.0, |e| e.y.atan2(e.x) - std::f64::consts::FRAC_PI_2);
+    let normals: Vec<Vector2<f64>> = (0..sides)
+        .map(|i| {
+            let a = start + std::f64::consts::TAU * i as f64 / sides as f64;
+            Vector2::new(a.cos(), a.sin())
+        })
+        .collect();
+    let support: Vec<f64> = normals.iter().map(|n| project(p, n).1).collect();
+    let vertices = (0..sides)
+        .map(|i| {
+            let j = (i + 1) % sides;
+            let (n1, n2, h1, h2) = (normals[i], normals[j], support[i], support[j]);
+            let det = n1.x * n2.y - n1.y * n2.x;
+            Point2::new((h1 * n2.y - h2 * n1.y) / det, (n1.x * h2 - n2.x * h1) / det)
+        })
+        .collect();
+    Polygon { vertices }
+}
+
+/// A convex polygon with its bounding box.
+type Bounded = (Polygon, (Point2<f64>, Point2<f64>));
+
+fn bounded(p: Polygon) -> Bounded {
+    let b = bounds_2d(&p);
+    (p, b)
+}
+
+/// The whole-object and per-part footprints of an object in one pose.
+#[derive(Debug, Clone)]
+struct Footprints {
+    whole: Bounded,
+    parts: Vec<Bounded>,
+}
+
+impl Footprints {
+    fn of(object: &PlaceableObject, pose: &crate::scene::StablePose) -> Result<Self> {
+        let whole = bounded(outer_polygon(&pose.footprint(&object.hull_vertices, 0.0)?, OUTER_SIDES));
+        let parts = object
+            .part_hulls
+            .iter()
+            .map(|h| Ok(bounded(outer_polygon(&pose.footprint(h, 0.0)?, OUTER_SIDES))))
+            .collect::<Result<_>>()?;
+        Ok(Footprints { whole, parts })
+    }
+}
+
+/// Whether two bounded convex polygons are at least `gap` apart.
+fn separated(a: &Bounded, b: &Bounded, gap: f64) -> bool {
+    let ((alo, ahi), (blo, bhi)) = (a.1, b.1);
+    let boxes = blo.x - ahi.x >= gap || alo.x - bhi.x >= gap || blo.y - ahi.y >= gap || alo.y - bhi.y >= gap;
+    boxes || convex_separated(&a.0, &b.0, gap)
+}
+
+fn shifted((p, (lo, hi)): Bounded, d: Vector2<f64>) -> Bounded {
+    (translated(&p, d), (lo + d, hi + d))
 }
 
 fn bounds_2d(p: &Polygon) -> (Point2<f64>, Point2<f64>) {
@@ -265,6 +369,11 @@ fn bounds_2d(p: &Polygon) -> (Point2<f64>, Point2<f64>) {
         hi = hi.sup(v);
     }
     (lo, hi)
+}
+
+fn rotated(p: &Polygon, angle: f64) -> Polygon {
+    let (s, c) = angle.sin_cos();
+    Polygon { vertices: p.vertices.iter().map(|v| Point2::new(c * v.x - s * v.y, s * v.x + c * v.y)).collect() }
 }
 
 fn translated(p: &Polygon, d: Vector2<f64>) -> Polygon {

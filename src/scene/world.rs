@@ -41,6 +41,9 @@ pub struct PlaceableObject {
     pub poses: Vec<StablePose>,
     /// First triangle of each part in `model.mesh` (parts are appended in order).
     pub part_starts: Vec<usize>,
+    /// Vertices of each part's convex hull, object frame: objects whose part
+    /// hulls are pairwise disjoint do not interpenetrate.
+    pub part_hulls: Vec<Vec<Point3<f64>>>,
 }
 
 impl PlaceableObject {
@@ -55,12 +58,14 @@ impl PlaceableObject {
         let merged = merge_similar_poses(poses, &hull_vertices, POSE_MERGE_TOLERANCE)?;
         let poses = prune_poses(&merged, POSE_MIN_PROBABILITY);
         let mut part_starts = Vec::with_capacity(model.parts.len());
+        let mut part_hulls = Vec::with_capacity(model.parts.len());
         let mut start = 0;
         for part in &model.parts {
             part_starts.push(start);
             start += part.mesh.triangles.len();
+            part_hulls.push(convex_hull_3d(&format!("{} ({})", model.name, part.name), &part.mesh.vertices)?.vertices);
         }
-        Ok(PlaceableObject { model, hull_vertices, poses, part_starts })
+        Ok(PlaceableObject { model, hull_vertices, poses, part_starts, part_hulls })
     }
 
     /// A built-in object, prepared once and shared.

@@ -36,21 +36,29 @@ pub fn run(args: Args) -> Result<()> {
         env.intrinsics.height,
         env.intrinsics.fx
     );
-    println!("{:>3} {:>3} {:<20} {:>22} {:>24} {:>8} {:>7}", "#", "id", "object", "size x,y,z (mm)", "com x,y,z (mm)", "yaw deg", "mass g");
+    println!("{:>3} {:>3} {:<20} {:>22} {:>24} {:>8} {:>7}", "#", "id", "object", "size x,y,z (mm)", "com x,y,z (mm)", "rest", "mass g");
     for (k, o) in scene.objects.iter().enumerate() {
         let mesh = o.world_mesh();
         let (lo, hi) = mesh.bounds();
         let s = (hi - lo) * 1e3;
         let c = o.world_center_of_mass() * 1e3;
-        let (_, _, yaw) = o.pose.rotation.euler_angles();
+        // Which stable pose the object rests in, and its yaw: pose = T(x, y) Rz(yaw) T_stable.
+        let rest = o.object.poses.iter().enumerate().find_map(|(i, p)| {
+            let down = o.pose.rotation * p.normal;
+            (down.z < -1.0 + 1e-9).then(|| {
+                let turn = o.pose.rotation * p.transform.rotation.inverse();
+                let (_, _, yaw) = turn.euler_angles();
+                format!("{i}@{:.0}", yaw.to_degrees())
+            })
+        });
         println!(
-            "{:>3} {:>3} {:<20} {:>22} {:>24} {:>8.1} {:>7.0}{}",
+            "{:>3} {:>3} {:<20} {:>22} {:>24} {:>8} {:>7.0}{}",
             k,
             object_id(k),
             o.label,
             format!("{:.0},{:.0},{:.0}", s.x, s.y, s.z),
             format!("{:.1},{:.1},{:.1}", c.x, c.y, c.z),
-            yaw.to_degrees(),
+            rest.unwrap_or_else(|| "-".into()),
             o.object.model.mass.mass * 1e3,
             if o.target { "  <- target" } else { "" }
         );
@@ -72,5 +80,6 @@ pub fn run(args: Args) -> Result<()> {
             println!("  part {name:<16} {pixels:>7} pixels, {:>5.1}% of its surface visible", 100.0 * fraction);
         }
     }
+    println!("(rest: stable pose index @ yaw in degrees, '-' when the object rests otherwise)");
     Ok(())
 }

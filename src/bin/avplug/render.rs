@@ -87,7 +87,9 @@ fn base_colour(id: u32, target_id: u32, part: usize) -> [f64; 3] {
         return [0.9 * k, 0.08 * k, 0.08 * k];
     }
     if id == ENVIRONMENT_ID {
-        return [0.78, 0.74, 0.68];
+        // Pieces: table or counter top, back wall, cabinet.
+        const PIECES: [[f64; 3]; 3] = [[0.78, 0.72, 0.62], [0.88, 0.88, 0.86], [0.62, 0.50, 0.40]];
+        return PIECES[part.min(2)];
     }
     let c = PALETTE[(id as usize - 1) % PALETTE.len()];
     let k = 1.0 - 0.2 * (part % 3) as f64;
@@ -121,7 +123,8 @@ pub fn run(args: Args) -> Result<()> {
             None => [0.12, 0.12, 0.14],
             Some(hit) => {
                 let part = match hit.geometry_id {
-                    ENVIRONMENT_ID => 0,
+                    // Environment pieces are boxes of 12 triangles each.
+                    ENVIRONMENT_ID => hit.primitive_id as usize / 12,
                     id => scene.objects[id as usize - 1].object.part_of(hit.primitive_id as usize),
                 };
                 let base = base_colour(hit.geometry_id, target_id, part);
