@@ -12,9 +12,9 @@
 //! Placement is rejection sampling: the centre of mass is drawn uniformly
 //! where the footprint fits on the worksurface, and redrawn (pose, yaw and
 //! place) when it overlaps an object already placed. When an object finds
-//! no place within a bounded number of draws, the last one to three
-//! placements are taken back (a bounded number of times; then the sampler
-//! gives up with an error). Redrawing conditions the scene on fitting: in
+//! no place within a bounded number of draws, one to three placed objects,
+//! chosen at random, are taken back and placed again later (a bounded
+//! number of times; then the sampler gives up with an error). Redrawing conditions the scene on fitting: in
 //! crowded sets, compact poses (a standing flashlight) come up more often
 //! than their drop probability alone would say.
 //!
@@ -166,7 +166,7 @@ impl ObjectSetEntry {
 pub struct SamplerOptions {
     /// Draws (pose, yaw, place) for one object before placements are taken back.
     pub tries_per_object: usize,
-    /// How often the last one to three placements may be taken back before giving up.
+    /// How often one to three placed objects may be taken back before giving up.
     pub backtracks: usize,
     /// Minimum gap between footprints, metres.
     pub gap: f64,
@@ -174,7 +174,7 @@ pub struct SamplerOptions {
 
 impl Default for SamplerOptions {
     fn default() -> Self {
-        SamplerOptions { tries_per_object: 100, backtracks: 1000, gap: 0.001 }
+        SamplerOptions { tries_per_object: 300, backtracks: 1000, gap: 0.001 }
     }
 }
 
@@ -220,8 +220,9 @@ pub fn sample_scene(env: &Environment, set: &ObjectSet, seed: u64, options: &Sam
     let half = [env.worksurface[0] / 2.0, env.worksurface[1] / 2.0];
     let mut placed: Vec<(usize, Footprints, [[f64; 4]; 4])> = Vec::with_capacity(items.len());
     let mut backtracks = 0;
-    while placed.len() < order.len() {
-        let k = order[placed.len()];
+    // Still to place, the next one last (largest first).
+    let mut pending: Vec<usize> = order.iter().rev().copied().collect();
+    while let Some(&k) = pending.last() {
         let object = &items[k].1;
         let mut spot = None;
         for _ in 0..options.tries_per_object {
@@ -259,12 +260,19 @@ pub fn sample_scene(env: &Environment, set: &ObjectSet, seed: u64, options: &Sam
             break;
         }
         match spot {
-            Some((fp, transform)) => placed.push((k, fp, transform)),
+            Some((fp, transform)) => {
+                pending.pop();
+                placed.push((k, fp, transform));
+            }
             None if backtracks < options.backtracks => {
-                // Take back the last one to three placements and go on from there.
+                // Take back one to three placed objects, chosen at random, and go on.
                 backtracks += 1;
-                let back = rng.random_range(1..=3).min(placed.len());
-                placed.truncate(placed.len() - back);
+                for _ in 0..rng.random_range(1..=3).min(placed.len()) {
+                    let (removed, _, _) = placed.swap_remove(rng.random_range(0..placed.len()));
+                    pending.push(removed);
+                }
+                let rank = |k: &usize| order.iter().position(|o| o == k).unwrap_or(0);
+                pending.sort_by_key(|k| std::cmp::Reverse(rank(k)));
             }
             None => return Err(Error::invalid(
                 "object set",
