@@ -17,3 +17,4 @@ mod planner;
 mod render;
 mod scene;
 mod sensor;
+mod sim;
