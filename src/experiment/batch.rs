@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use crate::experiment::runner::{prepare_target, run_rollout, PolicyKind, RolloutSetup};
 use crate::experiment::RolloutRow;
 use crate::planner::TargetKnowledge;
-use crate::scene::{sample_scene, Environment, EnvironmentKind, ObjectSet, SamplerOptions, Scene, SimScene};
+use crate::scene::{sample_scene, Environment, EnvironmentKind, ObjectSet, PoseDraw, SamplerOptions, Scene, SimScene};
 use crate::{Error, Result};
 
 /// Where a batch's scenes come from.
@@ -41,6 +41,8 @@ pub struct BatchSpec {
     pub seed: u64,
     /// Run only the jobs with `index % shard.1 == shard.0`.
     pub shard: (usize, usize),
+    /// How the clutter's poses are drawn.
+    pub occluder_poses: PoseDraw,
 }
 
 /// One scene of the batch, run by every policy.
@@ -103,7 +105,7 @@ fn job_scene(spec: &BatchSpec, job: &Job) -> Result<(Scene, u64)> {
     let mut last = None;
     for retry in 0..8u64 {
         let seed = if retry == 0 { job.seed } else { derive_seed(job.seed, &[retry]) };
-        match sample_scene(&env, &set, seed, &SamplerOptions::default()) {
+        match sample_scene(&env, &set, seed, &SamplerOptions { occluder_poses: spec.occluder_poses, ..SamplerOptions::default() }) {
             Ok(file) => return Ok((Scene::from_file(file, Path::new(""), Path::new("sampled scene"))?, seed)),
             Err(e) => last = Some(e),
         }

@@ -28,5 +28,5 @@ pub use objects::{BuiltinObject, ObjectModel, ObjectPart, PreparedObject, DEFAUL
 pub use stable_poses::{merge_similar_poses, prune_poses, stable_poses, stable_poses_of_points, StablePose};
 pub use environment::{Environment, EnvironmentKind};
 pub use file::{ObjectEntry, PoseEntry, SceneFile};
-pub use sampler::{sample_scene, ObjectSet, SamplerOptions};
+pub use sampler::{sample_scene, ObjectSet, PoseDraw, SamplerOptions};
 pub use world::{object_id, Observation, PlaceableObject, Scene, SceneObject, SimScene, TargetVisibility, ENVIRONMENT_ID};

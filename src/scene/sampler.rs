@@ -161,6 +161,10 @@ impl ObjectSetEntry {
     }
 }
 
+/// A pose counts as upright when it tilts the object's z axis by less than
+/// this (cosine of 10 deg).
+const UPRIGHT_COS: f64 = 0.984_807_753;
+
 /// Limits of the rejection sampler.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SamplerOptions {
@@ -170,11 +174,25 @@ pub struct SamplerOptions {
     pub backtracks: usize,
     /// Minimum gap between footprints, metres.
     pub gap: f64,
+    /// How the non-target objects' poses are drawn.
+    pub occluder_poses: PoseDraw,
+}
+
+/// How objects' resting poses are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PoseDraw {
+    /// A stable pose drawn by its quasi-static probability (most objects lie down).
+    #[default]
+    Stable,
+    /// Standing as modelled (object z up), as clutter stands on a counter or
+    /// shelf; objects without such a stable pose fall back to `Stable`.
+    Upright,
 }
 
 impl Default for SamplerOptions {
     fn default() -> Self {
-        SamplerOptions { tries_per_object: 300, backtracks: 1000, gap: 0.001 }
+        SamplerOptions { tries_per_object: 300, backtracks: 1000, gap: 0.001, occluder_poses: PoseDraw::Stable }
     }
 }
 
@@ -206,8 +224,14 @@ pub fn sample_scene(env: &Environment, set: &ObjectSet, seed: u64, options: &Sam
     let weights: Vec<WeightedIndex<f64>> = items
         .iter()
         .map(|(e, o)| {
-            WeightedIndex::new(o.poses.iter().map(|p| p.probability))
-                .map_err(|err| Error::invalid("stable poses", format!("{}: {err}", e.label())))
+            let upright: Vec<f64> = o
+                .poses
+                .iter()
+                .map(|p| if (p.transform.rotation * nalgebra::Vector3::z()).z > UPRIGHT_COS { 1.0 } else { 0.0 })
+                .collect();
+            let use_upright = options.occluder_poses == PoseDraw::Upright && !e.target && upright.iter().any(|w| *w > 0.0);
+            let w: Vec<f64> = if use_upright { upright } else { o.poses.iter().map(|p| p.probability).collect() };
+            WeightedIndex::new(w).map_err(|err| Error::invalid("stable poses", format!("{}: {err}", e.label())))
         })
         .collect::<Result<_>>()?;
     // Footprints at yaw 0 (about the centre of mass); turning the object

@@ -39,6 +39,10 @@ pub struct Args {
     /// Run a deterministic slice I/N of the scenes (for batch queues); join with `avplug merge`.
     #[arg(long, default_value = "0/1")]
     shard: String,
+    /// Poses of the clutter: `upright` (standing, as on a counter; the
+    /// default) or `stable` (drawn by quasi-static probability: most lie down).
+    #[arg(long, default_value = "upright")]
+    occluders: String,
     /// Planner configuration file (TOML).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -74,7 +78,9 @@ pub fn run(args: Args) -> Result<()> {
         Some(path) => SceneSource::Objects(path.clone()),
         None => SceneSource::Tiers(args.tiers.clone()),
     };
-    let spec = BatchSpec { envs, scenes, policies, rollouts: args.rollouts, seed: args.seed, shard: parse_shard(&args.shard)? };
+    let spec = BatchSpec { envs, scenes, policies, rollouts: args.rollouts, seed: args.seed, shard: parse_shard(&args.shard)?,
+        occluder_poses: crate::scene::parse_pose_draw(&args.occluders)?,
+    };
     let mut setup = RolloutSetup::default();
     if let Some(path) = &args.config {
         setup.planner = PlannerConfig::from_file(path)?;

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use avplug::scene::{sample_scene, Environment, EnvironmentKind, ObjectSet, SamplerOptions, Scene};
+use avplug::scene::{sample_scene, Environment, EnvironmentKind, ObjectSet, PoseDraw, SamplerOptions, Scene};
 
 /// Arguments of `avplug scene`.
 #[derive(clap::Args)]
@@ -35,6 +35,19 @@ struct SampleArgs {
     /// Where to write the scene file (.toml).
     #[arg(long)]
     out: PathBuf,
+    /// Poses of the non-target objects: `stable` (drawn by quasi-static
+    /// probability: most lie down) or `upright` (standing as modelled).
+    #[arg(long, default_value = "stable")]
+    occluders: String,
+}
+
+/// Parses `stable` or `upright`.
+pub fn parse_pose_draw(s: &str) -> Result<PoseDraw> {
+    match s {
+        "stable" => Ok(PoseDraw::Stable),
+        "upright" => Ok(PoseDraw::Upright),
+        other => anyhow::bail!("--occluders {other}: expected stable or upright"),
+    }
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -50,7 +63,8 @@ fn sample(args: SampleArgs) -> Result<()> {
         (None, Some(path)) => ObjectSet::read(path)?,
         _ => bail!("give --tier N or --objects FILE"),
     };
-    let file = sample_scene(&env, &set, args.seed, &SamplerOptions::default())?;
+    let options = SamplerOptions { occluder_poses: parse_pose_draw(&args.occluders)?, ..SamplerOptions::default() };
+    let file = sample_scene(&env, &set, args.seed, &options)?;
     file.write(&args.out)?;
     // Read back what was written: a scene file that does not load is a bug.
     let scene = Scene::load(&args.out).with_context(|| format!("re-reading {}", args.out.display()))?;
