@@ -12,3 +12,4 @@ mod planner;
 #[cfg(feature = "native")]
 mod render;
 mod sensor;
+mod backends;

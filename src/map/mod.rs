@@ -7,12 +7,15 @@
 pub mod octomap;
 
 #[cfg(feature = "native")]
-pub use octomap::{OcTree, SensorModel};
+pub use octomap::OcTree;
+pub use voxel::VoxelMap;
+
+pub mod voxel;
 
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::Result;
+use crate::{Error, Result};
 
 /// Label of a point in the map (the paper's -1 / 0 / 1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -181,5 +184,56 @@ pub trait OccupancyMap: Send + Sync {
         unknown: UnknownPolicy,
     ) -> Result<Vec<RayOutcome>> {
         rays.iter().map(|(o, d, r)| self.cast_ray(*o, *d, *r, unknown)).collect()
+    }
+}
+
+/// OctoMap's probabilistic sensor model (log-odds updates with clamping).
+///
+/// Each observation of a cell as an end point adds `logit(prob_hit)`, each
+/// traversal by a ray adds `logit(prob_miss)`; the log-odds stay within
+/// `[logit(clamping_min), logit(clamping_max)]`; a cell is occupied when its
+/// probability is at least `occupancy_threshold`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SensorModel {
+    /// Probability that a cell holding an end point is occupied, in (0.5, 1).
+    pub prob_hit: f64,
+    /// Probability that a cell crossed by a ray is occupied, in (0, 0.5).
+    pub prob_miss: f64,
+    /// Occupied at or above this probability, in (0, 1).
+    pub occupancy_threshold: f64,
+    /// Lower clamp, in (0, occupancy_threshold).
+    pub clamping_min: f64,
+    /// Upper clamp, in (occupancy_threshold, 1).
+    pub clamping_max: f64,
+}
+
+impl Default for SensorModel {
+    /// OctoMap's defaults: 0.7 / 0.4 / 0.5 / 0.1192 / 0.971.
+    fn default() -> Self {
+        SensorModel {
+            prob_hit: 0.7,
+            prob_miss: 0.4,
+            occupancy_threshold: 0.5,
+            clamping_min: 0.1192,
+            clamping_max: 0.971,
+        }
+    }
+}
+
+impl SensorModel {
+    /// Checks every parameter's range, naming the first one out of range.
+    pub fn validate(&self) -> Result<()> {
+        let check = |name: &str, value: f64, lo: f64, hi: f64| {
+            if value.is_finite() && value > lo && value < hi {
+                Ok(())
+            } else {
+                Err(Error::invalid("sensor model", format!("{name} = {value} must lie in ({lo}, {hi})")))
+            }
+        };
+        check("prob_hit", self.prob_hit, 0.5, 1.0)?;
+        check("prob_miss", self.prob_miss, 0.0, 0.5)?;
+        check("occupancy_threshold", self.occupancy_threshold, 0.0, 1.0)?;
+        check("clamping_min", self.clamping_min, 0.0, self.occupancy_threshold)?;
+        check("clamping_max", self.clamping_max, self.occupancy_threshold, 1.0)
     }
 }

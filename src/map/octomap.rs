@@ -12,64 +12,19 @@ use std::path::Path;
 use cxx::UniquePtr;
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
-use super::{Aabb, InsertOptions, Leaf, Occupancy, OccupancyMap, RayOutcome, UnknownPolicy};
+use super::{Aabb, InsertOptions, Leaf, Occupancy, OccupancyMap, RayOutcome, SensorModel, UnknownPolicy};
 use crate::ffi::octomap::ffi;
 use crate::{Error, Result};
 
 const LIBRARY: &str = "octomap";
 
-/// OctoMap's probabilistic sensor model (log-odds updates with clamping).
-///
-/// Each observation of a cell as an end point adds `logit(prob_hit)`, each
-/// traversal by a ray adds `logit(prob_miss)`; the log-odds stay within
-/// `[logit(clamping_min), logit(clamping_max)]`; a cell is occupied when its
-/// probability is at least `occupancy_threshold`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct SensorModel {
-    /// Probability that a cell holding an end point is occupied, in (0.5, 1).
-    pub prob_hit: f64,
-    /// Probability that a cell crossed by a ray is occupied, in (0, 0.5).
-    pub prob_miss: f64,
-    /// Occupied at or above this probability, in (0, 1).
-    pub occupancy_threshold: f64,
-    /// Lower clamp, in (0, occupancy_threshold).
-    pub clamping_min: f64,
-    /// Upper clamp, in (occupancy_threshold, 1).
-    pub clamping_max: f64,
+/// The shim's copy of a sensor model.
+trait SensorModelFfi {
+    fn to_ffi(self) -> ffi::SensorModelParams;
 }
 
-impl Default for SensorModel {
-    /// OctoMap's defaults: 0.7 / 0.4 / 0.5 / 0.1192 / 0.971.
-    fn default() -> Self {
-        SensorModel {
-            prob_hit: 0.7,
-            prob_miss: 0.4,
-            occupancy_threshold: 0.5,
-            clamping_min: 0.1192,
-            clamping_max: 0.971,
-        }
-    }
-}
-
-impl SensorModel {
-    /// Checks every parameter's range, naming the first one out of range.
-    pub fn validate(&self) -> Result<()> {
-        let check = |name: &str, value: f64, lo: f64, hi: f64| {
-            if value.is_finite() && value > lo && value < hi {
-                Ok(())
-            } else {
-                Err(Error::invalid("sensor model", format!("{name} = {value} must lie in ({lo}, {hi})")))
-            }
-        };
-        check("prob_hit", self.prob_hit, 0.5, 1.0)?;
-        check("prob_miss", self.prob_miss, 0.0, 0.5)?;
-        check("occupancy_threshold", self.occupancy_threshold, 0.0, 1.0)?;
-        check("clamping_min", self.clamping_min, 0.0, self.occupancy_threshold)?;
-        check("clamping_max", self.clamping_max, self.occupancy_threshold, 1.0)
-    }
-
+impl SensorModelFfi for SensorModel {
     fn to_ffi(self) -> ffi::SensorModelParams {
         ffi::SensorModelParams {
             prob_hit: self.prob_hit,

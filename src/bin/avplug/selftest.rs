@@ -1,6 +1,8 @@
 //! `avplug selftest`: every native bridge on a small problem with a known answer.
 
-use anyhow::{bail, Result};
+#[cfg(feature = "native")]
+use anyhow::bail;
+use anyhow::Result;
 
 /// Arguments of `avplug selftest`.
 #[derive(clap::Args)]
