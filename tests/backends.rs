@@ -307,3 +307,266 @@ mod map_agreement {
         }
     }
 }
+
+mod contour {
+    use avplug::geometry::{
+        regions_from_contours, simple_regions, BinaryGrid, ChainApproximation, Contour, ContourTracer, Kernel, Polygon,
+        PureContours, Smoothing,
+    };
+    use avplug::Error;
+    use nalgebra::Point2;
+
+    pub fn grid_with(width: usize, height: usize, rects: &[(usize, usize, usize, usize)]) -> BinaryGrid {
+        let mut g = BinaryGrid::new(width, height);
+        for &(x0, y0, x1, y1) in rects {
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    g.set(x, y, true);
+                }
+            }
+        }
+        g
+    }
+
+    /// A 7x7 block at (2, 2) with its 3x3 centre cleared.
+    pub fn ring() -> BinaryGrid {
+        let mut g = grid_with(12, 12, &[(2, 2, 9, 9)]);
+        for y in 4..7 {
+            for x in 4..7 {
+                g.set(x, y, false);
+            }
+        }
+        g
+    }
+
+    pub fn pixel_polygon(c: &Contour) -> Polygon {
+        Polygon { vertices: c.points.iter().map(|&(x, y)| Point2::new(f64::from(x), f64::from(y))).collect() }
+    }
+
+    fn set_cells(g: &BinaryGrid) -> Vec<(usize, usize)> {
+        (0..g.height).flat_map(|y| (0..g.width).map(move |x| (x, y))).filter(|&(x, y)| g.get(x, y)).collect()
+    }
+
+    #[test]
+    fn pure_ring_gives_an_outer_and_a_hole_in_opencv_orientation() {
+        let contours = PureContours::new().contours(&ring()).unwrap();
+        assert_eq!(contours.len(), 2, "{contours:?}");
+        assert_eq!((contours[0].is_hole, contours[0].parent), (false, None));
+        assert_eq!((contours[1].is_hole, contours[1].parent), (true, Some(0)));
+        assert_eq!(contours[0].doubled_signed_area(), -2 * 36);
+        assert!(contours[1].doubled_signed_area() > 0);
+        // Suzuki-Abe starts at the first cell in raster order and turns
+        // counter-clockwise on screen: down the left side first.
+        assert_eq!(&contours[0].points[..3], &[(2, 2), (2, 3), (2, 4)]);
+        assert_eq!(contours[0].points.len(), 24);
+        assert!(contours[1].points.iter().all(|&(x, y)| (3..=7).contains(&x) && (3..=7).contains(&y)));
+    }
+
+    #[test]
+    fn pure_blobs_islands_diagonals_and_borders() {
+        let t = PureContours::new();
+        let two = t.contours(&grid_with(20, 10, &[(1, 1, 5, 5), (10, 3, 18, 9)])).unwrap();
+        // The later (lower) start comes first, as OpenCV orders them.
+        assert_eq!(two.iter().map(|c| -c.doubled_signed_area()).collect::<Vec<_>>(), vec![2 * 35, 2 * 9]);
+        assert_eq!(t.contours(&grid_with(8, 8, &[(1, 1, 3, 3), (3, 3, 5, 5)])).unwrap().len(), 1);
+        let mut g = grid_with(15, 15, &[(1, 1, 14, 14)]);
+        for y in 3..12 {
+            for x in 3..12 {
+                g.set(x, y, false);
+            }
+        }
+        for y in 6..9 {
+            for x in 6..9 {
+                g.set(x, y, true);
+            }
+        }
+        let c = t.contours(&g).unwrap();
+        assert_eq!(c.len(), 3);
+        assert_eq!(c.iter().filter(|c| c.is_hole).count(), 1);
+        let regions = regions_from_contours(&c, 1.0, Point2::origin()).unwrap();
+        assert_eq!(regions.iter().map(|r| r.holes.len()).sum::<usize>(), 1);
+        let square = t.contours(&grid_with(20, 20, &[(3, 3, 13, 13)])).unwrap();
+        assert_eq!(square[0].points.len(), 36);
+        let simple = PureContours::with_approximation(ChainApproximation::Simple).contours(&grid_with(20, 20, &[(3, 3, 13, 13)])).unwrap();
+        assert_eq!(simple[0].points, vec![(3, 3), (3, 12), (12, 12), (12, 3)]);
+        let full = t.contours(&grid_with(6, 4, &[(0, 0, 6, 4)])).unwrap();
+        assert_eq!(full[0].doubled_signed_area(), -2 * 15);
+        assert_eq!(t.contours(&grid_with(5, 5, &[(2, 2, 3, 3)])).unwrap()[0].points, vec![(2, 2)]);
+        assert!(t.contours(&BinaryGrid::new(5, 5)).unwrap().is_empty());
+    }
+
+    #[test]
+    fn pure_morphology_matches_the_kernels() {
+        let t = PureContours::new();
+        let five = grid_with(15, 15, &[(5, 5, 10, 10)]);
+        assert_eq!(t.erode(&five, Kernel::Square(3), 1).unwrap(), grid_with(15, 15, &[(6, 6, 9, 9)]));
+        assert_eq!(t.dilate(&five, Kernel::Square(3), 2).unwrap(), grid_with(15, 15, &[(3, 3, 12, 12)]));
+        assert_eq!(t.erode(&five, Kernel::Square(3), 3).unwrap().count(), 0);
+        assert_eq!(t.erode(&five, Kernel::Square(3), 0).unwrap(), five);
+        assert_eq!(t.dilate(&five, Kernel::Cross(3), 1).unwrap().count(), 49 - 4);
+        let plus = grid_with(9, 9, &[(4, 3, 5, 6), (3, 4, 6, 5)]);
+        assert_eq!(set_cells(&t.erode(&plus, Kernel::Cross(3), 1).unwrap()), vec![(4, 4)]);
+        let dot = grid_with(9, 9, &[(4, 4, 5, 5)]);
+        assert_eq!(t.dilate(&dot, Kernel::Cross(5), 1).unwrap().count(), 9);
+        // OpenCV's 5x5 ellipse: rows of 1, 5, 5, 5, 1 cells.
+        assert_eq!(t.dilate(&dot, Kernel::Ellipse(5), 1).unwrap().count(), 17);
+        // An even kernel is anchored at size / 2: a 2x2 square grows down and right.
+        assert_eq!(set_cells(&t.dilate(&dot, Kernel::Square(2), 1).unwrap()), vec![(4, 4), (5, 4), (4, 5), (5, 5)]);
+        // The border counts as set for erosion: a region on the border keeps that side.
+        let edge = grid_with(6, 6, &[(0, 0, 3, 6)]);
+        assert_eq!(t.erode(&edge, Kernel::Square(3), 1).unwrap(), grid_with(6, 6, &[(0, 0, 2, 6)]));
+        for (r, what) in [(t.erode(&five, Kernel::Square(0), 1), "kernel"), (t.dilate(&five, Kernel::Square(32), 1), "kernel")] {
+            assert!(matches!(r, Err(Error::InvalidInput { what: w, .. }) if w == what));
+        }
+        assert!(t.erode(&BinaryGrid { width: 3, height: 3, cells: vec![0; 8] }, Kernel::Square(3), 1).is_err());
+    }
+
+    #[test]
+    fn pure_fill_is_even_odd_with_centres_on_edges_set() {
+        let t = PureContours::new();
+        let tri = Polygon::from_xy(&[(0.0, 0.0), (40.0, 0.0), (0.0, 40.0)]);
+        let g = t.fill_polygons(50, 50, &[tri]).unwrap();
+        assert_eq!(g.count(), 861);
+        assert!(g.get(0, 40) && g.get(20, 20) && !g.get(21, 20));
+        let outer = Polygon::from_xy(&[(0.0, 0.0), (9.0, 0.0), (9.0, 9.0), (0.0, 9.0)]);
+        let inner = Polygon::from_xy(&[(3.0, 3.0), (6.0, 3.0), (6.0, 6.0), (3.0, 6.0)]);
+        let g = t.fill_polygons(12, 12, &[outer, inner]).unwrap();
+        assert_eq!(g.count(), 100 - 4);
+        // Edges snap to the nearest cell centre.
+        let square = |a: f64, b: f64| Polygon::from_xy(&[(a, 0.0), (b, 0.0), (b, 3.0), (a, 3.0)]);
+        let cols = |g: &BinaryGrid| (0..g.width).filter(|&x| g.get(x, 1)).collect::<Vec<_>>();
+        assert_eq!(cols(&t.fill_polygons(12, 4, &[square(0.4, 8.4)]).unwrap()), (0..=8).collect::<Vec<_>>());
+        assert_eq!(cols(&t.fill_polygons(12, 4, &[square(0.6, 8.6)]).unwrap()), (1..=9).collect::<Vec<_>>());
+        let r = ring();
+        let polygons: Vec<Polygon> = t.contours(&r).unwrap().iter().map(pixel_polygon).collect();
+        assert_eq!(t.fill_polygons(r.width, r.height, &polygons).unwrap(), r);
+        assert_eq!(t.fill_polygons(4, 3, &[]).unwrap(), BinaryGrid::new(4, 3));
+        let bad = Polygon::from_xy(&[(0.0, 0.0), (f64::NAN, 1.0), (1.0, 1.0)]);
+        assert!(matches!(t.fill_polygons(4, 4, &[bad]), Err(Error::InvalidInput { what, .. }) if what == "polygon vertex 1"));
+        assert!(matches!(t.fill_polygons(4, 4, &[Polygon::from_xy(&[(0.0, 0.0), (1.0, 1.0)])]), Err(Error::InvalidInput { what, .. }) if what == "polygon 0"));
+    }
+
+    #[test]
+    fn pure_hull_and_smoothing() {
+        let t = PureContours::new();
+        let mut pts = vec![Point2::new(2.0, -1.0), Point2::new(-1.0, -1.0), Point2::new(-1.0, 3.0), Point2::new(2.0, 3.0)];
+        pts.extend([Point2::new(0.5, 1.0), Point2::new(2.0, 1.0), Point2::new(0.5, -1.0)]);
+        let hull = t.convex_hull(&pts).unwrap();
+        assert_eq!(hull.vertices.len(), 4);
+        assert!(hull.signed_area() == 12.0);
+        assert!(t.convex_hull(&[Point2::new(0.0, 0.0), Point2::new(1.0, 1.0), Point2::new(2.0, 2.0)]).is_err());
+        assert!(t.convex_hull(&[]).is_err());
+        // A 1-cell spur: not simple until one opening removes it.
+        let mut g = grid_with(20, 20, &[(3, 3, 10, 10)]);
+        for x in 10..14 {
+            g.set(x, 6, true);
+        }
+        let traced = simple_regions(&t, &g, 0.01, Point2::origin(), Smoothing::Opening, Kernel::Square(3), 3).unwrap();
+        assert_eq!((traced.rounds, traced.regions.len()), (1, 1));
+    }
+}
+
+#[cfg(feature = "native")]
+mod contour_agreement {
+    use avplug::geometry::{BinaryGrid, ChainApproximation, ContourTracer, Kernel, OpenCvContours, Polygon, PureContours};
+    use nalgebra::Point2;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Random blobs, rings and speckle: every kind of border, hole and pinch.
+    pub fn random_grid(rng: &mut ChaCha8Rng, width: usize, height: usize) -> BinaryGrid {
+        let mut g = BinaryGrid::new(width, height);
+        for _ in 0..rng.random_range(1..12) {
+            let (cx, cy) = (rng.random_range(0..width) as f64, rng.random_range(0..height) as f64);
+            let (r_out, r_in) = (rng.random_range(0.5..1.0 + width.max(height) as f64 / 3.0), rng.random_range(0.0..0.8));
+            for y in 0..height {
+                for x in 0..width {
+                    let d = ((x as f64 - cx).powi(2) + (y as f64 - cy).powi(2)).sqrt();
+                    if d <= r_out && d >= r_in * r_out {
+                        g.set(x, y, true);
+                    }
+                }
+            }
+        }
+        let speckle = rng.random_range(0.0..0.3);
+        for c in &mut g.cells {
+            if rng.random_bool(speckle) {
+                *c ^= 1;
+            }
+        }
+        g
+    }
+
+    #[test]
+    fn pure_contours_equal_opencv_point_for_point() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for case in 0..300 {
+            let (w, h) = (rng.random_range(1..60), rng.random_range(1..60));
+            let g = random_grid(&mut rng, w, h);
+            for approx in [ChainApproximation::AllPoints, ChainApproximation::Simple] {
+                let native = OpenCvContours::with_approximation(approx).contours(&g).unwrap();
+                let pure = PureContours::with_approximation(approx).contours(&g).unwrap();
+                assert_eq!(native, pure, "case {case} ({w} x {h}, {approx:?})");
+            }
+        }
+    }
+
+    #[test]
+    fn pure_morphology_equals_opencv() {
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        for case in 0..200 {
+            let (w, h) = (rng.random_range(1..40), rng.random_range(1..40));
+            let g = random_grid(&mut rng, w, h);
+            let size = rng.random_range(1..=(2 * w.max(h) + 1).min(9));
+            let kernel = [Kernel::Square(size), Kernel::Cross(size), Kernel::Ellipse(size)][case % 3];
+            let iterations = rng.random_range(0..4);
+            let (n, p) = (OpenCvContours::new(), PureContours::new());
+            assert_eq!(n.erode(&g, kernel, iterations).unwrap(), p.erode(&g, kernel, iterations).unwrap(), "case {case} erode {kernel:?} x{iterations}");
+            assert_eq!(n.dilate(&g, kernel, iterations).unwrap(), p.dilate(&g, kernel, iterations).unwrap(), "case {case} dilate {kernel:?} x{iterations}");
+        }
+    }
+
+    #[test]
+    fn pure_fill_equals_opencv() {
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let (n, p) = (OpenCvContours::new(), PureContours::new());
+        for case in 0..300 {
+            let (w, h) = (rng.random_range(1..50), rng.random_range(1..50));
+            // Random polygons (often self-intersecting), partly outside the grid.
+            let polygons: Vec<Polygon> = (0..rng.random_range(1..4))
+                .map(|_| {
+                    let k = rng.random_range(3..9);
+                    Polygon {
+                        vertices: (0..k)
+                            .map(|_| Point2::new(rng.random_range(-10.0..w as f64 + 10.0), rng.random_range(-10.0..h as f64 + 10.0)))
+                            .collect(),
+                    }
+                })
+                .collect();
+            assert_eq!(n.fill_polygons(w, h, &polygons).unwrap(), p.fill_polygons(w, h, &polygons).unwrap(), "case {case}: {polygons:?}");
+        }
+        // Traced contours of random grids fill back identically.
+        for case in 0..100 {
+            let g = random_grid(&mut rng, 40, 30);
+            let polygons: Vec<Polygon> =
+                n.contours(&g).unwrap().iter().filter(|c| c.points.len() >= 3).map(super::contour::pixel_polygon).collect();
+            assert_eq!(n.fill_polygons(40, 30, &polygons).unwrap(), p.fill_polygons(40, 30, &polygons).unwrap(), "traced case {case}");
+        }
+    }
+
+    #[test]
+    fn pure_hull_equals_opencv_on_points_in_general_position() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let (n, p) = (OpenCvContours::new(), PureContours::new());
+        for case in 0..200 {
+            let pts: Vec<Point2<f64>> = (0..rng.random_range(3..200)).map(|_| Point2::new(rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0))).collect();
+            let (a, b) = (n.convex_hull(&pts), p.convex_hull(&pts));
+            let (a, b) = (a.unwrap(), b.unwrap());
+            // Same ring, possibly from another start vertex.
+            let k = b.vertices.len();
+            assert_eq!(a.vertices.len(), k, "case {case}");
+            let shift = b.vertices.iter().position(|v| *v == a.vertices[0]).expect("same vertices");
+            assert!((0..k).all(|i| a.vertices[i] == b.vertices[(i + shift) % k]), "case {case}");
+        }
+    }
+}

@@ -367,7 +367,7 @@ fn segments_touch(p1: Point2<f64>, p2: Point2<f64>, p3: Point2<f64>, p4: Point2<
 /// collinear. A floating-point filter decides the clear cases; the rest is
 /// summed exactly as an expansion of error-free products (valid while the
 /// products neither overflow nor underflow).
-fn orientation(a: Point2<f64>, b: Point2<f64>, c: Point2<f64>) -> Ordering {
+pub(crate) fn orientation(a: Point2<f64>, b: Point2<f64>, c: Point2<f64>) -> Ordering {
     let left = (b.x - a.x) * (c.y - a.y);
     let right = (b.y - a.y) * (c.x - a.x);
     let det = left - right;
@@ -585,8 +585,7 @@ mod native {
 /// Removes vertices of a counter-clockwise, nearly convex ring that are not
 /// strict left turns in exact arithmetic (single-precision hulls can keep
 /// points that are collinear or a hair inside in double precision).
-#[cfg_attr(not(feature = "native"), allow(dead_code))]
-fn keep_strictly_convex(vertices: &mut Vec<Point2<f64>>) {
+pub(crate) fn keep_strictly_convex(vertices: &mut Vec<Point2<f64>>) {
     loop {
         let n = vertices.len();
         if n < 3 {

@@ -5,6 +5,7 @@
 //! CGAL and OpenCV wrappers implement them and pure-Rust versions can be swapped in.
 
 pub mod contour;
+pub mod contour_rs;
 pub mod mesh;
 pub mod minkowski;
 pub mod polygon;
@@ -12,6 +13,7 @@ pub mod sphere;
 
 #[cfg(feature = "native")]
 pub use contour::OpenCvContours;
+pub use contour_rs::PureContours;
 pub use contour::{regions_from_contours, simple_regions, ChainApproximation, Smoothing, TracedRegions};
 pub use mesh::TriangleMesh;
 pub use sphere::{SphericalAngles, ViewBounds, ViewSphere};
