@@ -570,3 +570,229 @@ mod contour_agreement {
         }
     }
 }
+
+mod minkowski {
+    use avplug::geometry::{MinkowskiSum, Polygon, PolygonWithHoles, PureMinkowski};
+    use avplug::Error;
+    use nalgebra::Point2;
+
+    pub fn square(x0: f64, y0: f64, side: f64) -> Polygon {
+        Polygon::from_xy(&[(x0, y0), (x0 + side, y0), (x0 + side, y0 + side), (x0, y0 + side)])
+    }
+
+    pub fn centred_square(side: f64) -> Polygon {
+        square(-side / 2.0, -side / 2.0, side)
+    }
+
+    fn region(outer: Polygon, holes: Vec<Polygon>) -> PolygonWithHoles {
+        PolygonWithHoles { outer, holes }
+    }
+
+    fn sum(region: &PolygonWithHoles, convex: &Polygon) -> PolygonWithHoles {
+        let mut out = PureMinkowski.minkowski_sum(region, convex).expect("valid input");
+        assert_eq!(out.len(), 1, "{out:?}");
+        out.pop().unwrap()
+    }
+
+    /// `ring` has exactly the vertices `expected` in the same cyclic order.
+    fn assert_same_ring(ring: &Polygon, expected: &[(f64, f64)]) {
+        let n = expected.len();
+        assert_eq!(ring.vertices.len(), n, "vertex count of {:?}", ring.vertices);
+        let close = |p: &Point2<f64>, q: (f64, f64)| (p.x - q.0).abs() < 1e-12 && (p.y - q.1).abs() < 1e-12;
+        assert!(
+            (0..n).any(|s| (0..n).all(|i| close(&ring.vertices[(s + i) % n], expected[i]))),
+            "{:?} is not the ring {expected:?}",
+            ring.vertices
+        );
+    }
+
+    fn expect_invalid(result: avplug::Result<Vec<PolygonWithHoles>>, expected_what: &str) -> String {
+        match result {
+            Err(Error::InvalidInput { what, problem }) => {
+                assert_eq!(what, expected_what, "problem was: {problem}");
+                problem
+            }
+            other => panic!("expected InvalidInput about {expected_what}, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn pure_square_l_shape_and_triangle_sums_are_exact() {
+        let out = sum(&PolygonWithHoles::without_holes(square(1.0, 1.0, 2.0)), &centred_square(0.5));
+        assert_same_ring(&out.outer, &[(0.75, 0.75), (3.25, 0.75), (3.25, 3.25), (0.75, 3.25)]);
+        assert_eq!(out.outer.area(), 2.5 * 2.5);
+        let l_shape = Polygon::from_xy(&[(0.0, 0.0), (2.0, 0.0), (2.0, 1.0), (1.0, 1.0), (1.0, 2.0), (0.0, 2.0)]);
+        let out = sum(&PolygonWithHoles::without_holes(l_shape), &centred_square(1.0));
+        assert_same_ring(&out.outer, &[(-0.5, -0.5), (2.5, -0.5), (2.5, 1.5), (1.5, 1.5), (1.5, 2.5), (-0.5, 2.5)]);
+        assert!(out.outer.is_counter_clockwise() && out.holes.is_empty());
+        let triangle = Polygon::from_xy(&[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]);
+        let out = sum(&PolygonWithHoles::without_holes(triangle.clone()), &triangle.reflected());
+        assert_same_ring(&out.outer, &[(1.0, 0.0), (0.0, 1.0), (-1.0, 1.0), (-1.0, 0.0), (0.0, -1.0), (1.0, -1.0)]);
+    }
+
+    #[test]
+    fn pure_holes_shrink_close_and_appear() {
+        let plate = region(square(0.0, 0.0, 10.0), vec![square(4.0, 4.0, 2.0)]);
+        let out = sum(&plate, &centred_square(1.0));
+        assert_eq!(out.holes.len(), 1);
+        assert!(!out.holes[0].is_counter_clockwise());
+        assert_same_ring(&out.holes[0].to_counter_clockwise(), &[(4.5, 4.5), (5.5, 4.5), (5.5, 5.5), (4.5, 5.5)]);
+        assert_eq!(out.area(), 121.0 - 1.0);
+        assert!(sum(&plate, &centred_square(2.5)).holes.is_empty());
+        let mut holes = Vec::new();
+        for x in [2.0, 8.0, 14.0] {
+            holes.push(square(x, 2.0, 3.0));
+            holes.push(square(x, 10.0, 0.5));
+        }
+        let out = sum(&region(square(0.0, 0.0, 20.0), holes), &centred_square(1.0));
+        assert_eq!(out.holes.len(), 3);
+        assert_eq!(out.area(), 21.0 * 21.0 - 3.0 * 4.0);
+        // A slot that closes makes a new hole.
+        let c_shape = Polygon::from_xy(&[
+            (0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (5.5, 10.0), (5.5, 7.0), (7.0, 7.0),
+            (7.0, 3.0), (3.0, 3.0), (3.0, 7.0), (4.5, 7.0), (4.5, 10.0), (0.0, 10.0),
+        ]);
+        let out = sum(&PolygonWithHoles::without_holes(c_shape), &centred_square(2.0));
+        assert_same_ring(&out.outer, &[(-1.0, -1.0), (11.0, -1.0), (11.0, 11.0), (-1.0, 11.0)]);
+        assert_eq!(out.holes.len(), 1);
+        assert_same_ring(&out.holes[0].to_counter_clockwise(), &[(4.0, 4.0), (6.0, 4.0), (6.0, 6.0), (4.0, 6.0)]);
+        // Clockwise input is reoriented.
+        let cw = |p: Polygon| Polygon { vertices: p.vertices.into_iter().rev().collect() };
+        let out = sum(&region(cw(square(0.0, 0.0, 4.0)), vec![square(1.0, 1.0, 2.0)]), &cw(centred_square(0.5)));
+        assert!(out.outer.is_counter_clockwise());
+        assert_eq!(out.area(), 4.5 * 4.5 - 1.5 * 1.5);
+    }
+
+    #[test]
+    fn pure_rotated_sums_restore_crossing_vertices() {
+        // A diamond notch: the swept pieces cross at points that are no
+        // vertex sum; they must still come out at the f64 intersection.
+        let notch = Polygon::from_xy(&[(0.0, 0.0), (4.0, 0.0), (4.0, 3.0), (2.0, 1.0), (0.0, 3.0)]);
+        let diamond = Polygon::from_xy(&[(0.3, 0.0), (0.0, 0.3), (-0.3, 0.0), (0.0, -0.3)]);
+        let out = sum(&PolygonWithHoles::without_holes(notch), &diamond);
+        // The notch's bottom vertex (2, 1) moves up to (2, 1.3); the two
+        // slanted walls are offset along their normals by 0.3 (the diamond's
+        // support along (±1, 1)/√2 is 0.3/√2 · √2).
+        let x = out.outer.vertices.iter().find(|v| (v.x - 2.0).abs() < 1e-9).expect("notch vertex");
+        assert!((x.y - 1.3).abs() < 1e-12, "{x:?}");
+    }
+
+    #[test]
+    fn pure_invalid_operands_are_errors_naming_the_ring() {
+        let unit = centred_square(1.0);
+        let m = PureMinkowski;
+        let plain = |p: Polygon| PolygonWithHoles::without_holes(p);
+        let bowtie = Polygon::from_xy(&[(0.0, 0.0), (2.0, 2.0), (2.0, 0.0), (0.0, 1.0)]);
+        assert!(expect_invalid(m.minkowski_sum(&plain(bowtie), &unit), "region outer boundary").contains("not simple"));
+        let l_shape = Polygon::from_xy(&[(0.0, 0.0), (2.0, 0.0), (2.0, 1.0), (1.0, 1.0), (1.0, 2.0), (0.0, 2.0)]);
+        assert!(expect_invalid(m.minkowski_sum(&plain(square(0.0, 0.0, 1.0)), &l_shape), "footprint").contains("not convex"));
+        let flat = Polygon::from_xy(&[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)]);
+        expect_invalid(m.minkowski_sum(&plain(flat), &unit), "region outer boundary");
+        let outer = square(0.0, 0.0, 10.0);
+        let inside = square(1.0, 1.0, 2.0);
+        let outside = region(outer.clone(), vec![inside.clone(), square(20.0, 20.0, 1.0)]);
+        assert!(expect_invalid(m.minkowski_sum(&outside, &unit), "region hole 1").contains("outside"));
+        expect_invalid(m.minkowski_sum(&region(outer.clone(), vec![square(8.0, 8.0, 4.0)]), &unit), "region hole 0");
+        expect_invalid(m.minkowski_sum(&region(outer.clone(), vec![square(0.0, 4.0, 2.0)]), &unit), "region hole 0");
+        expect_invalid(m.minkowski_sum(&region(outer.clone(), vec![inside.clone(), square(2.0, 2.0, 2.0)]), &unit), "region hole 1");
+        let nested = region(outer, vec![square(1.0, 1.0, 6.0), square(2.0, 2.0, 1.0)]);
+        assert!(expect_invalid(m.minkowski_sum(&nested, &unit), "region hole 1").contains("inside region hole 0"));
+    }
+}
+
+#[cfg(feature = "native")]
+mod minkowski_agreement {
+    use avplug::geometry::{convex_hull, CgalMinkowski, MinkowskiSum, Polygon, PolygonWithHoles, PureMinkowski};
+    use nalgebra::Point2;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// A star-shaped polygon around `centre` with `n` spokes.
+    pub fn star(rng: &mut ChaCha8Rng, centre: Point2<f64>, n: usize, r: (f64, f64)) -> Polygon {
+        let steps: Vec<f64> = (0..n).map(|_| rng.random_range(0.3..1.0)).collect();
+        let total: f64 = steps.iter().sum();
+        let mut angle = rng.random_range(0.0..1.0);
+        Polygon {
+            vertices: steps
+                .iter()
+                .map(|s| {
+                    angle += std::f64::consts::TAU * s / total;
+                    let radius = rng.random_range(r.0..r.1);
+                    Point2::new(centre.x + radius * angle.cos(), centre.y + radius * angle.sin())
+                })
+                .collect(),
+        }
+    }
+
+    pub fn random_convex(rng: &mut ChaCha8Rng, size: f64) -> Polygon {
+        let pts: Vec<Point2<f64>> =
+            (0..rng.random_range(3..20)).map(|_| Point2::new(rng.random_range(-size..size), rng.random_range(-size..size))).collect();
+        convex_hull(&pts).unwrap()
+    }
+
+    /// Fraction of sample points inside `a` and `b` over those inside either
+    /// (a fine grid over their common box).
+    fn iou(a: &[PolygonWithHoles], b: &[PolygonWithHoles]) -> f64 {
+        let (mut lo, mut hi) = (Point2::new(f64::INFINITY, f64::INFINITY), Point2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
+        for v in a.iter().chain(b).flat_map(|p| &p.outer.vertices) {
+            lo = Point2::new(lo.x.min(v.x), lo.y.min(v.y));
+            hi = Point2::new(hi.x.max(v.x), hi.y.max(v.y));
+        }
+        let n = 250;
+        let (mut both, mut either) = (0usize, 0usize);
+        for j in 0..n {
+            for i in 0..n {
+                let p = Point2::new(lo.x + (hi.x - lo.x) * (i as f64 + 0.5) / n as f64, lo.y + (hi.y - lo.y) * (j as f64 + 0.5) / n as f64);
+                let (x, y) = (a.iter().any(|r| r.contains(&p)), b.iter().any(|r| r.contains(&p)));
+                both += usize::from(x && y);
+                either += usize::from(x || y);
+            }
+        }
+        both as f64 / either as f64
+    }
+
+    #[test]
+    fn pure_sums_match_cgal_in_area_and_iou() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let (mut worst_area, mut worst_vertex) = (0.0f64, 0.0f64);
+        for case in 0..40 {
+            let spokes = rng.random_range(5..60);
+            let outer = star(&mut rng, Point2::origin(), spokes, (2.0, 5.0));
+            // Up to three small holes near the centre, apart from each other.
+            let holes: Vec<Polygon> = (0..case % 4)
+                .map(|k| {
+                    let a = k as f64 * 2.1;
+                    let spokes = rng.random_range(3..12);
+                    star(&mut rng, Point2::new(0.9 * a.cos(), 0.9 * a.sin()), spokes, (0.15, 0.4))
+                })
+                .collect();
+            let region = PolygonWithHoles { outer, holes };
+            let size = rng.random_range(0.05..0.8);
+            let footprint = random_convex(&mut rng, size);
+            let native = CgalMinkowski.minkowski_sum(&region, &footprint).unwrap();
+            let pure = PureMinkowski.minkowski_sum(&region, &footprint).unwrap();
+            let (a, b): (f64, f64) = (native.iter().map(|p| p.area()).sum(), pure.iter().map(|p| p.area()).sum());
+            let relative = (a - b).abs() / a;
+            worst_area = worst_area.max(relative);
+            assert!(relative < 1e-9, "case {case}: area {a} vs {b} ({relative:e})");
+            assert_eq!(native.len(), pure.len(), "case {case}");
+            assert_eq!(native.iter().map(|p| p.holes.len()).sum::<usize>(), pure.iter().map(|p| p.holes.len()).sum::<usize>(), "case {case}: holes");
+            let overlap = iou(&native, &pure);
+            assert!(overlap > 0.9999, "case {case}: IoU {overlap}");
+            // The same vertices: exact vertex sums and f64-rounded crossings.
+            let rings = |s: &[PolygonWithHoles]| -> Vec<Polygon> {
+                s.iter().flat_map(|p| std::iter::once(p.outer.clone()).chain(p.holes.iter().cloned())).collect()
+            };
+            let (rn, rp) = (rings(&native), rings(&pure));
+            let vn: Vec<Point2<f64>> = rn.iter().flat_map(|r| r.vertices.clone()).collect();
+            let vp: Vec<Point2<f64>> = rp.iter().flat_map(|r| r.vertices.clone()).collect();
+            assert_eq!(vn.len(), vp.len(), "case {case}: vertex count");
+            for v in &vp {
+                let nearest = vn.iter().map(|w| (w - v).norm()).fold(f64::INFINITY, f64::min);
+                worst_vertex = worst_vertex.max(nearest);
+                assert!(nearest < 1e-9, "case {case}: vertex {v:?} is {nearest:e} from CGAL's");
+            }
+        }
+        eprintln!("worst relative area difference {worst_area:e}, worst vertex distance {worst_vertex:e}");
+    }
+}

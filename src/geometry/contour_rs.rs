@@ -1,5 +1,5 @@
 //! [`PureContours`]: a pure-Rust [`ContourTracer`] that reproduces the
-//! OpenCV backend ([`OpenCvContours`](super::OpenCvContours)) cell for cell.
+//! OpenCV backend (`OpenCvContours`) cell for cell.
 //!
 //! * Contours: Suzuki–Abe border following as OpenCV's `findContours`
 //!   implements it (the grid framed by one clear cell, raster scan, border

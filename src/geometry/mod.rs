@@ -8,6 +8,7 @@ pub mod contour;
 pub mod contour_rs;
 pub mod mesh;
 pub mod minkowski;
+pub mod minkowski_rs;
 pub mod polygon;
 pub mod sphere;
 
@@ -20,6 +21,7 @@ pub use sphere::{SphericalAngles, ViewBounds, ViewSphere};
 #[cfg(feature = "native")]
 pub use minkowski::CgalMinkowski;
 pub use minkowski::check_minkowski_operands;
+pub use minkowski_rs::PureMinkowski;
 pub use polygon::{convex_hull, PointLocation};
 
 use nalgebra::Point2;

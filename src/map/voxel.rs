@@ -14,7 +14,7 @@
 //! * `insertPointCloud` via `computeUpdate`: a scan's free cells are the
 //!   union of its rays' cells minus its occupied end-point cells, each cell
 //!   updated once per scan; `discretize`, `max_range` truncation and the
-//!   bounding-box limit behave as [`OcTree`](super::OcTree) documents.
+//!   bounding-box limit behave as `OcTree` documents.
 //!
 //! The one intended difference: nothing is pruned. Every known cell is its
 //! own leaf of size `resolution`, so [`OccupancyMap::leaves_in_box`] lists
@@ -410,7 +410,7 @@ impl VoxelMap {
         }
     }
 
-    /// `castRay`: `(hit, end cell)`, with OctoMap's rules (see [`OcTree`](super::OcTree)).
+    /// `castRay`: `(hit, end cell)`, with OctoMap's rules (see `OcTree`).
     fn cast(&self, origin: [f32; 3], direction: [f32; 3], ignore_unknown: bool, max_range: f64) -> (bool, Key) {
         let Some(mut current) = self.key_checked(origin) else {
             return (false, [KEY_CENTER; 3]);
@@ -502,7 +502,7 @@ impl OccupancyMap for VoxelMap {
         self.resolution
     }
 
-    /// OctoMap's `insertPointCloud` semantics (see [`OcTree`](super::OcTree)'s
+    /// OctoMap's `insertPointCloud` semantics (see `OcTree`'s
     /// documentation of `max_range`, `discretize` and `bounds`): free cells
     /// are the union of the rays' cells minus the scan's occupied cells, each
     /// updated once. Rays are traced in parallel into a dense bitset over the
