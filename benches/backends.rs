@@ -1,0 +1,197 @@
+//! Native and pure-Rust backends side by side on the same inputs: OctoMap vs
+//! `VoxelMap` (640x480 frame at 1 cm, discretized; 10k rays), CGAL vs
+//! `PureMinkowski` (100-gon ⊕ 20-gon), OpenCV vs `PureContours` (contours
+//! and morphology of a 400x400 grid). The inputs are those of benches/map.rs,
+//! benches/geometry.rs and benches/contour.rs.
+use std::f64::consts::TAU;
+use std::hint::black_box;
+
+use avplug::geometry::{
+    BinaryGrid, CgalMinkowski, ContourTracer, Kernel, MinkowskiSum, OpenCvContours, Polygon, PolygonWithHoles,
+    PureContours, PureMinkowski,
+};
+use avplug::map::{InsertOptions, OcTree, OccupancyMap, UnknownPolicy, VoxelMap};
+use avplug::sensor::{look_at, DepthImage, Intrinsics};
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use nalgebra::{Point2, Point3, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+const RESOLUTION: f64 = 0.01;
+const VIEW_RADIUS: f64 = 0.6;
+
+fn ray_box(origin: &Point3<f64>, dir: &Vector3<f64>, min: &Point3<f64>, max: &Point3<f64>) -> Option<f64> {
+    let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+    for i in 0..3 {
+        let inv = 1.0 / dir[i];
+        let (a, b) = ((min[i] - origin[i]) * inv, (max[i] - origin[i]) * inv);
+        t0 = t0.max(a.min(b));
+        t1 = t1.min(a.max(b));
+    }
+    (t0 <= t1 && t0 > 0.0).then_some(t0)
+}
+
+/// The analytic 640x480 frame of benches/map.rs: a table and three boxes
+/// seen from the 0.6 m view sphere.
+fn synthetic_frame() -> (Point3<f64>, Vec<Point3<f64>>) {
+    let k = Intrinsics::default();
+    let polar = 35f64.to_radians();
+    let eye = Point3::new(VIEW_RADIUS * polar.sin(), 0.0, VIEW_RADIUS * polar.cos());
+    let pose = look_at(&eye, &Point3::origin(), &Vector3::x()).unwrap();
+    let table = (Point3::new(-0.6, -0.6, -1.0), Point3::new(0.6, 0.6, 0.0));
+    let boxes = [
+        (Point3::new(-0.10, -0.05, 0.0), Point3::new(0.00, 0.05, 0.12)),
+        (Point3::new(0.04, 0.05, 0.0), Point3::new(0.12, 0.15, 0.08)),
+        (Point3::new(-0.05, -0.18, 0.0), Point3::new(0.05, -0.10, 0.20)),
+    ];
+    let mut depth = vec![DepthImage::NO_RETURN; k.width * k.height];
+    for v in 0..k.height {
+        for u in 0..k.width {
+            let dir = pose.rotation * k.pixel_ray(u as f64, v as f64);
+            let hit = std::iter::once(&table)
+                .chain(&boxes)
+                .filter_map(|(lo, hi)| ray_box(&eye, &dir, lo, hi))
+                .fold(f64::INFINITY, f64::min);
+            if hit.is_finite() {
+                depth[v * k.width + u] = hit as f32;
+            }
+        }
+    }
+    let image = DepthImage { width: k.width, height: k.height, depth };
+    (eye, image.deproject(&k, &pose, None).unwrap())
+}
+
+fn occupancy(c: &mut Criterion) {
+    let (eye, points) = synthetic_frame();
+    let discretized = InsertOptions { discretize: true, ..Default::default() };
+    let mut group = c.benchmark_group("insert_640x480_1cm_discretized");
+    group.sample_size(10);
+    group.bench_function("octomap", |b| {
+        b.iter_batched(
+            || OcTree::new(RESOLUTION).unwrap(),
+            |mut map| {
+                map.insert_point_cloud(black_box(&points), eye, &discretized).unwrap();
+                map
+            },
+            BatchSize::PerIteration,
+        )
+    });
+    group.bench_function("voxel_map", |b| {
+        b.iter_batched(
+            || VoxelMap::new(RESOLUTION).unwrap(),
+            |mut map| {
+                map.insert_point_cloud(black_box(&points), eye, &discretized).unwrap();
+                map
+            },
+            BatchSize::PerIteration,
+        )
+    });
+    group.finish();
+
+    let mut native = OcTree::new(RESOLUTION).unwrap();
+    let mut pure = VoxelMap::new(RESOLUTION).unwrap();
+    native.insert_point_cloud(&points, eye, &InsertOptions::default()).unwrap();
+    pure.insert_point_cloud(&points, eye, &InsertOptions::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let rays: Vec<_> = (0..10_000)
+        .map(|_| {
+            let origin = Point3::new(rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2), 0.015);
+            let (polar, azimuth) = (rng.random_range(0.0..85f64.to_radians()), rng.random_range(-1.6..1.6));
+            (origin, Vector3::new(polar.sin() * f64::cos(azimuth), polar.sin() * f64::sin(azimuth), polar.cos()))
+        })
+        .collect();
+    assert_eq!(
+        native.cast_rays(&rays, VIEW_RADIUS, UnknownPolicy::PassThrough).unwrap(),
+        pure.cast_rays(&rays, VIEW_RADIUS, UnknownPolicy::PassThrough).unwrap()
+    );
+    let mut group = c.benchmark_group("cast_10k_rays_batched");
+    group.sample_size(20);
+    group.bench_function("octomap", |b| {
+        b.iter(|| black_box(native.cast_rays(&rays, VIEW_RADIUS, UnknownPolicy::PassThrough).unwrap()))
+    });
+    group.bench_function("voxel_map", |b| {
+        b.iter(|| black_box(pure.cast_rays(&rays, VIEW_RADIUS, UnknownPolicy::PassThrough).unwrap()))
+    });
+    group.finish();
+}
+
+fn regular(n: usize, r: f64) -> Polygon {
+    Polygon { vertices: (0..n).map(|i| TAU * i as f64 / n as f64).map(|a| Point2::new(r * a.cos(), r * a.sin())).collect() }
+}
+
+fn lobed(n: usize, base: f64, bump: f64, lobes: f64) -> Polygon {
+    Polygon {
+        vertices: (0..n)
+            .map(|i| TAU * i as f64 / n as f64)
+            .map(|a| {
+                let r = base + bump * (lobes * a).cos();
+                Point2::new(r * a.cos(), r * a.sin())
+            })
+            .collect(),
+    }
+}
+
+fn star(n: usize, inner: f64, outer: f64) -> Polygon {
+    Polygon {
+        vertices: (0..n)
+            .map(|i| {
+                let a = TAU * i as f64 / n as f64;
+                let r = if i % 2 == 0 { outer } else { inner };
+                Point2::new(r * a.cos(), r * a.sin())
+            })
+            .collect(),
+    }
+}
+
+fn minkowski(c: &mut Criterion) {
+    let footprint = regular(20, 0.03);
+    for (name, region) in [
+        ("minkowski_lobed100_plus_20gon", PolygonWithHoles::without_holes(lobed(100, 0.15, 0.04, 5.0))),
+        ("minkowski_spiky100_plus_20gon", PolygonWithHoles::without_holes(star(100, 0.12, 0.2))),
+    ] {
+        let mut group = c.benchmark_group(name);
+        group.bench_function("cgal", |b| b.iter(|| CgalMinkowski.minkowski_sum(black_box(&region), &footprint).unwrap()));
+        group.bench_function("pure", |b| b.iter(|| PureMinkowski.minkowski_sum(black_box(&region), &footprint).unwrap()));
+        group.finish();
+    }
+}
+
+/// The 20 seeded blobs of benches/contour.rs.
+fn blobs() -> BinaryGrid {
+    let mut rng = ChaCha8Rng::seed_from_u64(20);
+    let mut g = BinaryGrid::new(400, 400);
+    for i in 0..20 {
+        let (cx, cy) = (rng.random_range(30..370) as i64, rng.random_range(30..370) as i64);
+        let r = rng.random_range(8..28) as i64;
+        for y in (cy - r).max(0)..(cy + r).min(400) {
+            for x in (cx - r).max(0)..(cx + r).min(400) {
+                let d2 = (x - cx).pow(2) + (y - cy).pow(2);
+                let inside = if i % 2 == 0 { d2 <= r * r } else { true };
+                if inside && !(i % 5 == 0 && d2 <= (r / 3).pow(2)) {
+                    g.set(x as usize, y as usize, true);
+                }
+            }
+        }
+    }
+    g
+}
+
+fn contours(c: &mut Criterion) {
+    let grid = blobs();
+    let (native, pure) = (OpenCvContours::new(), PureContours::new());
+    assert_eq!(native.contours(&grid).unwrap(), pure.contours(&grid).unwrap());
+    let tracers: [(&str, &dyn ContourTracer); 2] = [("opencv", &native), ("pure", &pure)];
+    let mut group = c.benchmark_group("contours_400x400_20_blobs");
+    for (name, t) in tracers {
+        group.bench_function(name, |b| b.iter(|| t.contours(black_box(&grid)).unwrap()));
+    }
+    group.finish();
+    let mut group = c.benchmark_group("dilate_400x400_ellipse7");
+    for (name, t) in tracers {
+        group.bench_function(name, |b| b.iter(|| t.dilate(black_box(&grid), Kernel::Ellipse(7), 1).unwrap()));
+    }
+    group.finish();
+}
+
+criterion_group!(benches, occupancy, minkowski, contours);
+criterion_main!(benches);
