@@ -467,6 +467,83 @@ mod contour {
 }
 
 #[cfg(feature = "native")]
+mod frame_agreement {
+    //! A rendered 640x480 frame at 1 cm: table points land within ±3e-8 m of
+    //! z = 0, on both sides of a cell boundary, so this is where f32/f64
+    //! rounding would show.
+    use avplug::map::{Aabb, InsertOptions, OcTree, OccupancyMap, VoxelMap};
+    use avplug::sensor::{look_at, DepthImage, Intrinsics};
+    use nalgebra::{Point3, Vector3};
+
+    fn ray_box(origin: &Point3<f64>, dir: &Vector3<f64>, min: &Point3<f64>, max: &Point3<f64>) -> Option<f64> {
+        let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+        for i in 0..3 {
+            let inv = 1.0 / dir[i];
+            let (a, b) = ((min[i] - origin[i]) * inv, (max[i] - origin[i]) * inv);
+            t0 = t0.max(a.min(b));
+            t1 = t1.min(a.max(b));
+        }
+        (t0 <= t1 && t0 > 0.0).then_some(t0)
+    }
+
+    /// The analytic frame of benches/map.rs: a table and three boxes.
+    fn frame() -> (Point3<f64>, Vec<Point3<f64>>) {
+        let k = Intrinsics::default();
+        let polar = 35f64.to_radians();
+        let eye = Point3::new(0.6 * polar.sin(), 0.0, 0.6 * polar.cos());
+        let pose = look_at(&eye, &Point3::origin(), &Vector3::x()).unwrap();
+        let table = (Point3::new(-0.6, -0.6, -1.0), Point3::new(0.6, 0.6, 0.0));
+        let boxes = [
+            (Point3::new(-0.10, -0.05, 0.0), Point3::new(0.00, 0.05, 0.12)),
+            (Point3::new(0.04, 0.05, 0.0), Point3::new(0.12, 0.15, 0.08)),
+            (Point3::new(-0.05, -0.18, 0.0), Point3::new(0.05, -0.10, 0.20)),
+        ];
+        let mut depth = vec![DepthImage::NO_RETURN; k.width * k.height];
+        for v in 0..k.height {
+            for u in 0..k.width {
+                let dir = pose.rotation * k.pixel_ray(u as f64, v as f64);
+                let hit = std::iter::once(&table)
+                    .chain(&boxes)
+                    .filter_map(|(lo, hi)| ray_box(&eye, &dir, lo, hi))
+                    .fold(f64::INFINITY, f64::min);
+                if hit.is_finite() {
+                    depth[v * k.width + u] = hit as f32;
+                }
+            }
+        }
+        let image = DepthImage { width: k.width, height: k.height, depth };
+        (eye, image.deproject(&k, &pose, None).unwrap())
+    }
+
+    #[test]
+    fn voxel_map_equals_octomap_cell_for_cell_on_a_rendered_frame() {
+        let (eye, points) = frame();
+        let workspace = Aabb::new(Point3::new(-0.25, -0.25, -0.02), Point3::new(0.25, 0.25, 0.28)).unwrap();
+        let res = 0.01;
+        // Every cell centre of [-0.3, 0.3]^2 x [-0.05, 0.45].
+        let probes: Vec<Point3<f64>> = (-30..30)
+            .flat_map(|i| (-30..30).flat_map(move |j| (-5..45).map(move |k| Point3::new((i as f64 + 0.5) * res, (j as f64 + 0.5) * res, (k as f64 + 0.5) * res))))
+            .collect();
+        for options in [
+            InsertOptions { discretize: true, ..Default::default() },
+            InsertOptions { bounds: Some(workspace), ..Default::default() },
+        ] {
+            let mut native = OcTree::new(res).unwrap();
+            let mut pure = VoxelMap::new(res).unwrap();
+            native.insert_point_cloud(&points, eye, &options).unwrap();
+            pure.insert_point_cloud(&points, eye, &options).unwrap();
+            let (a, b) = (native.classify_many(&probes).unwrap(), pure.classify_many(&probes).unwrap());
+            let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+            assert_eq!(differing, 0, "{options:?}: {differing} of {} cells differ", probes.len());
+            // The same known cells everywhere, not only in the probed box.
+            let everything = Aabb::new(Point3::new(-2.0, -2.0, -2.0), Point3::new(2.0, 2.0, 2.0)).unwrap();
+            let cells: f64 = native.leaves_in_box(&everything).unwrap().iter().map(|l| (l.size / res).powi(3)).sum();
+            assert_eq!(cells.round() as usize, pure.len(), "{options:?}");
+        }
+    }
+}
+
+#[cfg(feature = "native")]
 mod contour_agreement {
     use avplug::geometry::{BinaryGrid, ChainApproximation, ContourTracer, Kernel, OpenCvContours, Polygon, PureContours};
     use nalgebra::Point2;
@@ -500,8 +577,10 @@ mod contour_agreement {
     #[test]
     fn pure_contours_equal_opencv_point_for_point() {
         let mut rng = ChaCha8Rng::seed_from_u64(5);
-        for case in 0..300 {
-            let (w, h) = (rng.random_range(1..60), rng.random_range(1..60));
+        for case in 0..330 {
+            // Mostly small grids, every tenth one large.
+            let big = case % 10 == 0;
+            let (w, h) = if big { (rng.random_range(100..250), rng.random_range(100..250)) } else { (rng.random_range(1..60), rng.random_range(1..60)) };
             let g = random_grid(&mut rng, w, h);
             for approx in [ChainApproximation::AllPoints, ChainApproximation::Simple] {
                 let native = OpenCvContours::with_approximation(approx).contours(&g).unwrap();

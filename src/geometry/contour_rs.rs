@@ -79,13 +79,23 @@ const RIGHT_MARK: i8 = 2 | -128;
 struct Border {
     points: Vec<(i32, i32)>,
     is_hole: bool,
-    /// Start cell (framed index), which identifies the border's component.
-    start: usize,
+    /// Index of the outer boundary of the border's component (itself for one).
+    outer: usize,
 }
 
 /// `icvFetchContour`: follows the border from framed cell `i0` (point `pt`),
 /// marking it, and returns its points.
-fn follow_border(img: &mut [i8], stride: isize, i0: usize, pt: (i32, i32), is_hole: bool, simple: bool) -> Vec<(i32, i32)> {
+#[allow(clippy::too_many_arguments)]
+fn follow_border(
+    img: &mut [i8],
+    owner: &mut [u32],
+    id: u32,
+    stride: isize,
+    i0: usize,
+    pt: (i32, i32),
+    is_hole: bool,
+    simple: bool,
+) -> Vec<(i32, i32)> {
     let deltas: [isize; 8] = [1, 1 - stride, -stride, -stride - 1, -1, stride - 1, stride, stride + 1];
     let at = |i: usize, s: usize| (i as isize + deltas[s & 7]) as usize;
     let mut points = Vec::new();
@@ -102,6 +112,7 @@ fn follow_border(img: &mut [i8], stride: isize, i0: usize, pt: (i32, i32), is_ho
     if s == s_end0 {
         // A single cell.
         img[i0] = RIGHT_MARK;
+        owner[i0] = id;
         points.push(pt);
         return points;
     }
@@ -119,6 +130,7 @@ fn follow_border(img: &mut [i8], stride: isize, i0: usize, pt: (i32, i32), is_ho
             }
         }
         s &= 7;
+        owner[i3] = id;
         // East neighbour examined and clear: a right border cell.
         if s >= 1 && s - 1 < s_end {
             img[i3] = RIGHT_MARK;
@@ -140,32 +152,6 @@ fn follow_border(img: &mut [i8], stride: isize, i0: usize, pt: (i32, i32), is_ho
     points
 }
 
-/// 8-connected component label (from 1) of every set framed cell.
-fn component_labels(img: &[i8], stride: usize) -> Vec<u32> {
-    let mut labels = vec![0u32; img.len()];
-    let mut next = 0;
-    let mut stack = Vec::new();
-    for start in 0..img.len() {
-        if img[start] == 0 || labels[start] != 0 {
-            continue;
-        }
-        next += 1;
-        labels[start] = next;
-        stack.push(start);
-        while let Some(i) = stack.pop() {
-            for d in [1, stride - 1, stride, stride + 1] {
-                for j in [i + d, i - d] {
-                    if img[j] != 0 && labels[j] == 0 {
-                        labels[j] = next;
-                        stack.push(j);
-                    }
-                }
-            }
-        }
-    }
-    labels
-}
-
 fn trace(grid: &BinaryGrid, simple: bool) -> Vec<Contour> {
     let (w, h) = (grid.width, grid.height);
     let stride = w + 2;
@@ -176,25 +162,39 @@ fn trace(grid: &BinaryGrid, simple: bool) -> Vec<Contour> {
             img[(y + 1) * stride + x + 1] = i8::from(grid.cells[y * w + x] != 0);
         }
     }
-    let labels = component_labels(&img, stride);
+    // The border that last marked each cell, and each border's outer boundary.
+    let mut owner = vec![u32::MAX; img.len()];
     let mut borders: Vec<Border> = Vec::new();
+    let mut last_outer = 0;
     for y in 1..=h {
         let row = y * stride;
         let mut prev: i8 = 0;
+        // First cell of the current run of set cells: always traced (marked)
+        // by the time the run's end is reached, so it names the run's component.
+        let mut run_start = row;
         for x in 1..=w {
             let p = img[row + x];
             if p == prev {
                 continue;
             }
+            if prev == 0 {
+                run_start = row + x;
+            }
+            let id = borders.len() as u32;
             if prev == 0 && p == 1 {
                 let pt = (x as i32 - 1, y as i32 - 1);
-                let points = follow_border(&mut img, stride as isize, row + x, pt, false, simple);
-                borders.push(Border { points, is_hole: false, start: row + x });
+                let points = follow_border(&mut img, &mut owner, id, stride as isize, row + x, pt, false, simple);
+                last_outer = borders.len();
+                borders.push(Border { points, is_hole: false, outer: last_outer });
                 prev = img[row + x];
             } else if p == 0 && prev >= 1 {
+                // Suzuki-Abe's parent rule for RETR_CCOMP: the outer boundary
+                // of the component the hole's border belongs to.
+                // (The run's first cell is always marked; the fallback only avoids indexing blindly.)
+                let outer = borders.get(owner[run_start] as usize).map_or(last_outer, |b| b.outer);
                 let pt = (x as i32 - 2, y as i32 - 1);
-                let points = follow_border(&mut img, stride as isize, row + x - 1, pt, true, simple);
-                borders.push(Border { points, is_hole: true, start: row + x - 1 });
+                let points = follow_border(&mut img, &mut owner, id, stride as isize, row + x - 1, pt, true, simple);
+                borders.push(Border { points, is_hole: true, outer });
                 prev = img[row + x];
             } else {
                 prev = p;
@@ -203,16 +203,10 @@ fn trace(grid: &BinaryGrid, simple: bool) -> Vec<Contour> {
     }
     // OpenCV's tree order: outer boundaries last found first, each followed
     // by its holes, last found first.
-    let mut outer_of_component = std::collections::HashMap::new();
-    for (i, b) in borders.iter().enumerate() {
-        if !b.is_hole {
-            outer_of_component.insert(labels[b.start], i);
-        }
-    }
     let mut holes_of: Vec<Vec<usize>> = vec![Vec::new(); borders.len()];
     for (i, b) in borders.iter().enumerate() {
         if b.is_hole {
-            holes_of[outer_of_component[&labels[b.start]]].push(i);
+            holes_of[b.outer].push(i);
         }
     }
     let is_hole: Vec<bool> = borders.iter().map(|b| b.is_hole).collect();
@@ -274,41 +268,60 @@ fn kernel_size(kernel: Kernel) -> usize {
     }
 }
 
-/// One erosion (`erode`) or dilation of a 0/1 grid by `rows`.
+/// One erosion (`erode`) or dilation of a 0/1 grid by `rows`: each distinct
+/// row run becomes a horizontal pass (window counts from prefix sums), and
+/// the passes are combined row by row (AND for erosion, OR for dilation).
 fn morph_once(cells: &[u8], w: usize, h: usize, rows: &[(i64, i64, i64)], erode: bool) -> Vec<u8> {
-    // Per-row prefix counts of set cells.
     let mut prefix = vec![0u32; h * (w + 1)];
     for y in 0..h {
         for x in 0..w {
             prefix[y * (w + 1) + x + 1] = prefix[y * (w + 1) + x] + u32::from(cells[y * w + x]);
         }
     }
-    let mut out = vec![0u8; w * h];
-    let (wi, hi) = (w as i64, h as i64);
-    for y in 0..hi {
-        for x in 0..wi {
-            let mut value = erode;
-            for &(dy, lo, hi_off) in rows {
-                let yy = y + dy;
-                if yy < 0 || yy >= hi {
-                    continue; // outside: set for erosion, clear for dilation
-                }
-                let (a, b) = ((x + lo).max(0), (x + hi_off).min(wi - 1));
-                if a > b {
-                    continue;
-                }
-                let base = yy as usize * (w + 1);
-                let set = prefix[base + b as usize + 1] - prefix[base + a as usize];
-                if erode && set as i64 != b - a + 1 {
-                    value = false;
-                    break;
-                }
-                if !erode && set > 0 {
-                    value = true;
-                    break;
+    let wi = w as i64;
+    let mut runs: Vec<(i64, i64)> = rows.iter().map(|&(_, lo, hi)| (lo, hi)).collect();
+    runs.sort_unstable();
+    runs.dedup();
+    let passes: Vec<Vec<u8>> = runs
+        .iter()
+        .map(|&(lo, hi)| {
+            let mut pass = vec![0u8; w * h];
+            for y in 0..h {
+                let base = y * (w + 1);
+                for x in 0..wi {
+                    // Columns outside the grid are neutral: skipped.
+                    let (a, b) = ((x + lo).max(0), (x + hi).min(wi - 1));
+                    let value = if a > b {
+                        erode
+                    } else {
+                        let set = i64::from(prefix[base + b as usize + 1] - prefix[base + a as usize]);
+                        if erode {
+                            set == b - a + 1
+                        } else {
+                            set > 0
+                        }
+                    };
+                    pass[y * w + x as usize] = u8::from(value);
                 }
             }
-            out[y as usize * w + x as usize] = u8::from(value);
+            pass
+        })
+        .collect();
+    let mut out = vec![u8::from(erode); w * h];
+    for &(dy, lo, hi) in rows {
+        let pass = &passes[runs.binary_search(&(lo, hi)).unwrap_or(0)];
+        for y in 0..h {
+            let yy = y as i64 + dy;
+            if yy < 0 || yy >= h as i64 {
+                continue; // rows outside the grid are neutral
+            }
+            let src = &pass[yy as usize * w..(yy as usize + 1) * w];
+            let dst = &mut out[y * w..(y + 1) * w];
+            if erode {
+                dst.iter_mut().zip(src).for_each(|(d, s)| *d &= s);
+            } else {
+                dst.iter_mut().zip(src).for_each(|(d, s)| *d |= s);
+            }
         }
     }
     out
