@@ -272,36 +272,35 @@ fn kernel_size(kernel: Kernel) -> usize {
 /// row run becomes a horizontal pass (window counts from prefix sums), and
 /// the passes are combined row by row (AND for erosion, OR for dilation).
 fn morph_once(cells: &[u8], w: usize, h: usize, rows: &[(i64, i64, i64)], erode: bool) -> Vec<u8> {
-    let mut prefix = vec![0u32; h * (w + 1)];
+    // Rows padded by `pad` neutral cells on each side (set for erosion, clear
+    // for dilation), as prefix counts: window sums need no clamping.
+    let pad = rows.iter().map(|&(_, lo, hi)| lo.abs().max(hi.abs())).max().unwrap_or(0) as usize;
+    let stride = w + 2 * pad + 1;
+    let neutral = u32::from(erode);
+    let mut prefix = vec![0u32; h * stride];
     for y in 0..h {
-        for x in 0..w {
-            prefix[y * (w + 1) + x + 1] = prefix[y * (w + 1) + x] + u32::from(cells[y * w + x]);
+        let p = &mut prefix[y * stride..(y + 1) * stride];
+        let row = &cells[y * w..(y + 1) * w];
+        for i in 0..w + 2 * pad {
+            let v = if i < pad || i >= pad + w { neutral } else { u32::from(row[i - pad]) };
+            p[i + 1] = p[i] + v;
         }
     }
-    let wi = w as i64;
     let mut runs: Vec<(i64, i64)> = rows.iter().map(|&(_, lo, hi)| (lo, hi)).collect();
     runs.sort_unstable();
     runs.dedup();
     let passes: Vec<Vec<u8>> = runs
         .iter()
         .map(|&(lo, hi)| {
+            let len = (hi - lo + 1) as u32;
+            let (from, to) = ((pad as i64 + lo) as usize, (pad as i64 + hi + 1) as usize);
             let mut pass = vec![0u8; w * h];
             for y in 0..h {
-                let base = y * (w + 1);
-                for x in 0..wi {
-                    // Columns outside the grid are neutral: skipped.
-                    let (a, b) = ((x + lo).max(0), (x + hi).min(wi - 1));
-                    let value = if a > b {
-                        erode
-                    } else {
-                        let set = i64::from(prefix[base + b as usize + 1] - prefix[base + a as usize]);
-                        if erode {
-                            set == b - a + 1
-                        } else {
-                            set > 0
-                        }
-                    };
-                    pass[y * w + x as usize] = u8::from(value);
+                let p = &prefix[y * stride..(y + 1) * stride];
+                let out = &mut pass[y * w..(y + 1) * w];
+                for (x, o) in out.iter_mut().enumerate() {
+                    let set = p[x + to] - p[x + from];
+                    *o = u8::from(if erode { set == len } else { set > 0 });
                 }
             }
             pass
