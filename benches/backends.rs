@@ -116,7 +116,9 @@ fn occupancy(c: &mut Criterion) {
 }
 
 fn regular(n: usize, r: f64) -> Polygon {
-    Polygon { vertices: (0..n).map(|i| TAU * i as f64 / n as f64).map(|a| Point2::new(r * a.cos(), r * a.sin())).collect() }
+    Polygon {
+        vertices: (0..n).map(|i| TAU * i as f64 / n as f64).map(|a| Point2::new(r * a.cos(), r * a.sin())).collect(),
+    }
 }
 
 fn lobed(n: usize, base: f64, bump: f64, lobes: f64) -> Polygon {
@@ -150,8 +152,12 @@ fn minkowski(c: &mut Criterion) {
         ("minkowski_spiky100_plus_20gon", PolygonWithHoles::without_holes(star(100, 0.12, 0.2))),
     ] {
         let mut group = c.benchmark_group(name);
-        group.bench_function("cgal", |b| b.iter(|| CgalMinkowski.minkowski_sum(black_box(&region), &footprint).unwrap()));
-        group.bench_function("pure", |b| b.iter(|| PureMinkowski.minkowski_sum(black_box(&region), &footprint).unwrap()));
+        group.bench_function("cgal", |b| {
+            b.iter(|| CgalMinkowski.minkowski_sum(black_box(&region), &footprint).unwrap())
+        });
+        group.bench_function("pure", |b| {
+            b.iter(|| PureMinkowski.minkowski_sum(black_box(&region), &footprint).unwrap())
+        });
         group.finish();
     }
 }

@@ -107,10 +107,14 @@ mod map {
         ));
         let empty = VoxelMap::new(RES).unwrap();
         assert_eq!(empty.cast_ray(sensor(), Vector3::z(), 1.0, UnknownPolicy::PassThrough).unwrap(), RayOutcome::Clear);
-        assert!(matches!(empty.cast_ray(sensor(), Vector3::z(), 1.0, UnknownPolicy::Block).unwrap(), RayOutcome::Unknown { .. }));
+        assert!(matches!(
+            empty.cast_ray(sensor(), Vector3::z(), 1.0, UnknownPolicy::Block).unwrap(),
+            RayOutcome::Unknown { .. }
+        ));
         // Batched casts are the single casts.
-        let rays: Vec<_> =
-            (0..300).map(|i| (sensor(), Vector3::new(1.0, 0.3 * (i as f64 * 0.02).sin(), 0.2 * (i as f64 * 0.03).cos()))).collect();
+        let rays: Vec<_> = (0..300)
+            .map(|i| (sensor(), Vector3::new(1.0, 0.3 * (i as f64 * 0.02).sin(), 0.2 * (i as f64 * 0.03).cos())))
+            .collect();
         let batch = map.cast_rays(&rays, 2.0, UnknownPolicy::Block).unwrap();
         for ((o, d), got) in rays.iter().zip(&batch) {
             assert_eq!(*got, map.cast_ray(*o, *d, 2.0, UnknownPolicy::Block).unwrap());
@@ -124,7 +128,9 @@ mod map {
         let mut cloud = box_cloud();
         cloud.push(lone);
         let mut bounded = VoxelMap::new(RES).unwrap();
-        bounded.insert_point_cloud(&cloud, sensor(), &InsertOptions { bounds: Some(workspace), ..Default::default() }).unwrap();
+        bounded
+            .insert_point_cloud(&cloud, sensor(), &InsertOptions { bounds: Some(workspace), ..Default::default() })
+            .unwrap();
         assert_eq!(bounded.classify(on_axis(0.21)).unwrap(), Occupancy::Unknown);
         assert_eq!(bounded.classify(lone).unwrap(), Occupancy::Unknown);
         for x in [0.51, 0.71, 0.93] {
@@ -143,7 +149,10 @@ mod map {
         // Four off-centre points per face cell merge to one ray per cell.
         let quads: Vec<_> = (0..21)
             .flat_map(|j| (0..21).map(move |k| Point3::new(1.013, -0.19 + RES * j as f64, -0.19 + RES * k as f64)))
-            .flat_map(|c| [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)].map(|(a, b)| c + Vector3::new(0.0, a * 0.004, b * 0.004)))
+            .flat_map(|c| {
+                [(-1.0, -1.0), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)]
+                    .map(|(a, b)| c + Vector3::new(0.0, a * 0.004, b * 0.004))
+            })
             .collect();
         let mut map = VoxelMap::new(RES).unwrap();
         map.insert_point_cloud(&quads, sensor(), &InsertOptions { discretize: true, ..Default::default() }).unwrap();
@@ -197,7 +206,8 @@ mod map {
         for r in [0.0, f64::NAN, 1e4] {
             assert_eq!(invalid_what(map.cast_ray(sensor(), Vector3::x(), r, b)), "max range", "max range {r}");
         }
-        assert!(invalid_what(map.cast_rays(&[(sensor(), Vector3::x()), (sensor(), Vector3::zeros())], 1.0, b)).contains("ray 1"));
+        assert!(invalid_what(map.cast_rays(&[(sensor(), Vector3::x()), (sensor(), Vector3::zeros())], 1.0, b))
+            .contains("ray 1"));
         assert!(invalid_what(map.classify_many(&[sensor(), nan])).contains("query point 1"));
         assert_eq!(invalid_what(map.leaves_in_box(&inverted)), "query box");
         assert_eq!(map.classify(on_axis(1.01)).unwrap(), Occupancy::Occupied);
@@ -217,7 +227,11 @@ mod map_agreement {
         let origin = Point3::new(rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3), rng.random_range(0.3..0.7));
         let mut points = Vec::new();
         for _ in 0..4000 {
-            points.push(Point3::new(rng.random_range(-0.4..0.4), rng.random_range(-0.4..0.4), rng.random_range(-3e-8..3e-8)));
+            points.push(Point3::new(
+                rng.random_range(-0.4..0.4),
+                rng.random_range(-0.4..0.4),
+                rng.random_range(-3e-8..3e-8),
+            ));
         }
         for _ in 0..4 {
             let c = Point3::new(rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2), 0.0);
@@ -272,24 +286,42 @@ mod map_agreement {
             let probes = cell_centres(res);
             let (a, b) = (native.classify_many(&probes).unwrap(), pure.classify_many(&probes).unwrap());
             let differing: Vec<_> = probes.iter().zip(a.iter().zip(&b)).filter(|(_, (x, y))| x != y).collect();
-            assert!(differing.is_empty(), "case {case}: {} of {} cells differ, e.g. {:?}", differing.len(), probes.len(), &differing[..differing.len().min(5)]);
+            assert!(
+                differing.is_empty(),
+                "case {case}: {} of {} cells differ, e.g. {:?}",
+                differing.len(),
+                probes.len(),
+                &differing[..differing.len().min(5)]
+            );
             for label in [Occupancy::Free, Occupancy::Occupied, Occupancy::Unknown] {
                 assert!(a.contains(&label), "case {case}: no {label:?} cell");
             }
             // Every known cell of the native map is a known cell here.
             let everything = Aabb::new(Point3::new(-2.0, -2.0, -2.0), Point3::new(2.0, 2.0, 2.0)).unwrap();
-            let native_cells: f64 = native.leaves_in_box(&everything).unwrap().iter().map(|l| (l.size / res).powi(3)).sum();
+            let native_cells: f64 =
+                native.leaves_in_box(&everything).unwrap().iter().map(|l| (l.size / res).powi(3)).sum();
             assert_eq!(native_cells.round() as usize, pure.len(), "case {case}: known cell count");
             // Rays: the same three-way answer, point and distance, bit for bit.
             let rays: Vec<_> = (0..3000)
                 .map(|_| {
-                    let o = Point3::new(rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3), rng.random_range(0.0..0.4));
-                    let d = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+                    let o = Point3::new(
+                        rng.random_range(-0.3..0.3),
+                        rng.random_range(-0.3..0.3),
+                        rng.random_range(0.0..0.4),
+                    );
+                    let d = Vector3::new(
+                        rng.random_range(-1.0..1.0),
+                        rng.random_range(-1.0..1.0),
+                        rng.random_range(-1.0..1.0),
+                    );
                     (o, d, rng.random_range(0.05..0.8))
                 })
                 .collect();
             for policy in [UnknownPolicy::Block, UnknownPolicy::PassThrough] {
-                let (x, y) = (native.cast_rays_with_ranges(&rays, policy).unwrap(), pure.cast_rays_with_ranges(&rays, policy).unwrap());
+                let (x, y) = (
+                    native.cast_rays_with_ranges(&rays, policy).unwrap(),
+                    pure.cast_rays_with_ranges(&rays, policy).unwrap(),
+                );
                 let differing = x.iter().zip(&y).filter(|(p, q)| p != q).count();
                 assert_eq!(differing, 0, "case {case} {policy:?}: first {:?}", x.iter().zip(&y).find(|(p, q)| p != q));
             }
@@ -297,12 +329,22 @@ mod map_agreement {
             let corner_rays: Vec<_> = (0..500)
                 .map(|i| {
                     let o = Point3::new((i % 7) as f64 * res, (i % 5) as f64 * res, 0.1 + (i % 3) as f64 * res);
-                    let d = [Vector3::x(), Vector3::new(1.0, 1.0, 0.0), Vector3::new(1.0, 1.0, 1.0), -Vector3::z(), Vector3::new(-1.0, 2.0, 0.0)][i % 5];
+                    let d = [
+                        Vector3::x(),
+                        Vector3::new(1.0, 1.0, 0.0),
+                        Vector3::new(1.0, 1.0, 1.0),
+                        -Vector3::z(),
+                        Vector3::new(-1.0, 2.0, 0.0),
+                    ][i % 5];
                     (o, d, 0.5)
                 })
                 .collect();
             for policy in [UnknownPolicy::Block, UnknownPolicy::PassThrough] {
-                assert_eq!(native.cast_rays_with_ranges(&corner_rays, policy).unwrap(), pure.cast_rays_with_ranges(&corner_rays, policy).unwrap(), "case {case} {policy:?} corner rays");
+                assert_eq!(
+                    native.cast_rays_with_ranges(&corner_rays, policy).unwrap(),
+                    pure.cast_rays_with_ranges(&corner_rays, policy).unwrap(),
+                    "case {case} {policy:?} corner rays"
+                );
             }
         }
     }
@@ -387,7 +429,9 @@ mod contour {
         assert_eq!(regions.iter().map(|r| r.holes.len()).sum::<usize>(), 1);
         let square = t.contours(&grid_with(20, 20, &[(3, 3, 13, 13)])).unwrap();
         assert_eq!(square[0].points.len(), 36);
-        let simple = PureContours::with_approximation(ChainApproximation::Simple).contours(&grid_with(20, 20, &[(3, 3, 13, 13)])).unwrap();
+        let simple = PureContours::with_approximation(ChainApproximation::Simple)
+            .contours(&grid_with(20, 20, &[(3, 3, 13, 13)]))
+            .unwrap();
         assert_eq!(simple[0].points, vec![(3, 3), (3, 12), (12, 12), (12, 3)]);
         let full = t.contours(&grid_with(6, 4, &[(0, 0, 6, 4)])).unwrap();
         assert_eq!(full[0].doubled_signed_area(), -2 * 15);
@@ -415,7 +459,9 @@ mod contour {
         // The border counts as set for erosion: a region on the border keeps that side.
         let edge = grid_with(6, 6, &[(0, 0, 3, 6)]);
         assert_eq!(t.erode(&edge, Kernel::Square(3), 1).unwrap(), grid_with(6, 6, &[(0, 0, 2, 6)]));
-        for (r, what) in [(t.erode(&five, Kernel::Square(0), 1), "kernel"), (t.dilate(&five, Kernel::Square(32), 1), "kernel")] {
+        for (r, what) in
+            [(t.erode(&five, Kernel::Square(0), 1), "kernel"), (t.dilate(&five, Kernel::Square(32), 1), "kernel")]
+        {
             assert!(matches!(r, Err(Error::InvalidInput { what: w, .. }) if w == what));
         }
         assert!(t.erode(&BinaryGrid { width: 3, height: 3, cells: vec![0; 8] }, Kernel::Square(3), 1).is_err());
@@ -442,14 +488,19 @@ mod contour {
         assert_eq!(t.fill_polygons(r.width, r.height, &polygons).unwrap(), r);
         assert_eq!(t.fill_polygons(4, 3, &[]).unwrap(), BinaryGrid::new(4, 3));
         let bad = Polygon::from_xy(&[(0.0, 0.0), (f64::NAN, 1.0), (1.0, 1.0)]);
-        assert!(matches!(t.fill_polygons(4, 4, &[bad]), Err(Error::InvalidInput { what, .. }) if what == "polygon vertex 1"));
-        assert!(matches!(t.fill_polygons(4, 4, &[Polygon::from_xy(&[(0.0, 0.0), (1.0, 1.0)])]), Err(Error::InvalidInput { what, .. }) if what == "polygon 0"));
+        assert!(
+            matches!(t.fill_polygons(4, 4, &[bad]), Err(Error::InvalidInput { what, .. }) if what == "polygon vertex 1")
+        );
+        assert!(
+            matches!(t.fill_polygons(4, 4, &[Polygon::from_xy(&[(0.0, 0.0), (1.0, 1.0)])]), Err(Error::InvalidInput { what, .. }) if what == "polygon 0")
+        );
     }
 
     #[test]
     fn pure_hull_and_smoothing() {
         let t = PureContours::new();
-        let mut pts = vec![Point2::new(2.0, -1.0), Point2::new(-1.0, -1.0), Point2::new(-1.0, 3.0), Point2::new(2.0, 3.0)];
+        let mut pts =
+            vec![Point2::new(2.0, -1.0), Point2::new(-1.0, -1.0), Point2::new(-1.0, 3.0), Point2::new(2.0, 3.0)];
         pts.extend([Point2::new(0.5, 1.0), Point2::new(2.0, 1.0), Point2::new(0.5, -1.0)]);
         let hull = t.convex_hull(&pts).unwrap();
         assert_eq!(hull.vertices.len(), 4);
@@ -522,7 +573,13 @@ mod frame_agreement {
         let res = 0.01;
         // Every cell centre of [-0.3, 0.3]^2 x [-0.05, 0.45].
         let probes: Vec<Point3<f64>> = (-30..30)
-            .flat_map(|i| (-30..30).flat_map(move |j| (-5..45).map(move |k| Point3::new((i as f64 + 0.5) * res, (j as f64 + 0.5) * res, (k as f64 + 0.5) * res))))
+            .flat_map(|i| {
+                (-30..30).flat_map(move |j| {
+                    (-5..45).map(move |k| {
+                        Point3::new((i as f64 + 0.5) * res, (j as f64 + 0.5) * res, (k as f64 + 0.5) * res)
+                    })
+                })
+            })
             .collect();
         for options in [
             InsertOptions { discretize: true, ..Default::default() },
@@ -545,7 +602,9 @@ mod frame_agreement {
 
 #[cfg(feature = "native")]
 mod contour_agreement {
-    use avplug::geometry::{BinaryGrid, ChainApproximation, ContourTracer, Kernel, OpenCvContours, Polygon, PureContours};
+    use avplug::geometry::{
+        BinaryGrid, ChainApproximation, ContourTracer, Kernel, OpenCvContours, Polygon, PureContours,
+    };
     use nalgebra::Point2;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -555,7 +614,8 @@ mod contour_agreement {
         let mut g = BinaryGrid::new(width, height);
         for _ in 0..rng.random_range(1..12) {
             let (cx, cy) = (rng.random_range(0..width) as f64, rng.random_range(0..height) as f64);
-            let (r_out, r_in) = (rng.random_range(0.5..1.0 + width.max(height) as f64 / 3.0), rng.random_range(0.0..0.8));
+            let (r_out, r_in) =
+                (rng.random_range(0.5..1.0 + width.max(height) as f64 / 3.0), rng.random_range(0.0..0.8));
             for y in 0..height {
                 for x in 0..width {
                     let d = ((x as f64 - cx).powi(2) + (y as f64 - cy).powi(2)).sqrt();
@@ -580,7 +640,11 @@ mod contour_agreement {
         for case in 0..330 {
             // Mostly small grids, every tenth one large.
             let big = case % 10 == 0;
-            let (w, h) = if big { (rng.random_range(100..250), rng.random_range(100..250)) } else { (rng.random_range(1..60), rng.random_range(1..60)) };
+            let (w, h) = if big {
+                (rng.random_range(100..250), rng.random_range(100..250))
+            } else {
+                (rng.random_range(1..60), rng.random_range(1..60))
+            };
             let g = random_grid(&mut rng, w, h);
             for approx in [ChainApproximation::AllPoints, ChainApproximation::Simple] {
                 let native = OpenCvContours::with_approximation(approx).contours(&g).unwrap();
@@ -600,8 +664,16 @@ mod contour_agreement {
             let kernel = [Kernel::Square(size), Kernel::Cross(size), Kernel::Ellipse(size)][case % 3];
             let iterations = rng.random_range(0..4);
             let (n, p) = (OpenCvContours::new(), PureContours::new());
-            assert_eq!(n.erode(&g, kernel, iterations).unwrap(), p.erode(&g, kernel, iterations).unwrap(), "case {case} erode {kernel:?} x{iterations}");
-            assert_eq!(n.dilate(&g, kernel, iterations).unwrap(), p.dilate(&g, kernel, iterations).unwrap(), "case {case} dilate {kernel:?} x{iterations}");
+            assert_eq!(
+                n.erode(&g, kernel, iterations).unwrap(),
+                p.erode(&g, kernel, iterations).unwrap(),
+                "case {case} erode {kernel:?} x{iterations}"
+            );
+            assert_eq!(
+                n.dilate(&g, kernel, iterations).unwrap(),
+                p.dilate(&g, kernel, iterations).unwrap(),
+                "case {case} dilate {kernel:?} x{iterations}"
+            );
         }
     }
 
@@ -617,19 +689,37 @@ mod contour_agreement {
                     let k = rng.random_range(3..9);
                     Polygon {
                         vertices: (0..k)
-                            .map(|_| Point2::new(rng.random_range(-10.0..w as f64 + 10.0), rng.random_range(-10.0..h as f64 + 10.0)))
+                            .map(|_| {
+                                Point2::new(
+                                    rng.random_range(-10.0..w as f64 + 10.0),
+                                    rng.random_range(-10.0..h as f64 + 10.0),
+                                )
+                            })
                             .collect(),
                     }
                 })
                 .collect();
-            assert_eq!(n.fill_polygons(w, h, &polygons).unwrap(), p.fill_polygons(w, h, &polygons).unwrap(), "case {case}: {polygons:?}");
+            assert_eq!(
+                n.fill_polygons(w, h, &polygons).unwrap(),
+                p.fill_polygons(w, h, &polygons).unwrap(),
+                "case {case}: {polygons:?}"
+            );
         }
         // Traced contours of random grids fill back identically.
         for case in 0..100 {
             let g = random_grid(&mut rng, 40, 30);
-            let polygons: Vec<Polygon> =
-                n.contours(&g).unwrap().iter().filter(|c| c.points.len() >= 3).map(super::contour::pixel_polygon).collect();
-            assert_eq!(n.fill_polygons(40, 30, &polygons).unwrap(), p.fill_polygons(40, 30, &polygons).unwrap(), "traced case {case}");
+            let polygons: Vec<Polygon> = n
+                .contours(&g)
+                .unwrap()
+                .iter()
+                .filter(|c| c.points.len() >= 3)
+                .map(super::contour::pixel_polygon)
+                .collect();
+            assert_eq!(
+                n.fill_polygons(40, 30, &polygons).unwrap(),
+                p.fill_polygons(40, 30, &polygons).unwrap(),
+                "traced case {case}"
+            );
         }
     }
 
@@ -638,7 +728,9 @@ mod contour_agreement {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let (n, p) = (OpenCvContours::new(), PureContours::new());
         for case in 0..200 {
-            let pts: Vec<Point2<f64>> = (0..rng.random_range(3..200)).map(|_| Point2::new(rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0))).collect();
+            let pts: Vec<Point2<f64>> = (0..rng.random_range(3..200))
+                .map(|_| Point2::new(rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0)))
+                .collect();
             let (a, b) = (n.convex_hull(&pts), p.convex_hull(&pts));
             let (a, b) = (a.unwrap(), b.unwrap());
             // Same ring, possibly from another start vertex.
@@ -728,8 +820,18 @@ mod minkowski {
         assert_eq!(out.area(), 21.0 * 21.0 - 3.0 * 4.0);
         // A slot that closes makes a new hole.
         let c_shape = Polygon::from_xy(&[
-            (0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (5.5, 10.0), (5.5, 7.0), (7.0, 7.0),
-            (7.0, 3.0), (3.0, 3.0), (3.0, 7.0), (4.5, 7.0), (4.5, 10.0), (0.0, 10.0),
+            (0.0, 0.0),
+            (10.0, 0.0),
+            (10.0, 10.0),
+            (5.5, 10.0),
+            (5.5, 7.0),
+            (7.0, 7.0),
+            (7.0, 3.0),
+            (3.0, 3.0),
+            (3.0, 7.0),
+            (4.5, 7.0),
+            (4.5, 10.0),
+            (0.0, 10.0),
         ]);
         let out = sum(&PolygonWithHoles::without_holes(c_shape), &centred_square(2.0));
         assert_same_ring(&out.outer, &[(-1.0, -1.0), (11.0, -1.0), (11.0, 11.0), (-1.0, 11.0)]);
@@ -764,7 +866,8 @@ mod minkowski {
         let bowtie = Polygon::from_xy(&[(0.0, 0.0), (2.0, 2.0), (2.0, 0.0), (0.0, 1.0)]);
         assert!(expect_invalid(m.minkowski_sum(&plain(bowtie), &unit), "region outer boundary").contains("not simple"));
         let l_shape = Polygon::from_xy(&[(0.0, 0.0), (2.0, 0.0), (2.0, 1.0), (1.0, 1.0), (1.0, 2.0), (0.0, 2.0)]);
-        assert!(expect_invalid(m.minkowski_sum(&plain(square(0.0, 0.0, 1.0)), &l_shape), "footprint").contains("not convex"));
+        assert!(expect_invalid(m.minkowski_sum(&plain(square(0.0, 0.0, 1.0)), &l_shape), "footprint")
+            .contains("not convex"));
         let flat = Polygon::from_xy(&[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0)]);
         expect_invalid(m.minkowski_sum(&plain(flat), &unit), "region outer boundary");
         let outer = square(0.0, 0.0, 10.0);
@@ -773,7 +876,10 @@ mod minkowski {
         assert!(expect_invalid(m.minkowski_sum(&outside, &unit), "region hole 1").contains("outside"));
         expect_invalid(m.minkowski_sum(&region(outer.clone(), vec![square(8.0, 8.0, 4.0)]), &unit), "region hole 0");
         expect_invalid(m.minkowski_sum(&region(outer.clone(), vec![square(0.0, 4.0, 2.0)]), &unit), "region hole 0");
-        expect_invalid(m.minkowski_sum(&region(outer.clone(), vec![inside.clone(), square(2.0, 2.0, 2.0)]), &unit), "region hole 1");
+        expect_invalid(
+            m.minkowski_sum(&region(outer.clone(), vec![inside.clone(), square(2.0, 2.0, 2.0)]), &unit),
+            "region hole 1",
+        );
         let nested = region(outer, vec![square(1.0, 1.0, 6.0), square(2.0, 2.0, 1.0)]);
         assert!(expect_invalid(m.minkowski_sum(&nested, &unit), "region hole 1").contains("inside region hole 0"));
     }
@@ -804,15 +910,17 @@ mod minkowski_agreement {
     }
 
     pub fn random_convex(rng: &mut ChaCha8Rng, size: f64) -> Polygon {
-        let pts: Vec<Point2<f64>> =
-            (0..rng.random_range(3..20)).map(|_| Point2::new(rng.random_range(-size..size), rng.random_range(-size..size))).collect();
+        let pts: Vec<Point2<f64>> = (0..rng.random_range(3..20))
+            .map(|_| Point2::new(rng.random_range(-size..size), rng.random_range(-size..size)))
+            .collect();
         convex_hull(&pts).unwrap()
     }
 
     /// Fraction of sample points inside `a` and `b` over those inside either
     /// (a fine grid over their common box).
     fn iou(a: &[PolygonWithHoles], b: &[PolygonWithHoles]) -> f64 {
-        let (mut lo, mut hi) = (Point2::new(f64::INFINITY, f64::INFINITY), Point2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
+        let (mut lo, mut hi) =
+            (Point2::new(f64::INFINITY, f64::INFINITY), Point2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
         for v in a.iter().chain(b).flat_map(|p| &p.outer.vertices) {
             lo = Point2::new(lo.x.min(v.x), lo.y.min(v.y));
             hi = Point2::new(hi.x.max(v.x), hi.y.max(v.y));
@@ -821,7 +929,10 @@ mod minkowski_agreement {
         let (mut both, mut either) = (0usize, 0usize);
         for j in 0..n {
             for i in 0..n {
-                let p = Point2::new(lo.x + (hi.x - lo.x) * (i as f64 + 0.5) / n as f64, lo.y + (hi.y - lo.y) * (j as f64 + 0.5) / n as f64);
+                let p = Point2::new(
+                    lo.x + (hi.x - lo.x) * (i as f64 + 0.5) / n as f64,
+                    lo.y + (hi.y - lo.y) * (j as f64 + 0.5) / n as f64,
+                );
                 let (x, y) = (a.iter().any(|r| r.contains(&p)), b.iter().any(|r| r.contains(&p)));
                 both += usize::from(x && y);
                 either += usize::from(x || y);
@@ -855,7 +966,11 @@ mod minkowski_agreement {
             worst_area = worst_area.max(relative);
             assert!(relative < 1e-9, "case {case}: area {a} vs {b} ({relative:e})");
             assert_eq!(native.len(), pure.len(), "case {case}");
-            assert_eq!(native.iter().map(|p| p.holes.len()).sum::<usize>(), pure.iter().map(|p| p.holes.len()).sum::<usize>(), "case {case}: holes");
+            assert_eq!(
+                native.iter().map(|p| p.holes.len()).sum::<usize>(),
+                pure.iter().map(|p| p.holes.len()).sum::<usize>(),
+                "case {case}: holes"
+            );
             let overlap = iou(&native, &pure);
             assert!(overlap > 0.9999, "case {case}: IoU {overlap}");
             // The same vertices: exact vertex sums and f64-rounded crossings.

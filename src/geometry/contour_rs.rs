@@ -533,7 +533,11 @@ fn fill_edges(cells: &mut [u8], w: usize, h: usize, mut edges: Vec<PolyEdge>) {
             if draw {
                 if !clip {
                     let (a, b) = (edges[keep_prelast].x, edges[prelast].x);
-                    let (x1, x2) = if a > b { ((b + delta) >> XY_SHIFT, a >> XY_SHIFT) } else { ((a + delta) >> XY_SHIFT, b >> XY_SHIFT) };
+                    let (x1, x2) = if a > b {
+                        ((b + delta) >> XY_SHIFT, a >> XY_SHIFT)
+                    } else {
+                        ((a + delta) >> XY_SHIFT, b >> XY_SHIFT)
+                    };
                     if x1 < w as i64 && x2 >= 0 {
                         let (x1, x2) = (x1.max(0) as usize, x2.min(w as i64 - 1) as usize);
                         let row = y as usize * w;
@@ -616,7 +620,10 @@ impl ContourTracer for PureContours {
             let mut ring = Vec::with_capacity(polygon.vertices.len());
             for v in &polygon.vertices {
                 if !v.x.is_finite() || !v.y.is_finite() {
-                    return Err(Error::invalid(format!("polygon vertex {index}"), format!("({}, {}) is not finite", v.x, v.y)));
+                    return Err(Error::invalid(
+                        format!("polygon vertex {index}"),
+                        format!("({}, {}) is not finite", v.x, v.y),
+                    ));
                 }
                 if v.x.abs() > FILL_LIMIT || v.y.abs() > FILL_LIMIT {
                     return Err(Error::invalid(
@@ -648,7 +655,10 @@ impl ContourTracer for PureContours {
             return Err(Error::invalid("points", "no points"));
         }
         if let Some(i) = points.iter().position(|p| !p.x.is_finite() || !p.y.is_finite()) {
-            return Err(Error::invalid(format!("point {i}"), format!("({}, {}) is not finite", points[i].x, points[i].y)));
+            return Err(Error::invalid(
+                format!("point {i}"),
+                format!("({}, {}) is not finite", points[i].x, points[i].y),
+            ));
         }
         let mut pts = points.to_vec();
         pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));

@@ -82,7 +82,10 @@ fn checked_rings(region: &PolygonWithHoles, convex: &Polygon) -> Result<(Vec<Pol
         }
         for g in 1..rings.len() {
             if g != h && rings[g].locate(&rings[h].vertices[0], 0.0) == PointLocation::Inside {
-                return Err(Error::invalid(ring_name(h), format!("lies inside {} (holes must not overlap)", ring_name(g))));
+                return Err(Error::invalid(
+                    ring_name(h),
+                    format!("lies inside {} (holes must not overlap)", ring_name(g)),
+                ));
             }
         }
     }
@@ -99,7 +102,8 @@ fn checked_rings(region: &PolygonWithHoles, convex: &Polygon) -> Result<(Vec<Pol
 /// True when no translate of `footprint` fits in the hole's bounding box.
 fn hole_closes(hole: &Polygon, footprint: &Polygon) -> bool {
     let extent = |p: &Polygon| {
-        let (mut lo, mut hi) = (Point2::new(f64::INFINITY, f64::INFINITY), Point2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
+        let (mut lo, mut hi) =
+            (Point2::new(f64::INFINITY, f64::INFINITY), Point2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
         for v in &p.vertices {
             lo = Point2::new(lo.x.min(v.x), lo.y.min(v.y));
             hi = Point2::new(hi.x.max(v.x), hi.y.max(v.y));
@@ -192,12 +196,8 @@ fn without_straight_vertices(mut ring: Vec<Point2<f64>>) -> Vec<Point2<f64>> {
 impl MinkowskiSum for PureMinkowski {
     fn minkowski_sum(&self, region: &PolygonWithHoles, convex: &Polygon) -> Result<Vec<PolygonWithHoles>> {
         let (rings, footprint) = checked_rings(region, convex)?;
-        let kept: Vec<&Polygon> = rings
-            .iter()
-            .enumerate()
-            .filter(|(i, r)| *i == 0 || !hole_closes(r, &footprint))
-            .map(|(_, r)| r)
-            .collect();
+        let kept: Vec<&Polygon> =
+            rings.iter().enumerate().filter(|(i, r)| *i == 0 || !hole_closes(r, &footprint)).map(|(_, r)| r).collect();
         let c0 = footprint.vertices[0].coords;
         let to_xy = |p: &Point2<f64>| [p.x, p.y];
         // The pieces: the region moved by c0, and each edge swept by the footprint.
@@ -214,8 +214,7 @@ impl MinkowskiSum for PureMinkowski {
                 pieces.push(vec![hull.vertices.iter().map(to_xy).collect()]);
             }
         }
-        let adapter: FloatPointAdapter<[f64; 2], f64> =
-            FloatPointAdapter::with_iter(pieces.iter().flatten().flatten());
+        let adapter: FloatPointAdapter<[f64; 2], f64> = FloatPointAdapter::with_iter(pieces.iter().flatten().flatten());
         let tol = 4.0 * adapter.inv_scale;
         let shapes = FloatOverlay::with_subj(&pieces).overlay(OverlayRule::Subject, FillRule::NonZero);
 
@@ -234,7 +233,9 @@ impl MinkowskiSum for PureMinkowski {
             .flatten()
             .flat_map(|ring| {
                 let n = ring.len();
-                (0..n).map(move |i| (Point2::new(ring[i][0], ring[i][1]), Point2::new(ring[(i + 1) % n][0], ring[(i + 1) % n][1])))
+                (0..n).map(move |i| {
+                    (Point2::new(ring[i][0], ring[i][1]), Point2::new(ring[(i + 1) % n][0], ring[(i + 1) % n][1]))
+                })
             })
             .collect();
         let extent = (adapter.rect.width().max(adapter.rect.height()) / 64.0).max(tol);
@@ -310,9 +311,15 @@ mod unit {
 
     #[test]
     fn straight_vertices_go_and_lines_meet() {
-        let ring = [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0), (0.0, 0.0)].map(|(x, y)| Point2::new(x, y));
+        let ring =
+            [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0), (0.0, 0.0)].map(|(x, y)| Point2::new(x, y));
         assert_eq!(without_straight_vertices(ring.to_vec()).len(), 4);
-        let x = line_intersection(&Point2::new(0.0, 0.0), &Point2::new(2.0, 2.0), &Point2::new(0.0, 2.0), &Point2::new(2.0, 0.0));
+        let x = line_intersection(
+            &Point2::new(0.0, 0.0),
+            &Point2::new(2.0, 2.0),
+            &Point2::new(0.0, 2.0),
+            &Point2::new(2.0, 0.0),
+        );
         assert_eq!(x, Some(Point2::new(1.0, 1.0)));
         assert!(near_segment(&Point2::new(1.0, 1e-12), &Point2::new(0.0, 0.0), &Point2::new(2.0, 0.0), 1e-9));
         assert!(!near_segment(&Point2::new(3.0, 0.0), &Point2::new(0.0, 0.0), &Point2::new(2.0, 0.0), 1e-9));

@@ -229,7 +229,10 @@ impl VoxelMap {
     /// [`SensorModel`].
     pub fn new(resolution: f64) -> Result<Self> {
         if !(resolution.is_finite() && resolution > 0.0 && (1.0 / resolution).is_finite()) {
-            return Err(Error::invalid("resolution", format!("{resolution} must be finite and > 0 (cell edge in metres)")));
+            return Err(Error::invalid(
+                "resolution",
+                format!("{resolution} must be finite and > 0 (cell edge in metres)"),
+            ));
         }
         let model = SensorModel::default();
         Ok(VoxelMap {
@@ -559,7 +562,10 @@ impl OccupancyMap for VoxelMap {
                     } else {
                         let dir = normalized_f32(sub_f32(*p, sensor));
                         let r = max_range as f32;
-                        PlannedRay { end: [sensor[0] + dir[0] * r, sensor[1] + dir[1] * r, sensor[2] + dir[2] * r], occupied: false }
+                        PlannedRay {
+                            end: [sensor[0] + dir[0] * r, sensor[1] + dir[1] * r, sensor[2] + dir[2] * r],
+                            occupied: false,
+                        }
                     }
                 })
                 .collect(),
@@ -590,13 +596,14 @@ impl OccupancyMap for VoxelMap {
             Some((_, _, klo, khi)) => (0..3).all(|i| k[i] >= klo[i] && k[i] <= khi[i]),
             None => true,
         };
-        let (free, occupied) = match (KeyBitset::new(lo, hi, MAX_BITSET_CELLS), KeyBitset::new(lo, hi, MAX_BITSET_CELLS)) {
-            (Some(free), Some(occupied)) => (free, occupied),
-            _ => {
-                self.insert_sorted(&planned, sensor, bbx.is_some(), &in_bbx_key);
-                return Ok(());
-            }
-        };
+        let (free, occupied) =
+            match (KeyBitset::new(lo, hi, MAX_BITSET_CELLS), KeyBitset::new(lo, hi, MAX_BITSET_CELLS)) {
+                (Some(free), Some(occupied)) => (free, occupied),
+                _ => {
+                    self.insert_sorted(&planned, sensor, bbx.is_some(), &in_bbx_key);
+                    return Ok(());
+                }
+            };
         // Keys that fall outside the box (not expected; kept for exactness).
         let stray: Vec<u64> = planned
             .par_chunks(1024)
@@ -763,13 +770,15 @@ impl VoxelMap {
 
     /// The insert for scans whose key box is too large for a bitset: keys
     /// are collected, sorted and deduplicated.
-    fn insert_sorted(&mut self, planned: &[PlannedRay], sensor: [f32; 3], bounded: bool, in_bbx_key: &(dyn Fn(&Key) -> bool + Sync)) {
-        let mut occupied: Vec<u64> = planned
-            .iter()
-            .filter(|r| r.occupied)
-            .filter_map(|r| self.key_checked(r.end))
-            .map(|k| pack(&k))
-            .collect();
+    fn insert_sorted(
+        &mut self,
+        planned: &[PlannedRay],
+        sensor: [f32; 3],
+        bounded: bool,
+        in_bbx_key: &(dyn Fn(&Key) -> bool + Sync),
+    ) {
+        let mut occupied: Vec<u64> =
+            planned.iter().filter(|r| r.occupied).filter_map(|r| self.key_checked(r.end)).map(|k| pack(&k)).collect();
         occupied.sort_unstable();
         occupied.dedup();
         let mut free: Vec<u64> = planned
