@@ -183,6 +183,29 @@ mod map {
     }
 
     #[test]
+    fn voxel_wide_scans_sort_keys_with_the_same_answers() {
+        // The box face plus one point 6.4 m away: the scan's key box (400 x 400 x 300
+        // cells at 1 cm) is too large for the dense bitset, so keys are sorted.
+        let res = 0.01;
+        let mut near = VoxelMap::new(res).unwrap();
+        let mut wide = VoxelMap::new(res).unwrap();
+        let far = Point3::new(4.0, -4.0, -3.0);
+        let mut cloud = box_cloud();
+        near.insert_point_cloud(&cloud, sensor(), &InsertOptions::default()).unwrap();
+        cloud.push(far);
+        wide.insert_point_cloud(&cloud, sensor(), &InsertOptions::default()).unwrap();
+        assert_eq!(wide.classify(far).unwrap(), Occupancy::Occupied);
+        assert_eq!(wide.classify(Point3::new(2.005, -1.995, -1.495)).unwrap(), Occupancy::Free);
+        // Above the sensor cell (the far ray only descends) both maps are the same, cell by cell.
+        let probes: Vec<_> = (0..120)
+            .flat_map(|i| (0..50).flat_map(move |j| (0..50).map(move |k| (i, j, k))))
+            .map(|(i, j, k)| Point3::new(-0.1 + 0.01 * i as f64 + 0.005, 0.005 + 0.01 * j as f64 - 0.2, 0.025 + 0.01 * k as f64))
+            .collect();
+        assert_eq!(near.classify_many(&probes).unwrap(), wide.classify_many(&probes).unwrap());
+        assert!(wide.len() > near.len() + 600);
+    }
+
+    #[test]
     fn voxel_bad_inputs_are_errors_naming_the_input() {
         for r in [0.0, -0.1, f64::NAN, f64::INFINITY, 1e-320] {
             assert_eq!(invalid_what(VoxelMap::new(r)), "resolution", "resolution {r}");
@@ -514,6 +537,51 @@ mod contour {
         }
         let traced = simple_regions(&t, &g, 0.01, Point2::origin(), Smoothing::Opening, Kernel::Square(3), 3).unwrap();
         assert_eq!((traced.rounds, traced.regions.len()), (1, 1));
+    }
+}
+
+#[cfg(feature = "native")]
+mod wide_scan_agreement {
+    use avplug::map::{Aabb, InsertOptions, OcTree, OccupancyMap, UnknownPolicy, VoxelMap};
+    use nalgebra::{Point3, Vector3};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn wide_scans_equal_octomap_too() {
+        // Points up to 4 m away in every direction: the sorted-keys insert.
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        let origin = Point3::new(0.003, -0.002, 0.4);
+        let points: Vec<Point3<f64>> = (0..3000)
+            .map(|_| {
+                let d = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+                origin + d.normalize() * rng.random_range(0.2..4.0)
+            })
+            .collect();
+        let bounds = Aabb::new(Point3::new(-1.0, -1.0, -0.5), Point3::new(1.0, 1.0, 1.0)).unwrap();
+        for options in [
+            InsertOptions::default(),
+            InsertOptions { bounds: Some(bounds), ..Default::default() },
+            InsertOptions { max_range: Some(2.5), ..Default::default() },
+        ] {
+            let (mut native, mut pure) = (OcTree::new(0.01).unwrap(), VoxelMap::new(0.01).unwrap());
+            native.insert_point_cloud(&points, origin, &options).unwrap();
+            pure.insert_point_cloud(&points, origin, &options).unwrap();
+            // Probes on the rays (where the cells are known) and around them.
+            let probes: Vec<Point3<f64>> = points
+                .iter()
+                .flat_map(|p| (0..40).map(move |i| origin + (p - origin) * (i as f64 / 39.0)))
+                .collect();
+            assert_eq!(native.classify_many(&probes).unwrap(), pure.classify_many(&probes).unwrap(), "{options:?}");
+            let rays: Vec<_> = points.iter().take(500).map(|p| (origin, p - origin)).collect();
+            for policy in [UnknownPolicy::Block, UnknownPolicy::PassThrough] {
+                assert_eq!(
+                    native.cast_rays(&rays, 4.5, policy).unwrap(),
+                    pure.cast_rays(&rays, 4.5, policy).unwrap(),
+                    "{options:?} {policy:?}"
+                );
+            }
+        }
     }
 }
 
