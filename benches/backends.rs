@@ -1,5 +1,5 @@
 //! Native and pure-Rust backends side by side on the same inputs: OctoMap vs
-//! `VoxelMap` (640x480 frame at 1 cm, discretized; 10k rays), CGAL vs
+//! `VoxelMap` (640x480 frame at 1 cm, discretized and plain; 10k rays), CGAL vs
 //! `PureMinkowski` (100-gon ⊕ 20-gon), OpenCV vs `PureContours` (contours
 //! and morphology of a 400x400 grid). The inputs are those of benches/map.rs,
 //! benches/geometry.rs and benches/contour.rs.
@@ -63,30 +63,34 @@ fn synthetic_frame() -> (Point3<f64>, Vec<Point3<f64>>) {
 
 fn occupancy(c: &mut Criterion) {
     let (eye, points) = synthetic_frame();
-    let discretized = InsertOptions { discretize: true, ..Default::default() };
-    let mut group = c.benchmark_group("insert_640x480_1cm_discretized");
-    group.sample_size(10);
-    group.bench_function("octomap", |b| {
-        b.iter_batched(
-            || OcTree::new(RESOLUTION).unwrap(),
-            |mut map| {
-                map.insert_point_cloud(black_box(&points), eye, &discretized).unwrap();
-                map
-            },
-            BatchSize::PerIteration,
-        )
-    });
-    group.bench_function("voxel_map", |b| {
-        b.iter_batched(
-            || VoxelMap::new(RESOLUTION).unwrap(),
-            |mut map| {
-                map.insert_point_cloud(black_box(&points), eye, &discretized).unwrap();
-                map
-            },
-            BatchSize::PerIteration,
-        )
-    });
-    group.finish();
+    for (name, options) in [
+        ("insert_640x480_1cm_discretized", InsertOptions { discretize: true, ..Default::default() }),
+        ("insert_640x480_1cm_plain", InsertOptions::default()),
+    ] {
+        let mut group = c.benchmark_group(name);
+        group.sample_size(10);
+        group.bench_function("octomap", |b| {
+            b.iter_batched(
+                || OcTree::new(RESOLUTION).unwrap(),
+                |mut map| {
+                    map.insert_point_cloud(black_box(&points), eye, &options).unwrap();
+                    map
+                },
+                BatchSize::PerIteration,
+            )
+        });
+        group.bench_function("voxel_map", |b| {
+            b.iter_batched(
+                || VoxelMap::new(RESOLUTION).unwrap(),
+                |mut map| {
+                    map.insert_point_cloud(black_box(&points), eye, &options).unwrap();
+                    map
+                },
+                BatchSize::PerIteration,
+            )
+        });
+        group.finish();
+    }
 
     let mut native = OcTree::new(RESOLUTION).unwrap();
     let mut pure = VoxelMap::new(RESOLUTION).unwrap();

@@ -185,7 +185,12 @@ impl KeyBitset {
     fn insert(&self, k: &Key) -> bool {
         match self.index(k) {
             Some(i) => {
-                self.words[i / 64].fetch_or(1 << (i % 64), Ordering::Relaxed);
+                let (word, bit) = (&self.words[i / 64], 1u64 << (i % 64));
+                // Most rays of a scan share the cells near the sensor: a plain
+                // load keeps those cache lines shared between threads.
+                if word.load(Ordering::Relaxed) & bit == 0 {
+                    word.fetch_or(bit, Ordering::Relaxed);
+                }
                 true
             }
             None => false,
