@@ -199,7 +199,9 @@ mod map {
         // Above the sensor cell (the far ray only descends) both maps are the same, cell by cell.
         let probes: Vec<_> = (0..120)
             .flat_map(|i| (0..50).flat_map(move |j| (0..50).map(move |k| (i, j, k))))
-            .map(|(i, j, k)| Point3::new(-0.1 + 0.01 * i as f64 + 0.005, 0.005 + 0.01 * j as f64 - 0.2, 0.025 + 0.01 * k as f64))
+            .map(|(i, j, k)| {
+                Point3::new(-0.1 + 0.01 * i as f64 + 0.005, 0.005 + 0.01 * j as f64 - 0.2, 0.025 + 0.01 * k as f64)
+            })
             .collect();
         assert_eq!(near.classify_many(&probes).unwrap(), wide.classify_many(&probes).unwrap());
         assert!(wide.len() > near.len() + 600);
@@ -554,7 +556,8 @@ mod wide_scan_agreement {
         let origin = Point3::new(0.003, -0.002, 0.4);
         let points: Vec<Point3<f64>> = (0..3000)
             .map(|_| {
-                let d = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+                let d =
+                    Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
                 origin + d.normalize() * rng.random_range(0.2..4.0)
             })
             .collect();
@@ -568,10 +571,8 @@ mod wide_scan_agreement {
             native.insert_point_cloud(&points, origin, &options).unwrap();
             pure.insert_point_cloud(&points, origin, &options).unwrap();
             // Probes on the rays (where the cells are known) and around them.
-            let probes: Vec<Point3<f64>> = points
-                .iter()
-                .flat_map(|p| (0..40).map(move |i| origin + (p - origin) * (i as f64 / 39.0)))
-                .collect();
+            let probes: Vec<Point3<f64>> =
+                points.iter().flat_map(|p| (0..40).map(move |i| origin + (p - origin) * (i as f64 / 39.0))).collect();
             assert_eq!(native.classify_many(&probes).unwrap(), pure.classify_many(&probes).unwrap(), "{options:?}");
             let rays: Vec<_> = points.iter().take(500).map(|p| (origin, p - origin)).collect();
             for policy in [UnknownPolicy::Block, UnknownPolicy::PassThrough] {
@@ -1056,5 +1057,102 @@ mod minkowski_agreement {
             }
         }
         eprintln!("worst relative area difference {worst_area:e}, worst vertex distance {worst_vertex:e}");
+    }
+}
+
+#[cfg(feature = "native")]
+mod error_agreement {
+    //! Bad input gets the same typed error, naming the same input, from both backends.
+    use avplug::geometry::{
+        BinaryGrid, CgalMinkowski, ContourTracer, Kernel, MinkowskiSum, OpenCvContours, Polygon, PolygonWithHoles,
+        PureContours, PureMinkowski,
+    };
+    use avplug::map::{Aabb, InsertOptions, OcTree, OccupancyMap, UnknownPolicy, VoxelMap};
+    use avplug::Error;
+    use nalgebra::{Point2, Point3, Vector3};
+
+    fn what<T: std::fmt::Debug>(r: avplug::Result<T>) -> String {
+        match r {
+            Err(Error::InvalidInput { what, .. }) => what,
+            other => panic!("expected InvalidInput, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn both_backends_name_the_same_bad_input() {
+        let (n, p) = (OpenCvContours::new(), PureContours::new());
+        let bad_grid = BinaryGrid { width: 3, height: 3, cells: vec![0; 8] };
+        let empty = BinaryGrid { width: 0, height: 3, cells: vec![] };
+        let g = BinaryGrid::new(4, 4);
+        let tri = Polygon::from_xy(&[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]);
+        let nan = Polygon::from_xy(&[(0.0, 0.0), (f64::NAN, 0.0), (0.0, 1.0)]);
+        let two = Polygon::from_xy(&[(0.0, 0.0), (1.0, 0.0)]);
+        let far = Polygon::from_xy(&[(0.0, 0.0), (1e9, 0.0), (0.0, 1.0)]);
+        let tracers: [&dyn ContourTracer; 2] = [&n, &p];
+        let answers: Vec<Vec<String>> = tracers
+            .iter()
+            .map(|t| {
+                vec![
+                    what(t.contours(&bad_grid)),
+                    what(t.contours(&empty)),
+                    what(t.erode(&g, Kernel::Square(0), 1)),
+                    what(t.dilate(&g, Kernel::Ellipse(10), 1)),
+                    what(t.erode(&bad_grid, Kernel::Cross(3), 1)),
+                    what(t.fill_polygons(0, 4, &[tri.clone()])),
+                    what(t.fill_polygons(4, 4, &[tri.clone(), two.clone()])),
+                    what(t.fill_polygons(4, 4, &[tri.clone(), nan.clone()])),
+                    what(t.fill_polygons(4, 4, &[nan.clone(), two.clone()])),
+                    what(t.fill_polygons(4, 4, &[far.clone()])),
+                    what(t.convex_hull(&[])),
+                    what(t.convex_hull(&[Point2::new(0.0, 0.0), Point2::new(f64::INFINITY, 1.0)])),
+                    what(t.convex_hull(&[Point2::new(0.0, 0.0), Point2::new(1.0, 1.0), Point2::new(2.0, 2.0)])),
+                ]
+            })
+            .collect();
+        assert_eq!(answers[0], answers[1]);
+
+        let square = |x: f64, s: f64| Polygon::from_xy(&[(x, x), (x + s, x), (x + s, x + s), (x, x + s)]);
+        let bowtie = Polygon::from_xy(&[(0.0, 0.0), (2.0, 2.0), (2.0, 0.0), (0.0, 1.0)]);
+        let l_shape = Polygon::from_xy(&[(0.0, 0.0), (2.0, 0.0), (2.0, 1.0), (1.0, 1.0), (1.0, 2.0), (0.0, 2.0)]);
+        let region = |outer: Polygon, holes: Vec<Polygon>| PolygonWithHoles { outer, holes };
+        let cases = [
+            (region(bowtie, vec![]), square(0.0, 1.0)),
+            (region(square(0.0, 1.0), vec![]), l_shape),
+            (region(square(0.0, 10.0), vec![square(1.0, 2.0), square(20.0, 1.0)]), square(0.0, 1.0)),
+            (region(square(0.0, 10.0), vec![square(8.0, 4.0)]), square(0.0, 1.0)),
+            (region(square(0.0, 10.0), vec![square(1.0, 6.0), square(2.0, 1.0)]), square(0.0, 1.0)),
+            (region(square(0.0, 10.0), vec![]), two),
+        ];
+        for (r, f) in &cases {
+            assert_eq!(what(CgalMinkowski.minkowski_sum(r, f)), what(PureMinkowski.minkowski_sum(r, f)));
+        }
+
+        let mut octree = OcTree::new(0.02).unwrap();
+        let mut voxels = VoxelMap::new(0.02).unwrap();
+        let o = Point3::new(0.01, 0.01, 0.01);
+        let nan_point = Point3::new(f64::NAN, 0.0, 0.0);
+        let inverted = Aabb { min: Point3::new(1.0, 0.0, 0.0), max: Point3::new(0.0, 1.0, 1.0) };
+        let maps: [&mut dyn OccupancyMap; 2] = [&mut octree, &mut voxels];
+        let answers: Vec<Vec<String>> = maps
+            .into_iter()
+            .map(|m| {
+                vec![
+                    what(m.insert_point_cloud(&[o, nan_point], o, &InsertOptions::default())),
+                    what(m.insert_point_cloud(&[Point3::new(0.0, 0.0, 1e4)], o, &InsertOptions::default())),
+                    what(m.insert_point_cloud(&[o], o, &InsertOptions { max_range: Some(-1.0), ..Default::default() })),
+                    what(m.insert_point_cloud(
+                        &[o],
+                        o,
+                        &InsertOptions { bounds: Some(inverted), ..Default::default() },
+                    )),
+                    what(m.cast_ray(o, Vector3::zeros(), 1.0, UnknownPolicy::Block)),
+                    what(m.cast_ray(o, Vector3::x(), 1e4, UnknownPolicy::Block)),
+                    what(m.cast_rays(&[(o, Vector3::x()), (nan_point, Vector3::x())], 1.0, UnknownPolicy::Block)),
+                    what(m.classify_many(&[o, nan_point])),
+                    what(m.leaves_in_box(&inverted)),
+                ]
+            })
+            .collect();
+        assert_eq!(answers[0], answers[1]);
     }
 }

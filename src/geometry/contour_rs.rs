@@ -608,8 +608,7 @@ impl ContourTracer for PureContours {
             .checked_mul(height)
             .ok_or_else(|| Error::invalid("grid", format!("size {width} x {height} overflows")))?;
         check_grid("grid", width, height, len)?;
-        let mut index = 0usize;
-        let mut rings = Vec::with_capacity(polygons.len());
+        // The shim's order: every vertex count first, then every vertex.
         for (i, polygon) in polygons.iter().enumerate() {
             if polygon.vertices.len() < 3 {
                 return Err(Error::invalid(
@@ -617,6 +616,11 @@ impl ContourTracer for PureContours {
                     format!("has {} vertices (needs at least 3)", polygon.vertices.len()),
                 ));
             }
+        }
+        let scale = (1i64 << FILL_SHIFT) as f64;
+        let mut index = 0usize;
+        let mut rings = Vec::with_capacity(polygons.len());
+        for polygon in polygons {
             let mut ring = Vec::with_capacity(polygon.vertices.len());
             for v in &polygon.vertices {
                 if !v.x.is_finite() || !v.y.is_finite() {
@@ -631,7 +635,6 @@ impl ContourTracer for PureContours {
                         format!("({}, {}) is beyond ±{FILL_LIMIT} pixels", v.x, v.y),
                     ));
                 }
-                let scale = (1i64 << FILL_SHIFT) as f64;
                 ring.push(((v.x * scale).round() as i64, (v.y * scale).round() as i64));
                 index += 1;
             }
