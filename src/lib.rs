@@ -2,10 +2,13 @@
 #![warn(missing_docs)]
 
 pub mod error;
+pub mod experiment;
 pub mod geometry;
+pub mod grasp;
 pub mod map;
 pub mod planner;
 pub mod render;
+pub mod scene;
 pub mod sensor;
 
 #[cfg(feature = "native")]

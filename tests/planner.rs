@@ -1,8 +1,7 @@
 use std::collections::HashSet;
 
-use avplug::geometry::{Polygon, SphericalAngles, ViewBounds, ViewSphere};
+use avplug::geometry::{SphericalAngles, ViewBounds, ViewSphere};
 use avplug::map::Occupancy;
-use avplug::planner::location::{convex_hull, is_simple};
 use avplug::planner::slice::combine;
 use avplug::planner::{GridSweep, PlannerConfig, SliceGrid, View};
 use nalgebra::{Point2, Point3, Vector3};
@@ -97,21 +96,6 @@ fn slice_labels_do_not_depend_on_which_side_of_z0_a_table_point_fell() {
     assert_eq!(combine(Free, Occupied), Occupied);
     assert_eq!(combine(Free, Unknown), Free);
     assert_eq!(combine(Unknown, Unknown), Unknown);
-}
-
-#[test]
-fn convex_hull_and_simplicity_have_known_answers() {
-    let pts: Vec<Point2<f64>> = [(0.0, 0.0), (2.0, 0.0), (1.0, 1.0), (2.0, 2.0), (0.0, 2.0), (1.0, 0.0)]
-        .iter()
-        .map(|&(x, y)| Point2::new(x, y))
-        .collect();
-    let hull = convex_hull(&pts);
-    assert_eq!(hull.vertices.len(), 4);
-    assert!((hull.signed_area() - 4.0).abs() < 1e-12);
-    assert!(is_simple(&Polygon::from_xy(&[(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)])));
-    assert!(!is_simple(&Polygon::from_xy(&[(0.0, 0.0), (1.0, 1.0), (1.0, 0.0), (0.0, 1.0)])), "bowtie");
-    // A spur: the boundary goes out and back along the same pixels.
-    assert!(!is_simple(&Polygon::from_xy(&[(0.0, 0.0), (2.0, 0.0), (3.0, 0.0), (2.0, 0.0), (2.0, 1.0), (0.0, 1.0)])));
 }
 
 #[test]

@@ -1,9 +1,13 @@
 //! The one integration-test binary (every extra binary relinks the native libraries).
 
 mod cli;
+mod grasp;
+mod grasp_planners;
 
 #[cfg(feature = "native")]
 mod contour;
+#[cfg(feature = "native")]
+mod location;
 #[cfg(feature = "native")]
 mod map;
 #[cfg(feature = "native")]
@@ -11,5 +15,6 @@ mod minkowski;
 mod planner;
 #[cfg(feature = "native")]
 mod render;
+mod scene;
 mod sensor;
 mod backends;

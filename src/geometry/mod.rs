@@ -10,6 +10,7 @@ pub mod mesh;
 pub mod minkowski;
 pub mod minkowski_rs;
 pub mod polygon;
+pub mod raster;
 pub mod sphere;
 
 #[cfg(feature = "native")]

@@ -106,7 +106,7 @@ impl Aabb {
 }
 
 /// Options for [`OccupancyMap::insert_point_cloud`].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct InsertOptions {
     /// Points farther than this from the origin are truncated to free-space
     /// rays of this length (`None`: no limit).
@@ -117,12 +117,6 @@ pub struct InsertOptions {
     /// Only update cells inside this box (skips carving far outside the
     /// workspace). `None`: update everything the rays cross.
     pub bounds: Option<Aabb>,
-}
-
-impl Default for InsertOptions {
-    fn default() -> Self {
-        InsertOptions { max_range: None, discretize: false, bounds: None }
-    }
 }
 
 /// One leaf of the map.
@@ -158,6 +152,12 @@ pub trait OccupancyMap: Send + Sync {
 
     /// All known leaves whose centres lie in `bounds`.
     fn leaves_in_box(&self, bounds: &Aabb) -> Result<Vec<Leaf>>;
+
+    /// Writes the map as an OctoMap `.bt` file (opens in octovis). Backends
+    /// that cannot say so.
+    fn write_bt_file(&self, path: &std::path::Path) -> Result<()> {
+        Err(crate::Error::invalid("map export", format!("this map backend cannot write {}", path.display())))
+    }
 
     /// Classifies many points (parallel where the backend allows).
     fn classify_many(&self, points: &[Point3<f64>]) -> Result<Vec<Occupancy>> {

@@ -21,7 +21,8 @@ use rand::Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::{BinaryGrid, ContourTracer, Kernel, MinkowskiSum, Polygon, PolygonWithHoles};
+use crate::geometry::raster::fill_centres;
+use crate::geometry::{convex_hull, BinaryGrid, ContourTracer, Kernel, MinkowskiSum, Polygon, PolygonWithHoles};
 use crate::map::Occupancy;
 use crate::planner::slice::{SliceGrid, WorksurfaceSlice};
 use crate::{Error, Result};
@@ -118,9 +119,16 @@ pub fn estimate_location(
     // Known cells the region polygons do not cover are summed as rectangles.
     let mut covered = BinaryGrid::new(g.width, g.height);
     for r in &regions {
-        let filled = tracer.fill_polygons(g.width, g.height, &region_in_pixels(r, g))?;
-        for (c, f) in covered.cells.iter_mut().zip(&filled.cells) {
-            *c |= *f;
+        // Region polygons run through the centres of their boundary cells.
+        let mut filled = BinaryGrid::new(g.width, g.height);
+        fill_centres(&mut filled, &region_in_pixels(r, g));
+        or_into(&mut covered, &filled);
+        for p in std::iter::once(&r.outer).chain(&r.holes) {
+            for v in &p.vertices {
+                if let Some((i, j)) = g.cell_of(*v) {
+                    covered.set(i, j, true);
+                }
+            }
         }
     }
     let rectangles = row_runs(&known, &covered, g);
@@ -142,28 +150,29 @@ pub fn estimate_location(
                 .iter()
                 .flat_map(|v| cell_square.iter().map(move |(dx, dy)| Point2::new(-v.x + dx, -v.y + dy)))
                 .collect();
-            let grown = convex_hull(&reflected);
+            let grown = convex_hull(&reflected)?;
             let mut inflated = BinaryGrid::new(g.width, g.height);
             let mut sums = 0;
             for r in &regions {
                 for piece in minkowski.minkowski_sum(r, &grown)? {
                     sums += 1;
-                    or_into(&mut inflated, &tracer.fill_polygons(g.width, g.height, &region_in_pixels(&piece, g))?);
+                    fill_centres(&mut inflated, &region_in_pixels(&piece, g));
                 }
             }
             let reflected_raw: Vec<Point2<f64>> = fp.polygon.vertices.iter().map(|v| Point2::new(-v.x, -v.y)).collect();
             for rect in &rectangles {
                 let pts: Vec<Point2<f64>> =
                     rect.iter().flat_map(|c| reflected_raw.iter().map(move |v| Point2::new(c.x + v.x, c.y + v.y))).collect();
-                let hull = convex_hull(&pts);
-                or_into(&mut inflated, &tracer.fill_polygons(g.width, g.height, &[to_pixels(&hull, g)])?);
+                let hull = convex_hull(&pts)?;
+                fill_centres(&mut inflated, &[to_pixels(&hull, g)]);
             }
-            let mut mass = vec![0.0; g.len()];
-            for k in 0..g.len() {
-                if slice.labels[k] == Occupancy::Unknown && slice.on_worksurface[k] && inflated.cells[k] == 0 {
-                    mass[k] = fp.weight;
-                }
-            }
+            let mass: Vec<f64> = (0..g.len())
+                .map(|k| {
+                    let feasible =
+                        slice.labels[k] == Occupancy::Unknown && slice.on_worksurface[k] && inflated.cells[k] == 0;
+                    if feasible { fp.weight } else { 0.0 }
+                })
+                .collect();
             Ok((mass, sums))
         })
         .collect();
@@ -191,7 +200,7 @@ fn simple_regions(grid: &BinaryGrid, tracer: &dyn ContourTracer, g: &SliceGrid) 
     let to_world = |pts: &[(i32, i32)]| Polygon {
         vertices: pts.iter().map(|&(x, y)| g.to_world(f64::from(x), f64::from(y))).collect(),
     };
-    let usable = |p: &Polygon| p.vertices.len() >= 3 && p.area() > 0.25 * g.cell * g.cell && is_simple(p);
+    let usable = |p: &Polygon| p.vertices.len() >= 3 && p.area() > 0.25 * g.cell * g.cell && p.is_simple();
     let mut all_simple = true;
     let mut regions = Vec::new();
     for (i, c) in contours.iter().enumerate() {
@@ -207,7 +216,7 @@ fn simple_regions(grid: &BinaryGrid, tracer: &dyn ContourTracer, g: &SliceGrid) 
         let mut ok = true;
         for h in contours.iter().filter(|h| h.is_hole && h.parent == Some(i)) {
             let hole = to_world(&h.points);
-            if hole.vertices.len() >= 3 && hole.area() > 0.0 && !is_simple(&hole) {
+            if hole.vertices.len() >= 3 && hole.area() > 0.0 && !hole.is_simple() {
                 ok = false;
             } else if usable(&hole) {
                 holes.push(hole);
@@ -216,8 +225,10 @@ fn simple_regions(grid: &BinaryGrid, tracer: &dyn ContourTracer, g: &SliceGrid) 
             // as known can only shrink the feasible set by cells the target
             // could not fit in anyway.
         }
-        if ok {
-            regions.push(PolygonWithHoles { outer, holes });
+        // Rings must also keep apart from each other (diagonally touching holes do not).
+        let region = PolygonWithHoles { outer, holes };
+        if ok && region.is_simple() {
+            regions.push(region);
         } else {
             all_simple = false;
         }
@@ -271,75 +282,4 @@ fn to_pixels(p: &Polygon, g: &SliceGrid) -> Polygon {
 
 fn region_in_pixels(r: &PolygonWithHoles, g: &SliceGrid) -> Vec<Polygon> {
     std::iter::once(&r.outer).chain(&r.holes).map(|p| to_pixels(p, g)).collect()
-}
-
-/// Convex hull (Andrew's monotone chain), counter-clockwise, no collinear points.
-pub fn convex_hull(points: &[Point2<f64>]) -> Polygon {
-    let mut pts: Vec<Point2<f64>> = points.iter().copied().filter(|p| p.x.is_finite() && p.y.is_finite()).collect();
-    pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
-    pts.dedup();
-    if pts.len() < 3 {
-        return Polygon { vertices: pts };
-    }
-    let cross = |o: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>| (a - o).perp(&(b - o));
-    let mut hull: Vec<Point2<f64>> = Vec::with_capacity(2 * pts.len());
-    for pass in 0..2 {
-        let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &Point2<f64>>> =
-            if pass == 0 { Box::new(pts.iter()) } else { Box::new(pts.iter().rev()) };
-        for p in iter {
-            while hull.len() >= start + 2 && cross(&hull[hull.len() - 2], &hull[hull.len() - 1], p) <= 0.0 {
-                hull.pop();
-            }
-            hull.push(*p);
-        }
-        hull.pop();
-    }
-    Polygon { vertices: hull }
-}
-
-/// True when no two non-adjacent edges of the closed polygon touch or cross.
-pub fn is_simple(p: &Polygon) -> bool {
-    let v = &p.vertices;
-    let n = v.len();
-    if n < 3 {
-        return false;
-    }
-    let orient = |a: &Point2<f64>, b: &Point2<f64>, c: &Point2<f64>| (b - a).perp(&(c - a));
-    let on_segment = |a: &Point2<f64>, b: &Point2<f64>, c: &Point2<f64>| {
-        c.x >= a.x.min(b.x) && c.x <= a.x.max(b.x) && c.y >= a.y.min(b.y) && c.y <= a.y.max(b.y)
-    };
-    let intersects = |a: &Point2<f64>, b: &Point2<f64>, c: &Point2<f64>, d: &Point2<f64>| {
-        let (o1, o2, o3, o4) = (orient(a, b, c), orient(a, b, d), orient(c, d, a), orient(c, d, b));
-        if o1 * o2 < 0.0 && o3 * o4 < 0.0 {
-            return true;
-        }
-        (o1 == 0.0 && on_segment(a, b, c))
-            || (o2 == 0.0 && on_segment(a, b, d))
-            || (o3 == 0.0 && on_segment(c, d, a))
-            || (o4 == 0.0 && on_segment(c, d, b))
-    };
-    // Repeated vertices make zero-length edges: not simple.
-    if (0..n).any(|i| v[i] == v[(i + 1) % n]) {
-        return false;
-    }
-    for i in 0..n {
-        let (a, b) = (&v[i], &v[(i + 1) % n]);
-        for j in i + 1..n {
-            if j == i + 1 || (i == 0 && j == n - 1) {
-                // Adjacent edges share a vertex; they must not fold back onto each other.
-                let (c, d) = (&v[j], &v[(j + 1) % n]);
-                let shared_is_b = j == i + 1;
-                let (p, q, r) = if shared_is_b { (a, b, d) } else { (b, a, c) };
-                if orient(p, q, r) == 0.0 && (q - p).dot(&(r - q)) < 0.0 {
-                    return false;
-                }
-                continue;
-            }
-            if intersects(a, b, &v[j], &v[(j + 1) % n]) {
-                return false;
-            }
-        }
-    }
-    true
 }

@@ -1,6 +1,12 @@
 //! The `avplug` command line: parses arguments and calls the library.
 
+mod grasps;
+mod inspect;
+mod render;
+mod rollout;
+mod scene;
 mod selftest;
+mod stable_poses;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -17,6 +23,22 @@ struct Cli {
 enum Command {
     /// Run each native bridge on a small problem with a known answer.
     Selftest(selftest::Args),
+    /// Stable resting poses of a mesh file or built-in object, as JSON.
+    StablePoses(stable_poses::Args),
+    /// The built-in objects: sizes, triangles, masses, stable poses.
+    Objects(stable_poses::ObjectsArgs),
+    /// Scene files: sample scenes of the paper's tiers or of an object set.
+    Scene(scene::Args),
+    /// Render a scene from a view: depth, target mask, camera, ids and a preview.
+    Render(render::Args),
+    /// A scene's objects, sizes and poses, and what a view sees of the target.
+    Inspect(inspect::Args),
+    /// One rollout of a policy in a scene: per-step log, JSONL trace, octree exports.
+    Rollout(rollout::Args),
+    /// A suction grasp set on a mesh: statistics, quality histogram, picture, JSON.
+    Grasps(grasps::GraspsArgs),
+    /// The expected grasp quality map over approach directions, as JSON (and PNG).
+    QualityMap(grasps::QualityMapArgs),
 }
 
 fn main() -> Result<()> {
@@ -26,5 +48,13 @@ fn main() -> Result<()> {
         .init();
     match Cli::parse().command {
         Command::Selftest(args) => selftest::run(args),
+        Command::StablePoses(args) => stable_poses::run(args),
+        Command::Objects(args) => stable_poses::run_objects(args),
+        Command::Scene(args) => scene::run(args),
+        Command::Render(args) => render::run(args),
+        Command::Inspect(args) => inspect::run(args),
+        Command::Rollout(args) => rollout::run(args),
+        Command::Grasps(args) => grasps::run_grasps(args),
+        Command::QualityMap(args) => grasps::run_quality_map(args),
     }
 }
