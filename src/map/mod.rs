@@ -1,16 +1,16 @@
 //! Occupancy maps: the paper's `M: R^3 -> {-1, 0, 1}` (§IV, §IV-A).
 //!
 //! [`OccupancyMap`] is the trait the planner uses; the OctoMap wrapper
-//! (`map::octomap`) implements it, and a pure-Rust backend can be swapped in.
+//! (`map::octomap`, feature `native`) implements it, and so does the
+//! pure-Rust [`VoxelMap`], which reproduces OctoMap's answers cell for cell.
 
 #[cfg(feature = "native")]
 pub mod octomap;
+pub mod voxel;
 
 #[cfg(feature = "native")]
 pub use octomap::OcTree;
 pub use voxel::VoxelMap;
-
-pub mod voxel;
 
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
