@@ -1,5 +1,6 @@
 //! The one integration-test binary (every extra binary relinks the native libraries).
 
+mod backends;
 mod cli;
 mod grasp;
 mod grasp_planners;

@@ -69,6 +69,8 @@ pub struct RolloutSetup {
     pub grasp_set: GraspSetParams,
     /// Where grasp sets are cached (`None`: compute every time).
     pub cache_dir: Option<PathBuf>,
+    /// The backends the policies run on.
+    pub backends: BackendSet,
 }
 
 impl Default for RolloutSetup {
@@ -82,6 +84,7 @@ impl Default for RolloutSetup {
             cup: SuctionCup::default(),
             grasp_set: GraspSetParams::default(),
             cache_dir: Some(default_cache_dir()),
+            backends: BackendSet::default(),
         }
     }
 }
@@ -114,20 +117,49 @@ pub fn prepare_target(sim: &SimScene, setup: &RolloutSetup) -> Result<TargetKnow
     )
 }
 
-/// The contour, Minkowski-sum and map backends the policies run on.
-pub fn default_backends(resolution: f64) -> Result<(Backends, Box<dyn OccupancyMap>)> {
-    #[cfg(feature = "native")]
-    {
-        let backends = Backends {
-            contours: Arc::new(crate::geometry::OpenCvContours::new()),
-            minkowski: Arc::new(crate::geometry::CgalMinkowski),
-        };
-        Ok((backends, Box::new(crate::map::OcTree::new(resolution)?)))
+/// Which implementations of the backend traits the policies run on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BackendSet {
+    /// OctoMap, OpenCV and CGAL (the default with the `native` feature).
+    #[cfg_attr(feature = "native", default)]
+    Native,
+    /// The pure-Rust `VoxelMap`, `PureContours` and `PureMinkowski`.
+    #[cfg_attr(not(feature = "native"), default)]
+    Pure,
+}
+
+impl FromStr for BackendSet {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "native" => Ok(BackendSet::Native),
+            "pure" => Ok(BackendSet::Pure),
+            other => Err(Error::invalid("backends", format!("'{other}' (expected native or pure)"))),
+        }
     }
-    #[cfg(not(feature = "native"))]
-    {
-        let _ = resolution;
-        Err(Error::invalid("backends", "this build has no native backends and no pure-Rust ones are wired in"))
+}
+
+/// The contour, Minkowski-sum and map backends of `set`.
+pub fn backends(set: BackendSet, resolution: f64) -> Result<(Backends, Box<dyn OccupancyMap>)> {
+    match set {
+        #[cfg(feature = "native")]
+        BackendSet::Native => Ok((
+            Backends {
+                contours: Arc::new(crate::geometry::OpenCvContours::new()),
+                minkowski: Arc::new(crate::geometry::CgalMinkowski),
+            },
+            Box::new(crate::map::OcTree::new(resolution)?),
+        )),
+        #[cfg(not(feature = "native"))]
+        BackendSet::Native => Err(Error::invalid("backends", "this build has no native backends (feature `native`)")),
+        BackendSet::Pure => Ok((
+            Backends {
+                contours: Arc::new(crate::geometry::PureContours::new()),
+                minkowski: Arc::new(crate::geometry::PureMinkowski),
+            },
+            Box::new(crate::map::VoxelMap::new(resolution)?),
+        )),
     }
 }
 
@@ -141,7 +173,7 @@ pub fn make_policy(
     seed: u64,
 ) -> Result<Box<dyn Policy>> {
     let workspace = workspace_of(sim)?;
-    let (backends, map) = default_backends(setup.planner.resolution)?;
+    let (backends, map) = backends(setup.backends, setup.planner.resolution)?;
     Ok(match kind {
         PolicyKind::Gridsearch => Box::new(GridSearch::new(setup.planner.clone(), workspace, map, initial)?),
         PolicyKind::Avplug | PolicyKind::Visibility => {

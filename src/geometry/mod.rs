@@ -5,20 +5,24 @@
 //! CGAL and OpenCV wrappers implement them and pure-Rust versions can be swapped in.
 
 pub mod contour;
+pub mod contour_rs;
 pub mod mesh;
 pub mod minkowski;
+pub mod minkowski_rs;
 pub mod polygon;
 pub mod raster;
 pub mod sphere;
 
 #[cfg(feature = "native")]
 pub use contour::OpenCvContours;
+pub use contour_rs::PureContours;
 pub use contour::{regions_from_contours, simple_regions, ChainApproximation, Smoothing, TracedRegions};
 pub use mesh::TriangleMesh;
 pub use sphere::{SphericalAngles, ViewBounds, ViewSphere};
 #[cfg(feature = "native")]
 pub use minkowski::CgalMinkowski;
 pub use minkowski::check_minkowski_operands;
+pub use minkowski_rs::PureMinkowski;
 pub use polygon::{convex_hull, PointLocation};
 
 use nalgebra::Point2;

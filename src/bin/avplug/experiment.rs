@@ -43,6 +43,9 @@ pub struct Args {
     /// default) or `stable` (drawn by quasi-static probability: most lie down).
     #[arg(long, default_value = "upright")]
     occluders: String,
+    /// Backends: native (OctoMap, OpenCV, CGAL) or pure (the pure-Rust ones).
+    #[arg(long)]
+    backends: Option<String>,
     /// Planner configuration file (TOML).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -85,6 +88,9 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(path) = &args.config {
         setup.planner = PlannerConfig::from_file(path)?;
         setup.oracle.psi_deg = setup.planner.psi_deg;
+    }
+    if let Some(b) = &args.backends {
+        setup.backends = b.parse()?;
     }
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let multi = MultiProgress::new();

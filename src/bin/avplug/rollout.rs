@@ -32,6 +32,9 @@ pub struct Args {
     /// Steps at which to export the map (comma-separated; default: every step).
     #[arg(long, value_delimiter = ',')]
     export_steps: Vec<usize>,
+    /// Backends: native (OctoMap, OpenCV, CGAL) or pure (the pure-Rust ones).
+    #[arg(long)]
+    backends: Option<String>,
     /// Print the result as JSON instead of the log.
     #[arg(long)]
     json: bool,
@@ -71,6 +74,9 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(path) = &args.config {
         setup.planner = PlannerConfig::from_file(path)?;
         setup.oracle.psi_deg = setup.planner.psi_deg;
+    }
+    if let Some(b) = &args.backends {
+        setup.backends = b.parse()?;
     }
     let sim = SimScene::load(&args.scene)?;
     let target = prepare_target(&sim, &setup)?;
