@@ -7,7 +7,7 @@ use std::process::Command;
 use avplug::geometry::{SphericalAngles, ViewBounds, ViewSphere};
 use avplug::planner::View;
 use avplug::render::bvh::MeshRayCaster;
-use avplug::render::{Ray, RayCaster, NO_HIT};
+use avplug::render::{Ray, NO_HIT};
 use avplug::scene::environment::box_mesh;
 use avplug::scene::file::rows_of_isometry;
 use avplug::scene::{
