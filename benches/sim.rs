@@ -1,8 +1,10 @@
 //! Benchmarks of the simulated world: sampling tier scenes and rendering a
 //! 10-object scene at 640x480.
-use avplug::planner::View;
-use avplug::scene::{sample_scene, Environment, EnvironmentKind, ObjectSet, SamplerOptions, Scene, SimScene};
 use avplug::geometry::{SphericalAngles, ViewSphere};
+use avplug::planner::View;
+use avplug::scene::{
+    sample_scene, Environment, EnvironmentKind, ObjectSet, SamplerOptions, Scene, SimScene,
+};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Point3;
 
@@ -25,14 +27,21 @@ fn sampling(c: &mut Criterion) {
 fn rendering(c: &mut Criterion) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/tabletop_tier3.toml");
     let scene = Scene::load(path).unwrap();
-    c.bench_function("build_sim_scene_tier3", |b| b.iter(|| SimScene::new(scene.clone()).unwrap()));
+    c.bench_function("build_sim_scene_tier3", |b| {
+        b.iter(|| SimScene::new(scene.clone()).unwrap())
+    });
     let sim = SimScene::new(scene).unwrap();
     let view = View::on_sphere(
         &ViewSphere::new(0.6).unwrap(),
-        SphericalAngles { polar_deg: 45.0, azimuth_deg: 10.0 },
+        SphericalAngles {
+            polar_deg: 45.0,
+            azimuth_deg: 10.0,
+        },
         Point3::origin(),
     );
-    c.bench_function("render_640x480_tier3", |b| b.iter(|| sim.render(&view).unwrap()));
+    c.bench_function("render_640x480_tier3", |b| {
+        b.iter(|| sim.render(&view).unwrap())
+    });
 }
 
 criterion_group!(benches, sampling, rendering);

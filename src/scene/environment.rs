@@ -48,7 +48,12 @@ impl EnvironmentKind {
         Self::ALL
             .into_iter()
             .find(|e| e.name() == name)
-            .ok_or_else(|| Error::invalid("environment", format!("'{name}' is not an environment (known: tabletop, counter)")))
+            .ok_or_else(|| {
+                Error::invalid(
+                    "environment",
+                    format!("'{name}' is not an environment (known: tabletop, counter)"),
+                )
+            })
     }
 
     /// The paper's allowed views in this environment.
@@ -107,22 +112,34 @@ impl Environment {
     pub fn validate(&self) -> Result<()> {
         let [wx, wy] = self.worksurface;
         if !(wx.is_finite() && wy.is_finite() && wx > 0.0 && wy > 0.0) {
-            return Err(Error::invalid("worksurface", format!("size [{wx}, {wy}] must be positive and finite")));
+            return Err(Error::invalid(
+                "worksurface",
+                format!("size [{wx}, {wy}] must be positive and finite"),
+            ));
         }
         if !(self.sphere_radius.is_finite() && self.sphere_radius > 0.0) {
-            return Err(Error::invalid("sphere radius", format!("{} must be positive and finite", self.sphere_radius)));
+            return Err(Error::invalid(
+                "sphere radius",
+                format!("{} must be positive and finite", self.sphere_radius),
+            ));
         }
         let half_diagonal = 0.5 * (wx * wx + wy * wy).sqrt();
         if self.sphere_radius <= half_diagonal {
             return Err(Error::invalid(
                 "sphere radius",
-                format!("{} m does not clear the worksurface's corners ({half_diagonal:.3} m away)", self.sphere_radius),
+                format!(
+                    "{} m does not clear the worksurface's corners ({half_diagonal:.3} m away)",
+                    self.sphere_radius
+                ),
             ));
         }
         self.view_bounds.validate()?;
         self.intrinsics.validate()?;
         if self.kind == EnvironmentKind::Counter && self.view_bounds.polar_deg[0] <= 0.0 {
-            return Err(Error::invalid("view bounds", "a counter's cabinet needs a minimum polar angle above 0 deg"));
+            return Err(Error::invalid(
+                "view bounds",
+                "a counter's cabinet needs a minimum polar angle above 0 deg",
+            ));
         }
         Ok(())
     }
@@ -152,8 +169,14 @@ impl Environment {
                 let under = self.cabinet_underside();
                 vec![
                     ("counter", box_mesh([wall_x, -hy, -t], [reach, hy, 0.0])),
-                    ("back wall", box_mesh([wall_x - 0.05, -hy, -t], [wall_x, hy, under + 0.4])),
-                    ("cabinet", box_mesh([wall_x, -hy, under], [reach, hy, under + 0.3])),
+                    (
+                        "back wall",
+                        box_mesh([wall_x - 0.05, -hy, -t], [wall_x, hy, under + 0.4]),
+                    ),
+                    (
+                        "cabinet",
+                        box_mesh([wall_x, -hy, under], [reach, hy, under + 0.3]),
+                    ),
                 ]
             }
         })
@@ -189,6 +212,12 @@ pub fn box_mesh(lo: [f64; 3], hi: [f64; 3]) -> TriangleMesh {
         [0, 4, 6, 2], // x = lo
         [1, 3, 7, 5], // x = hi
     ];
-    let triangles = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
-    TriangleMesh { vertices, triangles }
+    let triangles = quads
+        .iter()
+        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+        .collect();
+    TriangleMesh {
+        vertices,
+        triangles,
+    }
 }

@@ -32,7 +32,9 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::ViewBounds;
-use crate::scene::environment::{Environment, EnvironmentKind, DEFAULT_SPHERE_RADIUS, DEFAULT_WORKSURFACE};
+use crate::scene::environment::{
+    Environment, EnvironmentKind, DEFAULT_SPHERE_RADIUS, DEFAULT_WORKSURFACE,
+};
 use crate::sensor::Intrinsics;
 use crate::{Error, Result};
 
@@ -184,7 +186,8 @@ impl SceneFile {
 
     /// Parses TOML. `origin` names the file in errors.
     pub fn parse(text: &str, origin: &Path) -> Result<Self> {
-        let file: SceneFile = toml::from_str(text).map_err(|e| Error::bad_file(origin, e.to_string()))?;
+        let file: SceneFile =
+            toml::from_str(text).map_err(|e| Error::bad_file(origin, e.to_string()))?;
         file.check(origin)?;
         Ok(file)
     }
@@ -213,19 +216,38 @@ impl SceneFile {
     /// each object's source and pose. Errors name `origin` and the object.
     pub fn check(&self, origin: &Path) -> Result<()> {
         let bad = |problem: String| Error::bad_file(origin, problem);
-        self.environment().validate().map_err(|e| bad(e.to_string()))?;
+        self.environment()
+            .validate()
+            .map_err(|e| bad(e.to_string()))?;
         if self.objects.is_empty() {
             return Err(bad("the scene has no objects".into()));
         }
-        let targets: Vec<usize> = self.objects.iter().enumerate().filter(|(_, o)| o.target).map(|(i, _)| i).collect();
+        let targets: Vec<usize> = self
+            .objects
+            .iter()
+            .enumerate()
+            .filter(|(_, o)| o.target)
+            .map(|(i, _)| i)
+            .collect();
         match targets.len() {
-            0 => return Err(bad("no object is the target (set `target = true` on one)".into())),
+            0 => {
+                return Err(bad(
+                    "no object is the target (set `target = true` on one)".into()
+                ))
+            }
             1 => {}
-            _ => return Err(bad(format!("objects {targets:?} are all marked as the target; exactly one may be"))),
+            _ => {
+                return Err(bad(format!(
+                    "objects {targets:?} are all marked as the target; exactly one may be"
+                )))
+            }
         }
         for (i, o) in self.objects.iter().enumerate() {
-            o.source(Path::new("")).map_err(|e| bad(format!("object {i} ({}): {e}", o.label())))?;
-            o.pose.spec().map_err(|e| bad(format!("object {i} ({}): {e}", o.label())))?;
+            o.source(Path::new(""))
+                .map_err(|e| bad(format!("object {i} ({}): {e}", o.label())))?;
+            o.pose
+                .spec()
+                .map_err(|e| bad(format!("object {i} ({}): {e}", o.label())))?;
         }
         Ok(())
     }
@@ -238,7 +260,11 @@ impl SceneFile {
 
 impl ObjectEntry {
     /// A built-in object at a transform.
-    pub fn builtin(object: crate::scene::BuiltinObject, transform: [[f64; 4]; 4], target: bool) -> Self {
+    pub fn builtin(
+        object: crate::scene::BuiltinObject,
+        transform: [[f64; 4]; 4],
+        target: bool,
+    ) -> Self {
         ObjectEntry {
             builtin: Some(object.name().into()),
             mesh: None,
@@ -246,7 +272,10 @@ impl ObjectEntry {
             scale: None,
             density: None,
             target,
-            pose: PoseEntry { transform: Some(transform), ..Default::default() },
+            pose: PoseEntry {
+                transform: Some(transform),
+                ..Default::default()
+            },
         }
     }
 
@@ -267,34 +296,58 @@ impl ObjectEntry {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(Error::invalid(what, format!("{v} must be positive and finite")))
+                Err(Error::invalid(
+                    what,
+                    format!("{v} must be positive and finite"),
+                ))
             }
         };
         match (&self.builtin, &self.mesh, &self.box_size) {
             (Some(name), None, None) => {
                 if self.scale.is_some() || self.density.is_some() {
-                    return Err(Error::invalid("object", "scale and density apply to mesh files and boxes, not built-in objects"));
+                    return Err(Error::invalid(
+                        "object",
+                        "scale and density apply to mesh files and boxes, not built-in objects",
+                    ));
                 }
-                Ok(ObjectSource::Builtin(crate::scene::BuiltinObject::from_name(name)?))
+                Ok(ObjectSource::Builtin(
+                    crate::scene::BuiltinObject::from_name(name)?,
+                ))
             }
             (None, Some(path), None) => {
                 let scale = self.scale.unwrap_or(1.0);
                 positive("scale", scale)?;
                 positive("density", density)?;
-                Ok(ObjectSource::Mesh { path: base_dir.join(path), scale, density })
+                Ok(ObjectSource::Mesh {
+                    path: base_dir.join(path),
+                    scale,
+                    density,
+                })
             }
             (None, None, Some(size)) => {
                 if self.scale.is_some() {
-                    return Err(Error::invalid("object", "scale applies to mesh files; give a box its size"));
+                    return Err(Error::invalid(
+                        "object",
+                        "scale applies to mesh files; give a box its size",
+                    ));
                 }
                 for &s in size {
                     positive("box size", s)?;
                 }
                 positive("density", density)?;
-                Ok(ObjectSource::Box { size: *size, density })
+                Ok(ObjectSource::Box {
+                    size: *size,
+                    density,
+                })
             }
-            (None, None, None) => Err(Error::invalid("object", "needs one of `builtin`, `mesh` or `box`")),
-            _ => Err(Error::invalid("object", "give only one of `builtin`, `mesh` and `box`")),
+            (None, None, None) => Err(Error::invalid(
+                "object",
+                "needs one of `builtin`, `mesh` or `box`",
+            )),
+            _ => Err(Error::invalid(
+                "object",
+                "give only one of `builtin`, `mesh` and `box`",
+            )),
         }
     }
 }
@@ -303,19 +356,39 @@ impl PoseEntry {
     /// The checked pose: either all of `stable_pose, x, y, yaw_deg` or only
     /// `transform` (finite, rigid, last row 0 0 0 1).
     pub fn spec(&self) -> Result<PoseSpec> {
-        let placed = [self.stable_pose.is_some(), self.x.is_some(), self.y.is_some(), self.yaw_deg.is_some()];
+        let placed = [
+            self.stable_pose.is_some(),
+            self.x.is_some(),
+            self.y.is_some(),
+            self.yaw_deg.is_some(),
+        ];
         match (self.transform, placed) {
             (Some(m), [false, false, false, false]) => {
                 check_rigid(&m)?;
                 Ok(PoseSpec::Transform(m))
             }
-            (Some(_), _) => Err(Error::invalid("pose", "give either `transform` or `stable_pose, x, y, yaw_deg`, not both")),
+            (Some(_), _) => Err(Error::invalid(
+                "pose",
+                "give either `transform` or `stable_pose, x, y, yaw_deg`, not both",
+            )),
             (None, [true, true, true, true]) => {
-                let (x, y, yaw_deg) = (self.x.unwrap_or(0.0), self.y.unwrap_or(0.0), self.yaw_deg.unwrap_or(0.0));
+                let (x, y, yaw_deg) = (
+                    self.x.unwrap_or(0.0),
+                    self.y.unwrap_or(0.0),
+                    self.yaw_deg.unwrap_or(0.0),
+                );
                 crate::error::ensure_finite("pose (x, y, yaw_deg)", &[x, y, yaw_deg])?;
-                Ok(PoseSpec::Stable { index: self.stable_pose.unwrap_or(0), x, y, yaw_deg })
+                Ok(PoseSpec::Stable {
+                    index: self.stable_pose.unwrap_or(0),
+                    x,
+                    y,
+                    yaw_deg,
+                })
             }
-            (None, _) => Err(Error::invalid("pose", "needs `stable_pose`, `x`, `y` and `yaw_deg` together, or a `transform`")),
+            (None, _) => Err(Error::invalid(
+                "pose",
+                "needs `stable_pose`, `x`, `y` and `yaw_deg` together, or a `transform`",
+            )),
         }
     }
 }
@@ -325,12 +398,23 @@ pub fn check_rigid(m: &[[f64; 4]; 4]) -> Result<()> {
     let flat: Vec<f64> = m.iter().flatten().copied().collect();
     crate::error::ensure_finite("transform", &flat)?;
     if m[3] != [0.0, 0.0, 0.0, 1.0] {
-        return Err(Error::invalid("transform", format!("last row {:?} must be [0, 0, 0, 1]", m[3])));
+        return Err(Error::invalid(
+            "transform",
+            format!("last row {:?} must be [0, 0, 0, 1]", m[3]),
+        ));
     }
     let r = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
-    let err = (r.transpose() * r - nalgebra::Matrix3::identity()).abs().max();
+    let err = (r.transpose() * r - nalgebra::Matrix3::identity())
+        .abs()
+        .max();
     if err > 1e-6 || r.determinant() < 0.0 {
-        return Err(Error::invalid("transform", format!("rotation part is not a rotation (|R^T R - I| = {err:.2e}, det = {:.3})", r.determinant())));
+        return Err(Error::invalid(
+            "transform",
+            format!(
+                "rotation part is not a rotation (|R^T R - I| = {err:.2e}, det = {:.3})",
+                r.determinant()
+            ),
+        ));
     }
     Ok(())
 }
@@ -339,7 +423,10 @@ pub fn check_rigid(m: &[[f64; 4]; 4]) -> Result<()> {
 pub fn isometry_of_rows(m: &[[f64; 4]; 4]) -> nalgebra::Isometry3<f64> {
     let r = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
     let rotation = nalgebra::UnitQuaternion::from_matrix(&r);
-    nalgebra::Isometry3::from_parts(nalgebra::Translation3::new(m[0][3], m[1][3], m[2][3]), rotation)
+    nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::new(m[0][3], m[1][3], m[2][3]),
+        rotation,
+    )
 }
 
 /// Row-major 4x4 of an isometry.

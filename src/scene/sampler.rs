@@ -99,12 +99,17 @@ impl ObjectSet {
         let text = TIERS
             .get((n as usize).wrapping_sub(1))
             .ok_or_else(|| Error::invalid("tier", format!("{n} (tiers are 1, 2 and 3)")))?;
-        Self::parse(text, Path::new(&format!("scenes/objects/tier{n}.toml")), Path::new(""))
+        Self::parse(
+            text,
+            Path::new(&format!("scenes/objects/tier{n}.toml")),
+            Path::new(""),
+        )
     }
 
     /// Parses TOML; `origin` names the file in errors, mesh paths resolve against `base_dir`.
     pub fn parse(text: &str, origin: &Path, base_dir: &Path) -> Result<Self> {
-        let mut set: ObjectSet = toml::from_str(text).map_err(|e| Error::bad_file(origin, e.to_string()))?;
+        let mut set: ObjectSet =
+            toml::from_str(text).map_err(|e| Error::bad_file(origin, e.to_string()))?;
         set.base_dir = base_dir.to_path_buf();
         set.check(origin)?;
         Ok(set)
@@ -119,18 +124,33 @@ impl ObjectSet {
 
     fn check(&self, origin: &Path) -> Result<()> {
         let bad = |problem: String| Error::bad_file(origin, problem);
-        let targets: Vec<usize> = self.objects.iter().enumerate().filter(|(_, o)| o.target).map(|(i, _)| i).collect();
+        let targets: Vec<usize> = self
+            .objects
+            .iter()
+            .enumerate()
+            .filter(|(_, o)| o.target)
+            .map(|(i, _)| i)
+            .collect();
         if targets.len() != 1 {
-            return Err(bad(format!("exactly one entry must be the target (found {})", targets.len())));
+            return Err(bad(format!(
+                "exactly one entry must be the target (found {})",
+                targets.len()
+            )));
         }
         for (i, o) in self.objects.iter().enumerate() {
             let entry = o.as_scene_entry();
-            entry.source(&self.base_dir).map_err(|e| bad(format!("entry {i} ({}): {e}", entry.label())))?;
+            entry
+                .source(&self.base_dir)
+                .map_err(|e| bad(format!("entry {i} ({}): {e}", entry.label())))?;
             if o.count == 0 {
                 return Err(bad(format!("entry {i} ({}): count is 0", entry.label())));
             }
             if o.target && o.count != 1 {
-                return Err(bad(format!("entry {i} ({}): the target's count must be 1, not {}", entry.label(), o.count)));
+                return Err(bad(format!(
+                    "entry {i} ({}): the target's count must be 1, not {}",
+                    entry.label(),
+                    o.count
+                )));
             }
         }
         Ok(())
@@ -174,7 +194,11 @@ pub struct SamplerOptions {
 
 impl Default for SamplerOptions {
     fn default() -> Self {
-        SamplerOptions { tries_per_object: 300, backtracks: 1000, gap: 0.001 }
+        SamplerOptions {
+            tries_per_object: 300,
+            backtracks: 1000,
+            gap: 0.001,
+        }
     }
 }
 
@@ -182,7 +206,12 @@ impl Default for SamplerOptions {
 /// written absolute, so the scene file can be saved anywhere. Objects are
 /// listed in set order (the target where the set lists it); larger ones are
 /// placed first.
-pub fn sample_scene(env: &Environment, set: &ObjectSet, seed: u64, options: &SamplerOptions) -> Result<SceneFile> {
+pub fn sample_scene(
+    env: &Environment,
+    set: &ObjectSet,
+    seed: u64,
+    options: &SamplerOptions,
+) -> Result<SceneFile> {
     env.validate()?;
     let mut items: Vec<(ObjectEntry, Arc<PlaceableObject>)> = Vec::with_capacity(set.len());
     for o in &set.objects {
@@ -214,7 +243,12 @@ pub fn sample_scene(env: &Environment, set: &ObjectSet, seed: u64, options: &Sam
     // about the vertical turns its footprint.
     let footprints: Vec<Vec<Footprints>> = items
         .iter()
-        .map(|(_, o)| o.poses.iter().map(|p| Footprints::of(o, p)).collect::<Result<_>>())
+        .map(|(_, o)| {
+            o.poses
+                .iter()
+                .map(|p| Footprints::of(o, p))
+                .collect::<Result<_>>()
+        })
         .collect::<Result<_>>()?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let half = [env.worksurface[0] / 2.0, env.worksurface[1] / 2.0];
@@ -241,7 +275,13 @@ pub fn sample_scene(env: &Environment, set: &ObjectSet, seed: u64, options: &Sam
             let shift = Vector2::new(x, y);
             let whole = shifted(whole, shift);
             // Part footprints only when a whole footprint overlaps.
-            let place_parts = || -> Vec<Bounded> { shape.parts.iter().map(|p| shifted(bounded(rotated(&p.0, yaw)), shift)).collect() };
+            let place_parts = || -> Vec<Bounded> {
+                shape
+                    .parts
+                    .iter()
+                    .map(|p| shifted(bounded(rotated(&p.0, yaw)), shift))
+                    .collect()
+            };
             let mut parts: Option<Vec<Bounded>> = None;
             let free = placed.iter().all(|(_, other, _)| {
                 if separated(&whole, &other.whole, options.gap) {
@@ -249,14 +289,21 @@ pub fn sample_scene(env: &Environment, set: &ObjectSet, seed: u64, options: &Sam
                 }
                 let parts = parts.get_or_insert_with(place_parts);
                 parts.iter().all(|a| {
-                    separated(a, &other.whole, options.gap) || other.parts.iter().all(|b| separated(a, b, options.gap))
+                    separated(a, &other.whole, options.gap)
+                        || other.parts.iter().all(|b| separated(a, b, options.gap))
                 })
             });
             if !free {
                 continue;
             }
-            let fp = Footprints { whole, parts: parts.unwrap_or_else(place_parts) };
-            spot = Some((fp, rows_of_isometry(&object.poses[index].placement(x, y, yaw))));
+            let fp = Footprints {
+                whole,
+                parts: parts.unwrap_or_else(place_parts),
+            };
+            spot = Some((
+                fp,
+                rows_of_isometry(&object.poses[index].placement(x, y, yaw)),
+            ));
             break;
         }
         match spot {
@@ -292,7 +339,10 @@ pub fn sample_scene(env: &Environment, set: &ObjectSet, seed: u64, options: &Sam
         .into_iter()
         .map(|(k, _, transform)| {
             let mut entry = items[k].0.clone();
-            entry.pose = PoseEntry { transform: Some(transform), ..Default::default() };
+            entry.pose = PoseEntry {
+                transform: Some(transform),
+                ..Default::default()
+            };
             entry
         })
         .collect();
@@ -311,7 +361,9 @@ fn outer_polygon(p: &Polygon, sides: usize) -> Polygon {
     }
     // Aligned with the longest edge, so boxes and rods keep their exact outline.
     let n = p.vertices.len();
-    let longest = (0..n).map(|i| p.vertices[(i + 1) % n] - p.vertices[i]).max_by(|a, b| a.norm_squared().total_cmp(&b.norm_squared()));
+    let longest = (0..n)
+        .map(|i| p.vertices[(i + 1) % n] - p.vertices[i])
+        .max_by(|a, b| a.norm_squared().total_cmp(&b.norm_squared()));
     let start = longest.map_or(0.0, |e| e.y.atan2(e.x) - std::f64::consts::FRAC_PI_2);
     let normals: Vec<Vector2<f64>> = (0..sides)
         .map(|i| {
@@ -348,11 +400,19 @@ struct Footprints {
 
 impl Footprints {
     fn of(object: &PlaceableObject, pose: &crate::scene::StablePose) -> Result<Self> {
-        let whole = bounded(outer_polygon(&pose.footprint(&object.hull_vertices, 0.0)?, OUTER_SIDES));
+        let whole = bounded(outer_polygon(
+            &pose.footprint(&object.hull_vertices, 0.0)?,
+            OUTER_SIDES,
+        ));
         let parts = object
             .part_hulls
             .iter()
-            .map(|h| Ok(bounded(outer_polygon(&pose.footprint(h, 0.0)?, OUTER_SIDES))))
+            .map(|h| {
+                Ok(bounded(outer_polygon(
+                    &pose.footprint(h, 0.0)?,
+                    OUTER_SIDES,
+                )))
+            })
             .collect::<Result<_>>()?;
         Ok(Footprints { whole, parts })
     }
@@ -361,7 +421,10 @@ impl Footprints {
 /// Whether two bounded convex polygons are at least `gap` apart.
 fn separated(a: &Bounded, b: &Bounded, gap: f64) -> bool {
     let ((alo, ahi), (blo, bhi)) = (a.1, b.1);
-    let boxes = blo.x - ahi.x >= gap || alo.x - bhi.x >= gap || blo.y - ahi.y >= gap || alo.y - bhi.y >= gap;
+    let boxes = blo.x - ahi.x >= gap
+        || alo.x - bhi.x >= gap
+        || blo.y - ahi.y >= gap
+        || alo.y - bhi.y >= gap;
     boxes || convex_separated(&a.0, &b.0, gap)
 }
 
@@ -381,11 +444,19 @@ fn bounds_2d(p: &Polygon) -> (Point2<f64>, Point2<f64>) {
 
 fn rotated(p: &Polygon, angle: f64) -> Polygon {
     let (s, c) = angle.sin_cos();
-    Polygon { vertices: p.vertices.iter().map(|v| Point2::new(c * v.x - s * v.y, s * v.x + c * v.y)).collect() }
+    Polygon {
+        vertices: p
+            .vertices
+            .iter()
+            .map(|v| Point2::new(c * v.x - s * v.y, s * v.x + c * v.y))
+            .collect(),
+    }
 }
 
 fn translated(p: &Polygon, d: Vector2<f64>) -> Polygon {
-    Polygon { vertices: p.vertices.iter().map(|v| v + d).collect() }
+    Polygon {
+        vertices: p.vertices.iter().map(|v| v + d).collect(),
+    }
 }
 
 /// Whether two convex polygons are at least `gap` apart along some edge
@@ -410,5 +481,10 @@ pub fn convex_separated(a: &Polygon, b: &Polygon, gap: f64) -> bool {
 }
 
 fn project(p: &Polygon, axis: &Vector2<f64>) -> (f64, f64) {
-    p.vertices.iter().map(|v| v.coords.dot(axis)).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), t| (lo.min(t), hi.max(t)))
+    p.vertices
+        .iter()
+        .map(|v| v.coords.dot(axis))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), t| {
+            (lo.min(t), hi.max(t))
+        })
 }

@@ -36,7 +36,10 @@ pub fn run(args: Args) -> Result<()> {
         env.intrinsics.height,
         env.intrinsics.fx
     );
-    println!("{:>3} {:>3} {:<20} {:>22} {:>24} {:>8} {:>7}", "#", "id", "object", "size x,y,z (mm)", "com x,y,z (mm)", "rest", "mass g");
+    println!(
+        "{:>3} {:>3} {:<20} {:>22} {:>24} {:>8} {:>7}",
+        "#", "id", "object", "size x,y,z (mm)", "com x,y,z (mm)", "rest", "mass g"
+    );
     for (k, o) in scene.objects.iter().enumerate() {
         let mesh = o.world_mesh();
         let (lo, hi) = mesh.bounds();
@@ -77,7 +80,10 @@ pub fn run(args: Args) -> Result<()> {
             100.0 * vis.surface_fraction
         );
         for (name, pixels, fraction) in &vis.parts {
-            println!("  part {name:<16} {pixels:>7} pixels, {:>5.1}% of its surface visible", 100.0 * fraction);
+            println!(
+                "  part {name:<16} {pixels:>7} pixels, {:>5.1}% of its surface visible",
+                100.0 * fraction
+            );
         }
     }
     println!("(rest: stable pose index @ yaw in degrees, '-' when the object rests otherwise)");

@@ -41,7 +41,9 @@ pub struct ViewArgs {
 
 fn pair(text: &str, what: &str) -> Result<(f64, f64)> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    let [a, b] = parts[..] else { bail!("{what} '{text}' must be two numbers separated by a comma") };
+    let [a, b] = parts[..] else {
+        bail!("{what} '{text}' must be two numbers separated by a comma")
+    };
     let a: f64 = a.parse().with_context(|| format!("{what} '{text}'"))?;
     let b: f64 = b.parse().with_context(|| format!("{what} '{text}'"))?;
     if !(a.is_finite() && b.is_finite()) {
@@ -53,11 +55,16 @@ fn pair(text: &str, what: &str) -> Result<(f64, f64)> {
 impl ViewArgs {
     /// The view on `scene`'s sphere; warns on stderr when outside its bounds.
     pub fn resolve(&self, scene: &SimScene) -> Result<View> {
-        let Some(text) = &self.view else { bail!("give a view with --view POLAR,AZIMUTH (degrees)") };
+        let Some(text) = &self.view else {
+            bail!("give a view with --view POLAR,AZIMUTH (degrees)")
+        };
         let (polar, azimuth) = pair(text, "--view")?;
         let (x, y) = pair(&self.focal, "--focal")?;
         let env = &scene.scene().environment;
-        let angles = SphericalAngles { polar_deg: polar, azimuth_deg: azimuth };
+        let angles = SphericalAngles {
+            polar_deg: polar,
+            azimuth_deg: azimuth,
+        };
         if !env.view_bounds.contains(angles) {
             eprintln!(
                 "warning: view ({polar}, {azimuth}) is outside the scene's bounds polar {:?}, azimuth {:?}",
@@ -106,13 +113,28 @@ pub fn run(args: Args) -> Result<()> {
     write_frame(&args.out, &obs.to_frame(), DepthFormats::default())?;
     let intr = obs.intrinsics;
     let (w, h) = (intr.width as u32, intr.height as u32);
-    let ids: Vec<u16> = obs.ids.iter().map(|&id| if id == NO_HIT { u16::MAX } else { id.min(65534) as u16 }).collect();
+    let ids: Vec<u16> = obs
+        .ids
+        .iter()
+        .map(|&id| {
+            if id == NO_HIT {
+                u16::MAX
+            } else {
+                id.min(65534) as u16
+            }
+        })
+        .collect();
     write_png16(&args.out.join("ids.png"), w, h, ids)?;
     // Preview: Lambert shading by the hit normal, light from the camera.
     let pose = obs.world_from_camera;
     let eye = Point3::from(pose.translation.vector);
     let rays: Vec<Ray> = (0..intr.width * intr.height)
-        .map(|i| Ray::new(eye, pose.rotation * intr.pixel_ray((i % intr.width) as f64, (i / intr.width) as f64)))
+        .map(|i| {
+            Ray::new(
+                eye,
+                pose.rotation * intr.pixel_ray((i % intr.width) as f64, (i / intr.width) as f64),
+            )
+        })
         .collect();
     let hits = sim.caster().intersect(&rays)?;
     let scene = sim.scene();
@@ -125,7 +147,9 @@ pub fn run(args: Args) -> Result<()> {
                 let part = match hit.geometry_id {
                     // Environment pieces are boxes of 12 triangles each.
                     ENVIRONMENT_ID => hit.primitive_id as usize / 12,
-                    id => scene.objects[id as usize - 1].object.part_of(hit.primitive_id as usize),
+                    id => scene.objects[id as usize - 1]
+                        .object
+                        .part_of(hit.primitive_id as usize),
                 };
                 let base = base_colour(hit.geometry_id, target_id, part);
                 let dir: Vector3<f64> = ray.direction.normalize();
@@ -138,7 +162,9 @@ pub fn run(args: Args) -> Result<()> {
         preview.put_pixel(i as u32 % w, i as u32 / w, Rgb(px));
     }
     let path = args.out.join("preview.png");
-    preview.save(&path).with_context(|| format!("writing {}", path.display()))?;
+    preview
+        .save(&path)
+        .with_context(|| format!("writing {}", path.display()))?;
     println!(
         "wrote {}: depth.png, depth.npy, mask.png, camera.json, ids.png, preview.png ({} target pixels)",
         args.out.display(),
