@@ -110,7 +110,10 @@ void render_tiles(RTCScene scene, void (*trace)(const int*, RTCScene, RTCInterse
   const uint32_t w = camera.width;
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
-  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  // Not RTC_INTERSECT_CONTEXT_FLAG_COHERENT: with it, Embree 3.13 drops hits of
+  // packets whose rays are nearly parallel to an axis (a vertical view off the
+  // origin lost a diagonal line of table pixels; regression-tested).
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
   alignas(64) Packet packet;
   alignas(64) int valid[N];
   for (uint32_t v0 = row_begin; v0 < row_end; v0 += TH) {

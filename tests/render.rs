@@ -567,3 +567,20 @@ fn every_build_quality_gives_the_same_hits() {
     }
     assert!([3, 4, 0, NO_HIT].iter().all(|id| frames[0].ids.contains(id)));
 }
+
+#[test]
+fn a_vertical_view_off_the_origin_misses_no_pixel_of_the_table() {
+    // Regression: coherent packets lost a diagonal line of pixels when the
+    // rays' x and y directions were near zero.
+    let table = avplug::scene::Environment::new(avplug::scene::EnvironmentKind::Tabletop).mesh().unwrap();
+    let device = EmbreeDevice::new().unwrap();
+    let mut builder = device.scene_builder().unwrap();
+    builder.add_mesh(&table).unwrap();
+    let scene = builder.commit().unwrap();
+    let view = avplug::planner::View { position: Point3::new(0.1, -0.1, 0.6), focal_point: Point3::new(0.1, -0.1, 0.0) };
+    let pose = view.pose().unwrap();
+    let frame = scene.render(&avplug::sensor::Intrinsics::default(), &pose).unwrap();
+    let misses = frame.ids.iter().filter(|&&id| id == avplug::render::NO_HIT).count();
+    assert_eq!(misses, 0);
+    assert!(frame.depth.depth.iter().all(|d| (f64::from(*d) - 0.6).abs() < 1e-5));
+}
