@@ -15,7 +15,9 @@ use crate::grasp::gripper::{GroundTruthChecker, GroundTruthParams, ToolModel};
 use crate::grasp::{GraspSet, SuctionGrasp};
 use crate::planner::{AttemptOutcome, Observation, View, Workspace, World};
 use crate::render::{RayCaster, RenderedFrame};
-use crate::scene::world::{object_id, SimScene, ENVIRONMENT_ID};
+#[cfg(feature = "native")]
+use crate::scene::world::{object_id, ENVIRONMENT_ID};
+use crate::scene::world::SimScene;
 use crate::{Error, Result};
 
 /// A ray caster over everything in the scene but the target: what the tool
