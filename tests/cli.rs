@@ -23,3 +23,124 @@ fn unknown_subcommands_fail_with_usage() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("Usage"));
 }
+
+/// `avplug rollout ... --json` as a JSON value.
+fn rollout_json(args: &[&str]) -> serde_json::Value {
+    let mut all = vec!["rollout"];
+    all.extend_from_slice(args);
+    all.push("--json");
+    let out = avplug(&all);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("rollout JSON")
+}
+
+fn scene(name: &str) -> String {
+    format!("{}/scenes/test/{name}.toml", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn a_target_in_the_open_is_grasped_from_the_first_view() {
+    for policy in ["avplug", "gridsearch", "visibility"] {
+        let r = rollout_json(&[&scene("open"), "--policy", policy, "--initial", "45,0"]);
+        assert_eq!(r["success"], true, "{policy}: {r}");
+        assert_eq!(r["steps"], 0, "{policy}: {r}");
+    }
+}
+
+#[test]
+fn a_target_hidden_behind_a_box_is_found_by_avplug_in_one_step_and_by_gridsearch_in_many() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = dir.path().join("trace.jsonl");
+    let maps = dir.path().join("maps");
+    let a = rollout_json(&[
+        &scene("hidden"),
+        "--initial",
+        "60,0",
+        "--trace",
+        trace.to_str().unwrap(),
+        "--export-map",
+        maps.to_str().unwrap(),
+        "--export-steps",
+        "0",
+    ]);
+    assert_eq!(a["success"], true, "{a}");
+    assert_eq!(a["steps"], 1, "{a}");
+    // The trace has a record per planning call, then the result; the first
+    // record explains the hidden-target branch.
+    let lines: Vec<serde_json::Value> =
+        std::fs::read_to_string(&trace).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert!(lines.len() >= 3);
+    assert_eq!(lines[0]["reasons"]["branch"], "hidden-target");
+    assert!(lines[0]["reasons"]["feasible_cells"].as_u64().unwrap() > 0);
+    assert_eq!(lines.last().unwrap()["success"], true);
+    let bt = maps.join("step000.bt");
+    assert!(std::fs::metadata(&bt).unwrap().len() > 100, "{}", bt.display());
+
+    let g = rollout_json(&[&scene("hidden"), "--policy", "gridsearch", "--initial", "60,0"]);
+    assert_eq!(g["success"], true, "{g}");
+    assert!(g["steps"].as_u64().unwrap() > 5, "{g}");
+}
+
+#[test]
+fn a_target_behind_a_gap_is_reached_through_it() {
+    let r = rollout_json(&[&scene("gap"), "--initial", "70,60"]);
+    assert_eq!(r["success"], true, "{r}");
+    let approach = &r["approach"];
+    // The successful approach runs through the gap: toward -x, nearly level in y.
+    assert!(approach[0].as_f64().unwrap() < -0.5, "{r}");
+    assert!(approach[1].as_f64().unwrap().abs() < 0.35, "{r}");
+}
+
+#[test]
+fn rollouts_are_deterministic_and_the_pure_backends_agree() {
+    let args = [scene("hidden"), "--seed".into(), "4".into()];
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let a = rollout_json(&args);
+    let b = rollout_json(&args);
+    assert_eq!(a["steps"], b["steps"]);
+    assert_eq!(a["distance_m"], b["distance_m"]);
+    let mut pure = args.clone();
+    pure.extend_from_slice(&["--backends", "pure"]);
+    let p = rollout_json(&pure);
+    assert_eq!(a["steps"], p["steps"], "native {a}\npure {p}");
+    assert_eq!(a["success"], p["success"]);
+}
+
+#[test]
+fn an_interrupted_experiment_resumes_without_loss_or_duplicates() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let run = || {
+        let o = avplug(&[
+            "experiment", "--envs", "tabletop", "--tiers", "1", "--policies", "avplug,gridsearch", "--rollouts", "2",
+            "--seed", "9", "--out", out, "--quiet",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).to_string()
+    };
+    let first = run();
+    assert!(first.contains("| tabletop | 1 | avplug |"), "{first}");
+    let rows_path = dir.path().join("rollouts.jsonl");
+    let full = std::fs::read_to_string(&rows_path).unwrap();
+    let mut lines: Vec<&str> = full.lines().collect();
+    assert_eq!(lines.len(), 4);
+    // Interrupt: drop the last row and leave a torn line behind.
+    let dropped = lines.pop().unwrap().to_string();
+    let torn = format!("{}\n{}", lines.join("\n"), &dropped[..dropped.len() / 2]);
+    std::fs::write(&rows_path, torn).unwrap();
+    let second = run();
+    let table = |s: &str| s.lines().filter(|l| l.starts_with('|')).collect::<Vec<_>>().join("\n");
+    assert_eq!(table(&first), table(&second), "the summary changed on resume");
+    let rows: Vec<serde_json::Value> = std::fs::read_to_string(&rows_path)
+        .unwrap()
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect();
+    assert_eq!(rows.len(), 4, "no loss, no duplicates");
+    let dropped: serde_json::Value = serde_json::from_str(&dropped).unwrap();
+    assert!(rows.iter().any(|r| r["policy"] == dropped["policy"] && r["scene_index"] == dropped["scene_index"]
+        && r["steps"] == dropped["steps"]));
+    for f in ["summary.md", "summary.csv", "summary.json"] {
+        assert!(dir.path().join(f).exists(), "{f}");
+    }
+}

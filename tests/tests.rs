@@ -1,6 +1,7 @@
 //! The one integration-test binary (every extra binary relinks the native libraries).
 
 mod backends;
+#[cfg(feature = "native")]
 mod cli;
 mod grasp;
 mod grasp_planners;

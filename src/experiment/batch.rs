@@ -116,12 +116,24 @@ fn job_scene(spec: &BatchSpec, job: &Job) -> Result<(Scene, u64)> {
 /// Rows already in `path` (a missing file has none); a torn last line from an
 /// interrupted write is dropped.
 pub fn read_rows(path: &Path) -> Result<Vec<RolloutRow>> {
+    Ok(read_rows_checked(path)?.0)
+}
+
+/// The rows of `path` and whether the file holds anything else (a torn or
+/// foreign line, or no final newline).
+fn read_rows_checked(path: &Path) -> Result<(Vec<RolloutRow>, bool)> {
+    let clean_end = match std::fs::read(path) {
+        Ok(bytes) => bytes.is_empty() || bytes.ends_with(b"\n"),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => true,
+        Err(e) => return Err(Error::io(path, e)),
+    };
     let file = match std::fs::File::open(path) {
         Ok(f) => f,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok((Vec::new(), false)),
         Err(e) => return Err(Error::io(path, e)),
     };
     let mut rows = Vec::new();
+    let mut foreign = !clean_end;
     for (i, line) in std::io::BufReader::new(file).lines().enumerate() {
         let line = line.map_err(|e| Error::io(path, e))?;
         if line.trim().is_empty() {
@@ -129,10 +141,25 @@ pub fn read_rows(path: &Path) -> Result<Vec<RolloutRow>> {
         }
         match serde_json::from_str::<RolloutRow>(&line) {
             Ok(r) => rows.push(r),
-            Err(e) => tracing::warn!("{}: line {} is not a rollout row ({e}); it will be rerun", path.display(), i + 1),
+            Err(e) => {
+                foreign = true;
+                tracing::warn!("{}: line {} is not a rollout row ({e}); it will be rerun", path.display(), i + 1);
+            }
         }
     }
-    Ok(rows)
+    Ok((rows, foreign))
+}
+
+/// Rewrites `path` with just `rows` (atomically: a temporary file, then rename).
+fn rewrite_rows(path: &Path, rows: &[RolloutRow]) -> Result<()> {
+    let tmp = path.with_extension("jsonl.tmp");
+    let mut text = String::new();
+    for r in rows {
+        text.push_str(&serde_json::to_string(r).map_err(|e| Error::invalid("rollout row", e.to_string()))?);
+        text.push('\n');
+    }
+    std::fs::write(&tmp, text).map_err(|e| Error::io(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }
 
 /// Progress reports of a batch.
@@ -150,7 +177,11 @@ pub fn run_batch(spec: &BatchSpec, setup: &RolloutSetup, rows_path: &Path, progr
     if spec.rollouts == 0 || spec.policies.is_empty() || spec.envs.is_empty() {
         return Err(Error::invalid("experiment", "needs at least one environment, policy and rollout"));
     }
-    let existing = read_rows(rows_path)?;
+    let (existing, foreign) = read_rows_checked(rows_path)?;
+    if foreign {
+        // A torn line would swallow the next row appended after it.
+        rewrite_rows(rows_path, &existing)?;
+    }
     let key = |env: &str, tier: u32, index: usize, policy: &str| (env.to_string(), tier, index, policy.to_string());
     let done: HashSet<_> = existing.iter().map(|r| key(&r.env, r.tier, r.scene_index, &r.policy)).collect();
     for r in &existing {
@@ -189,7 +220,7 @@ pub fn run_batch(spec: &BatchSpec, setup: &RolloutSetup, rows_path: &Path, progr
             }
         };
         for policy in pending {
-            let result = run_rollout(&sim, policy, setup, &target, seed, |_, _| {})?;
+            let result = run_rollout(&sim, policy, setup, &target, seed, None, |_, _| {})?;
             let initial = result.records.first().and_then(|r| crate::geometry::SphericalAngles::of(&r.view.position.coords).ok());
             let row = RolloutRow {
                 env: job.env.name().to_string(),

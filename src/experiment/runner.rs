@@ -183,17 +183,22 @@ pub fn make_policy(
     })
 }
 
-/// Runs one rollout of `kind` in `sim` from the initial view drawn with `seed`.
+/// Runs one rollout of `kind` in `sim` from `initial`, or from the initial
+/// view drawn with `seed`.
 pub fn run_rollout(
     sim: &SimScene,
     kind: PolicyKind,
     setup: &RolloutSetup,
     target: &TargetKnowledge,
     seed: u64,
+    initial: Option<View>,
     on_record: impl FnMut(&StepRecord, &dyn Policy),
 ) -> Result<RolloutResult> {
     let workspace = workspace_of(sim)?;
-    let initial = initial_view(&workspace, setup.planner.grid_step_deg, seed)?;
+    let initial = match initial {
+        Some(v) => v,
+        None => initial_view(&workspace, setup.planner.grid_step_deg, seed)?,
+    };
     let mut policy = make_policy(kind, setup, sim, target, &initial, seed)?;
     let obstacles = obstacle_caster(sim)?;
     let mut world =

@@ -20,6 +20,10 @@ pub struct Args {
     /// Seed of the initial view and the policy's sampling.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Initial view as POLAR,AZIMUTH in degrees (looking at the worksurface
+    /// centre); default: a grid view drawn with the seed.
+    #[arg(long, value_name = "POLAR,AZIMUTH")]
+    initial: Option<String>,
     /// Planner configuration file (TOML; missing keys keep their defaults).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -90,7 +94,23 @@ pub fn run(args: Args) -> Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
     let mut failure: Option<anyhow::Error> = None;
-    let result = run_rollout(&sim, kind, &setup, &target, args.seed, |record, policy| {
+    let initial = match &args.initial {
+        Some(text) => {
+            let a: Vec<f64> = text.split(',').map(|v| v.trim().parse::<f64>()).collect::<Result<_, _>>()
+                .ok()
+                .filter(|a: &Vec<f64>| a.len() == 2 && a.iter().all(|v| v.is_finite()))
+                .ok_or_else(|| anyhow::anyhow!("--initial {text}: expected POLAR,AZIMUTH in degrees, e.g. 60,0"))?;
+            let env = &sim.scene().environment;
+            let sphere = avplug::geometry::ViewSphere::new(env.sphere_radius)?;
+            let angles = SphericalAngles { polar_deg: a[0], azimuth_deg: a[1] };
+            if !env.view_bounds.contains(angles) {
+                anyhow::bail!("--initial {},{} lies outside the scene's view bounds {:?}", a[0], a[1], env.view_bounds);
+            }
+            Some(avplug::planner::View::on_sphere(&sphere, angles, nalgebra::Point3::origin()))
+        }
+        None => None,
+    };
+    let result = run_rollout(&sim, kind, &setup, &target, args.seed, initial, |record, policy| {
         if !args.json {
             println!("{}", describe(record));
         }
