@@ -129,7 +129,13 @@ fn an_interrupted_experiment_resumes_without_loss_or_duplicates() {
     let torn = format!("{}\n{}", lines.join("\n"), &dropped[..dropped.len() / 2]);
     std::fs::write(&rows_path, torn).unwrap();
     let second = run();
-    let table = |s: &str| s.lines().filter(|l| l.starts_with('|')).collect::<Vec<_>>().join("\n");
+    // The table without its timing column (the rerun rollout is timed anew).
+    let table = |s: &str| {
+        s.lines()
+            .filter(|l| l.starts_with('|'))
+            .map(|l| l.split('|').enumerate().filter(|(i, _)| *i != 10).map(|(_, c)| c).collect::<Vec<_>>().join("|"))
+            .collect::<Vec<_>>()
+    };
     assert_eq!(table(&first), table(&second), "the summary changed on resume");
     let rows: Vec<serde_json::Value> = std::fs::read_to_string(&rows_path)
         .unwrap()
