@@ -164,8 +164,12 @@ fn rewrite_rows(path: &Path, rows: &[RolloutRow]) -> Result<()> {
 
 /// Progress reports of a batch.
 pub trait Progress: Sync {
-    /// A rollout finished (or was found done when resuming).
+    /// A rollout finished.
     fn finished(&self, row: &RolloutRow);
+    /// A rollout was found done in the row file when resuming.
+    fn resumed(&self, row: &RolloutRow) {
+        let _ = row;
+    }
 }
 
 /// Runs the batch, appending to `rows_path`; rollouts already recorded there
@@ -185,7 +189,7 @@ pub fn run_batch(spec: &BatchSpec, setup: &RolloutSetup, rows_path: &Path, progr
     let key = |env: &str, tier: u32, index: usize, policy: &str| (env.to_string(), tier, index, policy.to_string());
     let done: HashSet<_> = existing.iter().map(|r| key(&r.env, r.tier, r.scene_index, &r.policy)).collect();
     for r in &existing {
-        progress.finished(r);
+        progress.resumed(r);
     }
     if let Some(dir) = rows_path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;

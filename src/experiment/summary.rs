@@ -28,6 +28,13 @@ pub struct SummaryRow {
     pub distance_median: Option<f64>,
     /// Interquartile range of distance.
     pub distance_iqr: Option<f64>,
+    /// Successful rollouts that needed at least one move (the initial view
+    /// gave no clear grasp).
+    pub moved: usize,
+    /// Median steps over those.
+    pub moved_steps_median: Option<f64>,
+    /// Interquartile range of steps over those.
+    pub moved_steps_iqr: Option<f64>,
     /// Mean policy time per planning call, milliseconds.
     pub planning_ms_mean: f64,
     /// 95th percentile of the rollouts' mean planning time, milliseconds.
@@ -104,6 +111,9 @@ pub fn summarize(rows: &[RolloutRow]) -> Vec<SummaryRow> {
             let ok: Vec<&&RolloutRow> = cell.iter().filter(|r| r.success).collect();
             let (steps_median, steps_iqr) = median_iqr(ok.iter().map(|r| r.steps as f64).collect());
             let (distance_median, distance_iqr) = median_iqr(ok.iter().map(|r| r.distance_m).collect());
+            let moved: Vec<f64> = ok.iter().filter(|r| r.steps > 0).map(|r| r.steps as f64).collect();
+            let moved_count = moved.len();
+            let (moved_steps_median, moved_steps_iqr) = median_iqr(moved);
             let n = cell.len().max(1) as f64;
             let mut plan: Vec<f64> = cell.iter().map(|r| r.planning_ms).collect();
             plan.sort_by(f64::total_cmp);
@@ -115,6 +125,9 @@ pub fn summarize(rows: &[RolloutRow]) -> Vec<SummaryRow> {
                 steps_iqr,
                 distance_median,
                 distance_iqr,
+                moved: moved_count,
+                moved_steps_median,
+                moved_steps_iqr,
                 planning_ms_mean: plan.iter().sum::<f64>() / n,
                 planning_ms_p95: quantile(&plan, 0.95).unwrap_or(0.0),
                 attempts_mean: cell.iter().map(|r| r.attempts as f64).sum::<f64>() / n,
@@ -133,13 +146,13 @@ fn fmt(v: Option<f64>, digits: usize) -> String {
 /// The table as Markdown.
 pub fn to_markdown(rows: &[SummaryRow]) -> String {
     let mut s = String::from(
-        "| Scene | Tier | Policy | Steps median | Steps IQR | Distance median [m] | Distance IQR [m] | Success | Attempts | Planning ms/step (mean, p95) | Paper: steps median / IQR, distance median / IQR |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| Scene | Tier | Policy | Steps median | Steps IQR | Distance median [m] | Distance IQR [m] | Success | Attempts | Planning ms/step (mean, p95) | Paper: steps median / IQR, distance median / IQR | Needed a move: n, steps median / IQR |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let paper = r.paper.map_or("–".to_string(), |p| format!("{:.1} / {:.1}, {:.1} / {:.1}", p[0], p[1], p[2], p[3]));
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {}/{} ({:.0} %) | {:.2} | {:.1}, {:.1} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {}/{} ({:.0} %) | {:.2} | {:.1}, {:.1} | {} | {}, {} / {} |\n",
             r.env,
             r.tier,
             r.policy,
@@ -153,7 +166,10 @@ pub fn to_markdown(rows: &[SummaryRow]) -> String {
             r.attempts_mean,
             r.planning_ms_mean,
             r.planning_ms_p95,
-            paper
+            paper,
+            r.moved,
+            fmt(r.moved_steps_median, 1),
+            fmt(r.moved_steps_iqr, 1)
         ));
     }
     s

@@ -56,10 +56,16 @@ pub struct Args {
 
 struct Bars {
     overall: ProgressBar,
+    new: std::sync::atomic::AtomicUsize,
 }
 
 impl Progress for Bars {
+    fn resumed(&self, _row: &RolloutRow) {
+        self.overall.inc(1);
+    }
+
     fn finished(&self, row: &RolloutRow) {
+        self.new.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         self.overall.inc(1);
         self.overall.set_message(format!("last: {} {} tier {} -> {} steps", row.env, row.policy, row.tier, row.steps));
     }
@@ -104,7 +110,9 @@ pub fn run(args: Args) -> Result<()> {
         overall.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     let start = Instant::now();
-    let rows = run_batch(&spec, &setup, &args.out.join("rollouts.jsonl"), &Bars { overall: overall.clone() })?;
+    let bars = Bars { overall: overall.clone(), new: Default::default() };
+    let rows = run_batch(&spec, &setup, &args.out.join("rollouts.jsonl"), &bars)?;
+    let new = bars.new.load(std::sync::atomic::Ordering::Relaxed);
     overall.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
     let summary = summarize(&rows);
@@ -114,10 +122,12 @@ pub fn run(args: Args) -> Result<()> {
     std::fs::write(args.out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
     print!("{md}");
     println!(
-        "{} rollouts in {:.1} s ({:.2} rollouts/s); results in {}",
+        "{} rollouts ({} run now, {} resumed) in {:.1} s ({:.2} rollouts/s); results in {}",
         rows.len(),
+        new,
+        rows.len() - new,
         wall,
-        rows.len() as f64 / wall.max(1e-9),
+        new as f64 / wall.max(1e-9),
         args.out.display()
     );
     Ok(())
