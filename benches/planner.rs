@@ -1,0 +1,41 @@
+//! One AVPLUG planning step (map update, target location, candidate rays,
+//! scoring, grasp checks; not the simulator's rendering), from a view that
+//! does not see the target (the hidden branch, with Minkowski sums) and from
+//! one that does, plus GridSearch's step.
+use std::path::Path;
+
+use avplug::experiment::runner::{make_policy, prepare_target, PolicyKind, RolloutSetup};
+use avplug::experiment::world::{obstacle_caster, workspace_of, SimWorld};
+use avplug::geometry::SphericalAngles;
+use avplug::planner::{View, World};
+use avplug::scene::SimScene;
+use criterion::{criterion_group, criterion_main, Criterion};
+
+fn step(c: &mut Criterion) {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/test/hidden.toml");
+    let sim = SimScene::load(&scene).unwrap();
+    let cache = std::env::temp_dir().join("avplug-bench-cache");
+    let setup = RolloutSetup { cache_dir: Some(cache), ..RolloutSetup::default() };
+    let target = prepare_target(&sim, &setup).unwrap();
+    let ws = workspace_of(&sim).unwrap();
+    let obstacles = obstacle_caster(&sim).unwrap();
+    let mut world =
+        SimWorld::new(&sim, obstacles.as_ref(), target.grasps.clone(), setup.oracle, setup.tool, 0.75).unwrap();
+    for (name, polar, azimuth) in [("hidden", 60.0, 0.0), ("visible", 30.0, 90.0)] {
+        let view = View::on_sphere(&ws.sphere, SphericalAngles { polar_deg: polar, azimuth_deg: azimuth }, nalgebra::Point3::origin());
+        let obs = world.observe(&view).unwrap();
+        let grasps = world.plan_grasps(&view, &obs).unwrap();
+        for kind in [PolicyKind::Avplug, PolicyKind::Gridsearch] {
+            c.bench_function(&format!("{}_step_{name}_view", kind.name()), |b| {
+                b.iter_batched(
+                    || make_policy(kind, &setup, &sim, &target, &view, 0).unwrap(),
+                    |mut policy| policy.plan(&view, &obs, &grasps, true).unwrap(),
+                    criterion::BatchSize::LargeInput,
+                )
+            });
+        }
+    }
+}
+
+criterion_group! { name = benches; config = Criterion::default().sample_size(20); targets = step }
+criterion_main!(benches);
