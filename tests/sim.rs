@@ -638,14 +638,15 @@ fn test_scenes_hide_and_reveal_the_target_as_documented() {
         );
     }
     let gap = SimScene::load(repo("scenes/test/gap.toml")).unwrap();
-    for (p, a) in [(0.0, 0.0), (60.0, 60.0), (60.0, -60.0), (30.0, 90.0)] {
+    // Counter views (polar 55..85): only those through the gap see the bulb.
+    for (p, a) in [(70.0, 60.0), (60.0, -45.0), (85.0, 90.0), (55.0, -90.0)] {
         assert_eq!(
             gap.render(&view(p, a)).unwrap().target_pixels(),
             0,
             "gap scene from ({p}, {a})"
         );
     }
-    for (p, a) in [(50.0, 0.0), (70.0, 5.0), (85.0, -5.0)] {
+    for (p, a) in [(70.0, 0.0), (60.0, 5.0), (80.0, -5.0)] {
         assert!(
             gap.render(&view(p, a)).unwrap().target_pixels() > 500,
             "gap scene from ({p}, {a})"
