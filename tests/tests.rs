@@ -14,6 +14,7 @@ mod location;
 mod map;
 #[cfg(feature = "native")]
 mod minkowski;
+mod plan;
 mod planner;
 #[cfg(feature = "native")]
 mod render;

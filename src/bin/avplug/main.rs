@@ -3,6 +3,7 @@
 mod experiment;
 mod grasps;
 mod inspect;
+mod plan;
 mod render;
 mod rollout;
 mod scene;
@@ -38,6 +39,8 @@ enum Command {
     Rollout(rollout::Args),
     /// Rollouts over environments, tiers and policies: the paper's Table I.
     Experiment(experiment::Args),
+    /// What AVPLUG does next after recorded frames: the next view or a grasp, with reasons.
+    Plan(plan::Args),
     /// A suction grasp set on a mesh: statistics, quality histogram, picture, JSON.
     Grasps(grasps::GraspsArgs),
     /// The expected grasp quality map over approach directions, as JSON (and PNG).
@@ -58,6 +61,7 @@ fn main() -> Result<()> {
         Command::Inspect(args) => inspect::run(args),
         Command::Rollout(args) => rollout::run(args),
         Command::Experiment(args) => experiment::run(args),
+        Command::Plan(args) => plan::run(args),
         Command::Grasps(args) => grasps::run_grasps(args),
         Command::QualityMap(args) => grasps::run_quality_map(args),
     }

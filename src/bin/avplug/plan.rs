@@ -1,0 +1,145 @@
+//! `avplug plan FRAMES_DIR`: what AVPLUG would do next after the recorded frames.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use avplug::experiment::plan::{plan_from_frames_dir, prepare_target_source, workspace_of_environment, FramePlanSetup, FrameRecord};
+use avplug::geometry::SphericalAngles;
+use avplug::planner::{Decision, PlannerConfig, View};
+use avplug::scene::file::{ObjectSource, DEFAULT_DENSITY};
+use avplug::scene::{BuiltinObject, Environment, EnvironmentKind};
+
+/// Arguments of `avplug plan`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Folder with one sub-folder per frame (camera.json, depth.npy or
+    /// depth.png, mask.png), in capture order by name.
+    frames: PathBuf,
+    /// The target: a built-in object name or a mesh file (.obj, .stl, .ply).
+    #[arg(long, default_value = "lightbulb")]
+    target: String,
+    /// Scale of a mesh target's vertices (e.g. 0.001 for millimetres).
+    #[arg(long, default_value_t = 1.0)]
+    scale: f64,
+    /// Environment: tabletop or counter (worksurface, view sphere, view bounds).
+    #[arg(long, default_value = "tabletop")]
+    env: String,
+    /// View sphere radius, metres (overrides the environment's).
+    #[arg(long)]
+    radius: Option<f64>,
+    /// Allowed polar angles MIN,MAX in degrees (overrides the environment's).
+    #[arg(long, value_name = "MIN,MAX")]
+    polar: Option<String>,
+    /// Allowed azimuths MIN,MAX in degrees (overrides the environment's).
+    #[arg(long, value_name = "MIN,MAX", allow_hyphen_values = true)]
+    azimuth: Option<String>,
+    /// Planner configuration file (TOML; missing keys keep their defaults).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Backends: native (OctoMap, OpenCV, CGAL) or pure (the pure-Rust ones).
+    #[arg(long)]
+    backends: Option<String>,
+    /// Seed of the policy's sampling.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print one JSON document (per-frame records and the final decision).
+    #[arg(long)]
+    json: bool,
+}
+
+fn pair(flag: &str, text: &str) -> Result<[f64; 2]> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .ok()
+        .filter(|v: &Vec<f64>| v.len() == 2 && v.iter().all(|x| x.is_finite()))
+        .ok_or_else(|| anyhow::anyhow!("--{flag} {text}: expected MIN,MAX in degrees, e.g. 45,75"))?;
+    Ok([v[0], v[1]])
+}
+
+fn target_source(spec: &str, scale: f64) -> Result<ObjectSource> {
+    let path = Path::new(spec);
+    if path.exists() {
+        return Ok(ObjectSource::Mesh { path: path.to_path_buf(), scale, density: DEFAULT_DENSITY });
+    }
+    let object = BuiltinObject::from_name(spec)
+        .with_context(|| format!("--target {spec} is neither an existing mesh file nor a built-in object"))?;
+    Ok(ObjectSource::Builtin(object))
+}
+
+fn angles(view: &View) -> String {
+    view.angles()
+        .map_or_else(|_| "?".into(), |a: SphericalAngles| format!("polar {:.1} deg, azimuth {:.1} deg", a.polar_deg, a.azimuth_deg))
+}
+
+fn vec3(v: &[f64]) -> String {
+    format!("({:.4}, {:.4}, {:.4})", v[0], v[1], v[2])
+}
+
+fn describe(k: usize, r: &FrameRecord) -> String {
+    let stages: Vec<String> = r.plan.stages.iter().map(|s| format!("{} {:.1}", s.stage, s.ms)).collect();
+    let q = r.best_grasp_quality.map_or(String::new(), |q| format!(", best q={q:.3}"));
+    format!(
+        "frame {k} {}: camera {} ({})\n  depth planner: {} grasps{q} ({:.1} ms)\n  branch {} | target px {} | grasps known {} ({} colliding) | feasible cells {} | locations {} | clear views {}\n  {}\n  planning {:.1} ms [{}]",
+        r.frame.display(),
+        vec3(r.view.position.coords.as_slice()),
+        angles(&r.view),
+        r.grasps_found,
+        r.grasp_planner_ms,
+        r.plan.reasons.branch,
+        r.plan.reasons.target_pixels,
+        r.plan.reasons.grasps_known,
+        r.plan.reasons.grasps_colliding,
+        r.plan.reasons.feasible_cells,
+        r.plan.reasons.candidate_locations,
+        r.plan.reasons.candidate_views,
+        r.plan.reasons.note,
+        r.planning_ms,
+        stages.join(", ")
+    )
+}
+
+pub fn run(args: Args) -> Result<()> {
+    if !args.frames.is_dir() {
+        bail!("frames folder {} does not exist or is not a folder", args.frames.display());
+    }
+    let mut setup = FramePlanSetup { seed: args.seed, ..FramePlanSetup::default() };
+    if let Some(path) = &args.config {
+        setup.planner = PlannerConfig::from_file(path)?;
+    }
+    if let Some(b) = &args.backends {
+        setup.backends = b.parse()?;
+    }
+    let env = Environment::new(EnvironmentKind::from_name(&args.env)?);
+    let polar = args.polar.as_deref().map(|t| pair("polar", t)).transpose()?;
+    let azimuth = args.azimuth.as_deref().map(|t| pair("azimuth", t)).transpose()?;
+    let workspace = workspace_of_environment(&env, args.radius, polar, azimuth)?;
+    let target = prepare_target_source(&target_source(&args.target, args.scale)?, &setup)?;
+    let plan = plan_from_frames_dir(&args.frames, &target, workspace, &setup)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&plan)?);
+        return Ok(());
+    }
+    for (k, r) in plan.records.iter().enumerate() {
+        println!("{}", describe(k, r));
+    }
+    match plan.decision {
+        Decision::Move { view } => println!(
+            "next: move the camera to {} looking at {} ({})",
+            vec3(view.position.coords.as_slice()),
+            vec3(view.focal_point.coords.as_slice()),
+            angles(&view)
+        ),
+        Decision::Grasp { grasp, view } => println!(
+            "next: grasp at contact {} approaching along {} (q={:.3}); aligned view {} ({})",
+            vec3(grasp.contact.coords.as_slice()),
+            vec3(grasp.approach.as_slice()),
+            grasp.quality,
+            vec3(view.position.coords.as_slice()),
+            angles(&view)
+        ),
+        Decision::Fail => println!("next: no candidate remains (no clear unvisited view and no clear grasp)"),
+    }
+    Ok(())
+}

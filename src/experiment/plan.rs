@@ -1,0 +1,241 @@
+//! Planning from recorded frames: a fresh AVPLUG policy takes in every frame
+//! of a capture in order, through the same `Policy::plan` call the simulated
+//! rollouts make (each frame fresh), with the grasps of the robot's
+//! depth-image planner (§V-E) since real frames have no oracle. The decision
+//! for the last frame is what the robot should do next.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use nalgebra::{Point3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::experiment::runner::{backends, default_cache_dir, BackendSet};
+use crate::geometry::{ViewBounds, ViewSphere};
+use crate::grasp::{plan_depth_grasps, DepthPlannerParams, GraspSetParams, SuctionCup, SuctionGrasp};
+use crate::planner::{Avplug, Decision, Observation, PlannerConfig, Policy, Scoring, StepPlan, TargetKnowledge, View, Workspace};
+use crate::scene::file::ObjectSource;
+use crate::scene::{Environment, PlaceableObject};
+use crate::sensor::frames::read_frame;
+use crate::{Error, Result};
+
+/// The planner's view of an environment: its worksurface, view sphere and
+/// allowed views, with optional overrides (a real robot's sphere and reach).
+pub fn workspace_of_environment(
+    env: &Environment,
+    radius: Option<f64>,
+    polar_deg: Option<[f64; 2]>,
+    azimuth_deg: Option<[f64; 2]>,
+) -> Result<Workspace> {
+    let bounds = ViewBounds {
+        polar_deg: polar_deg.unwrap_or(env.view_bounds.polar_deg),
+        azimuth_deg: azimuth_deg.unwrap_or(env.view_bounds.azimuth_deg),
+    };
+    bounds.validate()?;
+    let radius = radius.unwrap_or(env.sphere_radius);
+    let [wx, wy] = env.worksurface;
+    let half_diagonal = 0.5 * (wx * wx + wy * wy).sqrt();
+    if !(radius.is_finite() && radius > half_diagonal) {
+        return Err(Error::invalid(
+            "sphere radius",
+            format!("{radius} m must be finite and clear the worksurface's corners ({half_diagonal:.3} m away)"),
+        ));
+    }
+    Ok(Workspace { sphere: ViewSphere::new(radius)?, bounds, half_size: [wx / 2.0, wy / 2.0] })
+}
+
+/// How frames are planned on, besides the target and the workspace.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FramePlanSetup {
+    /// The planner's configuration.
+    pub planner: PlannerConfig,
+    /// The suction cup the depth planner ranks rings for.
+    pub cup: SuctionCup,
+    /// The depth-image grasp planner's parameters.
+    pub depth_planner: DepthPlannerParams,
+    /// The target's grasp set sampling (for its expected quality map).
+    pub grasp_set: GraspSetParams,
+    /// Where grasp sets are cached (`None`: compute every time).
+    pub cache_dir: Option<PathBuf>,
+    /// The backends the policy runs on.
+    pub backends: BackendSet,
+    /// Seed of the policy's sampling.
+    pub seed: u64,
+}
+
+impl Default for FramePlanSetup {
+    fn default() -> Self {
+        FramePlanSetup {
+            planner: PlannerConfig::default(),
+            cup: SuctionCup::default(),
+            depth_planner: DepthPlannerParams::default(),
+            grasp_set: GraspSetParams::default(),
+            cache_dir: Some(default_cache_dir()),
+            backends: BackendSet::default(),
+            seed: 0,
+        }
+    }
+}
+
+/// The target knowledge of the object `source` names (a built-in object or
+/// a mesh file), its grasp set cached as `setup` says.
+pub fn prepare_target_source(source: &ObjectSource, setup: &FramePlanSetup) -> Result<TargetKnowledge> {
+    let object = PlaceableObject::from_source(source)?;
+    TargetKnowledge::prepare(
+        &object.model,
+        &object.hull_vertices,
+        &object.poses,
+        setup.cup,
+        &setup.grasp_set,
+        setup.cache_dir.as_deref(),
+        setup.planner.yaw_bins,
+    )
+}
+
+/// What happened with one frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameRecord {
+    /// The frame's folder.
+    pub frame: PathBuf,
+    /// The camera state the frame was taken from.
+    pub view: View,
+    /// Grasps the depth planner found on the masked target.
+    pub grasps_found: usize,
+    /// Quality of the best of them.
+    pub best_grasp_quality: Option<f64>,
+    /// Time in the depth planner, milliseconds.
+    pub grasp_planner_ms: f64,
+    /// Time in `Policy::plan`, milliseconds.
+    pub planning_ms: f64,
+    /// The policy's decision, stage timings and reasons for this frame.
+    pub plan: StepPlan,
+}
+
+/// The plan over a whole capture.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FramesPlan {
+    /// One record per frame, in capture order.
+    pub records: Vec<FrameRecord>,
+    /// The decision for the last frame: what to do next.
+    pub decision: Decision,
+}
+
+/// The frame folders of `dir` in capture order (sorted by name); files and
+/// hidden entries are skipped. Errors if `dir` is missing or holds no folder.
+pub fn list_frames(dir: &Path) -> Result<Vec<PathBuf>> {
+    let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
+    let mut frames = Vec::new();
+    for entry in entries {
+        let entry = entry.map_err(|e| Error::io(dir, e))?;
+        let path = entry.path();
+        let hidden = entry.file_name().to_string_lossy().starts_with('.');
+        if path.is_dir() && !hidden {
+            frames.push(path);
+        }
+    }
+    if frames.is_empty() && dir.join("camera.json").exists() {
+        return Err(Error::bad_file(dir, "is a single frame; pass the folder that holds the frame folders"));
+    }
+    if frames.is_empty() {
+        return Err(Error::bad_file(dir, "holds no frame folders (one folder per frame, e.g. 000/ with camera.json, depth, mask.png)"));
+    }
+    frames.sort();
+    Ok(frames)
+}
+
+/// The camera state of a camera at `position` looking along `axis`: the
+/// focal point is where the axis meets the worksurface plane; a camera
+/// whose axis does not descend to it is taken to look at the worksurface
+/// centre.
+pub fn view_of_camera(position: Point3<f64>, axis: Vector3<f64>) -> Result<View> {
+    match View::looking_along(position, axis) {
+        Ok(v) => Ok(v),
+        Err(_) => {
+            crate::error::ensure_finite("camera position", position.coords.as_slice())?;
+            Ok(View { position, focal_point: Point3::origin() })
+        }
+    }
+}
+
+/// The depth planner's grasps on `observation`'s target, best first.
+pub fn depth_grasps(observation: &Observation, setup: &FramePlanSetup) -> Result<Vec<SuctionGrasp>> {
+    let found = plan_depth_grasps(
+        &observation.depth,
+        &observation.target_mask,
+        &observation.intrinsics,
+        &observation.world_from_camera,
+        &setup.cup,
+        &setup.depth_planner,
+    )?;
+    Ok(found.into_iter().map(|g| g.grasp).collect())
+}
+
+/// Plans on the frames in `frames` (folders, capture order) with a fresh
+/// AVPLUG policy for `target` in `workspace`. Errors name the frame folder
+/// or file at fault.
+pub fn plan_frames(
+    frames: &[PathBuf],
+    target: &TargetKnowledge,
+    workspace: Workspace,
+    setup: &FramePlanSetup,
+) -> Result<FramesPlan> {
+    if frames.is_empty() {
+        return Err(Error::invalid("frames", "no frames to plan on"));
+    }
+    let (policy_backends, map) = backends(setup.backends, setup.planner.resolution)?;
+    let mut policy = Avplug::new(
+        setup.planner.clone(),
+        workspace,
+        target.prior.clone(),
+        policy_backends,
+        map,
+        Scoring::ExpectedQuality,
+        setup.seed,
+    )?;
+    let in_frame = |dir: &Path, e: Error| match e {
+        e @ (Error::BadFile { .. } | Error::Io { .. }) => e,
+        other => Error::bad_file(dir, other.to_string()),
+    };
+    let mut records = Vec::with_capacity(frames.len());
+    for dir in frames {
+        let frame = read_frame(dir)?;
+        let observation = Observation {
+            intrinsics: frame.intrinsics,
+            world_from_camera: frame.world_from_camera,
+            depth: frame.depth,
+            target_mask: frame.mask,
+        };
+        observation.validate().map_err(|e| in_frame(dir, e))?;
+        let position = Point3::from(observation.world_from_camera.translation.vector);
+        let axis = observation.world_from_camera.rotation * Vector3::z();
+        let view = view_of_camera(position, axis).map_err(|e| in_frame(&dir.join("camera.json"), e))?;
+        let t = Instant::now();
+        let grasps = depth_grasps(&observation, setup).map_err(|e| in_frame(dir, e))?;
+        let grasp_planner_ms = t.elapsed().as_secs_f64() * 1e3;
+        let t = Instant::now();
+        let plan = policy.plan(&view, &observation, &grasps, true).map_err(|e| in_frame(dir, e))?;
+        let planning_ms = t.elapsed().as_secs_f64() * 1e3;
+        records.push(FrameRecord {
+            frame: dir.clone(),
+            view,
+            grasps_found: grasps.len(),
+            best_grasp_quality: grasps.iter().map(|g| g.quality).reduce(f64::max),
+            grasp_planner_ms,
+            planning_ms,
+            plan,
+        });
+    }
+    let decision = records.last().map(|r| r.plan.decision).unwrap_or(Decision::Fail);
+    Ok(FramesPlan { records, decision })
+}
+
+/// Plans on every frame folder in `dir` ([`list_frames`], [`plan_frames`]).
+pub fn plan_from_frames_dir(
+    dir: &Path,
+    target: &TargetKnowledge,
+    workspace: Workspace,
+    setup: &FramePlanSetup,
+) -> Result<FramesPlan> {
+    let frames = list_frames(dir)?;
+    plan_frames(&frames, target, workspace, setup)
+}
