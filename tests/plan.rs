@@ -111,9 +111,11 @@ fn open_target_frame_gives_a_clear_depth_planner_grasp() {
 }
 
 #[test]
-fn the_text_report_names_the_decision() {
+fn the_text_report_names_the_decision_and_png_depth_is_read() {
     let dir = tempfile::tempdir().unwrap();
     render(&scene("hidden"), "60,0", &dir.path().join("a"));
+    // Depth from the 16-bit millimetre PNG alone.
+    std::fs::remove_file(dir.path().join("a").join("depth.npy")).unwrap();
     let o = avplug(&["plan", dir.path().to_str().unwrap(), "--backends", "pure", "--polar", "45,75", "--azimuth", "-45,45", "--radius", "0.5"]);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
