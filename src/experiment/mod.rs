@@ -2,6 +2,7 @@
 //! and the paper's tables.
 
 pub mod batch;
+pub mod crosscheck;
 pub mod runner;
 pub mod summary;
 pub mod world;

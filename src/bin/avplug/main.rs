@@ -1,5 +1,6 @@
 //! The `avplug` command line: parses arguments and calls the library.
 
+mod crosscheck;
 mod experiment;
 mod grasps;
 mod inspect;
@@ -42,6 +43,8 @@ enum Command {
     Grasps(grasps::GraspsArgs),
     /// The expected grasp quality map over approach directions, as JSON (and PNG).
     QualityMap(grasps::QualityMapArgs),
+    /// Native against pure-Rust backends on the same inputs, per component.
+    Crosscheck(crosscheck::Args),
 }
 
 fn main() -> Result<()> {
@@ -60,5 +63,6 @@ fn main() -> Result<()> {
         Command::Experiment(args) => experiment::run(args),
         Command::Grasps(args) => grasps::run_grasps(args),
         Command::QualityMap(args) => grasps::run_quality_map(args),
+        Command::Crosscheck(args) => crosscheck::run(args),
     }
 }

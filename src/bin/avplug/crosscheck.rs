@@ -1,0 +1,47 @@
+//! `avplug crosscheck`: the native backends against the pure-Rust ones.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+
+/// Arguments of `avplug crosscheck`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The small input set (well under a minute; what CI runs).
+    #[arg(long)]
+    quick: bool,
+    /// Seed of every input.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print the report as JSON instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Also write the JSON report here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+#[cfg(feature = "native")]
+pub fn run(args: Args) -> Result<()> {
+    use avplug::experiment::crosscheck::{run_crosscheck, CrosscheckOptions, Tolerances};
+    let options = CrosscheckOptions { seed: args.seed, quick: args.quick, tolerances: Tolerances::default() };
+    let report = run_crosscheck(&options)?;
+    let json = serde_json::to_string_pretty(&report)?;
+    if let Some(path) = &args.out {
+        std::fs::write(path, &json).with_context(|| format!("writing {}", path.display()))?;
+    }
+    if args.json {
+        println!("{json}");
+    } else {
+        print!("{}", report.table());
+    }
+    if !report.passed {
+        bail!("native and pure-Rust backends disagree beyond tolerance");
+    }
+    Ok(())
+}
+
+#[cfg(not(feature = "native"))]
+pub fn run(_args: Args) -> Result<()> {
+    bail!("crosscheck compares against the native backends: build with the `native` feature")
+}
