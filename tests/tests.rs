@@ -3,6 +3,7 @@
 mod backends;
 #[cfg(feature = "native")]
 mod cli;
+mod crosscheck;
 mod grasp;
 mod grasp_planners;
 

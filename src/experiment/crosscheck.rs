@@ -95,7 +95,8 @@ pub struct Tolerances {
     pub depth_error_mean_m: f64,
     /// Fraction of pixels whose mesh id differs: rays through a shared
     /// triangle edge or a silhouette within f32 rounding may be given to
-    /// either side (or miss, through Embree's f32 watertightness): 1e-3.
+    /// either side (or miss, through Embree's f32 watertightness): 1e-5,
+    /// about three pixels of a 640 x 480 frame.
     pub depth_id_disagreement: f64,
     /// Fraction of rollouts whose step count, success or chosen views
     /// differ between the backend sets. Zero: every component agrees
@@ -117,7 +118,7 @@ impl Default for Tolerances {
             cell_disagreement: 0.0,
             depth_error_scaled: 2e-6,
             depth_error_mean_m: 1e-6,
-            depth_id_disagreement: 1e-3,
+            depth_id_disagreement: 1e-5,
             rollout_disagreement: 0.0,
         }
     }
@@ -770,7 +771,7 @@ impl CrosscheckReport {
 }
 
 /// Runs every comparison of the native backends (a) against the pure-Rust
-/// ones (b) on seeded inputs: sampled tier-1 and tier-3 tabletop scenes for
+/// ones (b) on seeded inputs: sampled tier-3 tabletop scenes for
 /// the map and render, tier-3 scenes on the tabletop and the counter for
 /// the rollouts, random polygons and grids for the rest.
 #[cfg(feature = "native")]
@@ -779,7 +780,7 @@ pub fn run_crosscheck(options: &CrosscheckOptions) -> Result<CrosscheckReport> {
     use crate::map::{OcTree, VoxelMap};
     let (seed, tol) = (options.seed, &options.tolerances);
     let (scene_count, frames_per_scene, polygon_cases, grid_count, render_views, rollout_scenes) =
-        if options.quick { (1, 2, 12, 40, 2, 2) } else { (3, 4, 60, 330, 6, 6) };
+        if options.quick { (1, 2, 12, 40, 2, 2) } else { (3, 4, 60, 330, 6, 10) };
 
     let mut components = Vec::new();
     let scenes = sample_scenes(EnvironmentKind::Tabletop, 3, &(0..scene_count as u64).map(|k| seed * 1000 + k).collect::<Vec<_>>())?;
