@@ -35,7 +35,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::experiment::runner::{prepare_target, run_rollout, BackendSet, PolicyKind, RolloutSetup};
+use crate::experiment::runner::{prepare_target, run_rollout, PolicyKind, RolloutSetup};
 use crate::experiment::world::{initial_view, workspace_of};
 use crate::geometry::{
     convex_hull, BinaryGrid, ChainApproximation, Contour, ContourTracer, Kernel, MinkowskiSum, Polygon,
@@ -776,6 +776,7 @@ impl CrosscheckReport {
 /// the rollouts, random polygons and grids for the rest.
 #[cfg(feature = "native")]
 pub fn run_crosscheck(options: &CrosscheckOptions) -> Result<CrosscheckReport> {
+    use crate::experiment::runner::BackendSet;
     use crate::geometry::{CgalMinkowski, OpenCvContours, PureContours, PureMinkowski};
     use crate::map::{OcTree, VoxelMap};
     let (seed, tol) = (options.seed, &options.tolerances);
