@@ -856,6 +856,7 @@ pub fn scene_casters(sim: &SimScene) -> Result<(crate::render::EmbreeScene, crat
 /// One report from several of the same component: counts add up, bounded
 /// metrics take the worst part (the largest of an upper-bounded one, the
 /// smallest of a lower-bounded one).
+#[cfg(feature = "native")]
 fn merge(component: &str, reports: &[ComponentReport]) -> ComponentReport {
     let cases: usize = reports.iter().map(|r| r.cases).sum();
     let Some(first) = reports.first() else { return ComponentReport::new(component, 0, Vec::new()) };

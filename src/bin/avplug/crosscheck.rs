@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 
 /// Arguments of `avplug crosscheck`.
 #[derive(clap::Args)]
@@ -23,6 +23,7 @@ pub struct Args {
 
 #[cfg(feature = "native")]
 pub fn run(args: Args) -> Result<()> {
+    use anyhow::Context;
     use avplug::experiment::crosscheck::{run_crosscheck, CrosscheckOptions, Tolerances};
     let options = CrosscheckOptions { seed: args.seed, quick: args.quick, tolerances: Tolerances::default() };
     let report = run_crosscheck(&options)?;
