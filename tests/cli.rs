@@ -25,6 +25,7 @@ fn unknown_subcommands_fail_with_usage() {
 }
 
 /// `avplug rollout ... --json` as a JSON value.
+#[cfg(feature = "native")]
 fn rollout_json(args: &[&str]) -> serde_json::Value {
     let mut all = vec!["rollout"];
     all.extend_from_slice(args);
@@ -34,11 +35,13 @@ fn rollout_json(args: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("rollout JSON")
 }
 
+#[cfg(feature = "native")]
 fn scene(name: &str) -> String {
     format!("{}/scenes/test/{name}.toml", env!("CARGO_MANIFEST_DIR"))
 }
 
 #[test]
+#[cfg(feature = "native")]
 fn a_target_in_the_open_is_grasped_from_the_first_view() {
     for policy in ["avplug", "gridsearch", "visibility"] {
         let r = rollout_json(&[&scene("open"), "--policy", policy, "--initial", "45,0"]);
@@ -48,6 +51,7 @@ fn a_target_in_the_open_is_grasped_from_the_first_view() {
 }
 
 #[test]
+#[cfg(feature = "native")]
 fn a_target_hidden_behind_a_box_is_found_by_avplug_in_one_step_and_by_gridsearch_in_many() {
     let dir = tempfile::tempdir().unwrap();
     let trace = dir.path().join("trace.jsonl");
@@ -82,6 +86,7 @@ fn a_target_hidden_behind_a_box_is_found_by_avplug_in_one_step_and_by_gridsearch
 }
 
 #[test]
+#[cfg(feature = "native")]
 fn a_target_behind_a_gap_is_reached_through_it() {
     let r = rollout_json(&[&scene("gap"), "--initial", "70,60"]);
     assert_eq!(r["success"], true, "{r}");
@@ -92,6 +97,7 @@ fn a_target_behind_a_gap_is_reached_through_it() {
 }
 
 #[test]
+#[cfg(feature = "native")]
 fn rollouts_are_deterministic_and_the_pure_backends_agree() {
     let args = [scene("hidden"), "--seed".into(), "4".into()];
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
@@ -107,6 +113,7 @@ fn rollouts_are_deterministic_and_the_pure_backends_agree() {
 }
 
 #[test]
+#[cfg(feature = "native")]
 fn an_interrupted_experiment_resumes_without_loss_or_duplicates() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().to_str().unwrap();

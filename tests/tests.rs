@@ -1,7 +1,6 @@
 //! The one integration-test binary (every extra binary relinks the native libraries).
 
 mod backends;
-#[cfg(feature = "native")]
 mod cli;
 mod crosscheck;
 mod grasp;
