@@ -237,3 +237,52 @@ impl SensorModel {
         check("clamping_max", self.clamping_max, self.occupancy_threshold, 1.0)
     }
 }
+
+/// Input checks shared by the map backends, so both name bad input alike.
+pub(crate) mod checks {
+    use nalgebra::{Point3, Vector3};
+
+    use super::Aabb;
+    use crate::{Error, Result};
+
+    /// `p` must be finite and within `±limit` on every axis; `what` names it
+    /// (built only on failure: the check runs per point of a cloud).
+    pub(crate) fn point_within(p: &Point3<f64>, limit: f64, what: impl FnOnce() -> String) -> Result<()> {
+        if p.coords.iter().all(|c| c.abs() <= limit) {
+            return Ok(());
+        }
+        let what = what();
+        crate::error::ensure_finite(&what, p.coords.as_slice())?;
+        Err(Error::invalid(what, format!("{p:?} lies outside the map's range of ±{limit} m")))
+    }
+
+    /// Both corners within `±limit`, `min <= max`.
+    pub(crate) fn box_within(b: &Aabb, limit: f64, what: &str) -> Result<()> {
+        point_within(&b.min, limit, || what.to_string())?;
+        point_within(&b.max, limit, || what.to_string())?;
+        if (0..3).any(|i| b.min[i] > b.max[i]) {
+            return Err(Error::invalid(what, format!("min {:?} exceeds max {:?}", b.min, b.max)));
+        }
+        Ok(())
+    }
+
+    /// A ray's maximum range must be finite and positive.
+    pub(crate) fn max_range(max_range: f64) -> Result<()> {
+        if max_range.is_finite() && max_range > 0.0 {
+            Ok(())
+        } else {
+            Err(Error::invalid("max range", format!("{max_range} must be finite and > 0")))
+        }
+    }
+
+    /// The unit vector along `direction`, or an error if it is zero or not finite.
+    pub(crate) fn unit_direction(direction: &Vector3<f64>) -> Result<Vector3<f64>> {
+        crate::error::ensure_finite("ray direction", direction.as_slice())?;
+        // Scale first so that huge or tiny components neither overflow nor underflow.
+        let scale = direction.amax();
+        if scale == 0.0 {
+            return Err(Error::invalid("ray direction", "zero length"));
+        }
+        Ok((direction / scale).normalize())
+    }
+}

@@ -331,39 +331,11 @@ impl VoxelMap {
     }
 
     fn check_point_named(&self, p: &Point3<f64>, what: impl FnOnce() -> String) -> Result<()> {
-        let limit = self.coordinate_limit() - self.resolution;
-        if p.coords.iter().all(|c| c.abs() <= limit) {
-            return Ok(());
-        }
-        let what = what();
-        crate::error::ensure_finite(&what, p.coords.as_slice())?;
-        Err(Error::invalid(what, format!("{p:?} lies outside the map's range of ±{limit} m")))
+        super::checks::point_within(p, self.coordinate_limit() - self.resolution, what)
     }
 
     fn check_box(&self, what: &str, b: &Aabb) -> Result<()> {
-        self.check_point(what, &b.min)?;
-        self.check_point(what, &b.max)?;
-        if (0..3).any(|i| b.min[i] > b.max[i]) {
-            return Err(Error::invalid(what, format!("min {:?} exceeds max {:?}", b.min, b.max)));
-        }
-        Ok(())
-    }
-
-    fn check_max_range(max_range: f64) -> Result<()> {
-        if max_range.is_finite() && max_range > 0.0 {
-            Ok(())
-        } else {
-            Err(Error::invalid("max range", format!("{max_range} must be finite and > 0")))
-        }
-    }
-
-    fn unit_direction(direction: &Vector3<f64>) -> Result<Vector3<f64>> {
-        crate::error::ensure_finite("ray direction", direction.as_slice())?;
-        let scale = direction.amax();
-        if scale == 0.0 {
-            return Err(Error::invalid("ray direction", "zero length"));
-        }
-        Ok((direction / scale).normalize())
+        super::checks::box_within(b, self.coordinate_limit() - self.resolution, what)
     }
 
     // -- OctoMap's traversals -------------------------------------------------
@@ -524,7 +496,7 @@ impl OccupancyMap for VoxelMap {
         self.check_point("sensor origin", &origin)?;
         let max_range = match options.max_range {
             Some(r) => {
-                Self::check_max_range(r)?;
+                super::checks::max_range(r)?;
                 r
             }
             None => -1.0,
@@ -679,8 +651,8 @@ impl OccupancyMap for VoxelMap {
         unknown: UnknownPolicy,
     ) -> Result<RayOutcome> {
         self.check_point("ray origin", &origin)?;
-        let dir = Self::unit_direction(&direction)?;
-        Self::check_max_range(max_range)?;
+        let dir = super::checks::unit_direction(&direction)?;
+        super::checks::max_range(max_range)?;
         let far = origin + dir * (max_range + 2.0 * self.resolution);
         let limit = self.coordinate_limit() - self.resolution;
         if far.coords.iter().any(|c| c.abs() > limit) {
@@ -741,7 +713,7 @@ impl OccupancyMap for VoxelMap {
         max_range: f64,
         unknown: UnknownPolicy,
     ) -> Result<Vec<RayOutcome>> {
-        Self::check_max_range(max_range)?;
+        super::checks::max_range(max_range)?;
         rays.par_iter()
             .enumerate()
             .with_min_len(64)
