@@ -42,6 +42,14 @@ pub enum Error {
         /// What is wrong with it (with a line or field where known).
         problem: String,
     },
+    /// Drawing or encoding a figure failed.
+    #[error("figure {}: {message}", path.display())]
+    Figure {
+        /// The figure file.
+        path: PathBuf,
+        /// The plotting library's message.
+        message: String,
+    },
     /// A mesh is unusable for what was asked of it (not watertight, degenerate, ...).
     #[error("mesh {name}: {problem}")]
     Mesh {

@@ -7,6 +7,7 @@ pub mod geometry;
 pub mod grasp;
 pub mod map;
 pub mod planner;
+pub mod plot;
 pub mod render;
 pub mod scene;
 pub mod sensor;
