@@ -686,3 +686,72 @@ fn a_cube_map_peaks_at_its_faces_and_draws_red_to_green() {
     assert!(quality_colour(0.0).0[0] > 200 && quality_colour(1.0).0[1] > 150);
     assert!(map.to_image(0).is_err());
 }
+
+#[test]
+fn within_psi_a_face_is_worth_every_view_in_its_cone() {
+    // All grasps straight down: the cone map credits every bin centre within
+    // psi of -z with all the mass, the plain map only the bottom bin.
+    let set = synthetic_set(vec![SuctionGrasp { contact: Point3::origin(), approach: -Vector3::z(), quality: 0.8 }]);
+    let psi = 15f64;
+    let map = QualityMap::compute_within(&set, &upright(), psi).unwrap();
+    let want = 4.0 * PI / (2.0 * PI * (1.0 - psi.to_radians().cos())) * 0.8;
+    let at = |polar_deg: f64| {
+        let t = polar_deg.to_radians();
+        map.value(&Vector3::new(t.sin(), 0.0, t.cos())).unwrap()
+    };
+    // Bin centres 177.5, 172.5 and 167.5 deg lie within 15 deg of -z; 162.5 does not.
+    for polar in [177.5, 172.5, 167.5] {
+        assert!((at(polar) - want).abs() < 1e-9, "{polar}: {} vs {want}", at(polar));
+    }
+    assert_eq!(at(162.5), 0.0);
+    assert_eq!(at(90.0), 0.0);
+    // A tilted face (approach at polar 150): its cone reaches the bins
+    // centred within 15 deg, each crediting the part of the grasp's yaw ring
+    // inside the cone — none at the far end of the cone, all at its centre.
+    let t = 150f64.to_radians();
+    let tilted = synthetic_set(vec![SuctionGrasp { contact: Point3::origin(), approach: Vector3::new(t.sin(), 0.0, t.cos()), quality: 1.0 }]);
+    let m = QualityMap::compute_within(&tilted, &upright(), psi).unwrap();
+    let v = |polar_deg: f64| {
+        let t = polar_deg.to_radians();
+        m.value(&Vector3::new(t.sin(), 0.0, t.cos())).unwrap()
+    };
+    assert_eq!(v(132.5), 0.0);
+    assert_eq!(v(167.5), 0.0);
+    assert!(v(152.5) > v(142.5) && v(142.5) > 0.0 && v(162.5) > 0.0, "{} {} {}", v(142.5), v(152.5), v(162.5));
+    // psi = 0 is the plain map; psi out of range is refused.
+    assert_eq!(QualityMap::compute_within(&set, &upright(), 0.0).unwrap(), QualityMap::compute(&set, &upright()).unwrap());
+    for bad in [-1.0, 91.0, f64::NAN] {
+        let e = QualityMap::compute_within(&set, &upright(), bad).unwrap_err().to_string();
+        assert!(e.contains("psi"), "{e}");
+    }
+}
+
+#[test]
+fn within_psi_perfect_grasps_facing_every_way_still_score_one() {
+    let n = 100_000;
+    let grasps = (0..n)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+            let phi = i as f64 * PI * (3.0 - 5f64.sqrt());
+            let s = (1.0 - z * z).sqrt();
+            SuctionGrasp { contact: Point3::origin(), approach: Vector3::new(s * phi.cos(), s * phi.sin(), z), quality: 1.0 }
+        })
+        .collect();
+    let map = QualityMap::compute_within(&synthetic_set(grasps), &upright(), 15.0).unwrap();
+    for v in &map.values {
+        assert!((v - 1.0).abs() < 0.02, "{v}");
+    }
+}
+
+#[test]
+fn within_psi_a_cube_is_graspable_from_views_off_its_face_normals() {
+    let set = GraspSet::compute(&cube_model(), &set_params(600, 2)).unwrap();
+    let plain = QualityMap::compute(&set, &upright()).unwrap();
+    let cone = QualityMap::compute_within(&set, &upright(), 15.0).unwrap();
+    // 10 deg off the top face's normal: nothing in the plain map, most of the top face's worth in the cone map.
+    let off = Vector3::new(10f64.to_radians().sin(), 0.0, -10f64.to_radians().cos());
+    assert_eq!(plain.value(&off).unwrap(), 0.0);
+    assert!(cone.value(&off).unwrap() > 0.3 * cone.value(&-Vector3::z()).unwrap());
+    // Halfway between the top and the sides (45 deg) is out of every face's cone.
+    assert_eq!(cone.value(&Vector3::new(1.0, 0.0, -1.0)).unwrap(), 0.0);
+}

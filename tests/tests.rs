@@ -21,3 +21,4 @@ mod render;
 mod scene;
 mod sensor;
 mod sim;
+mod views;

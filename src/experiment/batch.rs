@@ -97,6 +97,13 @@ impl BatchSpec {
     }
 }
 
+/// Scene `index` of the (`env`, `tier`) cell of `spec`, exactly as the batch
+/// samples it, with the seed its rollouts use.
+pub fn cell_scene(spec: &BatchSpec, env: EnvironmentKind, tier: u32, index: usize) -> Result<(Scene, u64)> {
+    let seed = derive_seed(spec.seed, &[env as u64, u64::from(tier), index as u64]);
+    job_scene(spec, &Job { env, tier, index, seed })
+}
+
 /// Samples the job's scene; when the objects do not fit, later derived seeds
 /// are tried (deterministically) before giving up.
 fn job_scene(spec: &BatchSpec, job: &Job) -> Result<(Scene, u64)> {
@@ -223,9 +230,11 @@ pub fn run_batch(spec: &BatchSpec, setup: &RolloutSetup, rows_path: &Path, progr
                 }
             }
         };
+        // Drawn once, so every policy starts from the same view.
+        let initial = crate::experiment::views::draw_initial_view(&sim, setup, &target, setup.initial_views, seed)?;
         for policy in pending {
-            let result = run_rollout(&sim, policy, setup, &target, seed, None, |_, _| {})?;
-            let initial = result.records.first().and_then(|r| crate::geometry::SphericalAngles::of(&r.view.position.coords).ok());
+            let result = run_rollout(&sim, policy, setup, &target, seed, Some(initial.view), |_, _| {})?;
+            let start = result.records.first().and_then(|r| crate::geometry::SphericalAngles::of(&r.view.position.coords).ok());
             let row = RolloutRow {
                 env: job.env.name().to_string(),
                 tier: job.tier,
@@ -238,7 +247,8 @@ pub fn run_batch(spec: &BatchSpec, setup: &RolloutSetup, rows_path: &Path, progr
                 align_distance_m: result.align_distance_m,
                 attempts: result.attempts,
                 planning_ms: result.planning_ms_mean,
-                initial_view_deg: initial.map_or([f64::NAN; 2], |a| [a.polar_deg, a.azimuth_deg]),
+                initial_view_deg: start.map_or([f64::NAN; 2], |a| [a.polar_deg, a.azimuth_deg]),
+                occluded_start: initial.occluded,
                 ended: result.ended,
             };
             let line = serde_json::to_string(&row).map_err(|e| Error::invalid("rollout row", e.to_string()))?;

@@ -6,6 +6,7 @@ pub mod crosscheck;
 pub mod plan;
 pub mod runner;
 pub mod summary;
+pub mod views;
 pub mod world;
 
 use serde::{Deserialize, Serialize};
@@ -42,6 +43,11 @@ pub struct RolloutRow {
     pub planning_ms: f64,
     /// Initial view (polar, azimuth) in degrees.
     pub initial_view_deg: [f64; 2],
+    /// Whether the initial view was checked to give no grasp at once (see
+    /// [`views::InitialViewDraw`]); false for uniform draws and for scenes
+    /// where every grid view gives one.
+    #[serde(default)]
+    pub occluded_start: bool,
     /// Why the rollout ended.
     pub ended: String,
 }

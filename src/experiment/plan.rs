@@ -89,6 +89,7 @@ pub fn prepare_target_source(source: &ObjectSource, setup: &FramePlanSetup) -> R
         &setup.grasp_set,
         setup.cache_dir.as_deref(),
         setup.planner.yaw_bins,
+        setup.planner.psi_deg,
     )
 }
 

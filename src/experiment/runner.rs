@@ -6,7 +6,8 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::experiment::world::{initial_view, obstacle_caster, workspace_of, SimWorld};
+use crate::experiment::views::{draw_initial_view, InitialViewDraw};
+use crate::experiment::world::{obstacle_caster, workspace_of, SimWorld};
 use crate::grasp::gripper::ToolModel;
 use crate::grasp::oracle::OracleParams;
 use crate::grasp::{GraspSetParams, SuctionCup};
@@ -71,6 +72,9 @@ pub struct RolloutSetup {
     pub cache_dir: Option<PathBuf>,
     /// The backends the policies run on.
     pub backends: BackendSet,
+    /// How a rollout's initial view is drawn from its seed.
+    #[serde(default)]
+    pub initial_views: InitialViewDraw,
 }
 
 impl Default for RolloutSetup {
@@ -85,6 +89,7 @@ impl Default for RolloutSetup {
             grasp_set: GraspSetParams::default(),
             cache_dir: Some(default_cache_dir()),
             backends: BackendSet::default(),
+            initial_views: InitialViewDraw::default(),
         }
     }
 }
@@ -114,6 +119,7 @@ pub fn prepare_target(sim: &SimScene, setup: &RolloutSetup) -> Result<TargetKnow
         &setup.grasp_set,
         setup.cache_dir.as_deref(),
         setup.planner.yaw_bins,
+        setup.planner.psi_deg,
     )
 }
 
@@ -184,7 +190,7 @@ pub fn make_policy(
 }
 
 /// Runs one rollout of `kind` in `sim` from `initial`, or from the initial
-/// view drawn with `seed`.
+/// view drawn with `seed` as `setup.initial_views` asks.
 pub fn run_rollout(
     sim: &SimScene,
     kind: PolicyKind,
@@ -194,10 +200,9 @@ pub fn run_rollout(
     initial: Option<View>,
     on_record: impl FnMut(&StepRecord, &dyn Policy),
 ) -> Result<RolloutResult> {
-    let workspace = workspace_of(sim)?;
     let initial = match initial {
         Some(v) => v,
-        None => initial_view(&workspace, setup.planner.grid_step_deg, seed)?,
+        None => draw_initial_view(sim, setup, target, setup.initial_views, seed)?.view,
     };
     let mut policy = make_policy(kind, setup, sim, target, &initial, seed)?;
     let obstacles = obstacle_caster(sim)?;

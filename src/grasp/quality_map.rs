@@ -29,6 +29,20 @@
 //! bin holding one lucky grasp like one holding hundreds; an expected
 //! maximum is noisy at 5° with a few thousand grasps.
 //!
+//! # Executable within psi
+//! From a view, the grasp oracle accepts every grasp whose approach lies
+//! within psi of the optical axis, so a view along `d` is worth the grasps in
+//! the cone of half-angle psi around `d`, not only those in `d`'s 5° bin.
+//! [`QualityMap::compute_within`] scores each bin centre that way:
+//!
+//! `value(d) = 4 pi / Omega_psi * sum_k p_k * E_psi[ (1/N) sum_{angle(a_g, d) <= psi} q_g ]`
+//!
+//! with `Omega_psi = 2 pi (1 - cos psi)` the cone's solid angle (a sphere of
+//! q = 1 grasps still scores 1). Without it a flat-faced object puts all of a
+//! face's grasps in the one bin of its normal and every view a few degrees
+//! off scores 0, although the oracle would grasp that face from there.
+//! `psi = 0` is the plain per-bin map above.
+//!
 //! The yaw average is exact, not sampled: a uniform yaw spreads each grasp's
 //! mass evenly over the 72 azimuth bins of its polar ring, so the map
 //! depends on the polar angle alone (expected, see NOTES §2).
@@ -67,8 +81,19 @@ pub struct QualityMap {
 }
 
 impl QualityMap {
-    /// The map of `set` averaged over `poses` (weights normalised) and all yaws.
+    /// The map of `set` averaged over `poses` (weights normalised) and all
+    /// yaws, each bin holding the grasps whose approach falls in it.
     pub fn compute(set: &GraspSet, poses: &[WeightedPose]) -> Result<QualityMap> {
+        Self::compute_within(set, poses, 0.0)
+    }
+
+    /// The map of `set` averaged over `poses` and all yaws, each bin centre
+    /// scored by the grasps within `psi_deg` of it (see the module docs);
+    /// `psi_deg = 0` gives [`QualityMap::compute`].
+    pub fn compute_within(set: &GraspSet, poses: &[WeightedPose], psi_deg: f64) -> Result<QualityMap> {
+        if !(psi_deg.is_finite() && (0.0..=90.0).contains(&psi_deg)) {
+            return Err(Error::invalid("quality map tolerance psi", format!("{psi_deg} deg must lie in [0, 90]")));
+        }
         if poses.is_empty() {
             return Err(Error::invalid("stable poses", "the list is empty"));
         }
@@ -90,23 +115,52 @@ impl QualityMap {
             return Err(Error::invalid("stable poses", "the probabilities sum to zero"));
         }
         let n = set.grasps.len() as f64;
-        let mut ring = [0.0f64; POLAR_BINS];
-        for p in poses {
-            let w = p.probability / total / n;
-            if w == 0.0 {
-                continue;
-            }
-            for g in &set.grasps {
-                let a = p.pose.rotation * g.approach;
-                ring[polar_bin(&a)] += w * g.quality;
-            }
-        }
         let mut values = vec![0.0; POLAR_BINS * AZIMUTH_BINS];
-        for (i, mass) in ring.iter().enumerate() {
-            let (t0, t1) = ((i as f64 * BIN_DEG).to_radians(), ((i + 1) as f64 * BIN_DEG).to_radians());
-            // 4 pi / Omega * mass / 72 with Omega = (2 pi / 72)(cos t0 - cos t1).
-            let v = 2.0 * mass / (t0.cos() - t1.cos());
-            values[i * AZIMUTH_BINS..(i + 1) * AZIMUTH_BINS].fill(v);
+        if psi_deg == 0.0 {
+            let mut ring = [0.0f64; POLAR_BINS];
+            for p in poses {
+                let w = p.probability / total / n;
+                if w == 0.0 {
+                    continue;
+                }
+                for g in &set.grasps {
+                    let a = p.pose.rotation * g.approach;
+                    ring[polar_bin(&a)] += w * g.quality;
+                }
+            }
+            for (i, mass) in ring.iter().enumerate() {
+                let (t0, t1) = ((i as f64 * BIN_DEG).to_radians(), ((i + 1) as f64 * BIN_DEG).to_radians());
+                // 4 pi / Omega * mass / 72 with Omega = (2 pi / 72)(cos t0 - cos t1).
+                let v = 2.0 * mass / (t0.cos() - t1.cos());
+                values[i * AZIMUTH_BINS..(i + 1) * AZIMUTH_BINS].fill(v);
+            }
+        } else {
+            // Quality mass by exact polar angle, on a fine histogram (0.05°)
+            // so the cone sums below cost 36 x 3600 instead of 36 x N x poses.
+            const FINE: usize = 3600;
+            let mut fine = vec![0.0f64; FINE];
+            for p in poses {
+                let w = p.probability / total / n;
+                if w == 0.0 {
+                    continue;
+                }
+                for g in &set.grasps {
+                    let a = p.pose.rotation * g.approach;
+                    let t = (a.z / a.norm()).clamp(-1.0, 1.0).acos();
+                    fine[((t / std::f64::consts::PI * FINE as f64) as usize).min(FINE - 1)] += w * g.quality;
+                }
+            }
+            let cos_psi = psi_deg.to_radians().cos();
+            let cap = 2.0 * std::f64::consts::PI * (1.0 - cos_psi);
+            for i in 0..POLAR_BINS {
+                let tb = ((i as f64 + 0.5) * BIN_DEG).to_radians();
+                let mut mass = 0.0;
+                for (k, m) in fine.iter().enumerate().filter(|(_, m)| **m > 0.0) {
+                    let tg = (k as f64 + 0.5) / FINE as f64 * std::f64::consts::PI;
+                    mass += m * cone_fraction(tb, tg, cos_psi);
+                }
+                values[i * AZIMUTH_BINS..(i + 1) * AZIMUTH_BINS].fill(4.0 * std::f64::consts::PI / cap * mass);
+            }
         }
         let max_value = values.iter().cloned().fold(0.0, f64::max);
         Ok(QualityMap { bin_deg: BIN_DEG, polar_bins: POLAR_BINS, azimuth_bins: AZIMUTH_BINS, values, max_value })
@@ -187,6 +241,27 @@ pub fn quality_colour(v: f64) -> Rgb<u8> {
     let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
     let (r, g) = if v < 0.5 { (1.0, 2.0 * v) } else { (2.0 * (1.0 - v), 1.0) };
     Rgb([(r * 220.0).round() as u8, (g * 200.0).round() as u8, 40])
+}
+
+/// The fraction of the azimuth ring at polar angle `tg` that lies within
+/// the cone of half-angle psi (`cos_psi`) around a direction at polar `tb`:
+/// a grasp at `tg` with uniform yaw falls in the cone with this probability.
+fn cone_fraction(tb: f64, tg: f64, cos_psi: f64) -> f64 {
+    let (sb, sg) = (tb.sin(), tg.sin());
+    let base = tb.cos() * tg.cos();
+    if sb * sg < 1e-12 {
+        // At a pole the ring is all in or all out.
+        return if base >= cos_psi { 1.0 } else { 0.0 };
+    }
+    // cos(angle) = base + sb sg cos(dphi) >= cos psi.
+    let c = (cos_psi - base) / (sb * sg);
+    if c <= -1.0 {
+        1.0
+    } else if c >= 1.0 {
+        0.0
+    } else {
+        c.acos() / std::f64::consts::PI
+    }
 }
 
 fn polar_bin(a: &Vector3<f64>) -> usize {

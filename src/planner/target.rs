@@ -39,7 +39,9 @@ pub struct TargetKnowledge {
 impl TargetKnowledge {
     /// Computes (or loads from `cache_dir`) the grasp set of `object` and
     /// derives the rest: `hull_vertices` and stable `poses` as the scene
-    /// module gives them, `yaw_bins` footprints per merged stable pose.
+    /// module gives them, `yaw_bins` footprints per merged stable pose, and
+    /// the quality map over the grasps within `psi_deg` of each direction
+    /// (the oracle's tolerance; [`QualityMap::compute_within`]).
     pub fn prepare(
         object: &ObjectModel,
         hull_vertices: &[Point3<f64>],
@@ -48,6 +50,7 @@ impl TargetKnowledge {
         params: &GraspSetParams,
         cache_dir: Option<&Path>,
         yaw_bins: usize,
+        psi_deg: f64,
     ) -> Result<Self> {
         let body = crate::grasp::ObjectModel::new(object.mesh.clone(), object.mass.mass, object.mass.center_of_mass)?;
         let model = SuctionModel::new(body, cup)?;
@@ -59,7 +62,7 @@ impl TargetKnowledge {
         // exactly, so poses that differ only by yaw need no merging there.
         let weighted: Vec<WeightedPose> =
             poses.iter().map(|p| WeightedPose { probability: p.probability, pose: p.transform }).collect();
-        let quality_map = QualityMap::compute(&grasps, &weighted)?;
+        let quality_map = QualityMap::compute_within(&grasps, &weighted, psi_deg)?;
         let poses = merge_similar_poses(poses, hull_vertices, POSE_MERGE_TOLERANCE)?;
         let shapes: Vec<(f64, crate::geometry::Polygon)> = poses
             .iter()

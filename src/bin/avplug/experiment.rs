@@ -46,6 +46,11 @@ pub struct Args {
     /// Backends: native (OctoMap, OpenCV, CGAL) or pure (the pure-Rust ones).
     #[arg(long)]
     backends: Option<String>,
+    /// How the initial view is drawn from the seed: `occluded` (uniformly from
+    /// the grid views from which the target cannot be grasped at once: the
+    /// search starts with the target occluded) or `uniform` (from all grid views).
+    #[arg(long, default_value = "occluded")]
+    initial_views: String,
     /// Planner configuration file (TOML).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -98,6 +103,7 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(b) = &args.backends {
         setup.backends = b.parse()?;
     }
+    setup.initial_views = args.initial_views.parse()?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let multi = MultiProgress::new();
     let overall = multi.add(ProgressBar::new(spec.total() as u64));

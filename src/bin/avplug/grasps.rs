@@ -65,6 +65,10 @@ pub struct QualityMapArgs {
     /// Pixels per 5 deg bin in the PNG.
     #[arg(long, default_value_t = 8)]
     cell_px: u32,
+    /// Score each direction by the grasps within this angle of it, degrees
+    /// (the planner's psi; 0: only the grasps in its own 5 deg bin).
+    #[arg(long, default_value_t = avplug::planner::PlannerConfig::default().psi_deg)]
+    psi: f64,
 }
 
 fn grasp_set(args: &SetArgs) -> Result<(ObjectModel, GraspSet)> {
@@ -120,7 +124,7 @@ pub fn run_quality_map(args: QualityMapArgs) -> Result<()> {
         .iter()
         .map(|p| WeightedPose { probability: p.probability, pose: p.transform })
         .collect();
-    let map = QualityMap::compute(&set, &poses)?;
+    let map = QualityMap::compute_within(&set, &poses, args.psi)?;
     if let Some(path) = &args.png {
         map.write_png(path, args.cell_px)?;
     }

@@ -10,6 +10,7 @@ mod rollout;
 mod scene;
 mod selftest;
 mod stable_poses;
+mod views;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -46,6 +47,8 @@ enum Command {
     Grasps(grasps::GraspsArgs),
     /// The expected grasp quality map over approach directions, as JSON (and PNG).
     QualityMap(grasps::QualityMapArgs),
+    /// From which grid views the target can be grasped at once: a scene's difficulty.
+    Views(views::Args),
     /// Native against pure-Rust backends on the same inputs, per component.
     Crosscheck(crosscheck::Args),
 }
@@ -68,5 +71,6 @@ fn main() -> Result<()> {
         Command::Grasps(args) => grasps::run_grasps(args),
         Command::QualityMap(args) => grasps::run_quality_map(args),
         Command::Crosscheck(args) => crosscheck::run(args),
+        Command::Views(args) => views::run(args),
     }
 }

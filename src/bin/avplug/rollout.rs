@@ -39,6 +39,11 @@ pub struct Args {
     /// Backends: native (OctoMap, OpenCV, CGAL) or pure (the pure-Rust ones).
     #[arg(long)]
     backends: Option<String>,
+    /// How the initial view is drawn from the seed: `occluded` (uniformly from
+    /// the grid views from which the target cannot be grasped at once: the
+    /// search starts with the target occluded) or `uniform` (from all grid views).
+    #[arg(long, default_value = "occluded")]
+    initial_views: String,
     /// Print the result as JSON instead of the log.
     #[arg(long)]
     json: bool,
@@ -82,6 +87,7 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(b) = &args.backends {
         setup.backends = b.parse()?;
     }
+    setup.initial_views = args.initial_views.parse()?;
     let sim = SimScene::load(&args.scene)?;
     let target = prepare_target(&sim, &setup)?;
     let mut trace = match &args.trace {

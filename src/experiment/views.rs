@@ -1,0 +1,154 @@
+//! Which views of the grid already give a grasp: a scene's difficulty, and the
+//! "occluded start" initial view.
+//!
+//! A view is *graspable* when the simulation's grasp oracle, from that view,
+//! returns a grasp of quality at least q whose approach and extraction the
+//! ground-truth tool check finds clear — the rollout would end there with a
+//! successful first attempt. This is what the paper's GridSearch looks for at
+//! every grid point, judged without any map error, so the fraction of
+//! graspable views measures how hard a scene is for it.
+
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::experiment::runner::RolloutSetup;
+use crate::experiment::world::{obstacle_caster, workspace_of, SimWorld};
+use crate::geometry::SphericalAngles;
+use crate::planner::{TargetKnowledge, View, World};
+use crate::scene::SimScene;
+use crate::Result;
+
+/// What the oracle and the ground truth say of one view.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ViewVerdict {
+    /// The view (looking at the worksurface centre).
+    pub angles: SphericalAngles,
+    /// Target pixels in the rendered frame.
+    pub target_pixels: usize,
+    /// Visible grasps within psi of the optical axis with quality >= q.
+    pub good_grasps: usize,
+    /// Whether one of them is clear of collisions (ground truth).
+    pub graspable: bool,
+}
+
+/// How the initial view of a rollout is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InitialViewDraw {
+    /// Uniformly from the grid views.
+    Uniform,
+    /// Uniformly from the grid views that are not graspable: the target is
+    /// occluded (or its visible part ungraspable) when the search starts, the
+    /// setting the paper's task describes. When every view is graspable the
+    /// draw falls back to uniform.
+    #[default]
+    Occluded,
+}
+
+impl std::str::FromStr for InitialViewDraw {
+    type Err = crate::Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "uniform" => Ok(InitialViewDraw::Uniform),
+            "occluded" => Ok(InitialViewDraw::Occluded),
+            other => Err(crate::Error::invalid("initial view draw", format!("'{other}' (expected uniform or occluded)"))),
+        }
+    }
+}
+
+/// Judges single views of one scene.
+pub struct ViewJudge<'a> {
+    world: SimWorld<'a>,
+    threshold: f64,
+}
+
+impl<'a> ViewJudge<'a> {
+    /// A judge over `sim` with its `obstacles` caster ([`obstacle_caster`]).
+    pub fn new(
+        sim: &'a SimScene,
+        obstacles: &'a dyn crate::render::RayCaster,
+        setup: &RolloutSetup,
+        target: &TargetKnowledge,
+    ) -> Result<Self> {
+        let world =
+            SimWorld::new(sim, obstacles, target.grasps.clone(), setup.oracle, setup.tool, setup.planner.quality_threshold)?;
+        Ok(ViewJudge { world, threshold: setup.planner.quality_threshold })
+    }
+
+    /// The verdict on `view`.
+    pub fn judge(&mut self, view: &View) -> Result<ViewVerdict> {
+        let angles = SphericalAngles::of(&view.position.coords)?;
+        let observation = self.world.observe(view)?;
+        let target_pixels = observation.target_mask.iter().filter(|&&m| m).count();
+        let grasps = self.world.plan_grasps(view, &observation)?;
+        let good: Vec<_> = grasps.into_iter().filter(|g| g.quality >= self.threshold).collect();
+        let mut graspable = false;
+        for g in &good {
+            if self.world.attempt(g, view)?.success {
+                graspable = true;
+                break;
+            }
+        }
+        Ok(ViewVerdict { angles, target_pixels, good_grasps: good.len(), graspable })
+    }
+}
+
+/// The grid views of `sim`'s environment, row by row (polar), each looking at
+/// the worksurface centre.
+pub fn grid_views(sim: &SimScene, grid_step_deg: f64) -> Result<Vec<View>> {
+    let workspace = workspace_of(sim)?;
+    let views = workspace.bounds.grid(grid_step_deg)?.into_iter().flatten();
+    Ok(views.map(|a| View::on_sphere(&workspace.sphere, a, nalgebra::Point3::origin())).collect())
+}
+
+/// The verdict on every grid view of `sim`.
+pub fn survey_views(sim: &SimScene, setup: &RolloutSetup, target: &TargetKnowledge) -> Result<Vec<ViewVerdict>> {
+    let obstacles = obstacle_caster(sim)?;
+    let mut judge = ViewJudge::new(sim, obstacles.as_ref(), setup, target)?;
+    grid_views(sim, setup.planner.grid_step_deg)?.iter().map(|v| judge.judge(v)).collect()
+}
+
+/// A drawn initial view.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InitialView {
+    /// The view.
+    pub view: View,
+    /// Whether it was checked to give no grasp at once (false for uniform
+    /// draws, and for occluded draws in scenes where every view gives one).
+    pub occluded: bool,
+}
+
+/// The initial view of a rollout with `seed`, drawn as `draw` asks. With
+/// [`InitialViewDraw::Uniform`] this is the grid view the seed picks; with
+/// [`InitialViewDraw::Occluded`], the first non-graspable view of a seeded
+/// shuffle of the grid (so only as many views are rendered as needed).
+pub fn draw_initial_view(
+    sim: &SimScene,
+    setup: &RolloutSetup,
+    target: &TargetKnowledge,
+    draw: InitialViewDraw,
+    seed: u64,
+) -> Result<InitialView> {
+    let workspace = workspace_of(sim)?;
+    let uniform = InitialView {
+        view: crate::experiment::world::initial_view(&workspace, setup.planner.grid_step_deg, seed)?,
+        occluded: false,
+    };
+    if draw == InitialViewDraw::Uniform {
+        return Ok(uniform);
+    }
+    let mut views = grid_views(sim, setup.planner.grid_step_deg)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x0cc1_0ded);
+    views.shuffle(&mut rng);
+    let obstacles = obstacle_caster(sim)?;
+    let mut judge = ViewJudge::new(sim, obstacles.as_ref(), setup, target)?;
+    for v in views {
+        if !judge.judge(&v)?.graspable {
+            return Ok(InitialView { view: v, occluded: true });
+        }
+    }
+    tracing::warn!("every grid view of the scene gives a clear grasp; drawing the initial view uniformly");
+    Ok(uniform)
+}

@@ -1,0 +1,102 @@
+//! Which grid views give a grasp at once, and the occluded-start initial view.
+
+use avplug::experiment::runner::{prepare_target, RolloutSetup};
+use avplug::experiment::views::{draw_initial_view, survey_views, InitialViewDraw, ViewJudge};
+use avplug::experiment::{initial_view, obstacle_caster, workspace_of};
+use avplug::geometry::{SphericalAngles, ViewSphere};
+use avplug::planner::View;
+use avplug::scene::SimScene;
+use nalgebra::Point3;
+
+fn scene(name: &str) -> SimScene {
+    SimScene::load(format!("{}/scenes/test/{name}.toml", env!("CARGO_MANIFEST_DIR"))).expect("scene")
+}
+
+fn view(sim: &SimScene, polar: f64, azimuth: f64) -> View {
+    let sphere = ViewSphere::new(sim.scene().environment.sphere_radius).unwrap();
+    View::on_sphere(&sphere, SphericalAngles { polar_deg: polar, azimuth_deg: azimuth }, Point3::origin())
+}
+
+fn setup() -> RolloutSetup {
+    RolloutSetup { cache_dir: None, ..RolloutSetup::default() }
+}
+
+#[test]
+fn hidden_targets_are_not_graspable_and_the_gap_only_from_some_views() {
+    let sim = scene("hidden");
+    let setup = setup();
+    let target = prepare_target(&sim, &setup).unwrap();
+    let obstacles = obstacle_caster(&sim).unwrap();
+    let mut judge = ViewJudge::new(&sim, obstacles.as_ref(), &setup, &target).unwrap();
+    // The rollout tests' initial view: the box hides the target completely.
+    let front = judge.judge(&view(&sim, 60.0, 0.0)).unwrap();
+    assert_eq!(front.target_pixels, 0, "{front:?}");
+    assert!(!front.graspable && front.good_grasps == 0, "{front:?}");
+
+    // The counter scene with a gap (259 grid views, cheaper than the tabletop's 630).
+    let sim = scene("gap");
+    let target = prepare_target(&sim, &setup).unwrap();
+    let verdicts = survey_views(&sim, &setup, &target).unwrap();
+    let grid: usize = workspace_of(&sim).unwrap().bounds.grid(setup.planner.grid_step_deg).unwrap().iter().map(Vec::len).sum();
+    assert_eq!(verdicts.len(), grid);
+    let graspable = verdicts.iter().filter(|v| v.graspable).count();
+    assert!(graspable > 0 && graspable < verdicts.len(), "{graspable} of {}", verdicts.len());
+    // A graspable view sees the target and a good grasp on it; a hidden one cannot be graspable.
+    for v in &verdicts {
+        assert!(!v.graspable || (v.target_pixels > 0 && v.good_grasps > 0), "{v:?}");
+    }
+}
+
+#[test]
+fn occluded_starts_are_seeded_grid_views_without_a_clear_grasp() {
+    let sim = scene("hidden");
+    let setup = setup();
+    let target = prepare_target(&sim, &setup).unwrap();
+    let obstacles = obstacle_caster(&sim).unwrap();
+    let mut judge = ViewJudge::new(&sim, obstacles.as_ref(), &setup, &target).unwrap();
+    let workspace = workspace_of(&sim).unwrap();
+    let mut distinct = std::collections::HashSet::new();
+    for seed in 0..6u64 {
+        let drawn = draw_initial_view(&sim, &setup, &target, InitialViewDraw::Occluded, seed).unwrap();
+        assert!(drawn.occluded);
+        assert_eq!(drawn, draw_initial_view(&sim, &setup, &target, InitialViewDraw::Occluded, seed).unwrap(), "seeded");
+        let v = drawn.view;
+        let verdict = judge.judge(&v).unwrap();
+        assert!(!verdict.graspable, "seed {seed}: {verdict:?}");
+        assert!(workspace.bounds.contains(verdict.angles), "{verdict:?}");
+        assert_eq!(v.focal_point, Point3::origin());
+        distinct.insert(format!("{:.3?}", v.position));
+        let uniform = draw_initial_view(&sim, &setup, &target, InitialViewDraw::Uniform, seed).unwrap();
+        assert!(!uniform.occluded);
+        assert_eq!(uniform.view, initial_view(&workspace, setup.planner.grid_step_deg, seed).unwrap());
+    }
+    assert!(distinct.len() > 1, "the draw ignores the seed");
+    assert!("sideways".parse::<InitialViewDraw>().unwrap_err().to_string().contains("uniform or occluded"));
+}
+
+#[test]
+#[cfg(feature = "native")]
+fn the_views_command_maps_the_grid_and_rollouts_start_occluded() {
+    let gap = format!("{}/scenes/test/gap.toml", env!("CARGO_MANIFEST_DIR"));
+    let out = crate::cli::avplug(&["views", &gap]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let percent: f64 = text
+        .split(": ")
+        .nth(1)
+        .and_then(|t| t.split(" %").next())
+        .and_then(|t| t.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no percentage in {text}"));
+    assert!(percent > 0.0 && percent < 100.0, "{text}");
+    // 7 polar rows of 37 views each, drawn as a map.
+    assert_eq!(text.lines().filter(|l| l.trim_start().starts_with("polar")).count(), 7, "{text}");
+    assert!(text.contains('#'), "{text}");
+
+    let path = format!("{}/scenes/test/hidden.toml", env!("CARGO_MANIFEST_DIR"));
+
+    // A seeded rollout with the default occluded start cannot succeed without moving.
+    let out = crate::cli::avplug(&["rollout", &path, "--seed", "3", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(r["steps"].as_u64().unwrap() >= 1 || r["success"] == false, "{r}");
+}
