@@ -582,6 +582,18 @@ fn upright() -> Vec<WeightedPose> {
     vec![WeightedPose { probability: 1.0, pose: Isometry3::identity() }]
 }
 
+/// `n` grasps of quality 1 with approaches uniform on the sphere (Fibonacci lattice).
+fn perfect_grasps_every_way(n: usize) -> Vec<SuctionGrasp> {
+    (0..n)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+            let phi = i as f64 * PI * (3.0 - 5f64.sqrt());
+            let s = (1.0 - z * z).sqrt();
+            SuctionGrasp { contact: Point3::origin(), approach: Vector3::new(s * phi.cos(), s * phi.sin(), z), quality: 1.0 }
+        })
+        .collect()
+}
+
 #[test]
 fn a_single_top_down_grasp_fills_the_bottom_polar_ring() {
     let set = synthetic_set(vec![SuctionGrasp { contact: Point3::origin(), approach: -Vector3::z(), quality: 0.8 }]);
@@ -600,21 +612,7 @@ fn a_single_top_down_grasp_fills_the_bottom_polar_ring() {
 
 #[test]
 fn perfect_grasps_facing_every_way_score_one_everywhere() {
-    // Approaches uniform on the sphere (Fibonacci lattice), all q = 1.
-    let n = 200_000;
-    let grasps = (0..n)
-        .map(|i| {
-            let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
-            let phi = i as f64 * PI * (3.0 - 5f64.sqrt());
-            let s = (1.0 - z * z).sqrt();
-            SuctionGrasp {
-                contact: Point3::origin(),
-                approach: Vector3::new(s * phi.cos(), s * phi.sin(), z),
-                quality: 1.0,
-            }
-        })
-        .collect();
-    let map = QualityMap::compute(&synthetic_set(grasps), &upright()).unwrap();
+    let map = QualityMap::compute(&synthetic_set(perfect_grasps_every_way(200_000)), &upright()).unwrap();
     for v in &map.values {
         assert!((v - 1.0).abs() < 0.05, "{v}");
     }
@@ -728,16 +726,7 @@ fn within_psi_a_face_is_worth_every_view_in_its_cone() {
 
 #[test]
 fn within_psi_perfect_grasps_facing_every_way_still_score_one() {
-    let n = 100_000;
-    let grasps = (0..n)
-        .map(|i| {
-            let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
-            let phi = i as f64 * PI * (3.0 - 5f64.sqrt());
-            let s = (1.0 - z * z).sqrt();
-            SuctionGrasp { contact: Point3::origin(), approach: Vector3::new(s * phi.cos(), s * phi.sin(), z), quality: 1.0 }
-        })
-        .collect();
-    let map = QualityMap::compute_within(&synthetic_set(grasps), &upright(), 15.0).unwrap();
+    let map = QualityMap::compute_within(&synthetic_set(perfect_grasps_every_way(100_000)), &upright(), 15.0).unwrap();
     for v in &map.values {
         assert!((v - 1.0).abs() < 0.02, "{v}");
     }

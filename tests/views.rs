@@ -4,7 +4,7 @@ use avplug::experiment::runner::{prepare_target, RolloutSetup};
 use avplug::experiment::views::{draw_initial_view, survey_views, InitialViewDraw, ViewJudge};
 use avplug::experiment::{initial_view, obstacle_caster, workspace_of};
 use avplug::geometry::{SphericalAngles, ViewSphere};
-use avplug::planner::View;
+use avplug::planner::{TargetKnowledge, View};
 use avplug::scene::SimScene;
 use nalgebra::Point3;
 
@@ -21,15 +21,20 @@ fn setup() -> RolloutSetup {
     RolloutSetup { cache_dir: None, ..RolloutSetup::default() }
 }
 
+/// Judges views of `sim` with `setup` (the judge borrows the obstacle caster it is given).
+fn with_judge<R>(sim: &SimScene, setup: &RolloutSetup, f: impl FnOnce(&mut ViewJudge, &TargetKnowledge) -> R) -> R {
+    let target = prepare_target(sim, setup).unwrap();
+    let obstacles = obstacle_caster(sim).unwrap();
+    let mut judge = ViewJudge::new(sim, obstacles.as_ref(), setup, &target).unwrap();
+    f(&mut judge, &target)
+}
+
 #[test]
 fn hidden_targets_are_not_graspable_and_the_gap_only_from_some_views() {
     let sim = scene("hidden");
     let setup = setup();
-    let target = prepare_target(&sim, &setup).unwrap();
-    let obstacles = obstacle_caster(&sim).unwrap();
-    let mut judge = ViewJudge::new(&sim, obstacles.as_ref(), &setup, &target).unwrap();
     // The rollout tests' initial view: the box hides the target completely.
-    let front = judge.judge(&view(&sim, 60.0, 0.0)).unwrap();
+    let front = with_judge(&sim, &setup, |judge, _| judge.judge(&view(&sim, 60.0, 0.0)).unwrap());
     assert_eq!(front.target_pixels, 0, "{front:?}");
     assert!(!front.graspable && front.good_grasps == 0, "{front:?}");
 
@@ -51,27 +56,28 @@ fn hidden_targets_are_not_graspable_and_the_gap_only_from_some_views() {
 fn occluded_starts_are_seeded_grid_views_without_a_clear_grasp() {
     let sim = scene("hidden");
     let setup = setup();
-    let target = prepare_target(&sim, &setup).unwrap();
-    let obstacles = obstacle_caster(&sim).unwrap();
-    let mut judge = ViewJudge::new(&sim, obstacles.as_ref(), &setup, &target).unwrap();
-    let workspace = workspace_of(&sim).unwrap();
+    with_judge(&sim, &setup, |judge, target| occluded_draws_check(&sim, &setup, judge, target));
+    assert!("sideways".parse::<InitialViewDraw>().unwrap_err().to_string().contains("uniform or occluded"));
+}
+
+fn occluded_draws_check(sim: &SimScene, setup: &RolloutSetup, judge: &mut ViewJudge, target: &TargetKnowledge) {
+    let workspace = workspace_of(sim).unwrap();
     let mut distinct = std::collections::HashSet::new();
     for seed in 0..6u64 {
-        let drawn = draw_initial_view(&sim, &setup, &target, InitialViewDraw::Occluded, seed).unwrap();
+        let drawn = draw_initial_view(sim, setup, target, InitialViewDraw::Occluded, seed).unwrap();
         assert!(drawn.occluded);
-        assert_eq!(drawn, draw_initial_view(&sim, &setup, &target, InitialViewDraw::Occluded, seed).unwrap(), "seeded");
+        assert_eq!(drawn, draw_initial_view(sim, setup, target, InitialViewDraw::Occluded, seed).unwrap(), "seeded");
         let v = drawn.view;
         let verdict = judge.judge(&v).unwrap();
         assert!(!verdict.graspable, "seed {seed}: {verdict:?}");
         assert!(workspace.bounds.contains(verdict.angles), "{verdict:?}");
         assert_eq!(v.focal_point, Point3::origin());
         distinct.insert(format!("{:.3?}", v.position));
-        let uniform = draw_initial_view(&sim, &setup, &target, InitialViewDraw::Uniform, seed).unwrap();
+        let uniform = draw_initial_view(sim, setup, target, InitialViewDraw::Uniform, seed).unwrap();
         assert!(!uniform.occluded);
         assert_eq!(uniform.view, initial_view(&workspace, setup.planner.grid_step_deg, seed).unwrap());
     }
     assert!(distinct.len() > 1, "the draw ignores the seed");
-    assert!("sideways".parse::<InitialViewDraw>().unwrap_err().to_string().contains("uniform or occluded"));
 }
 
 #[test]

@@ -115,19 +115,22 @@ impl QualityMap {
             return Err(Error::invalid("stable poses", "the probabilities sum to zero"));
         }
         let n = set.grasps.len() as f64;
-        let mut values = vec![0.0; POLAR_BINS * AZIMUTH_BINS];
-        if psi_deg == 0.0 {
-            let mut ring = [0.0f64; POLAR_BINS];
+        // Calls `add(world approach, expected quality mass)` for every grasp in every pose.
+        let each_weighted = |add: &mut dyn FnMut(Vector3<f64>, f64)| {
             for p in poses {
                 let w = p.probability / total / n;
                 if w == 0.0 {
                     continue;
                 }
                 for g in &set.grasps {
-                    let a = p.pose.rotation * g.approach;
-                    ring[polar_bin(&a)] += w * g.quality;
+                    add(p.pose.rotation * g.approach, w * g.quality);
                 }
             }
+        };
+        let mut values = vec![0.0; POLAR_BINS * AZIMUTH_BINS];
+        if psi_deg == 0.0 {
+            let mut ring = [0.0f64; POLAR_BINS];
+            each_weighted(&mut |a, m| ring[polar_bin(&a)] += m);
             for (i, mass) in ring.iter().enumerate() {
                 let (t0, t1) = ((i as f64 * BIN_DEG).to_radians(), ((i + 1) as f64 * BIN_DEG).to_radians());
                 // 4 pi / Omega * mass / 72 with Omega = (2 pi / 72)(cos t0 - cos t1).
@@ -139,17 +142,10 @@ impl QualityMap {
             // so the cone sums below cost 36 x 3600 instead of 36 x N x poses.
             const FINE: usize = 3600;
             let mut fine = vec![0.0f64; FINE];
-            for p in poses {
-                let w = p.probability / total / n;
-                if w == 0.0 {
-                    continue;
-                }
-                for g in &set.grasps {
-                    let a = p.pose.rotation * g.approach;
-                    let t = (a.z / a.norm()).clamp(-1.0, 1.0).acos();
-                    fine[((t / std::f64::consts::PI * FINE as f64) as usize).min(FINE - 1)] += w * g.quality;
-                }
-            }
+            each_weighted(&mut |a, m| {
+                let t = (a.z / a.norm()).clamp(-1.0, 1.0).acos();
+                fine[((t / std::f64::consts::PI * FINE as f64) as usize).min(FINE - 1)] += m;
+            });
             let cos_psi = psi_deg.to_radians().cos();
             let cap = 2.0 * std::f64::consts::PI * (1.0 - cos_psi);
             for i in 0..POLAR_BINS {
