@@ -22,6 +22,7 @@ use crate::planner::grasps::GraspBook;
 use crate::planner::location::{estimate_location, Footprint};
 use crate::planner::policy::{Decision, Observation, Policy, Reasons, StepPlan, Stopwatch};
 use crate::planner::slice::WorksurfaceSlice;
+use crate::planner::StepInsight;
 use crate::planner::{PlannerConfig, View};
 use crate::{Error, Result};
 
@@ -114,6 +115,8 @@ pub struct Avplug {
     directions: Vec<Vector3<f64>>,
     rng: ChaCha8Rng,
     last_location: Option<crate::planner::LocationDistribution>,
+    inspect: bool,
+    insight: Option<StepInsight>,
 }
 
 impl Avplug {
@@ -149,6 +152,8 @@ impl Avplug {
             directions,
             rng,
             last_location: None,
+            inspect: false,
+            insight: None,
         })
     }
 
@@ -169,6 +174,12 @@ impl Avplug {
             .iter()
             .flat_map(|f| f.polygon.vertices.iter().map(|v| v.coords.norm()))
             .fold(0.0, f64::max)
+    }
+
+    /// The worksurface slice, read for inspection on branches that do not need it.
+    fn inspection_slice(&self) -> Result<WorksurfaceSlice> {
+        let pad = self.footprint_radius() + self.config.resolution;
+        WorksurfaceSlice::from_map(self.map.as_ref(), self.workspace.half_size, pad)
     }
 
     fn score_candidates(&self, candidates: &mut [CandidateView]) -> Result<()> {
@@ -192,6 +203,7 @@ impl Policy for Avplug {
     fn plan(&mut self, view: &View, observation: &Observation, grasps: &[SuctionGrasp], fresh: bool) -> Result<StepPlan> {
         let mut watch = Stopwatch::default();
         let mut reasons = Reasons::default();
+        self.insight = self.inspect.then(StepInsight::default);
         if !self.visited.iter().any(|v| v.distance_to(view) < 1e-9) {
             self.visited.push(*view);
         }
@@ -209,6 +221,14 @@ impl Policy for Avplug {
         reasons.grasps_colliding = choice.colliding;
         if let Some((grasp, aligned)) = choice.chosen {
             reasons.branch = "grasp".into();
+            if self.insight.is_some() {
+                let slice = self.inspection_slice()?;
+                if let Some(i) = self.insight.as_mut() {
+                    i.branch = reasons.branch.clone();
+                    i.slice = Some(slice);
+                    i.grasp = Some(grasp);
+                }
+            }
             reasons.chosen_score = Some(grasp.quality);
             reasons.note = format!(
                 "grasp q={:.3} clear in the map ({} colliding, {} unreachable)",
@@ -226,6 +246,12 @@ impl Policy for Avplug {
             })?;
             let n = pts.len() as f64;
             let c = pts.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / n;
+            if self.insight.is_some() {
+                let slice = self.inspection_slice()?;
+                if let Some(i) = self.insight.as_mut() {
+                    i.slice = Some(slice);
+                }
+            }
             (vec![Point3::from(c)], self.target.radius)
         } else {
             reasons.branch = "hidden-target".into();
@@ -245,6 +271,10 @@ impl Policy for Avplug {
                 reasons.note = format!("no location fits the footprint; {} unknown cells", unknown.len());
                 let step = (unknown.len() / self.config.candidate_locations.max(1)).max(1);
                 cells = unknown.iter().step_by(step).map(|&k| g.center(k % g.width, k / g.width)).collect();
+            }
+            if let Some(i) = self.insight.as_mut() {
+                i.slice = Some(slice.clone());
+                i.location = Some(dist.clone());
             }
             self.last_location = Some(dist);
             (cells.into_iter().map(|c| Point3::new(c.x, c.y, self.config.ray_start_height)).collect(), 0.0)
@@ -273,6 +303,13 @@ impl Policy for Avplug {
             self.config.score_tolerance,
             self.config.revisit_deg,
         );
+        if let Some(i) = self.insight.as_mut() {
+            i.branch = reasons.branch.clone();
+            i.candidate_locations = locations.clone();
+            i.ray_start_offset = start_offset;
+            i.candidates = candidates.clone();
+            i.chosen = chosen.copied();
+        }
         let decision = match chosen {
             Some(c) => {
                 reasons.chosen_score = Some(c.score);
@@ -300,6 +337,17 @@ impl Policy for Avplug {
 
     fn map(&self) -> Option<&dyn OccupancyMap> {
         Some(self.map.as_ref())
+    }
+
+    fn set_inspection(&mut self, on: bool) {
+        self.inspect = on;
+        if !on {
+            self.insight = None;
+        }
+    }
+
+    fn insight(&self) -> Option<&StepInsight> {
+        self.insight.as_ref()
     }
 }
 

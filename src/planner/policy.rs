@@ -132,6 +132,17 @@ pub trait Policy: Send {
     fn map(&self) -> Option<&dyn crate::map::OccupancyMap> {
         None
     }
+
+    /// Asks the policy to keep the internals of each planning call (see
+    /// [`Policy::insight`]); off by default. Policies without internals to
+    /// show ignore it.
+    fn set_inspection(&mut self, _on: bool) {}
+
+    /// The internals of the last planning call, when inspection is on and the
+    /// policy keeps any.
+    fn insight(&self) -> Option<&crate::planner::StepInsight> {
+        None
+    }
 }
 
 /// Collects stage timings.
