@@ -9,6 +9,8 @@ use std::sync::OnceLock;
 
 use crate::{Error, Result};
 
+pub mod step;
+
 /// DejaVu Sans, under the Bitstream Vera licence (`assets/fonts/DejaVuSans-LICENSE.txt`).
 static DEJAVU_SANS: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 

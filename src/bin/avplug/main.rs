@@ -9,7 +9,9 @@ mod render;
 mod rollout;
 mod scene;
 mod selftest;
+mod show;
 mod stable_poses;
+mod trace;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -48,6 +50,8 @@ enum Command {
     QualityMap(grasps::QualityMapArgs),
     /// Native against pure-Rust backends on the same inputs, per component.
     Crosscheck(crosscheck::Args),
+    /// Pictures of one step of a rollout trace: the paper's Fig. 3 panels and a 3-D view.
+    Show(show::Args),
 }
 
 fn main() -> Result<()> {
@@ -68,5 +72,6 @@ fn main() -> Result<()> {
         Command::Grasps(args) => grasps::run_grasps(args),
         Command::QualityMap(args) => grasps::run_quality_map(args),
         Command::Crosscheck(args) => crosscheck::run(args),
+        Command::Show(args) => show::run(args),
     }
 }

@@ -27,7 +27,8 @@ pub struct Args {
     /// Planner configuration file (TOML; missing keys keep their defaults).
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Write the per-step trace here (JSON lines: one per step, then the result).
+    /// Write the per-step trace here (JSON lines: a header that replays the
+    /// rollout (`avplug show`), one line per planning call, then the result).
     #[arg(long)]
     trace: Option<PathBuf>,
     /// Write the octree as `.bt` files (open in octovis) into this folder.
@@ -110,7 +111,31 @@ pub fn run(args: Args) -> Result<()> {
         }
         None => None,
     };
-    let result = run_rollout(&sim, kind, &setup, &target, args.seed, initial, |record, policy| {
+    // Resolved here (as `run_rollout` would) so the trace header records it.
+    let initial = match initial {
+        Some(v) => v,
+        None => avplug::experiment::world::initial_view(
+            &avplug::experiment::world::workspace_of(&sim)?,
+            setup.planner.grid_step_deg,
+            args.seed,
+        )?,
+    };
+    if let Some(t) = trace.as_mut() {
+        let scene = std::fs::canonicalize(&args.scene)
+            .with_context(|| format!("cannot resolve {}", args.scene.display()))?;
+        let header = crate::trace::TraceHeader {
+            avplug_trace: crate::trace::TRACE_VERSION,
+            scene_sha256: crate::trace::file_sha256(&scene)?,
+            scene,
+            policy: kind.name().to_string(),
+            seed: args.seed,
+            initial,
+            setup: setup.clone(),
+        };
+        serde_json::to_writer(&mut *t, &header)?;
+        writeln!(t)?;
+    }
+    let result = run_rollout(&sim, kind, &setup, &target, args.seed, Some(initial), |record, policy| {
         if !args.json {
             println!("{}", describe(record));
         }
