@@ -69,10 +69,11 @@ fn a_target_hidden_behind_a_box_is_found_by_avplug_in_one_step_and_by_gridsearch
     ]);
     assert_eq!(a["success"], true, "{a}");
     assert_eq!(a["steps"], 1, "{a}");
-    // The trace has a record per planning call, then the result; the first
-    // record explains the hidden-target branch.
-    let lines: Vec<serde_json::Value> =
+    // The trace has a header (how to replay it), a record per planning call,
+    // then the result; the first record explains the hidden-target branch.
+    let mut lines: Vec<serde_json::Value> =
         std::fs::read_to_string(&trace).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.remove(0)["avplug_trace"], 1);
     assert!(lines.len() >= 3);
     assert_eq!(lines[0]["reasons"]["branch"], "hidden-target");
     assert!(lines[0]["reasons"]["feasible_cells"].as_u64().unwrap() > 0);

@@ -20,4 +20,5 @@ mod planner;
 mod render;
 mod scene;
 mod sensor;
+mod show;
 mod sim;

@@ -1,0 +1,122 @@
+//! `avplug show TRACE --step K`: the step pictures of a traced rollout, through the real binary.
+
+use std::path::Path;
+
+use crate::cli::avplug;
+
+fn stderr(out: &std::process::Output) -> String {
+    String::from_utf8_lossy(&out.stderr).to_string()
+}
+
+#[test]
+fn a_trace_without_a_header_is_refused_with_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = dir.path().join("old.jsonl");
+    std::fs::write(&trace, "{\"step\":0,\"view\":{\"position\":[0.0,0.0,0.6],\"focal_point\":[0.0,0.0,0.0]}}\n").unwrap();
+    let out = avplug(&["show", trace.to_str().unwrap(), "--step", "0"]);
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("has no header line"), "{}", stderr(&out));
+}
+
+#[cfg(feature = "native")]
+mod replay {
+    use super::*;
+
+    /// Runs `rollout` on the hidden-target scene (a copy in `dir`) with a trace; returns the trace path.
+    fn traced_rollout(dir: &Path) -> std::path::PathBuf {
+        let scene = dir.join("hidden.toml");
+        std::fs::copy(format!("{}/scenes/test/hidden.toml", env!("CARGO_MANIFEST_DIR")), &scene).unwrap();
+        let trace = dir.join("trace.jsonl");
+        let out = avplug(&["rollout", scene.to_str().unwrap(), "--initial", "60,0", "--trace", trace.to_str().unwrap(), "--json"]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        trace
+    }
+
+    fn show(trace: &Path, step: &str, out: &Path) -> std::process::Output {
+        avplug(&["show", trace.to_str().unwrap(), "--step", step, "--out", out.to_str().unwrap()])
+    }
+
+    /// Pixels of the PNG that are not white.
+    fn inked_pixels(path: &Path, size: (u32, u32)) -> usize {
+        let img = image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).to_rgb8();
+        assert_eq!(img.dimensions(), size, "{}", path.display());
+        img.pixels().filter(|p| p.0 != [255, 255, 255]).count()
+    }
+
+    #[test]
+    fn the_hidden_target_step_draws_every_panel() {
+        let dir = tempfile::tempdir().unwrap();
+        let trace = traced_rollout(dir.path());
+        let header: serde_json::Value =
+            serde_json::from_str(std::fs::read_to_string(&trace).unwrap().lines().next().unwrap()).unwrap();
+        assert_eq!(header["avplug_trace"], 1);
+        assert_eq!(header["policy"], "avplug");
+        let pics = dir.path().join("pics");
+        let out = show(&trace, "0", &pics);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "{}", stderr(&out));
+        assert!(stdout.contains("hidden-target"), "{stdout}");
+        assert!(!stdout.contains("not drawn"), "{stdout}");
+        for panel in ["a_depth", "b_slice", "c_location", "d_views", "e_quality", "scene3d"] {
+            let png = pics.join(format!("step000_{panel}.png"));
+            let inked = inked_pixels(&png, (640, 480));
+            assert!(inked > 640 * 480 / 10, "{panel}: only {inked} non-white pixels");
+            let svg = std::fs::read_to_string(pics.join(format!("step000_{panel}.svg"))).unwrap();
+            assert!(svg.contains("<svg") && svg.contains("<rect"), "{panel}.svg");
+        }
+        assert!(inked_pixels(&pics.join("step000.png"), (1800, 1000)) > 1800 * 1000 / 5);
+        assert!(pics.join("step000.svg").exists());
+    }
+
+    #[test]
+    fn the_grasp_step_says_which_panels_are_absent() {
+        let dir = tempfile::tempdir().unwrap();
+        let trace = traced_rollout(dir.path());
+        let pics = dir.path().join("pics");
+        let out = show(&trace, "1", &pics);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "{}", stderr(&out));
+        assert!(stdout.contains("c_location not drawn") && stdout.contains("d_views not drawn"), "{stdout}");
+        assert!(pics.join("step001_a_depth.png").exists() && !pics.join("step001_d_views.png").exists());
+    }
+
+    #[test]
+    fn a_step_beyond_the_trace_is_a_clear_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let trace = traced_rollout(dir.path());
+        let out = show(&trace, "7", &dir.path().join("pics"));
+        assert!(!out.status.success());
+        assert!(stderr(&out).contains("--step 7 is beyond the trace") && stderr(&out).contains("steps 0 to 1"), "{}", stderr(&out));
+    }
+
+    #[test]
+    fn a_tampered_view_is_reported_as_a_mismatch() {
+        let dir = tempfile::tempdir().unwrap();
+        let trace = traced_rollout(dir.path());
+        let text = std::fs::read_to_string(&trace).unwrap();
+        let mut lines: Vec<String> = text.lines().map(String::from).collect();
+        // The step-1 record: move its observed view by 2 cm.
+        let k = lines.iter().position(|l| l.contains("\"step\":1")).unwrap();
+        let mut record: serde_json::Value = serde_json::from_str(&lines[k]).unwrap();
+        let x = record["view"]["position"][0].as_f64().unwrap();
+        record["view"]["position"][0] = serde_json::json!(x + 0.02);
+        lines[k] = record.to_string();
+        std::fs::write(&trace, lines.join("\n") + "\n").unwrap();
+        let out = show(&trace, "1", &dir.path().join("pics"));
+        assert!(!out.status.success());
+        let err = stderr(&out);
+        assert!(err.contains("does not match the trace") && err.contains("step 1"), "{err}");
+    }
+
+    #[test]
+    fn a_changed_scene_file_is_a_clear_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let trace = traced_rollout(dir.path());
+        let scene = dir.path().join("hidden.toml");
+        let text = std::fs::read_to_string(&scene).unwrap();
+        std::fs::write(&scene, text.replace("x = -0.12", "x = -0.10")).unwrap();
+        let out = show(&trace, "0", &dir.path().join("pics"));
+        assert!(!out.status.success());
+        assert!(stderr(&out).contains("changed since the trace was written"), "{}", stderr(&out));
+    }
+}
