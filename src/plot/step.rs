@@ -498,6 +498,7 @@ fn views_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigu
         .label_style((FONT, 12))
         .axis_desc_style((FONT, 13))
         .light_line_style(RGBColor(235, 235, 235))
+        .max_light_lines(1)
         .draw()?;
     let angles = |p: &Point3<f64>| SphericalAngles::of(&p.coords).ok().map(|a| (a.azimuth_deg, a.polar_deg));
     let top = insight.candidates.iter().map(|c| c.score).fold(0.0, f64::max);
@@ -600,7 +601,7 @@ fn scene_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigu
     let table = vec![(-hx, 0.0, -hy), (hx, 0.0, -hy), (hx, 0.0, hy), (-hx, 0.0, hy), (-hx, 0.0, -hy)];
     chart.draw_series(std::iter::once(PathElement::new(table, RGBColor(90, 90, 160).stroke_width(2))))?;
     let every = fig.occupied.len().div_ceil(MAX_VOXELS).max(1);
-    chart.draw_series(fig.occupied.iter().step_by(every).map(|p| Circle::new(at(p), 1, RGBColor(40, 120, 200).mix(0.5).filled())))?;
+    chart.draw_series(fig.occupied.iter().step_by(every).map(|p| Circle::new(at(p), 1, RGBColor(120, 170, 225).filled())))?;
     // Wireframes over the voxels: the target must stay visible.
     for (mesh, is_target) in &fig.objects {
         let colour = if *is_target { TARGET } else { RGBColor(110, 110, 110) };
