@@ -125,7 +125,7 @@ impl StepFigure {
                 }
                 _ => None,
             },
-            Panel::Quality => self.quality_map.is_none().then(|| format!("the {} policy has no quality map", self.policy)),
+            Panel::Quality => self.quality_map.is_none().then(|| format!("the {} policy scores views without the quality map", self.policy)),
         }
     }
 
@@ -486,7 +486,10 @@ fn views_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigu
     let Some(insight) = fig.insight.as_ref() else { return Ok(()) };
     let b = fig.view_bounds;
     let mut chart = ChartBuilder::on(area)
-        .caption("(d) candidate views by expected quality", caption_style())
+        .caption(
+            if fig.policy == "visibility" { "(d) candidate views by information gain" } else { "(d) candidate views by expected quality" },
+            caption_style(),
+        )
         .margin(8)
         .x_label_area_size(32)
         .y_label_area_size(44)
@@ -518,7 +521,7 @@ fn views_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigu
         .label("camera path")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 10, y)], CAMERA.stroke_width(2)));
     if let Some(&now) = path.last() {
-        chart.draw_series(std::iter::once(Rectangle::new([(now.0 - 2.5, now.1 - 2.5), (now.0 + 2.5, now.1 + 2.5)], CAMERA.filled())))?;
+        chart.draw_series(std::iter::once(EmptyElement::at(now) + Rectangle::new([(-5, -5), (5, 5)], CAMERA.filled())))?;
     }
     if let Some(p) = insight.chosen.and_then(|c| angles(&c.view.position)) {
         chart
@@ -559,7 +562,7 @@ fn quality_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFi
     }
     if let Some(p) = fig.view.pose().ok().and_then(|_| at(&fig.view.approach())) {
         chart
-            .draw_series(std::iter::once(Rectangle::new([(p.0 - 3.0, p.1 - 3.0), (p.0 + 3.0, p.1 + 3.0)], CAMERA.filled())))?
+            .draw_series(std::iter::once(EmptyElement::at(p) + Rectangle::new([(-5, -5), (5, 5)], CAMERA.filled())))?
             .label("approach of the current view")
             .legend(|(x, y)| Rectangle::new([(x, y - 4), (x + 8, y + 4)], CAMERA.filled()));
     }
