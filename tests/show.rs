@@ -1,7 +1,5 @@
 //! `avplug show TRACE --step K`: the step pictures of a traced rollout, through the real binary.
 
-use std::path::Path;
-
 use crate::cli::avplug;
 
 fn stderr(out: &std::process::Output) -> String {
@@ -20,6 +18,8 @@ fn a_trace_without_a_header_is_refused_with_a_clear_error() {
 
 #[cfg(feature = "native")]
 mod replay {
+    use std::path::Path;
+
     use super::*;
 
     /// Runs `rollout` on the hidden-target scene (a copy in `dir`) with a trace; returns the trace path.

@@ -627,3 +627,29 @@ fn scene_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigu
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Translation3, UnitQuaternion};
+
+    #[test]
+    fn points_project_through_the_pinhole_and_points_behind_do_not() {
+        let k = Intrinsics { width: 640, height: 480, fx: 500.0, fy: 400.0, cx: 320.0, cy: 240.0 };
+        // Camera 1 m above the origin looking down -z: camera +z is world -z.
+        let pose = Isometry3::from_parts(
+            Translation3::new(0.0, 0.0, 1.0),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+        );
+        let (u, v) = project(&Point3::new(0.1, 0.2, 0.0), &k, &pose).unwrap();
+        // Camera x = world x, camera y = -world y, depth 1 m.
+        assert!((u - 370.0).abs() < 1e-9 && (v - 160.0).abs() < 1e-9, "({u}, {v})");
+        assert!(project(&Point3::new(0.0, 0.0, 2.0), &k, &pose).is_none());
+    }
+
+    #[test]
+    fn long_reasons_wrap_at_word_boundaries() {
+        assert_eq!(wrap("no candidate views were cast", 12), vec!["no candidate", "views were", "cast"]);
+        assert_eq!(wrap("", 10), vec![String::new()]);
+    }
+}
