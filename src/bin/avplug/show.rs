@@ -194,7 +194,7 @@ pub fn run(args: Args) -> Result<()> {
 
     let mut camera_path: Vec<nalgebra::Point3<f64>> = Vec::new();
     for r in trace.records.iter().filter(|r| r.step <= args.step) {
-        if camera_path.last().is_none_or(|p| (p - r.view.position).norm() > VIEW_TOLERANCE_M) {
+        if !camera_path.last().is_some_and(|p| (p - r.view.position).norm() <= VIEW_TOLERANCE_M) {
             camera_path.push(r.view.position);
         }
     }
