@@ -20,5 +20,6 @@ mod planner;
 mod render;
 mod scene;
 mod sensor;
+mod show;
 mod sim;
 mod views;

@@ -9,8 +9,10 @@ mod render;
 mod rollout;
 mod scene;
 mod selftest;
+mod show;
 mod stable_poses;
 mod views;
+mod trace;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -51,6 +53,8 @@ enum Command {
     Views(views::Args),
     /// Native against pure-Rust backends on the same inputs, per component.
     Crosscheck(crosscheck::Args),
+    /// Pictures of one step of a rollout trace: the paper's Fig. 3 panels and a 3-D view.
+    Show(show::Args),
 }
 
 fn main() -> Result<()> {
@@ -72,5 +76,6 @@ fn main() -> Result<()> {
         Command::QualityMap(args) => grasps::run_quality_map(args),
         Command::Crosscheck(args) => crosscheck::run(args),
         Command::Views(args) => views::run(args),
+        Command::Show(args) => show::run(args),
     }
 }
