@@ -200,3 +200,89 @@ fn centre_fill_sets_exactly_the_cells_whose_centres_are_strictly_inside() {
     );
     assert_eq!(g.count(), 49 - 9);
 }
+
+/// The location estimate through polygon sums: CGAL's exact sum, rasterised
+/// with the centre fill (the reference the default sum fill must match).
+struct ViaPolygons;
+
+impl avplug::geometry::MinkowskiSum for ViaPolygons {
+    fn minkowski_sum(
+        &self,
+        region: &avplug::geometry::PolygonWithHoles,
+        convex: &Polygon,
+    ) -> avplug::Result<Vec<avplug::geometry::PolygonWithHoles>> {
+        avplug::geometry::MinkowskiSum::minkowski_sum(&CgalMinkowski, region, convex)
+    }
+
+    fn fill_sum_centres(
+        &self,
+        grid: &mut avplug::geometry::BinaryGrid,
+        region: &avplug::geometry::PolygonWithHoles,
+        convex: &Polygon,
+    ) -> avplug::Result<()> {
+        for piece in self.minkowski_sum(region, convex)? {
+            let rings: Vec<Polygon> = std::iter::once(piece.outer).chain(piece.holes).collect();
+            avplug::geometry::raster::fill_centres(grid, &rings);
+        }
+        Ok(())
+    }
+}
+
+/// A convex polygon with `n` vertices on an ellipse, rotated by `yaw`.
+fn ellipse(n: usize, a: f64, b: f64, yaw: f64) -> Polygon {
+    let (s, c) = yaw.sin_cos();
+    Polygon {
+        vertices: (0..n)
+            .map(|k| {
+                let t = k as f64 * std::f64::consts::TAU / n as f64;
+                let (x, y) = (a * t.cos(), b * t.sin());
+                Point2::new(c * x - s * y, s * x + c * y)
+            })
+            .collect(),
+    }
+}
+
+#[test]
+fn the_default_sum_fill_matches_the_centre_fill_of_cgal_sums() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut compared = 0;
+    for trial in 0..40 {
+        // Unknown blobs (rectangles and discs), known islands inside them and
+        // sometimes a one-cell spur that forces smoothing.
+        let rects: Vec<(usize, usize, usize, usize)> = (0..rng.random_range(1..5))
+            .map(|_| {
+                let (x, y) = (rng.random_range(5..40), rng.random_range(5..40));
+                (x, y, x + rng.random_range(3..20), y + rng.random_range(3..20))
+            })
+            .collect();
+        let discs: Vec<(f64, f64, f64)> = (0..rng.random_range(0..3))
+            .map(|_| (rng.random_range(8.0..42.0), rng.random_range(8.0..42.0), rng.random_range(2.0..9.0)))
+            .collect();
+        let islands: Vec<(usize, usize)> = (0..rng.random_range(0..4)).map(|_| (rng.random_range(5..45), rng.random_range(5..45))).collect();
+        let spur = rng.random_bool(0.3).then(|| (rng.random_range(5..45), rng.random_range(5..45)));
+        let s = slice(|i, j| {
+            let in_rect = rects.iter().any(|&(x0, y0, x1, y1)| (x0..x1).contains(&i) && (y0..y1).contains(&j));
+            let in_disc = discs.iter().any(|&(x, y, r)| (i as f64 - x).powi(2) + (j as f64 - y).powi(2) < r * r);
+            let island = islands.iter().any(|&(x, y)| i.abs_diff(x) <= 1 && j.abs_diff(y) <= 1);
+            (in_rect || in_disc) && !island && Some((i, j)) != spur
+        });
+        let yaw0 = if trial % 4 == 0 { 0.0 } else { rng.random_range(0.0..3.2) };
+        let footprints: Vec<Footprint> = (0..4)
+            .map(|k| {
+                let yaw = yaw0 + k as f64 * std::f64::consts::FRAC_PI_4;
+                let polygon = match trial % 3 {
+                    0 => rect(rng.random_range(0.01..0.06), rng.random_range(0.01..0.06), yaw),
+                    1 => ellipse(40, rng.random_range(0.005..0.03), rng.random_range(0.005..0.03), yaw),
+                    _ => ellipse(rng.random_range(3..9), rng.random_range(0.01..0.03), rng.random_range(0.01..0.03), yaw),
+                };
+                Footprint { weight: 0.25, polygon }
+            })
+            .collect();
+        let tracer = OpenCvContours::new();
+        let fast = estimate_location(&s, &footprints, &tracer, &CgalMinkowski).unwrap();
+        let reference = estimate_location(&s, &footprints, &tracer, &ViaPolygons).unwrap();
+        assert_eq!(fast.probability, reference.probability, "trial {trial}");
+        compared += usize::from(reference.stats.feasible_cells > 0);
+    }
+    assert!(compared >= 20, "only {compared} trials had feasible cells");
+}

@@ -82,6 +82,27 @@ pub trait MinkowskiSum: Send + Sync {
     /// `region ⊕ convex`, as polygons with holes. Errors on a non-simple,
     /// degenerate or non-finite input, or a non-convex `convex`.
     fn minkowski_sum(&self, region: &PolygonWithHoles, convex: &Polygon) -> Result<Vec<PolygonWithHoles>>;
+
+    /// Sets, in `grid`, every cell whose centre lies strictly inside
+    /// `region ⊕ convex`, both given in cell coordinates (the centre of cell
+    /// `(x, y)` at `(x, y)`): the planner's use of a sum. Errors like
+    /// [`MinkowskiSum::minkowski_sum`] on degenerate or non-finite operands
+    /// and on a non-convex `convex`; the region's simplicity is the caller's
+    /// to ensure (the rings are filled under the even-odd rule).
+    ///
+    /// The default rasterises the sum's exact decomposition into the moved
+    /// region and convex swept edges ([`raster::fill_sum_centres`]), which
+    /// agrees with [`raster::fill_centres`] of the exact sum up to
+    /// floating-point rounding of its boundary and needs no polygon overlay.
+    fn fill_sum_centres(&self, grid: &mut BinaryGrid, region: &PolygonWithHoles, convex: &Polygon) -> Result<()> {
+        check_minkowski_operands(region, convex)?;
+        if !convex.is_convex() {
+            return Err(crate::Error::invalid("footprint", "is not convex"));
+        }
+        let rings: Vec<Polygon> = std::iter::once(&region.outer).chain(&region.holes).cloned().collect();
+        raster::fill_sum_centres(grid, &rings, convex);
+        Ok(())
+    }
 }
 
 /// A binary image, row-major; non-zero means set.

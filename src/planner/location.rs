@@ -110,12 +110,13 @@ pub fn estimate_location(
     }
 
     let mut stats = LocationStats::default();
-    let (mut regions, all_simple) = simple_regions(&known, tracer, g)?;
+    let (mut traced, all_simple) = simple_regions(&known, tracer, g)?;
     if !all_simple {
         stats.smoothed = true;
         let opened = tracer.dilate(&tracer.erode(&known, Kernel::Square(3), 1)?, Kernel::Square(3), 1)?;
-        regions = simple_regions(&opened, tracer, g)?.0;
+        traced = simple_regions(&opened, tracer, g)?.0;
     }
+    let (regions, regions_in_cells): (Vec<PolygonWithHoles>, Vec<PolygonWithHoles>) = traced.into_iter().unzip();
     // Known cells the region polygons do not cover are summed as rectangles.
     let mut covered = BinaryGrid::new(g.width, g.height);
     for r in &regions {
@@ -135,30 +136,27 @@ pub fn estimate_location(
     stats.regions = regions.len();
     stats.rectangles = rectangles.len();
 
-    let half = 0.5 * g.cell;
-    let cell_square = [(-half, -half), (half, -half), (half, half), (-half, half)];
+    let cell_square = [(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)];
     let per_footprint: Vec<Result<(Vec<f64>, usize)>> = footprints
         .par_iter()
         .map(|fp| {
             if !(fp.weight.is_finite() && fp.weight >= 0.0) {
                 return Err(Error::invalid("footprint weight", format!("{} must be finite and >= 0", fp.weight)));
             }
-            // −F grown by the cell square (contours run through cell centres).
+            // −F grown by the cell square (contours run through cell centres),
+            // in cell units like the regions it is summed with.
             let reflected: Vec<Point2<f64>> = fp
                 .polygon
                 .vertices
                 .iter()
-                .flat_map(|v| cell_square.iter().map(move |(dx, dy)| Point2::new(-v.x + dx, -v.y + dy)))
+                .flat_map(|v| cell_square.iter().map(move |(dx, dy)| Point2::new(-v.x / g.cell + dx, -v.y / g.cell + dy)))
                 .collect();
             let grown = convex_hull(&reflected)?;
             let mut inflated = BinaryGrid::new(g.width, g.height);
-            let mut sums = 0;
-            for r in &regions {
-                for piece in minkowski.minkowski_sum(r, &grown)? {
-                    sums += 1;
-                    fill_centres(&mut inflated, &region_in_pixels(&piece, g));
-                }
+            for r in &regions_in_cells {
+                minkowski.fill_sum_centres(&mut inflated, r, &grown)?;
             }
+            let sums = regions_in_cells.len();
             let reflected_raw: Vec<Point2<f64>> = fp.polygon.vertices.iter().map(|v| Point2::new(-v.x, -v.y)).collect();
             for rect in &rectangles {
                 let pts: Vec<Point2<f64>> =
@@ -193,10 +191,19 @@ pub fn estimate_location(
     Ok(LocationDistribution { grid: g.clone(), probability, stats })
 }
 
-/// Traced regions of `grid` in world coordinates whose boundaries are simple
-/// polygons with area, and whether every traced contour qualified.
-fn simple_regions(grid: &BinaryGrid, tracer: &dyn ContourTracer, g: &SliceGrid) -> Result<(Vec<PolygonWithHoles>, bool)> {
+/// Traced regions of `grid` whose boundaries are simple polygons with area,
+/// each in world coordinates through every traced point and in cell
+/// coordinates without the points inside straight runs (the same region,
+/// exactly: the traced points are integers), and whether every traced contour
+/// qualified.
+#[allow(clippy::type_complexity)]
+fn simple_regions(
+    grid: &BinaryGrid,
+    tracer: &dyn ContourTracer,
+    g: &SliceGrid,
+) -> Result<(Vec<(PolygonWithHoles, PolygonWithHoles)>, bool)> {
     let contours = tracer.contours(grid)?;
+    let in_cells = |c: &crate::geometry::Contour| c.to_polygon(1.0, Point2::new(-0.5, -0.5));
     let to_world = |pts: &[(i32, i32)]| Polygon {
         vertices: pts.iter().map(|&(x, y)| g.to_world(f64::from(x), f64::from(y))).collect(),
     };
@@ -213,6 +220,7 @@ fn simple_regions(grid: &BinaryGrid, tracer: &dyn ContourTracer, g: &SliceGrid) 
             continue;
         }
         let mut holes = Vec::new();
+        let mut holes_in_cells = Vec::new();
         let mut ok = true;
         for h in contours.iter().filter(|h| h.is_hole && h.parent == Some(i)) {
             let hole = to_world(&h.points);
@@ -220,6 +228,7 @@ fn simple_regions(grid: &BinaryGrid, tracer: &dyn ContourTracer, g: &SliceGrid) 
                 ok = false;
             } else if usable(&hole) {
                 holes.push(hole);
+                holes_in_cells.push(in_cells(h)?);
             }
             // Holes too small to be a polygon are unknown slivers: treating them
             // as known can only shrink the feasible set by cells the target
@@ -228,7 +237,7 @@ fn simple_regions(grid: &BinaryGrid, tracer: &dyn ContourTracer, g: &SliceGrid) 
         // Rings must also keep apart from each other (diagonally touching holes do not).
         let region = PolygonWithHoles { outer, holes };
         if ok && region.is_simple() {
-            regions.push(region);
+            regions.push((region, PolygonWithHoles { outer: in_cells(c)?, holes: holes_in_cells }));
         } else {
             all_simple = false;
         }
