@@ -95,7 +95,14 @@ void Tree::insert_point_cloud(rust::Slice<const double> xyz, const InsertParams&
     tree_.setBBXMax(hi);
     tree_.useBBXLimit(true);
   }
-  tree_.insertPointCloud(cloud, sensor, max_range, /*lazy_eval=*/false, params.discretize);
+  // Lazy evaluation updates only the leaves; the inner nodes and the pruning
+  // are then brought up to date once. Every leaf is updated at most once per
+  // insert, so the leaves, the inner occupancies and the (maximally) pruned
+  // structure equal those of the eager update, without its per-update walk
+  // back up the tree.
+  tree_.insertPointCloud(cloud, sensor, max_range, /*lazy_eval=*/true, params.discretize);
+  tree_.updateInnerOccupancy();
+  tree_.prune();
 }
 
 void Tree::classify(rust::Slice<const double> xyz, rust::Slice<int8_t> labels) const {

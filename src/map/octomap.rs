@@ -194,8 +194,9 @@ impl OccupancyMap for OcTree {
         self.tree.resolution()
     }
 
-    /// OctoMap's `insertPointCloud` (no lazy evaluation: inner nodes are kept
-    /// up to date and pruned).
+    /// OctoMap's `insertPointCloud`, evaluated lazily, then the inner nodes
+    /// updated and the tree pruned once: the same tree as the eager update
+    /// (each cell changes at most once per insert), for less work.
     ///
     /// `max_range`: without `bounds`, a point farther than it carves free
     /// space up to that distance and marks nothing occupied. `discretize`:
