@@ -2,7 +2,12 @@
 //! scoring, grasp checks; not the simulator's rendering), from a view that
 //! does not see the target (the hidden branch, with Minkowski sums) and from
 //! one that does, plus GridSearch's step.
+//!
+//! `*_step_*` times the whole `Policy::plan` call; `avplug_stages_*/<stage>`
+//! reports the time the policy's own stopwatch records for one stage of
+//! that call (each sample runs fresh policies and sums only that stage).
 use std::path::Path;
+use std::time::Duration;
 
 use avplug::experiment::runner::{make_policy, prepare_target, PolicyKind, RolloutSetup};
 use avplug::experiment::world::{obstacle_caster, workspace_of, SimWorld};
@@ -34,6 +39,24 @@ fn step(c: &mut Criterion) {
                 )
             });
         }
+        // The stages the AVPLUG step runs from this view.
+        let probe = make_policy(PolicyKind::Avplug, &setup, &sim, &target, &view, 0).unwrap().plan(&view, &obs, &grasps, true).unwrap();
+        let mut group = c.benchmark_group(format!("avplug_stages_{name}_view"));
+        for stage in probe.stages.iter().map(|s| s.stage.clone()) {
+            group.bench_function(&stage, |b| {
+                b.iter_custom(|iters| {
+                    let mut total = Duration::ZERO;
+                    for _ in 0..iters {
+                        let mut policy = make_policy(PolicyKind::Avplug, &setup, &sim, &target, &view, 0).unwrap();
+                        let plan = policy.plan(&view, &obs, &grasps, true).unwrap();
+                        let ms: f64 = plan.stages.iter().filter(|s| s.stage == stage).map(|s| s.ms).sum();
+                        total += Duration::from_secs_f64(ms / 1e3);
+                    }
+                    total
+                })
+            });
+        }
+        group.finish();
     }
 }
 

@@ -157,3 +157,18 @@ fn an_interrupted_experiment_resumes_without_loss_or_duplicates() {
         assert!(dir.path().join(f).exists(), "{f}");
     }
 }
+
+#[test]
+#[cfg(feature = "native")]
+fn rollout_stages_prints_the_median_of_each_stage_per_branch() {
+    let out = avplug(&["rollout", &scene("hidden"), "--initial", "60,0", "--stages"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    let summary: Vec<&str> = stdout.lines().skip_while(|l| !l.starts_with("median planning time per stage over 2 steps")).collect();
+    assert_eq!(summary.len(), 3, "{stdout}");
+    let hidden = summary.iter().find(|l| l.trim_start().starts_with("hidden-target")).expect("hidden-target line");
+    for stage in ["map_update", "slice", "location", "rays"] {
+        assert!(hidden.contains(&format!("{stage} ")), "{stage} missing: {hidden}");
+    }
+    assert!(summary.iter().any(|l| l.trim_start().starts_with("grasp ") && l.contains("1 steps")), "{stdout}");
+}

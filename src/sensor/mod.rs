@@ -132,14 +132,16 @@ impl DepthImage {
             }
         }
         let mut out = Vec::with_capacity(self.depth.len() / (stride * stride));
-        for (i, &d) in self.depth.iter().enumerate() {
-            let (x, y) = (i % self.width, i / self.width);
-            if d == Self::NO_RETURN || mask.is_some_and(|m| !m[i]) || x % stride != 0 || y % stride != 0 {
-                continue;
+        for y in (0..self.height).step_by(stride) {
+            for x in (0..self.width).step_by(stride) {
+                let i = y * self.width + x;
+                let d = self.depth[i];
+                if d == Self::NO_RETURN || mask.is_some_and(|m| !m[i]) {
+                    continue;
+                }
+                let p = Point3::from(intrinsics.pixel_ray(x as f64, y as f64) * f64::from(d));
+                out.push(world_from_camera * p);
             }
-            let (u, v) = (x as f64, y as f64);
-            let p = Point3::from(intrinsics.pixel_ray(u, v) * f64::from(d));
-            out.push(world_from_camera * p);
         }
         Ok(out)
     }

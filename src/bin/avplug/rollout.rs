@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use avplug::experiment::runner::{prepare_target, run_rollout, PolicyKind, RolloutSetup};
 use avplug::geometry::SphericalAngles;
-use avplug::planner::{Decision, PlannerConfig, StepRecord};
+use avplug::planner::{Decision, PlannerConfig, StageTime, StepRecord};
 use avplug::scene::SimScene;
 
 /// Arguments of `avplug rollout`.
@@ -42,6 +42,47 @@ pub struct Args {
     /// Print the result as JSON instead of the log.
     #[arg(long)]
     json: bool,
+    /// After the log, print the median time of each stage over the steps of
+    /// each branch (hidden target, visible target, grasp, sweep).
+    #[arg(long)]
+    stages: bool,
+}
+
+/// Median milliseconds per stage (in the order stages first ran) and of the
+/// whole step, for each branch's steps, in the order branches first ran.
+fn stage_medians(records: &[(String, Vec<StageTime>, f64)]) -> Vec<String> {
+    fn median(mut v: Vec<f64>) -> f64 {
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+    }
+    let mut branches: Vec<&str> = Vec::new();
+    for (b, _, _) in records {
+        if !branches.contains(&b.as_str()) {
+            branches.push(b);
+        }
+    }
+    branches
+        .into_iter()
+        .map(|branch| {
+            let steps: Vec<&(String, Vec<StageTime>, f64)> = records.iter().filter(|r| r.0 == branch).collect();
+            let mut names: Vec<&str> = Vec::new();
+            for s in steps.iter().flat_map(|r| &r.1) {
+                if !names.contains(&s.stage.as_str()) {
+                    names.push(&s.stage);
+                }
+            }
+            let per_stage: Vec<String> = names
+                .iter()
+                .map(|name| {
+                    let times = steps.iter().map(|r| r.1.iter().filter(|s| s.stage == *name).map(|s| s.ms).sum()).collect();
+                    format!("{name} {:.1}", median(times))
+                })
+                .collect();
+            let total = median(steps.iter().map(|r| r.2).collect());
+            format!("  {branch:14} {:3} steps | step {total:.1} ms [{}]", steps.len(), per_stage.join(", "))
+        })
+        .collect()
 }
 
 fn describe(r: &StepRecord) -> String {
@@ -110,7 +151,9 @@ pub fn run(args: Args) -> Result<()> {
         }
         None => None,
     };
+    let mut timings: Vec<(String, Vec<StageTime>, f64)> = Vec::new();
     let result = run_rollout(&sim, kind, &setup, &target, args.seed, initial, |record, policy| {
+        timings.push((record.reasons.branch.clone(), record.stages.clone(), record.planning_ms));
         if !args.json {
             println!("{}", describe(record));
         }
@@ -152,6 +195,14 @@ pub fn run(args: Args) -> Result<()> {
             result.attempts,
             result.ended
         );
+    }
+    if args.stages && !timings.is_empty() {
+        let out = stage_medians(&timings);
+        let say = |line: &str| if args.json { eprintln!("{line}") } else { println!("{line}") };
+        say(&format!("median planning time per stage over {} steps, by branch:", timings.len()));
+        for line in out {
+            say(&line);
+        }
     }
     Ok(())
 }
