@@ -15,6 +15,12 @@
 //! necks) are smoothed by an opening (erosion then dilation); known cells that
 //! the smoothed contours no longer cover are summed as the exact rectangles of
 //! their row runs, so no known cell is ever dropped.
+//!
+//! Only the cells whose centres lie strictly inside each sum matter, so the
+//! sums are rasterised with [`MinkowskiSum::fill_sum_centres`], whose default
+//! fills the exact decomposition of a sum with a convex polygon (the region
+//! moved, plus its edges swept by the footprint) without building the sum's
+//! polygon; it agrees cell for cell with filling CGAL's exact sum.
 
 use nalgebra::Point2;
 use rand::Rng;
