@@ -2,7 +2,9 @@
 //! and the paper's tables.
 
 pub mod batch;
+pub mod bootstrap;
 pub mod crosscheck;
+pub mod figures;
 pub mod plan;
 pub mod runner;
 pub mod summary;

@@ -5,7 +5,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::experiment::bootstrap::{cell_seed, median_ci, BootstrapOptions};
 use crate::experiment::RolloutRow;
+use crate::Result;
 
 /// One cell of the table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -24,10 +26,22 @@ pub struct SummaryRow {
     pub steps_median: Option<f64>,
     /// Interquartile range of steps.
     pub steps_iqr: Option<f64>,
+    /// Lower end of the bootstrap confidence interval of the median steps.
+    #[serde(default)]
+    pub steps_median_lo: Option<f64>,
+    /// Upper end of the bootstrap confidence interval of the median steps.
+    #[serde(default)]
+    pub steps_median_hi: Option<f64>,
     /// Median camera distance, metres.
     pub distance_median: Option<f64>,
     /// Interquartile range of distance.
     pub distance_iqr: Option<f64>,
+    /// Lower end of the bootstrap confidence interval of the median distance, metres.
+    #[serde(default)]
+    pub distance_median_lo: Option<f64>,
+    /// Upper end of the bootstrap confidence interval of the median distance, metres.
+    #[serde(default)]
+    pub distance_median_hi: Option<f64>,
     /// Successful rollouts that needed at least one move (the initial view
     /// gave no clear grasp).
     pub moved: usize,
@@ -89,8 +103,23 @@ pub fn paper_table_i(env: &str, tier: u32, policy: &str) -> Option<[f64; 4]> {
 }
 
 /// Groups rows by (env, tier, policy), in first-seen order of env and
-/// policy and increasing tier.
+/// policy and increasing tier, with bootstrap intervals of the default
+/// [`BootstrapOptions`] (seed 0).
 pub fn summarize(rows: &[RolloutRow]) -> Vec<SummaryRow> {
+    summarize_rows(rows, &BootstrapOptions::default())
+}
+
+/// [`summarize`] with the intervals' options: each cell's interval of the
+/// median steps and of the median distance is seeded by
+/// [`cell_seed`]`(options.seed, env, tier, policy, "steps" | "distance")`.
+/// A sample with a value that is not finite gets no interval.
+pub fn summarize_with(rows: &[RolloutRow], options: &BootstrapOptions) -> Result<Vec<SummaryRow>> {
+    options.check()?;
+    Ok(summarize_rows(rows, options))
+}
+
+/// The summary under `options`, which are valid.
+fn summarize_rows(rows: &[RolloutRow], options: &BootstrapOptions) -> Vec<SummaryRow> {
     let mut keys: Vec<(String, u32, String)> = Vec::new();
     for r in rows {
         let k = (r.env.clone(), r.tier, r.policy.clone());
@@ -111,6 +140,12 @@ pub fn summarize(rows: &[RolloutRow]) -> Vec<SummaryRow> {
             let ok: Vec<&&RolloutRow> = cell.iter().filter(|r| r.success).collect();
             let (steps_median, steps_iqr) = median_iqr(ok.iter().map(|r| r.steps as f64).collect());
             let (distance_median, distance_iqr) = median_iqr(ok.iter().map(|r| r.distance_m).collect());
+            let steps: Vec<f64> = ok.iter().map(|r| r.steps as f64).collect();
+            let distances: Vec<f64> = ok.iter().map(|r| r.distance_m).collect();
+            let ci = |sample: &[f64], metric: &str| {
+                median_ci(sample, cell_seed(options.seed, &env, tier, &policy, metric), options).ok().flatten()
+            };
+            let (steps_ci, distance_ci) = (ci(&steps, "steps"), ci(&distances, "distance"));
             let moved: Vec<f64> = ok.iter().filter(|r| r.steps > 0).map(|r| r.steps as f64).collect();
             let moved_count = moved.len();
             let (moved_steps_median, moved_steps_iqr) = median_iqr(moved);
@@ -123,8 +158,12 @@ pub fn summarize(rows: &[RolloutRow]) -> Vec<SummaryRow> {
                 successes: ok.len(),
                 steps_median,
                 steps_iqr,
+                steps_median_lo: steps_ci.map(|c| c[0]),
+                steps_median_hi: steps_ci.map(|c| c[1]),
                 distance_median,
                 distance_iqr,
+                distance_median_lo: distance_ci.map(|c| c[0]),
+                distance_median_hi: distance_ci.map(|c| c[1]),
                 moved: moved_count,
                 moved_steps_median,
                 moved_steps_iqr,
@@ -143,10 +182,18 @@ fn fmt(v: Option<f64>, digits: usize) -> String {
     v.map_or("–".to_string(), |x| format!("{x:.digits$}"))
 }
 
+/// `median [lo, hi]`, or the median alone when it has no interval.
+fn fmt_ci(median: Option<f64>, lo: Option<f64>, hi: Option<f64>, digits: usize) -> String {
+    match (median, lo, hi) {
+        (Some(m), Some(lo), Some(hi)) => format!("{m:.digits$} [{lo:.digits$}, {hi:.digits$}]"),
+        _ => fmt(median, digits),
+    }
+}
+
 /// The table as Markdown.
 pub fn to_markdown(rows: &[SummaryRow]) -> String {
     let mut s = String::from(
-        "| Scene | Tier | Policy | Steps median | Steps IQR | Distance median [m] | Distance IQR [m] | Success | Attempts | Planning ms/step (mean, p95) | Paper: steps median / IQR, distance median / IQR | Needed a move: n, steps median / IQR |\n\
+        "| Scene | Tier | Policy | Steps median [95 % CI] | Steps IQR | Distance median [m] [95 % CI] | Distance IQR [m] | Success | Attempts | Planning ms/step (mean, p95) | Paper: steps median / IQR, distance median / IQR | Needed a move: n, steps median / IQR |\n\
          |---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
@@ -156,9 +203,9 @@ pub fn to_markdown(rows: &[SummaryRow]) -> String {
             r.env,
             r.tier,
             r.policy,
-            fmt(r.steps_median, 1),
+            fmt_ci(r.steps_median, r.steps_median_lo, r.steps_median_hi, 1),
             fmt(r.steps_iqr, 1),
-            fmt(r.distance_median, 2),
+            fmt_ci(r.distance_median, r.distance_median_lo, r.distance_median_hi, 2),
             fmt(r.distance_iqr, 2),
             r.successes,
             r.rollouts,
@@ -178,13 +225,13 @@ pub fn to_markdown(rows: &[SummaryRow]) -> String {
 /// The table as CSV.
 pub fn to_csv(rows: &[SummaryRow]) -> String {
     let mut s = String::from(
-        "env,tier,policy,rollouts,successes,success_rate,steps_median,steps_iqr,distance_median_m,distance_iqr_m,attempts_mean,planning_ms_mean,planning_ms_p95,paper_steps_median,paper_steps_iqr,paper_distance_median_m,paper_distance_iqr_m\n",
+        "env,tier,policy,rollouts,successes,success_rate,steps_median,steps_iqr,distance_median_m,distance_iqr_m,attempts_mean,planning_ms_mean,planning_ms_p95,paper_steps_median,paper_steps_iqr,paper_distance_median_m,paper_distance_iqr_m,steps_median_lo,steps_median_hi,distance_median_lo_m,distance_median_hi_m\n",
     );
     let o = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
     for r in rows {
         let p = |i: usize| r.paper.map_or(String::new(), |p| format!("{}", p[i]));
         s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.env,
             r.tier,
             r.policy,
@@ -201,7 +248,11 @@ pub fn to_csv(rows: &[SummaryRow]) -> String {
             p(0),
             p(1),
             p(2),
-            p(3)
+            p(3),
+            o(r.steps_median_lo),
+            o(r.steps_median_hi),
+            o(r.distance_median_lo),
+            o(r.distance_median_hi)
         ));
     }
     s
