@@ -45,6 +45,14 @@ pub struct BatchSpec {
     pub occluder_poses: PoseDraw,
 }
 
+/// The key rollout rows are recorded under: (env, tier, scene index, policy).
+pub type RowKey = (String, u32, usize, String);
+
+/// The key of `row`.
+pub fn row_key(row: &RolloutRow) -> RowKey {
+    (row.env.clone(), row.tier, row.scene_index, row.policy.clone())
+}
+
 /// One scene of the batch, run by every policy.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 struct Job {
@@ -82,6 +90,22 @@ impl BatchSpec {
             }
         }
         jobs.into_iter().enumerate().filter(|(i, _)| i % self.shard.1 == self.shard.0).map(|(_, j)| j).collect()
+    }
+
+    /// The keys of this shard's rollouts, in job order (a scene's policies
+    /// in the spec's order), each with the index of its scene in the whole
+    /// batch (the shard `I/N` runs the scenes with index % N == I).
+    pub fn keys(&self) -> Vec<(usize, RowKey)> {
+        let whole = BatchSpec { shard: (0, 1), ..self.clone() };
+        whole
+            .jobs()
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| self.shard.1 == 0 || i % self.shard.1 == self.shard.0)
+            .flat_map(|(i, job)| {
+                self.policies.iter().map(move |p| (i, (job.env.name().to_string(), job.tier, job.index, p.name().to_string())))
+            })
+            .collect()
     }
 
     /// Total rollouts in this shard.
@@ -151,7 +175,7 @@ fn read_rows_checked(path: &Path) -> Result<(Vec<RolloutRow>, bool)> {
 }
 
 /// Rewrites `path` with just `rows` (atomically: a temporary file, then rename).
-fn rewrite_rows(path: &Path, rows: &[RolloutRow]) -> Result<()> {
+pub(crate) fn rewrite_rows(path: &Path, rows: &[RolloutRow]) -> Result<()> {
     let tmp = path.with_extension("jsonl.tmp");
     let mut text = String::new();
     for r in rows {

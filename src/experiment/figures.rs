@@ -27,6 +27,8 @@ pub const SUCCESS_FIGURE: &str = "success";
 
 /// Pixel size of one distribution panel (width, height).
 const PANEL: (u32, u32) = (440, 420);
+/// Width of the success figure's legend column.
+const LEGEND_WIDTH: u32 = 130;
 /// Height of a figure's title band.
 const TITLE_BAND: u32 = 50;
 
@@ -134,15 +136,22 @@ fn policy_color(policy: &str, index: usize) -> RGBColor {
     }
 }
 
-/// Tick positions at multiples of a 1-2-5 step over [0, max], at most ~6.
-fn int_ticks(max: f64) -> Vec<f64> {
-    let mut step = 1.0;
+/// Tick positions at multiples of a 1-2-5 step (at least `min_step`) over
+/// [0, max], at most about 6.
+fn nice_ticks(max: f64, min_step: f64) -> Vec<f64> {
+    let max = if max.is_finite() && max > 0.0 { max } else { 1.0 };
+    let mut step = 10f64.powf((max / 6.0).log10().floor()).max(min_step);
     let mut k = 0;
     while max / step > 6.0 {
         step *= [2.0, 2.5, 2.0][k % 3];
         k += 1;
     }
-    (0..).map(|i| i as f64 * step).take_while(|t| *t <= max + 1e-9).collect()
+    (0..).map(|i| i as f64 * step).take_while(|t| *t <= max + 1e-9 * step).collect()
+}
+
+/// Whole-number ticks over [0, max].
+fn int_ticks(max: f64) -> Vec<f64> {
+    nice_ticks(max, 1.0)
 }
 
 /// Histogram bins: (lower edge, bin width, counts).
@@ -197,8 +206,8 @@ fn draw_histogram<DB: DrawingBackend>(
     let x_ticks = if discrete { int_ticks(hi) } else { Vec::new() };
     let y_ticks = int_ticks(top);
     let mut builder = ChartBuilder::on(area);
-    builder.margin(6).margin_right(14).caption(caption, (FONT, 14).into_font().color(&color)).x_label_area_size(34).y_label_area_size(44);
-    let x_ticks = if discrete { x_ticks } else { (0..=5).map(|i| hi * i as f64 / 5.0).collect() };
+    builder.margin(6).margin_right(16).caption(caption, (FONT, 14).into_font().color(&color)).x_label_area_size(34).y_label_area_size(44);
+    let x_ticks = if discrete { x_ticks } else { nice_ticks(hi, 0.0) };
     let mut chart =
         builder.build_cartesian_2d(TickedAxis::new(lo, hi, x_ticks), TickedAxis::new(0.0, top, y_ticks)).map_err(msg)?;
     chart
@@ -208,7 +217,7 @@ fn draw_histogram<DB: DrawingBackend>(
         .y_desc("rollouts")
         .label_style((FONT, 12))
         .axis_desc_style((FONT, 12))
-        .x_label_formatter(&|x| if discrete { format!("{x:.0}") } else { format!("{x:.2}") })
+        .x_label_formatter(&|x| if discrete { format!("{x:.0}") } else { format!("{}", (x * 1e6).round() / 1e6) })
         .y_label_formatter(&|y| format!("{y:.0}"))
         .draw()
         .map_err(msg)?;
@@ -268,7 +277,9 @@ fn draw_success<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, cells: &Cells
     }
     let n = groups.len().max(1) as f64;
     let centres: Vec<f64> = (0..groups.len()).map(|i| i as f64 + 0.5).collect();
-    let mut chart = ChartBuilder::on(root)
+    let (w, _) = root.dim_in_pixel();
+    let (plot_area, legend_area) = root.split_horizontally(w.saturating_sub(LEGEND_WIDTH));
+    let mut chart = ChartBuilder::on(&plot_area)
         .margin(12)
         .caption("Success rate per environment and tier", (FONT, 22))
         .x_label_area_size(40)
@@ -299,21 +310,12 @@ fn draw_success<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, cells: &Cells
                 notes.push(Text::new(format!("{}/{run}", ok.len()), (x0 + 0.02, rate + 0.05), (FONT, 12).into_font()));
             }
         }
-        chart
-            .draw_series(bars)
-            .map_err(msg)?
-            .label(policy.as_str())
-            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], color.filled()));
+        chart.draw_series(bars).map_err(msg)?;
         chart.draw_series(notes).map_err(msg)?;
+        let y = 70 + 26 * p as i32;
+        legend_area.draw(&Rectangle::new([(10, y - 7), (26, y + 7)], color.filled())).map_err(msg)?;
+        legend_area.draw(&Text::new(policy.as_str(), (34, y - 8), (FONT, 15).into_font())).map_err(msg)?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .label_font((FONT, 14))
-        .draw()
-        .map_err(msg)?;
     Ok(())
 }
 
@@ -373,7 +375,7 @@ pub fn write_figures(dir: &Path, rows: &[RolloutRow]) -> Result<Vec<PathBuf>> {
         |root| draw_distributions(root, &cells, distance_title, distance, false, "distance [m]"),
     )?);
     let groups = cells.envs.len() * cells.tiers.len();
-    let success_size = ((150 * groups as u32 + 160).max(700), 520);
+    let success_size = ((150 * groups as u32 + 100 + LEGEND_WIDTH).max(700), 520);
     written.extend(write_both(
         &dir.join(SUCCESS_FIGURE),
         success_size,
@@ -434,6 +436,11 @@ mod tests {
         assert_eq!((counts[0], counts[9], counts[19]), (1, 1, 1));
         assert_eq!(int_ticks(4.5), vec![0.0, 1.0, 2.0, 3.0, 4.0]);
         assert_eq!(int_ticks(40.0), vec![0.0, 10.0, 20.0, 30.0, 40.0]);
+        assert_eq!(int_ticks(0.6), vec![0.0]);
+        let close = |a: Vec<f64>, b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12);
+        assert!(close(nice_ticks(1.23, 0.0), &[0.0, 0.5, 1.0]));
+        assert!(close(nice_ticks(0.09, 0.0), &[0.0, 0.02, 0.04, 0.06, 0.08]));
+        assert!(close(nice_ticks(3.07, 0.0), &[0.0, 1.0, 2.0, 3.0]));
     }
 
     #[test]

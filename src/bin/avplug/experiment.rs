@@ -6,7 +6,9 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use avplug::experiment::batch::{run_batch, BatchSpec, Progress, SceneSource};
 use avplug::experiment::runner::{PolicyKind, RolloutSetup};
-use avplug::experiment::summary::{summarize, to_csv, to_markdown};
+use avplug::experiment::bootstrap::BootstrapOptions;
+use avplug::experiment::merge::{write_spec, SpecFile, ROWS_FILE};
+use avplug::experiment::report::{write_report, Report};
 use avplug::experiment::RolloutRow;
 use avplug::planner::PlannerConfig;
 use avplug::scene::EnvironmentKind;
@@ -33,7 +35,7 @@ pub struct Args {
     /// Base seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Output folder: rollouts.jsonl, summary.md, summary.csv, summary.json.
+    /// Output folder: rollouts.jsonl, spec.json, summary.md/.csv/.json and the figures (.png, .svg).
     #[arg(long, default_value = "results/experiment")]
     out: PathBuf,
     /// Run a deterministic slice I/N of the scenes (for batch queues); join with `avplug merge`.
@@ -49,9 +51,20 @@ pub struct Args {
     /// Planner configuration file (TOML).
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Bootstrap resamples of the medians' confidence intervals.
+    #[arg(long, default_value_t = 2000)]
+    bootstrap: usize,
     /// No progress bars.
     #[arg(long)]
     quiet: bool,
+}
+
+/// Prints the table and where the reports went.
+pub fn print_report(report: &Report) {
+    print!("{}", report.markdown);
+    let list = |paths: &[PathBuf]| paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ");
+    println!("summary: {}", list(&report.summary_files));
+    println!("figures: {}", list(&report.figures));
 }
 
 struct Bars {
@@ -98,7 +111,10 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(b) = &args.backends {
         setup.backends = b.parse()?;
     }
+    let bootstrap = BootstrapOptions { resamples: args.bootstrap, ..BootstrapOptions::with_seed(args.seed) };
+    bootstrap.check()?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    write_spec(&args.out, &SpecFile::new(&spec, &setup)?)?;
     let multi = MultiProgress::new();
     let overall = multi.add(ProgressBar::new(spec.total() as u64));
     overall.set_style(
@@ -111,16 +127,12 @@ pub fn run(args: Args) -> Result<()> {
     }
     let start = Instant::now();
     let bars = Bars { overall: overall.clone(), new: Default::default() };
-    let rows = run_batch(&spec, &setup, &args.out.join("rollouts.jsonl"), &bars)?;
+    let rows = run_batch(&spec, &setup, &args.out.join(ROWS_FILE), &bars)?;
     let new = bars.new.load(std::sync::atomic::Ordering::Relaxed);
     overall.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
-    let summary = summarize(&rows);
-    let md = to_markdown(&summary);
-    std::fs::write(args.out.join("summary.md"), &md)?;
-    std::fs::write(args.out.join("summary.csv"), to_csv(&summary))?;
-    std::fs::write(args.out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
-    print!("{md}");
+    let report = write_report(&args.out, &rows, &bootstrap)?;
+    print_report(&report);
     println!(
         "{} rollouts ({} run now, {} resumed) in {:.1} s ({:.2} rollouts/s); results in {}",
         rows.len(),

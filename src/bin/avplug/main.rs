@@ -4,6 +4,7 @@ mod crosscheck;
 mod experiment;
 mod grasps;
 mod inspect;
+mod merge;
 mod plan;
 mod render;
 mod rollout;
@@ -40,6 +41,8 @@ enum Command {
     Rollout(rollout::Args),
     /// Rollouts over environments, tiers and policies: the paper's Table I.
     Experiment(experiment::Args),
+    /// Join the output folders of sharded experiments into one report.
+    Merge(merge::Args),
     /// What AVPLUG does next after recorded frames: the next view or a grasp, with reasons.
     Plan(plan::Args),
     /// A suction grasp set on a mesh: statistics, quality histogram, picture, JSON.
@@ -64,6 +67,7 @@ fn main() -> Result<()> {
         Command::Inspect(args) => inspect::run(args),
         Command::Rollout(args) => rollout::run(args),
         Command::Experiment(args) => experiment::run(args),
+        Command::Merge(args) => merge::run(args),
         Command::Plan(args) => plan::run(args),
         Command::Grasps(args) => grasps::run_grasps(args),
         Command::QualityMap(args) => grasps::run_quality_map(args),

@@ -1,0 +1,101 @@
+//! `avplug merge`: the shards of a sweep joined into one report.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+use avplug::experiment::bootstrap::BootstrapOptions;
+use avplug::experiment::merge::{merge_dirs, write_merged, ROWS_FILE};
+use avplug::experiment::report::write_report;
+
+use crate::experiment::print_report;
+
+/// Arguments of `avplug merge`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Output folders of `avplug experiment --shard I/N` runs.
+    #[arg(required = true)]
+    dirs: Vec<PathBuf>,
+    /// Where the joined rollouts.jsonl, spec.json, summaries and figures go
+    /// (rows already there are joined too).
+    #[arg(long)]
+    out: PathBuf,
+    /// Seed of the bootstrap intervals when no folder recorded its spec
+    /// (otherwise the experiment's seed is used).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Bootstrap resamples of the medians' confidence intervals.
+    #[arg(long, default_value_t = 2000)]
+    bootstrap: usize,
+    /// Fail when rollouts of the experiment are missing instead of reporting on the rows present.
+    #[arg(long)]
+    strict: bool,
+}
+
+/// The rows of missing rollouts printed before "... and N more".
+const MISSING_SHOWN: usize = 20;
+
+pub fn run(args: Args) -> Result<()> {
+    let mut dirs: Vec<PathBuf> = Vec::new();
+    let same = |a: &PathBuf, b: &PathBuf| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => a == b,
+    };
+    for d in &args.dirs {
+        if !dirs.iter().any(|x| same(x, d)) {
+            dirs.push(d.clone());
+        }
+    }
+    // Rows already in the output folder are joined, never overwritten.
+    if args.out.join(ROWS_FILE).exists() && !dirs.iter().any(|d| same(d, &args.out)) {
+        eprintln!("{} already has {ROWS_FILE}: its rows are joined too", args.out.display());
+        dirs.push(args.out.clone());
+    }
+    let merged = merge_dirs(&dirs)?;
+    if merged.rows.is_empty() {
+        bail!("the folders hold no rollout rows");
+    }
+    for (dir, shard) in &merged.shards {
+        if shard.is_none() {
+            eprintln!("warning: {} has no spec.json: its rows cannot be checked against the experiment", dir.display());
+        }
+    }
+    if !merged.ignored.is_empty() {
+        eprintln!("warning: {} rows lie outside the experiment's spec and are left out", merged.ignored.len());
+    }
+    if !merged.missing.is_empty() {
+        let expected = merged.rows.len() + merged.missing.len();
+        eprintln!("incomplete: {} of {expected} rollouts are missing:", merged.missing.len());
+        let count = merged.shard_count();
+        for m in merged.missing.iter().take(MISSING_SHOWN) {
+            let shard = count.map_or(String::new(), |n| format!(" (shard {}/{n})", m.scene % n));
+            eprintln!("  {} tier {} scene {} {}{shard}", m.key.0, m.key.1, m.key.2, m.key.3);
+        }
+        if merged.missing.len() > MISSING_SHOWN {
+            eprintln!("  ... and {} more", merged.missing.len() - MISSING_SHOWN);
+        }
+        if let Some(n) = count {
+            let mut absent: Vec<usize> = merged.missing.iter().map(|m| m.scene % n).collect();
+            absent.sort_unstable();
+            absent.dedup();
+            let list = absent.iter().map(|i| format!("{i}/{n}")).collect::<Vec<_>>().join(", ");
+            eprintln!("rows are missing from shard(s) {list}: run them and merge again, or rerun `avplug experiment` with the same arguments and --out {} to fill the gaps there", args.out.display());
+        }
+        if args.strict {
+            bail!("{} rollouts are missing (--strict)", merged.missing.len());
+        }
+    }
+    let seed = merged.spec.as_ref().map_or(args.seed, |s| s.batch.seed);
+    let bootstrap = BootstrapOptions { resamples: args.bootstrap, ..BootstrapOptions::with_seed(seed) };
+    bootstrap.check()?;
+    write_merged(&args.out, &merged).with_context(|| format!("cannot write into {}", args.out.display()))?;
+    let report = write_report(&args.out, &merged.rows, &bootstrap)?;
+    print_report(&report);
+    println!(
+        "{} rollouts from {} folders ({} duplicates dropped); results in {}",
+        merged.rows.len(),
+        dirs.len(),
+        merged.duplicates,
+        args.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,50 @@
+//! An experiment folder's reports: `summary.md`, `summary.csv`,
+//! `summary.json` and the figures, written the same way by `avplug
+//! experiment` and by `avplug merge`.
+
+use std::path::{Path, PathBuf};
+
+use crate::experiment::bootstrap::BootstrapOptions;
+use crate::experiment::figures::write_figures;
+use crate::experiment::summary::{summarize_with, to_csv, to_markdown, SummaryRow};
+use crate::experiment::RolloutRow;
+use crate::{Error, Result};
+
+/// What [`write_report`] wrote.
+#[derive(Debug, Clone)]
+pub struct Report {
+    /// The summary table.
+    pub summary: Vec<SummaryRow>,
+    /// `summary.md`'s text: the table and a note on how it was computed.
+    pub markdown: String,
+    /// The summary files.
+    pub summary_files: Vec<PathBuf>,
+    /// The figure files.
+    pub figures: Vec<PathBuf>,
+}
+
+/// The note under the Markdown table.
+fn method_note(options: &BootstrapOptions) -> String {
+    format!(
+        "Medians and IQRs over successful rollouts; [{:.0} % CI]: percentile bootstrap of the median, {} resamples, seeded from the experiment seed {} and the cell.\n",
+        options.level * 100.0,
+        options.resamples,
+        options.seed
+    )
+}
+
+/// Summarises `rows` and writes the summary files and figures into `dir`.
+pub fn write_report(dir: &Path, rows: &[RolloutRow], options: &BootstrapOptions) -> Result<Report> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let summary = summarize_with(rows, options)?;
+    let markdown = format!("{}\n{}", to_markdown(&summary), method_note(options));
+    let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::invalid("summary", e.to_string()))?;
+    let mut summary_files = Vec::new();
+    for (name, text) in [("summary.md", markdown.as_str()), ("summary.csv", to_csv(&summary).as_str()), ("summary.json", json.as_str())] {
+        let path = dir.join(name);
+        std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
+        summary_files.push(path);
+    }
+    let figures = write_figures(dir, rows)?;
+    Ok(Report { summary, markdown, summary_files, figures })
+}
