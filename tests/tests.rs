@@ -16,6 +16,7 @@ mod map;
 mod minkowski;
 mod plan;
 mod planner;
+mod report;
 #[cfg(feature = "native")]
 mod render;
 mod scene;
