@@ -34,6 +34,12 @@ impl SpecFile {
         Ok(SpecFile { batch: batch.clone(), setup })
     }
 
+    /// The first field (a dotted path) in which `self` and `other` differ
+    /// as shards of one experiment, with its value in each; `None` when they agree.
+    pub fn difference(&self, other: &SpecFile) -> Result<Option<(String, String, String)>> {
+        Ok(first_difference(&self.comparable()?, &other.comparable()?, ""))
+    }
+
     /// What must agree between shards: everything but the shard and the
     /// grasp-set cache folder (a machine's own).
     fn comparable(&self) -> Result<serde_json::Value> {
@@ -330,9 +336,10 @@ mod tests {
     fn disagreeing_rows_and_specs_are_refused_by_name() {
         let root = tempfile::tempdir().unwrap();
         let a = folder(root.path(), "a", (0, 2), &[row(0, "avplug", 0, 1.0)]);
-        let b = folder(root.path(), "b", (1, 2), &[row(0, "avplug", 3, 1.0)]);
+        let changed = RolloutRow { steps: 3, ..row(0, "avplug", 0, 1.0) };
+        let b = folder(root.path(), "b", (1, 2), &[changed]);
         let e = merge_dirs(&[a.clone(), b]).unwrap_err().to_string();
-        assert!(e.contains("tabletop tier 1 scene 0 avplug") && e.contains("steps"), "{e}");
+        assert!(e.contains("tabletop tier 1 scene 0 avplug") && e.contains("steps is 0 in one and 3 in the other"), "{e}");
         let c = root.path().join("c");
         std::fs::create_dir_all(&c).unwrap();
         write_spec(&c, &SpecFile::new(&BatchSpec { seed: 6, ..batch((1, 2)) }, &RolloutSetup::default()).unwrap()).unwrap();

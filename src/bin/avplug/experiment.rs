@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use avplug::experiment::batch::{run_batch, BatchSpec, Progress, SceneSource};
 use avplug::experiment::runner::{PolicyKind, RolloutSetup};
 use avplug::experiment::bootstrap::BootstrapOptions;
-use avplug::experiment::merge::{write_spec, SpecFile, ROWS_FILE};
+use avplug::experiment::merge::{read_spec, write_spec, SpecFile, ROWS_FILE};
 use avplug::experiment::report::{write_report, Report};
 use avplug::experiment::RolloutRow;
 use avplug::planner::PlannerConfig;
@@ -114,7 +114,16 @@ pub fn run(args: Args) -> Result<()> {
     let bootstrap = BootstrapOptions { resamples: args.bootstrap, ..BootstrapOptions::with_seed(args.seed) };
     bootstrap.check()?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
-    write_spec(&args.out, &SpecFile::new(&spec, &setup)?)?;
+    let spec_file = SpecFile::new(&spec, &setup)?;
+    if let Some(earlier) = read_spec(&args.out)? {
+        if let Some((field, was, now)) = earlier.difference(&spec_file)? {
+            eprintln!(
+                "warning: {} holds rows of another experiment ({field} was {was}, now {now}); rows already there are reused as they are",
+                args.out.display()
+            );
+        }
+    }
+    write_spec(&args.out, &spec_file)?;
     let multi = MultiProgress::new();
     let overall = multi.add(ProgressBar::new(spec.total() as u64));
     overall.set_style(
