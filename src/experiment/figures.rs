@@ -174,6 +174,20 @@ fn histogram(values: &[f64], discrete: bool) -> (f64, f64, Vec<usize>) {
     (lo, width, counts)
 }
 
+/// The largest font size up to `max` at which `text` fits across `area`.
+fn fitted_size<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, text: &str, max: u32) -> std::result::Result<u32, String> {
+    let width = area.dim_in_pixel().0;
+    let mut size = max;
+    while size > 9 {
+        let (w, _) = area.estimate_text_size(text, &TextStyle::from((FONT, size).into_font())).map_err(msg)?;
+        if w + 12 <= width {
+            break;
+        }
+        size -= 1;
+    }
+    Ok(size)
+}
+
 /// One policy's histogram in `area`.
 fn draw_histogram<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
@@ -240,7 +254,7 @@ fn draw_distributions<DB: DrawingBackend>(
     x_desc: &str,
 ) -> DrawResult {
     root.fill(&WHITE).map_err(msg)?;
-    let body = root.titled(title, (FONT, 22)).map_err(msg)?;
+    let body = root.titled(title, (FONT, fitted_size(root, title, 22)?)).map_err(msg)?;
     let panels = body.split_evenly((cells.envs.len().max(1), cells.tiers.len().max(1)));
     for (e, env) in cells.envs.iter().enumerate() {
         for (t, &tier) in cells.tiers.iter().enumerate() {
