@@ -2,8 +2,12 @@
 //! and the paper's tables.
 
 pub mod batch;
+pub mod bootstrap;
 pub mod crosscheck;
+pub mod figures;
+pub mod merge;
 pub mod plan;
+pub mod report;
 pub mod runner;
 pub mod summary;
 pub mod views;
