@@ -40,7 +40,11 @@ fn check_pose_invariants(mesh: &TriangleMesh, com: &Point3<f64>, poses: &[Stable
         assert!(c.x.abs() < 1e-9 && c.y.abs() < 1e-9, "COM at {c:?}");
         assert!((c.z - p.com_height).abs() < 1e-9);
         assert!((p.transform.rotation * p.normal + Vector3::z()).norm() < 1e-9);
-        assert!(p.face.iter().all(|v| (p.transform * v).z.abs() < 1e-9 * size), "face not on the table");
+        // Hull triangles within COPLANAR_ANGLE of each other are merged into
+        // one face, so its vertices may stand that far (relative) off its plane.
+        let off = p.face.iter().map(|v| (p.transform * v).z.abs()).fold(0.0, f64::max);
+        let allowed = avplug::scene::stable_poses::COPLANAR_ANGLE * size + 1e-9 * size;
+        assert!(off < allowed, "face not on the table: a vertex {off:e} off (size {size}, allowed {allowed:e})");
     }
 }
 
