@@ -173,3 +173,23 @@ fn rollout_stages_prints_the_median_of_each_stage_per_branch() {
     }
     assert!(summary.iter().any(|l| l.trim_start().starts_with("grasp ") && l.contains("1 steps")), "{stdout}");
 }
+
+#[test]
+#[cfg(feature = "native")]
+fn location_sums_through_cgal_polygons_give_the_same_rollout() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("polygon.toml");
+    std::fs::write(&config, "location_sums = \"polygon\"\n").unwrap();
+    let hidden = scene("hidden");
+    for initial in ["60,0", "60,30"] {
+        let fast = rollout_json(&[&hidden, "--initial", initial]);
+        let cgal = rollout_json(&[&hidden, "--initial", initial, "--config", config.to_str().unwrap()]);
+        for key in ["success", "steps", "distance_m", "approach"] {
+            assert_eq!(fast[key], cgal[key], "{key} from {initial}: decomposed {fast}\npolygon {cgal}");
+        }
+    }
+    std::fs::write(&config, "location_sums = \"raster\"\n").unwrap();
+    let out = avplug(&["rollout", &hidden, "--config", config.to_str().unwrap()]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("location_sums"), "{}", String::from_utf8_lossy(&out.stderr));
+}

@@ -183,7 +183,7 @@ pub fn plan_frames(
     if frames.is_empty() {
         return Err(Error::invalid("frames", "no frames to plan on"));
     }
-    let (policy_backends, map) = backends(setup.backends, setup.planner.resolution)?;
+    let (policy_backends, map) = backends(setup.backends, &setup.planner)?;
     let mut policy = Avplug::new(
         setup.planner.clone(),
         workspace,

@@ -13,7 +13,7 @@ use crate::grasp::oracle::OracleParams;
 use crate::grasp::{GraspSetParams, SuctionCup};
 use crate::map::OccupancyMap;
 use crate::planner::{
-    rollout, Avplug, Backends, GridSearch, PlannerConfig, Policy, RolloutResult, Scoring, StepRecord, TargetKnowledge,
+    rollout, Avplug, LocationSums, Backends, GridSearch, PlannerConfig, Policy, RolloutResult, Scoring, StepRecord, TargetKnowledge,
     View,
 };
 use crate::scene::SimScene;
@@ -146,8 +146,17 @@ impl FromStr for BackendSet {
     }
 }
 
-/// The contour, Minkowski-sum and map backends of `set`.
-pub fn backends(set: BackendSet, resolution: f64) -> Result<(Backends, Box<dyn OccupancyMap>)> {
+/// The contour, Minkowski-sum and map backends of `set`, the sums filled as
+/// `planner.location_sums` asks, the map at `planner.resolution`.
+pub fn backends(set: BackendSet, planner: &PlannerConfig) -> Result<(Backends, Box<dyn OccupancyMap>)> {
+    let (mut backends, map) = backend_set(set, planner.resolution)?;
+    if planner.location_sums == LocationSums::Polygon {
+        backends.minkowski = Arc::new(crate::geometry::PolygonSumFill(backends.minkowski));
+    }
+    Ok((backends, map))
+}
+
+fn backend_set(set: BackendSet, resolution: f64) -> Result<(Backends, Box<dyn OccupancyMap>)> {
     match set {
         #[cfg(feature = "native")]
         BackendSet::Native => Ok((
@@ -179,7 +188,7 @@ pub fn make_policy(
     seed: u64,
 ) -> Result<Box<dyn Policy>> {
     let workspace = workspace_of(sim)?;
-    let (backends, map) = backends(setup.backends, setup.planner.resolution)?;
+    let (backends, map) = backends(setup.backends, &setup.planner)?;
     Ok(match kind {
         PolicyKind::Gridsearch => Box::new(GridSearch::new(setup.planner.clone(), workspace, map, initial)?),
         PolicyKind::Avplug | PolicyKind::Visibility => {

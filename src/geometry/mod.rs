@@ -105,6 +105,26 @@ pub trait MinkowskiSum: Send + Sync {
     }
 }
 
+/// A Minkowski-sum backend whose cell fill goes through its own polygon sum:
+/// [`MinkowskiSum::fill_sum_centres`] builds `region ⊕ convex` with the
+/// wrapped backend (CGAL, i_overlay) and fills its centres with
+/// [`raster::fill_centres`], the reference for the default decomposition.
+pub struct PolygonSumFill(pub std::sync::Arc<dyn MinkowskiSum>);
+
+impl MinkowskiSum for PolygonSumFill {
+    fn minkowski_sum(&self, region: &PolygonWithHoles, convex: &Polygon) -> Result<Vec<PolygonWithHoles>> {
+        self.0.minkowski_sum(region, convex)
+    }
+
+    fn fill_sum_centres(&self, grid: &mut BinaryGrid, region: &PolygonWithHoles, convex: &Polygon) -> Result<()> {
+        for piece in self.0.minkowski_sum(region, convex)? {
+            let rings: Vec<Polygon> = std::iter::once(piece.outer).chain(piece.holes).collect();
+            raster::fill_centres(grid, &rings);
+        }
+        Ok(())
+    }
+}
+
 /// A binary image, row-major; non-zero means set.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct BinaryGrid {

@@ -17,7 +17,7 @@ pub mod view;
 
 pub use avplug::{Avplug, Backends, Scoring, TargetPrior, Workspace};
 pub use candidates::{ApproachScorer, CandidateView};
-pub use config::{DirectionSampling, PlannerConfig, TieBreak};
+pub use config::{DirectionSampling, LocationSums, PlannerConfig, TieBreak};
 pub use gridsearch::{GridSearch, GridSweep};
 pub use insight::StepInsight;
 pub use location::{estimate_location, Footprint, LocationDistribution};
