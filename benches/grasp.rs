@@ -6,7 +6,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use avplug::geometry::mesh::TriangleMesh;
-use avplug::grasp::{GraspSet, GraspSetParams, Gravity, ObjectModel, SuctionCup, SuctionModel};
+use avplug::grasp::{GraspSet, GraspSetParams, Gravity, RigidBody, SuctionCup, SuctionModel};
 use avplug::render::bvh::MeshRayCaster;
 use avplug::render::{Ray, RayCaster};
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -74,7 +74,7 @@ fn cube() -> TriangleMesh {
 }
 
 fn bulb_model() -> SuctionModel {
-    let object = ObjectModel::new(bulb(), 0.03, Point3::new(0.0, 0.0, 0.065)).unwrap();
+    let object = RigidBody::new(bulb(), 0.03, Point3::new(0.0, 0.0, 0.065)).unwrap();
     SuctionModel::new(object, SuctionCup::default()).unwrap()
 }
 
@@ -92,7 +92,7 @@ fn benches(c: &mut Criterion) {
         });
     }
     let cube =
-        SuctionModel::new(ObjectModel::new(cube(), 0.05, Point3::origin()).unwrap(), SuctionCup::default()).unwrap();
+        SuctionModel::new(RigidBody::new(cube(), 0.05, Point3::origin()).unwrap(), SuctionCup::default()).unwrap();
     c.bench_function("grasp_quality_100_samples_cube_12_tris", |b| {
         b.iter(|| {
             cube.quality_seeded(black_box(&Point3::new(0.0, 0.0, 0.05)), &-Vector3::z(), Gravity::AlongApproach, 1)

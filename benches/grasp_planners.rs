@@ -9,7 +9,7 @@ use std::time::Duration;
 use avplug::geometry::mesh::TriangleMesh;
 use avplug::grasp::{
     oracle_grasps, plan_depth_grasps, DepthPlannerParams, GraspSet, GraspSetParams, GroundTruthChecker,
-    GroundTruthParams, ObjectModel, OracleParams, SuctionCup, SuctionModel, ToolModel,
+    GroundTruthParams, OracleParams, SuctionCup, SuctionModel, ToolModel,
 };
 use avplug::render::bvh::MeshRayCaster;
 use avplug::render::RayCaster;
@@ -33,7 +33,7 @@ fn slab() -> TriangleMesh {
 fn planners(c: &mut Criterion) {
     let bulb = BuiltinObject::Lightbulb.prepared().unwrap();
     let model = SuctionModel::new(
-        ObjectModel::new(bulb.model.mesh.clone(), bulb.model.mass.mass, bulb.model.mass.center_of_mass).unwrap(),
+        bulb.model.rigid_body().unwrap(),
         SuctionCup::default(),
     )
     .unwrap();

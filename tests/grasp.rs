@@ -7,7 +7,7 @@ use avplug::geometry::mesh::TriangleMesh;
 use avplug::grasp::model::in_suction_wrench_space;
 use avplug::grasp::quality_map::{quality_colour, AZIMUTH_BINS, POLAR_BINS};
 use avplug::grasp::{
-    CacheOutcome, GraspSet, GraspSetParams, Gravity, ObjectModel, QualityMap, SealFailure, SuctionCup, SuctionGrasp,
+    CacheOutcome, GraspSet, GraspSetParams, Gravity, RigidBody, QualityMap, SealFailure, SuctionCup, SuctionGrasp,
     SuctionModel, WeightedPose,
 };
 use avplug::render::bvh::MeshRayCaster;
@@ -103,7 +103,7 @@ fn cylinder(radius: f64, length: f64, segments: usize) -> TriangleMesh {
 }
 
 fn model(mesh: TriangleMesh, mass_kg: f64, com: Point3<f64>) -> SuctionModel {
-    SuctionModel::new(ObjectModel::new(mesh, mass_kg, com).unwrap(), SuctionCup::default()).unwrap()
+    SuctionModel::new(RigidBody::new(mesh, mass_kg, com).unwrap(), SuctionCup::default()).unwrap()
 }
 
 /// A 10 cm cube of 50 g (a cardboard box) centred at the origin.
@@ -486,7 +486,7 @@ fn bad_cups_and_grasps_are_rejected() {
     ));
     let g = Gravity::Direction(Vector3::zeros());
     assert!(m.quality_seeded(&Point3::origin(), &Vector3::z(), g, 0).is_err());
-    assert!(ObjectModel::new(cuboid([0.0; 3], [1.0; 3]), -1.0, Point3::origin()).is_err());
+    assert!(RigidBody::new(cuboid([0.0; 3], [1.0; 3]), -1.0, Point3::origin()).is_err());
 }
 
 // ---------------------------------------------------------------- grasp sets

@@ -149,11 +149,11 @@ fn oracle_rejects_mismatched_frames_and_bad_parameters() {
 
 #[test]
 fn oracle_on_the_light_bulb_returns_high_quality_grasps_from_above_and_the_side() {
-    use avplug::grasp::{GraspSet, GraspSetParams, ObjectModel, SuctionModel};
+    use avplug::grasp::{GraspSet, GraspSetParams, SuctionModel};
     use avplug::scene::BuiltinObject;
     let bulb = BuiltinObject::Lightbulb.prepared().unwrap();
     let model = SuctionModel::new(
-        ObjectModel::new(bulb.model.mesh.clone(), bulb.model.mass.mass, bulb.model.mass.center_of_mass).unwrap(),
+        bulb.model.rigid_body().unwrap(),
         SuctionCup::default(),
     )
     .unwrap();

@@ -3,7 +3,7 @@
 //! quality map over approach directions.
 //!
 //! Everything here works in the object's own frame on plain inputs — a mesh,
-//! its mass and centre of mass ([`ObjectModel`]) and, for the map, a list of
+//! its mass and centre of mass ([`RigidBody`]) and, for the map, a list of
 //! stable poses with probabilities ([`WeightedPose`]) — so it does not depend
 //! on where those come from.
 //!
@@ -44,7 +44,7 @@ pub use set::{CacheOutcome, GraspSet, GraspSetParams};
 /// An object as the grasp model sees it: geometry in metres (object frame)
 /// and mass properties.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ObjectModel {
+pub struct RigidBody {
     /// The surface, counter-clockwise winding seen from outside.
     pub mesh: TriangleMesh,
     /// Mass in kilograms.
@@ -53,10 +53,10 @@ pub struct ObjectModel {
     pub center_of_mass: Point3<f64>,
 }
 
-impl ObjectModel {
+impl RigidBody {
     /// An object from parts, validated.
     pub fn new(mesh: TriangleMesh, mass_kg: f64, center_of_mass: Point3<f64>) -> Result<Self> {
-        let o = ObjectModel { mesh, mass_kg, center_of_mass };
+        let o = RigidBody { mesh, mass_kg, center_of_mass };
         o.validate()?;
         Ok(o)
     }

@@ -8,7 +8,7 @@ use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
 use super::cup::{SuctionCup, GRAVITY};
-use super::ObjectModel;
+use super::RigidBody;
 use crate::error::ensure_finite;
 use crate::render::bvh::MeshRayCaster;
 use crate::render::Ray;
@@ -120,7 +120,7 @@ impl Frame {
 /// The suction model of one object: its ray caster, mass properties and cup.
 #[derive(Debug, Clone)]
 pub struct SuctionModel {
-    object: ObjectModel,
+    object: RigidBody,
     cup: SuctionCup,
     caster: MeshRayCaster,
 }
@@ -146,7 +146,7 @@ pub fn in_suction_wrench_space(cup: &SuctionCup, force: &Vector3<f64>, torque: &
 
 impl SuctionModel {
     /// A model for `object` gripped with `cup` (both validated).
-    pub fn new(object: ObjectModel, cup: SuctionCup) -> Result<Self> {
+    pub fn new(object: RigidBody, cup: SuctionCup) -> Result<Self> {
         object.validate()?;
         cup.validate()?;
         let caster = MeshRayCaster::new(std::slice::from_ref(&object.mesh))?;
@@ -154,7 +154,7 @@ impl SuctionModel {
     }
 
     /// The object.
-    pub fn object(&self) -> &ObjectModel {
+    pub fn object(&self) -> &RigidBody {
         &self.object
     }
 

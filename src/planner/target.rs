@@ -52,7 +52,7 @@ impl TargetKnowledge {
         yaw_bins: usize,
         psi_deg: f64,
     ) -> Result<Self> {
-        let body = crate::grasp::ObjectModel::new(object.mesh.clone(), object.mass.mass, object.mass.center_of_mass)?;
+        let body = object.rigid_body()?;
         let model = SuctionModel::new(body, cup)?;
         let grasps = match cache_dir {
             Some(dir) => GraspSet::load_or_compute(&model, params, dir)?.0,

@@ -173,6 +173,12 @@ pub struct ObjectModel {
 }
 
 impl ObjectModel {
+    /// The object as the grasp model sees it: its whole mesh, mass and
+    /// centre of mass.
+    pub fn rigid_body(&self) -> Result<crate::grasp::RigidBody> {
+        crate::grasp::RigidBody::new(self.mesh.clone(), self.mass.mass, self.mass.center_of_mass)
+    }
+
     /// An object from closed parts; each is checked with [`check_closed`].
     pub fn from_parts(name: &str, parts: Vec<ObjectPart>) -> Result<Self> {
         if parts.is_empty() {

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use avplug::grasp::quality_map::quality_colour;
 use avplug::grasp::{
-    self, GraspSet, GraspSetParams, QualityMap, SuctionCup, SuctionGrasp, SuctionModel, WeightedPose,
+    GraspSet, GraspSetParams, QualityMap, SuctionCup, SuctionGrasp, SuctionModel, WeightedPose,
 };
 use avplug::render::bvh::MeshRayCaster;
 use avplug::render::{Ray, RayCaster};
@@ -74,7 +74,7 @@ pub struct QualityMapArgs {
 fn grasp_set(args: &SetArgs) -> Result<(ObjectModel, GraspSet)> {
     let object = load_object(&args.mesh, args.scale)?;
     let model = SuctionModel::new(
-        grasp::ObjectModel::new(object.mesh.clone(), object.mass.mass, object.mass.center_of_mass)?,
+        object.rigid_body()?,
         SuctionCup::default(),
     )?;
     let params = GraspSetParams { count: args.count, seed: args.seed, ..GraspSetParams::default() };
