@@ -94,6 +94,17 @@ impl Default for RolloutSetup {
     }
 }
 
+impl RolloutSetup {
+    /// The default setup with `planner`; the oracle takes its psi, so the
+    /// grasps the simulation offers are the ones the planner expects.
+    pub fn with_planner(planner: PlannerConfig) -> Self {
+        let mut setup = RolloutSetup::default();
+        setup.oracle.psi_deg = planner.psi_deg;
+        setup.planner = planner;
+        setup
+    }
+}
+
 /// `$AVPLUG_CACHE`, else `$XDG_CACHE_HOME/avplug`, else `~/.cache/avplug`, else `./.avplug-cache`.
 pub fn default_cache_dir() -> PathBuf {
     if let Some(d) = std::env::var_os("AVPLUG_CACHE") {

@@ -5,12 +5,11 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use avplug::experiment::batch::{run_batch, BatchSpec, Progress, SceneSource};
-use avplug::experiment::runner::{PolicyKind, RolloutSetup};
+use avplug::experiment::runner::PolicyKind;
 use avplug::experiment::bootstrap::BootstrapOptions;
 use avplug::experiment::merge::{read_spec, write_spec, SpecFile, ROWS_FILE};
 use avplug::experiment::report::{write_report, Report};
 use avplug::experiment::RolloutRow;
-use avplug::planner::PlannerConfig;
 use avplug::scene::EnvironmentKind;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 
@@ -45,17 +44,8 @@ pub struct Args {
     /// default) or `stable` (drawn by quasi-static probability: most lie down).
     #[arg(long, default_value = "upright")]
     occluders: String,
-    /// Backends: native (OctoMap, OpenCV, CGAL) or pure (the pure-Rust ones).
-    #[arg(long)]
-    backends: Option<String>,
-    /// How the initial view is drawn from the seed: `occluded` (uniformly from
-    /// the grid views from which the target cannot be grasped at once: the
-    /// search starts with the target occluded) or `uniform` (from all grid views).
-    #[arg(long, default_value = "occluded")]
-    initial_views: String,
-    /// Planner configuration file (TOML).
-    #[arg(long)]
-    config: Option<PathBuf>,
+    #[command(flatten)]
+    setup: crate::setup::SetupArgs,
     /// Bootstrap resamples of the medians' confidence intervals.
     #[arg(long, default_value_t = 2000)]
     bootstrap: usize,
@@ -108,15 +98,7 @@ pub fn run(args: Args) -> Result<()> {
     let spec = BatchSpec { envs, scenes, policies, rollouts: args.rollouts, seed: args.seed, shard: parse_shard(&args.shard)?,
         occluder_poses: crate::scene::parse_pose_draw(&args.occluders)?,
     };
-    let mut setup = RolloutSetup::default();
-    if let Some(path) = &args.config {
-        setup.planner = PlannerConfig::from_file(path)?;
-        setup.oracle.psi_deg = setup.planner.psi_deg;
-    }
-    if let Some(b) = &args.backends {
-        setup.backends = b.parse()?;
-    }
-    setup.initial_views = args.initial_views.parse()?;
+    let setup = args.setup.setup()?;
     let bootstrap = BootstrapOptions { resamples: args.bootstrap, ..BootstrapOptions::with_seed(args.seed) };
     bootstrap.check()?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;

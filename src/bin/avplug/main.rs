@@ -10,6 +10,7 @@ mod render;
 mod rollout;
 mod scene;
 mod selftest;
+mod setup;
 mod show;
 mod stable_poses;
 mod views;

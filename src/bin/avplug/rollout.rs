@@ -4,9 +4,9 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use avplug::experiment::runner::{prepare_target, run_rollout, PolicyKind, RolloutSetup};
+use avplug::experiment::runner::{prepare_target, run_rollout, PolicyKind};
 use avplug::geometry::SphericalAngles;
-use avplug::planner::{Decision, PlannerConfig, StageTime, StepRecord};
+use avplug::planner::{Decision, StageTime, StepRecord};
 use avplug::scene::SimScene;
 
 /// Arguments of `avplug rollout`.
@@ -24,9 +24,6 @@ pub struct Args {
     /// centre); default: a grid view drawn with the seed.
     #[arg(long, value_name = "POLAR,AZIMUTH")]
     initial: Option<String>,
-    /// Planner configuration file (TOML; missing keys keep their defaults).
-    #[arg(long)]
-    config: Option<PathBuf>,
     /// Write the per-step trace here (JSON lines: a header that replays the
     /// rollout (`avplug show`), one line per planning call, then the result).
     #[arg(long)]
@@ -37,14 +34,8 @@ pub struct Args {
     /// Steps at which to export the map (comma-separated; default: every step).
     #[arg(long, value_delimiter = ',')]
     export_steps: Vec<usize>,
-    /// Backends: native (OctoMap, OpenCV, CGAL) or pure (the pure-Rust ones).
-    #[arg(long)]
-    backends: Option<String>,
-    /// How the initial view is drawn from the seed: `occluded` (uniformly from
-    /// the grid views from which the target cannot be grasped at once: the
-    /// search starts with the target occluded) or `uniform` (from all grid views).
-    #[arg(long, default_value = "occluded")]
-    initial_views: String,
+    #[command(flatten)]
+    setup: crate::setup::SetupArgs,
     /// Print the result as JSON instead of the log.
     #[arg(long)]
     json: bool,
@@ -121,15 +112,7 @@ fn describe(r: &StepRecord) -> String {
 
 pub fn run(args: Args) -> Result<()> {
     let kind: PolicyKind = args.policy.parse()?;
-    let mut setup = RolloutSetup::default();
-    if let Some(path) = &args.config {
-        setup.planner = PlannerConfig::from_file(path)?;
-        setup.oracle.psi_deg = setup.planner.psi_deg;
-    }
-    if let Some(b) = &args.backends {
-        setup.backends = b.parse()?;
-    }
-    setup.initial_views = args.initial_views.parse()?;
+    let setup = args.setup.setup()?;
     let sim = SimScene::load(&args.scene)?;
     let target = prepare_target(&sim, &setup)?;
     let mut trace = match &args.trace {

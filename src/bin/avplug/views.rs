@@ -6,9 +6,8 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use rayon::prelude::*;
 use avplug::experiment::batch::{cell_scene, BatchSpec, SceneSource};
-use avplug::experiment::runner::{prepare_target, PolicyKind, RolloutSetup};
+use avplug::experiment::runner::{prepare_target, PolicyKind};
 use avplug::experiment::views::{survey_views, ViewVerdict};
-use avplug::planner::PlannerConfig;
 use avplug::scene::{EnvironmentKind, SimScene};
 
 /// Arguments of `avplug views`.
@@ -68,11 +67,7 @@ fn fraction(verdicts: &[ViewVerdict]) -> f64 {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let mut setup = RolloutSetup::default();
-    if let Some(path) = &args.config {
-        setup.planner = PlannerConfig::from_file(path)?;
-        setup.oracle.psi_deg = setup.planner.psi_deg;
-    }
+    let setup = crate::setup::planner_setup(args.config.as_ref())?;
     let scenes: Vec<(String, SimScene)> = match &args.scene {
         Some(path) => vec![(path.display().to_string(), SimScene::load(path)?)],
         None => {
