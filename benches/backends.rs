@@ -7,59 +7,20 @@ use std::f64::consts::TAU;
 use std::hint::black_box;
 
 use avplug::geometry::{
-    BinaryGrid, CgalMinkowski, ContourTracer, Kernel, MinkowskiSum, OpenCvContours, Polygon, PolygonWithHoles,
+    CgalMinkowski, ContourTracer, Kernel, MinkowskiSum, OpenCvContours, Polygon, PolygonWithHoles,
     PureContours, PureMinkowski,
 };
 use avplug::map::{InsertOptions, OcTree, OccupancyMap, UnknownPolicy, VoxelMap};
-use avplug::sensor::{look_at, DepthImage, Intrinsics};
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use nalgebra::{Point2, Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+#[path = "../tests/support.rs"]
+mod support;
+use support::{blobs, synthetic_frame, VIEW_RADIUS};
+
 const RESOLUTION: f64 = 0.01;
-const VIEW_RADIUS: f64 = 0.6;
-
-fn ray_box(origin: &Point3<f64>, dir: &Vector3<f64>, min: &Point3<f64>, max: &Point3<f64>) -> Option<f64> {
-    let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
-    for i in 0..3 {
-        let inv = 1.0 / dir[i];
-        let (a, b) = ((min[i] - origin[i]) * inv, (max[i] - origin[i]) * inv);
-        t0 = t0.max(a.min(b));
-        t1 = t1.min(a.max(b));
-    }
-    (t0 <= t1 && t0 > 0.0).then_some(t0)
-}
-
-/// The analytic 640x480 frame of benches/map.rs: a table and three boxes
-/// seen from the 0.6 m view sphere.
-fn synthetic_frame() -> (Point3<f64>, Vec<Point3<f64>>) {
-    let k = Intrinsics::default();
-    let polar = 35f64.to_radians();
-    let eye = Point3::new(VIEW_RADIUS * polar.sin(), 0.0, VIEW_RADIUS * polar.cos());
-    let pose = look_at(&eye, &Point3::origin(), &Vector3::x()).unwrap();
-    let table = (Point3::new(-0.6, -0.6, -1.0), Point3::new(0.6, 0.6, 0.0));
-    let boxes = [
-        (Point3::new(-0.10, -0.05, 0.0), Point3::new(0.00, 0.05, 0.12)),
-        (Point3::new(0.04, 0.05, 0.0), Point3::new(0.12, 0.15, 0.08)),
-        (Point3::new(-0.05, -0.18, 0.0), Point3::new(0.05, -0.10, 0.20)),
-    ];
-    let mut depth = vec![DepthImage::NO_RETURN; k.width * k.height];
-    for v in 0..k.height {
-        for u in 0..k.width {
-            let dir = pose.rotation * k.pixel_ray(u as f64, v as f64);
-            let hit = std::iter::once(&table)
-                .chain(&boxes)
-                .filter_map(|(lo, hi)| ray_box(&eye, &dir, lo, hi))
-                .fold(f64::INFINITY, f64::min);
-            if hit.is_finite() {
-                depth[v * k.width + u] = hit as f32;
-            }
-        }
-    }
-    let image = DepthImage { width: k.width, height: k.height, depth };
-    (eye, image.deproject(&k, &pose, None).unwrap())
-}
 
 fn occupancy(c: &mut Criterion) {
     let (eye, points) = synthetic_frame();
@@ -164,26 +125,6 @@ fn minkowski(c: &mut Criterion) {
         });
         group.finish();
     }
-}
-
-/// The 20 seeded blobs of benches/contour.rs.
-fn blobs() -> BinaryGrid {
-    let mut rng = ChaCha8Rng::seed_from_u64(20);
-    let mut g = BinaryGrid::new(400, 400);
-    for i in 0..20 {
-        let (cx, cy) = (rng.random_range(30..370) as i64, rng.random_range(30..370) as i64);
-        let r = rng.random_range(8..28) as i64;
-        for y in (cy - r).max(0)..(cy + r).min(400) {
-            for x in (cx - r).max(0)..(cx + r).min(400) {
-                let d2 = (x - cx).pow(2) + (y - cy).pow(2);
-                let inside = if i % 2 == 0 { d2 <= r * r } else { true };
-                if inside && !(i % 5 == 0 && d2 <= (r / 3).pow(2)) {
-                    g.set(x as usize, y as usize, true);
-                }
-            }
-        }
-    }
-    g
 }
 
 fn contours(c: &mut Criterion) {

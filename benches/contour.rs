@@ -1,31 +1,12 @@
 //! Contours and morphology of a 400x400 occupancy grid with ~20 blobs (the
 //! size of the 0.4 m worksurface slice at 1 mm, or a 4 m one at 1 cm).
-use avplug::geometry::{BinaryGrid, ChainApproximation, ContourTracer, Kernel, OpenCvContours};
+use avplug::geometry::{ChainApproximation, ContourTracer, Kernel, OpenCvContours};
 use criterion::{criterion_group, criterion_main, Criterion};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
 
-/// 20 seeded blobs: discs and rectangles, some with holes.
-fn blobs() -> BinaryGrid {
-    let mut rng = ChaCha8Rng::seed_from_u64(20);
-    let mut g = BinaryGrid::new(400, 400);
-    for i in 0..20 {
-        let (cx, cy) = (rng.random_range(30..370) as i64, rng.random_range(30..370) as i64);
-        let r = rng.random_range(8..28) as i64;
-        for y in (cy - r).max(0)..(cy + r).min(400) {
-            for x in (cx - r).max(0)..(cx + r).min(400) {
-                let d2 = (x - cx).pow(2) + (y - cy).pow(2);
-                let inside = if i % 2 == 0 { d2 <= r * r } else { true };
-                let hole = i % 5 == 0 && d2 <= (r / 3).pow(2);
-                if inside && !hole {
-                    g.set(x as usize, y as usize, true);
-                }
-            }
-        }
-    }
-    g
-}
+#[path = "../tests/support.rs"]
+mod support;
+use support::blobs;
 
 fn contour(c: &mut Criterion) {
     let grid = blobs();

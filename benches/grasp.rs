@@ -12,31 +12,9 @@ use avplug::render::{Ray, RayCaster};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Point3, Vector3};
 
-/// A closed surface of revolution about z from a `(radius, z)` profile that
-/// starts and ends on the axis.
-fn revolution(profile: &[(f64, f64)], segments: usize) -> TriangleMesh {
-    let rings = &profile[1..profile.len() - 1];
-    let mut vertices = vec![Point3::new(0.0, 0.0, profile[0].1)];
-    for &(r, z) in rings {
-        for j in 0..segments {
-            let phi = 2.0 * PI * j as f64 / segments as f64;
-            vertices.push(Point3::new(r * phi.cos(), r * phi.sin(), z));
-        }
-    }
-    let top = vertices.len() as u32;
-    vertices.push(Point3::new(0.0, 0.0, profile[profile.len() - 1].1));
-    let idx = |k: usize, j: usize| (1 + k * segments + j % segments) as u32;
-    let mut triangles = Vec::new();
-    for j in 0..segments {
-        triangles.push([0, idx(0, j + 1), idx(0, j)]);
-        for k in 0..rings.len() - 1 {
-            triangles.push([idx(k, j), idx(k, j + 1), idx(k + 1, j + 1)]);
-            triangles.push([idx(k, j), idx(k + 1, j + 1), idx(k + 1, j)]);
-        }
-        triangles.push([top, idx(rings.len() - 1, j), idx(rings.len() - 1, j + 1)]);
-    }
-    TriangleMesh::new("bulb", vertices, triangles).unwrap()
-}
+#[path = "../tests/support.rs"]
+mod support;
+use support::revolution;
 
 /// An A19-like bulb: 60 mm glass dome on a neck and a 26 mm screw base, 110 mm tall.
 fn bulb() -> TriangleMesh {

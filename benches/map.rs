@@ -8,56 +8,16 @@
 use std::hint::black_box;
 
 use avplug::map::{Aabb, InsertOptions, OcTree, OccupancyMap, UnknownPolicy};
-use avplug::sensor::{look_at, DepthImage, Intrinsics};
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+#[path = "../tests/support.rs"]
+mod support;
+use support::{synthetic_frame, VIEW_RADIUS};
+
 const RESOLUTION: f64 = 0.01;
-const VIEW_RADIUS: f64 = 0.6;
-
-/// Ray parameter of the first hit of `origin + t dir` with the box, if any.
-fn ray_box(origin: &Point3<f64>, dir: &Vector3<f64>, min: &Point3<f64>, max: &Point3<f64>) -> Option<f64> {
-    let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
-    for i in 0..3 {
-        let inv = 1.0 / dir[i];
-        let (a, b) = ((min[i] - origin[i]) * inv, (max[i] - origin[i]) * inv);
-        t0 = t0.max(a.min(b));
-        t1 = t1.min(a.max(b));
-    }
-    (t0 <= t1 && t0 > 0.0).then_some(t0)
-}
-
-/// Camera position and the frame's world points.
-fn synthetic_frame() -> (Point3<f64>, Vec<Point3<f64>>) {
-    let k = Intrinsics::default();
-    let polar = 35f64.to_radians();
-    let eye = Point3::new(VIEW_RADIUS * polar.sin(), 0.0, VIEW_RADIUS * polar.cos());
-    let pose = look_at(&eye, &Point3::origin(), &Vector3::x()).unwrap();
-    let table = (Point3::new(-0.6, -0.6, -1.0), Point3::new(0.6, 0.6, 0.0));
-    let boxes = [
-        (Point3::new(-0.10, -0.05, 0.0), Point3::new(0.00, 0.05, 0.12)),
-        (Point3::new(0.04, 0.05, 0.0), Point3::new(0.12, 0.15, 0.08)),
-        (Point3::new(-0.05, -0.18, 0.0), Point3::new(0.05, -0.10, 0.20)),
-    ];
-    let mut depth = vec![DepthImage::NO_RETURN; k.width * k.height];
-    for v in 0..k.height {
-        for u in 0..k.width {
-            // Camera-frame z of the pixel ray is 1, so the ray parameter is the depth.
-            let dir = pose.rotation * k.pixel_ray(u as f64, v as f64);
-            let hit = std::iter::once(&table)
-                .chain(&boxes)
-                .filter_map(|(lo, hi)| ray_box(&eye, &dir, lo, hi))
-                .fold(f64::INFINITY, f64::min);
-            if hit.is_finite() {
-                depth[v * k.width + u] = hit as f32;
-            }
-        }
-    }
-    let image = DepthImage { width: k.width, height: k.height, depth };
-    (eye, image.deproject(&k, &pose, None).unwrap())
-}
 
 fn inserts(c: &mut Criterion) {
     let (eye, points) = synthetic_frame();

@@ -4,18 +4,11 @@
 
 mod map {
     use avplug::map::{Aabb, InsertOptions, Occupancy, OccupancyMap, RayOutcome, SensorModel, UnknownPolicy, VoxelMap};
-    use avplug::Error;
     use nalgebra::{Point3, Vector3};
 
-    // The scene of tests/map.rs: a sensor at a 2 cm cell centre looks along
-    // +x at a box whose near face (x = 1.005 m) lies inside cell layer [1.00, 1.02].
-    pub const RES: f64 = 0.02;
-    pub const FACE_X: f64 = 1.005;
+    use crate::support::{invalid_what, on_axis, sensor, FACE_X, RES};
 
-    pub fn sensor() -> Point3<f64> {
-        Point3::new(0.01, 0.01, 0.01)
-    }
-
+    // The scene of tests/map.rs (see tests/support.rs).
     /// The near face of the box [1.005, 1.205] x [-0.195, 0.215]^2 on a 5 mm grid.
     pub fn box_cloud() -> Vec<Point3<f64>> {
         let n = 82;
@@ -34,17 +27,6 @@ mod map {
         let mut map = VoxelMap::new(RES).unwrap();
         map.insert_point_cloud(&box_cloud(), sensor(), options).unwrap();
         map
-    }
-
-    fn on_axis(x: f64) -> Point3<f64> {
-        Point3::new(x, sensor().y, sensor().z)
-    }
-
-    fn invalid_what(result: Result<impl std::fmt::Debug, Error>) -> String {
-        match result {
-            Err(Error::InvalidInput { what, .. }) => what,
-            other => panic!("expected InvalidInput, got {other:?}"),
-        }
     }
 
     #[test]
@@ -377,42 +359,13 @@ mod map_agreement {
 
 mod contour {
     use avplug::geometry::{
-        regions_from_contours, simple_regions, BinaryGrid, ChainApproximation, Contour, ContourTracer, Kernel, Polygon,
+        regions_from_contours, simple_regions, BinaryGrid, ChainApproximation, ContourTracer, Kernel, Polygon,
         PureContours, Smoothing,
     };
     use avplug::Error;
     use nalgebra::Point2;
 
-    pub fn grid_with(width: usize, height: usize, rects: &[(usize, usize, usize, usize)]) -> BinaryGrid {
-        let mut g = BinaryGrid::new(width, height);
-        for &(x0, y0, x1, y1) in rects {
-            for y in y0..y1 {
-                for x in x0..x1 {
-                    g.set(x, y, true);
-                }
-            }
-        }
-        g
-    }
-
-    /// A 7x7 block at (2, 2) with its 3x3 centre cleared.
-    pub fn ring() -> BinaryGrid {
-        let mut g = grid_with(12, 12, &[(2, 2, 9, 9)]);
-        for y in 4..7 {
-            for x in 4..7 {
-                g.set(x, y, false);
-            }
-        }
-        g
-    }
-
-    pub fn pixel_polygon(c: &Contour) -> Polygon {
-        Polygon { vertices: c.points.iter().map(|&(x, y)| Point2::new(f64::from(x), f64::from(y))).collect() }
-    }
-
-    fn set_cells(g: &BinaryGrid) -> Vec<(usize, usize)> {
-        (0..g.height).flat_map(|y| (0..g.width).map(move |x| (x, y))).filter(|&(x, y)| g.get(x, y)).collect()
-    }
+    use crate::support::{grid_with, island_in_a_hole, pixel_polygon, ring, set_cells};
 
     #[test]
     fn pure_ring_gives_an_outer_and_a_hole_in_opencv_orientation() {
@@ -436,17 +389,7 @@ mod contour {
         // The later (lower) start comes first, as OpenCV orders them.
         assert_eq!(two.iter().map(|c| -c.doubled_signed_area()).collect::<Vec<_>>(), vec![2 * 35, 2 * 9]);
         assert_eq!(t.contours(&grid_with(8, 8, &[(1, 1, 3, 3), (3, 3, 5, 5)])).unwrap().len(), 1);
-        let mut g = grid_with(15, 15, &[(1, 1, 14, 14)]);
-        for y in 3..12 {
-            for x in 3..12 {
-                g.set(x, y, false);
-            }
-        }
-        for y in 6..9 {
-            for x in 6..9 {
-                g.set(x, y, true);
-            }
-        }
+        let g = island_in_a_hole();
         let c = t.contours(&g).unwrap();
         assert_eq!(c.len(), 3);
         assert_eq!(c.iter().filter(|c| c.is_hole).count(), 1);
@@ -592,52 +535,13 @@ mod frame_agreement {
     //! z = 0, on both sides of a cell boundary, so this is where f32/f64
     //! rounding would show.
     use avplug::map::{Aabb, InsertOptions, OcTree, OccupancyMap, VoxelMap};
-    use avplug::sensor::{look_at, DepthImage, Intrinsics};
-    use nalgebra::{Point3, Vector3};
+    use nalgebra::Point3;
 
-    fn ray_box(origin: &Point3<f64>, dir: &Vector3<f64>, min: &Point3<f64>, max: &Point3<f64>) -> Option<f64> {
-        let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
-        for i in 0..3 {
-            let inv = 1.0 / dir[i];
-            let (a, b) = ((min[i] - origin[i]) * inv, (max[i] - origin[i]) * inv);
-            t0 = t0.max(a.min(b));
-            t1 = t1.min(a.max(b));
-        }
-        (t0 <= t1 && t0 > 0.0).then_some(t0)
-    }
-
-    /// The analytic frame of benches/map.rs: a table and three boxes.
-    fn frame() -> (Point3<f64>, Vec<Point3<f64>>) {
-        let k = Intrinsics::default();
-        let polar = 35f64.to_radians();
-        let eye = Point3::new(0.6 * polar.sin(), 0.0, 0.6 * polar.cos());
-        let pose = look_at(&eye, &Point3::origin(), &Vector3::x()).unwrap();
-        let table = (Point3::new(-0.6, -0.6, -1.0), Point3::new(0.6, 0.6, 0.0));
-        let boxes = [
-            (Point3::new(-0.10, -0.05, 0.0), Point3::new(0.00, 0.05, 0.12)),
-            (Point3::new(0.04, 0.05, 0.0), Point3::new(0.12, 0.15, 0.08)),
-            (Point3::new(-0.05, -0.18, 0.0), Point3::new(0.05, -0.10, 0.20)),
-        ];
-        let mut depth = vec![DepthImage::NO_RETURN; k.width * k.height];
-        for v in 0..k.height {
-            for u in 0..k.width {
-                let dir = pose.rotation * k.pixel_ray(u as f64, v as f64);
-                let hit = std::iter::once(&table)
-                    .chain(&boxes)
-                    .filter_map(|(lo, hi)| ray_box(&eye, &dir, lo, hi))
-                    .fold(f64::INFINITY, f64::min);
-                if hit.is_finite() {
-                    depth[v * k.width + u] = hit as f32;
-                }
-            }
-        }
-        let image = DepthImage { width: k.width, height: k.height, depth };
-        (eye, image.deproject(&k, &pose, None).unwrap())
-    }
+    use crate::support::synthetic_frame;
 
     #[test]
     fn voxel_map_equals_octomap_cell_for_cell_on_a_rendered_frame() {
-        let (eye, points) = frame();
+        let (eye, points) = synthetic_frame();
         let workspace = Aabb::new(Point3::new(-0.25, -0.25, -0.02), Point3::new(0.25, 0.25, 0.28)).unwrap();
         let res = 0.01;
         // Every cell centre of [-0.3, 0.3]^2 x [-0.05, 0.45].
@@ -672,36 +576,12 @@ mod frame_agreement {
 #[cfg(feature = "native")]
 mod contour_agreement {
     use avplug::geometry::{
-        BinaryGrid, ChainApproximation, ContourTracer, Kernel, OpenCvContours, Polygon, PureContours,
+        ChainApproximation, ContourTracer, Kernel, OpenCvContours, Polygon, PureContours,
     };
     use nalgebra::Point2;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-
-    /// Random blobs, rings and speckle: every kind of border, hole and pinch.
-    pub fn random_grid(rng: &mut ChaCha8Rng, width: usize, height: usize) -> BinaryGrid {
-        let mut g = BinaryGrid::new(width, height);
-        for _ in 0..rng.random_range(1..12) {
-            let (cx, cy) = (rng.random_range(0..width) as f64, rng.random_range(0..height) as f64);
-            let (r_out, r_in) =
-                (rng.random_range(0.5..1.0 + width.max(height) as f64 / 3.0), rng.random_range(0.0..0.8));
-            for y in 0..height {
-                for x in 0..width {
-                    let d = ((x as f64 - cx).powi(2) + (y as f64 - cy).powi(2)).sqrt();
-                    if d <= r_out && d >= r_in * r_out {
-                        g.set(x, y, true);
-                    }
-                }
-            }
-        }
-        let speckle = rng.random_range(0.0..0.3);
-        for c in &mut g.cells {
-            if rng.random_bool(speckle) {
-                *c ^= 1;
-            }
-        }
-        g
-    }
+    use avplug::experiment::crosscheck::random_grid;
 
     #[test]
     fn pure_contours_equal_opencv_point_for_point() {
@@ -782,7 +662,7 @@ mod contour_agreement {
                 .unwrap()
                 .iter()
                 .filter(|c| c.points.len() >= 3)
-                .map(super::contour::pixel_polygon)
+                .map(crate::support::pixel_polygon)
                 .collect();
             assert_eq!(
                 n.fill_polygons(40, 30, &polygons).unwrap(),
@@ -816,17 +696,7 @@ mod minkowski {
     use avplug::Error;
     use nalgebra::Point2;
 
-    pub fn square(x0: f64, y0: f64, side: f64) -> Polygon {
-        Polygon::from_xy(&[(x0, y0), (x0 + side, y0), (x0 + side, y0 + side), (x0, y0 + side)])
-    }
-
-    pub fn centred_square(side: f64) -> Polygon {
-        square(-side / 2.0, -side / 2.0, side)
-    }
-
-    fn region(outer: Polygon, holes: Vec<Polygon>) -> PolygonWithHoles {
-        PolygonWithHoles { outer, holes }
-    }
+    use crate::support::{centred_square, region, square};
 
     fn sum(region: &PolygonWithHoles, convex: &Polygon) -> PolygonWithHoles {
         let mut out = PureMinkowski.minkowski_sum(region, convex).expect("valid input");
@@ -956,34 +826,11 @@ mod minkowski {
 
 #[cfg(feature = "native")]
 mod minkowski_agreement {
-    use avplug::geometry::{convex_hull, CgalMinkowski, MinkowskiSum, Polygon, PolygonWithHoles, PureMinkowski};
+    use avplug::geometry::{CgalMinkowski, MinkowskiSum, Polygon, PolygonWithHoles, PureMinkowski};
     use nalgebra::Point2;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-
-    /// A star-shaped polygon around `centre` with `n` spokes.
-    pub fn star(rng: &mut ChaCha8Rng, centre: Point2<f64>, n: usize, r: (f64, f64)) -> Polygon {
-        let steps: Vec<f64> = (0..n).map(|_| rng.random_range(0.3..1.0)).collect();
-        let total: f64 = steps.iter().sum();
-        let mut angle = rng.random_range(0.0..1.0);
-        Polygon {
-            vertices: steps
-                .iter()
-                .map(|s| {
-                    angle += std::f64::consts::TAU * s / total;
-                    let radius = rng.random_range(r.0..r.1);
-                    Point2::new(centre.x + radius * angle.cos(), centre.y + radius * angle.sin())
-                })
-                .collect(),
-        }
-    }
-
-    pub fn random_convex(rng: &mut ChaCha8Rng, size: f64) -> Polygon {
-        let pts: Vec<Point2<f64>> = (0..rng.random_range(3..20))
-            .map(|_| Point2::new(rng.random_range(-size..size), rng.random_range(-size..size)))
-            .collect();
-        convex_hull(&pts).unwrap()
-    }
+    use avplug::experiment::crosscheck::{random_convex, random_star};
 
     /// Fraction of sample points inside `a` and `b` over those inside either
     /// (a fine grid over their common box).
@@ -1016,18 +863,18 @@ mod minkowski_agreement {
         let (mut worst_area, mut worst_vertex) = (0.0f64, 0.0f64);
         for case in 0..40 {
             let spokes = rng.random_range(5..60);
-            let outer = star(&mut rng, Point2::origin(), spokes, (2.0, 5.0));
+            let outer = random_star(&mut rng, Point2::origin(), spokes, (2.0, 5.0));
             // Up to three small holes near the centre, apart from each other.
             let holes: Vec<Polygon> = (0..case % 4)
                 .map(|k| {
                     let a = k as f64 * 2.1;
                     let spokes = rng.random_range(3..12);
-                    star(&mut rng, Point2::new(0.9 * a.cos(), 0.9 * a.sin()), spokes, (0.15, 0.4))
+                    random_star(&mut rng, Point2::new(0.9 * a.cos(), 0.9 * a.sin()), spokes, (0.15, 0.4))
                 })
                 .collect();
             let region = PolygonWithHoles { outer, holes };
             let size = rng.random_range(0.05..0.8);
-            let footprint = random_convex(&mut rng, size);
+            let footprint = random_convex(&mut rng, size).unwrap();
             let native = CgalMinkowski.minkowski_sum(&region, &footprint).unwrap();
             let pure = PureMinkowski.minkowski_sum(&region, &footprint).unwrap();
             let (a, b): (f64, f64) = (native.iter().map(|p| p.area()).sum(), pure.iter().map(|p| p.area()).sum());

@@ -10,45 +10,15 @@ use nalgebra::Point2;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::support::{grid_with, island_in_a_hole, pixel_polygon, ring, set_cells};
+
 fn tracer() -> OpenCvContours {
     OpenCvContours::new()
-}
-
-/// A grid with the cells of the given half-open rectangles set.
-fn grid_with(width: usize, height: usize, rects: &[(usize, usize, usize, usize)]) -> BinaryGrid {
-    let mut g = BinaryGrid::new(width, height);
-    for &(x0, y0, x1, y1) in rects {
-        for y in y0..y1 {
-            for x in x0..x1 {
-                g.set(x, y, true);
-            }
-        }
-    }
-    g
-}
-
-/// A 7x7 block at (2, 2) with its 3x3 centre cleared: a ring two cells thick.
-fn ring() -> BinaryGrid {
-    let mut g = grid_with(12, 12, &[(2, 2, 9, 9)]);
-    for y in 4..7 {
-        for x in 4..7 {
-            g.set(x, y, false);
-        }
-    }
-    g
-}
-
-fn set_cells(g: &BinaryGrid) -> Vec<(usize, usize)> {
-    (0..g.height).flat_map(|y| (0..g.width).map(move |x| (x, y))).filter(|&(x, y)| g.get(x, y)).collect()
 }
 
 fn perimeter(p: &Polygon) -> f64 {
     let n = p.vertices.len();
     (0..n).map(|i| (p.vertices[(i + 1) % n] - p.vertices[i]).norm()).sum()
-}
-
-fn pixel_polygon(c: &Contour) -> Polygon {
-    Polygon { vertices: c.points.iter().map(|&(x, y)| Point2::new(f64::from(x), f64::from(y))).collect() }
 }
 
 fn assert_invalid<T: std::fmt::Debug>(result: avplug::Result<T>, what: &str) {
@@ -103,17 +73,7 @@ fn diagonal_neighbours_are_one_component() {
 
 #[test]
 fn an_island_inside_a_hole_is_an_outer_without_parent() {
-    let mut g = grid_with(15, 15, &[(1, 1, 14, 14)]);
-    for y in 3..12 {
-        for x in 3..12 {
-            g.set(x, y, false);
-        }
-    }
-    for y in 6..9 {
-        for x in 6..9 {
-            g.set(x, y, true);
-        }
-    }
+    let g = island_in_a_hole();
     let contours = tracer().contours(&g).unwrap();
     assert_eq!(contours.len(), 3);
     assert_eq!(contours.iter().filter(|c| c.is_hole).count(), 1);

@@ -17,33 +17,9 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-// ---------------------------------------------------------------- shapes
+use crate::support::{cuboid, revolution};
 
-/// An axis-aligned box centred at `c` with half-extents `h`, wound outward.
-fn cuboid(c: [f64; 3], h: [f64; 3]) -> TriangleMesh {
-    let mut vertices = Vec::new();
-    let mut triangles = Vec::new();
-    for axis in 0..3 {
-        for sign in [-1.0, 1.0] {
-            let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
-            let base = vertices.len() as u32;
-            for (su, sv) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
-                let mut p = c;
-                p[axis] += sign * h[axis];
-                p[u] += su * h[u];
-                p[v] += sv * h[v];
-                vertices.push(Point3::from(p));
-            }
-            // (u, v, axis) is right-handed, so u->v is counter-clockwise seen from +axis.
-            if sign > 0.0 {
-                triangles.extend([[base, base + 1, base + 2], [base, base + 2, base + 3]]);
-            } else {
-                triangles.extend([[base, base + 2, base + 1], [base, base + 3, base + 2]]);
-            }
-        }
-    }
-    TriangleMesh::new("cuboid", vertices, triangles).unwrap()
-}
+// ---------------------------------------------------------------- shapes
 
 fn merge(meshes: &[TriangleMesh]) -> TriangleMesh {
     let mut out = TriangleMesh::default();
@@ -53,32 +29,6 @@ fn merge(meshes: &[TriangleMesh]) -> TriangleMesh {
         out.triangles.extend(m.triangles.iter().map(|t| t.map(|i| i + base)));
     }
     out
-}
-
-/// A closed surface of revolution about z; `profile` runs from the bottom
-/// pole to the top pole as `(radius, z)`, both poles with radius 0.
-fn revolution(profile: &[(f64, f64)], segments: usize) -> TriangleMesh {
-    let rings = &profile[1..profile.len() - 1];
-    let mut vertices = vec![Point3::new(0.0, 0.0, profile[0].1)];
-    for &(r, z) in rings {
-        for j in 0..segments {
-            let phi = 2.0 * PI * j as f64 / segments as f64;
-            vertices.push(Point3::new(r * phi.cos(), r * phi.sin(), z));
-        }
-    }
-    let top = vertices.len() as u32;
-    vertices.push(Point3::new(0.0, 0.0, profile[profile.len() - 1].1));
-    let idx = |k: usize, j: usize| (1 + k * segments + j % segments) as u32;
-    let mut triangles = Vec::new();
-    for j in 0..segments {
-        triangles.push([0, idx(0, j + 1), idx(0, j)]);
-        for k in 0..rings.len() - 1 {
-            triangles.push([idx(k, j), idx(k, j + 1), idx(k + 1, j + 1)]);
-            triangles.push([idx(k, j), idx(k + 1, j + 1), idx(k + 1, j)]);
-        }
-        triangles.push([top, idx(rings.len() - 1, j), idx(rings.len() - 1, j + 1)]);
-    }
-    TriangleMesh::new("revolution", vertices, triangles).unwrap()
 }
 
 fn sphere(radius: f64, segments: usize, stacks: usize) -> TriangleMesh {

@@ -15,35 +15,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::cli::avplug;
+use crate::support::block;
 
 // ---------------------------------------------------------------- shapes
-
-/// An axis-aligned box from `lo` to `hi`, wound outward.
-fn block(lo: [f64; 3], hi: [f64; 3]) -> TriangleMesh {
-    let c = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0, (lo[2] + hi[2]) / 2.0];
-    let h = [(hi[0] - lo[0]) / 2.0, (hi[1] - lo[1]) / 2.0, (hi[2] - lo[2]) / 2.0];
-    let mut vertices = Vec::new();
-    let mut triangles = Vec::new();
-    for axis in 0..3 {
-        for sign in [-1.0, 1.0] {
-            let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
-            let base = vertices.len() as u32;
-            for (su, sv) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
-                let mut p = c;
-                p[axis] += sign * h[axis];
-                p[u] += su * h[u];
-                p[v] += sv * h[v];
-                vertices.push(Point3::from(p));
-            }
-            if sign > 0.0 {
-                triangles.extend([[base, base + 1, base + 2], [base, base + 2, base + 3]]);
-            } else {
-                triangles.extend([[base, base + 2, base + 1], [base, base + 3, base + 2]]);
-            }
-        }
-    }
-    TriangleMesh::new("block", vertices, triangles).unwrap()
-}
 
 /// The worksurface: a 1 m slab whose top is z = 0.
 fn table() -> TriangleMesh {

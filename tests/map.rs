@@ -9,12 +9,7 @@ use avplug::map::{Aabb, InsertOptions, OcTree, Occupancy, OccupancyMap, RayOutco
 use avplug::Error;
 use nalgebra::{Point3, Vector3};
 
-const RES: f64 = 0.02;
-const FACE_X: f64 = 1.005;
-
-fn sensor() -> Point3<f64> {
-    Point3::new(0.01, 0.01, 0.01)
-}
+use crate::support::{invalid_what, on_axis, sensor, FACE_X, RES};
 
 fn box_min() -> Point3<f64> {
     Point3::new(FACE_X, -0.195, -0.195)
@@ -58,17 +53,6 @@ fn box_map(options: &InsertOptions) -> OcTree {
     let mut map = OcTree::new(RES).unwrap();
     map.insert_point_cloud(&box_cloud(), sensor(), options).unwrap();
     map
-}
-
-fn on_axis(x: f64) -> Point3<f64> {
-    Point3::new(x, sensor().y, sensor().z)
-}
-
-fn invalid_what(result: Result<impl std::fmt::Debug, Error>) -> String {
-    match result {
-        Err(Error::InvalidInput { what, .. }) => what,
-        other => panic!("expected InvalidInput, got {other:?}"),
-    }
 }
 
 #[test]

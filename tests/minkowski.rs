@@ -3,17 +3,7 @@ use avplug::Error;
 use nalgebra::Point2;
 use proptest::prelude::*;
 
-fn square(x0: f64, y0: f64, side: f64) -> Polygon {
-    Polygon::from_xy(&[(x0, y0), (x0 + side, y0), (x0 + side, y0 + side), (x0, y0 + side)])
-}
-
-fn centred_square(side: f64) -> Polygon {
-    square(-side / 2.0, -side / 2.0, side)
-}
-
-fn region(outer: Polygon, holes: Vec<Polygon>) -> PolygonWithHoles {
-    PolygonWithHoles { outer, holes }
-}
+use crate::support::{centred_square, region, square};
 
 /// The single polygon with holes a sum must give.
 fn sum(region: &PolygonWithHoles, convex: &Polygon) -> PolygonWithHoles {

@@ -23,4 +23,5 @@ mod scene;
 mod sensor;
 mod show;
 mod sim;
+mod support;
 mod views;

@@ -1,0 +1,247 @@
+//! Fixture builders shared by the integration tests (`mod support;` in
+//! tests/tests.rs) and the benches (`#[path = "../tests/support.rs"] mod support;`):
+//! a synthetic depth frame, the box scene of the occupancy-map tests, binary
+//! grids, polygons and closed meshes.
+//!
+//! Each bench is its own crate and uses only some of these builders.
+#![allow(dead_code)]
+
+use std::f64::consts::PI;
+
+use avplug::geometry::mesh::TriangleMesh;
+use avplug::geometry::{BinaryGrid, Contour, Polygon, PolygonWithHoles};
+use avplug::sensor::{look_at, DepthImage, Intrinsics};
+use avplug::Error;
+use nalgebra::{Point2, Point3, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+// ---------------------------------------------------------------- depth frame
+
+/// Radius of the view sphere the synthetic frame is taken from (m).
+pub const VIEW_RADIUS: f64 = 0.6;
+
+/// Ray parameter of the first hit of `origin + t dir` with the box `[min, max]`, if any.
+pub fn ray_box(origin: &Point3<f64>, dir: &Vector3<f64>, min: &Point3<f64>, max: &Point3<f64>) -> Option<f64> {
+    let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+    for i in 0..3 {
+        let inv = 1.0 / dir[i];
+        let (a, b) = ((min[i] - origin[i]) * inv, (max[i] - origin[i]) * inv);
+        t0 = t0.max(a.min(b));
+        t1 = t1.min(a.max(b));
+    }
+    (t0 <= t1 && t0 > 0.0).then_some(t0)
+}
+
+/// An analytic 640x480 frame: a camera on the 0.6 m view sphere (polar angle
+/// 35 deg) looks at the origin of a 1.2 m x 1.2 m table (z = 0) with three
+/// boxes on it; each pixel's depth is the nearest ray hit. Returns the camera
+/// position and the frame's world points.
+pub fn synthetic_frame() -> (Point3<f64>, Vec<Point3<f64>>) {
+    let k = Intrinsics::default();
+    let polar = 35f64.to_radians();
+    let eye = Point3::new(VIEW_RADIUS * polar.sin(), 0.0, VIEW_RADIUS * polar.cos());
+    let pose = look_at(&eye, &Point3::origin(), &Vector3::x()).unwrap();
+    let table = (Point3::new(-0.6, -0.6, -1.0), Point3::new(0.6, 0.6, 0.0));
+    let boxes = [
+        (Point3::new(-0.10, -0.05, 0.0), Point3::new(0.00, 0.05, 0.12)),
+        (Point3::new(0.04, 0.05, 0.0), Point3::new(0.12, 0.15, 0.08)),
+        (Point3::new(-0.05, -0.18, 0.0), Point3::new(0.05, -0.10, 0.20)),
+    ];
+    let mut depth = vec![DepthImage::NO_RETURN; k.width * k.height];
+    for v in 0..k.height {
+        for u in 0..k.width {
+            // Camera-frame z of the pixel ray is 1, so the ray parameter is the depth.
+            let dir = pose.rotation * k.pixel_ray(u as f64, v as f64);
+            let hit = std::iter::once(&table)
+                .chain(&boxes)
+                .filter_map(|(lo, hi)| ray_box(&eye, &dir, lo, hi))
+                .fold(f64::INFINITY, f64::min);
+            if hit.is_finite() {
+                depth[v * k.width + u] = hit as f32;
+            }
+        }
+    }
+    let image = DepthImage { width: k.width, height: k.height, depth };
+    (eye, image.deproject(&k, &pose, None).unwrap())
+}
+
+// ---------------------------------------------------------------- occupancy-map box scene
+
+// A sensor at a 2 cm cell centre looks along +x at a box whose near face
+// (x = 1.005 m) lies inside the cell layer [1.00, 1.02]; every coordinate is
+// kept off cell boundaries so no answer depends on rounding.
+
+/// Map resolution of the box scene (m).
+pub const RES: f64 = 0.02;
+/// x of the box's near face (m).
+pub const FACE_X: f64 = 1.005;
+
+/// The sensor of the box scene, at a cell centre.
+pub fn sensor() -> Point3<f64> {
+    Point3::new(0.01, 0.01, 0.01)
+}
+
+/// The point at `x` on the sensor's +x axis.
+pub fn on_axis(x: f64) -> Point3<f64> {
+    Point3::new(x, sensor().y, sensor().z)
+}
+
+/// The `what` of an `InvalidInput` error; panics on anything else.
+pub fn invalid_what(result: Result<impl std::fmt::Debug, Error>) -> String {
+    match result {
+        Err(Error::InvalidInput { what, .. }) => what,
+        other => panic!("expected InvalidInput, got {other:?}"),
+    }
+}
+
+// ---------------------------------------------------------------- binary grids
+
+/// A grid with the cells of the given half-open rectangles `(x0, y0, x1, y1)` set.
+pub fn grid_with(width: usize, height: usize, rects: &[(usize, usize, usize, usize)]) -> BinaryGrid {
+    let mut g = BinaryGrid::new(width, height);
+    for &(x0, y0, x1, y1) in rects {
+        for y in y0..y1 {
+            for x in x0..x1 {
+                g.set(x, y, true);
+            }
+        }
+    }
+    g
+}
+
+/// A 7x7 block at (2, 2) of a 12x12 grid with its 3x3 centre cleared.
+pub fn ring() -> BinaryGrid {
+    let mut g = grid_with(12, 12, &[(2, 2, 9, 9)]);
+    for y in 4..7 {
+        for x in 4..7 {
+            g.set(x, y, false);
+        }
+    }
+    g
+}
+
+/// A 15x15 grid: a 13x13 block with a 9x9 hole holding a 3x3 island.
+pub fn island_in_a_hole() -> BinaryGrid {
+    let mut g = grid_with(15, 15, &[(1, 1, 14, 14)]);
+    for y in 3..12 {
+        for x in 3..12 {
+            g.set(x, y, false);
+        }
+    }
+    for y in 6..9 {
+        for x in 6..9 {
+            g.set(x, y, true);
+        }
+    }
+    g
+}
+
+/// The coordinates of the set cells in raster order.
+pub fn set_cells(g: &BinaryGrid) -> Vec<(usize, usize)> {
+    (0..g.height).flat_map(|y| (0..g.width).map(move |x| (x, y))).filter(|&(x, y)| g.get(x, y)).collect()
+}
+
+/// 20 seeded blobs on a 400x400 grid: discs and rectangles, some with holes.
+pub fn blobs() -> BinaryGrid {
+    let mut rng = ChaCha8Rng::seed_from_u64(20);
+    let mut g = BinaryGrid::new(400, 400);
+    for i in 0..20 {
+        let (cx, cy) = (rng.random_range(30..370) as i64, rng.random_range(30..370) as i64);
+        let r = rng.random_range(8..28) as i64;
+        for y in (cy - r).max(0)..(cy + r).min(400) {
+            for x in (cx - r).max(0)..(cx + r).min(400) {
+                let d2 = (x - cx).pow(2) + (y - cy).pow(2);
+                let inside = if i % 2 == 0 { d2 <= r * r } else { true };
+                let hole = i % 5 == 0 && d2 <= (r / 3).pow(2);
+                if inside && !hole {
+                    g.set(x as usize, y as usize, true);
+                }
+            }
+        }
+    }
+    g
+}
+
+// ---------------------------------------------------------------- polygons
+
+/// The polygon through a contour's pixel coordinates.
+pub fn pixel_polygon(c: &Contour) -> Polygon {
+    Polygon { vertices: c.points.iter().map(|&(x, y)| Point2::new(f64::from(x), f64::from(y))).collect() }
+}
+
+/// The axis-aligned square with lower-left corner `(x0, y0)`, counter-clockwise.
+pub fn square(x0: f64, y0: f64, side: f64) -> Polygon {
+    Polygon::from_xy(&[(x0, y0), (x0 + side, y0), (x0 + side, y0 + side), (x0, y0 + side)])
+}
+
+/// The axis-aligned square of side `side` centred at the origin.
+pub fn centred_square(side: f64) -> Polygon {
+    square(-side / 2.0, -side / 2.0, side)
+}
+
+/// A polygon with holes from its parts.
+pub fn region(outer: Polygon, holes: Vec<Polygon>) -> PolygonWithHoles {
+    PolygonWithHoles { outer, holes }
+}
+
+// ---------------------------------------------------------------- meshes
+
+/// An axis-aligned box centred at `c` with half-extents `h`, wound outward.
+pub fn cuboid(c: [f64; 3], h: [f64; 3]) -> TriangleMesh {
+    let mut vertices = Vec::new();
+    let mut triangles = Vec::new();
+    for axis in 0..3 {
+        for sign in [-1.0, 1.0] {
+            let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+            let base = vertices.len() as u32;
+            for (su, sv) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+                let mut p = c;
+                p[axis] += sign * h[axis];
+                p[u] += su * h[u];
+                p[v] += sv * h[v];
+                vertices.push(Point3::from(p));
+            }
+            // (u, v, axis) is right-handed, so u->v is counter-clockwise seen from +axis.
+            if sign > 0.0 {
+                triangles.extend([[base, base + 1, base + 2], [base, base + 2, base + 3]]);
+            } else {
+                triangles.extend([[base, base + 2, base + 1], [base, base + 3, base + 2]]);
+            }
+        }
+    }
+    TriangleMesh::new("cuboid", vertices, triangles).unwrap()
+}
+
+/// An axis-aligned box from `lo` to `hi`, wound outward.
+pub fn block(lo: [f64; 3], hi: [f64; 3]) -> TriangleMesh {
+    let c = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0, (lo[2] + hi[2]) / 2.0];
+    let h = [(hi[0] - lo[0]) / 2.0, (hi[1] - lo[1]) / 2.0, (hi[2] - lo[2]) / 2.0];
+    cuboid(c, h)
+}
+
+/// A closed surface of revolution about z; `profile` runs from the bottom
+/// pole to the top pole as `(radius, z)`, both poles with radius 0.
+pub fn revolution(profile: &[(f64, f64)], segments: usize) -> TriangleMesh {
+    let rings = &profile[1..profile.len() - 1];
+    let mut vertices = vec![Point3::new(0.0, 0.0, profile[0].1)];
+    for &(r, z) in rings {
+        for j in 0..segments {
+            let phi = 2.0 * PI * j as f64 / segments as f64;
+            vertices.push(Point3::new(r * phi.cos(), r * phi.sin(), z));
+        }
+    }
+    let top = vertices.len() as u32;
+    vertices.push(Point3::new(0.0, 0.0, profile[profile.len() - 1].1));
+    let idx = |k: usize, j: usize| (1 + k * segments + j % segments) as u32;
+    let mut triangles = Vec::new();
+    for j in 0..segments {
+        triangles.push([0, idx(0, j + 1), idx(0, j)]);
+        for k in 0..rings.len() - 1 {
+            triangles.push([idx(k, j), idx(k, j + 1), idx(k + 1, j + 1)]);
+            triangles.push([idx(k, j), idx(k + 1, j + 1), idx(k + 1, j)]);
+        }
+        triangles.push([top, idx(rings.len() - 1, j), idx(rings.len() - 1, j + 1)]);
+    }
+    TriangleMesh::new("revolution", vertices, triangles).unwrap()
+}
