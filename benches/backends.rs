@@ -11,14 +11,14 @@ use avplug::geometry::{
     PureContours, PureMinkowski,
 };
 use avplug::map::{InsertOptions, OcTree, OccupancyMap, UnknownPolicy, VoxelMap};
-use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Point2, Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 #[path = "../tests/support.rs"]
 mod support;
-use support::{blobs, synthetic_frame, VIEW_RADIUS};
+use support::{bench_insert, blobs, synthetic_frame, VIEW_RADIUS};
 
 const RESOLUTION: f64 = 0.01;
 
@@ -31,24 +31,10 @@ fn occupancy(c: &mut Criterion) {
         let mut group = c.benchmark_group(name);
         group.sample_size(10);
         group.bench_function("octomap", |b| {
-            b.iter_batched(
-                || OcTree::new(RESOLUTION).unwrap(),
-                |mut map| {
-                    map.insert_point_cloud(black_box(&points), eye, &options).unwrap();
-                    map
-                },
-                BatchSize::PerIteration,
-            )
+            bench_insert(b, || OcTree::new(RESOLUTION).unwrap(), &points, eye, &options)
         });
         group.bench_function("voxel_map", |b| {
-            b.iter_batched(
-                || VoxelMap::new(RESOLUTION).unwrap(),
-                |mut map| {
-                    map.insert_point_cloud(black_box(&points), eye, &options).unwrap();
-                    map
-                },
-                BatchSize::PerIteration,
-            )
+            bench_insert(b, || VoxelMap::new(RESOLUTION).unwrap(), &points, eye, &options)
         });
         group.finish();
     }

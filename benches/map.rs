@@ -8,14 +8,14 @@
 use std::hint::black_box;
 
 use avplug::map::{Aabb, InsertOptions, OcTree, OccupancyMap, UnknownPolicy};
-use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 #[path = "../tests/support.rs"]
 mod support;
-use support::{synthetic_frame, VIEW_RADIUS};
+use support::{bench_insert, synthetic_frame, VIEW_RADIUS};
 
 const RESOLUTION: f64 = 0.01;
 
@@ -31,14 +31,7 @@ fn inserts(c: &mut Criterion) {
     ];
     for (name, options) in cases {
         group.bench_function(name, |b| {
-            b.iter_batched(
-                || OcTree::new(RESOLUTION).unwrap(),
-                |mut map| {
-                    map.insert_point_cloud(black_box(&points), eye, &options).unwrap();
-                    map
-                },
-                BatchSize::PerIteration,
-            )
+            bench_insert(b, || OcTree::new(RESOLUTION).unwrap(), &points, eye, &options)
         });
     }
     group.finish();

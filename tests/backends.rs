@@ -696,7 +696,7 @@ mod minkowski {
     use avplug::Error;
     use nalgebra::Point2;
 
-    use crate::support::{centred_square, region, square};
+    use crate::support::{centred_square, region, slot_plate, square};
 
     fn sum(region: &PolygonWithHoles, convex: &Polygon) -> PolygonWithHoles {
         let mut out = PureMinkowski.minkowski_sum(region, convex).expect("valid input");
@@ -758,20 +758,7 @@ mod minkowski {
         assert_eq!(out.holes.len(), 3);
         assert_eq!(out.area(), 21.0 * 21.0 - 3.0 * 4.0);
         // A slot that closes makes a new hole.
-        let c_shape = Polygon::from_xy(&[
-            (0.0, 0.0),
-            (10.0, 0.0),
-            (10.0, 10.0),
-            (5.5, 10.0),
-            (5.5, 7.0),
-            (7.0, 7.0),
-            (7.0, 3.0),
-            (3.0, 3.0),
-            (3.0, 7.0),
-            (4.5, 7.0),
-            (4.5, 10.0),
-            (0.0, 10.0),
-        ]);
+        let c_shape = slot_plate();
         let out = sum(&PolygonWithHoles::without_holes(c_shape), &centred_square(2.0));
         assert_same_ring(&out.outer, &[(-1.0, -1.0), (11.0, -1.0), (11.0, 11.0), (-1.0, 11.0)]);
         assert_eq!(out.holes.len(), 1);
@@ -830,49 +817,15 @@ mod minkowski_agreement {
     use nalgebra::Point2;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-    use avplug::experiment::crosscheck::{random_convex, random_star};
-
-    /// Fraction of sample points inside `a` and `b` over those inside either
-    /// (a fine grid over their common box).
-    fn iou(a: &[PolygonWithHoles], b: &[PolygonWithHoles]) -> f64 {
-        let (mut lo, mut hi) =
-            (Point2::new(f64::INFINITY, f64::INFINITY), Point2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
-        for v in a.iter().chain(b).flat_map(|p| &p.outer.vertices) {
-            lo = Point2::new(lo.x.min(v.x), lo.y.min(v.y));
-            hi = Point2::new(hi.x.max(v.x), hi.y.max(v.y));
-        }
-        let n = 250;
-        let (mut both, mut either) = (0usize, 0usize);
-        for j in 0..n {
-            for i in 0..n {
-                let p = Point2::new(
-                    lo.x + (hi.x - lo.x) * (i as f64 + 0.5) / n as f64,
-                    lo.y + (hi.y - lo.y) * (j as f64 + 0.5) / n as f64,
-                );
-                let (x, y) = (a.iter().any(|r| r.contains(&p)), b.iter().any(|r| r.contains(&p)));
-                both += usize::from(x && y);
-                either += usize::from(x || y);
-            }
-        }
-        both as f64 / either as f64
-    }
+    use avplug::experiment::crosscheck::{random_convex, random_region, raster_iou};
 
     #[test]
     fn pure_sums_match_cgal_in_area_and_iou() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let (mut worst_area, mut worst_vertex) = (0.0f64, 0.0f64);
         for case in 0..40 {
-            let spokes = rng.random_range(5..60);
-            let outer = random_star(&mut rng, Point2::origin(), spokes, (2.0, 5.0));
             // Up to three small holes near the centre, apart from each other.
-            let holes: Vec<Polygon> = (0..case % 4)
-                .map(|k| {
-                    let a = k as f64 * 2.1;
-                    let spokes = rng.random_range(3..12);
-                    random_star(&mut rng, Point2::new(0.9 * a.cos(), 0.9 * a.sin()), spokes, (0.15, 0.4))
-                })
-                .collect();
-            let region = PolygonWithHoles { outer, holes };
+            let region = random_region(&mut rng, case % 4);
             let size = rng.random_range(0.05..0.8);
             let footprint = random_convex(&mut rng, size).unwrap();
             let native = CgalMinkowski.minkowski_sum(&region, &footprint).unwrap();
@@ -887,7 +840,7 @@ mod minkowski_agreement {
                 pure.iter().map(|p| p.holes.len()).sum::<usize>(),
                 "case {case}: holes"
             );
-            let overlap = iou(&native, &pure);
+            let overlap = raster_iou(&native, &pure, 250);
             assert!(overlap > 0.9999, "case {case}: IoU {overlap}");
             // The same vertices: exact vertex sums and f64-rounded crossings.
             let rings = |s: &[PolygonWithHoles]| -> Vec<Polygon> {

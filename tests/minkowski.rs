@@ -3,7 +3,7 @@ use avplug::Error;
 use nalgebra::Point2;
 use proptest::prelude::*;
 
-use crate::support::{centred_square, region, square};
+use crate::support::{centred_square, region, slot_plate, square};
 
 /// The single polygon with holes a sum must give.
 fn sum(region: &PolygonWithHoles, convex: &Polygon) -> PolygonWithHoles {
@@ -109,22 +109,7 @@ fn many_closing_holes_among_open_ones() {
 
 #[test]
 fn closing_a_slot_makes_a_new_hole() {
-    // A 10x10 plate with a 4x4 cavity at [3,7]^2 that opens to the top edge
-    // through a slot 1 wide (x in [4.5, 5.5]).
-    let c_shape = Polygon::from_xy(&[
-        (0.0, 0.0),
-        (10.0, 0.0),
-        (10.0, 10.0),
-        (5.5, 10.0),
-        (5.5, 7.0),
-        (7.0, 7.0),
-        (7.0, 3.0),
-        (3.0, 3.0),
-        (3.0, 7.0),
-        (4.5, 7.0),
-        (4.5, 10.0),
-        (0.0, 10.0),
-    ]);
+    let c_shape = slot_plate();
     // Growing every wall by 1 closes the slot; the cavity shrinks to [4,6]^2.
     let out = sum(&PolygonWithHoles::without_holes(c_shape), &centred_square(2.0));
     assert_same_ring(&out.outer, &[(-1.0, -1.0), (11.0, -1.0), (11.0, 11.0), (-1.0, 11.0)]);

@@ -1,9 +1,10 @@
 //! Fixture builders shared by the integration tests (`mod support;` in
 //! tests/tests.rs) and the benches (`#[path = "../tests/support.rs"] mod support;`):
 //! a synthetic depth frame, the box scene of the occupancy-map tests, binary
-//! grids, polygons and closed meshes.
+//! grids, polygons and closed meshes, and the map-insert timing loop of the
+//! map benches.
 //!
-//! Each bench is its own crate and uses only some of these builders.
+//! Each bench is its own crate and uses only some of these items.
 #![allow(dead_code)]
 
 use std::f64::consts::PI;
@@ -11,6 +12,7 @@ use std::f64::consts::PI;
 use avplug::geometry::mesh::TriangleMesh;
 use avplug::geometry::{BinaryGrid, Contour, Polygon, PolygonWithHoles};
 use avplug::sensor::{look_at, DepthImage, Intrinsics};
+use avplug::map::{InsertOptions, OccupancyMap};
 use avplug::Error;
 use nalgebra::{Point2, Point3, Vector3};
 use rand::{Rng, SeedableRng};
@@ -185,6 +187,25 @@ pub fn region(outer: Polygon, holes: Vec<Polygon>) -> PolygonWithHoles {
     PolygonWithHoles { outer, holes }
 }
 
+/// A 10x10 plate with a 4x4 cavity at [3,7]^2 that opens to the top edge
+/// through a slot 1 wide (x in [4.5, 5.5]).
+pub fn slot_plate() -> Polygon {
+    Polygon::from_xy(&[
+        (0.0, 0.0),
+        (10.0, 0.0),
+        (10.0, 10.0),
+        (5.5, 10.0),
+        (5.5, 7.0),
+        (7.0, 7.0),
+        (7.0, 3.0),
+        (3.0, 3.0),
+        (3.0, 7.0),
+        (4.5, 7.0),
+        (4.5, 10.0),
+        (0.0, 10.0),
+    ])
+}
+
 // ---------------------------------------------------------------- meshes
 
 /// An axis-aligned box centred at `c` with half-extents `h`, wound outward.
@@ -244,4 +265,25 @@ pub fn revolution(profile: &[(f64, f64)], segments: usize) -> TriangleMesh {
         triangles.push([top, idx(rings.len() - 1, j), idx(rings.len() - 1, j + 1)]);
     }
     TriangleMesh::new("revolution", vertices, triangles).unwrap()
+}
+
+// ---------------------------------------------------------------- bench helpers
+
+/// Times inserting `points` seen from `eye` into a fresh map from `new_map`,
+/// one map per iteration made outside the timed part.
+pub fn bench_insert<M: OccupancyMap>(
+    b: &mut criterion::Bencher,
+    new_map: impl Fn() -> M,
+    points: &[Point3<f64>],
+    eye: Point3<f64>,
+    options: &InsertOptions,
+) {
+    b.iter_batched(
+        new_map,
+        |mut map| {
+            map.insert_point_cloud(std::hint::black_box(points), eye, options).unwrap();
+            map
+        },
+        criterion::BatchSize::PerIteration,
+    )
 }
