@@ -693,10 +693,8 @@ mod contour_agreement {
 
 mod minkowski {
     use avplug::geometry::{MinkowskiSum, Polygon, PolygonWithHoles, PureMinkowski};
-    use avplug::Error;
-    use nalgebra::Point2;
 
-    use crate::support::{centred_square, region, slot_plate, square};
+    use crate::support::{assert_same_ring_within, centred_square, expect_invalid, region, slot_plate, square};
 
     fn sum(region: &PolygonWithHoles, convex: &Polygon) -> PolygonWithHoles {
         let mut out = PureMinkowski.minkowski_sum(region, convex).expect("valid input");
@@ -704,26 +702,9 @@ mod minkowski {
         out.pop().unwrap()
     }
 
-    /// `ring` has exactly the vertices `expected` in the same cyclic order.
+    /// `ring` has exactly the vertices `expected` in the same cyclic order (to 1e-12).
     fn assert_same_ring(ring: &Polygon, expected: &[(f64, f64)]) {
-        let n = expected.len();
-        assert_eq!(ring.vertices.len(), n, "vertex count of {:?}", ring.vertices);
-        let close = |p: &Point2<f64>, q: (f64, f64)| (p.x - q.0).abs() < 1e-12 && (p.y - q.1).abs() < 1e-12;
-        assert!(
-            (0..n).any(|s| (0..n).all(|i| close(&ring.vertices[(s + i) % n], expected[i]))),
-            "{:?} is not the ring {expected:?}",
-            ring.vertices
-        );
-    }
-
-    fn expect_invalid(result: avplug::Result<Vec<PolygonWithHoles>>, expected_what: &str) -> String {
-        match result {
-            Err(Error::InvalidInput { what, problem }) => {
-                assert_eq!(what, expected_what, "problem was: {problem}");
-                problem
-            }
-            other => panic!("expected InvalidInput about {expected_what}, got {other:?}"),
-        }
+        assert_same_ring_within(ring, expected, 1e-12);
     }
 
     #[test]

@@ -3,7 +3,7 @@ use avplug::Error;
 use nalgebra::Point2;
 use proptest::prelude::*;
 
-use crate::support::{centred_square, region, slot_plate, square};
+use crate::support::{assert_same_ring_within, centred_square, expect_invalid, region, slot_plate, square};
 
 /// The single polygon with holes a sum must give.
 fn sum(region: &PolygonWithHoles, convex: &Polygon) -> PolygonWithHoles {
@@ -12,26 +12,10 @@ fn sum(region: &PolygonWithHoles, convex: &Polygon) -> PolygonWithHoles {
     out.pop().unwrap()
 }
 
-/// `ring` has exactly the vertices `expected`, in the same cyclic order from
-/// any start (orientation is checked separately).
+/// `ring` has exactly the vertices `expected` (to 1e-9), in the same cyclic
+/// order from any start (orientation is checked separately).
 fn assert_same_ring(ring: &Polygon, expected: &[(f64, f64)]) {
-    let n = expected.len();
-    assert_eq!(ring.vertices.len(), n, "vertex count of {:?}", ring.vertices);
-    let close = |p: &Point2<f64>, q: (f64, f64)| (p.x - q.0).abs() < 1e-9 && (p.y - q.1).abs() < 1e-9;
-    let start = (0..n)
-        .find(|&s| (0..n).all(|i| close(&ring.vertices[(s + i) % n], expected[i])))
-        .unwrap_or_else(|| panic!("{:?} is not the ring {expected:?}", ring.vertices));
-    assert!(start < n);
-}
-
-fn expect_invalid(result: avplug::Result<Vec<PolygonWithHoles>>, expected_what: &str) -> String {
-    match result {
-        Err(Error::InvalidInput { what, problem }) => {
-            assert_eq!(what, expected_what, "problem was: {problem}");
-            problem
-        }
-        other => panic!("expected InvalidInput about {expected_what}, got {other:?}"),
-    }
+    assert_same_ring_within(ring, expected, 1e-9);
 }
 
 #[test]

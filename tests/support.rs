@@ -206,6 +206,30 @@ pub fn slot_plate() -> Polygon {
     ])
 }
 
+/// `ring` has exactly the vertices `expected`, each coordinate within `tol`,
+/// in the same cyclic order from any start.
+pub fn assert_same_ring_within(ring: &Polygon, expected: &[(f64, f64)], tol: f64) {
+    let n = expected.len();
+    assert_eq!(ring.vertices.len(), n, "vertex count of {:?}", ring.vertices);
+    let close = |p: &Point2<f64>, q: (f64, f64)| (p.x - q.0).abs() < tol && (p.y - q.1).abs() < tol;
+    assert!(
+        (0..n).any(|s| (0..n).all(|i| close(&ring.vertices[(s + i) % n], expected[i]))),
+        "{:?} is not the ring {expected:?}",
+        ring.vertices
+    );
+}
+
+/// The problem of an `InvalidInput` about `expected_what`; panics on anything else.
+pub fn expect_invalid(result: avplug::Result<Vec<PolygonWithHoles>>, expected_what: &str) -> String {
+    match result {
+        Err(Error::InvalidInput { what, problem }) => {
+            assert_eq!(what, expected_what, "problem was: {problem}");
+            problem
+        }
+        other => panic!("expected InvalidInput about {expected_what}, got {other:?}"),
+    }
+}
+
 // ---------------------------------------------------------------- meshes
 
 /// An axis-aligned box centred at `c` with half-extents `h`, wound outward.
