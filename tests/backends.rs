@@ -6,23 +6,9 @@ mod map {
     use avplug::map::{Aabb, InsertOptions, Occupancy, OccupancyMap, RayOutcome, SensorModel, UnknownPolicy, VoxelMap};
     use nalgebra::{Point3, Vector3};
 
-    use crate::support::{invalid_what, on_axis, sensor, FACE_X, RES};
+    use crate::support::{box_cloud, invalid_what, on_axis, sensor, FACE_X, RES};
 
-    // The scene of tests/map.rs (see tests/support.rs).
-    /// The near face of the box [1.005, 1.205] x [-0.195, 0.215]^2 on a 5 mm grid.
-    pub fn box_cloud() -> Vec<Point3<f64>> {
-        let n = 82;
-        let mut points = Vec::new();
-        for i in 0..=n {
-            for j in 0..=n {
-                let y = -0.195 + 0.41 * i as f64 / n as f64;
-                let z = -0.195 + 0.41 * j as f64 / n as f64;
-                points.push(Point3::new(FACE_X, y, z));
-            }
-        }
-        points
-    }
-
+    // The box scene of tests/map.rs (tests/support.rs).
     fn box_map(options: &InsertOptions) -> VoxelMap {
         let mut map = VoxelMap::new(RES).unwrap();
         map.insert_point_cloud(&box_cloud(), sensor(), options).unwrap();

@@ -9,45 +9,7 @@ use avplug::map::{Aabb, InsertOptions, OcTree, Occupancy, OccupancyMap, RayOutco
 use avplug::Error;
 use nalgebra::{Point3, Vector3};
 
-use crate::support::{invalid_what, on_axis, sensor, FACE_X, RES};
-
-fn box_min() -> Point3<f64> {
-    Point3::new(FACE_X, -0.195, -0.195)
-}
-
-fn box_max() -> Point3<f64> {
-    Point3::new(1.205, 0.215, 0.215)
-}
-
-/// Points on the faces of the box `[min, max]` that face `origin`, on a grid
-/// of `spacing` (edges included).
-fn box_faces_seen_from(origin: &Point3<f64>, min: &Point3<f64>, max: &Point3<f64>, spacing: f64) -> Vec<Point3<f64>> {
-    let mut points = Vec::new();
-    for axis in 0..3 {
-        for (plane, outward) in [(min[axis], -1.0), (max[axis], 1.0)] {
-            if (origin[axis] - plane) * outward <= 0.0 {
-                continue; // back face
-            }
-            let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
-            let nu = ((max[u] - min[u]) / spacing).round() as usize;
-            let nv = ((max[v] - min[v]) / spacing).round() as usize;
-            for i in 0..=nu {
-                for j in 0..=nv {
-                    let mut p = Point3::origin();
-                    p[axis] = plane;
-                    p[u] = min[u] + (max[u] - min[u]) * i as f64 / nu as f64;
-                    p[v] = min[v] + (max[v] - min[v]) * j as f64 / nv as f64;
-                    points.push(p);
-                }
-            }
-        }
-    }
-    points
-}
-
-fn box_cloud() -> Vec<Point3<f64>> {
-    box_faces_seen_from(&sensor(), &box_min(), &box_max(), 0.005)
-}
+use crate::support::{box_cloud, invalid_what, on_axis, sensor, FACE_X, RES};
 
 fn box_map(options: &InsertOptions) -> OcTree {
     let mut map = OcTree::new(RES).unwrap();

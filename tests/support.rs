@@ -84,6 +84,47 @@ pub fn sensor() -> Point3<f64> {
     Point3::new(0.01, 0.01, 0.01)
 }
 
+/// The box's corner nearest the sensor.
+pub fn box_min() -> Point3<f64> {
+    Point3::new(FACE_X, -0.195, -0.195)
+}
+
+/// The box's far corner.
+pub fn box_max() -> Point3<f64> {
+    Point3::new(1.205, 0.215, 0.215)
+}
+
+/// Points on the faces of the box `[min, max]` that face `origin`, on a grid
+/// of `spacing` (edges included).
+pub fn box_faces_seen_from(origin: &Point3<f64>, min: &Point3<f64>, max: &Point3<f64>, spacing: f64) -> Vec<Point3<f64>> {
+    let mut points = Vec::new();
+    for axis in 0..3 {
+        for (plane, outward) in [(min[axis], -1.0), (max[axis], 1.0)] {
+            if (origin[axis] - plane) * outward <= 0.0 {
+                continue; // back face
+            }
+            let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+            let nu = ((max[u] - min[u]) / spacing).round() as usize;
+            let nv = ((max[v] - min[v]) / spacing).round() as usize;
+            for i in 0..=nu {
+                for j in 0..=nv {
+                    let mut p = Point3::origin();
+                    p[axis] = plane;
+                    p[u] = min[u] + (max[u] - min[u]) * i as f64 / nu as f64;
+                    p[v] = min[v] + (max[v] - min[v]) * j as f64 / nv as f64;
+                    points.push(p);
+                }
+            }
+        }
+    }
+    points
+}
+
+/// The box faces the sensor sees (only the near face), on a 5 mm grid.
+pub fn box_cloud() -> Vec<Point3<f64>> {
+    box_faces_seen_from(&sensor(), &box_min(), &box_max(), 0.005)
+}
+
 /// The point at `x` on the sensor's +x axis.
 pub fn on_axis(x: f64) -> Point3<f64> {
     Point3::new(x, sensor().y, sensor().z)
