@@ -3,17 +3,7 @@ use avplug::Error;
 use nalgebra::Point2;
 use proptest::prelude::*;
 
-fn square(x0: f64, y0: f64, side: f64) -> Polygon {
-    Polygon::from_xy(&[(x0, y0), (x0 + side, y0), (x0 + side, y0 + side), (x0, y0 + side)])
-}
-
-fn centred_square(side: f64) -> Polygon {
-    square(-side / 2.0, -side / 2.0, side)
-}
-
-fn region(outer: Polygon, holes: Vec<Polygon>) -> PolygonWithHoles {
-    PolygonWithHoles { outer, holes }
-}
+use crate::support::{assert_same_ring_within, centred_square, expect_invalid, region, slot_plate, square};
 
 /// The single polygon with holes a sum must give.
 fn sum(region: &PolygonWithHoles, convex: &Polygon) -> PolygonWithHoles {
@@ -22,26 +12,10 @@ fn sum(region: &PolygonWithHoles, convex: &Polygon) -> PolygonWithHoles {
     out.pop().unwrap()
 }
 
-/// `ring` has exactly the vertices `expected`, in the same cyclic order from
-/// any start (orientation is checked separately).
+/// `ring` has exactly the vertices `expected` (to 1e-9), in the same cyclic
+/// order from any start (orientation is checked separately).
 fn assert_same_ring(ring: &Polygon, expected: &[(f64, f64)]) {
-    let n = expected.len();
-    assert_eq!(ring.vertices.len(), n, "vertex count of {:?}", ring.vertices);
-    let close = |p: &Point2<f64>, q: (f64, f64)| (p.x - q.0).abs() < 1e-9 && (p.y - q.1).abs() < 1e-9;
-    let start = (0..n)
-        .find(|&s| (0..n).all(|i| close(&ring.vertices[(s + i) % n], expected[i])))
-        .unwrap_or_else(|| panic!("{:?} is not the ring {expected:?}", ring.vertices));
-    assert!(start < n);
-}
-
-fn expect_invalid(result: avplug::Result<Vec<PolygonWithHoles>>, expected_what: &str) -> String {
-    match result {
-        Err(Error::InvalidInput { what, problem }) => {
-            assert_eq!(what, expected_what, "problem was: {problem}");
-            problem
-        }
-        other => panic!("expected InvalidInput about {expected_what}, got {other:?}"),
-    }
+    assert_same_ring_within(ring, expected, 1e-9);
 }
 
 #[test]
@@ -119,22 +93,7 @@ fn many_closing_holes_among_open_ones() {
 
 #[test]
 fn closing_a_slot_makes_a_new_hole() {
-    // A 10x10 plate with a 4x4 cavity at [3,7]^2 that opens to the top edge
-    // through a slot 1 wide (x in [4.5, 5.5]).
-    let c_shape = Polygon::from_xy(&[
-        (0.0, 0.0),
-        (10.0, 0.0),
-        (10.0, 10.0),
-        (5.5, 10.0),
-        (5.5, 7.0),
-        (7.0, 7.0),
-        (7.0, 3.0),
-        (3.0, 3.0),
-        (3.0, 7.0),
-        (4.5, 7.0),
-        (4.5, 10.0),
-        (0.0, 10.0),
-    ]);
+    let c_shape = slot_plate();
     // Growing every wall by 1 closes the slot; the cavity shrinks to [4,6]^2.
     let out = sum(&PolygonWithHoles::without_holes(c_shape), &centred_square(2.0));
     assert_same_ring(&out.outer, &[(-1.0, -1.0), (11.0, -1.0), (11.0, 11.0), (-1.0, 11.0)]);
