@@ -138,10 +138,10 @@ fn summarize_rows(rows: &[RolloutRow], options: &BootstrapOptions) -> Vec<Summar
         .map(|(env, tier, policy)| {
             let cell: Vec<&RolloutRow> = rows.iter().filter(|r| r.env == env && r.tier == tier && r.policy == policy).collect();
             let ok: Vec<&&RolloutRow> = cell.iter().filter(|r| r.success).collect();
-            let (steps_median, steps_iqr) = median_iqr(ok.iter().map(|r| r.steps as f64).collect());
-            let (distance_median, distance_iqr) = median_iqr(ok.iter().map(|r| r.distance_m).collect());
             let steps: Vec<f64> = ok.iter().map(|r| r.steps as f64).collect();
             let distances: Vec<f64> = ok.iter().map(|r| r.distance_m).collect();
+            let (steps_median, steps_iqr) = median_iqr(steps.clone());
+            let (distance_median, distance_iqr) = median_iqr(distances.clone());
             let ci = |sample: &[f64], metric: &str| {
                 median_ci(sample, cell_seed(options.seed, &env, tier, &policy, metric), options).ok().flatten()
             };

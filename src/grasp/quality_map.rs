@@ -138,8 +138,9 @@ impl QualityMap {
                 values[i * AZIMUTH_BINS..(i + 1) * AZIMUTH_BINS].fill(v);
             }
         } else {
-            // Quality mass by exact polar angle, on a fine histogram (0.05°)
-            // so the cone sums below cost 36 x 3600 instead of 36 x N x poses.
+            // Quality mass by polar angle on a fine histogram (0.05°, a
+            // hundredth of a bin), so the cone sums below cost 36 x 3600
+            // instead of 36 x N x poses.
             const FINE: usize = 3600;
             let mut fine = vec![0.0f64; FINE];
             each_weighted(&mut |a, m| {
