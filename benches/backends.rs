@@ -3,14 +3,12 @@
 //! `PureMinkowski` (100-gon ⊕ 20-gon), OpenCV vs `PureContours` (contours
 //! and morphology of a 400x400 grid). The inputs are those of benches/map.rs,
 //! benches/geometry.rs and benches/contour.rs.
+use avplug::backends::native::{CgalMinkowski, OcTree, OpenCvContours};
 use std::f64::consts::TAU;
 use std::hint::black_box;
 
-use avplug::geometry::{
-    CgalMinkowski, ContourTracer, Kernel, MinkowskiSum, OpenCvContours, Polygon, PolygonWithHoles,
-    PureContours, PureMinkowski,
-};
-use avplug::map::{InsertOptions, OcTree, OccupancyMap, UnknownPolicy, VoxelMap};
+use avplug::geometry::{ContourTracer, Kernel, MinkowskiSum, Polygon, PolygonWithHoles, PureContours, PureMinkowski};
+use avplug::map::{InsertOptions, OccupancyMap, UnknownPolicy, VoxelMap};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Point2, Point3, Vector3};
 use rand::{Rng, SeedableRng};

@@ -1,6 +1,7 @@
 //! Contours and morphology of a 400x400 occupancy grid with ~20 blobs (the
 //! size of the 0.4 m worksurface slice at 1 mm, or a 4 m one at 1 cm).
-use avplug::geometry::{ChainApproximation, ContourTracer, Kernel, OpenCvContours};
+use avplug::backends::native::OpenCvContours;
+use avplug::geometry::{ChainApproximation, ContourTracer, Kernel};
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 

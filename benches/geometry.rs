@@ -1,7 +1,8 @@
 //! Benchmarks of the planar geometry: exact Minkowski sums (paper §IV-B).
+use avplug::backends::native::CgalMinkowski;
 use std::f64::consts::TAU;
 
-use avplug::geometry::{CgalMinkowski, MinkowskiSum, Polygon, PolygonWithHoles};
+use avplug::geometry::{MinkowskiSum, Polygon, PolygonWithHoles};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Point2;
 

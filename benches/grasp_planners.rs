@@ -83,7 +83,7 @@ fn planners(c: &mut Criterion) {
     group.bench_function("ground_truth_one_grasp_bvh", |b| b.iter(|| check.check(black_box(&g.contact), &g.approach).unwrap()));
     #[cfg(feature = "native")]
     {
-        let device = avplug::render::EmbreeDevice::new().unwrap();
+        let device = avplug::backends::native::EmbreeDevice::new().unwrap();
         let mut builder = device.scene_builder().unwrap();
         for m in &neighbours {
             builder.add_mesh(m).unwrap();

@@ -5,9 +5,10 @@
 //! The frame is analytic: a camera on the 0.6 m view sphere (polar angle
 //! 35 deg) looks at the origin of a 1.2 m x 1.2 m table (z = 0) with three
 //! boxes on it; each pixel's depth is the nearest ray hit.
+use avplug::backends::native::OcTree;
 use std::hint::black_box;
 
-use avplug::map::{Aabb, InsertOptions, OcTree, OccupancyMap, UnknownPolicy};
+use avplug::map::{Aabb, InsertOptions, OccupancyMap, UnknownPolicy};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};

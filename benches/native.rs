@@ -2,7 +2,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 
 fn versions(c: &mut Criterion) {
-    c.bench_function("native_versions", |b| b.iter(avplug::native_versions));
+    c.bench_function("native_versions", |b| b.iter(avplug::backends::native_versions));
 }
 
 criterion_group!(benches, versions);

@@ -6,13 +6,14 @@
 //! `*_step_*` times the whole `Policy::plan` call; `avplug_stages_*/<stage>`
 //! reports the time the policy's own stopwatch records for one stage of
 //! that call (each sample runs fresh policies and sums only that stage).
+use avplug::geometry::View;
 use std::path::Path;
 use std::time::Duration;
 
 use avplug::experiment::runner::{make_policy, prepare_target, PolicyKind, RolloutSetup};
 use avplug::experiment::world::{obstacle_caster, workspace_of, SimWorld};
 use avplug::geometry::SphericalAngles;
-use avplug::planner::{View, World};
+use avplug::planner::World;
 use avplug::scene::SimScene;
 use criterion::{criterion_group, criterion_main, Criterion};
 

@@ -1,9 +1,10 @@
 //! Embree ray caster: a 640x480 render of a cluttered tabletop (10 objects of
 //! 10k–50k triangles each on a table plane), 10k batched rays, and the scene build.
+use avplug::backends::native::{BuildQuality, EmbreeDevice, EmbreeScene};
 use std::f64::consts::PI;
 
 use avplug::geometry::TriangleMesh;
-use avplug::render::{BuildQuality, EmbreeDevice, EmbreeScene, Ray, RayCaster, RayHit};
+use avplug::render::{Ray, RayCaster, RayHit};
 use avplug::sensor::{look_at, Intrinsics};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Point3, Vector3};

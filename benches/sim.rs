@@ -1,7 +1,8 @@
 //! Benchmarks of the simulated world: sampling tier scenes and rendering a
 //! 10-object scene at 640x480.
+use avplug::geometry::View;
 use avplug::geometry::{SphericalAngles, ViewSphere};
-use avplug::planner::View;
+
 use avplug::scene::{
     sample_scene, Environment, EnvironmentKind, ObjectSet, SamplerOptions, Scene, SimScene,
 };

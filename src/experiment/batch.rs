@@ -151,7 +151,7 @@ fn job_sim(spec: &BatchSpec, setup: &RolloutSetup, job: &Job, targets: &TargetCa
         let attempt = if redraw == 0 { job.clone() } else { Job { seed: derive_seed(job.seed, &[0xfea5_1b1e, redraw]), ..job.clone() } };
         let (scene, seed) = job_scene(spec, &attempt)?;
         let target_name = scene.target().object.model.name.clone();
-        let sim = SimScene::new(scene)?;
+        let sim = SimScene::new(scene, setup.backends.backends()?.ray_casters)?;
         let cached = targets.lock().expect("target cache").iter().find(|t| t.0 == target_name).map(|t| t.1.clone());
         let target = match cached {
             Some(t) => t,

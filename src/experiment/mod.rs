@@ -6,7 +6,6 @@ pub mod bootstrap;
 pub mod crosscheck;
 pub mod figures;
 pub mod merge;
-pub mod plan;
 pub mod report;
 pub mod runner;
 pub mod summary;
@@ -18,7 +17,7 @@ use serde::{Deserialize, Serialize};
 pub use batch::{run_batch, BatchSpec, Progress, SceneSource};
 pub use runner::{run_rollout, PolicyKind, RolloutSetup};
 pub use summary::{summarize, SummaryRow};
-pub use world::{initial_view, obstacle_caster, workspace_of, SimWorld};
+pub use world::{initial_view, workspace_of, SimWorld};
 
 /// One finished rollout, as a row of `rollouts.jsonl`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

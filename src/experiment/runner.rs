@@ -7,14 +7,14 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use crate::experiment::views::{draw_initial_view, InitialViewDraw};
-use crate::experiment::world::{obstacle_caster, workspace_of, SimWorld};
+use crate::experiment::world::{workspace_of, SimWorld};
 use crate::grasp::gripper::ToolModel;
 use crate::grasp::oracle::OracleParams;
 use crate::grasp::{GraspSetParams, SuctionCup};
-use crate::map::OccupancyMap;
+use crate::backends::BackendChoice;
+use crate::geometry::View;
 use crate::planner::{
-    rollout, Avplug, LocationSums, Backends, GridSearch, PlannerConfig, Policy, RolloutResult, Scoring, StepRecord, TargetKnowledge,
-    View,
+    rollout, Avplug, GridSearch, PlannerConfig, Policy, RolloutResult, Scoring, StepRecord, TargetKnowledge,
 };
 use crate::scene::SimScene;
 use crate::{Error, Result};
@@ -71,7 +71,7 @@ pub struct RolloutSetup {
     /// Where grasp sets are cached (`None`: compute every time).
     pub cache_dir: Option<PathBuf>,
     /// The backends the policies run on.
-    pub backends: BackendSet,
+    pub backends: BackendChoice,
     /// How a rollout's initial view is drawn from its seed.
     #[serde(default)]
     pub initial_views: InitialViewDraw,
@@ -86,7 +86,7 @@ impl Default for RolloutSetup {
             cup: SuctionCup::default(),
             grasp_set: GraspSetParams::default(),
             cache_dir: Some(default_cache_dir()),
-            backends: BackendSet::default(),
+            backends: BackendChoice::default(),
             initial_views: InitialViewDraw::default(),
         }
     }
@@ -99,88 +99,10 @@ impl RolloutSetup {
     }
 }
 
-/// `$AVPLUG_CACHE`, else `$XDG_CACHE_HOME/avplug`, else `~/.cache/avplug`, else `./.avplug-cache`.
-pub fn default_cache_dir() -> PathBuf {
-    if let Some(d) = std::env::var_os("AVPLUG_CACHE") {
-        return PathBuf::from(d);
-    }
-    if let Some(d) = std::env::var_os("XDG_CACHE_HOME") {
-        return PathBuf::from(d).join("avplug");
-    }
-    if let Some(h) = std::env::var_os("HOME") {
-        return PathBuf::from(h).join(".cache").join("avplug");
-    }
-    PathBuf::from(".avplug-cache")
-}
-
 /// The target knowledge of `sim`'s target under `setup`.
 pub fn prepare_target(sim: &SimScene, setup: &RolloutSetup) -> Result<TargetKnowledge> {
     let t = &sim.scene().target().object;
-    TargetKnowledge::prepare(
-        &t.model,
-        &t.hull_vertices,
-        &t.poses,
-        setup.cup,
-        &setup.grasp_set,
-        setup.cache_dir.as_deref(),
-        setup.planner.yaw_bins,
-        setup.planner.psi_deg,
-    )
-}
-
-/// Which implementations of the backend traits the policies run on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum BackendSet {
-    /// OctoMap, OpenCV and CGAL (the default with the `native` feature).
-    #[cfg_attr(feature = "native", default)]
-    Native,
-    /// The pure-Rust `VoxelMap`, `PureContours` and `PureMinkowski`.
-    #[cfg_attr(not(feature = "native"), default)]
-    Pure,
-}
-
-impl FromStr for BackendSet {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "native" => Ok(BackendSet::Native),
-            "pure" => Ok(BackendSet::Pure),
-            other => Err(Error::invalid("backends", format!("'{other}' (expected native or pure)"))),
-        }
-    }
-}
-
-/// The contour, Minkowski-sum and map backends of `set`, the sums filled as
-/// `planner.location_sums` asks, the map at `planner.resolution`.
-pub fn backends(set: BackendSet, planner: &PlannerConfig) -> Result<(Backends, Box<dyn OccupancyMap>)> {
-    let (mut backends, map) = backend_set(set, planner.resolution)?;
-    if planner.location_sums == LocationSums::Polygon {
-        backends.minkowski = Arc::new(crate::geometry::PolygonSumFill(backends.minkowski));
-    }
-    Ok((backends, map))
-}
-
-fn backend_set(set: BackendSet, resolution: f64) -> Result<(Backends, Box<dyn OccupancyMap>)> {
-    match set {
-        #[cfg(feature = "native")]
-        BackendSet::Native => Ok((
-            Backends {
-                contours: Arc::new(crate::geometry::OpenCvContours::new()),
-                minkowski: Arc::new(crate::geometry::CgalMinkowski),
-            },
-            Box::new(crate::map::OcTree::new(resolution)?),
-        )),
-        #[cfg(not(feature = "native"))]
-        BackendSet::Native => Err(Error::invalid("backends", "this build has no native backends (feature `native`)")),
-        BackendSet::Pure => Ok((
-            Backends {
-                contours: Arc::new(crate::geometry::PureContours::new()),
-                minkowski: Arc::new(crate::geometry::PureMinkowski),
-            },
-            Box::new(crate::map::VoxelMap::new(resolution)?),
-        )),
-    }
+    TargetKnowledge::of_object(t, setup.cup, &setup.grasp_set, setup.cache_dir.as_deref(), &setup.planner)
 }
 
 /// A fresh policy of `kind` for a scene.
@@ -193,7 +115,8 @@ pub fn make_policy(
     seed: u64,
 ) -> Result<Box<dyn Policy>> {
     let workspace = workspace_of(sim)?;
-    let (backends, map) = backends(setup.backends, &setup.planner)?;
+    let backends = setup.backends.backends()?;
+    let map = backends.maps.new_map(setup.planner.resolution)?;
     Ok(match kind {
         PolicyKind::Gridsearch => Box::new(GridSearch::new(setup.planner.clone(), workspace, map, initial)?),
         PolicyKind::Avplug | PolicyKind::Visibility => {
@@ -225,8 +148,13 @@ pub fn run_rollout(
     };
     let mut policy = make_policy(kind, setup, sim, target, &initial, seed)?;
     policy.set_inspection(inspect);
-    let obstacles = obstacle_caster(sim)?;
+    let obstacles = sim.obstacle_caster()?;
     let mut world =
         SimWorld::new(sim, obstacles.as_ref(), target.grasps.clone(), setup.oracle, setup.tool, setup.planner.quality_threshold)?;
-    rollout(&mut world, policy.as_mut(), initial, crate::planner::RolloutRules::of(&setup.planner), on_record)
+    let mut result =
+        rollout(&mut world, policy.as_mut(), initial, crate::planner::RolloutRules::of(&setup.planner), on_record)?;
+    let mut names = setup.backends.backends()?.names(setup.planner.location_sums);
+    names.ray_caster = sim.ray_casters().name().into();
+    result.backends = Some(names);
+    Ok(result)
 }

@@ -15,9 +15,10 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::experiment::runner::RolloutSetup;
-use crate::experiment::world::{obstacle_caster, workspace_of, SimWorld};
+use crate::experiment::world::{workspace_of, SimWorld};
 use crate::geometry::SphericalAngles;
-use crate::planner::{TargetKnowledge, View, World};
+use crate::geometry::View;
+use crate::planner::{TargetKnowledge, World};
 use crate::scene::SimScene;
 use crate::Result;
 
@@ -67,7 +68,7 @@ pub struct ViewJudge<'a> {
 }
 
 impl<'a> ViewJudge<'a> {
-    /// A judge over `sim` with its `obstacles` caster ([`obstacle_caster`]).
+    /// A judge over `sim` with its `obstacles` caster ([`SimScene::obstacle_caster`]).
     pub fn new(
         sim: &'a SimScene,
         obstacles: &'a dyn crate::render::RayCaster,
@@ -125,7 +126,7 @@ impl ViewJudge<'_> {
 /// from the grid, so GridSearch finds a grasp if it visits every view (the
 /// paper's premise for H, §V-D). Returns such a view.
 pub fn feasible_view(sim: &SimScene, setup: &RolloutSetup, target: &TargetKnowledge) -> Result<Option<View>> {
-    let obstacles = obstacle_caster(sim)?;
+    let obstacles = sim.obstacle_caster()?;
     let mut judge = ViewJudge::new(sim, obstacles.as_ref(), setup, target)?;
     judge.first_graspable(&grid_views(sim, setup.planner.grid_step_deg)?)
 }
@@ -140,7 +141,7 @@ pub fn grid_views(sim: &SimScene, grid_step_deg: f64) -> Result<Vec<View>> {
 
 /// The verdict on every grid view of `sim`.
 pub fn survey_views(sim: &SimScene, setup: &RolloutSetup, target: &TargetKnowledge) -> Result<Vec<ViewVerdict>> {
-    let obstacles = obstacle_caster(sim)?;
+    let obstacles = sim.obstacle_caster()?;
     let mut judge = ViewJudge::new(sim, obstacles.as_ref(), setup, target)?;
     grid_views(sim, setup.planner.grid_step_deg)?.iter().map(|v| judge.judge(v)).collect()
 }
@@ -177,7 +178,7 @@ pub fn draw_initial_view(
     let mut views = grid_views(sim, setup.planner.grid_step_deg)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x0cc1_0ded);
     views.shuffle(&mut rng);
-    let obstacles = obstacle_caster(sim)?;
+    let obstacles = sim.obstacle_caster()?;
     let mut judge = ViewJudge::new(sim, obstacles.as_ref(), setup, target)?;
     for v in views {
         if !judge.judge(&v)?.graspable {

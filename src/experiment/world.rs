@@ -9,48 +9,20 @@ use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::geometry::{ViewSphere, SphericalAngles};
+use crate::geometry::SphericalAngles;
 use crate::grasp::oracle::{oracle_grasps, OracleParams};
 use crate::grasp::gripper::{GroundTruthChecker, GroundTruthParams, ToolModel};
 use crate::grasp::{GraspSet, SuctionGrasp};
-use crate::planner::{AttemptOutcome, Observation, View, Workspace, World};
+use crate::geometry::View;
+use crate::planner::{AttemptOutcome, Workspace, World};
+use crate::sensor::Frame;
 use crate::render::{RayCaster, RenderedFrame};
-#[cfg(feature = "native")]
-use crate::scene::world::{object_id, ENVIRONMENT_ID};
-use crate::scene::world::SimScene;
+use crate::scene::world::{SimFrame, SimScene};
 use crate::{Error, Result};
-
-/// A ray caster over everything in the scene but the target: what the tool
-/// must not touch.
-pub fn obstacle_caster(sim: &SimScene) -> Result<Box<dyn RayCaster>> {
-    let scene = sim.scene();
-    let env = scene.environment.mesh()?;
-    #[cfg(feature = "native")]
-    {
-        let device = crate::render::EmbreeDevice::new()?;
-        let mut builder = device.scene_builder()?;
-        builder.add_mesh_with_id(ENVIRONMENT_ID, &env)?;
-        for (k, o) in scene.objects.iter().enumerate().filter(|(k, _)| *k != scene.target) {
-            builder.add_posed_mesh_with_id(object_id(k), &o.object.model.mesh, &o.pose)?;
-        }
-        Ok(Box::new(builder.commit()?))
-    }
-    #[cfg(not(feature = "native"))]
-    {
-        let mut meshes = vec![env];
-        meshes.extend(scene.objects.iter().enumerate().filter(|(k, _)| *k != scene.target).map(|(_, o)| o.world_mesh()));
-        Ok(Box::new(crate::render::bvh::MeshRayCaster::new(&meshes)?))
-    }
-}
 
 /// The planner's view of a scene's environment.
 pub fn workspace_of(sim: &SimScene) -> Result<Workspace> {
-    let env = &sim.scene().environment;
-    Ok(Workspace {
-        sphere: ViewSphere::new(env.sphere_radius)?,
-        bounds: env.view_bounds,
-        half_size: [env.worksurface[0] / 2.0, env.worksurface[1] / 2.0],
-    })
+    Workspace::of_environment(&sim.scene().environment, None, None, None)
 }
 
 /// A random view of the 5 deg grid over the environment's bounds, looking at
@@ -75,7 +47,7 @@ pub struct SimWorld<'a> {
 
 impl<'a> SimWorld<'a> {
     /// A world over `sim`, whose `obstacles` caster holds everything but the
-    /// target ([`obstacle_caster`]); `grasps` is the target's grasp set.
+    /// target ([`SimScene::obstacle_caster`]); `grasps` is the target's grasp set.
     pub fn new(
         sim: &'a SimScene,
         obstacles: &'a dyn RayCaster,
@@ -107,18 +79,13 @@ impl SimWorld<'_> {
 }
 
 impl World for SimWorld<'_> {
-    fn observe(&mut self, view: &View) -> Result<Observation> {
-        let o = self.sim.render(view)?;
-        self.last_frame = Some(RenderedFrame { depth: o.depth.clone(), ids: o.ids });
-        Ok(Observation {
-            intrinsics: o.intrinsics,
-            world_from_camera: o.world_from_camera,
-            depth: o.depth,
-            target_mask: o.target_mask,
-        })
+    fn observe(&mut self, view: &View) -> Result<Frame> {
+        let SimFrame { frame, ids } = self.sim.render(view)?;
+        self.last_frame = Some(RenderedFrame { depth: frame.depth.clone(), ids });
+        Ok(frame)
     }
 
-    fn plan_grasps(&mut self, _view: &View, observation: &Observation) -> Result<Vec<SuctionGrasp>> {
+    fn plan_grasps(&mut self, _view: &View, observation: &Frame) -> Result<Vec<SuctionGrasp>> {
         let frame = self.last_frame.as_ref().ok_or_else(|| Error::invalid("grasp planning", "nothing observed yet"))?;
         let target = self.sim.scene().target();
         let visible = oracle_grasps(

@@ -590,6 +590,10 @@ fn fill_edges(cells: &mut [u8], w: usize, h: usize, mut edges: Vec<PolyEdge>) {
 // ---------------------------------------------------------------------------
 
 impl ContourTracer for PureContours {
+    fn name(&self) -> &'static str {
+        "rust"
+    }
+
     fn contours(&self, grid: &BinaryGrid) -> Result<Vec<Contour>> {
         check_grid("grid", grid.width, grid.height, grid.cells.len())?;
         Ok(trace(grid, self.approximation == ChainApproximation::Simple))
@@ -602,8 +606,14 @@ impl ContourTracer for PureContours {
     fn dilate(&self, grid: &BinaryGrid, kernel: Kernel, iterations: usize) -> Result<BinaryGrid> {
         morphology(grid, kernel, iterations, false)
     }
+}
 
-    fn fill_polygons(&self, width: usize, height: usize, polygons: &[Polygon]) -> Result<BinaryGrid> {
+/// The polygon fill and convex hull the OpenCV wrapper also offers, held
+/// to OpenCV's answers by the conformance kits.
+impl PureContours {
+    /// Fills polygons (pixel coordinates, cell centres at integers; holes by
+    /// even-odd) into a `width x height` grid, as OpenCV's `fillPoly` does.
+    pub fn fill_polygons(&self, width: usize, height: usize, polygons: &[Polygon]) -> Result<BinaryGrid> {
         let len = width
             .checked_mul(height)
             .ok_or_else(|| Error::invalid("grid", format!("size {width} x {height} overflows")))?;
@@ -653,7 +663,8 @@ impl ContourTracer for PureContours {
         Ok(BinaryGrid { width, height, cells })
     }
 
-    fn convex_hull(&self, points: &[Point2<f64>]) -> Result<Polygon> {
+    /// Convex hull of points, counter-clockwise, without collinear vertices.
+    pub fn convex_hull(&self, points: &[Point2<f64>]) -> Result<Polygon> {
         if points.is_empty() {
             return Err(Error::invalid("points", "no points"));
         }

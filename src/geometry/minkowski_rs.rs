@@ -194,6 +194,10 @@ fn without_straight_vertices(mut ring: Vec<Point2<f64>>) -> Vec<Point2<f64>> {
 }
 
 impl MinkowskiSum for PureMinkowski {
+    fn name(&self) -> &'static str {
+        "i_overlay"
+    }
+
     fn minkowski_sum(&self, region: &PolygonWithHoles, convex: &Polygon) -> Result<Vec<PolygonWithHoles>> {
         let (rings, footprint) = checked_rings(region, convex)?;
         let kept: Vec<&Polygon> =

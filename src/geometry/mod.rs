@@ -11,16 +11,15 @@ pub mod minkowski;
 pub mod minkowski_rs;
 pub mod polygon;
 pub mod raster;
+pub mod pose;
 pub mod sphere;
+pub mod view;
 
-#[cfg(feature = "native")]
-pub use contour::OpenCvContours;
 pub use contour_rs::PureContours;
 pub use contour::{regions_from_contours, simple_regions, ChainApproximation, Smoothing, TracedRegions};
 pub use mesh::TriangleMesh;
 pub use sphere::{SphericalAngles, ViewBounds, ViewSphere};
-#[cfg(feature = "native")]
-pub use minkowski::CgalMinkowski;
+pub use view::View;
 pub use minkowski::check_minkowski_operands;
 pub use minkowski_rs::PureMinkowski;
 pub use polygon::{convex_hull, PointLocation};
@@ -79,9 +78,37 @@ impl PolygonWithHoles {
 
 /// Minkowski sum of a polygonal region with a convex polygon (paper §IV-B).
 pub trait MinkowskiSum: Send + Sync {
+    /// The implementation's name in reports ("cgal", "i_overlay").
+    fn name(&self) -> &'static str;
+
     /// `region ⊕ convex`, as polygons with holes. Errors on a non-simple,
     /// degenerate or non-finite input, or a non-convex `convex`.
     fn minkowski_sum(&self, region: &PolygonWithHoles, convex: &Polygon) -> Result<Vec<PolygonWithHoles>>;
+}
+
+/// How the location estimate turns a sum `region ⊕ convex` into grid cells.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SumFill {
+    /// Rasterise the sum's exact decomposition, the moved region plus its
+    /// edges swept by the convex footprint ([`raster::fill_sum_centres`]):
+    /// no polygon overlay, so no Minkowski backend runs.
+    #[default]
+    Decomposed,
+    /// Build the sum as polygons with the Minkowski backend (CGAL,
+    /// i_overlay) and fill their centres ([`raster::fill_centres`]).
+    Polygon,
+}
+
+impl SumFill {
+    /// The name of what computes the sums under this strategy with `backend`:
+    /// `"decomposed"` or the backend's own name.
+    pub fn implementation(self, backend: &dyn MinkowskiSum) -> &'static str {
+        match self {
+            SumFill::Decomposed => "decomposed",
+            SumFill::Polygon => backend.name(),
+        }
+    }
 
     /// Sets, in `grid`, every cell whose centre lies strictly inside
     /// `region ⊕ convex`, both given in cell coordinates (the centre of cell
@@ -90,36 +117,30 @@ pub trait MinkowskiSum: Send + Sync {
     /// and on a non-convex `convex`; the region's simplicity is the caller's
     /// to ensure (the rings are filled under the even-odd rule).
     ///
-    /// The default rasterises the sum's exact decomposition into the moved
-    /// region and convex swept edges ([`raster::fill_sum_centres`]), which
-    /// agrees with [`raster::fill_centres`] of the exact sum up to
-    /// floating-point rounding of its boundary and needs no polygon overlay.
-    fn fill_sum_centres(&self, grid: &mut BinaryGrid, region: &PolygonWithHoles, convex: &Polygon) -> Result<()> {
-        check_minkowski_operands(region, convex)?;
-        if !convex.is_convex() {
-            return Err(crate::Error::invalid("footprint", "is not convex"));
-        }
-        let rings: Vec<Polygon> = std::iter::once(&region.outer).chain(&region.holes).cloned().collect();
-        raster::fill_sum_centres(grid, &rings, convex);
-        Ok(())
-    }
-}
-
-/// A Minkowski-sum backend whose cell fill goes through its own polygon sum:
-/// [`MinkowskiSum::fill_sum_centres`] builds `region ⊕ convex` with the
-/// wrapped backend (CGAL, i_overlay) and fills its centres with
-/// [`raster::fill_centres`], the reference for the default decomposition.
-pub struct PolygonSumFill(pub std::sync::Arc<dyn MinkowskiSum>);
-
-impl MinkowskiSum for PolygonSumFill {
-    fn minkowski_sum(&self, region: &PolygonWithHoles, convex: &Polygon) -> Result<Vec<PolygonWithHoles>> {
-        self.0.minkowski_sum(region, convex)
-    }
-
-    fn fill_sum_centres(&self, grid: &mut BinaryGrid, region: &PolygonWithHoles, convex: &Polygon) -> Result<()> {
-        for piece in self.0.minkowski_sum(region, convex)? {
-            let rings: Vec<Polygon> = std::iter::once(piece.outer).chain(piece.holes).collect();
-            raster::fill_centres(grid, &rings);
+    /// Both strategies give the same cells up to floating-point rounding of
+    /// the sum's boundary.
+    pub fn fill(
+        self,
+        backend: &dyn MinkowskiSum,
+        grid: &mut BinaryGrid,
+        region: &PolygonWithHoles,
+        convex: &Polygon,
+    ) -> Result<()> {
+        match self {
+            SumFill::Decomposed => {
+                check_minkowski_operands(region, convex)?;
+                if !convex.is_convex() {
+                    return Err(crate::Error::invalid("footprint", "is not convex"));
+                }
+                let rings: Vec<Polygon> = std::iter::once(&region.outer).chain(&region.holes).cloned().collect();
+                raster::fill_sum_centres(grid, &rings, convex);
+            }
+            SumFill::Polygon => {
+                for piece in backend.minkowski_sum(region, convex)? {
+                    let rings: Vec<Polygon> = std::iter::once(piece.outer).chain(piece.holes).collect();
+                    raster::fill_centres(grid, &rings);
+                }
+            }
         }
         Ok(())
     }
@@ -182,14 +203,12 @@ pub enum Kernel {
 
 /// Contour tracing and morphology on binary grids (paper §IV-B).
 pub trait ContourTracer: Send + Sync {
+    /// The implementation's name in reports ("opencv", "imageproc").
+    fn name(&self) -> &'static str;
     /// All contours with their hierarchy: outer boundaries and holes.
     fn contours(&self, grid: &BinaryGrid) -> Result<Vec<Contour>>;
     /// Morphological erosion, `iterations` times.
     fn erode(&self, grid: &BinaryGrid, kernel: Kernel, iterations: usize) -> Result<BinaryGrid>;
     /// Morphological dilation, `iterations` times.
     fn dilate(&self, grid: &BinaryGrid, kernel: Kernel, iterations: usize) -> Result<BinaryGrid>;
-    /// Fills polygons (pixel coordinates; holes by even-odd) into a `width x height` grid.
-    fn fill_polygons(&self, width: usize, height: usize, polygons: &[Polygon]) -> Result<BinaryGrid>;
-    /// Convex hull of points, counter-clockwise.
-    fn convex_hull(&self, points: &[Point2<f64>]) -> Result<Polygon>;
 }

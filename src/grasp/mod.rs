@@ -39,7 +39,7 @@ pub use gripper::{
 pub use oracle::{oracle_grasps, OracleParams, VisibleGrasp};
 pub use model::{Gravity, SampleOutcome, Seal, SealFailure, SuctionModel, WrenchCheck};
 pub use quality_map::QualityMap;
-pub use set::{CacheOutcome, GraspSet, GraspSetParams};
+pub use set::{default_cache_dir, CacheOutcome, GraspSet, GraspSetParams};
 
 /// An object as the grasp model sees it: geometry in metres (object frame)
 /// and mass properties.

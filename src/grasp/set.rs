@@ -336,3 +336,17 @@ fn decode(bytes: &[u8], key: &[u8; 32], expected_count: usize) -> std::result::R
         })
         .collect()
 }
+
+/// `$AVPLUG_CACHE`, else `$XDG_CACHE_HOME/avplug`, else `~/.cache/avplug`, else `./.avplug-cache`.
+pub fn default_cache_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("AVPLUG_CACHE") {
+        return PathBuf::from(d);
+    }
+    if let Some(d) = std::env::var_os("XDG_CACHE_HOME") {
+        return PathBuf::from(d).join("avplug");
+    }
+    if let Some(h) = std::env::var_os("HOME") {
+        return PathBuf::from(h).join(".cache").join("avplug");
+    }
+    PathBuf::from(".avplug-cache")
+}

@@ -1,18 +1,16 @@
 //! Occupancy maps: the paper's `M: R^3 -> {-1, 0, 1}` (§IV, §IV-A).
 //!
-//! [`OccupancyMap`] is the trait the planner uses; the OctoMap wrapper
-//! (`map::octomap`, feature `native`) implements it, and so does the
-//! pure-Rust [`VoxelMap`], which reproduces OctoMap's answers cell for cell.
+//! [`OccupancyMap`] is the trait the planner uses and [`MapFactory`] how a
+//! backend makes empty maps; the OctoMap wrapper (`backends::native`)
+//! implements them, and so does the pure-Rust [`VoxelMap`], which reproduces
+//! OctoMap's answers cell for cell.
 
-#[cfg(feature = "native")]
-pub mod octomap;
 pub mod voxel;
 
-#[cfg(feature = "native")]
-pub use octomap::OcTree;
 pub use voxel::VoxelMap;
 
 use nalgebra::{Point3, Vector3};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::{Error, Result};
@@ -153,37 +151,81 @@ pub trait OccupancyMap: Send + Sync {
     /// All known leaves whose centres lie in `bounds`.
     fn leaves_in_box(&self, bounds: &Aabb) -> Result<Vec<Leaf>>;
 
-    /// Writes the map as an OctoMap `.bt` file (opens in octovis). Backends
-    /// that cannot say so.
-    fn write_bt_file(&self, path: &std::path::Path) -> Result<()> {
-        Err(crate::Error::invalid("map export", format!("this map backend cannot write {}", path.display())))
-    }
+    /// Writes the map as an OctoMap `.bt` file (opens in octovis).
+    fn write_bt_file(&self, path: &std::path::Path) -> Result<()>;
 
-    /// Classifies many points (parallel where the backend allows).
-    fn classify_many(&self, points: &[Point3<f64>]) -> Result<Vec<Occupancy>> {
-        points.iter().map(|p| self.classify(*p)).collect()
-    }
+    /// Classifies many points, in input order.
+    fn classify_many(&self, points: &[Point3<f64>]) -> Result<Vec<Occupancy>>;
 
-    /// Casts many `(origin, direction)` rays with one range and policy
-    /// (parallel where the backend allows); answers in input order.
+    /// The implementation's name in reports ("octomap", "voxel").
+    fn name(&self) -> &'static str;
+}
+
+/// Batches of rays on any [`OccupancyMap`], cast in parallel (rayon; queries
+/// take `&self`); answers come back in input order, and an invalid ray fails
+/// the whole batch with an error naming its index.
+pub trait RayBatches: OccupancyMap {
+    /// Casts many `(origin, direction)` rays with one range and policy.
     fn cast_rays(
         &self,
         rays: &[(Point3<f64>, Vector3<f64>)],
         max_range: f64,
         unknown: UnknownPolicy,
     ) -> Result<Vec<RayOutcome>> {
-        rays.iter().map(|(o, d)| self.cast_ray(*o, *d, max_range, unknown)).collect()
+        checks::max_range(max_range)?;
+        rays.par_iter()
+            .enumerate()
+            .with_min_len(64)
+            .map(|(i, (o, d))| self.cast_ray(*o, *d, max_range, unknown).map_err(|e| name_ray(e, i)))
+            .collect()
     }
 
     /// Casts many `(origin, direction, max_range)` rays, each with its own
     /// range (e.g. up to where it leaves the view sphere, so nothing beyond
-    /// can block it); parallel where the backend allows, answers in input order.
+    /// can block it).
     fn cast_rays_with_ranges(
         &self,
         rays: &[(Point3<f64>, Vector3<f64>, f64)],
         unknown: UnknownPolicy,
     ) -> Result<Vec<RayOutcome>> {
-        rays.iter().map(|(o, d, r)| self.cast_ray(*o, *d, *r, unknown)).collect()
+        rays.par_iter()
+            .enumerate()
+            .with_min_len(64)
+            .map(|(i, (o, d, r))| self.cast_ray(*o, *d, *r, unknown).map_err(|e| name_ray(e, i)))
+            .collect()
+    }
+}
+
+impl<M: OccupancyMap + ?Sized> RayBatches for M {}
+
+/// Adds the ray's index to the name of an invalid input.
+fn name_ray(e: Error, index: usize) -> Error {
+    match e {
+        Error::InvalidInput { what, problem } => Error::invalid(format!("{what} of ray {index}"), problem),
+        other => other,
+    }
+}
+
+/// Makes empty maps: how a backend is asked for a fresh map per rollout.
+pub trait MapFactory: Send + Sync {
+    /// The implementation's name in reports (the maps' [`OccupancyMap::name`]).
+    fn name(&self) -> &'static str;
+
+    /// An empty map with cells of `resolution` metres.
+    fn new_map(&self, resolution: f64) -> Result<Box<dyn OccupancyMap>>;
+}
+
+/// The pure-Rust [`VoxelMap`] as a [`MapFactory`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct VoxelMaps;
+
+impl MapFactory for VoxelMaps {
+    fn name(&self) -> &'static str {
+        VoxelMap::NAME
+    }
+
+    fn new_map(&self, resolution: f64) -> Result<Box<dyn OccupancyMap>> {
+        Ok(Box::new(VoxelMap::new(resolution)?))
     }
 }
 

@@ -230,6 +230,9 @@ impl KeyBitset {
 const MAX_BITSET_CELLS: usize = 1 << 25;
 
 impl VoxelMap {
+    /// Its name in reports.
+    pub const NAME: &'static str = "voxel";
+
     /// An empty map with cells of edge `resolution` metres and the default
     /// [`SensorModel`].
     pub fn new(resolution: f64) -> Result<Self> {
@@ -705,33 +708,14 @@ impl OccupancyMap for VoxelMap {
         Ok(points.par_iter().with_min_len(1024).map(|p| self.label(p)).collect())
     }
 
-    /// In parallel (rayon); answers in input order. An invalid ray fails the
-    /// batch with an error naming its index.
-    fn cast_rays(
-        &self,
-        rays: &[(Point3<f64>, Vector3<f64>)],
-        max_range: f64,
-        unknown: UnknownPolicy,
-    ) -> Result<Vec<RayOutcome>> {
-        super::checks::max_range(max_range)?;
-        rays.par_iter()
-            .enumerate()
-            .with_min_len(64)
-            .map(|(i, (o, d))| self.cast_ray(*o, *d, max_range, unknown).map_err(|e| name_ray(e, i)))
-            .collect()
+    /// The voxel map keeps no octree, so it has no `.bt` serialisation;
+    /// export maps with the OctoMap backend.
+    fn write_bt_file(&self, path: &std::path::Path) -> Result<()> {
+        Err(Error::invalid("map export", format!("the voxel map cannot write the OctoMap file {}", path.display())))
     }
 
-    /// In parallel (rayon), like [`OccupancyMap::cast_rays`].
-    fn cast_rays_with_ranges(
-        &self,
-        rays: &[(Point3<f64>, Vector3<f64>, f64)],
-        unknown: UnknownPolicy,
-    ) -> Result<Vec<RayOutcome>> {
-        rays.par_iter()
-            .enumerate()
-            .with_min_len(64)
-            .map(|(i, (o, d, r))| self.cast_ray(*o, *d, *r, unknown).map_err(|e| name_ray(e, i)))
-            .collect()
+    fn name(&self) -> &'static str {
+        Self::NAME
     }
 }
 
@@ -784,10 +768,3 @@ impl VoxelMap {
     }
 }
 
-/// Adds the ray's index to the name of an invalid input.
-fn name_ray(e: Error, index: usize) -> Error {
-    match e {
-        Error::InvalidInput { what, problem } => Error::invalid(format!("{what} of ray {index}"), problem),
-        other => other,
-    }
-}

@@ -14,39 +14,20 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::geometry::{ContourTracer, MinkowskiSum, Polygon, ViewBounds, ViewSphere};
+use crate::backends::Backends;
+use crate::geometry::{Polygon, View};
 use crate::grasp::SuctionGrasp;
-use crate::map::{Aabb, InsertOptions, Occupancy, OccupancyMap};
+use crate::map::{Occupancy, OccupancyMap};
 use crate::planner::candidates::{candidate_views, choose, outward_directions, ApproachScorer, CandidateView};
 use crate::planner::grasps::{ClearanceCheck, GraspBook};
 use crate::planner::location::{estimate_location, Footprint};
-use crate::planner::policy::{Decision, Observation, Policy, Reasons, StepPlan, Stopwatch};
+use crate::planner::policy::{Decision, Policy, Reasons, StepPlan, Stopwatch};
 use crate::planner::slice::WorksurfaceSlice;
 use crate::planner::StepInsight;
-use crate::planner::{PlannerConfig, View};
+use crate::planner::workspace::{insert_observation, Workspace};
+use crate::planner::PlannerConfig;
+use crate::sensor::Frame;
 use crate::{Error, Result};
-
-/// The part of the world the planner may use: where views may be and where
-/// objects rest.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Workspace {
-    /// The view sphere V.
-    pub sphere: ViewSphere,
-    /// Allowed views on it.
-    pub bounds: ViewBounds,
-    /// Half extents of the worksurface (x, y), metres.
-    pub half_size: [f64; 2],
-}
-
-impl Workspace {
-    /// The box above the worksurface that map updates are limited to.
-    pub fn map_bounds(&self, height: f64, pad: f64, resolution: f64) -> Result<Aabb> {
-        Aabb::new(
-            Point3::new(-self.half_size[0] - pad, -self.half_size[1] - pad, -2.0 * resolution),
-            Point3::new(self.half_size[0] + pad, self.half_size[1] + pad, height),
-        )
-    }
-}
 
 /// What the planner knows about the target before it sees the scene.
 #[derive(Clone)]
@@ -91,15 +72,6 @@ pub enum Scoring {
     ExpectedQuality,
     /// The visibility variant: predicted information gain (§V-F).
     InformationGain,
-}
-
-/// The native or pure-Rust backends a policy runs on.
-#[derive(Clone)]
-pub struct Backends {
-    /// Contour tracing and morphology.
-    pub contours: Arc<dyn ContourTracer>,
-    /// Minkowski sums.
-    pub minkowski: Arc<dyn MinkowskiSum>,
 }
 
 /// The AVPLUG policy.
@@ -163,7 +135,7 @@ impl Avplug {
     }
 
     /// Inserts an observation into the map (§IV-A).
-    pub fn update_map(&mut self, observation: &Observation) -> Result<()> {
+    pub fn update_map(&mut self, observation: &Frame) -> Result<()> {
         let pad = self.footprint_radius() + self.config.resolution;
         insert_observation(self.map.as_mut(), observation, &self.config, &self.workspace, pad)
     }
@@ -200,7 +172,7 @@ impl Policy for Avplug {
         }
     }
 
-    fn plan(&mut self, view: &View, observation: &Observation, grasps: &[SuctionGrasp], fresh: bool) -> Result<StepPlan> {
+    fn plan(&mut self, view: &View, observation: &Frame, grasps: &[SuctionGrasp], fresh: bool) -> Result<StepPlan> {
         let mut watch = Stopwatch::default();
         let mut reasons = Reasons::default();
         self.insight = self.inspect.then(StepInsight::default);
@@ -259,7 +231,7 @@ impl Policy for Avplug {
             let pad = self.footprint_radius() + self.config.resolution;
             let slice = watch.time("slice", || WorksurfaceSlice::from_map(self.map.as_ref(), self.workspace.half_size, pad))?;
             let dist = watch.time("location", || {
-                estimate_location(&slice, &self.target.footprints, self.backends.contours.as_ref(), self.backends.minkowski.as_ref())
+                estimate_location(&slice, &self.target.footprints, self.backends.contours.as_ref(), self.backends.minkowski.as_ref(), self.config.location_sums)
             })?;
             reasons.feasible_cells = dist.stats.feasible_cells;
             let mut cells = dist.sample(self.config.candidate_locations, &mut self.rng);
@@ -349,54 +321,6 @@ impl Policy for Avplug {
 
     fn insight(&self) -> Option<&StepInsight> {
         self.insight.as_ref()
-    }
-}
-
-/// Inserts an observation into `map` (§IV-A): deprojects the depth with the
-/// intrinsics and camera pose and inserts it with the camera as sensor origin,
-/// limited to the workspace box (padded by `pad`) when so configured.
-pub fn insert_observation(
-    map: &mut dyn OccupancyMap,
-    observation: &Observation,
-    config: &PlannerConfig,
-    workspace: &Workspace,
-    pad: f64,
-) -> Result<()> {
-    MapInsert::of(observation, config, workspace, pad)?.apply(map)
-}
-
-/// One observation's map update, prepared (validated and deprojected) but
-/// not yet applied: a policy that needs its map only now and then can queue
-/// these and apply them in order when it does, with the same resulting map.
-#[derive(Debug, Clone)]
-pub struct MapInsert {
-    points: Vec<Point3<f64>>,
-    origin: Point3<f64>,
-    options: InsertOptions,
-}
-
-impl MapInsert {
-    /// The update `observation` makes under `config` (see [`insert_observation`]).
-    pub fn of(observation: &Observation, config: &PlannerConfig, workspace: &Workspace, pad: f64) -> Result<Self> {
-        observation.validate()?;
-        let points = observation.depth.deproject_strided(
-            &observation.intrinsics,
-            &observation.world_from_camera,
-            None,
-            config.insert_stride,
-        )?;
-        let origin = Point3::from(observation.world_from_camera.translation.vector);
-        let bounds = if config.limit_to_workspace {
-            Some(workspace.map_bounds(config.workspace_height, pad, config.resolution)?)
-        } else {
-            None
-        };
-        Ok(MapInsert { points, origin, options: InsertOptions { max_range: None, discretize: config.discretize, bounds } })
-    }
-
-    /// Inserts the points into `map`.
-    pub fn apply(&self, map: &mut dyn OccupancyMap) -> Result<()> {
-        map.insert_point_cloud(&self.points, self.origin, &self.options)
     }
 }
 

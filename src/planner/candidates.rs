@@ -14,7 +14,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::geometry::{SphericalAngles, ViewBounds, ViewSphere};
 use crate::map::{OccupancyMap, UnknownPolicy};
-use crate::planner::{DirectionSampling, TieBreak, View};
+use crate::geometry::View;
+use crate::planner::{DirectionSampling, TieBreak};
 use crate::Result;
 
 /// Scores an approach direction (unit vector from the camera toward the

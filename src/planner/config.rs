@@ -6,6 +6,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::geometry::SumFill;
 use crate::{Error, Result};
 
 /// How outward ray directions are chosen from each candidate location (§IV-C).
@@ -96,24 +97,7 @@ pub struct PlannerConfig {
     /// not proposed again.
     pub revisit_deg: f64,
     /// How the hidden-target location estimate rasterises its Minkowski sums.
-    pub location_sums: LocationSums,
-}
-
-/// How the location estimate turns each Minkowski sum into cells. Both are
-/// exact and give the same cells (up to centres within rounding of a sum's
-/// boundary; `tests/location.rs` and `avplug crosscheck` compare them).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum LocationSums {
-    /// Fill the sum's exact decomposition — the region moved, plus its edges
-    /// swept by the convex footprint — without building the sum's polygon
-    /// (`MinkowskiSum::fill_sum_centres`' default; about 1 ms a step).
-    #[default]
-    Decomposed,
-    /// Build each sum as polygons with the backend (CGAL's reduced
-    /// convolution, or i_overlay for the pure backends), then fill their cell
-    /// centres: the reference path, 20–45 ms a sum.
-    Polygon,
+    pub location_sums: SumFill,
 }
 
 impl Default for PlannerConfig {
@@ -138,7 +122,7 @@ impl Default for PlannerConfig {
             limit_to_workspace: true,
             workspace_height: 0.4,
             revisit_deg: 10.0,
-            location_sums: LocationSums::Decomposed,
+            location_sums: SumFill::Decomposed,
         }
     }
 }

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use crate::geometry::{SphericalAngles, ViewBounds, ViewSphere};
 use crate::grasp::SuctionGrasp;
 use crate::map::{OccupancyMap, UnknownPolicy};
-use crate::planner::View;
+use crate::geometry::View;
 use crate::Result;
 
 /// Angle between `approach` and `view`'s optical axis, degrees.

@@ -10,7 +10,9 @@
 use nalgebra::Point3;
 
 use crate::geometry::{SphericalAngles, ViewBounds, ViewSphere};
-use crate::planner::View;
+use crate::geometry::View;
+use crate::planner::workspace::{MapInsert, Workspace};
+use crate::sensor::Frame;
 use crate::{Error, Result};
 
 /// The order in which GridSearch visits views.
@@ -103,14 +105,14 @@ impl GridSweep {
 /// (within psi of its optical axis).
 pub struct GridSearch {
     config: crate::planner::PlannerConfig,
-    workspace: crate::planner::avplug::Workspace,
+    workspace: Workspace,
     sweep: GridSweep,
     next: usize,
     map: Box<dyn crate::map::OccupancyMap>,
     /// Observations not yet in the map: the map is only read to check
     /// grasps, so updates wait until there is a grasp to check (or the
     /// queue is full, or the map is inspected), and are applied in order.
-    pending: Vec<crate::planner::avplug::MapInsert>,
+    pending: Vec<MapInsert>,
     /// Apply every update at once (for map exports and inspection).
     eager: bool,
     book: crate::planner::grasps::GraspBook,
@@ -124,7 +126,7 @@ impl GridSearch {
     /// A sweep starting at the grid view nearest `initial`.
     pub fn new(
         config: crate::planner::PlannerConfig,
-        workspace: crate::planner::avplug::Workspace,
+        workspace: Workspace,
         map: Box<dyn crate::map::OccupancyMap>,
         initial: &View,
     ) -> Result<Self> {
@@ -156,7 +158,7 @@ impl crate::planner::Policy for GridSearch {
     fn plan(
         &mut self,
         view: &View,
-        observation: &crate::planner::Observation,
+        observation: &Frame,
         grasps: &[crate::grasp::SuctionGrasp],
         fresh: bool,
     ) -> Result<crate::planner::StepPlan> {
@@ -166,7 +168,7 @@ impl crate::planner::Policy for GridSearch {
         let cfg = &self.config;
         let pad = cfg.resolution;
         if fresh {
-            let update = crate::planner::avplug::MapInsert::of(observation, cfg, &self.workspace, pad)?;
+            let update = MapInsert::of(observation, cfg, &self.workspace, pad)?;
             self.pending.push(update);
         }
         reasons.target_pixels = observation.visible_target_pixels();

@@ -17,10 +17,11 @@
 //! their row runs, so no known cell is ever dropped.
 //!
 //! Only the cells whose centres lie strictly inside each sum matter, so the
-//! sums are rasterised with [`MinkowskiSum::fill_sum_centres`], whose default
-//! fills the exact decomposition of a sum with a convex polygon (the region
-//! moved, plus its edges swept by the footprint) without building the sum's
-//! polygon; it agrees cell for cell with filling CGAL's exact sum.
+//! sums are rasterised as the configured [`SumFill`] says: by default the
+//! exact decomposition of a sum with a convex polygon (the region moved, plus
+//! its edges swept by the footprint) without building the sum's polygon,
+//! which agrees cell for cell with filling CGAL's exact sum; or through the
+//! Minkowski backend's polygon sums.
 
 use nalgebra::Point2;
 use rand::Rng;
@@ -28,7 +29,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::raster::fill_centres;
-use crate::geometry::{convex_hull, BinaryGrid, ContourTracer, Kernel, MinkowskiSum, Polygon, PolygonWithHoles};
+use crate::geometry::{convex_hull, BinaryGrid, ContourTracer, Kernel, MinkowskiSum, Polygon, PolygonWithHoles, SumFill};
 use crate::map::Occupancy;
 use crate::planner::slice::{SliceGrid, WorksurfaceSlice};
 use crate::{Error, Result};
@@ -105,6 +106,7 @@ pub fn estimate_location(
     footprints: &[Footprint],
     tracer: &dyn ContourTracer,
     minkowski: &dyn MinkowskiSum,
+    sums: SumFill,
 ) -> Result<LocationDistribution> {
     if footprints.is_empty() {
         return Err(Error::invalid("target footprints", "none given"));
@@ -160,7 +162,7 @@ pub fn estimate_location(
             let grown = convex_hull(&reflected)?;
             let mut inflated = BinaryGrid::new(g.width, g.height);
             for r in &regions_in_cells {
-                minkowski.fill_sum_centres(&mut inflated, r, &grown)?;
+                sums.fill(minkowski, &mut inflated, r, &grown)?;
             }
             let sums = regions_in_cells.len();
             let reflected_raw: Vec<Point2<f64>> = fp.polygon.vertices.iter().map(|v| Point2::new(-v.x, -v.y)).collect();

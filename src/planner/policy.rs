@@ -6,50 +6,9 @@ use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
 use crate::grasp::SuctionGrasp;
-use crate::planner::View;
-use crate::sensor::{DepthImage, Intrinsics};
+use crate::geometry::View;
+use crate::sensor::Frame;
 use crate::{Error, Result};
-
-/// One RGBD observation as the planner needs it: depth, the target detector's
-/// mask, and the camera.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Observation {
-    /// Camera intrinsics.
-    pub intrinsics: Intrinsics,
-    /// `T_world_camera` (OpenCV axes).
-    pub world_from_camera: Isometry3<f64>,
-    /// Depth in metres along the optical axis (0 = no return).
-    pub depth: DepthImage,
-    /// Target mask, one flag per pixel.
-    pub target_mask: Vec<bool>,
-}
-
-impl Observation {
-    /// Checks that sizes agree and depths are valid, naming what is wrong.
-    pub fn validate(&self) -> Result<()> {
-        self.intrinsics.validate()?;
-        self.depth.validate("depth image")?;
-        let n = self.intrinsics.width * self.intrinsics.height;
-        if (self.depth.width, self.depth.height) != (self.intrinsics.width, self.intrinsics.height) {
-            return Err(Error::invalid(
-                "depth image",
-                format!(
-                    "size {}x{} does not match the camera's {}x{}",
-                    self.depth.width, self.depth.height, self.intrinsics.width, self.intrinsics.height
-                ),
-            ));
-        }
-        if self.target_mask.len() != n {
-            return Err(Error::invalid("target mask", format!("{} values for {n} pixels", self.target_mask.len())));
-        }
-        Ok(())
-    }
-
-    /// Pixels of the target that have a depth return.
-    pub fn visible_target_pixels(&self) -> usize {
-        self.target_mask.iter().zip(&self.depth.depth).filter(|(m, d)| **m && **d != DepthImage::NO_RETURN).count()
-    }
-}
 
 /// What the policy wants next.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -123,7 +82,7 @@ pub trait Policy: Send {
     /// found in it, world frame) and decides what to do next. `fresh` is false
     /// when re-planning on the same observation after a failed attempt: the
     /// policy has already taken it in.
-    fn plan(&mut self, view: &View, observation: &Observation, grasps: &[SuctionGrasp], fresh: bool) -> Result<StepPlan>;
+    fn plan(&mut self, view: &View, observation: &Frame, grasps: &[SuctionGrasp], fresh: bool) -> Result<StepPlan>;
 
     /// The grasp returned last failed when attempted; it is not proposed again.
     fn grasp_failed(&mut self, grasp: &SuctionGrasp);

@@ -17,7 +17,10 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::grasp::SuctionGrasp;
-use crate::planner::{Decision, Observation, Policy, Reasons, StageTime, View};
+use crate::backends::BackendNames;
+use crate::geometry::View;
+use crate::planner::{Decision, Policy, Reasons, StageTime};
+use crate::sensor::Frame;
 use crate::Result;
 
 /// The outcome of attempting a grasp.
@@ -32,9 +35,9 @@ pub struct AttemptOutcome {
 /// Where observations, grasps and attempts come from: the simulator, or a robot.
 pub trait World {
     /// The observation from `view`.
-    fn observe(&mut self, view: &View) -> Result<Observation>;
+    fn observe(&mut self, view: &View) -> Result<Frame>;
     /// The grasp planner G on that observation (world-frame grasps with quality).
-    fn plan_grasps(&mut self, view: &View, observation: &Observation) -> Result<Vec<SuctionGrasp>>;
+    fn plan_grasps(&mut self, view: &View, observation: &Frame) -> Result<Vec<SuctionGrasp>>;
     /// Attempts `grasp`, aligned from `view`.
     fn attempt(&mut self, grasp: &SuctionGrasp, view: &View) -> Result<AttemptOutcome>;
 }
@@ -86,6 +89,9 @@ pub struct RolloutResult {
     pub planning_ms_mean: f64,
     /// Why the rollout ended.
     pub ended: String,
+    /// Which implementation ran each component (set by whoever chose them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub backends: Option<BackendNames>,
     /// The per-step log.
     pub records: Vec<StepRecord>,
 }
@@ -132,6 +138,7 @@ pub fn rollout(
         approach: None,
         planning_ms_mean: 0.0,
         ended: String::new(),
+        backends: None,
         records: Vec::new(),
     };
     let mut planning_total = 0.0;

@@ -8,8 +8,8 @@ use std::sync::Arc;
 use nalgebra::{Point3, Vector3};
 
 use crate::grasp::{GraspSet, GraspSetParams, QualityMap, SuctionCup, SuctionModel, WeightedPose};
-use crate::planner::{ApproachScorer, TargetPrior};
-use crate::scene::{merge_similar_poses, ObjectModel, StablePose};
+use crate::planner::{ApproachScorer, PlannerConfig, TargetPrior};
+use crate::scene::{merge_similar_poses, ObjectModel, PlaceableObject, StablePose};
 use crate::Result;
 
 impl ApproachScorer for QualityMap {
@@ -37,6 +37,27 @@ pub struct TargetKnowledge {
 }
 
 impl TargetKnowledge {
+    /// [`TargetKnowledge::prepare`] for a placeable object (a built-in one, a
+    /// mesh file, or a scene's target), with the planner's yaw bins and psi.
+    pub fn of_object(
+        object: &PlaceableObject,
+        cup: SuctionCup,
+        params: &GraspSetParams,
+        cache_dir: Option<&Path>,
+        planner: &PlannerConfig,
+    ) -> Result<Self> {
+        Self::prepare(
+            &object.model,
+            &object.hull_vertices,
+            &object.poses,
+            cup,
+            params,
+            cache_dir,
+            planner.yaw_bins,
+            planner.psi_deg,
+        )
+    }
+
     /// Computes (or loads from `cache_dir`) the grasp set of `object` and
     /// derives the rest: `hull_vertices` and stable `poses` as the scene
     /// module gives them, `yaw_bins` footprints per merged stable pose, and

@@ -18,7 +18,9 @@ use plotters::prelude::*;
 use crate::geometry::{SphericalAngles, TriangleMesh, ViewBounds};
 use crate::grasp::{QualityMap, SuctionGrasp};
 use crate::map::Occupancy;
-use crate::planner::{Decision, Observation, StepInsight, View};
+use crate::geometry::View;
+use crate::planner::{Decision, StepInsight};
+use crate::sensor::Frame;
 use crate::plot::{draw_error, ensure_fonts, path_for, Format, FONT};
 use crate::sensor::{DepthImage, Intrinsics};
 use crate::{Error, Result};
@@ -35,7 +37,7 @@ pub struct StepFigure {
     /// The view observed from.
     pub view: View,
     /// What was observed from it.
-    pub observation: Observation,
+    pub observation: Frame,
     /// What the policy decided.
     pub decision: Decision,
     /// The policy's internals, when it keeps any (AVPLUG does; GridSearch does not).

@@ -18,10 +18,11 @@
 //! barycentric test is inclusive up to a small tolerance), so a closed mesh
 //! has no cracks a ray can slip through.
 
-use nalgebra::Vector3;
+use nalgebra::{Isometry3, Vector3};
 use rayon::prelude::*;
 
-use super::{Ray, RayCaster, RayHit};
+use super::{Ray, RayCaster, RayHit, RenderedFrame};
+use crate::sensor::Intrinsics;
 use crate::geometry::mesh::TriangleMesh;
 use crate::{Error, Result};
 
@@ -108,6 +109,10 @@ struct Prepared {
 }
 
 impl MeshRayCaster {
+    /// Its name in reports.
+    pub const NAME: &'static str = "bvh";
+
+
     /// Builds the hierarchy over `meshes` (each validated; zero-area triangles
     /// are skipped, as no ray can hit them).
     pub fn new(meshes: &[TriangleMesh]) -> Result<Self> {
@@ -289,6 +294,10 @@ impl RayCaster for MeshRayCaster {
         } else {
             rays.iter().map(|r| self.occluded_one(r)).collect()
         })
+    }
+
+    fn render(&self, intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>) -> Result<RenderedFrame> {
+        super::render_by_rays(self, intrinsics, world_from_camera)
     }
 }
 

@@ -1,7 +1,8 @@
 //! Ray queries and depth rendering on triangle-mesh scenes.
 //!
-//! [`RayCaster`] is the trait the simulator and the gripper checks use; the
-//! Embree wrapper implements it and a pure-Rust caster can be swapped in.
+//! [`RayCaster`] is the trait the simulator and the gripper checks use, and
+//! [`RayCasterFactory`] how a backend builds one over placed meshes: Embree
+//! (`backends::native`) or the pure-Rust [`bvh::MeshRayCaster`].
 
 pub mod bvh;
 
@@ -9,13 +10,9 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::geometry::TriangleMesh;
 use crate::sensor::{DepthImage, Intrinsics};
 use crate::Result;
-
-#[cfg(feature = "native")]
-pub mod embree;
-#[cfg(feature = "native")]
-pub use embree::{BuildQuality, EmbreeDevice, EmbreeScene, SceneBuilder};
 
 /// Geometry id of a pixel or ray that hit nothing.
 pub const NO_HIT: u32 = u32::MAX;
@@ -73,26 +70,114 @@ pub trait RayCaster: Send + Sync {
     fn intersect(&self, rays: &[Ray]) -> Result<Vec<Option<RayHit>>>;
 
     /// Whether each ray's segment meets any surface.
-    fn occluded(&self, rays: &[Ray]) -> Result<Vec<bool>> {
-        Ok(self.intersect(rays)?.into_iter().map(|h| h.is_some()).collect())
-    }
+    fn occluded(&self, rays: &[Ray]) -> Result<Vec<bool>>;
 
     /// A pinhole render from `world_from_camera` (OpenCV axes), one ray
-    /// through each pixel centre.
+    /// through each pixel centre ([`render_by_rays`] builds it from
+    /// [`RayCaster::intersect`]).
+    fn render(&self, intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>) -> Result<RenderedFrame>;
+}
+
+/// A pinhole render through [`RayCaster::intersect`]: one ray through each
+/// pixel centre; with z = 1 in the camera frame the ray parameter is the depth.
+pub fn render_by_rays(
+    caster: &(impl RayCaster + ?Sized),
+    intrinsics: &Intrinsics,
+    world_from_camera: &Isometry3<f64>,
+) -> Result<RenderedFrame> {
+    intrinsics.validate()?;
+    crate::error::ensure_finite("camera pose", world_from_camera.to_homogeneous().as_slice())?;
+    let (w, h) = (intrinsics.width, intrinsics.height);
+    let rays: Vec<Ray> = (0..w * h)
+        .into_par_iter()
+        .map(|i| {
+            let d_cam = intrinsics.pixel_ray((i % w) as f64, (i / w) as f64);
+            Ray::new(Point3::from(world_from_camera.translation.vector), world_from_camera.rotation * d_cam)
+        })
+        .collect();
+    let hits = caster.intersect(&rays)?;
+    let depth = hits.iter().map(|h| h.map_or(DepthImage::NO_RETURN, |h| h.distance as f32)).collect();
+    let ids = hits.iter().map(|h| h.map_or(NO_HIT, |h| h.geometry_id)).collect();
+    Ok(RenderedFrame { depth: DepthImage { width: w, height: h, depth }, ids })
+}
+
+/// A mesh placed in a ray-casting scene under a geometry id.
+#[derive(Debug, Clone, Copy)]
+pub struct PlacedMesh<'a> {
+    /// The id hits on this mesh report.
+    pub id: u32,
+    /// The mesh, in its own frame.
+    pub mesh: &'a TriangleMesh,
+    /// Where it is placed (mesh frame to world).
+    pub pose: Isometry3<f64>,
+}
+
+/// Builds ray casters over placed meshes: how a backend makes its scenes.
+pub trait RayCasterFactory: Send + Sync {
+    /// The implementation's name in reports ("embree", "parry3d").
+    fn name(&self) -> &'static str;
+
+    /// A caster over `meshes`; ids must be distinct.
+    fn build(&self, meshes: &[PlacedMesh<'_>]) -> Result<Box<dyn RayCaster>>;
+}
+
+/// The pure-Rust [`bvh::MeshRayCaster`] as a [`RayCasterFactory`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PureRayCasters;
+
+impl RayCasterFactory for PureRayCasters {
+    fn name(&self) -> &'static str {
+        bvh::MeshRayCaster::NAME
+    }
+
+    fn build(&self, meshes: &[PlacedMesh<'_>]) -> Result<Box<dyn RayCaster>> {
+        let ids: Vec<u32> = meshes.iter().map(|m| m.id).collect();
+        if let Some(k) = (1..ids.len()).find(|&k| ids[..k].contains(&ids[k])) {
+            return Err(crate::Error::invalid("geometry id", format!("{} is used twice", ids[k])));
+        }
+        let world: Vec<TriangleMesh> = meshes.iter().map(|m| m.mesh.transformed(&m.pose)).collect();
+        let caster = bvh::MeshRayCaster::new(&world)?;
+        if ids.iter().enumerate().all(|(k, &id)| id as usize == k) {
+            return Ok(Box::new(caster));
+        }
+        Ok(Box::new(WithIds { caster, ids }))
+    }
+}
+
+/// A caster whose mesh `k` reports geometry id `ids[k]`.
+struct WithIds<C> {
+    caster: C,
+    ids: Vec<u32>,
+}
+
+impl<C: RayCaster> WithIds<C> {
+    fn relabel(&self, id: u32) -> u32 {
+        if id == NO_HIT {
+            NO_HIT
+        } else {
+            self.ids[id as usize]
+        }
+    }
+}
+
+impl<C: RayCaster> RayCaster for WithIds<C> {
+    fn intersect(&self, rays: &[Ray]) -> Result<Vec<Option<RayHit>>> {
+        let mut hits = self.caster.intersect(rays)?;
+        for h in hits.iter_mut().flatten() {
+            h.geometry_id = self.relabel(h.geometry_id);
+        }
+        Ok(hits)
+    }
+
+    fn occluded(&self, rays: &[Ray]) -> Result<Vec<bool>> {
+        self.caster.occluded(rays)
+    }
+
     fn render(&self, intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>) -> Result<RenderedFrame> {
-        intrinsics.validate()?;
-        let (w, h) = (intrinsics.width, intrinsics.height);
-        let rays: Vec<Ray> = (0..w * h)
-            .into_par_iter()
-            .map(|i| {
-                let d_cam = intrinsics.pixel_ray((i % w) as f64, (i / w) as f64);
-                Ray::new(Point3::from(world_from_camera.translation.vector), world_from_camera.rotation * d_cam)
-            })
-            .collect();
-        // With z = 1 in the camera frame the ray parameter is the depth itself.
-        let hits = self.intersect(&rays)?;
-        let depth = hits.iter().map(|h| h.map_or(DepthImage::NO_RETURN, |h| h.distance as f32)).collect();
-        let ids = hits.iter().map(|h| h.map_or(NO_HIT, |h| h.geometry_id)).collect();
-        Ok(RenderedFrame { depth: DepthImage { width: w, height: h, depth }, ids })
+        let mut frame = self.caster.render(intrinsics, world_from_camera)?;
+        for id in frame.ids.iter_mut() {
+            *id = self.relabel(*id);
+        }
+        Ok(frame)
     }
 }

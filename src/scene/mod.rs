@@ -29,4 +29,4 @@ pub use stable_poses::{merge_similar_poses, prune_poses, stable_poses, stable_po
 pub use environment::{Environment, EnvironmentKind};
 pub use file::{ObjectEntry, PoseEntry, SceneFile};
 pub use sampler::{sample_scene, ObjectSet, PoseDraw, SamplerOptions};
-pub use world::{object_id, Observation, PlaceableObject, Scene, SceneObject, SimScene, TargetVisibility, ENVIRONMENT_ID};
+pub use world::{object_id, PlaceableObject, SimFrame, Scene, SceneObject, SimScene, TargetVisibility, ENVIRONMENT_ID};

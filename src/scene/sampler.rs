@@ -41,7 +41,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::geometry::Polygon;
 use crate::scene::environment::Environment;
-use crate::scene::file::{rows_of_isometry, ObjectEntry, ObjectSource, PoseEntry, SceneFile};
+use crate::geometry::pose::rows_of_isometry;
+use crate::scene::file::{ObjectEntry, ObjectSource, PoseEntry, SceneFile};
 use crate::scene::world::PlaceableObject;
 use crate::{Error, Result};
 

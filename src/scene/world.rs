@@ -12,21 +12,37 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::geometry::{Polygon, TriangleMesh};
-use crate::planner::View;
-use crate::render::{Ray, RayCaster};
+use crate::geometry::View;
+use crate::render::{PlacedMesh, Ray, RayCaster, RayCasterFactory};
 use crate::scene::environment::{box_mesh, Environment};
+use crate::geometry::pose::isometry_of_rows;
 use crate::scene::file::{
-    isometry_of_rows, ObjectSource, PoseSpec, SceneFile, POSE_MERGE_TOLERANCE, POSE_MIN_PROBABILITY,
+    ObjectSource, PoseSpec, SceneFile, POSE_MERGE_TOLERANCE, POSE_MIN_PROBABILITY,
 };
 use crate::scene::{
     convex_hull_3d, footprint, load_mesh, merge_similar_poses, prune_poses, BuiltinObject,
     ObjectModel, StablePose,
 };
-use crate::sensor::{DepthImage, Intrinsics};
+use crate::sensor::{Frame, Intrinsics};
 use crate::{Error, Result};
 
 /// Geometry id of the environment (table, counter, wall, cabinet).
 pub const ENVIRONMENT_ID: u32 = 0;
+
+/// A caster over the environment and every object of `scene` but `without`.
+fn scene_caster(scene: &Scene, casters: &dyn RayCasterFactory, without: Option<usize>) -> Result<Box<dyn RayCaster>> {
+    let env_mesh = scene.environment.mesh()?;
+    let mut placed = vec![PlacedMesh { id: ENVIRONMENT_ID, mesh: &env_mesh, pose: Isometry3::identity() }];
+    placed.extend(
+        scene
+            .objects
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| Some(*k) != without)
+            .map(|(k, o)| PlacedMesh { id: object_id(k), mesh: &o.object.model.mesh, pose: o.pose }),
+    );
+    casters.build(&placed)
+}
 
 /// Geometry id of object `index` of a scene.
 pub fn object_id(index: usize) -> u32 {
@@ -296,55 +312,14 @@ impl Scene {
     }
 }
 
-/// One rendered view of a scene: what the simulated RGBD camera returns.
+/// One rendered view of a scene: the camera's frame and the ground truth
+/// behind each pixel.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Observation {
-    /// Camera intrinsics.
-    pub intrinsics: Intrinsics,
-    /// Camera to world (OpenCV axes).
-    pub world_from_camera: Isometry3<f64>,
-    /// Depth along the optical axis, metres, 0 = no return.
-    pub depth: DepthImage,
+pub struct SimFrame {
+    /// What the RGBD camera returns, with the true target mask.
+    pub frame: Frame,
     /// Geometry id per pixel ([`crate::render::NO_HIT`] where nothing was hit).
     pub ids: Vec<u32>,
-    /// Pixels that see the target.
-    pub target_mask: Vec<bool>,
-}
-
-impl Observation {
-    /// World points of every pixel with a return.
-    pub fn points(&self) -> Result<Vec<Point3<f64>>> {
-        self.depth
-            .deproject(&self.intrinsics, &self.world_from_camera, None)
-    }
-
-    /// World points on the target.
-    pub fn target_points(&self) -> Result<Vec<Point3<f64>>> {
-        self.depth.deproject(
-            &self.intrinsics,
-            &self.world_from_camera,
-            Some(&self.target_mask),
-        )
-    }
-
-    /// Number of target pixels with a depth return.
-    pub fn target_pixels(&self) -> usize {
-        self.target_mask
-            .iter()
-            .zip(&self.depth.depth)
-            .filter(|(m, d)| **m && **d != DepthImage::NO_RETURN)
-            .count()
-    }
-
-    /// This observation as a recorded frame.
-    pub fn to_frame(&self) -> crate::sensor::frames::Frame {
-        crate::sensor::frames::Frame {
-            intrinsics: self.intrinsics,
-            world_from_camera: self.world_from_camera,
-            depth: self.depth.clone(),
-            mask: self.target_mask.clone(),
-        }
-    }
 }
 
 /// How much of the target one view sees.
@@ -360,9 +335,11 @@ pub struct TargetVisibility {
 }
 
 /// A scene ready to render: one ray-casting scene over the environment and
-/// every object with stable geometry ids.
+/// every object with stable geometry ids, built by a backend's
+/// [`RayCasterFactory`].
 pub struct SimScene {
     scene: Scene,
+    casters: Arc<dyn RayCasterFactory>,
     caster: Box<dyn RayCaster>,
 }
 
@@ -370,49 +347,32 @@ impl std::fmt::Debug for SimScene {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("SimScene")
             .field("objects", &self.scene.objects.len())
+            .field("ray_caster", &self.casters.name())
             .finish()
     }
 }
 
-#[cfg(feature = "native")]
-fn shared_device() -> Result<&'static crate::render::EmbreeDevice> {
-    static DEVICE: OnceLock<std::result::Result<crate::render::EmbreeDevice, String>> =
-        OnceLock::new();
-    DEVICE
-        .get_or_init(|| crate::render::EmbreeDevice::new().map_err(|e| e.to_string()))
-        .as_ref()
-        .map_err(|m| Error::Native {
-            library: "embree",
-            message: m.clone(),
-        })
-}
-
 impl SimScene {
-    /// Builds the ray-casting scene (Embree with the `native` feature, the
-    /// pure-Rust BVH otherwise).
-    pub fn new(scene: Scene) -> Result<Self> {
-        let env_mesh = scene.environment.mesh()?;
-        #[cfg(feature = "native")]
-        let caster: Box<dyn RayCaster> = {
-            let mut builder = shared_device()?.scene_builder()?;
-            builder.add_mesh_with_id(ENVIRONMENT_ID, &env_mesh)?;
-            for (k, o) in scene.objects.iter().enumerate() {
-                builder.add_posed_mesh_with_id(object_id(k), &o.object.model.mesh, &o.pose)?;
-            }
-            Box::new(builder.commit()?)
-        };
-        #[cfg(not(feature = "native"))]
-        let caster: Box<dyn RayCaster> = {
-            let mut meshes = vec![env_mesh];
-            meshes.extend(scene.objects.iter().map(SceneObject::world_mesh));
-            Box::new(crate::render::bvh::MeshRayCaster::new(&meshes)?)
-        };
-        Ok(SimScene { scene, caster })
+    /// Builds the ray-casting scene with `casters`.
+    pub fn new(scene: Scene, casters: Arc<dyn RayCasterFactory>) -> Result<Self> {
+        let caster = scene_caster(&scene, casters.as_ref(), None)?;
+        Ok(SimScene { scene, casters, caster })
+    }
+
+    /// A caster over everything in the scene but the target, with the same
+    /// ids: what the tool must not touch.
+    pub fn obstacle_caster(&self) -> Result<Box<dyn RayCaster>> {
+        scene_caster(&self.scene, self.casters.as_ref(), Some(self.scene.target))
+    }
+
+    /// The factory the scene's casters come from.
+    pub fn ray_casters(&self) -> &Arc<dyn RayCasterFactory> {
+        &self.casters
     }
 
     /// Loads the scene file at `path` and builds it.
-    pub fn load(path: impl AsRef<Path>) -> Result<Self> {
-        Self::new(Scene::load(path)?)
+    pub fn load(path: impl AsRef<Path>, casters: Arc<dyn RayCasterFactory>) -> Result<Self> {
+        Self::new(Scene::load(path)?, casters)
     }
 
     /// The scene.
@@ -432,23 +392,18 @@ impl SimScene {
     }
 
     /// The camera pose of `view`, checked against nothing (any view renders).
-    pub fn render(&self, view: &View) -> Result<Observation> {
+    pub fn render(&self, view: &View) -> Result<SimFrame> {
         self.render_from(&view.pose()?)
     }
 
     /// Renders from `world_from_camera` (OpenCV axes) with the scene's intrinsics.
-    pub fn render_from(&self, world_from_camera: &Isometry3<f64>) -> Result<Observation> {
+    pub fn render_from(&self, world_from_camera: &Isometry3<f64>) -> Result<SimFrame> {
         let intrinsics = self.scene.environment.intrinsics;
-        let frame = self.caster.render(&intrinsics, world_from_camera)?;
+        let rendered = self.caster.render(&intrinsics, world_from_camera)?;
         let target = self.target_id();
-        let target_mask = frame.ids.iter().map(|&id| id == target).collect();
-        Ok(Observation {
-            intrinsics,
-            world_from_camera: *world_from_camera,
-            depth: frame.depth,
-            ids: frame.ids,
-            target_mask,
-        })
+        let target_mask = rendered.ids.iter().map(|&id| id == target).collect();
+        let frame = Frame { intrinsics, world_from_camera: *world_from_camera, depth: rendered.depth, target_mask };
+        Ok(SimFrame { frame, ids: rendered.ids })
     }
 
     /// How much of the target `view` sees: pixels per part, and the

@@ -16,22 +16,9 @@ use image::{DynamicImage, ImageBuffer, Luma};
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
-use super::{DepthImage, Intrinsics};
-use crate::scene::file::{check_rigid, isometry_of_rows, rows_of_isometry};
+use super::{DepthImage, Frame, Intrinsics};
+use crate::geometry::pose::{check_rigid, isometry_of_rows, rows_of_isometry};
 use crate::{Error, Result};
-
-/// One recorded frame.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Frame {
-    /// Camera intrinsics.
-    pub intrinsics: Intrinsics,
-    /// Camera to world, OpenCV axes.
-    pub world_from_camera: Isometry3<f64>,
-    /// Depth in metres, 0 = no return.
-    pub depth: DepthImage,
-    /// Target pixels.
-    pub mask: Vec<bool>,
-}
 
 /// `camera.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -81,48 +68,6 @@ fn depth_to_mm(d: f32) -> u16 {
     }
 }
 
-impl Frame {
-    /// Checks sizes agree and the depth is valid.
-    pub fn validate(&self) -> Result<()> {
-        self.intrinsics.validate()?;
-        self.depth.validate("depth image")?;
-        let (w, h) = (self.intrinsics.width, self.intrinsics.height);
-        if (self.depth.width, self.depth.height) != (w, h) {
-            return Err(Error::invalid(
-                "frame",
-                format!(
-                    "depth is {}x{}, camera {w}x{h}",
-                    self.depth.width, self.depth.height
-                ),
-            ));
-        }
-        if self.mask.len() != w * h {
-            return Err(Error::invalid(
-                "frame",
-                format!("mask has {} pixels for a {w}x{h} camera", self.mask.len()),
-            ));
-        }
-        crate::error::ensure_finite(
-            "camera pose",
-            self.world_from_camera.to_homogeneous().as_slice(),
-        )
-    }
-
-    /// The camera file's contents.
-    pub fn camera_json(&self) -> CameraJson {
-        let i = &self.intrinsics;
-        CameraJson {
-            width: i.width,
-            height: i.height,
-            fx: i.fx,
-            fy: i.fy,
-            cx: i.cx,
-            cy: i.cy,
-            t_world_camera: rows_of_isometry(&self.world_from_camera),
-        }
-    }
-}
-
 /// Writes `frame` into `dir` (created if missing).
 pub fn write_frame(dir: impl AsRef<Path>, frame: &Frame, formats: DepthFormats) -> Result<()> {
     let dir = dir.as_ref();
@@ -145,7 +90,7 @@ pub fn write_frame(dir: impl AsRef<Path>, frame: &Frame, formats: DepthFormats) 
         )?;
     }
     let mask: Vec<u8> = frame
-        .mask
+        .target_mask
         .iter()
         .map(|&m| if m { 255 } else { 0 })
         .collect();
@@ -264,7 +209,7 @@ pub fn read_frame(dir: impl AsRef<Path>) -> Result<Frame> {
             height: h,
             depth,
         },
-        mask,
+        target_mask: mask,
     };
     frame
         .validate()

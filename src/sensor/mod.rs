@@ -9,10 +9,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::{Error, Result};
 
+pub mod frame;
 pub mod frames;
 pub mod noise;
 
-pub use frames::{read_frame, write_frame, Frame};
+pub use frame::Frame;
+pub use frames::{read_frame, write_frame};
 pub use noise::DepthNoise;
 
 /// Pinhole intrinsics in pixels.

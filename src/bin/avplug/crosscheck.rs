@@ -2,7 +2,9 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
+use avplug::backends::conformance::Tolerances;
+use avplug::experiment::crosscheck::{run_crosscheck, CrosscheckOptions};
 
 /// Arguments of `avplug crosscheck`.
 #[derive(clap::Args)]
@@ -21,10 +23,7 @@ pub struct Args {
     out: Option<PathBuf>,
 }
 
-#[cfg(feature = "native")]
 pub fn run(args: Args) -> Result<()> {
-    use anyhow::Context;
-    use avplug::experiment::crosscheck::{run_crosscheck, CrosscheckOptions, Tolerances};
     let options = CrosscheckOptions { seed: args.seed, quick: args.quick, tolerances: Tolerances::default() };
     let report = run_crosscheck(&options)?;
     let json = serde_json::to_string_pretty(&report)?;
@@ -40,9 +39,4 @@ pub fn run(args: Args) -> Result<()> {
         bail!("native and pure-Rust backends disagree beyond tolerance");
     }
     Ok(())
-}
-
-#[cfg(not(feature = "native"))]
-pub fn run(_args: Args) -> Result<()> {
-    bail!("crosscheck compares against the native backends: build with the `native` feature")
 }

@@ -21,7 +21,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let sim = SimScene::load(&args.scene)?;
+    let sim = SimScene::load(&args.scene, avplug::backends::Backends::default().ray_casters)?;
     let scene = sim.scene();
     let env = &scene.environment;
     println!(

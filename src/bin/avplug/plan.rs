@@ -3,9 +3,10 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use avplug::experiment::plan::{plan_from_frames_dir, prepare_target_source, workspace_of_environment, FramePlanSetup, FrameRecord};
-use avplug::geometry::SphericalAngles;
-use avplug::planner::{Decision, PlannerConfig, View};
+use avplug::backends::BackendChoice;
+use avplug::geometry::{SphericalAngles, View};
+use avplug::planner::recorded::{plan_from_frames_dir, prepare_target_source, FramePlanSetup, FrameRecord};
+use avplug::planner::{Decision, PlannerConfig, Workspace};
 use avplug::scene::file::{ObjectSource, DEFAULT_DENSITY};
 use avplug::scene::{BuiltinObject, Environment, EnvironmentKind};
 
@@ -36,9 +37,10 @@ pub struct Args {
     /// Planner configuration file (TOML; missing keys keep their defaults).
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Backends: native (OctoMap, OpenCV, CGAL) or pure (the pure-Rust ones).
-    #[arg(long)]
-    backends: Option<String>,
+    /// Backends of every component: native (OctoMap, OpenCV, CGAL, Embree)
+    /// or pure (their pure-Rust twins); default: native when built with it.
+    #[arg(long, value_enum)]
+    backends: Option<BackendChoice>,
     /// Seed of the policy's sampling.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -108,13 +110,13 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(path) = &args.config {
         setup.planner = PlannerConfig::from_file(path)?;
     }
-    if let Some(b) = &args.backends {
-        setup.backends = b.parse()?;
+    if let Some(b) = args.backends {
+        setup.backends = b;
     }
     let env = Environment::new(EnvironmentKind::from_name(&args.env)?);
     let polar = args.polar.as_deref().map(|t| pair("polar", t)).transpose()?;
     let azimuth = args.azimuth.as_deref().map(|t| pair("azimuth", t)).transpose()?;
-    let workspace = workspace_of_environment(&env, args.radius, polar, azimuth)?;
+    let workspace = Workspace::of_environment(&env, args.radius, polar, azimuth)?;
     let target = prepare_target_source(&target_source(&args.target, args.scale)?, &setup)?;
     let plan = plan_from_frames_dir(&args.frames, &target, workspace, &setup)?;
     if args.json {

@@ -5,7 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use avplug::geometry::{SphericalAngles, ViewSphere};
-use avplug::planner::View;
+use avplug::backends::Backends;
+use avplug::geometry::View;
 use avplug::render::{Ray, NO_HIT};
 use avplug::scene::{SimScene, ENVIRONMENT_ID};
 use avplug::sensor::frames::{write_frame, write_png16, DepthFormats};
@@ -104,14 +105,14 @@ fn base_colour(id: u32, target_id: u32, part: usize) -> [f64; 3] {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let sim = SimScene::load(&args.scene)?;
+    let sim = SimScene::load(&args.scene, Backends::default().ray_casters)?;
     let view = args.view.resolve(&sim)?;
     let mut obs = sim.render(&view)?;
     if let Some(seed) = args.noise_seed {
-        obs.depth = DepthNoise::default().apply(&obs.depth, seed)?;
+        obs.frame.depth = DepthNoise::default().apply(&obs.frame.depth, seed)?;
     }
-    write_frame(&args.out, &obs.to_frame(), DepthFormats::default())?;
-    let intr = obs.intrinsics;
+    write_frame(&args.out, &obs.frame, DepthFormats::default())?;
+    let intr = obs.frame.intrinsics;
     let (w, h) = (intr.width as u32, intr.height as u32);
     let ids: Vec<u16> = obs
         .ids
@@ -126,7 +127,7 @@ pub fn run(args: Args) -> Result<()> {
         .collect();
     write_png16(&args.out.join("ids.png"), w, h, ids)?;
     // Preview: Lambert shading by the hit normal, light from the camera.
-    let pose = obs.world_from_camera;
+    let pose = obs.frame.world_from_camera;
     let eye = Point3::from(pose.translation.vector);
     let rays: Vec<Ray> = (0..intr.width * intr.height)
         .map(|i| {
@@ -168,7 +169,7 @@ pub fn run(args: Args) -> Result<()> {
     println!(
         "wrote {}: depth.png, depth.npy, mask.png, camera.json, ids.png, preview.png ({} target pixels)",
         args.out.display(),
-        obs.target_pixels()
+        obs.frame.target_pixels()
     );
     Ok(())
 }

@@ -113,7 +113,7 @@ fn describe(r: &StepRecord) -> String {
 pub fn run(args: Args) -> Result<()> {
     let kind: PolicyKind = args.policy.parse()?;
     let setup = args.setup.setup()?;
-    let sim = SimScene::load(&args.scene)?;
+    let sim = SimScene::load(&args.scene, setup.backends.backends()?.ray_casters)?;
     let target = prepare_target(&sim, &setup)?;
     let mut trace = match &args.trace {
         Some(p) => Some(std::io::BufWriter::new(
@@ -137,7 +137,7 @@ pub fn run(args: Args) -> Result<()> {
             if !env.view_bounds.contains(angles) {
                 anyhow::bail!("--initial {},{} lies outside the scene's view bounds {:?}", a[0], a[1], env.view_bounds);
             }
-            Some(avplug::planner::View::on_sphere(&sphere, angles, nalgebra::Point3::origin()))
+            Some(avplug::geometry::View::on_sphere(&sphere, angles, nalgebra::Point3::origin()))
         }
         None => None,
     };

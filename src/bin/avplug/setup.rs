@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
+use avplug::backends::BackendChoice;
 use avplug::experiment::runner::RolloutSetup;
 use avplug::planner::PlannerConfig;
 
@@ -47,9 +48,10 @@ impl ModelArgs {
 pub struct SetupArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Backends: native (OctoMap, OpenCV, CGAL) or pure (the pure-Rust ones).
-    #[arg(long)]
-    pub backends: Option<String>,
+    /// Backends of every component: native (OctoMap, OpenCV, CGAL, Embree)
+    /// or pure (their pure-Rust twins); default: native when built with it.
+    #[arg(long, value_enum)]
+    pub backends: Option<BackendChoice>,
     /// How the initial view is drawn from the seed: `occluded` (uniformly from
     /// the grid views from which the target cannot be grasped at once: the
     /// search starts with the target occluded) or `uniform` (from all grid views).
@@ -61,8 +63,8 @@ impl SetupArgs {
     /// The rollout setup these options describe.
     pub fn setup(&self) -> Result<RolloutSetup> {
         let mut setup = self.model.setup()?;
-        if let Some(b) = &self.backends {
-            setup.backends = b.parse()?;
+        if let Some(b) = self.backends {
+            setup.backends = b;
         }
         setup.initial_views = self.initial_views.parse()?;
         Ok(setup)

@@ -6,10 +6,12 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use avplug::experiment::runner::{make_policy, prepare_target, PolicyKind};
-use avplug::experiment::world::{obstacle_caster, workspace_of, SimWorld};
+use avplug::experiment::world::{workspace_of, SimWorld};
 use avplug::grasp::SuctionGrasp;
 use avplug::map::Occupancy;
-use avplug::planner::{rollout, AttemptOutcome, Decision, Observation, StepInsight, StepRecord, View, World};
+use avplug::geometry::View;
+use avplug::planner::{rollout, AttemptOutcome, Decision, StepInsight, StepRecord, World};
+use avplug::sensor::Frame;
 use avplug::plot::step::{write_step_figures, Panel, StepFigure};
 use avplug::plot::Format;
 use avplug::scene::SimScene;
@@ -38,7 +40,7 @@ struct ReplayWorld<'a> {
     inner: SimWorld<'a>,
     observed: usize,
     step: usize,
-    observation: Option<Observation>,
+    observation: Option<Frame>,
     stop: &'a Cell<bool>,
 }
 
@@ -47,7 +49,7 @@ struct ReplayWorld<'a> {
 const STOPPED: &str = "replay stopped";
 
 impl World for ReplayWorld<'_> {
-    fn observe(&mut self, view: &View) -> avplug::Result<Observation> {
+    fn observe(&mut self, view: &View) -> avplug::Result<Frame> {
         if self.observed > self.step || self.stop.get() {
             self.stop.set(true);
             return Err(avplug::Error::invalid("replay", STOPPED));
@@ -60,7 +62,7 @@ impl World for ReplayWorld<'_> {
         Ok(o)
     }
 
-    fn plan_grasps(&mut self, view: &View, observation: &Observation) -> avplug::Result<Vec<SuctionGrasp>> {
+    fn plan_grasps(&mut self, view: &View, observation: &Frame) -> avplug::Result<Vec<SuctionGrasp>> {
         self.inner.plan_grasps(view, observation)
     }
 
@@ -124,12 +126,12 @@ pub fn run(args: Args) -> Result<()> {
     }
     let kind: PolicyKind = header.policy.parse()?;
     let setup = &header.setup;
-    let sim = SimScene::load(&header.scene)?;
+    let sim = SimScene::load(&header.scene, header.setup.backends.backends()?.ray_casters)?;
     let target = prepare_target(&sim, setup)?;
     let workspace = workspace_of(&sim)?;
     let mut policy = make_policy(kind, setup, &sim, &target, &header.initial, header.seed)?;
     policy.set_inspection(true);
-    let obstacles = obstacle_caster(&sim)?;
+    let obstacles = sim.obstacle_caster()?;
     let stop = Cell::new(false);
     let inner =
         SimWorld::new(&sim, obstacles.as_ref(), target.grasps.clone(), setup.oracle, setup.tool, setup.planner.quality_threshold)?;

@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use avplug::experiment::runner::RolloutSetup;
-use avplug::planner::{RolloutResult, StepRecord, View};
+use avplug::geometry::View;
+use avplug::planner::{RolloutResult, StepRecord};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 

@@ -72,7 +72,7 @@ fn fraction(verdicts: &[ViewVerdict]) -> f64 {
 pub fn run(args: Args) -> Result<()> {
     let setup = args.model.setup()?;
     let scenes: Vec<(String, SimScene)> = match &args.scene {
-        Some(path) => vec![(path.display().to_string(), SimScene::load(path)?)],
+        Some(path) => vec![(path.display().to_string(), SimScene::load(path, setup.backends.backends()?.ray_casters)?)],
         None => {
             let env = EnvironmentKind::from_name(&args.env)?;
             let spec = BatchSpec {
@@ -88,7 +88,7 @@ pub fn run(args: Args) -> Result<()> {
             (0..args.count)
                 .map(|k| -> Result<(String, SimScene)> {
                     let (scene, _) = cell_scene(&spec, &setup, env, args.tier, k)?;
-                    Ok((format!("{} tier {} scene {k}", args.env, args.tier), SimScene::new(scene)?))
+                    Ok((format!("{} tier {} scene {k}", args.env, args.tier), SimScene::new(scene, setup.backends.backends()?.ray_casters)?))
                 })
                 .collect::<Result<_>>()?
         }

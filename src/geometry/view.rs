@@ -3,7 +3,7 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::{SphericalAngles, ViewSphere};
+use super::{SphericalAngles, ViewSphere};
 use crate::{Error, Result};
 
 /// A camera state: position `p` on the view sphere and focal point `c` on the

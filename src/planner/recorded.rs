@@ -10,39 +10,15 @@ use std::time::Instant;
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::experiment::runner::{backends, default_cache_dir, BackendSet};
-use crate::geometry::{ViewBounds, ViewSphere};
-use crate::grasp::{plan_depth_grasps, DepthPlannerParams, GraspSetParams, SuctionCup, SuctionGrasp};
-use crate::planner::{Avplug, Decision, Observation, PlannerConfig, Policy, Scoring, StepPlan, TargetKnowledge, View, Workspace};
+use crate::backends::{BackendChoice, BackendNames};
+use crate::geometry::View;
+use crate::grasp::{default_cache_dir, plan_depth_grasps, DepthPlannerParams, GraspSetParams, SuctionCup, SuctionGrasp};
+use crate::planner::{Avplug, Decision, PlannerConfig, Policy, Scoring, StepPlan, TargetKnowledge, Workspace};
 use crate::scene::file::ObjectSource;
-use crate::scene::{Environment, PlaceableObject};
+use crate::scene::PlaceableObject;
 use crate::sensor::frames::read_frame;
+use crate::sensor::Frame;
 use crate::{Error, Result};
-
-/// The planner's view of an environment: its worksurface, view sphere and
-/// allowed views, with optional overrides (a real robot's sphere and reach).
-pub fn workspace_of_environment(
-    env: &Environment,
-    radius: Option<f64>,
-    polar_deg: Option<[f64; 2]>,
-    azimuth_deg: Option<[f64; 2]>,
-) -> Result<Workspace> {
-    let bounds = ViewBounds {
-        polar_deg: polar_deg.unwrap_or(env.view_bounds.polar_deg),
-        azimuth_deg: azimuth_deg.unwrap_or(env.view_bounds.azimuth_deg),
-    };
-    bounds.validate()?;
-    let radius = radius.unwrap_or(env.sphere_radius);
-    let [wx, wy] = env.worksurface;
-    let half_diagonal = 0.5 * (wx * wx + wy * wy).sqrt();
-    if !(radius.is_finite() && radius > half_diagonal) {
-        return Err(Error::invalid(
-            "sphere radius",
-            format!("{radius} m must be finite and clear the worksurface's corners ({half_diagonal:.3} m away)"),
-        ));
-    }
-    Ok(Workspace { sphere: ViewSphere::new(radius)?, bounds, half_size: [wx / 2.0, wy / 2.0] })
-}
 
 /// How frames are planned on, besides the target and the workspace.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -58,7 +34,7 @@ pub struct FramePlanSetup {
     /// Where grasp sets are cached (`None`: compute every time).
     pub cache_dir: Option<PathBuf>,
     /// The backends the policy runs on.
-    pub backends: BackendSet,
+    pub backends: BackendChoice,
     /// Seed of the policy's sampling.
     pub seed: u64,
 }
@@ -71,7 +47,7 @@ impl Default for FramePlanSetup {
             depth_planner: DepthPlannerParams::default(),
             grasp_set: GraspSetParams::default(),
             cache_dir: Some(default_cache_dir()),
-            backends: BackendSet::default(),
+            backends: BackendChoice::default(),
             seed: 0,
         }
     }
@@ -81,16 +57,7 @@ impl Default for FramePlanSetup {
 /// a mesh file), its grasp set cached as `setup` says.
 pub fn prepare_target_source(source: &ObjectSource, setup: &FramePlanSetup) -> Result<TargetKnowledge> {
     let object = PlaceableObject::from_source(source)?;
-    TargetKnowledge::prepare(
-        &object.model,
-        &object.hull_vertices,
-        &object.poses,
-        setup.cup,
-        &setup.grasp_set,
-        setup.cache_dir.as_deref(),
-        setup.planner.yaw_bins,
-        setup.planner.psi_deg,
-    )
+    TargetKnowledge::of_object(&object, setup.cup, &setup.grasp_set, setup.cache_dir.as_deref(), &setup.planner)
 }
 
 /// What happened with one frame.
@@ -115,6 +82,8 @@ pub struct FrameRecord {
 /// The plan over a whole capture.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FramesPlan {
+    /// Which implementation ran each component.
+    pub backends: BackendNames,
     /// One record per frame, in capture order.
     pub records: Vec<FrameRecord>,
     /// The decision for the last frame: what to do next.
@@ -159,7 +128,7 @@ pub fn view_of_camera(position: Point3<f64>, axis: Vector3<f64>) -> Result<View>
 }
 
 /// The depth planner's grasps on `observation`'s target, best first.
-pub fn depth_grasps(observation: &Observation, setup: &FramePlanSetup) -> Result<Vec<SuctionGrasp>> {
+pub fn depth_grasps(observation: &Frame, setup: &FramePlanSetup) -> Result<Vec<SuctionGrasp>> {
     let found = plan_depth_grasps(
         &observation.depth,
         &observation.target_mask,
@@ -183,12 +152,14 @@ pub fn plan_frames(
     if frames.is_empty() {
         return Err(Error::invalid("frames", "no frames to plan on"));
     }
-    let (policy_backends, map) = backends(setup.backends, &setup.planner)?;
+    let backends = setup.backends.backends()?;
+    let names = backends.names(setup.planner.location_sums);
+    let map = backends.maps.new_map(setup.planner.resolution)?;
     let mut policy = Avplug::new(
         setup.planner.clone(),
         workspace,
         target.prior.clone(),
-        policy_backends,
+        backends,
         map,
         Scoring::ExpectedQuality,
         setup.seed,
@@ -199,13 +170,7 @@ pub fn plan_frames(
     };
     let mut records = Vec::with_capacity(frames.len());
     for dir in frames {
-        let frame = read_frame(dir)?;
-        let observation = Observation {
-            intrinsics: frame.intrinsics,
-            world_from_camera: frame.world_from_camera,
-            depth: frame.depth,
-            target_mask: frame.mask,
-        };
+        let observation = read_frame(dir)?;
         observation.validate().map_err(|e| in_frame(dir, e))?;
         let position = Point3::from(observation.world_from_camera.translation.vector);
         let axis = observation.world_from_camera.rotation * Vector3::z();
@@ -227,7 +192,7 @@ pub fn plan_frames(
         });
     }
     let decision = records.last().map(|r| r.plan.decision).unwrap_or(Decision::Fail);
-    Ok(FramesPlan { records, decision })
+    Ok(FramesPlan { backends: names, records, decision })
 }
 
 /// Plans on every frame folder in `dir` ([`list_frames`], [`plan_frames`]).

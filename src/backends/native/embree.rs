@@ -30,7 +30,7 @@ use cxx::UniquePtr;
 use nalgebra::{Isometry3, Vector3};
 use rayon::prelude::*;
 
-use super::{Ray, RayCaster, RayHit, RenderedFrame, NO_HIT};
+use crate::render::{PlacedMesh, Ray, RayCaster, RayCasterFactory, RayHit, RenderedFrame, NO_HIT};
 use crate::ffi::embree::ffi;
 use crate::geometry::TriangleMesh;
 use crate::sensor::{DepthImage, Intrinsics};
@@ -455,4 +455,31 @@ fn pack_rays(rays: &[Ray], first: usize) -> Result<Vec<f32>> {
         out.extend_from_slice(&[of[0], of[1], of[2], near, df[0], df[1], df[2], far]);
     }
     Ok(out)
+}
+
+/// Embree scenes as a [`RayCasterFactory`], all on one device made on first
+/// use (a device per scene would cost a thread-pool start each).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct EmbreeRayCasters;
+
+fn shared_device() -> Result<&'static EmbreeDevice> {
+    static DEVICE: std::sync::OnceLock<std::result::Result<EmbreeDevice, String>> = std::sync::OnceLock::new();
+    DEVICE
+        .get_or_init(|| EmbreeDevice::new().map_err(|e| e.to_string()))
+        .as_ref()
+        .map_err(|m| Error::Native { library: "embree", message: m.clone() })
+}
+
+impl RayCasterFactory for EmbreeRayCasters {
+    fn name(&self) -> &'static str {
+        "embree"
+    }
+
+    fn build(&self, meshes: &[PlacedMesh<'_>]) -> Result<Box<dyn RayCaster>> {
+        let mut builder = shared_device()?.scene_builder()?;
+        for m in meshes {
+            builder.add_posed_mesh_with_id(m.id, m.mesh, &m.pose)?;
+        }
+        Ok(Box::new(builder.commit()?))
+    }
 }

@@ -13,7 +13,7 @@ use cxx::UniquePtr;
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 
-use super::{Aabb, InsertOptions, Leaf, Occupancy, OccupancyMap, RayOutcome, SensorModel, UnknownPolicy};
+use crate::map::{Aabb, InsertOptions, Leaf, MapFactory, Occupancy, OccupancyMap, RayOutcome, SensorModel, UnknownPolicy};
 use crate::ffi::octomap::ffi;
 use crate::{Error, Result};
 
@@ -132,11 +132,11 @@ impl OcTree {
 
     /// [`OcTree::check_point`] that builds the input's name only on failure.
     fn check_point_named(&self, p: &Point3<f64>, what: impl FnOnce() -> String) -> Result<()> {
-        super::checks::point_within(p, self.coordinate_limit() - self.resolution(), what)
+        crate::map::checks::point_within(p, self.coordinate_limit() - self.resolution(), what)
     }
 
     fn check_box(&self, what: &str, b: &Aabb) -> Result<()> {
-        super::checks::box_within(b, self.coordinate_limit() - self.resolution(), what)
+        crate::map::checks::box_within(b, self.coordinate_limit() - self.resolution(), what)
     }
 
     /// Writes the tree as an OctoMap binary `.bt` file (opens in octovis and
@@ -216,7 +216,7 @@ impl OccupancyMap for OcTree {
         self.check_point("sensor origin", &origin)?;
         let max_range = match options.max_range {
             Some(r) => {
-                super::checks::max_range(r)?;
+                crate::map::checks::max_range(r)?;
                 r
             }
             None => -1.0,
@@ -266,8 +266,8 @@ impl OccupancyMap for OcTree {
         unknown: UnknownPolicy,
     ) -> Result<RayOutcome> {
         self.check_point("ray origin", &origin)?;
-        let dir = super::checks::unit_direction(&direction)?;
-        super::checks::max_range(max_range)?;
+        let dir = crate::map::checks::unit_direction(&direction)?;
+        crate::map::checks::max_range(max_range)?;
         // castRay steps one cell past max_range before it stops.
         let far = origin + dir * (max_range + 2.0 * self.resolution());
         let limit = self.coordinate_limit() - self.resolution();
@@ -310,38 +310,8 @@ impl OccupancyMap for OcTree {
             .collect())
     }
 
-    /// In parallel (rayon); the answers come back in input order. An invalid
-    /// ray fails the whole batch with an error naming its index.
-    fn cast_rays(
-        &self,
-        rays: &[(Point3<f64>, Vector3<f64>)],
-        max_range: f64,
-        unknown: UnknownPolicy,
-    ) -> Result<Vec<RayOutcome>> {
-        super::checks::max_range(max_range)?;
-        rays.par_iter()
-            .enumerate()
-            .with_min_len(64)
-            .map(|(i, (origin, direction))| {
-                self.cast_ray(*origin, *direction, max_range, unknown).map_err(|e| name_ray(e, i))
-            })
-            .collect()
-    }
-
-    /// In parallel (rayon), like [`OccupancyMap::cast_rays`]; an invalid ray
-    /// fails the batch with an error naming its index.
-    fn cast_rays_with_ranges(
-        &self,
-        rays: &[(Point3<f64>, Vector3<f64>, f64)],
-        unknown: UnknownPolicy,
-    ) -> Result<Vec<RayOutcome>> {
-        rays.par_iter()
-            .enumerate()
-            .with_min_len(64)
-            .map(|(i, (origin, direction, max_range))| {
-                self.cast_ray(*origin, *direction, *max_range, unknown).map_err(|e| name_ray(e, i))
-            })
-            .collect()
+    fn name(&self) -> &'static str {
+        "octomap"
     }
 
     /// Classifies in parallel chunks (rayon).
@@ -361,13 +331,6 @@ impl OccupancyMap for OcTree {
     }
 }
 
-/// Adds the ray's index to the name of an invalid input.
-fn name_ray(e: Error, index: usize) -> Error {
-    match e {
-        Error::InvalidInput { what, problem } => Error::invalid(format!("{what} of ray {index}"), problem),
-        other => other,
-    }
-}
 
 fn occupancy_of(label: i8) -> Occupancy {
     match label {
@@ -529,5 +492,19 @@ mod tests {
         let bytes = map.tree.write_binary().unwrap();
         assert_eq!(check_bt(&bytes), Ok(()));
         assert!(check_bt(&bytes[..bytes.len() - 1]).unwrap_err().contains("truncated"));
+    }
+}
+
+/// OctoMap octrees as a [`MapFactory`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct OcTrees;
+
+impl MapFactory for OcTrees {
+    fn name(&self) -> &'static str {
+        "octomap"
+    }
+
+    fn new_map(&self, resolution: f64) -> Result<Box<dyn OccupancyMap>> {
+        Ok(Box::new(OcTree::new(resolution)?))
     }
 }

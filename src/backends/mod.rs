@@ -1,0 +1,171 @@
+//! The backends: which implementation of each component trait a run uses,
+//! chosen in one place.
+//!
+//! A [`Backends`] value holds the occupancy-map factory, the contour tracer,
+//! the Minkowski sum and the ray-caster factory. [`Backends::native`] is
+//! OctoMap, OpenCV, CGAL and Embree (feature `native`, through `src/ffi/`);
+//! [`Backends::pure`] is the pure-Rust voxel map, contour tracer, i_overlay
+//! sums and mesh ray caster. [`BackendChoice`] is the `--backends` switch
+//! that picks one of them for every component at once, and
+//! [`Backends::names`] says what ran, for `rollout --json` and `plan --json`.
+//!
+//! [`conformance`] holds per-component kits that check any implementation
+//! of a component trait against another on the same inputs.
+
+pub mod conformance;
+#[cfg(feature = "native")]
+pub mod native;
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use crate::geometry::{ContourTracer, MinkowskiSum, PureContours, PureMinkowski, SumFill};
+use crate::map::{MapFactory, VoxelMaps};
+use crate::render::{PureRayCasters, RayCasterFactory};
+use crate::{Error, Result};
+
+/// Which backends a run uses: the value of `--backends`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum BackendChoice {
+    /// OctoMap, OpenCV, CGAL and Embree (the default of a `native` build).
+    #[cfg_attr(feature = "native", default)]
+    Native,
+    /// The pure-Rust twins of each (the default without `native`).
+    #[cfg_attr(not(feature = "native"), default)]
+    Pure,
+}
+
+impl BackendChoice {
+    /// The backends this choice names.
+    pub fn backends(self) -> Result<Backends> {
+        match self {
+            BackendChoice::Native => Backends::native(),
+            BackendChoice::Pure => Ok(Backends::pure()),
+        }
+    }
+}
+
+/// One implementation of every component trait.
+#[derive(Clone)]
+pub struct Backends {
+    /// Makes the occupancy maps (§IV-A).
+    pub maps: Arc<dyn MapFactory>,
+    /// Contour tracing and morphology (§IV-B).
+    pub contours: Arc<dyn ContourTracer>,
+    /// Minkowski sums (§IV-B).
+    pub minkowski: Arc<dyn MinkowskiSum>,
+    /// Builds the ray casters that render scenes and check tool paths.
+    pub ray_casters: Arc<dyn RayCasterFactory>,
+}
+
+impl std::fmt::Debug for Backends {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Backends")
+            .field("maps", &self.maps.name())
+            .field("contours", &self.contours.name())
+            .field("minkowski", &self.minkowski.name())
+            .field("ray_casters", &self.ray_casters.name())
+            .finish()
+    }
+}
+
+impl Default for Backends {
+    /// The build's default: native with the `native` feature, else pure.
+    fn default() -> Self {
+        #[cfg(feature = "native")]
+        {
+            native::backends()
+        }
+        #[cfg(not(feature = "native"))]
+        {
+            Backends::pure()
+        }
+    }
+}
+
+impl Backends {
+    /// OctoMap, OpenCV, CGAL and Embree; an error in a build without the
+    /// `native` feature.
+    pub fn native() -> Result<Self> {
+        #[cfg(feature = "native")]
+        {
+            Ok(native::backends())
+        }
+        #[cfg(not(feature = "native"))]
+        {
+            Err(Error::invalid("backends", "this build has no native backends (build with the `native` feature)"))
+        }
+    }
+
+    /// The pure-Rust voxel map, contour tracer, i_overlay sums and mesh ray caster.
+    pub fn pure() -> Self {
+        Backends {
+            maps: Arc::new(VoxelMaps),
+            contours: Arc::new(PureContours::new()),
+            minkowski: Arc::new(PureMinkowski),
+            ray_casters: Arc::new(PureRayCasters),
+        }
+    }
+
+    /// Which implementation runs each component when the location estimate
+    /// fills its sums as `sums` says.
+    pub fn names(&self, sums: SumFill) -> BackendNames {
+        BackendNames {
+            map: self.maps.name().into(),
+            contours: self.contours.name().into(),
+            minkowski: sums.implementation(self.minkowski.as_ref()).into(),
+            ray_caster: self.ray_casters.name().into(),
+        }
+    }
+}
+
+/// The implementation that ran each component, as reports print it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct BackendNames {
+    /// Occupancy map ("octomap", "voxel").
+    pub map: String,
+    /// Contours and morphology ("opencv", "rust").
+    pub contours: String,
+    /// Minkowski sums of the location estimate ("cgal", "i_overlay", or
+    /// "decomposed" for the exact decomposed fill, which runs no backend).
+    pub minkowski: String,
+    /// Ray casting ("embree", "bvh").
+    pub ray_caster: String,
+}
+
+/// Versions of the linked native libraries, as `(library, version)`; empty
+/// in a build without the `native` feature.
+pub fn native_versions() -> Vec<(&'static str, String)> {
+    #[cfg(feature = "native")]
+    {
+        native::versions()
+    }
+    #[cfg(not(feature = "native"))]
+    {
+        Vec::new()
+    }
+}
+
+/// The outcome of one native bridge's known-answer check.
+#[derive(Debug)]
+pub struct BridgeCheck {
+    /// The library ("octomap", "cgal", "opencv", "embree").
+    pub library: &'static str,
+    /// A one-line summary of what was checked, or the failure.
+    pub outcome: Result<String>,
+}
+
+/// Every native bridge's known-answer check (`avplug selftest`); empty in a
+/// build without the `native` feature.
+pub fn selftest() -> Vec<BridgeCheck> {
+    #[cfg(feature = "native")]
+    {
+        native::selftest::run()
+    }
+    #[cfg(not(feature = "native"))]
+    {
+        Vec::new()
+    }
+}

@@ -1,0 +1,40 @@
+//! The native libraries behind the component traits: OctoMap ([`OcTree`]),
+//! CGAL ([`CgalMinkowski`]), OpenCV ([`OpenCvContours`]) and Embree
+//! ([`EmbreeScene`]). Each wraps one bridge of `src/ffi/` and turns its
+//! exceptions into [`crate::Error`].
+
+pub mod cgal;
+pub mod embree;
+pub mod octomap;
+pub mod opencv;
+pub mod selftest;
+
+use std::sync::Arc;
+
+pub use cgal::CgalMinkowski;
+pub use embree::{BuildQuality, EmbreeDevice, EmbreeRayCasters, EmbreeScene, SceneBuilder};
+pub use octomap::{OcTree, OcTrees};
+pub use opencv::OpenCvContours;
+
+use super::Backends;
+use crate::ffi;
+
+/// OctoMap, OpenCV, CGAL and Embree.
+pub(super) fn backends() -> Backends {
+    Backends {
+        maps: Arc::new(OcTrees),
+        contours: Arc::new(OpenCvContours::new()),
+        minkowski: Arc::new(CgalMinkowski),
+        ray_casters: Arc::new(EmbreeRayCasters),
+    }
+}
+
+/// Versions of the linked native libraries.
+pub(super) fn versions() -> Vec<(&'static str, String)> {
+    vec![
+        ("octomap", ffi::octomap::ffi::library_version()),
+        ("cgal", ffi::cgal::ffi::library_version()),
+        ("opencv", ffi::opencv::ffi::library_version()),
+        ("embree", ffi::embree::ffi::library_version()),
+    ]
+}
