@@ -36,7 +36,7 @@ pub struct DepthPlannerParams {
     pub min_ring_fraction: f64,
     /// Scale of the planarity error in q = exp(-error / scale), metres.
     /// 2 mm: the cup's lip gives about 10 % of its 21 mm cone spring (about
-    /// 2 mm) before the seal fails (NOTES §3), so a ring that deviates from
+    /// 2 mm) before the seal fails (docs/conventions.md §3), so a ring that deviates from
     /// its plane by that much scores 1/e. In metres without a scale,
     /// exp(-error) would stay near 1 for every ring.
     pub error_scale_m: f64,

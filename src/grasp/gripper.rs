@@ -428,7 +428,7 @@ pub struct OctreeRayParams {
     /// Where the ray starts, in voxel edges from the contact along
     /// `-approach`. A contact lies on the target's surface and so inside an
     /// occupied voxel, and a ray that starts in an occupied voxel counts as
-    /// a hit (NOTES §4); the voxels holding the surface around the contact
+    /// a hit (docs/conventions.md §4); the voxels holding the surface around the contact
     /// reach at most one voxel diagonal (sqrt 3 edges) above it, so the ray
     /// starts there. Default sqrt 3.
     pub start_offset_voxels: f64,

@@ -45,7 +45,7 @@
 //!
 //! The yaw average is exact, not sampled: a uniform yaw spreads each grasp's
 //! mass evenly over the 72 azimuth bins of its polar ring, so the map
-//! depends on the polar angle alone (expected, see NOTES §2).
+//! depends on the polar angle alone (expected, see docs/conventions.md §2).
 
 use std::path::Path;
 

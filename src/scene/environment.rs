@@ -1,6 +1,6 @@
 //! The environments of the paper's simulated scenes (§V-B) as real geometry.
 //!
-//! World frame (NOTES §1): origin at the centre of the worksurface, z up, the
+//! World frame (docs/conventions.md §1): origin at the centre of the worksurface, z up, the
 //! worksurface top at z = 0. The camera and the robot are on the +x side
 //! (azimuths in [-90, 90] deg put the camera at x >= 0), looking toward -x.
 //!

@@ -1,5 +1,5 @@
 //! The object world: meshes from files, the built-in objects of the paper's
-//! scenes, mass properties, stable poses and footprints (paper §V-B, NOTES §5–6).
+//! scenes, mass properties, stable poses and footprints (paper §V-B, docs/conventions.md §5–6).
 //!
 //! ```no_run
 //! use avplug::scene::BuiltinObject;

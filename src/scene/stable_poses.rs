@@ -1,5 +1,5 @@
 //! Stable resting poses with quasi-static probabilities (Goldberg et al.
-//! 1999; as in trimesh and meshpy), NOTES §5.
+//! 1999; as in trimesh and meshpy), docs/conventions.md §5.
 //!
 //! On the convex hull, coplanar triangles are merged into faces. Dropped in a
 //! uniformly random orientation, the object first touches the table with the
