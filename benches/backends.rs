@@ -8,7 +8,7 @@ use std::f64::consts::TAU;
 use std::hint::black_box;
 
 use avplug::geometry::{ContourTracer, Kernel, MinkowskiSum, Polygon, PolygonWithHoles, PureContours, PureMinkowski};
-use avplug::map::{InsertOptions, OccupancyMap, UnknownPolicy, VoxelMap};
+use avplug::map::{InsertOptions, OccupancyMap, RayBatches, UnknownPolicy, VoxelMap};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Point2, Point3, Vector3};
 use rand::{Rng, SeedableRng};

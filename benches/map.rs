@@ -8,7 +8,7 @@
 use avplug::backends::native::OcTree;
 use std::hint::black_box;
 
-use avplug::map::{Aabb, InsertOptions, OccupancyMap, UnknownPolicy};
+use avplug::map::{Aabb, InsertOptions, OccupancyMap, RayBatches, UnknownPolicy};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};

@@ -11,7 +11,8 @@ use std::path::Path;
 use std::time::Duration;
 
 use avplug::experiment::runner::{make_policy, prepare_target, PolicyKind, RolloutSetup};
-use avplug::experiment::world::{obstacle_caster, workspace_of, SimWorld};
+use avplug::backends::Backends;
+use avplug::experiment::world::{workspace_of, SimWorld};
 use avplug::geometry::SphericalAngles;
 use avplug::planner::World;
 use avplug::scene::SimScene;
@@ -19,12 +20,12 @@ use criterion::{criterion_group, criterion_main, Criterion};
 
 fn step(c: &mut Criterion) {
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/test/hidden.toml");
-    let sim = SimScene::load(&scene).unwrap();
+    let sim = SimScene::load(&scene, Backends::default().ray_casters).unwrap();
     let cache = std::env::temp_dir().join("avplug-bench-cache");
     let setup = RolloutSetup { cache_dir: Some(cache), ..RolloutSetup::default() };
     let target = prepare_target(&sim, &setup).unwrap();
     let ws = workspace_of(&sim).unwrap();
-    let obstacles = obstacle_caster(&sim).unwrap();
+    let obstacles = sim.obstacle_caster().unwrap();
     let mut world =
         SimWorld::new(&sim, obstacles.as_ref(), target.grasps.clone(), setup.oracle, setup.tool, 0.75).unwrap();
     for (name, polar, azimuth) in [("hidden", 60.0, 0.0), ("visible", 30.0, 90.0)] {

@@ -4,7 +4,7 @@ use avplug::backends::native::{BuildQuality, EmbreeDevice, EmbreeScene};
 use std::f64::consts::PI;
 
 use avplug::geometry::TriangleMesh;
-use avplug::render::{Ray, RayCaster, RayHit};
+use avplug::render::{Ray, RayCaster, RayHit, RenderedFrame};
 use avplug::sensor::{look_at, Intrinsics};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Point3, Vector3};
@@ -99,6 +99,14 @@ struct ViaIntersect<'a>(&'a EmbreeScene);
 impl RayCaster for ViaIntersect<'_> {
     fn intersect(&self, rays: &[Ray]) -> avplug::Result<Vec<Option<RayHit>>> {
         self.0.intersect(rays)
+    }
+
+    fn occluded(&self, rays: &[Ray]) -> avplug::Result<Vec<bool>> {
+        self.0.occluded(rays)
+    }
+
+    fn render(&self, intrinsics: &Intrinsics, pose: &nalgebra::Isometry3<f64>) -> avplug::Result<RenderedFrame> {
+        avplug::render::render_by_rays(self, intrinsics, pose)
     }
 }
 

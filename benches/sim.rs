@@ -1,5 +1,6 @@
 //! Benchmarks of the simulated world: sampling tier scenes and rendering a
 //! 10-object scene at 640x480.
+use avplug::backends::Backends;
 use avplug::geometry::View;
 use avplug::geometry::{SphericalAngles, ViewSphere};
 
@@ -29,9 +30,9 @@ fn rendering(c: &mut Criterion) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/tabletop_tier3.toml");
     let scene = Scene::load(path).unwrap();
     c.bench_function("build_sim_scene_tier3", |b| {
-        b.iter(|| SimScene::new(scene.clone()).unwrap())
+        b.iter(|| SimScene::new(scene.clone(), Backends::default().ray_casters).unwrap())
     });
-    let sim = SimScene::new(scene).unwrap();
+    let sim = SimScene::new(scene, Backends::default().ray_casters).unwrap();
     let view = View::on_sphere(
         &ViewSphere::new(0.6).unwrap(),
         SphericalAngles {

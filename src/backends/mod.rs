@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 use crate::geometry::{ContourTracer, MinkowskiSum, PureContours, PureMinkowski, SumFill};
 use crate::map::{MapFactory, VoxelMaps};
 use crate::render::{PureRayCasters, RayCasterFactory};
-use crate::{Error, Result};
+use crate::Result;
 
 /// Which backends a run uses: the value of `--backends`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
@@ -95,7 +95,7 @@ impl Backends {
         }
         #[cfg(not(feature = "native"))]
         {
-            Err(Error::invalid("backends", "this build has no native backends (build with the `native` feature)"))
+            Err(crate::Error::invalid("backends", "this build has no native backends (build with the `native` feature)"))
         }
     }
 

@@ -2,7 +2,6 @@
 
 use std::path::PathBuf;
 use std::str::FromStr;
-use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
@@ -10,7 +9,7 @@ use crate::experiment::views::{draw_initial_view, InitialViewDraw};
 use crate::experiment::world::{workspace_of, SimWorld};
 use crate::grasp::gripper::ToolModel;
 use crate::grasp::oracle::OracleParams;
-use crate::grasp::{GraspSetParams, SuctionCup};
+use crate::grasp::{default_cache_dir, GraspSetParams, SuctionCup};
 use crate::backends::BackendChoice;
 use crate::geometry::View;
 use crate::planner::{

@@ -182,7 +182,7 @@ impl Policy for Avplug {
         if fresh {
             watch.time("map_update", || self.update_map(observation))?;
         }
-        reasons.target_pixels = observation.visible_target_pixels();
+        reasons.target_pixels = observation.target_pixels();
 
         // §IV-E: visible grasps, best first, checked in the map; those this
         // view executes as it is (within psi: the termination condition)

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::geometry::{SphericalAngles, ViewBounds, ViewSphere};
 use crate::grasp::SuctionGrasp;
-use crate::map::{OccupancyMap, UnknownPolicy};
+use crate::map::{OccupancyMap, RayBatches, UnknownPolicy};
 use crate::geometry::View;
 use crate::Result;
 

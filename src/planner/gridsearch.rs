@@ -171,7 +171,7 @@ impl crate::planner::Policy for GridSearch {
             let update = MapInsert::of(observation, cfg, &self.workspace, pad)?;
             self.pending.push(update);
         }
-        reasons.target_pixels = observation.visible_target_pixels();
+        reasons.target_pixels = observation.target_pixels();
         // A grid view ends the search only with a grasp it can execute as it
         // is (within psi); GridSearch does not move off the grid to align.
         let executable = crate::planner::grasps::within_psi(grasps, view, cfg.psi_deg);

@@ -2,13 +2,12 @@
 
 use std::time::{Duration, Instant};
 
-use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
 use crate::grasp::SuctionGrasp;
 use crate::geometry::View;
 use crate::sensor::Frame;
-use crate::{Error, Result};
+use crate::Result;
 
 /// What the policy wants next.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -23,7 +23,7 @@ use crate::scene::{
     convex_hull_3d, footprint, load_mesh, merge_similar_poses, prune_poses, BuiltinObject,
     ObjectModel, StablePose,
 };
-use crate::sensor::{Frame, Intrinsics};
+use crate::sensor::Frame;
 use crate::{Error, Result};
 
 /// Geometry id of the environment (table, counter, wall, cabinet).

@@ -13,11 +13,10 @@ use std::io::Write;
 use std::path::Path;
 
 use image::{DynamicImage, ImageBuffer, Luma};
-use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
 use super::{DepthImage, Frame, Intrinsics};
-use crate::geometry::pose::{check_rigid, isometry_of_rows, rows_of_isometry};
+use crate::geometry::pose::{check_rigid, isometry_of_rows};
 use crate::{Error, Result};
 
 /// `camera.json`.

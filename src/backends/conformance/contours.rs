@@ -5,6 +5,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::{ComponentReport, Metric, Tolerances};
+use nalgebra::Point2;
+
 use crate::geometry::{BinaryGrid, ChainApproximation, Contour, ContourTracer, Kernel, Polygon};
 use crate::Result;
 

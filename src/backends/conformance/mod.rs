@@ -36,9 +36,9 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::TriangleMesh;
-use crate::map::{Aabb, InsertOptions};
+use crate::map::Aabb;
 use crate::sensor::Intrinsics;
-use crate::{Error, Result};
+use crate::Result;
 
 /// How far each component's two implementations may disagree. Each bound
 /// says where the remaining disagreement comes from.
@@ -145,13 +145,16 @@ pub struct Metric {
 }
 
 impl Metric {
-    fn at_most(name: &str, value: f64, tolerance: f64) -> Self {
+    /// A metric that passes at or below `tolerance`.
+    pub fn at_most(name: &str, value: f64, tolerance: f64) -> Self {
         Metric { name: name.into(), value, tolerance, bound: Bound::AtMost, passed: value <= tolerance }
     }
-    fn at_least(name: &str, value: f64, tolerance: f64) -> Self {
+    /// A metric that passes at or above `tolerance`.
+    pub fn at_least(name: &str, value: f64, tolerance: f64) -> Self {
         Metric { name: name.into(), value, tolerance, bound: Bound::AtLeast, passed: value >= tolerance }
     }
-    fn info(name: &str, value: f64) -> Self {
+    /// A metric reported without a bound.
+    pub fn info(name: &str, value: f64) -> Self {
         Metric { name: name.into(), value, tolerance: 0.0, bound: Bound::None, passed: true }
     }
 }
@@ -170,7 +173,8 @@ pub struct ComponentReport {
 }
 
 impl ComponentReport {
-    fn new(component: &str, cases: usize, metrics: Vec<Metric>) -> Self {
+    /// A report that passes when every metric does.
+    pub fn new(component: &str, cases: usize, metrics: Vec<Metric>) -> Self {
         let passed = metrics.iter().all(|m| m.passed);
         ComponentReport { component: component.into(), cases, metrics, passed }
     }
@@ -255,11 +259,12 @@ pub fn native_vs_pure(
     #[cfg(not(feature = "native"))]
     {
         let _ = (scenes, counts, seed, tol);
-        Err(Error::invalid("backends", "conformance against the native backends needs a build with the `native` feature"))
+        Err(crate::Error::invalid("backends", "conformance against the native backends needs a build with the `native` feature"))
     }
     #[cfg(feature = "native")]
     {
         use crate::backends::native::{CgalMinkowski, EmbreeRayCasters, OcTrees, OpenCvContours};
+        use crate::map::InsertOptions;
         use crate::geometry::{PureContours, PureMinkowski};
         use crate::map::VoxelMaps;
         use crate::render::{PlacedMesh, PureRayCasters, RayCasterFactory};

@@ -1,7 +1,7 @@
 //! CGAL's exact Minkowski sums as a [`MinkowskiSum`].
 
 use crate::ffi::cgal::ffi;
-use crate::geometry::minkowski::{check_minkowski_operands, MAX_COORDINATE};
+use crate::geometry::minkowski::check_minkowski_operands;
 use crate::geometry::{MinkowskiSum, Polygon, PolygonWithHoles};
 use crate::{Error, Result};
 
@@ -13,7 +13,7 @@ use crate::{Error, Result};
 /// is one polygon with holes, so the result has exactly one element; holes of
 /// the region shrink, and vanish once the footprint is wide enough to close them.
 /// Invalid input (see [`MinkowskiSum::minkowski_sum`]; also coordinates beyond
-/// [`MAX_COORDINATE`] and holes that touch the outer boundary or each other)
+/// [`MAX_COORDINATE`](crate::geometry::minkowski::MAX_COORDINATE) and holes that touch the outer boundary or each other)
 /// gives [`Error::InvalidInput`] naming the ring. Output rings carry no
 /// vertex that merely continues a straight edge.
 ///

@@ -39,7 +39,7 @@ impl SensorModelFfi for SensorModel {
 /// An OctoMap occupancy octree.
 ///
 /// Queries (`&self`) may run from many threads at once;
-/// [`OccupancyMap::cast_rays`], [`OccupancyMap::cast_rays_with_ranges`] and
+/// [`RayBatches::cast_rays`](crate::map::RayBatches::cast_rays), [`RayBatches::cast_rays_with_ranges`](crate::map::RayBatches::cast_rays_with_ranges) and
 /// [`OccupancyMap::classify_many`] do so with rayon.
 pub struct OcTree {
     tree: UniquePtr<ffi::Tree>,
