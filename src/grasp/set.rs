@@ -189,11 +189,15 @@ impl GraspSet {
     }
 
     /// Writes the set's cache file atomically (temporary file, then rename).
+    /// Each writer has its own temporary file, so threads and processes that
+    /// compute the same set at once each rename a whole file into place.
     fn write_cache_file(&self, path: &Path, key: &[u8; 32]) -> Result<()> {
+        static WRITERS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         let dir = path.parent().unwrap_or(Path::new("."));
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         let bytes = encode(key, &self.grasps);
-        let tmp = path.with_extension(format!("tmp{}", std::process::id()));
+        let writer = WRITERS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let tmp = path.with_extension(format!("tmp{}-{writer}", std::process::id()));
         let write = || -> std::io::Result<()> {
             let mut f = std::fs::File::create(&tmp)?;
             f.write_all(&bytes)?;
