@@ -4,7 +4,7 @@ use avplug::backends::native::{BuildQuality, EmbreeDevice, EmbreeScene};
 use std::f64::consts::PI;
 
 use avplug::geometry::TriangleMesh;
-use avplug::render::{Ray, RayCaster, RayHit, RenderedFrame};
+use avplug::render::{Ray, RayCaster, RenderByRays};
 use avplug::sensor::{look_at, Intrinsics};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Point3, Vector3};
@@ -94,21 +94,6 @@ fn build(device: &EmbreeDevice, meshes: &[TriangleMesh], quality: BuildQuality) 
     b.commit().unwrap()
 }
 
-struct ViaIntersect<'a>(&'a EmbreeScene);
-
-impl RayCaster for ViaIntersect<'_> {
-    fn intersect(&self, rays: &[Ray]) -> avplug::Result<Vec<Option<RayHit>>> {
-        self.0.intersect(rays)
-    }
-
-    fn occluded(&self, rays: &[Ray]) -> avplug::Result<Vec<bool>> {
-        self.0.occluded(rays)
-    }
-
-    fn render(&self, intrinsics: &Intrinsics, pose: &nalgebra::Isometry3<f64>) -> avplug::Result<RenderedFrame> {
-        avplug::render::render_by_rays(self, intrinsics, pose)
-    }
-}
 
 fn render(c: &mut Criterion) {
     let meshes = clutter();
@@ -125,7 +110,7 @@ fn render(c: &mut Criterion) {
 
     c.bench_function("embree_render_640x480_10_objects", |b| b.iter(|| scene.render(&k, &pose).unwrap()));
     c.bench_function("embree_render_640x480_via_single_rays", |b| {
-        b.iter(|| ViaIntersect(&scene).render(&k, &pose).unwrap())
+        b.iter(|| RenderByRays(&scene).render(&k, &pose).unwrap())
     });
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let rays: Vec<Ray> = (0..10_000)

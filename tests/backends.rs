@@ -3,7 +3,7 @@
 //! native libraries on random inputs.
 
 mod map {
-    use avplug::map::{Aabb, InsertOptions, Occupancy, OccupancyMap, RayOutcome, SensorModel, UnknownPolicy, VoxelMap};
+    use avplug::map::{Aabb, InsertOptions, Occupancy, OccupancyMap, RayBatches, RayOutcome, SensorModel, UnknownPolicy, VoxelMap};
     use nalgebra::{Point3, Vector3};
 
     use crate::support::{box_cloud, invalid_what, on_axis, sensor, FACE_X, RES};
@@ -209,7 +209,8 @@ mod map {
 
 #[cfg(feature = "native")]
 mod map_agreement {
-    use avplug::map::{Aabb, InsertOptions, OcTree, Occupancy, OccupancyMap, UnknownPolicy, VoxelMap};
+    use avplug::map::{Aabb, InsertOptions, Occupancy, OccupancyMap, RayBatches, UnknownPolicy, VoxelMap};
+    use avplug::backends::native::OcTree;
     use nalgebra::{Point3, Vector3};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -344,10 +345,7 @@ mod map_agreement {
 }
 
 mod contour {
-    use avplug::geometry::{
-        regions_from_contours, simple_regions, BinaryGrid, ChainApproximation, ContourTracer, Kernel, Polygon,
-        PureContours, Smoothing,
-    };
+    use avplug::geometry::{regions_from_contours, simple_regions, BinaryGrid, ChainApproximation, ContourTracer, Kernel, Polygon, PureContours, Smoothing};
     use avplug::Error;
     use nalgebra::Point2;
 
@@ -473,7 +471,8 @@ mod contour {
 
 #[cfg(feature = "native")]
 mod wide_scan_agreement {
-    use avplug::map::{Aabb, InsertOptions, OcTree, OccupancyMap, UnknownPolicy, VoxelMap};
+    use avplug::map::{Aabb, InsertOptions, OccupancyMap, RayBatches, UnknownPolicy, VoxelMap};
+    use avplug::backends::native::OcTree;
     use nalgebra::{Point3, Vector3};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -520,7 +519,8 @@ mod frame_agreement {
     //! A rendered 640x480 frame at 1 cm: table points land within ±3e-8 m of
     //! z = 0, on both sides of a cell boundary, so this is where f32/f64
     //! rounding would show.
-    use avplug::map::{Aabb, InsertOptions, OcTree, OccupancyMap, VoxelMap};
+    use avplug::map::{Aabb, InsertOptions, OccupancyMap, VoxelMap};
+    use avplug::backends::native::OcTree;
     use nalgebra::Point3;
 
     use crate::support::synthetic_frame;
@@ -561,13 +561,12 @@ mod frame_agreement {
 
 #[cfg(feature = "native")]
 mod contour_agreement {
-    use avplug::geometry::{
-        ChainApproximation, ContourTracer, Kernel, OpenCvContours, Polygon, PureContours,
-    };
+    use avplug::geometry::{ChainApproximation, ContourTracer, Kernel, Polygon, PureContours};
+    use avplug::backends::native::OpenCvContours;
     use nalgebra::Point2;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-    use avplug::experiment::crosscheck::random_grid;
+    use avplug::backends::conformance::contours::random_grid;
 
     #[test]
     fn pure_contours_equal_opencv_point_for_point() {
@@ -780,11 +779,12 @@ mod minkowski {
 
 #[cfg(feature = "native")]
 mod minkowski_agreement {
-    use avplug::geometry::{CgalMinkowski, MinkowskiSum, Polygon, PolygonWithHoles, PureMinkowski};
+    use avplug::geometry::{MinkowskiSum, Polygon, PolygonWithHoles, PureMinkowski};
+    use avplug::backends::native::CgalMinkowski;
     use nalgebra::Point2;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-    use avplug::experiment::crosscheck::{random_convex, random_region, raster_iou};
+    use avplug::backends::conformance::minkowski::{random_convex, random_region, raster_iou};
 
     #[test]
     fn pure_sums_match_cgal_in_area_and_iou() {
@@ -830,11 +830,10 @@ mod minkowski_agreement {
 #[cfg(feature = "native")]
 mod error_agreement {
     //! Bad input gets the same typed error, naming the same input, from both backends.
-    use avplug::geometry::{
-        BinaryGrid, CgalMinkowski, ContourTracer, Kernel, MinkowskiSum, OpenCvContours, Polygon, PolygonWithHoles,
-        PureContours, PureMinkowski,
-    };
-    use avplug::map::{Aabb, InsertOptions, OcTree, OccupancyMap, UnknownPolicy, VoxelMap};
+    use avplug::geometry::{BinaryGrid, ContourTracer, Kernel, MinkowskiSum, Polygon, PolygonWithHoles, PureContours, PureMinkowski};
+    use avplug::backends::native::{CgalMinkowski, OpenCvContours};
+    use avplug::map::{Aabb, InsertOptions, OccupancyMap, RayBatches, UnknownPolicy, VoxelMap};
+    use avplug::backends::native::OcTree;
     use avplug::Error;
     use nalgebra::{Point2, Point3, Vector3};
 
@@ -856,7 +855,7 @@ mod error_agreement {
         let two = Polygon::from_xy(&[(0.0, 0.0), (1.0, 0.0)]);
         let far = Polygon::from_xy(&[(0.0, 0.0), (1e9, 0.0), (0.0, 1.0)]);
         let tracers: [&dyn ContourTracer; 2] = [&n, &p];
-        let answers: Vec<Vec<String>> = tracers
+        let mut answers: Vec<Vec<String>> = tracers
             .iter()
             .map(|t| {
                 vec![
@@ -865,17 +864,25 @@ mod error_agreement {
                     what(t.erode(&g, Kernel::Square(0), 1)),
                     what(t.dilate(&g, Kernel::Ellipse(10), 1)),
                     what(t.erode(&bad_grid, Kernel::Cross(3), 1)),
-                    what(t.fill_polygons(0, 4, &[tri.clone()])),
-                    what(t.fill_polygons(4, 4, &[tri.clone(), two.clone()])),
-                    what(t.fill_polygons(4, 4, &[tri.clone(), nan.clone()])),
-                    what(t.fill_polygons(4, 4, &[nan.clone(), two.clone()])),
-                    what(t.fill_polygons(4, 4, &[far.clone()])),
-                    what(t.convex_hull(&[])),
-                    what(t.convex_hull(&[Point2::new(0.0, 0.0), Point2::new(f64::INFINITY, 1.0)])),
-                    what(t.convex_hull(&[Point2::new(0.0, 0.0), Point2::new(1.0, 1.0), Point2::new(2.0, 2.0)])),
                 ]
             })
             .collect();
+        let fills: [&dyn Fn(usize, usize, &[Polygon]) -> avplug::Result<BinaryGrid>; 2] =
+            [&|w, h, ps| n.fill_polygons(w, h, ps), &|w, h, ps| p.fill_polygons(w, h, ps)];
+        let hulls: [&dyn Fn(&[Point2<f64>]) -> avplug::Result<Polygon>; 2] =
+            [&|ps| n.convex_hull(ps), &|ps| p.convex_hull(ps)];
+        for (k, (fill, hull)) in fills.iter().zip(hulls).enumerate() {
+            answers[k].extend([
+                what(fill(0, 4, &[tri.clone()])),
+                what(fill(4, 4, &[tri.clone(), two.clone()])),
+                what(fill(4, 4, &[tri.clone(), nan.clone()])),
+                what(fill(4, 4, &[nan.clone(), two.clone()])),
+                what(fill(4, 4, &[far.clone()])),
+                what(hull(&[])),
+                what(hull(&[Point2::new(0.0, 0.0), Point2::new(f64::INFINITY, 1.0)])),
+                what(hull(&[Point2::new(0.0, 0.0), Point2::new(1.0, 1.0), Point2::new(2.0, 2.0)])),
+            ]);
+        }
         assert_eq!(answers[0], answers[1]);
 
         let square = |x: f64, s: f64| Polygon::from_xy(&[(x, x), (x + s, x), (x + s, x + s), (x, x + s)]);

@@ -1,10 +1,8 @@
 //! Contours, morphology, polygon fill and convex hulls on binary grids
 //! (OpenCV bridge) and the polygon helpers the planner uses (paper §IV-B).
 
-use avplug::geometry::{
-    regions_from_contours, simple_regions, BinaryGrid, ChainApproximation, Contour, ContourTracer, Kernel,
-    OpenCvContours, Polygon, PolygonWithHoles, Smoothing,
-};
+use avplug::backends::native::OpenCvContours;
+use avplug::geometry::{regions_from_contours, simple_regions, BinaryGrid, ChainApproximation, Contour, ContourTracer, Kernel, Polygon, PolygonWithHoles, Smoothing};
 use avplug::Error;
 use nalgebra::Point2;
 use rand::{Rng, SeedableRng};

@@ -1,14 +1,12 @@
 //! `avplug crosscheck` and the comparison functions it is built from.
 
-use avplug::experiment::crosscheck::{
-    cell_centres, compare_minkowski, compare_morphology, compare_occupancy_maps, hausdorff, random_grids,
-    random_minkowski_cases, raster_iou, MapFactory, ScanFrame, Tolerances,
-};
-use avplug::geometry::{
-    BinaryGrid, ContourTracer, Contour, Kernel, MinkowskiSum, Polygon, PolygonWithHoles, PureContours, PureMinkowski,
-};
-use avplug::map::{Aabb, InsertOptions, VoxelMap};
-use nalgebra::{Point2, Point3, Vector3};
+use avplug::backends::conformance::contours::{compare_morphology, hausdorff, random_grids};
+use avplug::backends::conformance::map::{cell_centres, compare_occupancy_maps};
+use avplug::backends::conformance::minkowski::{compare_minkowski, random_minkowski_cases, raster_iou};
+use avplug::backends::conformance::{ScanFrame, Tolerances};
+use avplug::geometry::{BinaryGrid, ContourTracer, Contour, Kernel, MinkowskiSum, Polygon, PolygonWithHoles, PureContours, PureMinkowski};
+use avplug::map::{Aabb, InsertOptions, MapFactory, OccupancyMap, VoxelMap};
+use nalgebra::{Point3, Vector3};
 
 fn square(x0: f64, y0: f64, side: f64) -> Polygon {
     Polygon::from_xy(&[(x0, y0), (x0 + side, y0), (x0 + side, y0 + side), (x0, y0 + side)])
@@ -34,6 +32,9 @@ fn hausdorff_and_raster_iou_have_known_answers() {
 /// A Minkowski sum that forgets the holes: the harness must notice.
 struct HolelessSum;
 impl MinkowskiSum for HolelessSum {
+    fn name(&self) -> &'static str {
+        "holeless"
+    }
     fn minkowski_sum(&self, region: &PolygonWithHoles, convex: &Polygon) -> avplug::Result<Vec<PolygonWithHoles>> {
         let outer = PolygonWithHoles::without_holes(region.outer.clone());
         Ok(PureMinkowski.minkowski_sum(&outer, convex)?.into_iter().map(|p| PolygonWithHoles::without_holes(p.outer)).collect())
@@ -43,6 +44,9 @@ impl MinkowskiSum for HolelessSum {
 /// Erosion and dilation one iteration short.
 struct LazyMorphology(PureContours);
 impl ContourTracer for LazyMorphology {
+    fn name(&self) -> &'static str {
+        "lazy"
+    }
     fn contours(&self, grid: &BinaryGrid) -> avplug::Result<Vec<Contour>> {
         self.0.contours(grid)
     }
@@ -52,11 +56,16 @@ impl ContourTracer for LazyMorphology {
     fn dilate(&self, grid: &BinaryGrid, kernel: Kernel, iterations: usize) -> avplug::Result<BinaryGrid> {
         self.0.dilate(grid, kernel, iterations.saturating_sub(1))
     }
-    fn fill_polygons(&self, width: usize, height: usize, polygons: &[Polygon]) -> avplug::Result<BinaryGrid> {
-        self.0.fill_polygons(width, height, polygons)
+}
+
+/// Voxel maps with cells `scale` times the asked resolution.
+struct ScaledVoxels(f64);
+impl MapFactory for ScaledVoxels {
+    fn name(&self) -> &'static str {
+        "scaled voxel"
     }
-    fn convex_hull(&self, points: &[Point2<f64>]) -> avplug::Result<Polygon> {
-        self.0.convex_hull(points)
+    fn new_map(&self, resolution: f64) -> avplug::Result<Box<dyn OccupancyMap>> {
+        Ok(Box::new(VoxelMap::new(self.0 * resolution)?))
     }
 }
 
@@ -75,8 +84,7 @@ fn comparisons_pass_an_implementation_against_itself_and_catch_a_wrong_one() {
     assert!(compare_morphology(&PureContours::new(), &PureContours::new(), &grids, 1, &tol).unwrap().passed);
     let lazy = compare_morphology(&PureContours::new(), &LazyMorphology(PureContours::new()), &grids, 1, &tol).unwrap();
     assert!(!lazy.passed, "{lazy:?}");
-    // The fill is not broken, only the morphology.
-    assert!(lazy.metrics.iter().any(|m| m.name == "fill cell disagreement" && m.passed));
+    assert!(lazy.metrics.iter().any(|m| m.name == "erode/dilate cell disagreement" && !m.passed));
 
     // Maps: one cell-centred point per table cell gives 40 x 40 occupied
     // cells; a coarser map disagrees with the finer one on labels.
@@ -86,8 +94,7 @@ fn comparisons_pass_an_implementation_against_itself_and_catch_a_wrong_one() {
     let frames = [ScanFrame { origin, points }];
     let bounds = Aabb::new(Point3::new(-0.2, -0.2, -0.02), Point3::new(0.2, 0.2, 0.1)).unwrap();
     let rays = [(origin, Vector3::new(0.0, 0.0, -1.0), 1.0)];
-    let fine: MapFactory<'_> = &|r| Ok(Box::new(VoxelMap::new(r)?));
-    let coarse: MapFactory<'_> = &|r| Ok(Box::new(VoxelMap::new(2.0 * r)?));
+    let (fine, coarse) = (&ScaledVoxels(1.0), &ScaledVoxels(2.0));
     let opts = InsertOptions::default();
     let same = compare_occupancy_maps(fine, fine, 0.01, &opts, &frames, &bounds, &rays, &tol).unwrap();
     assert!(same.passed, "{same:?}");
@@ -110,7 +117,7 @@ fn cli_quick_crosscheck_passes_and_reports_every_component() {
     let names: Vec<&str> = components.iter().map(|c| c["component"].as_str().unwrap()).collect();
     assert_eq!(
         names,
-        ["occupancy map", "minkowski sum", "contours", "morphology and fill", "depth render", "end to end"]
+        ["occupancy map", "minkowski sum", "contours", "morphology", "polygon fill", "depth render", "end to end"]
     );
     for c in components {
         assert!(c["cases"].as_u64().unwrap() > 0, "{c}");

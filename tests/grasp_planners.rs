@@ -2,6 +2,7 @@
 //! model and its ground-truth and predicted collision checks, and the
 //! `grasps` / `quality-map` commands.
 
+use avplug::backends::native::OcTree;
 use avplug::geometry::mesh::TriangleMesh;
 use avplug::grasp::{
     oracle_grasps, plan_depth_grasps, CheckTally, DepthPlannerParams, GroundTruthChecker, GroundTruthParams,
@@ -446,7 +447,7 @@ fn check_tally_counts_both_kinds_of_disagreement() {
 mod octree {
     use super::*;
     use avplug::grasp::{compare_checks, octree_ray_check, CheckDisagreement, OctreeRayParams};
-    use avplug::map::{InsertOptions, OccupancyMap, OcTree, RayOutcome};
+    use avplug::map::{InsertOptions, OccupancyMap, RayOutcome};
 
     /// Renders `meshes` (target first) from each camera, deprojects, inserts
     /// the points into a map of resolution `res` and returns the map with

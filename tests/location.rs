@@ -1,6 +1,7 @@
 //! The hidden-target location estimate (§IV-B) on slices with known answers.
 
-use avplug::geometry::{CgalMinkowski, OpenCvContours, Polygon};
+use avplug::backends::native::{CgalMinkowski, OpenCvContours};
+use avplug::geometry::{Polygon, SumFill};
 use avplug::map::Occupancy;
 use avplug::planner::{estimate_location, Footprint, SliceGrid, WorksurfaceSlice};
 use nalgebra::Point2;
@@ -84,7 +85,7 @@ fn a_square_footprint_fits_where_the_analytic_answer_says() {
     // Unknown: cells 20..30 in both axes (a 10 cm hole); footprint 4 cm.
     let s = slice(|i, j| (20..30).contains(&i) && (20..30).contains(&j));
     let fp = [Footprint { weight: 1.0, polygon: square(0.04) }];
-    let d = estimate_location(&s, &fp, &OpenCvContours::new(), &CgalMinkowski).unwrap();
+    let d = estimate_location(&s, &fp, &OpenCvContours::new(), &CgalMinkowski, SumFill::Decomposed).unwrap();
     let cells = feasible(&d);
     // Centres at least 2 cm from the hole's edges: cells 22..28 (6 x 6).
     let exact: Vec<usize> =
@@ -104,7 +105,7 @@ fn a_square_footprint_fits_where_the_analytic_answer_says() {
 fn no_location_is_feasible_when_the_footprint_does_not_fit() {
     let s = slice(|i, j| (20..23).contains(&i) && (20..30).contains(&j));
     let fp = [Footprint { weight: 1.0, polygon: square(0.04) }];
-    let d = estimate_location(&s, &fp, &OpenCvContours::new(), &CgalMinkowski).unwrap();
+    let d = estimate_location(&s, &fp, &OpenCvContours::new(), &CgalMinkowski, SumFill::Decomposed).unwrap();
     assert!(d.is_empty());
     assert!(d.probability.iter().all(|p| *p == 0.0));
 }
@@ -117,7 +118,7 @@ fn weights_of_footprints_add_where_several_fit() {
         Footprint { weight: 0.25, polygon: square(0.02) },
         Footprint { weight: 0.75, polygon: square(0.04) },
     ];
-    let d = estimate_location(&s, &fp, &OpenCvContours::new(), &CgalMinkowski).unwrap();
+    let d = estimate_location(&s, &fp, &OpenCvContours::new(), &CgalMinkowski, SumFill::Decomposed).unwrap();
     let cells = feasible(&d);
     let exact = brute_force(&s, &fp[0].polygon);
     assert!(!cells.is_empty() && cells.iter().all(|k| exact.contains(k)));
@@ -143,7 +144,7 @@ fn random_slices_match_the_brute_force_answer() {
             rects.iter().any(|&(x0, y0, x1, y1)| (x0..x1).contains(&i) && (y0..y1).contains(&j)) && (i, j) != spur
         });
         let fp = rect(0.03, 0.05, rng.random_range(0.0..3.1));
-        let d = estimate_location(&s, &[Footprint { weight: 1.0, polygon: fp.clone() }], &OpenCvContours::new(), &CgalMinkowski)
+        let d = estimate_location(&s, &[Footprint { weight: 1.0, polygon: fp.clone() }], &OpenCvContours::new(), &CgalMinkowski, SumFill::Decomposed)
             .unwrap();
         let ours = feasible(&d);
         let exact = brute_force(&s, &fp);
@@ -159,7 +160,7 @@ fn random_slices_match_the_brute_force_answer() {
 #[test]
 fn sampling_draws_distinct_feasible_cells_deterministically() {
     let s = slice(|i, j| (20..30).contains(&i) && (20..30).contains(&j));
-    let d = estimate_location(&s, &[Footprint { weight: 1.0, polygon: square(0.04) }], &OpenCvContours::new(), &CgalMinkowski)
+    let d = estimate_location(&s, &[Footprint { weight: 1.0, polygon: square(0.04) }], &OpenCvContours::new(), &CgalMinkowski, SumFill::Decomposed)
         .unwrap();
     let a = d.sample(10, &mut ChaCha8Rng::seed_from_u64(3));
     let b = d.sample(10, &mut ChaCha8Rng::seed_from_u64(3));
@@ -201,32 +202,6 @@ fn centre_fill_sets_exactly_the_cells_whose_centres_are_strictly_inside() {
     assert_eq!(g.count(), 49 - 9);
 }
 
-/// The location estimate through polygon sums: CGAL's exact sum, rasterised
-/// with the centre fill (the reference the default sum fill must match).
-struct ViaPolygons;
-
-impl avplug::geometry::MinkowskiSum for ViaPolygons {
-    fn minkowski_sum(
-        &self,
-        region: &avplug::geometry::PolygonWithHoles,
-        convex: &Polygon,
-    ) -> avplug::Result<Vec<avplug::geometry::PolygonWithHoles>> {
-        avplug::geometry::MinkowskiSum::minkowski_sum(&CgalMinkowski, region, convex)
-    }
-
-    fn fill_sum_centres(
-        &self,
-        grid: &mut avplug::geometry::BinaryGrid,
-        region: &avplug::geometry::PolygonWithHoles,
-        convex: &Polygon,
-    ) -> avplug::Result<()> {
-        for piece in self.minkowski_sum(region, convex)? {
-            let rings: Vec<Polygon> = std::iter::once(piece.outer).chain(piece.holes).collect();
-            avplug::geometry::raster::fill_centres(grid, &rings);
-        }
-        Ok(())
-    }
-}
 
 /// A convex polygon with `n` vertices on an ellipse, rotated by `yaw`.
 fn ellipse(n: usize, a: f64, b: f64, yaw: f64) -> Polygon {
@@ -279,8 +254,8 @@ fn the_default_sum_fill_matches_the_centre_fill_of_cgal_sums() {
             })
             .collect();
         let tracer = OpenCvContours::new();
-        let fast = estimate_location(&s, &footprints, &tracer, &CgalMinkowski).unwrap();
-        let reference = estimate_location(&s, &footprints, &tracer, &ViaPolygons).unwrap();
+        let fast = estimate_location(&s, &footprints, &tracer, &CgalMinkowski, SumFill::Decomposed).unwrap();
+        let reference = estimate_location(&s, &footprints, &tracer, &CgalMinkowski, SumFill::Polygon).unwrap();
         assert_eq!(fast.probability, reference.probability, "trial {trial}");
         compared += usize::from(reference.stats.feasible_cells > 0);
     }

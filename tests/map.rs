@@ -1,11 +1,12 @@
-//! Known-answer tests of the OctoMap backend (`avplug::map::OcTree`).
+//! Known-answer tests of the OctoMap backend (`avplug::backends::native::OcTree`).
 //!
 //! The scene: a sensor at the centre of a 2 cm cell looks along +x at a box
 //! whose near face (x = 1.005 m) lies inside the cell layer [1.00, 1.02];
 //! every coordinate is kept off cell boundaries so no answer depends on
 //! rounding.
 
-use avplug::map::{Aabb, InsertOptions, OcTree, Occupancy, OccupancyMap, RayOutcome, SensorModel, UnknownPolicy};
+use avplug::backends::native::OcTree;
+use avplug::map::{Aabb, InsertOptions, Occupancy, OccupancyMap, RayBatches, RayOutcome, SensorModel, UnknownPolicy};
 use avplug::Error;
 use nalgebra::{Point3, Vector3};
 

@@ -1,9 +1,11 @@
 //! `avplug plan`: planning from frames rendered by `avplug render`, run as a user would.
 
+use avplug::backends::Backends;
+use avplug::geometry::View;
 use std::path::Path;
 use std::process::{Command, Output};
 
-use avplug::planner::View;
+
 use avplug::scene::SimScene;
 use avplug::sensor::frames::{write_npy_f32, write_png16};
 use nalgebra::{Point3, Vector3};
@@ -36,7 +38,7 @@ fn point(v: &serde_json::Value) -> Point3<f64> {
 }
 
 fn target_pixels_seen(scene_path: &str, view: &View) -> usize {
-    let sim = SimScene::load(scene_path).expect("scene");
+    let sim = SimScene::load(scene_path, Backends::default().ray_casters).expect("scene");
     let o = sim.render(view).expect("render");
     o.target_mask.iter().zip(&o.depth.depth).filter(|(m, d)| **m && **d > 0.0).count()
 }

@@ -1,9 +1,10 @@
 use std::collections::HashSet;
 
+use avplug::geometry::View;
 use avplug::geometry::{SphericalAngles, ViewBounds, ViewSphere};
 use avplug::map::Occupancy;
 use avplug::planner::slice::combine;
-use avplug::planner::{GridSweep, PlannerConfig, SliceGrid, View};
+use avplug::planner::{GridSweep, PlannerConfig, SliceGrid};
 use nalgebra::{Point2, Point3, Vector3};
 
 fn key(a: &SphericalAngles) -> (i64, i64) {

@@ -1,7 +1,8 @@
 //! Known-answer tests of the Embree ray caster.
 
+use avplug::backends::native::{BuildQuality, EmbreeDevice, EmbreeScene};
 use avplug::geometry::TriangleMesh;
-use avplug::render::{BuildQuality, EmbreeDevice, EmbreeScene, Ray, RayCaster, RayHit, RenderedFrame, NO_HIT};
+use avplug::render::{Ray, RayCaster, RayHit, RenderByRays, RenderedFrame, NO_HIT};
 use avplug::sensor::{look_at, DepthImage, Intrinsics};
 use avplug::Error;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
@@ -381,14 +382,6 @@ fn large_batches_agree_with_single_queries() {
     assert!(seen[0] > 100 && seen[1] > 100, "{seen:?}");
 }
 
-/// The trait's default `render`, which goes through `intersect`.
-struct ViaIntersect<'a>(&'a EmbreeScene);
-
-impl RayCaster for ViaIntersect<'_> {
-    fn intersect(&self, rays: &[Ray]) -> avplug::Result<Vec<Option<RayHit>>> {
-        self.0.intersect(rays)
-    }
-}
 
 #[test]
 fn native_render_agrees_with_the_default_render() {
@@ -398,7 +391,7 @@ fn native_render_agrees_with_the_default_render() {
     let k = Intrinsics::default();
     let pose = look_at(&Point3::new(0.45, -0.35, 0.55), &Point3::new(0.0, 0.0, 0.05), &Vector3::x()).unwrap();
     let native = scene.render(&k, &pose).unwrap();
-    let default = ViaIntersect(&scene).render(&k, &pose).unwrap();
+    let default = RenderByRays(&scene).render(&k, &pose).unwrap();
     let id_mismatches = native.ids.iter().zip(&default.ids).filter(|(a, b)| a != b).count();
     assert_eq!(id_mismatches, 0);
     for (a, b) in native.depth.depth.iter().zip(&default.depth.depth) {
@@ -446,7 +439,7 @@ fn bad_meshes_are_errors_naming_the_mesh() {
     out_of_range.triangles[1] = [0, 2, 4];
     let err = b.add_mesh_with_id(6, &out_of_range).unwrap_err();
     assert!(err.to_string().contains("triangle 1"), "{err}");
-    let too_big = avplug::render::embree::MAX_GEOMETRY_ID + 1;
+    let too_big = avplug::backends::native::embree::MAX_GEOMETRY_ID + 1;
     assert_eq!(
         invalid_what(b.add_mesh_with_id(too_big, &square_at_z(1.0, 1.0)).unwrap_err()),
         format!("mesh {too_big}")
@@ -533,7 +526,7 @@ fn every_packet_width_renders_the_same_frame() {
     }
     let widths: Vec<u32> = frames.iter().map(|f| f.0).collect();
     assert!(widths[0] >= widths[1] && widths[1] <= 8 && widths[2] == 4, "packet widths {widths:?}");
-    let reference = ViaIntersect(&scene_of(&meshes)).render(&k, &pose).unwrap();
+    let reference = RenderByRays(&scene_of(&meshes)).render(&k, &pose).unwrap();
     for (width, frame) in &frames {
         assert_eq!(frame.ids, reference.ids, "packet width {width}");
         for (a, b) in frame.depth.depth.iter().zip(&reference.depth.depth) {
@@ -577,7 +570,7 @@ fn a_vertical_view_off_the_origin_misses_no_pixel_of_the_table() {
     let mut builder = device.scene_builder().unwrap();
     builder.add_mesh(&table).unwrap();
     let scene = builder.commit().unwrap();
-    let view = avplug::planner::View { position: Point3::new(0.1, -0.1, 0.6), focal_point: Point3::new(0.1, -0.1, 0.0) };
+    let view = avplug::geometry::View { position: Point3::new(0.1, -0.1, 0.6), focal_point: Point3::new(0.1, -0.1, 0.0) };
     let pose = view.pose().unwrap();
     let frame = scene.render(&avplug::sensor::Intrinsics::default(), &pose).unwrap();
     let misses = frame.ids.iter().filter(|&&id| id == avplug::render::NO_HIT).count();

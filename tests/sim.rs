@@ -1,11 +1,12 @@
 //! The simulated world: environments, scene files, the sampler, rendering,
 //! depth noise, recorded frames and the scene/render/inspect CLI.
 
+use avplug::geometry::View;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use avplug::geometry::{SphericalAngles, ViewBounds, ViewSphere};
-use avplug::planner::View;
+
 use avplug::render::bvh::MeshRayCaster;
 use avplug::render::{Ray, NO_HIT};
 use avplug::scene::environment::box_mesh;

@@ -1,15 +1,17 @@
 //! Which grid views give a grasp at once, and the occluded-start initial view.
 
+use avplug::geometry::View;
 use avplug::experiment::runner::{prepare_target, RolloutSetup};
 use avplug::experiment::views::{draw_initial_view, feasible_view, survey_views, InitialViewDraw, ViewJudge};
-use avplug::experiment::{initial_view, obstacle_caster, workspace_of};
+use avplug::backends::Backends;
+use avplug::experiment::{initial_view, workspace_of};
 use avplug::geometry::{SphericalAngles, ViewSphere};
-use avplug::planner::{TargetKnowledge, View};
+use avplug::planner::TargetKnowledge;
 use avplug::scene::SimScene;
 use nalgebra::Point3;
 
 fn scene(name: &str) -> SimScene {
-    SimScene::load(format!("{}/scenes/test/{name}.toml", env!("CARGO_MANIFEST_DIR"))).expect("scene")
+    SimScene::load(format!("{}/scenes/test/{name}.toml", env!("CARGO_MANIFEST_DIR")), Backends::default().ray_casters).expect("scene")
 }
 
 fn view(sim: &SimScene, polar: f64, azimuth: f64) -> View {
@@ -24,7 +26,7 @@ fn setup() -> RolloutSetup {
 /// Judges views of `sim` with `setup` (the judge borrows the obstacle caster it is given).
 fn with_judge<R>(sim: &SimScene, setup: &RolloutSetup, f: impl FnOnce(&mut ViewJudge, &TargetKnowledge) -> R) -> R {
     let target = prepare_target(sim, setup).unwrap();
-    let obstacles = obstacle_caster(sim).unwrap();
+    let obstacles = sim.obstacle_caster().unwrap();
     let mut judge = ViewJudge::new(sim, obstacles.as_ref(), setup, &target).unwrap();
     f(&mut judge, &target)
 }

@@ -101,6 +101,25 @@ pub fn render_by_rays(
     Ok(RenderedFrame { depth: DepthImage { width: w, height: h, depth }, ids })
 }
 
+/// A caster whose render goes through its [`RayCaster::intersect`]
+/// ([`render_by_rays`]): the reference a backend's own render is checked
+/// against.
+pub struct RenderByRays<'a>(pub &'a dyn RayCaster);
+
+impl RayCaster for RenderByRays<'_> {
+    fn intersect(&self, rays: &[Ray]) -> Result<Vec<Option<RayHit>>> {
+        self.0.intersect(rays)
+    }
+
+    fn occluded(&self, rays: &[Ray]) -> Result<Vec<bool>> {
+        self.0.occluded(rays)
+    }
+
+    fn render(&self, intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>) -> Result<RenderedFrame> {
+        render_by_rays(self, intrinsics, world_from_camera)
+    }
+}
+
 /// A mesh placed in a ray-casting scene under a geometry id.
 #[derive(Debug, Clone, Copy)]
 pub struct PlacedMesh<'a> {

@@ -322,6 +322,15 @@ pub struct SimFrame {
     pub ids: Vec<u32>,
 }
 
+/// A simulated frame reads as the camera's frame it carries.
+impl std::ops::Deref for SimFrame {
+    type Target = Frame;
+
+    fn deref(&self) -> &Frame {
+        &self.frame
+    }
+}
+
 /// How much of the target one view sees.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TargetVisibility {
