@@ -58,6 +58,16 @@ pub enum Error {
         /// The defect.
         problem: String,
     },
+    /// A step was asked of a rollout trace that does not hold it.
+    #[error("step {step} is beyond the trace {}: it holds steps 0 to {last}", path.display())]
+    StepNotInTrace {
+        /// The trace file.
+        path: PathBuf,
+        /// The step asked for.
+        step: usize,
+        /// The last step the trace holds.
+        last: usize,
+    },
 }
 
 impl Error {

@@ -10,6 +10,7 @@ pub mod plan;
 pub mod report;
 pub mod runner;
 pub mod summary;
+pub mod trace;
 pub mod views;
 pub mod world;
 

@@ -14,7 +14,6 @@ mod setup;
 mod show;
 mod stable_poses;
 mod views;
-mod trace;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};

@@ -1,10 +1,10 @@
 //! `avplug rollout SCENE`: one rollout with a per-step log and a JSONL trace.
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use avplug::experiment::runner::{prepare_target, run_rollout, PolicyKind};
+use avplug::experiment::trace::{TraceHeader, TraceWriter};
 use avplug::geometry::SphericalAngles;
 use avplug::planner::{Decision, StageTime, StepRecord};
 use avplug::scene::SimScene;
@@ -115,12 +115,6 @@ pub fn run(args: Args) -> Result<()> {
     let setup = args.setup.setup()?;
     let sim = SimScene::load(&args.scene)?;
     let target = prepare_target(&sim, &setup)?;
-    let mut trace = match &args.trace {
-        Some(p) => Some(std::io::BufWriter::new(
-            std::fs::File::create(p).with_context(|| format!("cannot create trace {}", p.display()))?,
-        )),
-        None => None,
-    };
     if let Some(dir) = &args.export_map {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
@@ -146,21 +140,10 @@ pub fn run(args: Args) -> Result<()> {
         Some(v) => v,
         None => avplug::experiment::views::draw_initial_view(&sim, &setup, &target, setup.initial_views, args.seed)?.view,
     };
-    if let Some(t) = trace.as_mut() {
-        let scene = std::fs::canonicalize(&args.scene)
-            .with_context(|| format!("cannot resolve {}", args.scene.display()))?;
-        let header = crate::trace::TraceHeader {
-            avplug_trace: crate::trace::TRACE_VERSION,
-            scene_sha256: crate::trace::file_sha256(&scene)?,
-            scene,
-            policy: kind.name().to_string(),
-            seed: args.seed,
-            initial,
-            setup: setup.clone(),
-        };
-        serde_json::to_writer(&mut *t, &header)?;
-        writeln!(t)?;
-    }
+    let mut trace = match &args.trace {
+        Some(path) => Some(TraceWriter::create(path, &TraceHeader::new(&args.scene, kind, args.seed, initial, setup.clone())?)?),
+        None => None,
+    };
     let mut timings: Vec<(String, Vec<StageTime>, f64)> = Vec::new();
     let result = run_rollout(&sim, kind, &setup, &target, args.seed, Some(initial), args.export_map.is_some(), |record, policy| {
         timings.push((record.reasons.branch.clone(), record.stages.clone(), record.planning_ms));
@@ -168,8 +151,8 @@ pub fn run(args: Args) -> Result<()> {
             println!("{}", describe(record));
         }
         if let Some(t) = trace.as_mut() {
-            if let Err(e) = serde_json::to_writer(&mut *t, record).map_err(anyhow::Error::from).and_then(|_| Ok(writeln!(t)?)) {
-                failure.get_or_insert(e);
+            if let Err(e) = t.record(record) {
+                failure.get_or_insert(e.into());
             }
         }
         if let (Some(dir), Some(map)) = (&args.export_map, policy.map()) {
@@ -184,12 +167,8 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(e) = failure {
         return Err(e);
     }
-    if let Some(mut t) = trace {
-        let mut summary = result.clone();
-        summary.records.clear();
-        serde_json::to_writer(&mut t, &summary)?;
-        writeln!(t)?;
-        t.flush()?;
+    if let Some(t) = trace {
+        t.finish(&result)?;
     }
     if args.json {
         let mut summary = result.clone();
