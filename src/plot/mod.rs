@@ -1,4 +1,6 @@
-//! Figures for reports and step pictures, drawn with plotters as PNG and SVG.
+//! Figures for reports and step pictures, drawn with plotters as PNG and SVG,
+//! and two ray-cast pictures: a grasp set on its object ([`grasps`]) and the
+//! colour preview of a simulated frame ([`preview`]).
 //!
 //! Text is rendered with the bundled DejaVu Sans (`assets/fonts/`), registered
 //! once through plotters' `ab_glyph` backend, so figures come out the same on
@@ -9,6 +11,8 @@ use std::sync::OnceLock;
 
 use crate::{Error, Result};
 
+pub mod grasps;
+pub mod preview;
 pub mod step;
 
 /// DejaVu Sans, under the Bitstream Vera licence (`assets/fonts/DejaVuSans-LICENSE.txt`).

@@ -4,16 +4,9 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use avplug::grasp::quality_map::quality_colour;
-use avplug::grasp::{
-    GraspSet, GraspSetParams, QualityMap, SuctionCup, SuctionGrasp, SuctionModel, WeightedPose,
-};
-use avplug::render::bvh::MeshRayCaster;
-use avplug::render::{Ray, RayCaster};
+use avplug::grasp::{GraspSet, GraspSetParams, QualityMap, SuctionCup, SuctionModel, WeightedPose};
+use avplug::plot::grasps::grasp_set_picture;
 use avplug::scene::ObjectModel;
-use avplug::sensor::{look_at, Intrinsics};
-use image::{Rgb, RgbImage};
-use nalgebra::{Point3, Vector3};
 
 use crate::stable_poses::load_object;
 
@@ -92,7 +85,7 @@ fn grasp_set(args: &SetArgs) -> Result<(ObjectModel, GraspSet)> {
 pub fn run_grasps(args: GraspsArgs) -> Result<()> {
     let (object, set) = grasp_set(&args.set)?;
     if let Some(path) = &args.png {
-        grasp_picture(&object, &set.grasps)?
+        grasp_set_picture(&object, &set.grasps)?
             .save_with_format(path, image::ImageFormat::Png)
             .with_context(|| format!("writing {}", path.display()))?;
     }
@@ -130,63 +123,4 @@ pub fn run_quality_map(args: QualityMapArgs) -> Result<()> {
     }
     println!("{}", serde_json::to_string(&map)?);
     Ok(())
-}
-
-/// Two shaded views of the mesh (from above-front and below-back) with the
-/// visible contacts drawn as dots coloured by quality.
-fn grasp_picture(object: &ObjectModel, grasps: &[SuctionGrasp]) -> Result<RgbImage> {
-    const SIDE: usize = 400;
-    let caster = MeshRayCaster::new(std::slice::from_ref(&object.mesh))?;
-    let (lo, hi) = object.mesh.bounds();
-    let centre = nalgebra::center(&lo, &hi);
-    let radius = (hi - lo).norm() / 2.0;
-    let intrinsics = Intrinsics { width: SIDE, height: SIDE, fx: 525.0, fy: 525.0, cx: SIDE as f64 / 2.0 - 0.5, cy: SIDE as f64 / 2.0 - 0.5 };
-    let half_fov = ((SIDE as f64 / 2.0) / 525.0).atan();
-    let distance = radius / half_fov.sin() * 1.05;
-    let mut img = RgbImage::from_pixel(2 * SIDE as u32, SIDE as u32, Rgb([255, 255, 255]));
-    let mut order: Vec<&SuctionGrasp> = grasps.iter().collect();
-    order.sort_by(|a, b| a.quality.total_cmp(&b.quality));
-    for (panel, dir) in [Vector3::new(1.0, -1.2, 0.9), Vector3::new(-1.0, 1.2, -0.6)].iter().enumerate() {
-        let eye = centre + dir.normalize() * distance;
-        let pose = look_at(&eye, &centre, &Vector3::x())?;
-        let rays: Vec<Ray> = (0..SIDE * SIDE)
-            .map(|i| Ray::new(eye, pose.rotation * intrinsics.pixel_ray((i % SIDE) as f64, (i / SIDE) as f64)))
-            .collect();
-        let hits = caster.intersect(&rays)?;
-        let x0 = (panel * SIDE) as u32;
-        for (i, hit) in hits.iter().enumerate() {
-            if let Some(h) = hit {
-                let view = -rays[i].direction.normalize();
-                let shade = (70.0 + 170.0 * h.normal.dot(&view).abs()).min(255.0) as u8;
-                img.put_pixel(x0 + (i % SIDE) as u32, (i / SIDE) as u32, Rgb([shade, shade, shade]));
-            }
-        }
-        let camera_from_world = pose.inverse();
-        for g in &order {
-            let p: Point3<f64> = camera_from_world * g.contact;
-            if p.z <= 0.0 {
-                continue;
-            }
-            let (u, v) = (intrinsics.fx * p.x / p.z + intrinsics.cx, intrinsics.fy * p.y / p.z + intrinsics.cy);
-            let (ui, vi) = (u.round() as i64, v.round() as i64);
-            if ui < 0 || vi < 0 || ui >= SIDE as i64 || vi >= SIDE as i64 {
-                continue;
-            }
-            // Seen iff the rendered depth there is not in front of the contact.
-            let seen = hits[vi as usize * SIDE + ui as usize].is_some_and(|h| h.distance >= p.z - 0.002);
-            if !seen {
-                continue;
-            }
-            let c = quality_colour(g.quality);
-            for dy in -2i64..=2 {
-                for dx in -2i64..=2 {
-                    let (x, y) = (ui + dx, vi + dy);
-                    if dx * dx + dy * dy <= 5 && x >= 0 && y >= 0 && x < SIDE as i64 && y < SIDE as i64 {
-                        img.put_pixel(x0 + x as u32, y as u32, c);
-                    }
-                }
-            }
-        }
-    }
-    Ok(img)
 }

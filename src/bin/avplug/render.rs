@@ -6,12 +6,12 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use avplug::geometry::{SphericalAngles, ViewSphere};
 use avplug::planner::View;
-use avplug::render::{Ray, NO_HIT};
-use avplug::scene::{SimScene, ENVIRONMENT_ID};
+use avplug::plot::preview::scene_preview;
+use avplug::render::NO_HIT;
+use avplug::scene::SimScene;
 use avplug::sensor::frames::{write_frame, write_png16, DepthFormats};
 use avplug::sensor::DepthNoise;
-use image::{ImageBuffer, Rgb};
-use nalgebra::{Point3, Vector3};
+use nalgebra::Point3;
 
 /// Arguments of `avplug render`.
 #[derive(clap::Args)]
@@ -76,33 +76,6 @@ impl ViewArgs {
     }
 }
 
-/// Colour of an object or environment piece (before shading).
-fn base_colour(id: u32, target_id: u32, part: usize) -> [f64; 3] {
-    const PALETTE: [[f64; 3]; 8] = [
-        [0.25, 0.45, 0.85],
-        [0.30, 0.70, 0.35],
-        [0.90, 0.75, 0.20],
-        [0.55, 0.35, 0.75],
-        [0.20, 0.70, 0.75],
-        [0.85, 0.50, 0.15],
-        [0.60, 0.60, 0.60],
-        [0.45, 0.30, 0.20],
-    ];
-    if id == target_id {
-        // The target is red, as in the paper's Fig. 4; parts in darker reds.
-        let k = 1.0 - 0.25 * (part % 3) as f64;
-        return [0.9 * k, 0.08 * k, 0.08 * k];
-    }
-    if id == ENVIRONMENT_ID {
-        // Pieces: table or counter top, back wall, cabinet.
-        const PIECES: [[f64; 3]; 3] = [[0.78, 0.72, 0.62], [0.88, 0.88, 0.86], [0.62, 0.50, 0.40]];
-        return PIECES[part.min(2)];
-    }
-    let c = PALETTE[(id as usize - 1) % PALETTE.len()];
-    let k = 1.0 - 0.2 * (part % 3) as f64;
-    [c[0] * k, c[1] * k, c[2] * k]
-}
-
 pub fn run(args: Args) -> Result<()> {
     let sim = SimScene::load(&args.scene)?;
     let view = args.view.resolve(&sim)?;
@@ -125,42 +98,7 @@ pub fn run(args: Args) -> Result<()> {
         })
         .collect();
     write_png16(&args.out.join("ids.png"), w, h, ids)?;
-    // Preview: Lambert shading by the hit normal, light from the camera.
-    let pose = obs.world_from_camera;
-    let eye = Point3::from(pose.translation.vector);
-    let rays: Vec<Ray> = (0..intr.width * intr.height)
-        .map(|i| {
-            Ray::new(
-                eye,
-                pose.rotation * intr.pixel_ray((i % intr.width) as f64, (i / intr.width) as f64),
-            )
-        })
-        .collect();
-    let hits = sim.caster().intersect(&rays)?;
-    let scene = sim.scene();
-    let target_id = sim.target_id();
-    let mut preview = ImageBuffer::<Rgb<u8>, Vec<u8>>::new(w, h);
-    for (i, (hit, ray)) in hits.iter().zip(&rays).enumerate() {
-        let colour = match hit {
-            None => [0.12, 0.12, 0.14],
-            Some(hit) => {
-                let part = match hit.geometry_id {
-                    // Environment pieces are boxes of 12 triangles each.
-                    ENVIRONMENT_ID => hit.primitive_id as usize / 12,
-                    id => scene.objects[id as usize - 1]
-                        .object
-                        .part_of(hit.primitive_id as usize),
-                };
-                let base = base_colour(hit.geometry_id, target_id, part);
-                let dir: Vector3<f64> = ray.direction.normalize();
-                let lambert = hit.normal.dot(&-dir).abs();
-                let k = 0.25 + 0.75 * lambert;
-                base.map(|c| c * k)
-            }
-        };
-        let px = colour.map(|c| (c.clamp(0.0, 1.0) * 255.0).round() as u8);
-        preview.put_pixel(i as u32 % w, i as u32 / w, Rgb(px));
-    }
+    let preview = scene_preview(&sim, &intr, &obs.world_from_camera)?;
     let path = args.out.join("preview.png");
     preview
         .save(&path)
