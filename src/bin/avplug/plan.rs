@@ -9,6 +9,8 @@ use avplug::planner::{Decision, PlannerConfig, View};
 use avplug::scene::file::{ObjectSource, DEFAULT_DENSITY};
 use avplug::scene::{BuiltinObject, Environment, EnvironmentKind};
 
+use crate::setup::{Pair, PairParser};
+
 /// Arguments of `avplug plan`.
 #[derive(clap::Args)]
 pub struct Args {
@@ -28,11 +30,11 @@ pub struct Args {
     #[arg(long)]
     radius: Option<f64>,
     /// Allowed polar angles MIN,MAX in degrees (overrides the environment's).
-    #[arg(long, value_name = "MIN,MAX")]
-    polar: Option<String>,
+    #[arg(long, value_name = "MIN,MAX", value_parser = PairParser::degrees("45,75"))]
+    polar: Option<Pair>,
     /// Allowed azimuths MIN,MAX in degrees (overrides the environment's).
-    #[arg(long, value_name = "MIN,MAX", allow_hyphen_values = true)]
-    azimuth: Option<String>,
+    #[arg(long, value_name = "MIN,MAX", allow_hyphen_values = true, value_parser = PairParser::degrees("-45,45"))]
+    azimuth: Option<Pair>,
     /// Planner configuration file (TOML; missing keys keep their defaults).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -45,17 +47,6 @@ pub struct Args {
     /// Print one JSON document (per-frame records and the final decision).
     #[arg(long)]
     json: bool,
-}
-
-fn pair(flag: &str, text: &str) -> Result<[f64; 2]> {
-    let v: Vec<f64> = text
-        .split(',')
-        .map(|p| p.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .ok()
-        .filter(|v: &Vec<f64>| v.len() == 2 && v.iter().all(|x| x.is_finite()))
-        .ok_or_else(|| anyhow::anyhow!("--{flag} {text}: expected MIN,MAX in degrees, e.g. 45,75"))?;
-    Ok([v[0], v[1]])
 }
 
 fn target_source(spec: &str, scale: f64) -> Result<ObjectSource> {
@@ -112,8 +103,8 @@ pub fn run(args: Args) -> Result<()> {
         setup.backends = b.parse()?;
     }
     let env = Environment::new(EnvironmentKind::from_name(&args.env)?);
-    let polar = args.polar.as_deref().map(|t| pair("polar", t)).transpose()?;
-    let azimuth = args.azimuth.as_deref().map(|t| pair("azimuth", t)).transpose()?;
+    let polar = args.polar.map(|Pair(a, b)| [a, b]);
+    let azimuth = args.azimuth.map(|Pair(a, b)| [a, b]);
     let workspace = workspace_of_environment(&env, args.radius, polar, azimuth)?;
     let target = prepare_target_source(&target_source(&args.target, args.scale)?, &setup)?;
     let plan = plan_from_frames_dir(&args.frames, &target, workspace, &setup)?;

@@ -13,6 +13,8 @@ use avplug::sensor::frames::{write_frame, write_png16, DepthFormats};
 use avplug::sensor::DepthNoise;
 use nalgebra::Point3;
 
+use crate::setup::{Pair, PairParser};
+
 /// Arguments of `avplug render`.
 #[derive(clap::Args)]
 pub struct Args {
@@ -32,34 +34,20 @@ pub struct Args {
 #[derive(clap::Args)]
 pub struct ViewArgs {
     /// Camera position on the view sphere: polar,azimuth in degrees (polar from +z).
-    #[arg(long, value_name = "POLAR,AZIMUTH")]
-    pub view: Option<String>,
+    #[arg(long, value_name = "POLAR,AZIMUTH", value_parser = PairParser::degrees("60,0"))]
+    pub view: Option<Pair>,
     /// Focal point x,y on the worksurface, metres.
-    #[arg(long, value_name = "X,Y", default_value = "0,0")]
-    pub focal: String,
-}
-
-fn pair(text: &str, what: &str) -> Result<(f64, f64)> {
-    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    let [a, b] = parts[..] else {
-        bail!("{what} '{text}' must be two numbers separated by a comma")
-    };
-    let a: f64 = a.parse().with_context(|| format!("{what} '{text}'"))?;
-    let b: f64 = b.parse().with_context(|| format!("{what} '{text}'"))?;
-    if !(a.is_finite() && b.is_finite()) {
-        bail!("{what} '{text}' must be finite");
-    }
-    Ok((a, b))
+    #[arg(long, value_name = "X,Y", default_value = "0,0", value_parser = PairParser::metres("0.05,0.1"))]
+    pub focal: Pair,
 }
 
 impl ViewArgs {
     /// The view on `scene`'s sphere; warns on stderr when outside its bounds.
     pub fn resolve(&self, scene: &SimScene) -> Result<View> {
-        let Some(text) = &self.view else {
+        let Some(Pair(polar, azimuth)) = self.view else {
             bail!("give a view with --view POLAR,AZIMUTH (degrees)")
         };
-        let (polar, azimuth) = pair(text, "--view")?;
-        let (x, y) = pair(&self.focal, "--focal")?;
+        let Pair(x, y) = self.focal;
         let env = &scene.scene().environment;
         let angles = SphericalAngles {
             polar_deg: polar,

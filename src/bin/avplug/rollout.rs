@@ -9,6 +9,8 @@ use avplug::geometry::SphericalAngles;
 use avplug::planner::{Decision, StageTime, StepRecord};
 use avplug::scene::SimScene;
 
+use crate::setup::{Pair, PairParser};
+
 /// Arguments of `avplug rollout`.
 #[derive(clap::Args)]
 pub struct Args {
@@ -22,8 +24,8 @@ pub struct Args {
     seed: u64,
     /// Initial view as POLAR,AZIMUTH in degrees (looking at the worksurface
     /// centre); default: a grid view drawn with the seed.
-    #[arg(long, value_name = "POLAR,AZIMUTH")]
-    initial: Option<String>,
+    #[arg(long, value_name = "POLAR,AZIMUTH", value_parser = PairParser::degrees("60,0"))]
+    initial: Option<Pair>,
     /// Write the per-step trace here (JSON lines: a header that replays the
     /// rollout (`avplug show`), one line per planning call, then the result).
     #[arg(long)]
@@ -119,17 +121,13 @@ pub fn run(args: Args) -> Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
     let mut failure: Option<anyhow::Error> = None;
-    let initial = match &args.initial {
-        Some(text) => {
-            let a: Vec<f64> = text.split(',').map(|v| v.trim().parse::<f64>()).collect::<Result<_, _>>()
-                .ok()
-                .filter(|a: &Vec<f64>| a.len() == 2 && a.iter().all(|v| v.is_finite()))
-                .ok_or_else(|| anyhow::anyhow!("--initial {text}: expected POLAR,AZIMUTH in degrees, e.g. 60,0"))?;
+    let initial = match args.initial {
+        Some(Pair(polar, azimuth)) => {
             let env = &sim.scene().environment;
             let sphere = avplug::geometry::ViewSphere::new(env.sphere_radius)?;
-            let angles = SphericalAngles { polar_deg: a[0], azimuth_deg: a[1] };
+            let angles = SphericalAngles { polar_deg: polar, azimuth_deg: azimuth };
             if !env.view_bounds.contains(angles) {
-                anyhow::bail!("--initial {},{} lies outside the scene's view bounds {:?}", a[0], a[1], env.view_bounds);
+                anyhow::bail!("--initial {polar},{azimuth} lies outside the scene's view bounds {:?}", env.view_bounds);
             }
             Some(avplug::planner::View::on_sphere(&sphere, angles, nalgebra::Point3::origin()))
         }

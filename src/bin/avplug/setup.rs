@@ -68,3 +68,57 @@ impl SetupArgs {
         Ok(setup)
     }
 }
+
+/// Two numbers given as `A,B` (`--view`, `--focal`, `--initial`, `--polar`, `--azimuth`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pair(pub f64, pub f64);
+
+/// The clap value parser of a [`Pair`]: two finite numbers separated by a
+/// comma. Its errors name the flag, the value given, what is wrong with it,
+/// and what is expected (the option's value name, the unit, an example).
+#[derive(Debug, Clone, Copy)]
+pub struct PairParser {
+    unit: &'static str,
+    example: &'static str,
+}
+
+impl PairParser {
+    /// A pair of angles in degrees, e.g. `example` = "45,75".
+    pub fn degrees(example: &'static str) -> Self {
+        PairParser { unit: "degrees", example }
+    }
+
+    /// A pair of lengths in metres, e.g. `example` = "0,0".
+    pub fn metres(example: &'static str) -> Self {
+        PairParser { unit: "metres", example }
+    }
+
+    /// What is wrong with `text` as a pair, or the pair.
+    fn pair(text: &str) -> Result<Pair, String> {
+        let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+        let [a, b] = parts[..] else {
+            let found = if parts.len() == 1 { "one value".to_string() } else { format!("{} values", parts.len()) };
+            return Err(format!("{found} where two separated by a comma are needed"));
+        };
+        let number = |p: &str| match p.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            Ok(_) => Err(format!("'{p}' is not finite")),
+            Err(_) => Err(format!("'{p}' is not a number")),
+        };
+        Ok(Pair(number(a)?, number(b)?))
+    }
+}
+
+impl clap::builder::TypedValueParser for PairParser {
+    type Value = Pair;
+
+    fn parse_ref(&self, cmd: &clap::Command, arg: Option<&clap::Arg>, value: &std::ffi::OsStr) -> Result<Pair, clap::Error> {
+        let text = value.to_string_lossy();
+        Self::pair(&text).map_err(|problem| {
+            let flag = arg.and_then(|a| a.get_long()).map_or_else(|| "the value".to_string(), |l| format!("--{l}"));
+            let name = arg.and_then(|a| a.get_value_names()).and_then(|n| n.first()).map_or("A,B".to_string(), |n| n.to_string());
+            let message = format!("{flag} {text}: {problem}; expected {name} in {}, e.g. {}\n", self.unit, self.example);
+            clap::Error::raw(clap::error::ErrorKind::ValueValidation, message).with_cmd(cmd)
+        })
+    }
+}
