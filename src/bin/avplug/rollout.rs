@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use avplug::experiment::runner::{prepare_target, run_rollout, PolicyKind};
+use avplug::experiment::summary::quantile;
 use avplug::experiment::trace::{TraceHeader, TraceWriter};
 use avplug::geometry::SphericalAngles;
 use avplug::planner::{Decision, StageTime, StepRecord};
@@ -50,11 +51,10 @@ pub struct Args {
 /// Median milliseconds per stage (in the order stages first ran) and of the
 /// whole step, for each branch's steps, in the order branches first ran.
 fn stage_medians(records: &[(String, Vec<StageTime>, f64)]) -> Vec<String> {
-    fn median(mut v: Vec<f64>) -> f64 {
+    let median = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);
-        let n = v.len();
-        if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
-    }
+        quantile(&v, 0.5).unwrap_or(f64::NAN)
+    };
     let mut branches: Vec<&str> = Vec::new();
     for (b, _, _) in records {
         if !branches.contains(&b.as_str()) {
