@@ -20,7 +20,7 @@ use crate::scene::SimScene;
 use crate::{Error, Result};
 
 /// The policies of the paper.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum PolicyKind {
     /// AVPLUG (§IV).
@@ -42,16 +42,6 @@ impl PolicyKind {
             PolicyKind::Gridsearch => "gridsearch",
             PolicyKind::Visibility => "visibility",
         }
-    }
-}
-
-impl FromStr for PolicyKind {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        PolicyKind::ALL
-            .into_iter()
-            .find(|p| p.name() == s)
-            .ok_or_else(|| Error::invalid("policy", format!("'{s}' (expected avplug, gridsearch or visibility)")))
     }
 }
 

@@ -35,7 +35,7 @@ pub struct ViewVerdict {
 }
 
 /// How the initial view of a rollout is drawn.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum InitialViewDraw {
     /// Uniformly from the grid views.
@@ -51,11 +51,8 @@ pub enum InitialViewDraw {
 impl std::str::FromStr for InitialViewDraw {
     type Err = crate::Error;
     fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "uniform" => Ok(InitialViewDraw::Uniform),
-            "occluded" => Ok(InitialViewDraw::Occluded),
-            other => Err(crate::Error::invalid("initial view draw", format!("'{other}' (expected uniform or occluded)"))),
-        }
+        <Self as clap::ValueEnum>::from_str(s, false)
+            .map_err(|_| crate::Error::invalid("initial view draw", format!("'{s}' (expected uniform or occluded)")))
     }
 }
 

@@ -22,7 +22,7 @@ use crate::sensor::Intrinsics;
 use crate::{Error, Result};
 
 /// Which environment a scene is set in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "snake_case")]
 pub enum EnvironmentKind {
     /// A table: views from polar 0 to 85 deg.
@@ -41,19 +41,6 @@ impl EnvironmentKind {
             EnvironmentKind::Tabletop => "tabletop",
             EnvironmentKind::Counter => "counter",
         }
-    }
-
-    /// The environment named `name`.
-    pub fn from_name(name: &str) -> Result<Self> {
-        Self::ALL
-            .into_iter()
-            .find(|e| e.name() == name)
-            .ok_or_else(|| {
-                Error::invalid(
-                    "environment",
-                    format!("'{name}' is not an environment (known: tabletop, counter)"),
-                )
-            })
     }
 
     /// The paper's allowed views in this environment.

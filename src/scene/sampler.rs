@@ -199,7 +199,7 @@ pub struct SamplerOptions {
 }
 
 /// How objects' resting poses are drawn.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum PoseDraw {
     /// A stable pose drawn by its quasi-static probability (most objects lie down).

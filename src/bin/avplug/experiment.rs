@@ -10,7 +10,7 @@ use avplug::experiment::bootstrap::BootstrapOptions;
 use avplug::experiment::merge::{read_spec, write_spec, SpecFile, ROWS_FILE};
 use avplug::experiment::report::{write_report, Report};
 use avplug::experiment::RolloutRow;
-use avplug::scene::EnvironmentKind;
+use avplug::scene::{EnvironmentKind, PoseDraw};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 
 /// Arguments of `avplug experiment`.
@@ -18,7 +18,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 pub struct Args {
     /// Environments (comma-separated): tabletop, counter.
     #[arg(long, value_delimiter = ',', default_value = "tabletop,counter")]
-    envs: Vec<String>,
+    envs: Vec<EnvironmentKind>,
     /// The paper's tiers (comma-separated).
     #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
     tiers: Vec<u32>,
@@ -27,7 +27,7 @@ pub struct Args {
     objects: Option<PathBuf>,
     /// Policies (comma-separated): avplug, gridsearch, visibility.
     #[arg(long, value_delimiter = ',', default_value = "avplug,gridsearch")]
-    policies: Vec<String>,
+    policies: Vec<PolicyKind>,
     /// Scenes per environment and tier (each run by every policy).
     #[arg(long, default_value_t = 100)]
     rollouts: usize,
@@ -43,7 +43,7 @@ pub struct Args {
     /// Poses of the clutter: `upright` (standing, as on a counter; the
     /// default) or `stable` (drawn by quasi-static probability: most lie down).
     #[arg(long, default_value = "upright")]
-    occluders: String,
+    occluders: PoseDraw,
     /// Keep every sampled scene. By default a scene in which no grid view
     /// gives a clear grasp within psi (the task cannot be solved from the
     /// grid) is replaced by the next one its seed derives; rows count the
@@ -95,14 +95,12 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let envs = args.envs.iter().map(|e| EnvironmentKind::from_name(e)).collect::<avplug::Result<Vec<_>>>()?;
-    let policies = args.policies.iter().map(|p| p.parse()).collect::<avplug::Result<Vec<PolicyKind>>>()?;
     let scenes = match &args.objects {
         Some(path) => SceneSource::Objects(path.clone()),
         None => SceneSource::Tiers(args.tiers.clone()),
     };
-    let spec = BatchSpec { envs, scenes, policies, rollouts: args.rollouts, seed: args.seed, shard: parse_shard(&args.shard)?,
-        occluder_poses: crate::scene::parse_pose_draw(&args.occluders)?,
+    let spec = BatchSpec { envs: args.envs.clone(), scenes, policies: args.policies.clone(), rollouts: args.rollouts, seed: args.seed, shard: parse_shard(&args.shard)?,
+        occluder_poses: args.occluders,
         feasible_only: !args.all_scenes,
     };
     let setup = args.setup.setup()?;

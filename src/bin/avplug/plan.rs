@@ -25,7 +25,7 @@ pub struct Args {
     scale: f64,
     /// Environment: tabletop or counter (worksurface, view sphere, view bounds).
     #[arg(long, default_value = "tabletop")]
-    env: String,
+    env: EnvironmentKind,
     /// View sphere radius, metres (overrides the environment's).
     #[arg(long)]
     radius: Option<f64>,
@@ -102,7 +102,7 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(b) = &args.backends {
         setup.backends = b.parse()?;
     }
-    let env = Environment::new(EnvironmentKind::from_name(&args.env)?);
+    let env = Environment::new(args.env);
     let polar = args.polar.map(|Pair(a, b)| [a, b]);
     let azimuth = args.azimuth.map(|Pair(a, b)| [a, b]);
     let workspace = workspace_of_environment(&env, args.radius, polar, azimuth)?;

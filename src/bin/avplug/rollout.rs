@@ -19,7 +19,7 @@ pub struct Args {
     scene: PathBuf,
     /// Policy: avplug, gridsearch or visibility.
     #[arg(long, default_value = "avplug")]
-    policy: String,
+    policy: PolicyKind,
     /// Seed of the initial view and the policy's sampling.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -113,7 +113,7 @@ fn describe(r: &StepRecord) -> String {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let kind: PolicyKind = args.policy.parse()?;
+    let kind = args.policy;
     let setup = args.setup.setup()?;
     let sim = SimScene::load(&args.scene)?;
     let target = prepare_target(&sim, &setup)?;

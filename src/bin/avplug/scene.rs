@@ -22,7 +22,7 @@ enum SceneCommand {
 struct SampleArgs {
     /// Environment: tabletop or counter.
     #[arg(long, default_value = "tabletop")]
-    env: String,
+    env: EnvironmentKind,
     /// One of the paper's tiers (1, 2, 3).
     #[arg(long, conflicts_with = "objects")]
     tier: Option<u32>,
@@ -38,16 +38,7 @@ struct SampleArgs {
     /// Poses of the non-target objects: `stable` (drawn by quasi-static
     /// probability: most lie down) or `upright` (standing as modelled).
     #[arg(long, default_value = "stable")]
-    occluders: String,
-}
-
-/// Parses `stable` or `upright`.
-pub fn parse_pose_draw(s: &str) -> Result<PoseDraw> {
-    match s {
-        "stable" => Ok(PoseDraw::Stable),
-        "upright" => Ok(PoseDraw::Upright),
-        other => anyhow::bail!("--occluders {other}: expected stable or upright"),
-    }
+    occluders: PoseDraw,
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -57,13 +48,13 @@ pub fn run(args: Args) -> Result<()> {
 }
 
 fn sample(args: SampleArgs) -> Result<()> {
-    let env = Environment::new(EnvironmentKind::from_name(&args.env)?);
+    let env = Environment::new(args.env);
     let set = match (args.tier, &args.objects) {
         (Some(n), None) => ObjectSet::tier(n)?,
         (None, Some(path)) => ObjectSet::read(path)?,
         _ => bail!("give --tier N or --objects FILE"),
     };
-    let options = SamplerOptions { occluder_poses: parse_pose_draw(&args.occluders)?, ..SamplerOptions::default() };
+    let options = SamplerOptions { occluder_poses: args.occluders, ..SamplerOptions::default() };
     let file = sample_scene(&env, &set, args.seed, &options)?;
     file.write(&args.out)?;
     // Read back what was written: a scene file that does not load is a bug.

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use avplug::experiment::runner::RolloutSetup;
+use avplug::experiment::views::InitialViewDraw;
 use avplug::planner::PlannerConfig;
 
 /// `--config`, `--grasp-count`, `--oracle-cone`: what the planner and the
@@ -54,7 +55,7 @@ pub struct SetupArgs {
     /// the grid views from which the target cannot be grasped at once: the
     /// search starts with the target occluded) or `uniform` (from all grid views).
     #[arg(long, default_value = "occluded")]
-    pub initial_views: String,
+    pub initial_views: InitialViewDraw,
 }
 
 impl SetupArgs {
@@ -64,7 +65,7 @@ impl SetupArgs {
         if let Some(b) = &self.backends {
             setup.backends = b.parse()?;
         }
-        setup.initial_views = self.initial_views.parse()?;
+        setup.initial_views = self.initial_views;
         Ok(setup)
     }
 }

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use avplug::experiment::batch::{cell_scene, BatchSpec, SceneSource};
 use avplug::experiment::runner::{prepare_target, PolicyKind};
 use avplug::experiment::views::{survey_views, ViewVerdict};
-use avplug::scene::{EnvironmentKind, SimScene};
+use avplug::scene::{EnvironmentKind, PoseDraw, SimScene};
 
 /// Arguments of `avplug views`.
 #[derive(clap::Args)]
@@ -17,7 +17,7 @@ pub struct Args {
     scene: Option<PathBuf>,
     /// The cell's environment (tabletop, counter), as `avplug experiment` samples it.
     #[arg(long, default_value = "tabletop", conflicts_with = "scene")]
-    env: String,
+    env: EnvironmentKind,
     /// The cell's tier.
     #[arg(long, default_value_t = 1, conflicts_with = "scene")]
     tier: u32,
@@ -29,7 +29,7 @@ pub struct Args {
     seed: u64,
     /// Poses of the clutter: upright or stable (as `avplug experiment --occluders`).
     #[arg(long, default_value = "upright", conflicts_with = "scene")]
-    occluders: String,
+    occluders: PoseDraw,
     /// Survey the cell's scenes as sampled, also those in which no grid view
     /// gives a grasp (as `avplug experiment --all-scenes`).
     #[arg(long, conflicts_with = "scene")]
@@ -74,7 +74,7 @@ pub fn run(args: Args) -> Result<()> {
     let scenes: Vec<(String, SimScene)> = match &args.scene {
         Some(path) => vec![(path.display().to_string(), SimScene::load(path)?)],
         None => {
-            let env = EnvironmentKind::from_name(&args.env)?;
+            let env = args.env;
             let spec = BatchSpec {
                 envs: vec![env],
                 scenes: SceneSource::Tiers(vec![args.tier]),
@@ -82,7 +82,7 @@ pub fn run(args: Args) -> Result<()> {
                 rollouts: args.count,
                 seed: args.seed,
                 shard: (0, 1),
-                occluder_poses: crate::scene::parse_pose_draw(&args.occluders)?,
+                occluder_poses: args.occluders,
                 feasible_only: !args.all_scenes,
             };
             (0..args.count)
