@@ -9,6 +9,7 @@ pub mod merge;
 pub mod report;
 pub mod runner;
 pub mod summary;
+pub mod trace;
 pub mod views;
 pub mod world;
 

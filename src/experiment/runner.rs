@@ -1,7 +1,6 @@
 //! One rollout of a policy in a simulated scene, and what it needs.
 
 use std::path::PathBuf;
-use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
@@ -16,10 +15,10 @@ use crate::planner::{
     rollout, Avplug, GridSearch, PlannerConfig, Policy, RolloutResult, Scoring, StepRecord, TargetKnowledge,
 };
 use crate::scene::SimScene;
-use crate::{Error, Result};
+use crate::Result;
 
 /// The policies of the paper.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum PolicyKind {
     /// AVPLUG (§IV).
@@ -41,16 +40,6 @@ impl PolicyKind {
             PolicyKind::Gridsearch => "gridsearch",
             PolicyKind::Visibility => "visibility",
         }
-    }
-}
-
-impl FromStr for PolicyKind {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        PolicyKind::ALL
-            .into_iter()
-            .find(|p| p.name() == s)
-            .ok_or_else(|| Error::invalid("policy", format!("'{s}' (expected avplug, gridsearch or visibility)")))
     }
 }
 

@@ -1,13 +1,16 @@
 //! `avplug rollout SCENE`: one rollout with a per-step log and a JSONL trace.
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use avplug::experiment::runner::{prepare_target, run_rollout, PolicyKind};
+use avplug::experiment::summary::quantile;
+use avplug::experiment::trace::{TraceHeader, TraceWriter};
 use avplug::geometry::SphericalAngles;
 use avplug::planner::{Decision, StageTime, StepRecord};
 use avplug::scene::SimScene;
+
+use crate::setup::{Pair, PairParser};
 
 /// Arguments of `avplug rollout`.
 #[derive(clap::Args)]
@@ -16,14 +19,14 @@ pub struct Args {
     scene: PathBuf,
     /// Policy: avplug, gridsearch or visibility.
     #[arg(long, default_value = "avplug")]
-    policy: String,
+    policy: PolicyKind,
     /// Seed of the initial view and the policy's sampling.
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Initial view as POLAR,AZIMUTH in degrees (looking at the worksurface
     /// centre); default: a grid view drawn with the seed.
-    #[arg(long, value_name = "POLAR,AZIMUTH")]
-    initial: Option<String>,
+    #[arg(long, value_name = "POLAR,AZIMUTH", value_parser = PairParser::degrees("60,0"))]
+    initial: Option<Pair>,
     /// Write the per-step trace here (JSON lines: a header that replays the
     /// rollout (`avplug show`), one line per planning call, then the result).
     #[arg(long)]
@@ -48,11 +51,10 @@ pub struct Args {
 /// Median milliseconds per stage (in the order stages first ran) and of the
 /// whole step, for each branch's steps, in the order branches first ran.
 fn stage_medians(records: &[(String, Vec<StageTime>, f64)]) -> Vec<String> {
-    fn median(mut v: Vec<f64>) -> f64 {
+    let median = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);
-        let n = v.len();
-        if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
-    }
+        quantile(&v, 0.5).unwrap_or(f64::NAN)
+    };
     let mut branches: Vec<&str> = Vec::new();
     for (b, _, _) in records {
         if !branches.contains(&b.as_str()) {
@@ -111,31 +113,21 @@ fn describe(r: &StepRecord) -> String {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let kind: PolicyKind = args.policy.parse()?;
+    let kind = args.policy;
     let setup = args.setup.setup()?;
     let sim = SimScene::load(&args.scene, setup.backends.backends()?.ray_casters)?;
     let target = prepare_target(&sim, &setup)?;
-    let mut trace = match &args.trace {
-        Some(p) => Some(std::io::BufWriter::new(
-            std::fs::File::create(p).with_context(|| format!("cannot create trace {}", p.display()))?,
-        )),
-        None => None,
-    };
     if let Some(dir) = &args.export_map {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
     let mut failure: Option<anyhow::Error> = None;
-    let initial = match &args.initial {
-        Some(text) => {
-            let a: Vec<f64> = text.split(',').map(|v| v.trim().parse::<f64>()).collect::<Result<_, _>>()
-                .ok()
-                .filter(|a: &Vec<f64>| a.len() == 2 && a.iter().all(|v| v.is_finite()))
-                .ok_or_else(|| anyhow::anyhow!("--initial {text}: expected POLAR,AZIMUTH in degrees, e.g. 60,0"))?;
+    let initial = match args.initial {
+        Some(Pair(polar, azimuth)) => {
             let env = &sim.scene().environment;
             let sphere = avplug::geometry::ViewSphere::new(env.sphere_radius)?;
-            let angles = SphericalAngles { polar_deg: a[0], azimuth_deg: a[1] };
+            let angles = SphericalAngles { polar_deg: polar, azimuth_deg: azimuth };
             if !env.view_bounds.contains(angles) {
-                anyhow::bail!("--initial {},{} lies outside the scene's view bounds {:?}", a[0], a[1], env.view_bounds);
+                anyhow::bail!("--initial {polar},{azimuth} lies outside the scene's view bounds {:?}", env.view_bounds);
             }
             Some(avplug::geometry::View::on_sphere(&sphere, angles, nalgebra::Point3::origin()))
         }
@@ -146,21 +138,10 @@ pub fn run(args: Args) -> Result<()> {
         Some(v) => v,
         None => avplug::experiment::views::draw_initial_view(&sim, &setup, &target, setup.initial_views, args.seed)?.view,
     };
-    if let Some(t) = trace.as_mut() {
-        let scene = std::fs::canonicalize(&args.scene)
-            .with_context(|| format!("cannot resolve {}", args.scene.display()))?;
-        let header = crate::trace::TraceHeader {
-            avplug_trace: crate::trace::TRACE_VERSION,
-            scene_sha256: crate::trace::file_sha256(&scene)?,
-            scene,
-            policy: kind.name().to_string(),
-            seed: args.seed,
-            initial,
-            setup: setup.clone(),
-        };
-        serde_json::to_writer(&mut *t, &header)?;
-        writeln!(t)?;
-    }
+    let mut trace = match &args.trace {
+        Some(path) => Some(TraceWriter::create(path, &TraceHeader::new(&args.scene, kind, args.seed, initial, setup.clone())?)?),
+        None => None,
+    };
     let mut timings: Vec<(String, Vec<StageTime>, f64)> = Vec::new();
     let result = run_rollout(&sim, kind, &setup, &target, args.seed, Some(initial), args.export_map.is_some(), |record, policy| {
         timings.push((record.reasons.branch.clone(), record.stages.clone(), record.planning_ms));
@@ -168,8 +149,8 @@ pub fn run(args: Args) -> Result<()> {
             println!("{}", describe(record));
         }
         if let Some(t) = trace.as_mut() {
-            if let Err(e) = serde_json::to_writer(&mut *t, record).map_err(anyhow::Error::from).and_then(|_| Ok(writeln!(t)?)) {
-                failure.get_or_insert(e);
+            if let Err(e) = t.record(record) {
+                failure.get_or_insert(e.into());
             }
         }
         if let (Some(dir), Some(map)) = (&args.export_map, policy.map()) {
@@ -184,12 +165,8 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(e) = failure {
         return Err(e);
     }
-    if let Some(mut t) = trace {
-        let mut summary = result.clone();
-        summary.records.clear();
-        serde_json::to_writer(&mut t, &summary)?;
-        writeln!(t)?;
-        t.flush()?;
+    if let Some(t) = trace {
+        t.finish(&result)?;
     }
     if args.json {
         let mut summary = result.clone();
