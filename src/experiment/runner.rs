@@ -104,12 +104,11 @@ pub fn make_policy(
 ) -> Result<Box<dyn Policy>> {
     let workspace = workspace_of(sim)?;
     let backends = setup.backends.backends()?;
-    let map = backends.maps.new_map(setup.planner.resolution)?;
     Ok(match kind {
-        PolicyKind::Gridsearch => Box::new(GridSearch::new(setup.planner.clone(), workspace, map, initial)?),
+        PolicyKind::Gridsearch => Box::new(GridSearch::new(setup.planner.clone(), workspace, backends.maps.new_map(setup.planner.resolution)?, initial)?),
         PolicyKind::Avplug | PolicyKind::Visibility => {
             let scoring = if kind == PolicyKind::Avplug { Scoring::ExpectedQuality } else { Scoring::InformationGain };
-            Box::new(Avplug::new(setup.planner.clone(), workspace, target.prior.clone(), backends, map, scoring, seed)?)
+            Box::new(Avplug::new(setup.planner.clone(), workspace, target.prior.clone(), backends, scoring, seed)?)
         }
     })
 }

@@ -308,6 +308,32 @@ pub(crate) mod checks {
         Ok(())
     }
 
+    /// The checks of an insert into a map whose coordinates are limited to
+    /// `±limit`: the sensor origin, the options' range and bounds, and every
+    /// point. Returns the maximum range, -1 for none (OctoMap's convention).
+    pub(crate) fn insert(
+        points: &[Point3<f64>],
+        origin: &Point3<f64>,
+        options: &super::InsertOptions,
+        limit: f64,
+    ) -> Result<f64> {
+        point_within(origin, limit, || "sensor origin".to_string())?;
+        let range = match options.max_range {
+            Some(r) => {
+                max_range(r)?;
+                r
+            }
+            None => -1.0,
+        };
+        if let Some(b) = &options.bounds {
+            box_within(b, limit, "insert bounds")?;
+        }
+        for (i, p) in points.iter().enumerate() {
+            point_within(p, limit, || format!("point cloud (point {i})"))?;
+        }
+        Ok(range)
+    }
+
     /// A ray's maximum range must be finite and positive.
     pub(crate) fn max_range(max_range: f64) -> Result<()> {
         if max_range.is_finite() && max_range > 0.0 {

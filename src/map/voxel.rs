@@ -358,25 +358,9 @@ impl VoxelMap {
         for d in &mut direction {
             *d /= length;
         }
-        let mut step = [0i32; 3];
-        let mut t_max = [f64::MAX; 3];
-        let mut t_delta = [f64::MAX; 3];
         let mut current = key_origin;
-        for i in 0..3 {
-            step[i] = if direction[i] > 0.0 {
-                1
-            } else if direction[i] < 0.0 {
-                -1
-            } else {
-                0
-            };
-            if step[i] != 0 {
-                let mut border = self.key_to_coord(current[i]);
-                border += f64::from((f64::from(step[i]) * self.resolution * 0.5) as f32);
-                t_max[i] = (border - f64::from(origin[i])) / f64::from(direction[i]);
-                t_delta[i] = self.resolution / f64::from(direction[i].abs());
-            }
-        }
+        // computeRayKeys rounds the half-cell step to f32.
+        let (step, mut t_max, t_delta) = self.dda_start(&current, origin, direction, |h| f64::from(h as f32));
         let length = f64::from(length);
         loop {
             let dim = min_axis(&t_max);
@@ -393,17 +377,17 @@ impl VoxelMap {
         }
     }
 
-    /// `castRay`: `(hit, end cell)`, with OctoMap's rules (see `OcTree`).
-    fn cast(&self, origin: [f32; 3], direction: [f32; 3], ignore_unknown: bool, max_range: f64) -> (bool, Key) {
-        let Some(mut current) = self.key_checked(origin) else {
-            return (false, [KEY_CENTER; 3]);
-        };
-        match self.lookup(&current) {
-            Some(v) if self.is_occupied(v) => return (true, current),
-            None if !ignore_unknown => return (false, current),
-            _ => {}
-        }
-        let direction = normalized_f32(direction);
+    /// The start of OctoMap's 3-D DDA from cell `current` at `origin` along
+    /// unit `direction`: per axis the step, the ray parameter of the first
+    /// cell border and the parameter per cell; `half_step` rounds the
+    /// half-cell offset as the traversal being reproduced does.
+    fn dda_start(
+        &self,
+        current: &Key,
+        origin: [f32; 3],
+        direction: [f32; 3],
+        half_step: impl Fn(f64) -> f64,
+    ) -> ([i32; 3], [f64; 3], [f64; 3]) {
         let mut step = [0i32; 3];
         let mut t_max = [f64::MAX; 3];
         let mut t_delta = [f64::MAX; 3];
@@ -416,12 +400,27 @@ impl VoxelMap {
                 0
             };
             if step[i] != 0 {
-                let mut border = self.key_to_coord(current[i]);
-                border += f64::from(step[i]) * self.resolution * 0.5;
+                let border = self.key_to_coord(current[i]) + half_step(f64::from(step[i]) * self.resolution * 0.5);
                 t_max[i] = (border - f64::from(origin[i])) / f64::from(direction[i]);
                 t_delta[i] = self.resolution / f64::from(direction[i].abs());
             }
         }
+        (step, t_max, t_delta)
+    }
+
+    /// `castRay`: `(hit, end cell)`, with OctoMap's rules (see `OcTree`).
+    fn cast(&self, origin: [f32; 3], direction: [f32; 3], ignore_unknown: bool, max_range: f64) -> (bool, Key) {
+        let Some(mut current) = self.key_checked(origin) else {
+            return (false, [KEY_CENTER; 3]);
+        };
+        match self.lookup(&current) {
+            Some(v) if self.is_occupied(v) => return (true, current),
+            None if !ignore_unknown => return (false, current),
+            _ => {}
+        }
+        let direction = normalized_f32(direction);
+        // castRay keeps the half-cell step in f64.
+        let (step, mut t_max, t_delta) = self.dda_start(&current, origin, direction, |h| h);
         if step == [0; 3] {
             return (false, current);
         }
@@ -496,20 +495,7 @@ impl OccupancyMap for VoxelMap {
         origin: Point3<f64>,
         options: &InsertOptions,
     ) -> Result<()> {
-        self.check_point("sensor origin", &origin)?;
-        let max_range = match options.max_range {
-            Some(r) => {
-                super::checks::max_range(r)?;
-                r
-            }
-            None => -1.0,
-        };
-        if let Some(b) = &options.bounds {
-            self.check_box("insert bounds", b)?;
-        }
-        for (i, p) in points.iter().enumerate() {
-            self.check_point_named(p, || format!("point cloud (point {i})"))?;
-        }
+        let max_range = super::checks::insert(points, &origin, options, self.coordinate_limit() - self.resolution)?;
         let sensor = to_f32(&origin);
         let mut scan: Vec<[f32; 3]> = points.iter().map(to_f32).collect();
         if options.discretize {

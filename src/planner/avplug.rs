@@ -92,24 +92,18 @@ pub struct Avplug {
 }
 
 impl Avplug {
-    /// A policy with an empty map (`map` must be empty and at the configured resolution).
+    /// A policy with an empty map from `backends` at the configured resolution.
     pub fn new(
         config: PlannerConfig,
         workspace: Workspace,
         target: TargetPrior,
         backends: Backends,
-        map: Box<dyn OccupancyMap>,
         scoring: Scoring,
         seed: u64,
     ) -> Result<Self> {
         config.validate()?;
         workspace.bounds.validate()?;
-        if (map.resolution() - config.resolution).abs() > 1e-12 {
-            return Err(Error::invalid(
-                "occupancy map",
-                format!("resolution {} differs from the configured {}", map.resolution(), config.resolution),
-            ));
-        }
+        let map = backends.maps.new_map(config.resolution)?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let directions = outward_directions(&workspace.bounds, config.directions, &mut rng)?;
         Ok(Avplug {

@@ -154,13 +154,11 @@ pub fn plan_frames(
     }
     let backends = setup.backends.backends()?;
     let names = backends.names(setup.planner.location_sums);
-    let map = backends.maps.new_map(setup.planner.resolution)?;
     let mut policy = Avplug::new(
         setup.planner.clone(),
         workspace,
         target.prior.clone(),
         backends,
-        map,
         Scoring::ExpectedQuality,
         setup.seed,
     )?;

@@ -127,27 +127,15 @@ pub fn compare_morphology(
     tol: &Tolerances,
 ) -> Result<ComponentReport> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let (mut cells, mut diff) = (0usize, 0usize);
-    for (case, g) in grids.iter().enumerate() {
-        if g.width == 0 || g.height == 0 {
-            continue;
-        }
+    let mut pairs = Vec::new();
+    for (case, g) in grids.iter().enumerate().filter(|(_, g)| g.width > 0 && g.height > 0) {
         let size = rng.random_range(1..=(2 * g.width.max(g.height) + 1).min(9));
         let kernel = [Kernel::Square(size), Kernel::Cross(size), Kernel::Ellipse(size)][case % 3];
         let iterations = rng.random_range(0..4);
-        for (x, y) in [
-            (a.erode(g, kernel, iterations)?, b.erode(g, kernel, iterations)?),
-            (a.dilate(g, kernel, iterations)?, b.dilate(g, kernel, iterations)?),
-        ] {
-            cells += x.cells.len();
-            diff += differing_cells(&x, &y);
-        }
+        pairs.push((a.erode(g, kernel, iterations)?, b.erode(g, kernel, iterations)?));
+        pairs.push((a.dilate(g, kernel, iterations)?, b.dilate(g, kernel, iterations)?));
     }
-    Ok(ComponentReport::new(
-        "morphology",
-        grids.len(),
-        vec![Metric::at_most("erode/dilate cell disagreement", diff as f64 / cells.max(1) as f64, tol.cell_disagreement)],
-    ))
+    Ok(disagreement_report("morphology", "erode/dilate cell disagreement", grids.len(), &pairs, tol))
 }
 
 /// A polygon fill: `width x height` grid, polygons in pixel coordinates.
@@ -163,25 +151,31 @@ pub fn compare_polygon_fill(
     tol: &Tolerances,
 ) -> Result<ComponentReport> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_f111);
-    let (mut cells, mut diff) = (0usize, 0usize);
+    let mut pairs = Vec::new();
     for g in grids.iter().filter(|g| g.width > 0 && g.height > 0) {
         let polygons = random_fill_polygons(&mut rng, g.width, g.height);
-        let (x, y) = (a(g.width, g.height, &polygons)?, b(g.width, g.height, &polygons)?);
-        cells += x.cells.len();
-        diff += differing_cells(&x, &y);
+        pairs.push((a(g.width, g.height, &polygons)?, b(g.width, g.height, &polygons)?));
     }
-    Ok(ComponentReport::new(
-        "polygon fill",
-        grids.len(),
-        vec![Metric::at_most("fill cell disagreement", diff as f64 / cells.max(1) as f64, tol.cell_disagreement)],
-    ))
+    Ok(disagreement_report("polygon fill", "fill cell disagreement", grids.len(), &pairs, tol))
 }
 
-/// Cells set in one grid and not the other (every cell when the sizes differ).
-fn differing_cells(x: &BinaryGrid, y: &BinaryGrid) -> usize {
-    if x.width != y.width || x.height != y.height {
-        x.cells.len().max(y.cells.len())
-    } else {
-        x.cells.iter().zip(&y.cells).filter(|(p, q)| (**p != 0) != (**q != 0)).count()
-    }
+/// The fraction of cells set in one grid of each pair and not the other
+/// (every cell of a pair whose sizes differ), held to the cell tolerance.
+fn disagreement_report(
+    component: &str,
+    metric: &str,
+    cases: usize,
+    pairs: &[(BinaryGrid, BinaryGrid)],
+    tol: &Tolerances,
+) -> ComponentReport {
+    let differing = |x: &BinaryGrid, y: &BinaryGrid| {
+        if x.width != y.width || x.height != y.height {
+            x.cells.len().max(y.cells.len())
+        } else {
+            x.cells.iter().zip(&y.cells).filter(|(p, q)| (**p != 0) != (**q != 0)).count()
+        }
+    };
+    let cells: usize = pairs.iter().map(|(x, _)| x.cells.len()).sum();
+    let diff: usize = pairs.iter().map(|(x, y)| differing(x, y)).sum();
+    ComponentReport::new(component, cases, vec![Metric::at_most(metric, diff as f64 / cells.max(1) as f64, tol.cell_disagreement)])
 }

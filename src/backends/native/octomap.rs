@@ -213,26 +213,13 @@ impl OccupancyMap for OcTree {
         origin: Point3<f64>,
         options: &InsertOptions,
     ) -> Result<()> {
-        self.check_point("sensor origin", &origin)?;
-        let max_range = match options.max_range {
-            Some(r) => {
-                crate::map::checks::max_range(r)?;
-                r
-            }
-            None => -1.0,
-        };
+        let max_range =
+            crate::map::checks::insert(points, &origin, options, self.coordinate_limit() - self.resolution())?;
         let (use_bounds, bounds_min, bounds_max) = match &options.bounds {
-            Some(b) => {
-                self.check_box("insert bounds", b)?;
-                (true, to_ffi(&b.min), to_ffi(&b.max))
-            }
+            Some(b) => (true, to_ffi(&b.min), to_ffi(&b.max)),
             None => (false, vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 0.0)),
         };
-        let mut xyz = Vec::with_capacity(points.len() * 3);
-        for (i, p) in points.iter().enumerate() {
-            self.check_point_named(p, || format!("point cloud (point {i})"))?;
-            xyz.extend_from_slice(p.coords.as_slice());
-        }
+        let xyz: Vec<f64> = points.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
         let params = ffi::InsertParams {
             origin: to_ffi(&origin),
             max_range,
