@@ -372,22 +372,30 @@ pub fn write_figures(dir: &Path, rows: &[RolloutRow]) -> Result<Vec<PathBuf>> {
     let cells = Cells::of(rows);
     let size = (PANEL.0 * cells.tiers.len() as u32, TITLE_BAND + PANEL.1 * cells.envs.len() as u32);
     let mut written = Vec::new();
-    let steps_title = "Steps to success of successful rollouts (cf. the paper's Fig. 5; own axis per policy)";
-    let steps = |r: &RolloutRow| r.steps as f64;
-    written.extend(write_both(
-        &dir.join(STEPS_FIGURE),
-        size,
-        |root| draw_distributions(root, &cells, steps_title, steps, true, "steps"),
-        |root| draw_distributions(root, &cells, steps_title, steps, true, "steps"),
-    )?);
-    let distance_title = "Camera distance travelled in successful rollouts (own axis per policy)";
-    let distance = |r: &RolloutRow| r.distance_m;
-    written.extend(write_both(
-        &dir.join(DISTANCE_FIGURE),
-        size,
-        |root| draw_distributions(root, &cells, distance_title, distance, false, "distance [m]"),
-        |root| draw_distributions(root, &cells, distance_title, distance, false, "distance [m]"),
-    )?);
+    let distributions: [(&str, &str, fn(&RolloutRow) -> f64, bool, &str); 2] = [
+        (
+            STEPS_FIGURE,
+            "Steps to success of successful rollouts (cf. the paper's Fig. 5; own axis per policy)",
+            |r| r.steps as f64,
+            true,
+            "steps",
+        ),
+        (
+            DISTANCE_FIGURE,
+            "Camera distance travelled in successful rollouts (own axis per policy)",
+            |r| r.distance_m,
+            false,
+            "distance [m]",
+        ),
+    ];
+    for (file, title, value, integral, axis) in distributions {
+        written.extend(write_both(
+            &dir.join(file),
+            size,
+            |root| draw_distributions(root, &cells, title, value, integral, axis),
+            |root| draw_distributions(root, &cells, title, value, integral, axis),
+        )?);
+    }
     let groups = cells.envs.len() * cells.tiers.len();
     let success_size = ((150 * groups as u32 + 100 + LEGEND_WIDTH).max(700), 520);
     written.extend(write_both(

@@ -51,18 +51,7 @@ pub fn revolve(
     vertices.push(Point3::new(0.0, 0.0, profile[n - 1].1));
     let top = (vertices.len() - 1) as u32;
     let at = |ring: usize, j: usize| (1 + ring * segments + j % segments) as u32;
-    let mut triangles = Vec::with_capacity(2 * segments * rings);
-    for j in 0..segments {
-        triangles.push([0, at(0, j + 1), at(0, j)]);
-        triangles.push([top, at(rings - 1, j), at(rings - 1, j + 1)]);
-    }
-    for i in 0..rings - 1 {
-        for j in 0..segments {
-            let (a, b, c, d) = (at(i, j), at(i, j + 1), at(i + 1, j + 1), at(i + 1, j));
-            triangles.push([a, b, c]);
-            triangles.push([a, c, d]);
-        }
-    }
+    let triangles = capped_rings(rings, segments, 0, top, at);
     Ok(orient_outward(TriangleMesh { vertices, triangles }))
 }
 
@@ -104,19 +93,27 @@ pub fn sweep_tube(path: &[Point3<f64>], radius: f64, sides: usize) -> Result<Tri
     vertices.push(path[rings - 1]);
     let (start, end) = ((rings * sides) as u32, (rings * sides + 1) as u32);
     let at = |ring: usize, j: usize| (ring * sides + j % sides) as u32;
-    let mut triangles = Vec::with_capacity(2 * sides * rings);
-    for j in 0..sides {
-        triangles.push([start, at(0, j + 1), at(0, j)]);
-        triangles.push([end, at(rings - 1, j), at(rings - 1, j + 1)]);
+    let triangles = capped_rings(rings, sides, start, end, at);
+    Ok(orient_outward(TriangleMesh { vertices, triangles }))
+}
+
+/// The triangles of `rings` rings of `per_ring` vertices each (vertex `j`
+/// of ring `i` at `at(i, j)`, `j` taken modulo `per_ring`): quads between
+/// neighbouring rings, and fans to the cap vertices `first` and `last`.
+fn capped_rings(rings: usize, per_ring: usize, first: u32, last: u32, at: impl Fn(usize, usize) -> u32) -> Vec<[u32; 3]> {
+    let mut triangles = Vec::with_capacity(2 * per_ring * rings);
+    for j in 0..per_ring {
+        triangles.push([first, at(0, j + 1), at(0, j)]);
+        triangles.push([last, at(rings - 1, j), at(rings - 1, j + 1)]);
     }
     for i in 0..rings - 1 {
-        for j in 0..sides {
+        for j in 0..per_ring {
             let (a, b, c, d) = (at(i, j), at(i, j + 1), at(i + 1, j + 1), at(i + 1, j));
             triangles.push([a, b, c]);
             triangles.push([a, c, d]);
         }
     }
-    Ok(orient_outward(TriangleMesh { vertices, triangles }))
+    triangles
 }
 
 /// A prism: the convex polygon `outline` given as `(x, z)` pairs in the x-z
