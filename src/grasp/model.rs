@@ -344,6 +344,19 @@ impl SuctionModel {
         WrenchCheck { force, torque, resisted: in_suction_wrench_space(&self.cup, &force, &torque) }
     }
 
+    /// The unit approach and gravity direction of a grasp, its contact checked.
+    fn checked_directions(
+        &self,
+        contact: &Point3<f64>,
+        approach: &Vector3<f64>,
+        gravity: Gravity,
+    ) -> Result<(Vector3<f64>, Vector3<f64>)> {
+        let a = unit_approach(approach)?;
+        ensure_finite("grasp contact", contact.coords.as_slice())?;
+        let g = self.gravity_dir(&a, gravity)?;
+        Ok((a, g))
+    }
+
     /// One perturbed sample of the grasp (see [`SuctionModel::quality`]).
     pub fn sample<R: Rng + ?Sized>(
         &self,
@@ -352,9 +365,7 @@ impl SuctionModel {
         gravity: Gravity,
         rng: &mut R,
     ) -> Result<SampleOutcome> {
-        let a = unit_approach(approach)?;
-        ensure_finite("grasp contact", contact.coords.as_slice())?;
-        let g = self.gravity_dir(&a, gravity)?;
+        let (a, g) = self.checked_directions(contact, approach, gravity)?;
         Ok(self.sample_inner(contact, &a, &g, true, rng))
     }
 
@@ -425,9 +436,7 @@ impl SuctionModel {
         gravity: Gravity,
         rng: &mut R,
     ) -> Result<f64> {
-        let a = unit_approach(approach)?;
-        ensure_finite("grasp contact", contact.coords.as_slice())?;
-        let g = self.gravity_dir(&a, gravity)?;
+        let (a, g) = self.checked_directions(contact, approach, gravity)?;
         let n = self.cup.samples;
         let good = (0..n).filter(|_| self.sample_inner(contact, &a, &g, false, rng).resisted).count();
         Ok(good as f64 / n as f64)

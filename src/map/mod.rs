@@ -334,6 +334,15 @@ pub(crate) mod checks {
         Ok(range)
     }
 
+    /// The checks of a ray cast in a map whose coordinates are limited to
+    /// `±limit`: origin, direction and range. Returns the unit direction.
+    pub(crate) fn ray(origin: &Point3<f64>, direction: &Vector3<f64>, range: f64, limit: f64) -> Result<Vector3<f64>> {
+        point_within(origin, limit, || "ray origin".to_string())?;
+        let unit = unit_direction(direction)?;
+        max_range(range)?;
+        Ok(unit)
+    }
+
     /// A ray's maximum range must be finite and positive.
     pub(crate) fn max_range(max_range: f64) -> Result<()> {
         if max_range.is_finite() && max_range > 0.0 {

@@ -639,9 +639,7 @@ impl OccupancyMap for VoxelMap {
         max_range: f64,
         unknown: UnknownPolicy,
     ) -> Result<RayOutcome> {
-        self.check_point("ray origin", &origin)?;
-        let dir = super::checks::unit_direction(&direction)?;
-        super::checks::max_range(max_range)?;
+        let dir = super::checks::ray(&origin, &direction, max_range, self.coordinate_limit() - self.resolution)?;
         let far = origin + dir * (max_range + 2.0 * self.resolution);
         let limit = self.coordinate_limit() - self.resolution;
         if far.coords.iter().any(|c| c.abs() > limit) {

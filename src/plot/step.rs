@@ -376,17 +376,27 @@ fn slice_chart<'a, DB: DrawingBackend>(
 ) -> std::result::Result<PlaneChart<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
     let (x0, y0) = (grid.min.x, grid.min.y);
     let (x1, y1) = (x0 + grid.width as f64 * grid.cell, y0 + grid.height as f64 * grid.cell);
+    plane_chart(area, caption, (x0..x1, y0..y1), ("x (m)", "y (m)"))
+}
+
+/// A panel's chart over `x` by `y` with its caption and axis labels.
+fn plane_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+    (x, y): (std::ops::Range<f64>, std::ops::Range<f64>),
+    (x_desc, y_desc): (&str, &str),
+) -> std::result::Result<PlaneChart<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
     let mut chart = ChartBuilder::on(area)
         .caption(caption, caption_style())
         .margin(8)
         .x_label_area_size(32)
         .y_label_area_size(44)
-        .build_cartesian_2d(x0..x1, y0..y1)?;
+        .build_cartesian_2d(x, y)?;
     chart
         .configure_mesh()
         .disable_mesh()
-        .x_desc("x (m)")
-        .y_desc("y (m)")
+        .x_desc(x_desc)
+        .y_desc(y_desc)
         .label_style((FONT, 12))
         .axis_desc_style((FONT, 13))
         .draw()?;
@@ -537,20 +547,12 @@ fn views_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigu
 /// (e) the expected quality map over approach directions (polar x azimuth bins).
 fn quality_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigure) -> Drawn<DB> {
     let Some(map) = fig.quality_map.as_ref() else { return Ok(()) };
-    let mut chart = ChartBuilder::on(area)
-        .caption("(e) expected quality over approach directions", caption_style())
-        .margin(8)
-        .x_label_area_size(32)
-        .y_label_area_size(44)
-        .build_cartesian_2d(-180.0..180.0, 180.0..0.0)?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc("approach azimuth (deg)")
-        .y_desc("approach polar (deg)")
-        .label_style((FONT, 12))
-        .axis_desc_style((FONT, 13))
-        .draw()?;
+    let mut chart = plane_chart(
+        area,
+        "(e) expected quality over approach directions",
+        (-180.0..180.0, 180.0..0.0),
+        ("approach azimuth (deg)", "approach polar (deg)"),
+    )?;
     raster(&mut chart, map.azimuth_bins, map.polar_bins, (-180.0, 0.0), (map.bin_deg, map.bin_deg), |j, i| {
         let v = map.values[i * map.azimuth_bins + j];
         Some(score_colour(if map.max_value > 0.0 { v / map.max_value } else { 0.0 }))

@@ -252,9 +252,7 @@ impl OccupancyMap for OcTree {
         max_range: f64,
         unknown: UnknownPolicy,
     ) -> Result<RayOutcome> {
-        self.check_point("ray origin", &origin)?;
-        let dir = crate::map::checks::unit_direction(&direction)?;
-        crate::map::checks::max_range(max_range)?;
+        let dir = crate::map::checks::ray(&origin, &direction, max_range, self.coordinate_limit() - self.resolution())?;
         // castRay steps one cell past max_range before it stops.
         let far = origin + dir * (max_range + 2.0 * self.resolution());
         let limit = self.coordinate_limit() - self.resolution();
