@@ -2,6 +2,17 @@
 
 use std::process::Command;
 
+use avplug::geometry::{SphericalAngles, ViewSphere};
+use avplug::planner::View;
+use avplug::render::NO_HIT;
+use avplug::scene::environment::box_mesh;
+use avplug::scene::{sample_scene, write_obj, Environment, EnvironmentKind, ObjectSet, SamplerOptions, Scene, SceneFile, SimScene};
+use avplug::sensor::frames::read_frame;
+use nalgebra::Point3;
+
+use crate::scene_files::GOOD_OBJECT;
+use crate::support::{repo, write};
+
 pub fn avplug(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_avplug")).args(args).output().expect("run avplug")
 }
@@ -204,4 +215,209 @@ fn location_sums_through_cgal_polygons_give_the_same_rollout() {
     let out = avplug(&["rollout", &hidden, "--config", config.to_str().unwrap()]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("location_sums"), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+// ---------------------------------------------------------------- scenes: sample, render, inspect
+
+fn ok(out: &std::process::Output) -> String {
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+#[test]
+fn cli_samples_renders_and_inspects_a_builtin_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("t2.toml");
+    let s = scene.to_str().unwrap();
+    ok(&avplug(&[
+        "scene", "sample", "--env", "counter", "--tier", "2", "--seed", "5", "--out", s,
+    ]));
+    let file = SceneFile::read(&scene).unwrap();
+    assert_eq!(file.environment, EnvironmentKind::Counter);
+    assert_eq!(
+        file,
+        sample_scene(
+            &Environment::new(EnvironmentKind::Counter),
+            &ObjectSet::tier(2).unwrap(),
+            5,
+            &SamplerOptions::default()
+        )
+        .unwrap()
+    );
+    let out = dir.path().join("frame");
+    let o = out.to_str().unwrap();
+    let stdout = ok(&avplug(&[
+        "render", s, "--view", "60,-20", "--focal", "0.05,0", "--out", o,
+    ]));
+    assert!(stdout.contains("target pixels"));
+    for f in [
+        "depth.png",
+        "depth.npy",
+        "mask.png",
+        "camera.json",
+        "ids.png",
+        "preview.png",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let frame = read_frame(&out).unwrap();
+    let sim = SimScene::load(&scene).unwrap();
+    let v = View::on_sphere(
+        &ViewSphere::new(0.6).unwrap(),
+        SphericalAngles {
+            polar_deg: 60.0,
+            azimuth_deg: -20.0,
+        },
+        Point3::new(0.05, 0.0, 0.0),
+    );
+    let obs = sim.render(&v).unwrap();
+    assert_eq!(frame.depth, obs.depth);
+    assert_eq!(frame.mask, obs.target_mask);
+    let ids = image::open(out.join("ids.png")).unwrap().into_luma16();
+    for (a, b) in ids.as_raw().iter().zip(&obs.ids) {
+        assert_eq!(*a as u32, if *b == NO_HIT { 65535 } else { *b });
+    }
+    let preview = image::open(out.join("preview.png")).unwrap().into_rgb8();
+    assert_eq!(preview.dimensions(), (640, 480));
+    // Target pixels are red in the preview.
+    let i = obs
+        .target_mask
+        .iter()
+        .position(|m| *m)
+        .expect("target visible");
+    let px = preview.get_pixel(i as u32 % 640, i as u32 / 640);
+    assert!(px[0] > 2 * px[1] && px[0] > 2 * px[2], "{px:?}");
+    let stdout = ok(&avplug(&[
+        "inspect", s, "--view", "60,-20", "--focal", "0.05,0",
+    ]));
+    assert!(
+        stdout.contains("<- target")
+            && stdout.contains("fire_extinguisher")
+            && stdout.contains("glass bulb"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains(&format!("target {} pixels", obs.target_pixels())),
+        "{stdout}"
+    );
+    // A view inside the counter's cabinet renders, with a warning.
+    let out2 = avplug(&[
+        "render",
+        s,
+        "--view",
+        "20,0",
+        "--out",
+        dir.path().join("blocked").to_str().unwrap(),
+    ]);
+    assert!(out2.status.success());
+    assert!(String::from_utf8_lossy(&out2.stderr).contains("outside the scene's bounds"));
+}
+
+#[test]
+fn cli_works_on_a_user_mesh() {
+    let dir = tempfile::tempdir().unwrap();
+    // A 5 x 3 x 8 cm block, in millimetres.
+    let mesh = box_mesh([-25.0, -15.0, 0.0], [25.0, 15.0, 80.0]);
+    write_obj(dir.path().join("block.obj"), &mesh).unwrap();
+    let set = dir.path().join("set.toml");
+    write(&set, "[[objects]]\nmesh = \"block.obj\"\nscale = 0.001\ntarget = true\n[[objects]]\nbuiltin = \"cfl\"\ncount = 3\n[[objects]]\nmesh = \"block.obj\"\nscale = 0.001\ndensity = 300.0\ncount = 2\n");
+    let scene = dir.path().join("sub").join("mine.toml");
+    std::fs::create_dir_all(scene.parent().unwrap()).unwrap();
+    let s = scene.to_str().unwrap();
+    ok(&avplug(&[
+        "scene",
+        "sample",
+        "--env",
+        "tabletop",
+        "--objects",
+        set.to_str().unwrap(),
+        "--seed",
+        "1",
+        "--out",
+        s,
+    ]));
+    let loaded = Scene::load(&scene).unwrap();
+    assert_eq!(loaded.objects.len(), 6);
+    let size = loaded.target().object.model.size();
+    assert!(
+        (size.x - 0.05).abs() < 1e-9 && (size.z - 0.08).abs() < 1e-9,
+        "{size:?}"
+    );
+    let out = dir.path().join("frame");
+    ok(&avplug(&[
+        "render",
+        s,
+        "--view",
+        "0,0",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    let frame = read_frame(&out).unwrap();
+    assert!(frame.mask.iter().filter(|m| **m).count() > 500);
+    let stdout = ok(&avplug(&["inspect", s, "--view", "0,0"]));
+    assert!(
+        stdout.contains("block.obj") && stdout.contains("body"),
+        "{stdout}"
+    );
+    // A scene file with a relative mesh path next to it.
+    std::fs::copy(
+        dir.path().join("block.obj"),
+        dir.path().join("sub").join("block.obj"),
+    )
+    .unwrap();
+    let rel = dir.path().join("sub").join("rel.toml");
+    write(&rel, "environment = \"tabletop\"\n[[objects]]\nmesh = \"block.obj\"\nscale = 0.001\ntarget = true\npose = { stable_pose = 0, x = 0.0, y = 0.0, yaw_deg = 10.0 }\n");
+    ok(&avplug(&["inspect", rel.to_str().unwrap()]));
+}
+
+#[test]
+fn cli_rejects_bad_scene_files_and_arguments_clearly() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    write(
+        &bad,
+        &format!("environment = \"tabletop\"\n{GOOD_OBJECT}{GOOD_OBJECT}"),
+    );
+    for cmd in [
+        vec![
+            "render",
+            bad.to_str().unwrap(),
+            "--view",
+            "30,0",
+            "--out",
+            dir.path().to_str().unwrap(),
+        ],
+        vec!["inspect", bad.to_str().unwrap()],
+    ] {
+        let out = avplug(&cmd);
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("bad.toml") && err.contains("target"), "{err}");
+    }
+    let good = repo("scenes/test/open.toml");
+    let out = avplug(&[
+        "render",
+        good.to_str().unwrap(),
+        "--view",
+        "30",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--view"));
+    let out = avplug(&[
+        "scene",
+        "sample",
+        "--tier",
+        "7",
+        "--out",
+        dir.path().join("x.toml").to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("tier"));
 }

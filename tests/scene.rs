@@ -10,12 +10,14 @@ use avplug::geometry::TriangleMesh;
 use avplug::scene::shapes::{cuboid, prism_xz, revolve, uv_sphere};
 use avplug::scene::{
     check_closed, footprint, load_mesh, stable_poses, write_obj, BuiltinObject, MassProperties,
-    ObjectModel, StablePose,
+    ObjectModel, Scene, StablePose,
 };
 use avplug::Error;
 use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+use crate::support::repo;
 
 fn unit_box(x: f64, y: f64, z: f64) -> TriangleMesh {
     cuboid(Point3::new(-x / 2.0, -y / 2.0, -z / 2.0), Point3::new(x / 2.0, y / 2.0, z / 2.0)).unwrap()
@@ -428,6 +430,16 @@ fn footprints_are_ccw_hulls_turned_by_yaw() {
     assert!(flat.transform.rotation.angle() < 1e-12);
     assert!((span - 0.4).abs() < 1e-12, "span {span}");
     assert!(footprint(&mesh.vertices, &flat.transform, f64::NAN).is_err());
+}
+
+#[test]
+fn footprints_of_scene_objects_match_their_meshes() {
+    let scene = Scene::load(repo("scenes/tabletop_tier3.toml")).unwrap();
+    for o in &scene.objects {
+        let fp = o.footprint().unwrap();
+        let from_mesh = footprint(&o.object.model.mesh.vertices, &o.pose, 0.0).unwrap();
+        assert!((fp.area() - from_mesh.area()).abs() < 1e-9);
+    }
 }
 
 // ---------------------------------------------------------------- built-in objects

@@ -1,22 +1,48 @@
 //! Fixture builders shared by the integration tests (`mod support;` in
 //! tests/tests.rs) and the benches (`#[path = "../tests/support.rs"] mod support;`):
-//! a synthetic depth frame, the box scene of the occupancy-map tests, binary
-//! grids, polygons and closed meshes, and the map-insert timing loop of the
-//! map benches.
+//! repository paths and views, a synthetic depth frame, the box scene of the
+//! occupancy-map tests, binary grids, polygons and closed meshes, and the
+//! map-insert timing loop of the map benches.
 //!
 //! Each bench is its own crate and uses only some of these items.
 #![allow(dead_code)]
 
 use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
 
 use avplug::geometry::mesh::TriangleMesh;
-use avplug::geometry::{BinaryGrid, Contour, Polygon, PolygonWithHoles};
+use avplug::geometry::{BinaryGrid, Contour, Polygon, PolygonWithHoles, SphericalAngles, ViewSphere};
+use avplug::planner::View;
 use avplug::sensor::{look_at, DepthImage, Intrinsics};
 use avplug::map::{InsertOptions, OccupancyMap};
 use avplug::Error;
 use nalgebra::{Point2, Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+// ---------------------------------------------------------------- files and views
+
+/// A path in the repository (scene files, meshes).
+pub fn repo(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+/// Writes `text` to `path`.
+pub fn write(path: &Path, text: &str) {
+    std::fs::write(path, text).unwrap();
+}
+
+/// The view from `(polar, azimuth)` (degrees) on the 0.6 m sphere, looking at the origin.
+pub fn view(polar: f64, azimuth: f64) -> View {
+    View::on_sphere(
+        &ViewSphere::new(0.6).unwrap(),
+        SphericalAngles {
+            polar_deg: polar,
+            azimuth_deg: azimuth,
+        },
+        Point3::origin(),
+    )
+}
 
 // ---------------------------------------------------------------- depth frame
 

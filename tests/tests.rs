@@ -3,6 +3,7 @@
 mod backends;
 mod cli;
 mod crosscheck;
+mod environment;
 mod grasp;
 mod grasp_planners;
 
@@ -19,9 +20,11 @@ mod planner;
 mod report;
 #[cfg(feature = "native")]
 mod render;
+mod sampler;
 mod scene;
+mod scene_files;
 mod sensor;
 mod show;
-mod sim;
+mod sim_render;
 mod support;
 mod views;

@@ -1,0 +1,212 @@
+//! Scene files: errors naming the file, object and problem, exact round trips
+//! of sampled scenes, stable-pose entries and the shipped scenes.
+
+use std::path::Path;
+
+use avplug::scene::file::rows_of_isometry;
+use avplug::scene::{sample_scene, Environment, EnvironmentKind, ObjectSet, SamplerOptions, Scene, SceneFile};
+
+use crate::support::{repo, write};
+
+/// A scene-file entry for the light bulb as the target, on the worksurface's centre.
+pub const GOOD_OBJECT: &str = "[[objects]]\nbuiltin = \"lightbulb\"\ntarget = true\npose = { stable_pose = 0, x = 0.0, y = 0.0, yaw_deg = 0.0 }\n";
+
+fn load_err(dir: &Path, name: &str, text: &str) -> String {
+    let path = dir.join(name);
+    write(&path, text);
+    let err = Scene::load(&path)
+        .expect_err(&format!("{name} should not load"))
+        .to_string();
+    assert!(err.contains(name), "error does not name the file: {err}");
+    err
+}
+
+#[test]
+fn scene_files_with_defects_get_errors_naming_file_object_and_problem() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let env = "environment = \"tabletop\"\n";
+    let e = load_err(d, "no_target.toml", &format!("{env}[[objects]]\nbuiltin = \"cfl\"\npose = {{ stable_pose = 0, x = 0.0, y = 0.0, yaw_deg = 0.0 }}\n"));
+    assert!(e.contains("no object is the target"), "{e}");
+    let e = load_err(
+        d,
+        "two_targets.toml",
+        &format!(
+            "{env}{GOOD_OBJECT}{}",
+            GOOD_OBJECT.replace("x = 0.0", "x = 0.1")
+        ),
+    );
+    assert!(e.contains("[0, 1]") && e.contains("exactly one"), "{e}");
+    let e = load_err(
+        d,
+        "nan.toml",
+        &format!("{env}{}", GOOD_OBJECT.replace("x = 0.0", "x = nan")),
+    );
+    assert!(
+        e.contains("object 0 (lightbulb)") && e.contains("NaN"),
+        "{e}"
+    );
+    let e = load_err(
+        d,
+        "off.toml",
+        &format!("{env}{}", GOOD_OBJECT.replace("x = 0.0", "x = 0.19")),
+    );
+    assert!(
+        e.contains("object 0 (lightbulb)") && e.contains("off the worksurface"),
+        "{e}"
+    );
+    let e = load_err(
+        d,
+        "missing.toml",
+        &format!(
+            "{env}{}",
+            GOOD_OBJECT.replace("builtin = \"lightbulb\"", "mesh = \"nope.obj\"")
+        ),
+    );
+    assert!(
+        e.contains("object 0 (nope.obj)") && e.contains("nope.obj"),
+        "{e}"
+    );
+    write(
+        &d.join("broken.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    );
+    let e = load_err(
+        d,
+        "bad_mesh.toml",
+        &format!(
+            "{env}{}",
+            GOOD_OBJECT.replace("builtin = \"lightbulb\"", "mesh = \"broken.obj\"")
+        ),
+    );
+    assert!(
+        e.contains("object 0 (broken.obj)") && e.contains("broken.obj"),
+        "{e}"
+    );
+    let e = load_err(
+        d,
+        "unknown.toml",
+        &format!("{env}colour = \"red\"\n{GOOD_OBJECT}"),
+    );
+    assert!(e.contains("colour"), "{e}");
+    let e = load_err(
+        d,
+        "builtin.toml",
+        &format!("{env}{}", GOOD_OBJECT.replace("lightbulb", "teapot")),
+    );
+    assert!(e.contains("teapot") && e.contains("not a built-in"), "{e}");
+    let e = load_err(
+        d,
+        "index.toml",
+        &format!(
+            "{env}{}",
+            GOOD_OBJECT.replace("stable_pose = 0", "stable_pose = 99")
+        ),
+    );
+    assert!(e.contains("stable pose 99 does not exist"), "{e}");
+    let e = load_err(
+        d,
+        "halfpose.toml",
+        &format!("{env}{}", GOOD_OBJECT.replace(", yaw_deg = 0.0", "")),
+    );
+    assert!(e.contains("stable_pose") && e.contains("together"), "{e}");
+    let skew = "pose = { transform = [[1.0, 0.5, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]] }";
+    let e = load_err(
+        d,
+        "skew.toml",
+        &format!(
+            "{env}{}",
+            GOOD_OBJECT.replace(
+                "pose = { stable_pose = 0, x = 0.0, y = 0.0, yaw_deg = 0.0 }",
+                skew
+            )
+        ),
+    );
+    assert!(e.contains("not a rotation"), "{e}");
+    let e = load_err(
+        d,
+        "env.toml",
+        &format!("environment = \"kitchen\"\n{GOOD_OBJECT}"),
+    );
+    assert!(e.contains("kitchen"), "{e}");
+}
+
+#[test]
+fn sampled_scene_files_round_trip_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    for kind in EnvironmentKind::ALL {
+        let env = Environment::new(kind);
+        let file = sample_scene(
+            &env,
+            &ObjectSet::tier(3).unwrap(),
+            7,
+            &SamplerOptions::default(),
+        )
+        .unwrap();
+        let path = dir.path().join(format!("{kind}.toml"));
+        file.write(&path).unwrap();
+        let back = SceneFile::read(&path).unwrap();
+        assert_eq!(back, file);
+        let scene = Scene::load(&path).unwrap();
+        assert_eq!(scene.environment, env);
+        // Poses are the written transforms, bit for bit.
+        for (o, entry) in scene.objects.iter().zip(&file.objects) {
+            let written = entry.pose.transform.unwrap();
+            let m = rows_of_isometry(&o.pose);
+            for r in 0..4 {
+                for c in 0..4 {
+                    assert!(
+                        (m[r][c] - written[r][c]).abs() < 1e-15,
+                        "{m:?} vs {written:?}"
+                    );
+                }
+            }
+        }
+        // Writing the loaded scene again gives the same text.
+        assert_eq!(
+            scene.file.to_toml().unwrap(),
+            std::fs::read_to_string(&path).unwrap()
+        );
+    }
+}
+
+#[test]
+fn stable_pose_entries_place_the_centre_of_mass() {
+    let file = SceneFile::parse(
+        &format!(
+            "environment = \"tabletop\"\n{}",
+            GOOD_OBJECT.replace(
+                "x = 0.0, y = 0.0, yaw_deg = 0.0",
+                "x = 0.05, y = -0.03, yaw_deg = 40.0"
+            )
+        ),
+        Path::new("inline.toml"),
+    )
+    .unwrap();
+    let scene = Scene::from_file(file, Path::new(""), Path::new("inline.toml")).unwrap();
+    let com = scene.objects[0].world_center_of_mass();
+    assert!(
+        (com.x - 0.05).abs() < 1e-12 && (com.y + 0.03).abs() < 1e-12,
+        "{com:?}"
+    );
+    let lowest = scene.objects[0].world_mesh().bounds().0.z;
+    assert!(lowest.abs() < 1e-9, "rests at z = {lowest}");
+}
+
+#[test]
+fn shipped_scenes_load() {
+    for name in [
+        "tabletop_tier1",
+        "tabletop_tier2",
+        "tabletop_tier3",
+        "counter_tier1",
+        "counter_tier2",
+        "counter_tier3",
+        "test/open",
+        "test/hidden",
+        "test/gap",
+    ] {
+        let scene = Scene::load(repo(&format!("scenes/{name}.toml"))).unwrap();
+        assert_eq!(scene.target().label, "lightbulb", "{name}");
+    }
+}
