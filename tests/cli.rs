@@ -1,7 +1,5 @@
 //! The real binary, run as a user would.
 
-use std::process::Command;
-
 use avplug::geometry::{SphericalAngles, ViewSphere};
 use avplug::planner::View;
 use avplug::render::NO_HIT;
@@ -11,18 +9,15 @@ use avplug::sensor::frames::read_frame;
 use nalgebra::Point3;
 
 use crate::scene_files::GOOD_OBJECT;
-use crate::support::{repo, write};
-
-pub fn avplug(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_avplug")).args(args).output().expect("run avplug")
-}
+#[cfg(feature = "native")]
+use crate::support::test_scene;
+use crate::support::{avplug, ok, repo, write};
 
 #[test]
 #[cfg(feature = "native")]
 fn selftest_reports_every_bridge_ok() {
     let out = avplug(&["selftest"]);
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = ok(&out);
     for lib in ["octomap", "cgal", "opencv", "embree"] {
         assert!(stdout.lines().any(|l| l.starts_with(lib) && l.contains(" ok: ")), "no ok line for {lib}:\n{stdout}");
     }
@@ -42,13 +37,8 @@ fn rollout_json(args: &[&str]) -> serde_json::Value {
     all.extend_from_slice(args);
     all.push("--json");
     let out = avplug(&all);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    ok(&out);
     serde_json::from_slice(&out.stdout).expect("rollout JSON")
-}
-
-#[cfg(feature = "native")]
-fn scene(name: &str) -> String {
-    format!("{}/scenes/test/{name}.toml", env!("CARGO_MANIFEST_DIR"))
 }
 
 #[test]
@@ -57,14 +47,14 @@ fn a_target_in_the_open_is_grasped_from_the_first_observation() {
     // AVPLUG takes a grasp it sees from the initial view: at most the move
     // that aligns with it (a step only when the grasp lies beyond psi).
     for policy in ["avplug", "visibility"] {
-        let r = rollout_json(&[&scene("open"), "--policy", policy, "--initial", "45,0"]);
+        let r = rollout_json(&[&test_scene("open"), "--policy", policy, "--initial", "45,0"]);
         assert_eq!(r["success"], true, "{policy}: {r}");
         assert_eq!(r["steps"], r["align_steps"], "{policy}: {r}");
         assert!(r["steps"].as_u64().unwrap() <= 1, "{policy}: {r}");
     }
     // GridSearch only takes grasps within psi of a grid view: a few 5 deg
     // moves along the row find one.
-    let g = rollout_json(&[&scene("open"), "--policy", "gridsearch", "--initial", "45,0"]);
+    let g = rollout_json(&[&test_scene("open"), "--policy", "gridsearch", "--initial", "45,0"]);
     assert_eq!(g["success"], true, "{g}");
     assert_eq!(g["align_steps"], 0, "{g}");
     assert!(g["steps"].as_u64().unwrap() <= 5, "{g}");
@@ -77,7 +67,7 @@ fn a_target_hidden_behind_a_box_is_found_by_avplug_in_one_move_and_by_gridsearch
     let trace = dir.path().join("trace.jsonl");
     let maps = dir.path().join("maps");
     let a = rollout_json(&[
-        &scene("hidden"),
+        &test_scene("hidden"),
         "--initial",
         "60,0",
         "--trace",
@@ -104,7 +94,7 @@ fn a_target_hidden_behind_a_box_is_found_by_avplug_in_one_move_and_by_gridsearch
     let bt = maps.join("step000.bt");
     assert!(std::fs::metadata(&bt).unwrap().len() > 100, "{}", bt.display());
 
-    let g = rollout_json(&[&scene("hidden"), "--policy", "gridsearch", "--initial", "60,0"]);
+    let g = rollout_json(&[&test_scene("hidden"), "--policy", "gridsearch", "--initial", "60,0"]);
     assert_eq!(g["success"], true, "{g}");
     assert!(g["steps"].as_u64().unwrap() > 5, "{g}");
 }
@@ -112,7 +102,7 @@ fn a_target_hidden_behind_a_box_is_found_by_avplug_in_one_move_and_by_gridsearch
 #[test]
 #[cfg(feature = "native")]
 fn a_target_behind_a_gap_is_reached_through_it() {
-    let r = rollout_json(&[&scene("gap"), "--initial", "70,60"]);
+    let r = rollout_json(&[&test_scene("gap"), "--initial", "70,60"]);
     assert_eq!(r["success"], true, "{r}");
     let approach = &r["approach"];
     // The successful approach runs through the gap: toward -x, nearly level in y.
@@ -123,7 +113,7 @@ fn a_target_behind_a_gap_is_reached_through_it() {
 #[test]
 #[cfg(feature = "native")]
 fn rollouts_are_deterministic_and_the_pure_backends_agree() {
-    let args = [scene("hidden"), "--seed".into(), "4".into()];
+    let args = [test_scene("hidden"), "--seed".into(), "4".into()];
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let a = rollout_json(&args);
     let b = rollout_json(&args);
@@ -146,8 +136,7 @@ fn an_interrupted_experiment_resumes_without_loss_or_duplicates() {
             "experiment", "--envs", "tabletop", "--tiers", "1", "--policies", "avplug,gridsearch", "--rollouts", "2",
             "--seed", "9", "--out", out, "--quiet",
         ]);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        String::from_utf8_lossy(&o.stdout).to_string()
+        ok(&o)
     };
     let first = run();
     assert!(first.contains("| tabletop | 1 | avplug |"), "{first}");
@@ -185,9 +174,8 @@ fn an_interrupted_experiment_resumes_without_loss_or_duplicates() {
 #[test]
 #[cfg(feature = "native")]
 fn rollout_stages_prints_the_median_of_each_stage_per_branch() {
-    let out = avplug(&["rollout", &scene("hidden"), "--initial", "60,0", "--stages"]);
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    let out = avplug(&["rollout", &test_scene("hidden"), "--initial", "60,0", "--stages"]);
+    let stdout = ok(&out);
     let summary: Vec<&str> = stdout.lines().skip_while(|l| !l.starts_with("median planning time per stage over 2 steps")).collect();
     assert_eq!(summary.len(), 3, "{stdout}");
     let hidden = summary.iter().find(|l| l.trim_start().starts_with("hidden-target")).expect("hidden-target line");
@@ -203,7 +191,7 @@ fn location_sums_through_cgal_polygons_give_the_same_rollout() {
     let dir = tempfile::tempdir().unwrap();
     let config = dir.path().join("polygon.toml");
     std::fs::write(&config, "location_sums = \"polygon\"\n").unwrap();
-    let hidden = scene("hidden");
+    let hidden = test_scene("hidden");
     for initial in ["60,0", "60,30"] {
         let fast = rollout_json(&[&hidden, "--initial", initial]);
         let cgal = rollout_json(&[&hidden, "--initial", initial, "--config", config.to_str().unwrap()]);
@@ -218,16 +206,6 @@ fn location_sums_through_cgal_polygons_give_the_same_rollout() {
 }
 
 // ---------------------------------------------------------------- scenes: sample, render, inspect
-
-fn ok(out: &std::process::Output) -> String {
-    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    stdout
-}
 
 #[test]
 fn cli_samples_renders_and_inspects_a_builtin_scene() {

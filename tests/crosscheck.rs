@@ -100,8 +100,8 @@ fn comparisons_pass_an_implementation_against_itself_and_catch_a_wrong_one() {
 fn cli_quick_crosscheck_passes_and_reports_every_component() {
     let dir = tempfile::tempdir().unwrap();
     let out_file = dir.path().join("crosscheck.json");
-    let out = super::cli::avplug(&["crosscheck", "--quick", "--json", "--out", out_file.to_str().unwrap()]);
-    assert!(out.status.success(), "{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    let out = crate::support::avplug(&["crosscheck", "--quick", "--json", "--out", out_file.to_str().unwrap()]);
+    crate::support::ok(&out);
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("crosscheck JSON");
     assert_eq!(report, serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(&out_file).unwrap()).unwrap());
     assert_eq!(report["passed"], true);
@@ -119,7 +119,7 @@ fn cli_quick_crosscheck_passes_and_reports_every_component() {
     }
     assert!(!report["rollouts"].as_array().unwrap().is_empty());
     // The table form says the same.
-    let table = super::cli::avplug(&["crosscheck", "--quick"]);
+    let table = crate::support::avplug(&["crosscheck", "--quick"]);
     assert!(table.status.success());
     let text = String::from_utf8_lossy(&table.stdout);
     assert!(text.contains("all components agree within tolerance"), "{text}");

@@ -14,8 +14,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::cli::avplug;
-use crate::support::block;
+use crate::support::{avplug, block, ok};
 
 // ---------------------------------------------------------------- shapes
 
@@ -610,7 +609,7 @@ fn grasps_command_prints_statistics_json_and_a_picture() {
     let png = dir.path().join("grasps.png");
     let (cache_s, png_s) = (cache.to_str().unwrap(), png.to_str().unwrap());
     let out = avplug(&["grasps", "lightbulb", "--count", "150", "--cache", cache_s, "--json", "--png", png_s]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    ok(&out);
     let grasps: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(grasps.len(), 150);
     for g in &grasps {
@@ -653,7 +652,7 @@ fn grasps_command_reads_mesh_files() {
     let path = dir.path().join("box.obj");
     avplug::scene::write_obj(&path, &block([-0.03, -0.03, 0.0], [0.03, 0.03, 0.04])).unwrap();
     let out = avplug(&["grasps", path.to_str().unwrap(), "--count", "100", "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    ok(&out);
     let grasps: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
     // About half of a 6 cm box's surface lies a cup radius or more from an
     // edge: those grasps seal, the ones over an edge do not.
@@ -667,7 +666,7 @@ fn quality_map_command_writes_json_and_png() {
     let dir = tempfile::tempdir().unwrap();
     let png = dir.path().join("map.png");
     let out = avplug(&["quality-map", "lightbulb", "--count", "150", "--png", png.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    ok(&out);
     let map: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(map["polar_bins"].as_u64(), Some(36));
     assert_eq!(map["azimuth_bins"].as_u64(), Some(72));

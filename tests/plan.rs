@@ -1,32 +1,25 @@
 //! `avplug plan`: planning from frames rendered by `avplug render`, run as a user would.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
 use avplug::planner::View;
 use avplug::scene::SimScene;
 use avplug::sensor::frames::{write_npy_f32, write_png16};
 use nalgebra::{Point3, Vector3};
 
-fn avplug(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_avplug")).args(args).output().expect("run avplug")
-}
-
-fn scene(name: &str) -> String {
-    format!("{}/scenes/test/{name}.toml", env!("CARGO_MANIFEST_DIR"))
-}
+use crate::support::{avplug, ok, test_scene};
 
 /// Renders `scene` from `view` ("polar,azimuth") into `out`.
 fn render(scene: &str, view: &str, out: &Path) {
     let o = avplug(&["render", scene, "--view", view, "--out", out.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    ok(&o);
 }
 
 fn plan_json(frames: &Path, extra: &[&str]) -> serde_json::Value {
     let mut args = vec!["plan", frames.to_str().unwrap(), "--json"];
     args.extend_from_slice(extra);
     let o = avplug(&args);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    ok(&o);
     serde_json::from_slice(&o.stdout).expect("plan JSON")
 }
 
@@ -43,7 +36,7 @@ fn target_pixels_seen(scene_path: &str, view: &View) -> usize {
 
 fn assert_moves_to_a_view_that_sees_the_target(backends: &str) {
     let dir = tempfile::tempdir().unwrap();
-    let hidden = scene("hidden");
+    let hidden = test_scene("hidden");
     // Two frames from the front: the wall hides the bulb in both.
     render(&hidden, "60,0", &dir.path().join("000"));
     render(&hidden, "75,10", &dir.path().join("001"));
@@ -88,7 +81,7 @@ fn hidden_target_frames_move_to_a_view_that_sees_it_pure() {
 #[test]
 fn open_target_frame_gives_a_clear_depth_planner_grasp() {
     let dir = tempfile::tempdir().unwrap();
-    render(&scene("open"), "60,0", &dir.path().join("000"));
+    render(&test_scene("open"), "60,0", &dir.path().join("000"));
     let plan = plan_json(dir.path(), &["--backends", "pure"]);
     let r = &plan["records"][0];
     assert_eq!(r["plan"]["reasons"]["branch"], "grasp", "{r}");
@@ -115,12 +108,11 @@ fn open_target_frame_gives_a_clear_depth_planner_grasp() {
 #[test]
 fn the_text_report_names_the_decision_and_png_depth_is_read() {
     let dir = tempfile::tempdir().unwrap();
-    render(&scene("hidden"), "60,0", &dir.path().join("a"));
+    render(&test_scene("hidden"), "60,0", &dir.path().join("a"));
     // Depth from the 16-bit millimetre PNG alone.
     std::fs::remove_file(dir.path().join("a").join("depth.npy")).unwrap();
     let o = avplug(&["plan", dir.path().to_str().unwrap(), "--backends", "pure", "--polar", "45,75", "--azimuth", "-45,45", "--radius", "0.5"]);
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = ok(&o);
     assert!(stdout.contains("branch hidden-target"), "{stdout}");
     let last = stdout.lines().last().unwrap();
     assert!(last.starts_with("next: move the camera to"), "{stdout}");
@@ -153,7 +145,7 @@ fn bad_frames_fail_naming_the_file() {
     // A single frame folder instead of the folder of frames.
     let frames = dir.path().join("frames");
     let frame = frames.join("000");
-    render(&scene("open"), "60,0", &frame);
+    render(&test_scene("open"), "60,0", &frame);
     let e = plan_error(&frame);
     assert!(e.contains("single frame"), "{e}");
 
@@ -181,7 +173,7 @@ fn bad_frames_fail_naming_the_file() {
 #[test]
 fn unknown_targets_and_bounds_are_rejected() {
     let dir = tempfile::tempdir().unwrap();
-    render(&scene("open"), "60,0", &dir.path().join("000"));
+    render(&test_scene("open"), "60,0", &dir.path().join("000"));
     let d = dir.path().to_str().unwrap();
     let o = avplug(&["plan", d, "--target", "no-such-object"]);
     assert!(!o.status.success());

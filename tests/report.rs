@@ -2,7 +2,7 @@
 //! intervals, and sharded runs joined by `avplug merge`.
 
 #[cfg(feature = "native")]
-use crate::cli::avplug;
+use crate::support::avplug;
 
 /// The summary without its timing fields (a rollout run twice is timed anew).
 #[cfg(feature = "native")]

@@ -2,9 +2,6 @@
 //! objects, footprints and the `stable-poses` / `objects` commands.
 
 use std::f64::consts::PI;
-use std::io::Write;
-use std::path::Path;
-use std::process::Command;
 
 use avplug::geometry::TriangleMesh;
 use avplug::scene::shapes::{cuboid, prism_xz, revolve, uv_sphere};
@@ -17,7 +14,7 @@ use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::support::repo;
+use crate::support::{avplug, ok, repo, write};
 
 fn unit_box(x: f64, y: f64, z: f64) -> TriangleMesh {
     cuboid(Point3::new(-x / 2.0, -y / 2.0, -z / 2.0), Point3::new(x / 2.0, y / 2.0, z / 2.0)).unwrap()
@@ -145,10 +142,6 @@ fn mass_properties_reject_bad_density_and_open_meshes() {
 
 // ---------------------------------------------------------------- files
 
-fn write_file(path: &Path, text: &str) {
-    std::fs::File::create(path).unwrap().write_all(text.as_bytes()).unwrap();
-}
-
 fn cube_obj_text(extra: &str) -> String {
     let mesh = unit_box(2.0, 2.0, 2.0);
     let mut s = String::new();
@@ -173,7 +166,7 @@ fn obj_round_trip_keeps_the_solid_and_applies_the_scale() {
     assert!((loaded.signed_volume() / bulb.mesh.signed_volume() - 1.0).abs() < 1e-6);
 
     let cube = dir.path().join("cube.OBJ");
-    write_file(&cube, &cube_obj_text(""));
+    write(&cube, &cube_obj_text(""));
     let scaled = load_mesh(&cube, 0.5).unwrap();
     let (lo, hi) = scaled.bounds();
     assert!(((hi - lo) - Vector3::new(1.0, 1.0, 1.0)).norm() < 1e-12);
@@ -209,7 +202,7 @@ fn stl_triangle_soup_is_welded_into_a_closed_mesh() {
     }
     s += "endsolid cube\n";
     let path = dir.path().join("cube.stl");
-    write_file(&path, &s);
+    write(&path, &s);
     let loaded = load_mesh(&path, 1.0).unwrap();
     assert_eq!(loaded.vertices.len(), 8, "STL vertices welded");
     assert_eq!(loaded.triangles.len(), 12);
@@ -225,7 +218,7 @@ fn ply_quads_are_triangulated() {
                0 0 0\n1 0 0\n1 1 0\n0 1 0\n0 0 1\n1 0 1\n1 1 1\n0 1 1\n\
                4 0 3 2 1\n4 4 5 6 7\n4 0 1 5 4\n4 1 2 6 5\n4 2 3 7 6\n4 3 0 4 7\n";
     let path = dir.path().join("cube.ply");
-    write_file(&path, ply);
+    write(&path, ply);
     let loaded = load_mesh(&path, 2.0).unwrap();
     assert_eq!(loaded.triangles.len(), 12);
     check_closed("cube.ply", &loaded).unwrap();
@@ -237,7 +230,7 @@ fn bad_mesh_files_get_errors_naming_file_and_defect() {
     let dir = tempfile::tempdir().unwrap();
     let check = |name: &str, text: &str, needle: &str| {
         let path = dir.path().join(name);
-        write_file(&path, text);
+        write(&path, text);
         let e = load_mesh(&path, 1.0).unwrap_err().to_string();
         assert!(e.contains(name) && e.contains(needle), "{name}: {e}");
     };
@@ -558,14 +551,10 @@ fn user_meshes_become_objects() {
 
 // ---------------------------------------------------------------- CLI
 
-fn avplug(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_avplug")).args(args).output().unwrap()
-}
-
 #[test]
 fn cli_stable_poses_of_a_builtin_and_a_mesh_file() {
     let out = avplug(&["stable-poses", "lightbulb"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    ok(&out);
     let poses: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let poses = poses.as_array().unwrap();
     assert!(poses.len() > 2);
@@ -579,9 +568,9 @@ fn cli_stable_poses_of_a_builtin_and_a_mesh_file() {
     // A 2 m OBJ cube given in centimetres-as-metres, scaled to 2 cm.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("cube.obj");
-    write_file(&path, &cube_obj_text(""));
+    write(&path, &cube_obj_text(""));
     let out = avplug(&["stable-poses", path.to_str().unwrap(), "--scale", "0.01"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    ok(&out);
     let poses: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let poses = poses.as_array().unwrap();
     assert_eq!(poses.len(), 6);
@@ -596,7 +585,7 @@ fn cli_stable_poses_of_a_builtin_and_a_mesh_file() {
 fn cli_reports_bad_meshes_and_lists_objects() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("open.obj");
-    write_file(&path, "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\n");
+    write(&path, "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\n");
     let out = avplug(&["stable-poses", path.to_str().unwrap()]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
@@ -606,7 +595,7 @@ fn cli_reports_bad_meshes_and_lists_objects() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("neither an existing mesh file nor a built-in object"));
 
     let out = avplug(&["objects", "--json", "--segments", "24"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    ok(&out);
     let rows: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let names: Vec<&str> = rows.as_array().unwrap().iter().map(|r| r["name"].as_str().unwrap()).collect();
     assert_eq!(names, ["lightbulb", "cfl", "flashlight", "spray_bottle", "fire_extinguisher"]);

@@ -1,10 +1,6 @@
 //! `avplug show TRACE --step K`: the step pictures of a traced rollout, through the real binary.
 
-use crate::cli::avplug;
-
-fn stderr(out: &std::process::Output) -> String {
-    String::from_utf8_lossy(&out.stderr).to_string()
-}
+use crate::support::{avplug, stderr};
 
 #[test]
 fn a_trace_without_a_header_is_refused_with_a_clear_error() {
@@ -21,14 +17,15 @@ mod replay {
     use std::path::Path;
 
     use super::*;
+    use crate::support::{ok, test_scene};
 
     /// Runs `rollout` on the hidden-target scene (a copy in `dir`) with a trace; returns the trace path.
     fn traced_rollout(dir: &Path) -> std::path::PathBuf {
         let scene = dir.join("hidden.toml");
-        std::fs::copy(format!("{}/scenes/test/hidden.toml", env!("CARGO_MANIFEST_DIR")), &scene).unwrap();
+        std::fs::copy(test_scene("hidden"), &scene).unwrap();
         let trace = dir.join("trace.jsonl");
         let out = avplug(&["rollout", scene.to_str().unwrap(), "--initial", "60,0", "--trace", trace.to_str().unwrap(), "--json"]);
-        assert!(out.status.success(), "{}", stderr(&out));
+        ok(&out);
         trace
     }
 
@@ -53,8 +50,7 @@ mod replay {
         assert_eq!(header["policy"], "avplug");
         let pics = dir.path().join("pics");
         let out = show(&trace, "0", &pics);
-        let stdout = String::from_utf8_lossy(&out.stdout);
-        assert!(out.status.success(), "{}", stderr(&out));
+        let stdout = ok(&out);
         assert!(stdout.contains("hidden-target"), "{stdout}");
         assert!(!stdout.contains("not drawn"), "{stdout}");
         for panel in ["a_depth", "b_slice", "c_location", "d_views", "e_quality", "scene3d"] {
@@ -74,8 +70,7 @@ mod replay {
         let trace = traced_rollout(dir.path());
         let pics = dir.path().join("pics");
         let out = show(&trace, "1", &pics);
-        let stdout = String::from_utf8_lossy(&out.stdout);
-        assert!(out.status.success(), "{}", stderr(&out));
+        let stdout = ok(&out);
         assert!(stdout.contains("c_location not drawn") && stdout.contains("d_views not drawn"), "{stdout}");
         assert!(pics.join("step001_a_depth.png").exists() && !pics.join("step001_d_views.png").exists());
     }

@@ -1,14 +1,16 @@
 //! Fixture builders shared by the integration tests (`mod support;` in
 //! tests/tests.rs) and the benches (`#[path = "../tests/support.rs"] mod support;`):
-//! repository paths and views, a synthetic depth frame, the box scene of the
-//! occupancy-map tests, binary grids, polygons and closed meshes, and the
-//! map-insert timing loop of the map benches.
+//! repository paths and views, the binary run as a user would, a synthetic
+//! depth frame, the box scene of the occupancy-map tests, binary grids,
+//! polygons and closed meshes, and the map-insert timing loop of the map
+//! benches.
 //!
 //! Each bench is its own crate and uses only some of these items.
 #![allow(dead_code)]
 
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 
 use avplug::geometry::mesh::TriangleMesh;
 use avplug::geometry::{BinaryGrid, Contour, Polygon, PolygonWithHoles, SphericalAngles, ViewSphere};
@@ -27,6 +29,11 @@ pub fn repo(path: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
 }
 
+/// The path of the test scene `scenes/test/<name>.toml`.
+pub fn test_scene(name: &str) -> String {
+    format!("{}/scenes/test/{name}.toml", env!("CARGO_MANIFEST_DIR"))
+}
+
 /// Writes `text` to `path`.
 pub fn write(path: &Path, text: &str) {
     std::fs::write(path, text).unwrap();
@@ -42,6 +49,25 @@ pub fn view(polar: f64, azimuth: f64) -> View {
         },
         Point3::origin(),
     )
+}
+
+// ---------------------------------------------------------------- the binary
+
+/// Runs the built `avplug` with `args`, as a user would.
+pub fn avplug(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_avplug")).args(args).output().expect("run avplug")
+}
+
+/// The standard output of a run that must have succeeded (else a panic showing both streams).
+pub fn ok(out: &Output) -> String {
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    stdout
+}
+
+/// The standard error of a run, as text.
+pub fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).to_string()
 }
 
 // ---------------------------------------------------------------- depth frame

@@ -8,8 +8,10 @@ use avplug::planner::{TargetKnowledge, View};
 use avplug::scene::SimScene;
 use nalgebra::Point3;
 
+use crate::support::test_scene;
+
 fn scene(name: &str) -> SimScene {
-    SimScene::load(format!("{}/scenes/test/{name}.toml", env!("CARGO_MANIFEST_DIR"))).expect("scene")
+    SimScene::load(test_scene(name)).expect("scene")
 }
 
 fn view(sim: &SimScene, polar: f64, azimuth: f64) -> View {
@@ -93,9 +95,9 @@ fn occluded_draws_check(sim: &SimScene, setup: &RolloutSetup, judge: &mut ViewJu
 #[test]
 #[cfg(feature = "native")]
 fn the_views_command_maps_the_grid_and_rollouts_start_occluded() {
-    let gap = format!("{}/scenes/test/gap.toml", env!("CARGO_MANIFEST_DIR"));
-    let out = crate::cli::avplug(&["views", &gap]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let gap = test_scene("gap");
+    let out = crate::support::avplug(&["views", &gap]);
+    crate::support::ok(&out);
     let text = String::from_utf8_lossy(&out.stdout);
     let percent: f64 = text
         .split(": ")
@@ -108,11 +110,11 @@ fn the_views_command_maps_the_grid_and_rollouts_start_occluded() {
     assert_eq!(text.lines().filter(|l| l.trim_start().starts_with("polar")).count(), 7, "{text}");
     assert!(text.contains('#'), "{text}");
 
-    let path = format!("{}/scenes/test/hidden.toml", env!("CARGO_MANIFEST_DIR"));
+    let path = test_scene("hidden");
 
     // A seeded rollout with the default occluded start cannot succeed without moving.
-    let out = crate::cli::avplug(&["rollout", &path, "--seed", "3", "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = crate::support::avplug(&["rollout", &path, "--seed", "3", "--json"]);
+    crate::support::ok(&out);
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(r["steps"].as_u64().unwrap() >= 1 || r["success"] == false, "{r}");
 }
