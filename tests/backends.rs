@@ -6,13 +6,14 @@ mod map {
     use avplug::map::{Aabb, InsertOptions, Occupancy, OccupancyMap, RayOutcome, SensorModel, UnknownPolicy, VoxelMap};
     use nalgebra::{Point3, Vector3};
 
-    use crate::support::{box_cloud, invalid_what, on_axis, sensor, FACE_X, RES};
+    use crate::support::{
+        assert_empty_is_unknown, assert_sideways_unknown, box_cloud, invalid_what, on_axis, sensor, with_box_scene,
+        FACE_X, RES,
+    };
 
     // The box scene of tests/map.rs (tests/support.rs).
     fn box_map(options: &InsertOptions) -> VoxelMap {
-        let mut map = VoxelMap::new(RES).unwrap();
-        map.insert_point_cloud(&box_cloud(), sensor(), options).unwrap();
-        map
+        with_box_scene(VoxelMap::new(RES).unwrap(), options)
     }
 
     #[test]
@@ -58,14 +59,7 @@ mod map {
             map.cast_ray(behind, -Vector3::x(), 2.0, UnknownPolicy::PassThrough).unwrap(),
             RayOutcome::Occupied { distance, .. } if (distance - 0.49).abs() < 1e-6
         ));
-        match map.cast_ray(sensor(), Vector3::y(), 1.0, UnknownPolicy::Block).unwrap() {
-            RayOutcome::Unknown { point, distance } => {
-                assert!((distance - RES).abs() < 1e-6, "{distance}");
-                assert!((point - Point3::new(0.01, 0.03, 0.01)).norm() < 1e-6, "{point:?}");
-            }
-            other => panic!("expected unknown, got {other:?}"),
-        }
-        assert_eq!(map.cast_ray(sensor(), Vector3::y(), 1.0, UnknownPolicy::PassThrough).unwrap(), RayOutcome::Clear);
+        assert_sideways_unknown(&map);
         assert!(map.cast_ray(sensor(), Vector3::x(), 0.99, UnknownPolicy::Block).unwrap().is_clear());
         assert!(!map.cast_ray(sensor(), Vector3::x(), 1.01, UnknownPolicy::Block).unwrap().is_clear());
         // A ray that starts in an occupied cell hits it at once.
@@ -73,12 +67,7 @@ mod map {
             map.cast_ray(on_axis(1.015), Vector3::x(), 1.0, UnknownPolicy::PassThrough).unwrap(),
             RayOutcome::Occupied { distance, .. } if distance <= RES
         ));
-        let empty = VoxelMap::new(RES).unwrap();
-        assert_eq!(empty.cast_ray(sensor(), Vector3::z(), 1.0, UnknownPolicy::PassThrough).unwrap(), RayOutcome::Clear);
-        assert!(matches!(
-            empty.cast_ray(sensor(), Vector3::z(), 1.0, UnknownPolicy::Block).unwrap(),
-            RayOutcome::Unknown { .. }
-        ));
+        assert_empty_is_unknown(&VoxelMap::new(RES).unwrap());
         // Batched casts are the single casts.
         let rays: Vec<_> = (0..300)
             .map(|i| (sensor(), Vector3::new(1.0, 0.3 * (i as f64 * 0.02).sin(), 0.2 * (i as f64 * 0.03).cos())))
@@ -680,12 +669,12 @@ mod contour_agreement {
 mod minkowski {
     use avplug::geometry::{MinkowskiSum, Polygon, PolygonWithHoles, PureMinkowski};
 
-    use crate::support::{assert_same_ring_within, centred_square, expect_invalid, region, slot_plate, square};
+    use crate::support::{
+        assert_same_ring_within, centred_square, expect_invalid, region, single_sum, slot_plate, square,
+    };
 
     fn sum(region: &PolygonWithHoles, convex: &Polygon) -> PolygonWithHoles {
-        let mut out = PureMinkowski.minkowski_sum(region, convex).expect("valid input");
-        assert_eq!(out.len(), 1, "{out:?}");
-        out.pop().unwrap()
+        single_sum(&PureMinkowski, region, convex)
     }
 
     /// `ring` has exactly the vertices `expected` in the same cyclic order (to 1e-12).

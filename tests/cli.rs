@@ -11,7 +11,7 @@ use nalgebra::Point3;
 use crate::scene_files::GOOD_OBJECT;
 #[cfg(feature = "native")]
 use crate::support::test_scene;
-use crate::support::{avplug, ok, repo, write};
+use crate::support::{avplug, fails, ok, repo, stderr, write};
 
 #[test]
 #[cfg(feature = "native")]
@@ -26,8 +26,7 @@ fn selftest_reports_every_bridge_ok() {
 #[test]
 fn unknown_subcommands_fail_with_usage() {
     let out = avplug(&["no-such-command"]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("Usage"));
+    assert!(fails(&out).contains("Usage"));
 }
 
 /// `avplug rollout ... --json` as a JSON value.
@@ -201,8 +200,8 @@ fn location_sums_through_cgal_polygons_give_the_same_rollout() {
     }
     std::fs::write(&config, "location_sums = \"raster\"\n").unwrap();
     let out = avplug(&["rollout", &hidden, "--config", config.to_str().unwrap()]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("location_sums"), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = fails(&out);
+    assert!(err.contains("location_sums"), "{err}");
 }
 
 // ---------------------------------------------------------------- scenes: sample, render, inspect
@@ -292,8 +291,8 @@ fn cli_samples_renders_and_inspects_a_builtin_scene() {
         "--out",
         dir.path().join("blocked").to_str().unwrap(),
     ]);
-    assert!(out2.status.success());
-    assert!(String::from_utf8_lossy(&out2.stderr).contains("outside the scene's bounds"));
+    ok(&out2);
+    assert!(stderr(&out2).contains("outside the scene's bounds"));
 }
 
 #[test]
@@ -361,41 +360,20 @@ fn cli_rejects_bad_scene_files_and_arguments_clearly() {
         &bad,
         &format!("environment = \"tabletop\"\n{GOOD_OBJECT}{GOOD_OBJECT}"),
     );
-    for cmd in [
-        vec![
-            "render",
-            bad.to_str().unwrap(),
-            "--view",
-            "30,0",
-            "--out",
-            dir.path().to_str().unwrap(),
-        ],
-        vec!["inspect", bad.to_str().unwrap()],
-    ] {
-        let out = avplug(&cmd);
-        assert!(!out.status.success());
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains("bad.toml") && err.contains("target"), "{err}");
-    }
+    let (bad, out_dir) = (bad.to_str().unwrap(), dir.path().to_str().unwrap());
     let good = repo("scenes/test/open.toml");
-    let out = avplug(&[
-        "render",
-        good.to_str().unwrap(),
-        "--view",
-        "30",
-        "--out",
-        dir.path().to_str().unwrap(),
-    ]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--view"));
-    let out = avplug(&[
-        "scene",
-        "sample",
-        "--tier",
-        "7",
-        "--out",
-        dir.path().join("x.toml").to_str().unwrap(),
-    ]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("tier"));
+    let sampled = dir.path().join("x.toml");
+    // (arguments, what the error must say)
+    let cases: [(Vec<&str>, &[&str]); 4] = [
+        (vec!["render", bad, "--view", "30,0", "--out", out_dir], &["bad.toml", "target"]),
+        (vec!["inspect", bad], &["bad.toml", "target"]),
+        (vec!["render", good.to_str().unwrap(), "--view", "30", "--out", out_dir], &["--view"]),
+        (vec!["scene", "sample", "--tier", "7", "--out", sampled.to_str().unwrap()], &["tier"]),
+    ];
+    for (args, needles) in &cases {
+        let err = fails(&avplug(args));
+        for needle in needles.iter() {
+            assert!(err.contains(needle), "{args:?}: no {needle:?} in {err}");
+        }
+    }
 }

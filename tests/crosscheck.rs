@@ -120,7 +120,6 @@ fn cli_quick_crosscheck_passes_and_reports_every_component() {
     assert!(!report["rollouts"].as_array().unwrap().is_empty());
     // The table form says the same.
     let table = crate::support::avplug(&["crosscheck", "--quick"]);
-    assert!(table.status.success());
-    let text = String::from_utf8_lossy(&table.stdout);
+    let text = crate::support::ok(&table);
     assert!(text.contains("all components agree within tolerance"), "{text}");
 }

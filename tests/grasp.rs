@@ -17,7 +17,7 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::support::{cuboid, revolution};
+use crate::support::{cuboid, revolution, triangle_at_z1};
 
 // ---------------------------------------------------------------- shapes
 
@@ -92,12 +92,7 @@ fn brute_force(mesh: &TriangleMesh, ray: &Ray) -> Option<(f64, u32)> {
 
 #[test]
 fn ray_hits_a_triangle_at_the_known_point_with_the_winding_normal() {
-    let tri = TriangleMesh::new(
-        "tri",
-        vec![Point3::new(0.0, 0.0, 1.0), Point3::new(1.0, 0.0, 1.0), Point3::new(0.0, 1.0, 1.0)],
-        vec![[0, 1, 2]],
-    )
-    .unwrap();
+    let tri = triangle_at_z1();
     let caster = MeshRayCaster::new(&[tri]).unwrap();
     let down = Ray::new(Point3::new(0.25, 0.25, 3.0), Vector3::new(0.0, 0.0, -2.0));
     let hit = caster.intersect_one(&down).unwrap();

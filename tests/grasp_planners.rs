@@ -14,7 +14,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::support::{avplug, block, ok};
+use crate::support::{avplug, block, fails, ok};
 
 // ---------------------------------------------------------------- shapes
 
@@ -631,8 +631,7 @@ fn grasps_command_prints_statistics_json_and_a_picture() {
     assert!(green > 200 && red > 50, "green {green} red {red}");
     // Statistics from the cache: same grasps, histogram of 10 bins summing to the count.
     let out = avplug(&["grasps", "lightbulb", "--count", "150", "--cache", cache_s]);
-    assert!(out.status.success());
-    let text = String::from_utf8_lossy(&out.stdout);
+    let text = ok(&out);
     assert!(text.contains("grasps      150"), "{text}");
     let counted: usize = text
         .lines()
@@ -642,8 +641,7 @@ fn grasps_command_prints_statistics_json_and_a_picture() {
     assert_eq!(counted, 150, "{text}");
     // Bad input fails with a message.
     let out = avplug(&["grasps", "no_such_object"]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no_such_object"));
+    assert!(fails(&out).contains("no_such_object"));
 }
 
 #[test]

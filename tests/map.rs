@@ -9,12 +9,13 @@ use avplug::map::{Aabb, InsertOptions, OcTree, Occupancy, OccupancyMap, RayOutco
 use avplug::Error;
 use nalgebra::{Point3, Vector3};
 
-use crate::support::{box_cloud, invalid_what, on_axis, sensor, FACE_X, RES};
+use crate::support::{
+    assert_empty_is_unknown, assert_sideways_unknown, box_cloud, invalid_what, on_axis, sensor, with_box_scene, FACE_X,
+    RES,
+};
 
 fn box_map(options: &InsertOptions) -> OcTree {
-    let mut map = OcTree::new(RES).unwrap();
-    map.insert_point_cloud(&box_cloud(), sensor(), options).unwrap();
-    map
+    with_box_scene(OcTree::new(RES).unwrap(), options)
 }
 
 #[test]
@@ -107,14 +108,7 @@ fn unknown_policy_block_stops_at_unknown_pass_through_reaches_the_box() {
         other => panic!("expected a hit, got {other:?}"),
     }
     // Sideways from the sensor: the neighbouring cell was never crossed.
-    match map.cast_ray(sensor(), Vector3::y(), 1.0, UnknownPolicy::Block).unwrap() {
-        RayOutcome::Unknown { point, distance } => {
-            assert!((distance - RES).abs() < 1e-6, "{distance}");
-            assert!((point - Point3::new(0.01, 0.03, 0.01)).norm() < 1e-6, "{point:?}");
-        }
-        other => panic!("expected unknown, got {other:?}"),
-    }
-    assert_eq!(map.cast_ray(sensor(), Vector3::y(), 1.0, UnknownPolicy::PassThrough).unwrap(), RayOutcome::Clear);
+    assert_sideways_unknown(&map);
 }
 
 #[test]
@@ -128,12 +122,7 @@ fn clear_when_nothing_is_in_range() {
     assert!(map.cast_ray(sensor(), Vector3::x(), 0.99, UnknownPolicy::Block).unwrap().is_clear());
     assert!(!map.cast_ray(sensor(), Vector3::x(), 1.01, UnknownPolicy::Block).unwrap().is_clear());
     // An empty map: unknown everywhere, so only PassThrough is clear.
-    let empty = OcTree::new(RES).unwrap();
-    assert_eq!(empty.cast_ray(sensor(), Vector3::z(), 1.0, UnknownPolicy::PassThrough).unwrap(), RayOutcome::Clear);
-    assert!(matches!(
-        empty.cast_ray(sensor(), Vector3::z(), 1.0, UnknownPolicy::Block).unwrap(),
-        RayOutcome::Unknown { .. }
-    ));
+    assert_empty_is_unknown(&OcTree::new(RES).unwrap());
 }
 
 #[test]

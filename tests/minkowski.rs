@@ -3,13 +3,11 @@ use avplug::Error;
 use nalgebra::Point2;
 use proptest::prelude::*;
 
-use crate::support::{assert_same_ring_within, centred_square, expect_invalid, region, slot_plate, square};
+use crate::support::{assert_same_ring_within, centred_square, expect_invalid, region, single_sum, slot_plate, square};
 
 /// The single polygon with holes a sum must give.
 fn sum(region: &PolygonWithHoles, convex: &Polygon) -> PolygonWithHoles {
-    let mut out = CgalMinkowski.minkowski_sum(region, convex).expect("valid input");
-    assert_eq!(out.len(), 1, "a polygon with holes sums to one polygon with holes");
-    out.pop().unwrap()
+    single_sum(&CgalMinkowski, region, convex)
 }
 
 /// `ring` has exactly the vertices `expected` (to 1e-9), in the same cyclic

@@ -7,7 +7,7 @@ use avplug::scene::SimScene;
 use avplug::sensor::frames::{write_npy_f32, write_png16};
 use nalgebra::{Point3, Vector3};
 
-use crate::support::{avplug, ok, test_scene};
+use crate::support::{avplug, fails, ok, test_scene};
 
 /// Renders `scene` from `view` ("polar,azimuth") into `out`.
 fn render(scene: &str, view: &str, out: &Path) {
@@ -125,9 +125,7 @@ fn the_text_report_names_the_decision_and_png_depth_is_read() {
 }
 
 fn plan_error(frames: &Path) -> String {
-    let o = avplug(&["plan", frames.to_str().unwrap(), "--backends", "pure"]);
-    assert!(!o.status.success(), "planned on bad input: {}", String::from_utf8_lossy(&o.stdout));
-    String::from_utf8_lossy(&o.stderr).into_owned()
+    fails(&avplug(&["plan", frames.to_str().unwrap(), "--backends", "pure"]))
 }
 
 #[test]
@@ -176,12 +174,9 @@ fn unknown_targets_and_bounds_are_rejected() {
     render(&test_scene("open"), "60,0", &dir.path().join("000"));
     let d = dir.path().to_str().unwrap();
     let o = avplug(&["plan", d, "--target", "no-such-object"]);
-    assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("no-such-object"));
+    assert!(fails(&o).contains("no-such-object"));
     let o = avplug(&["plan", d, "--polar", "75"]);
-    assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--polar 75"));
+    assert!(fails(&o).contains("--polar 75"));
     let o = avplug(&["plan", d, "--radius", "0.1"]);
-    assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("sphere radius"));
+    assert!(fails(&o).contains("sphere radius"));
 }

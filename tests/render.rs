@@ -8,6 +8,8 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::support::triangle_at_z1;
+
 /// A square of side `2 * half` in the plane z = `z`, normal +z, as two triangles.
 fn square_at_z(z: f64, half: f64) -> TriangleMesh {
     let v = vec![
@@ -232,12 +234,7 @@ fn sphere_silhouette_matches_the_analytic_ray_sphere_test() {
 #[test]
 fn single_triangle_hit_reports_distance_normal_and_ids() {
     // Counter-clockwise seen from +z: normal +z.
-    let tri = TriangleMesh::new(
-        "tri",
-        vec![Point3::new(0.0, 0.0, 1.0), Point3::new(1.0, 0.0, 1.0), Point3::new(0.0, 1.0, 1.0)],
-        vec![[0, 1, 2]],
-    )
-    .unwrap();
+    let tri = triangle_at_z1();
     let scene = scene_of(&[(7, &tri)]);
     let rays = [
         Ray::new(Point3::new(0.25, 0.25, 3.0), -Vector3::z()),

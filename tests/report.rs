@@ -2,7 +2,7 @@
 //! intervals, and sharded runs joined by `avplug merge`.
 
 #[cfg(feature = "native")]
-use crate::support::avplug;
+use crate::support::{avplug, fails};
 
 /// The summary without its timing fields (a rollout run twice is timed anew).
 #[cfg(feature = "native")]
@@ -86,7 +86,7 @@ fn two_shards_merged_give_the_unsharded_summary_and_gaps_and_conflicts_are_repor
     assert!(stderr.contains("2 of 6 rollouts are missing"), "{stderr}");
     assert!(stderr.contains("tabletop tier 1 scene 1 avplug (shard 1/2)"), "{stderr}");
     let strict = avplug(&["merge", &path("s0"), "--out", &path("strict"), "--strict"]);
-    assert!(!strict.status.success());
+    fails(&strict);
 
     // A shard run with another seed is refused.
     std::fs::create_dir_all(dir("other")).unwrap();
@@ -94,8 +94,8 @@ fn two_shards_merged_give_the_unsharded_summary_and_gaps_and_conflicts_are_repor
     let spec = std::fs::read_to_string(dir("s1").join("spec.json")).unwrap().replace("\"seed\": 9", "\"seed\": 10");
     std::fs::write(dir("other").join("spec.json"), spec).unwrap();
     let o = avplug(&["merge", &path("s0"), &path("other"), "--out", &path("bad")]);
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && stderr.contains("batch.seed"), "{stderr}");
+    let stderr = fails(&o);
+    assert!(stderr.contains("batch.seed"), "{stderr}");
 
     // A shard whose row disagrees with another's copy of it is refused.
     let rows = std::fs::read_to_string(dir("all").join("rollouts.jsonl")).unwrap();
@@ -111,6 +111,6 @@ fn two_shards_merged_give_the_unsharded_summary_and_gaps_and_conflicts_are_repor
     std::fs::copy(dir("s0").join("spec.json"), dir("edited").join("spec.json")).unwrap();
     std::fs::write(dir("edited").join("rollouts.jsonl"), format!("{changed}\n")).unwrap();
     let o = avplug(&["merge", &path("s0"), &path("edited"), "--out", &path("bad")]);
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && stderr.contains("disagree on the rollout tabletop tier 1 scene 0"), "{stderr}");
+    let stderr = fails(&o);
+    assert!(stderr.contains("disagree on the rollout tabletop tier 1 scene 0"), "{stderr}");
 }

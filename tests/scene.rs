@@ -2,6 +2,7 @@
 //! objects, footprints and the `stable-poses` / `objects` commands.
 
 use std::f64::consts::PI;
+use std::path::Path;
 
 use avplug::geometry::TriangleMesh;
 use avplug::scene::shapes::{cuboid, prism_xz, revolve, uv_sphere};
@@ -14,7 +15,7 @@ use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::support::{avplug, ok, repo, write};
+use crate::support::{avplug, fails, ok, repo, write};
 
 fn unit_box(x: f64, y: f64, z: f64) -> TriangleMesh {
     cuboid(Point3::new(-x / 2.0, -y / 2.0, -z / 2.0), Point3::new(x / 2.0, y / 2.0, z / 2.0)).unwrap()
@@ -155,6 +156,16 @@ fn cube_obj_text(extra: &str) -> String {
     s
 }
 
+/// The mesh file `name` with contents `text`, written to `dir` and loaded at
+/// `scale`; it must be closed.
+fn load_closed(dir: &Path, name: &str, text: &str, scale: f64) -> TriangleMesh {
+    let path = dir.join(name);
+    write(&path, text);
+    let loaded = load_mesh(&path, scale).unwrap();
+    check_closed(name, &loaded).unwrap();
+    loaded
+}
+
 #[test]
 fn obj_round_trip_keeps_the_solid_and_applies_the_scale() {
     let dir = tempfile::tempdir().unwrap();
@@ -165,12 +176,9 @@ fn obj_round_trip_keeps_the_solid_and_applies_the_scale() {
     assert_eq!(loaded.triangles.len(), bulb.mesh.triangles.len());
     assert!((loaded.signed_volume() / bulb.mesh.signed_volume() - 1.0).abs() < 1e-6);
 
-    let cube = dir.path().join("cube.OBJ");
-    write(&cube, &cube_obj_text(""));
-    let scaled = load_mesh(&cube, 0.5).unwrap();
+    let scaled = load_closed(dir.path(), "cube.OBJ", &cube_obj_text(""), 0.5);
     let (lo, hi) = scaled.bounds();
     assert!(((hi - lo) - Vector3::new(1.0, 1.0, 1.0)).norm() < 1e-12);
-    check_closed("cube", &scaled).unwrap();
 }
 
 #[test]
@@ -201,12 +209,9 @@ fn stl_triangle_soup_is_welded_into_a_closed_mesh() {
         s += "endloop\nendfacet\n";
     }
     s += "endsolid cube\n";
-    let path = dir.path().join("cube.stl");
-    write(&path, &s);
-    let loaded = load_mesh(&path, 1.0).unwrap();
+    let loaded = load_closed(dir.path(), "cube.stl", &s, 1.0);
     assert_eq!(loaded.vertices.len(), 8, "STL vertices welded");
     assert_eq!(loaded.triangles.len(), 12);
-    check_closed("cube.stl", &loaded).unwrap();
     assert!((loaded.signed_volume() - 0.006).abs() < 1e-8);
 }
 
@@ -217,11 +222,8 @@ fn ply_quads_are_triangulated() {
                element face 6\nproperty list uchar int vertex_indices\nend_header\n\
                0 0 0\n1 0 0\n1 1 0\n0 1 0\n0 0 1\n1 0 1\n1 1 1\n0 1 1\n\
                4 0 3 2 1\n4 4 5 6 7\n4 0 1 5 4\n4 1 2 6 5\n4 2 3 7 6\n4 3 0 4 7\n";
-    let path = dir.path().join("cube.ply");
-    write(&path, ply);
-    let loaded = load_mesh(&path, 2.0).unwrap();
+    let loaded = load_closed(dir.path(), "cube.ply", ply, 2.0);
     assert_eq!(loaded.triangles.len(), 12);
-    check_closed("cube.ply", &loaded).unwrap();
     assert!((loaded.signed_volume() - 8.0).abs() < 1e-9);
 }
 
@@ -587,12 +589,10 @@ fn cli_reports_bad_meshes_and_lists_objects() {
     let path = dir.path().join("open.obj");
     write(&path, "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\n");
     let out = avplug(&["stable-poses", path.to_str().unwrap()]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = fails(&out);
     assert!(err.contains("open.obj") && err.contains("not watertight"), "{err}");
     let out = avplug(&["stable-poses", "no_such_object"]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("neither an existing mesh file nor a built-in object"));
+    assert!(fails(&out).contains("neither an existing mesh file nor a built-in object"));
 
     let out = avplug(&["objects", "--json", "--segments", "24"]);
     ok(&out);

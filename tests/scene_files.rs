@@ -26,109 +26,51 @@ fn scene_files_with_defects_get_errors_naming_file_object_and_problem() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let env = "environment = \"tabletop\"\n";
-    let e = load_err(d, "no_target.toml", &format!("{env}[[objects]]\nbuiltin = \"cfl\"\npose = {{ stable_pose = 0, x = 0.0, y = 0.0, yaw_deg = 0.0 }}\n"));
-    assert!(e.contains("no object is the target"), "{e}");
-    let e = load_err(
-        d,
-        "two_targets.toml",
-        &format!(
-            "{env}{GOOD_OBJECT}{}",
-            GOOD_OBJECT.replace("x = 0.0", "x = 0.1")
-        ),
-    );
-    assert!(e.contains("[0, 1]") && e.contains("exactly one"), "{e}");
-    let e = load_err(
-        d,
-        "nan.toml",
-        &format!("{env}{}", GOOD_OBJECT.replace("x = 0.0", "x = nan")),
-    );
-    assert!(
-        e.contains("object 0 (lightbulb)") && e.contains("NaN"),
-        "{e}"
-    );
-    let e = load_err(
-        d,
-        "off.toml",
-        &format!("{env}{}", GOOD_OBJECT.replace("x = 0.0", "x = 0.19")),
-    );
-    assert!(
-        e.contains("object 0 (lightbulb)") && e.contains("off the worksurface"),
-        "{e}"
-    );
-    let e = load_err(
-        d,
-        "missing.toml",
-        &format!(
-            "{env}{}",
-            GOOD_OBJECT.replace("builtin = \"lightbulb\"", "mesh = \"nope.obj\"")
-        ),
-    );
-    assert!(
-        e.contains("object 0 (nope.obj)") && e.contains("nope.obj"),
-        "{e}"
-    );
-    write(
-        &d.join("broken.obj"),
-        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
-    );
-    let e = load_err(
-        d,
-        "bad_mesh.toml",
-        &format!(
-            "{env}{}",
-            GOOD_OBJECT.replace("builtin = \"lightbulb\"", "mesh = \"broken.obj\"")
-        ),
-    );
-    assert!(
-        e.contains("object 0 (broken.obj)") && e.contains("broken.obj"),
-        "{e}"
-    );
-    let e = load_err(
-        d,
-        "unknown.toml",
-        &format!("{env}colour = \"red\"\n{GOOD_OBJECT}"),
-    );
-    assert!(e.contains("colour"), "{e}");
-    let e = load_err(
-        d,
-        "builtin.toml",
-        &format!("{env}{}", GOOD_OBJECT.replace("lightbulb", "teapot")),
-    );
-    assert!(e.contains("teapot") && e.contains("not a built-in"), "{e}");
-    let e = load_err(
-        d,
-        "index.toml",
-        &format!(
-            "{env}{}",
-            GOOD_OBJECT.replace("stable_pose = 0", "stable_pose = 99")
-        ),
-    );
-    assert!(e.contains("stable pose 99 does not exist"), "{e}");
-    let e = load_err(
-        d,
-        "halfpose.toml",
-        &format!("{env}{}", GOOD_OBJECT.replace(", yaw_deg = 0.0", "")),
-    );
-    assert!(e.contains("stable_pose") && e.contains("together"), "{e}");
+    // The good object with one edit, in the tabletop environment.
+    let edited = |from: &str, to: &str| format!("{env}{}", GOOD_OBJECT.replace(from, to));
+    write(&d.join("broken.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
     let skew = "pose = { transform = [[1.0, 0.5, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]] }";
-    let e = load_err(
-        d,
-        "skew.toml",
-        &format!(
-            "{env}{}",
-            GOOD_OBJECT.replace(
-                "pose = { stable_pose = 0, x = 0.0, y = 0.0, yaw_deg = 0.0 }",
-                skew
-            )
+    // (file, text, what its error must say besides the file name)
+    let cases: [(&str, String, &[&str]); 12] = [
+        (
+            "no_target.toml",
+            format!("{env}[[objects]]\nbuiltin = \"cfl\"\npose = {{ stable_pose = 0, x = 0.0, y = 0.0, yaw_deg = 0.0 }}\n"),
+            &["no object is the target"],
         ),
-    );
-    assert!(e.contains("not a rotation"), "{e}");
-    let e = load_err(
-        d,
-        "env.toml",
-        &format!("environment = \"kitchen\"\n{GOOD_OBJECT}"),
-    );
-    assert!(e.contains("kitchen"), "{e}");
+        (
+            "two_targets.toml",
+            format!("{env}{GOOD_OBJECT}{}", GOOD_OBJECT.replace("x = 0.0", "x = 0.1")),
+            &["[0, 1]", "exactly one"],
+        ),
+        ("nan.toml", edited("x = 0.0", "x = nan"), &["object 0 (lightbulb)", "NaN"]),
+        ("off.toml", edited("x = 0.0", "x = 0.19"), &["object 0 (lightbulb)", "off the worksurface"]),
+        (
+            "missing.toml",
+            edited("builtin = \"lightbulb\"", "mesh = \"nope.obj\""),
+            &["object 0 (nope.obj)", "nope.obj"],
+        ),
+        (
+            "bad_mesh.toml",
+            edited("builtin = \"lightbulb\"", "mesh = \"broken.obj\""),
+            &["object 0 (broken.obj)", "broken.obj"],
+        ),
+        ("unknown.toml", format!("{env}colour = \"red\"\n{GOOD_OBJECT}"), &["colour"]),
+        ("builtin.toml", edited("lightbulb", "teapot"), &["teapot", "not a built-in"]),
+        ("index.toml", edited("stable_pose = 0", "stable_pose = 99"), &["stable pose 99 does not exist"]),
+        ("halfpose.toml", edited(", yaw_deg = 0.0", ""), &["stable_pose", "together"]),
+        (
+            "skew.toml",
+            edited("pose = { stable_pose = 0, x = 0.0, y = 0.0, yaw_deg = 0.0 }", skew),
+            &["not a rotation"],
+        ),
+        ("env.toml", format!("environment = \"kitchen\"\n{GOOD_OBJECT}"), &["kitchen"]),
+    ];
+    for (name, text, needles) in &cases {
+        let e = load_err(d, name, text);
+        for needle in needles.iter() {
+            assert!(e.contains(needle), "{name}: no {needle:?} in {e}");
+        }
+    }
 }
 
 #[test]

@@ -1,6 +1,6 @@
 //! `avplug show TRACE --step K`: the step pictures of a traced rollout, through the real binary.
 
-use crate::support::{avplug, stderr};
+use crate::support::{avplug, fails};
 
 #[test]
 fn a_trace_without_a_header_is_refused_with_a_clear_error() {
@@ -8,8 +8,8 @@ fn a_trace_without_a_header_is_refused_with_a_clear_error() {
     let trace = dir.path().join("old.jsonl");
     std::fs::write(&trace, "{\"step\":0,\"view\":{\"position\":[0.0,0.0,0.6],\"focal_point\":[0.0,0.0,0.0]}}\n").unwrap();
     let out = avplug(&["show", trace.to_str().unwrap(), "--step", "0"]);
-    assert!(!out.status.success());
-    assert!(stderr(&out).contains("has no header line"), "{}", stderr(&out));
+    let err = fails(&out);
+    assert!(err.contains("has no header line"), "{err}");
 }
 
 #[cfg(feature = "native")]
@@ -79,9 +79,8 @@ mod replay {
     fn a_step_beyond_the_trace_is_a_clear_error() {
         let dir = tempfile::tempdir().unwrap();
         let trace = traced_rollout(dir.path());
-        let out = show(&trace, "7", &dir.path().join("pics"));
-        assert!(!out.status.success());
-        assert!(stderr(&out).contains("--step 7 is beyond the trace") && stderr(&out).contains("steps 0 to 1"), "{}", stderr(&out));
+        let err = fails(&show(&trace, "7", &dir.path().join("pics")));
+        assert!(err.contains("--step 7 is beyond the trace") && err.contains("steps 0 to 1"), "{err}");
     }
 
     #[test]
@@ -97,9 +96,7 @@ mod replay {
         record["view"]["position"][0] = serde_json::json!(x + 0.02);
         lines[k] = record.to_string();
         std::fs::write(&trace, lines.join("\n") + "\n").unwrap();
-        let out = show(&trace, "1", &dir.path().join("pics"));
-        assert!(!out.status.success());
-        let err = stderr(&out);
+        let err = fails(&show(&trace, "1", &dir.path().join("pics")));
         assert!(err.contains("does not match the trace") && err.contains("step 1"), "{err}");
     }
 
@@ -110,8 +107,7 @@ mod replay {
         let scene = dir.path().join("hidden.toml");
         let text = std::fs::read_to_string(&scene).unwrap();
         std::fs::write(&scene, text.replace("x = -0.12", "x = -0.10")).unwrap();
-        let out = show(&trace, "0", &dir.path().join("pics"));
-        assert!(!out.status.success());
-        assert!(stderr(&out).contains("changed since the trace was written"), "{}", stderr(&out));
+        let err = fails(&show(&trace, "0", &dir.path().join("pics")));
+        assert!(err.contains("changed since the trace was written"), "{err}");
     }
 }

@@ -2,11 +2,17 @@
 //! depth, geometry ids, target masks and the documented test scenes.
 
 use avplug::render::NO_HIT;
-use avplug::scene::{object_id, SimScene, ENVIRONMENT_ID};
+use avplug::scene::{object_id, Observation, SimScene, ENVIRONMENT_ID};
 use avplug::sensor::DepthImage;
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use crate::support::{repo, view};
+
+/// The geometry ids of the pixels with a depth return, in raster order (the
+/// order of the deprojected points).
+fn returned_ids(obs: &Observation) -> Vec<u32> {
+    obs.ids.iter().zip(&obs.depth.depth).filter(|(_, d)| **d != 0.0).map(|(id, _)| *id).collect()
+}
 
 #[test]
 fn renders_have_depth_ids_and_a_target_mask_consistent_with_the_geometry() {
@@ -27,13 +33,7 @@ fn renders_have_depth_ids_and_a_target_mask_consistent_with_the_geometry() {
     );
     // Table pixels deproject onto z = 0, object pixels onto their object's box.
     let points = obs.points().unwrap();
-    let ids: Vec<u32> = obs
-        .ids
-        .iter()
-        .zip(&obs.depth.depth)
-        .filter(|(_, d)| **d != 0.0)
-        .map(|(id, _)| *id)
-        .collect();
+    let ids = returned_ids(&obs);
     assert_eq!(points.len(), ids.len());
     let boxes: Vec<_> = sim
         .scene()
@@ -161,13 +161,7 @@ fn geometry_ids_are_stable_per_object() {
         .depth
         .deproject(&obs.intrinsics, &obs.world_from_camera, None)
         .unwrap();
-    let ids: Vec<u32> = obs
-        .ids
-        .iter()
-        .zip(&obs.depth.depth)
-        .filter(|(_, d)| **d != 0.0)
-        .map(|(id, _)| *id)
-        .collect();
+    let ids = returned_ids(&obs);
     for (k, o) in sim.scene().objects.iter().enumerate() {
         let (lo, hi) = o.world_mesh().bounds();
         for (p, _) in points

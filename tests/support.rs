@@ -13,10 +13,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use avplug::geometry::mesh::TriangleMesh;
-use avplug::geometry::{BinaryGrid, Contour, Polygon, PolygonWithHoles, SphericalAngles, ViewSphere};
+use avplug::geometry::{BinaryGrid, Contour, MinkowskiSum, Polygon, PolygonWithHoles, SphericalAngles, ViewSphere};
 use avplug::planner::View;
 use avplug::sensor::{look_at, DepthImage, Intrinsics};
-use avplug::map::{InsertOptions, OccupancyMap};
+use avplug::map::{InsertOptions, OccupancyMap, RayOutcome, UnknownPolicy};
 use avplug::Error;
 use nalgebra::{Point2, Point3, Vector3};
 use rand::{Rng, SeedableRng};
@@ -63,6 +63,12 @@ pub fn ok(out: &Output) -> String {
     let stdout = String::from_utf8_lossy(&out.stdout).to_string();
     assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
     stdout
+}
+
+/// The standard error of a run that must have failed (else a panic showing its output).
+pub fn fails(out: &Output) -> String {
+    assert!(!out.status.success(), "avplug succeeded where it should fail:\n{}", String::from_utf8_lossy(&out.stdout));
+    stderr(out)
 }
 
 /// The standard error of a run, as text.
@@ -175,6 +181,35 @@ pub fn box_faces_seen_from(origin: &Point3<f64>, min: &Point3<f64>, max: &Point3
 /// The box faces the sensor sees (only the near face), on a 5 mm grid.
 pub fn box_cloud() -> Vec<Point3<f64>> {
     box_faces_seen_from(&sensor(), &box_min(), &box_max(), 0.005)
+}
+
+/// `map`, fresh, with the box cloud inserted from the sensor with `options`.
+pub fn with_box_scene<M: OccupancyMap>(mut map: M, options: &InsertOptions) -> M {
+    map.insert_point_cloud(&box_cloud(), sensor(), options).unwrap();
+    map
+}
+
+/// A box-scene map seen from the sensor sideways (+y): the neighbouring cell
+/// was never crossed, so it blocks as unknown one cell away, and passing
+/// through unknown space the ray is clear.
+pub fn assert_sideways_unknown(map: &impl OccupancyMap) {
+    match map.cast_ray(sensor(), Vector3::y(), 1.0, UnknownPolicy::Block).unwrap() {
+        RayOutcome::Unknown { point, distance } => {
+            assert!((distance - RES).abs() < 1e-6, "{distance}");
+            assert!((point - Point3::new(0.01, 0.03, 0.01)).norm() < 1e-6, "{point:?}");
+        }
+        other => panic!("expected unknown, got {other:?}"),
+    }
+    assert_eq!(map.cast_ray(sensor(), Vector3::y(), 1.0, UnknownPolicy::PassThrough).unwrap(), RayOutcome::Clear);
+}
+
+/// An empty map is unknown everywhere: only a ray passing through unknown space is clear.
+pub fn assert_empty_is_unknown(empty: &impl OccupancyMap) {
+    assert_eq!(empty.cast_ray(sensor(), Vector3::z(), 1.0, UnknownPolicy::PassThrough).unwrap(), RayOutcome::Clear);
+    assert!(matches!(
+        empty.cast_ray(sensor(), Vector3::z(), 1.0, UnknownPolicy::Block).unwrap(),
+        RayOutcome::Unknown { .. }
+    ));
 }
 
 /// The point at `x` on the sensor's +x axis.
@@ -312,6 +347,13 @@ pub fn assert_same_ring_within(ring: &Polygon, expected: &[(f64, f64)], tol: f64
     );
 }
 
+/// The one polygon with holes that `backend` sums `region` and `convex` to.
+pub fn single_sum(backend: &dyn MinkowskiSum, region: &PolygonWithHoles, convex: &Polygon) -> PolygonWithHoles {
+    let mut out = backend.minkowski_sum(region, convex).expect("valid input");
+    assert_eq!(out.len(), 1, "a polygon with holes sums to one polygon with holes: {out:?}");
+    out.pop().unwrap()
+}
+
 /// The problem of an `InvalidInput` about `expected_what`; panics on anything else.
 pub fn expect_invalid(result: avplug::Result<Vec<PolygonWithHoles>>, expected_what: &str) -> String {
     match result {
@@ -324,6 +366,16 @@ pub fn expect_invalid(result: avplug::Result<Vec<PolygonWithHoles>>, expected_wh
 }
 
 // ---------------------------------------------------------------- meshes
+
+/// The triangle (0, 0, 1), (1, 0, 1), (0, 1, 1): counter-clockwise seen from +z.
+pub fn triangle_at_z1() -> TriangleMesh {
+    TriangleMesh::new(
+        "tri",
+        vec![Point3::new(0.0, 0.0, 1.0), Point3::new(1.0, 0.0, 1.0), Point3::new(0.0, 1.0, 1.0)],
+        vec![[0, 1, 2]],
+    )
+    .unwrap()
+}
 
 /// An axis-aligned box centred at `c` with half-extents `h`, wound outward.
 pub fn cuboid(c: [f64; 3], h: [f64; 3]) -> TriangleMesh {
