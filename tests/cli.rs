@@ -1,17 +1,24 @@
 //! The real binary, run as a user would.
 
-use std::process::Command;
+use avplug::backends::Backends;
+use avplug::geometry::{SphericalAngles, ViewSphere};
+use avplug::geometry::View;
+use avplug::render::NO_HIT;
+use avplug::scene::environment::box_mesh;
+use avplug::scene::{sample_scene, write_obj, Environment, EnvironmentKind, ObjectSet, SamplerOptions, Scene, SceneFile, SimScene};
+use avplug::sensor::frames::read_frame;
+use nalgebra::Point3;
 
-pub fn avplug(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_avplug")).args(args).output().expect("run avplug")
-}
+use crate::scene_files::GOOD_OBJECT;
+#[cfg(feature = "native")]
+use crate::support::test_scene;
+use crate::support::{avplug, fails, ok, repo, stderr, write};
 
 #[test]
 #[cfg(feature = "native")]
 fn selftest_reports_every_bridge_ok() {
     let out = avplug(&["selftest"]);
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = ok(&out);
     for lib in ["octomap", "cgal", "opencv", "embree"] {
         assert!(stdout.lines().any(|l| l.starts_with(lib) && l.contains(" ok: ")), "no ok line for {lib}:\n{stdout}");
     }
@@ -20,8 +27,7 @@ fn selftest_reports_every_bridge_ok() {
 #[test]
 fn unknown_subcommands_fail_with_usage() {
     let out = avplug(&["no-such-command"]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("Usage"));
+    assert!(fails(&out).contains("Usage"));
 }
 
 /// `avplug rollout ... --json` as a JSON value.
@@ -31,13 +37,8 @@ fn rollout_json(args: &[&str]) -> serde_json::Value {
     all.extend_from_slice(args);
     all.push("--json");
     let out = avplug(&all);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    ok(&out);
     serde_json::from_slice(&out.stdout).expect("rollout JSON")
-}
-
-#[cfg(feature = "native")]
-fn scene(name: &str) -> String {
-    format!("{}/scenes/test/{name}.toml", env!("CARGO_MANIFEST_DIR"))
 }
 
 #[test]
@@ -46,14 +47,14 @@ fn a_target_in_the_open_is_grasped_from_the_first_observation() {
     // AVPLUG takes a grasp it sees from the initial view: at most the move
     // that aligns with it (a step only when the grasp lies beyond psi).
     for policy in ["avplug", "visibility"] {
-        let r = rollout_json(&[&scene("open"), "--policy", policy, "--initial", "45,0"]);
+        let r = rollout_json(&[&test_scene("open"), "--policy", policy, "--initial", "45,0"]);
         assert_eq!(r["success"], true, "{policy}: {r}");
         assert_eq!(r["steps"], r["align_steps"], "{policy}: {r}");
         assert!(r["steps"].as_u64().unwrap() <= 1, "{policy}: {r}");
     }
     // GridSearch only takes grasps within psi of a grid view: a few 5 deg
     // moves along the row find one.
-    let g = rollout_json(&[&scene("open"), "--policy", "gridsearch", "--initial", "45,0"]);
+    let g = rollout_json(&[&test_scene("open"), "--policy", "gridsearch", "--initial", "45,0"]);
     assert_eq!(g["success"], true, "{g}");
     assert_eq!(g["align_steps"], 0, "{g}");
     assert!(g["steps"].as_u64().unwrap() <= 5, "{g}");
@@ -66,7 +67,7 @@ fn a_target_hidden_behind_a_box_is_found_by_avplug_in_one_move_and_by_gridsearch
     let trace = dir.path().join("trace.jsonl");
     let maps = dir.path().join("maps");
     let a = rollout_json(&[
-        &scene("hidden"),
+        &test_scene("hidden"),
         "--initial",
         "60,0",
         "--trace",
@@ -93,7 +94,7 @@ fn a_target_hidden_behind_a_box_is_found_by_avplug_in_one_move_and_by_gridsearch
     let bt = maps.join("step000.bt");
     assert!(std::fs::metadata(&bt).unwrap().len() > 100, "{}", bt.display());
 
-    let g = rollout_json(&[&scene("hidden"), "--policy", "gridsearch", "--initial", "60,0"]);
+    let g = rollout_json(&[&test_scene("hidden"), "--policy", "gridsearch", "--initial", "60,0"]);
     assert_eq!(g["success"], true, "{g}");
     assert!(g["steps"].as_u64().unwrap() > 5, "{g}");
 }
@@ -101,7 +102,7 @@ fn a_target_hidden_behind_a_box_is_found_by_avplug_in_one_move_and_by_gridsearch
 #[test]
 #[cfg(feature = "native")]
 fn a_target_behind_a_gap_is_reached_through_it() {
-    let r = rollout_json(&[&scene("gap"), "--initial", "70,60"]);
+    let r = rollout_json(&[&test_scene("gap"), "--initial", "70,60"]);
     assert_eq!(r["success"], true, "{r}");
     let approach = &r["approach"];
     // The successful approach runs through the gap: toward -x, nearly level in y.
@@ -112,7 +113,7 @@ fn a_target_behind_a_gap_is_reached_through_it() {
 #[test]
 #[cfg(feature = "native")]
 fn rollouts_are_deterministic_and_the_pure_backends_agree() {
-    let args = [scene("hidden"), "--seed".into(), "4".into()];
+    let args = [test_scene("hidden"), "--seed".into(), "4".into()];
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let a = rollout_json(&args);
     let b = rollout_json(&args);
@@ -135,8 +136,7 @@ fn an_interrupted_experiment_resumes_without_loss_or_duplicates() {
             "experiment", "--envs", "tabletop", "--tiers", "1", "--policies", "avplug,gridsearch", "--rollouts", "2",
             "--seed", "9", "--out", out, "--quiet",
         ]);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        String::from_utf8_lossy(&o.stdout).to_string()
+        ok(&o)
     };
     let first = run();
     assert!(first.contains("| tabletop | 1 | avplug |"), "{first}");
@@ -174,9 +174,8 @@ fn an_interrupted_experiment_resumes_without_loss_or_duplicates() {
 #[test]
 #[cfg(feature = "native")]
 fn rollout_stages_prints_the_median_of_each_stage_per_branch() {
-    let out = avplug(&["rollout", &scene("hidden"), "--initial", "60,0", "--stages"]);
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    let out = avplug(&["rollout", &test_scene("hidden"), "--initial", "60,0", "--stages"]);
+    let stdout = ok(&out);
     let summary: Vec<&str> = stdout.lines().skip_while(|l| !l.starts_with("median planning time per stage over 2 steps")).collect();
     assert_eq!(summary.len(), 3, "{stdout}");
     let hidden = summary.iter().find(|l| l.trim_start().starts_with("hidden-target")).expect("hidden-target line");
@@ -192,7 +191,7 @@ fn location_sums_through_cgal_polygons_give_the_same_rollout() {
     let dir = tempfile::tempdir().unwrap();
     let config = dir.path().join("polygon.toml");
     std::fs::write(&config, "location_sums = \"polygon\"\n").unwrap();
-    let hidden = scene("hidden");
+    let hidden = test_scene("hidden");
     for initial in ["60,0", "60,30"] {
         let fast = rollout_json(&[&hidden, "--initial", initial]);
         let cgal = rollout_json(&[&hidden, "--initial", initial, "--config", config.to_str().unwrap()]);
@@ -202,6 +201,180 @@ fn location_sums_through_cgal_polygons_give_the_same_rollout() {
     }
     std::fs::write(&config, "location_sums = \"raster\"\n").unwrap();
     let out = avplug(&["rollout", &hidden, "--config", config.to_str().unwrap()]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("location_sums"), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = fails(&out);
+    assert!(err.contains("location_sums"), "{err}");
+}
+
+// ---------------------------------------------------------------- scenes: sample, render, inspect
+
+#[test]
+fn cli_samples_renders_and_inspects_a_builtin_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("t2.toml");
+    let s = scene.to_str().unwrap();
+    ok(&avplug(&[
+        "scene", "sample", "--env", "counter", "--tier", "2", "--seed", "5", "--out", s,
+    ]));
+    let file = SceneFile::read(&scene).unwrap();
+    assert_eq!(file.environment, EnvironmentKind::Counter);
+    assert_eq!(
+        file,
+        sample_scene(
+            &Environment::new(EnvironmentKind::Counter),
+            &ObjectSet::tier(2).unwrap(),
+            5,
+            &SamplerOptions::default()
+        )
+        .unwrap()
+    );
+    let out = dir.path().join("frame");
+    let o = out.to_str().unwrap();
+    let stdout = ok(&avplug(&[
+        "render", s, "--view", "60,-20", "--focal", "0.05,0", "--out", o,
+    ]));
+    assert!(stdout.contains("target pixels"));
+    for f in [
+        "depth.png",
+        "depth.npy",
+        "mask.png",
+        "camera.json",
+        "ids.png",
+        "preview.png",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let frame = read_frame(&out).unwrap();
+    let sim = SimScene::load(&scene, Backends::default().ray_casters).unwrap();
+    let v = View::on_sphere(
+        &ViewSphere::new(0.6).unwrap(),
+        SphericalAngles {
+            polar_deg: 60.0,
+            azimuth_deg: -20.0,
+        },
+        Point3::new(0.05, 0.0, 0.0),
+    );
+    let obs = sim.render(&v).unwrap();
+    assert_eq!(frame.depth, obs.depth);
+    assert_eq!(frame.target_mask, obs.target_mask);
+    let ids = image::open(out.join("ids.png")).unwrap().into_luma16();
+    for (a, b) in ids.as_raw().iter().zip(&obs.ids) {
+        assert_eq!(*a as u32, if *b == NO_HIT { 65535 } else { *b });
+    }
+    let preview = image::open(out.join("preview.png")).unwrap().into_rgb8();
+    assert_eq!(preview.dimensions(), (640, 480));
+    // Target pixels are red in the preview.
+    let i = obs
+        .target_mask
+        .iter()
+        .position(|m| *m)
+        .expect("target visible");
+    let px = preview.get_pixel(i as u32 % 640, i as u32 / 640);
+    assert!(px[0] > 2 * px[1] && px[0] > 2 * px[2], "{px:?}");
+    let stdout = ok(&avplug(&[
+        "inspect", s, "--view", "60,-20", "--focal", "0.05,0",
+    ]));
+    assert!(
+        stdout.contains("<- target")
+            && stdout.contains("fire_extinguisher")
+            && stdout.contains("glass bulb"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains(&format!("target {} pixels", obs.target_pixels())),
+        "{stdout}"
+    );
+    // A view inside the counter's cabinet renders, with a warning.
+    let out2 = avplug(&[
+        "render",
+        s,
+        "--view",
+        "20,0",
+        "--out",
+        dir.path().join("blocked").to_str().unwrap(),
+    ]);
+    ok(&out2);
+    assert!(stderr(&out2).contains("outside the scene's bounds"));
+}
+
+#[test]
+fn cli_works_on_a_user_mesh() {
+    let dir = tempfile::tempdir().unwrap();
+    // A 5 x 3 x 8 cm block, in millimetres.
+    let mesh = box_mesh([-25.0, -15.0, 0.0], [25.0, 15.0, 80.0]);
+    write_obj(dir.path().join("block.obj"), &mesh).unwrap();
+    let set = dir.path().join("set.toml");
+    write(&set, "[[objects]]\nmesh = \"block.obj\"\nscale = 0.001\ntarget = true\n[[objects]]\nbuiltin = \"cfl\"\ncount = 3\n[[objects]]\nmesh = \"block.obj\"\nscale = 0.001\ndensity = 300.0\ncount = 2\n");
+    let scene = dir.path().join("sub").join("mine.toml");
+    std::fs::create_dir_all(scene.parent().unwrap()).unwrap();
+    let s = scene.to_str().unwrap();
+    ok(&avplug(&[
+        "scene",
+        "sample",
+        "--env",
+        "tabletop",
+        "--objects",
+        set.to_str().unwrap(),
+        "--seed",
+        "1",
+        "--out",
+        s,
+    ]));
+    let loaded = Scene::load(&scene).unwrap();
+    assert_eq!(loaded.objects.len(), 6);
+    let size = loaded.target().object.model.size();
+    assert!(
+        (size.x - 0.05).abs() < 1e-9 && (size.z - 0.08).abs() < 1e-9,
+        "{size:?}"
+    );
+    let out = dir.path().join("frame");
+    ok(&avplug(&[
+        "render",
+        s,
+        "--view",
+        "0,0",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    let frame = read_frame(&out).unwrap();
+    assert!(frame.target_mask.iter().filter(|m| **m).count() > 500);
+    let stdout = ok(&avplug(&["inspect", s, "--view", "0,0"]));
+    assert!(
+        stdout.contains("block.obj") && stdout.contains("body"),
+        "{stdout}"
+    );
+    // A scene file with a relative mesh path next to it.
+    std::fs::copy(
+        dir.path().join("block.obj"),
+        dir.path().join("sub").join("block.obj"),
+    )
+    .unwrap();
+    let rel = dir.path().join("sub").join("rel.toml");
+    write(&rel, "environment = \"tabletop\"\n[[objects]]\nmesh = \"block.obj\"\nscale = 0.001\ntarget = true\npose = { stable_pose = 0, x = 0.0, y = 0.0, yaw_deg = 10.0 }\n");
+    ok(&avplug(&["inspect", rel.to_str().unwrap()]));
+}
+
+#[test]
+fn cli_rejects_bad_scene_files_and_arguments_clearly() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    write(
+        &bad,
+        &format!("environment = \"tabletop\"\n{GOOD_OBJECT}{GOOD_OBJECT}"),
+    );
+    let (bad, out_dir) = (bad.to_str().unwrap(), dir.path().to_str().unwrap());
+    let good = repo("scenes/test/open.toml");
+    let sampled = dir.path().join("x.toml");
+    // (arguments, what the error must say)
+    let cases: [(Vec<&str>, &[&str]); 4] = [
+        (vec!["render", bad, "--view", "30,0", "--out", out_dir], &["bad.toml", "target"]),
+        (vec!["inspect", bad], &["bad.toml", "target"]),
+        (vec!["render", good.to_str().unwrap(), "--view", "30", "--out", out_dir], &["--view"]),
+        (vec!["scene", "sample", "--tier", "7", "--out", sampled.to_str().unwrap()], &["tier"]),
+    ];
+    for (args, needles) in &cases {
+        let err = fails(&avplug(args));
+        for needle in needles.iter() {
+            assert!(err.contains(needle), "{args:?}: no {needle:?} in {err}");
+        }
+    }
 }

@@ -2,7 +2,6 @@
 //! model and its ground-truth and predicted collision checks, and the
 //! `grasps` / `quality-map` commands.
 
-use avplug::backends::native::OcTree;
 use avplug::geometry::mesh::TriangleMesh;
 use avplug::grasp::{
     oracle_grasps, plan_depth_grasps, CheckTally, DepthPlannerParams, GroundTruthChecker, GroundTruthParams,
@@ -15,8 +14,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::cli::avplug;
-use crate::support::block;
+use crate::support::{avplug, block, fails, ok};
 
 // ---------------------------------------------------------------- shapes
 
@@ -447,6 +445,7 @@ fn check_tally_counts_both_kinds_of_disagreement() {
 mod octree {
     use super::*;
     use avplug::grasp::{compare_checks, octree_ray_check, CheckDisagreement, OctreeRayParams};
+    use avplug::backends::native::OcTree;
     use avplug::map::{InsertOptions, OccupancyMap, RayOutcome};
 
     /// Renders `meshes` (target first) from each camera, deprojects, inserts
@@ -611,7 +610,7 @@ fn grasps_command_prints_statistics_json_and_a_picture() {
     let png = dir.path().join("grasps.png");
     let (cache_s, png_s) = (cache.to_str().unwrap(), png.to_str().unwrap());
     let out = avplug(&["grasps", "lightbulb", "--count", "150", "--cache", cache_s, "--json", "--png", png_s]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    ok(&out);
     let grasps: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(grasps.len(), 150);
     for g in &grasps {
@@ -633,8 +632,7 @@ fn grasps_command_prints_statistics_json_and_a_picture() {
     assert!(green > 200 && red > 50, "green {green} red {red}");
     // Statistics from the cache: same grasps, histogram of 10 bins summing to the count.
     let out = avplug(&["grasps", "lightbulb", "--count", "150", "--cache", cache_s]);
-    assert!(out.status.success());
-    let text = String::from_utf8_lossy(&out.stdout);
+    let text = ok(&out);
     assert!(text.contains("grasps      150"), "{text}");
     let counted: usize = text
         .lines()
@@ -644,8 +642,7 @@ fn grasps_command_prints_statistics_json_and_a_picture() {
     assert_eq!(counted, 150, "{text}");
     // Bad input fails with a message.
     let out = avplug(&["grasps", "no_such_object"]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no_such_object"));
+    assert!(fails(&out).contains("no_such_object"));
 }
 
 #[test]
@@ -654,7 +651,7 @@ fn grasps_command_reads_mesh_files() {
     let path = dir.path().join("box.obj");
     avplug::scene::write_obj(&path, &block([-0.03, -0.03, 0.0], [0.03, 0.03, 0.04])).unwrap();
     let out = avplug(&["grasps", path.to_str().unwrap(), "--count", "100", "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    ok(&out);
     let grasps: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
     // About half of a 6 cm box's surface lies a cup radius or more from an
     // edge: those grasps seal, the ones over an edge do not.
@@ -668,7 +665,7 @@ fn quality_map_command_writes_json_and_png() {
     let dir = tempfile::tempdir().unwrap();
     let png = dir.path().join("map.png");
     let out = avplug(&["quality-map", "lightbulb", "--count", "150", "--png", png.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    ok(&out);
     let map: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(map["polar_bins"].as_u64(), Some(36));
     assert_eq!(map["azimuth_bins"].as_u64(), Some(72));

@@ -3,32 +3,25 @@
 use avplug::backends::Backends;
 use avplug::geometry::View;
 use std::path::Path;
-use std::process::{Command, Output};
 
 
 use avplug::scene::SimScene;
 use avplug::sensor::frames::{write_npy_f32, write_png16};
 use nalgebra::{Point3, Vector3};
 
-fn avplug(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_avplug")).args(args).output().expect("run avplug")
-}
-
-fn scene(name: &str) -> String {
-    format!("{}/scenes/test/{name}.toml", env!("CARGO_MANIFEST_DIR"))
-}
+use crate::support::{avplug, fails, ok, test_scene};
 
 /// Renders `scene` from `view` ("polar,azimuth") into `out`.
 fn render(scene: &str, view: &str, out: &Path) {
     let o = avplug(&["render", scene, "--view", view, "--out", out.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    ok(&o);
 }
 
 fn plan_json(frames: &Path, extra: &[&str]) -> serde_json::Value {
     let mut args = vec!["plan", frames.to_str().unwrap(), "--json"];
     args.extend_from_slice(extra);
     let o = avplug(&args);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    ok(&o);
     serde_json::from_slice(&o.stdout).expect("plan JSON")
 }
 
@@ -45,7 +38,7 @@ fn target_pixels_seen(scene_path: &str, view: &View) -> usize {
 
 fn assert_moves_to_a_view_that_sees_the_target(backends: &str) {
     let dir = tempfile::tempdir().unwrap();
-    let hidden = scene("hidden");
+    let hidden = test_scene("hidden");
     // Two frames from the front: the wall hides the bulb in both.
     render(&hidden, "60,0", &dir.path().join("000"));
     render(&hidden, "75,10", &dir.path().join("001"));
@@ -90,7 +83,7 @@ fn hidden_target_frames_move_to_a_view_that_sees_it_pure() {
 #[test]
 fn open_target_frame_gives_a_clear_depth_planner_grasp() {
     let dir = tempfile::tempdir().unwrap();
-    render(&scene("open"), "60,0", &dir.path().join("000"));
+    render(&test_scene("open"), "60,0", &dir.path().join("000"));
     let plan = plan_json(dir.path(), &["--backends", "pure"]);
     let r = &plan["records"][0];
     assert_eq!(r["plan"]["reasons"]["branch"], "grasp", "{r}");
@@ -117,12 +110,11 @@ fn open_target_frame_gives_a_clear_depth_planner_grasp() {
 #[test]
 fn the_text_report_names_the_decision_and_png_depth_is_read() {
     let dir = tempfile::tempdir().unwrap();
-    render(&scene("hidden"), "60,0", &dir.path().join("a"));
+    render(&test_scene("hidden"), "60,0", &dir.path().join("a"));
     // Depth from the 16-bit millimetre PNG alone.
     std::fs::remove_file(dir.path().join("a").join("depth.npy")).unwrap();
     let o = avplug(&["plan", dir.path().to_str().unwrap(), "--backends", "pure", "--polar", "45,75", "--azimuth", "-45,45", "--radius", "0.5"]);
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = ok(&o);
     assert!(stdout.contains("branch hidden-target"), "{stdout}");
     let last = stdout.lines().last().unwrap();
     assert!(last.starts_with("next: move the camera to"), "{stdout}");
@@ -135,9 +127,7 @@ fn the_text_report_names_the_decision_and_png_depth_is_read() {
 }
 
 fn plan_error(frames: &Path) -> String {
-    let o = avplug(&["plan", frames.to_str().unwrap(), "--backends", "pure"]);
-    assert!(!o.status.success(), "planned on bad input: {}", String::from_utf8_lossy(&o.stdout));
-    String::from_utf8_lossy(&o.stderr).into_owned()
+    fails(&avplug(&["plan", frames.to_str().unwrap(), "--backends", "pure"]))
 }
 
 #[test]
@@ -155,7 +145,7 @@ fn bad_frames_fail_naming_the_file() {
     // A single frame folder instead of the folder of frames.
     let frames = dir.path().join("frames");
     let frame = frames.join("000");
-    render(&scene("open"), "60,0", &frame);
+    render(&test_scene("open"), "60,0", &frame);
     let e = plan_error(&frame);
     assert!(e.contains("single frame"), "{e}");
 
@@ -183,15 +173,12 @@ fn bad_frames_fail_naming_the_file() {
 #[test]
 fn unknown_targets_and_bounds_are_rejected() {
     let dir = tempfile::tempdir().unwrap();
-    render(&scene("open"), "60,0", &dir.path().join("000"));
+    render(&test_scene("open"), "60,0", &dir.path().join("000"));
     let d = dir.path().to_str().unwrap();
     let o = avplug(&["plan", d, "--target", "no-such-object"]);
-    assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("no-such-object"));
+    assert!(fails(&o).contains("no-such-object"));
     let o = avplug(&["plan", d, "--polar", "75"]);
-    assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--polar 75"));
+    assert!(fails(&o).contains("--polar 75"));
     let o = avplug(&["plan", d, "--radius", "0.1"]);
-    assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("sphere radius"));
+    assert!(fails(&o).contains("sphere radius"));
 }

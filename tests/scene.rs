@@ -2,20 +2,20 @@
 //! objects, footprints and the `stable-poses` / `objects` commands.
 
 use std::f64::consts::PI;
-use std::io::Write;
 use std::path::Path;
-use std::process::Command;
 
 use avplug::geometry::TriangleMesh;
 use avplug::scene::shapes::{cuboid, prism_xz, revolve, uv_sphere};
 use avplug::scene::{
     check_closed, footprint, load_mesh, stable_poses, write_obj, BuiltinObject, MassProperties,
-    ObjectModel, StablePose,
+    ObjectModel, Scene, StablePose,
 };
 use avplug::Error;
 use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+use crate::support::{avplug, fails, ok, repo, write};
 
 fn unit_box(x: f64, y: f64, z: f64) -> TriangleMesh {
     cuboid(Point3::new(-x / 2.0, -y / 2.0, -z / 2.0), Point3::new(x / 2.0, y / 2.0, z / 2.0)).unwrap()
@@ -143,10 +143,6 @@ fn mass_properties_reject_bad_density_and_open_meshes() {
 
 // ---------------------------------------------------------------- files
 
-fn write_file(path: &Path, text: &str) {
-    std::fs::File::create(path).unwrap().write_all(text.as_bytes()).unwrap();
-}
-
 fn cube_obj_text(extra: &str) -> String {
     let mesh = unit_box(2.0, 2.0, 2.0);
     let mut s = String::new();
@@ -160,6 +156,16 @@ fn cube_obj_text(extra: &str) -> String {
     s
 }
 
+/// The mesh file `name` with contents `text`, written to `dir` and loaded at
+/// `scale`; it must be closed.
+fn load_closed(dir: &Path, name: &str, text: &str, scale: f64) -> TriangleMesh {
+    let path = dir.join(name);
+    write(&path, text);
+    let loaded = load_mesh(&path, scale).unwrap();
+    check_closed(name, &loaded).unwrap();
+    loaded
+}
+
 #[test]
 fn obj_round_trip_keeps_the_solid_and_applies_the_scale() {
     let dir = tempfile::tempdir().unwrap();
@@ -170,12 +176,9 @@ fn obj_round_trip_keeps_the_solid_and_applies_the_scale() {
     assert_eq!(loaded.triangles.len(), bulb.mesh.triangles.len());
     assert!((loaded.signed_volume() / bulb.mesh.signed_volume() - 1.0).abs() < 1e-6);
 
-    let cube = dir.path().join("cube.OBJ");
-    write_file(&cube, &cube_obj_text(""));
-    let scaled = load_mesh(&cube, 0.5).unwrap();
+    let scaled = load_closed(dir.path(), "cube.OBJ", &cube_obj_text(""), 0.5);
     let (lo, hi) = scaled.bounds();
     assert!(((hi - lo) - Vector3::new(1.0, 1.0, 1.0)).norm() < 1e-12);
-    check_closed("cube", &scaled).unwrap();
 }
 
 #[test]
@@ -206,12 +209,9 @@ fn stl_triangle_soup_is_welded_into_a_closed_mesh() {
         s += "endloop\nendfacet\n";
     }
     s += "endsolid cube\n";
-    let path = dir.path().join("cube.stl");
-    write_file(&path, &s);
-    let loaded = load_mesh(&path, 1.0).unwrap();
+    let loaded = load_closed(dir.path(), "cube.stl", &s, 1.0);
     assert_eq!(loaded.vertices.len(), 8, "STL vertices welded");
     assert_eq!(loaded.triangles.len(), 12);
-    check_closed("cube.stl", &loaded).unwrap();
     assert!((loaded.signed_volume() - 0.006).abs() < 1e-8);
 }
 
@@ -222,11 +222,8 @@ fn ply_quads_are_triangulated() {
                element face 6\nproperty list uchar int vertex_indices\nend_header\n\
                0 0 0\n1 0 0\n1 1 0\n0 1 0\n0 0 1\n1 0 1\n1 1 1\n0 1 1\n\
                4 0 3 2 1\n4 4 5 6 7\n4 0 1 5 4\n4 1 2 6 5\n4 2 3 7 6\n4 3 0 4 7\n";
-    let path = dir.path().join("cube.ply");
-    write_file(&path, ply);
-    let loaded = load_mesh(&path, 2.0).unwrap();
+    let loaded = load_closed(dir.path(), "cube.ply", ply, 2.0);
     assert_eq!(loaded.triangles.len(), 12);
-    check_closed("cube.ply", &loaded).unwrap();
     assert!((loaded.signed_volume() - 8.0).abs() < 1e-9);
 }
 
@@ -235,7 +232,7 @@ fn bad_mesh_files_get_errors_naming_file_and_defect() {
     let dir = tempfile::tempdir().unwrap();
     let check = |name: &str, text: &str, needle: &str| {
         let path = dir.path().join(name);
-        write_file(&path, text);
+        write(&path, text);
         let e = load_mesh(&path, 1.0).unwrap_err().to_string();
         assert!(e.contains(name) && e.contains(needle), "{name}: {e}");
     };
@@ -430,6 +427,16 @@ fn footprints_are_ccw_hulls_turned_by_yaw() {
     assert!(footprint(&mesh.vertices, &flat.transform, f64::NAN).is_err());
 }
 
+#[test]
+fn footprints_of_scene_objects_match_their_meshes() {
+    let scene = Scene::load(repo("scenes/tabletop_tier3.toml")).unwrap();
+    for o in &scene.objects {
+        let fp = o.footprint().unwrap();
+        let from_mesh = footprint(&o.object.model.mesh.vertices, &o.pose, 0.0).unwrap();
+        assert!((fp.area() - from_mesh.area()).abs() < 1e-9);
+    }
+}
+
 // ---------------------------------------------------------------- built-in objects
 
 #[test]
@@ -546,14 +553,10 @@ fn user_meshes_become_objects() {
 
 // ---------------------------------------------------------------- CLI
 
-fn avplug(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_avplug")).args(args).output().unwrap()
-}
-
 #[test]
 fn cli_stable_poses_of_a_builtin_and_a_mesh_file() {
     let out = avplug(&["stable-poses", "lightbulb"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    ok(&out);
     let poses: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let poses = poses.as_array().unwrap();
     assert!(poses.len() > 2);
@@ -567,9 +570,9 @@ fn cli_stable_poses_of_a_builtin_and_a_mesh_file() {
     // A 2 m OBJ cube given in centimetres-as-metres, scaled to 2 cm.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("cube.obj");
-    write_file(&path, &cube_obj_text(""));
+    write(&path, &cube_obj_text(""));
     let out = avplug(&["stable-poses", path.to_str().unwrap(), "--scale", "0.01"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    ok(&out);
     let poses: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let poses = poses.as_array().unwrap();
     assert_eq!(poses.len(), 6);
@@ -584,17 +587,15 @@ fn cli_stable_poses_of_a_builtin_and_a_mesh_file() {
 fn cli_reports_bad_meshes_and_lists_objects() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("open.obj");
-    write_file(&path, "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\n");
+    write(&path, "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\n");
     let out = avplug(&["stable-poses", path.to_str().unwrap()]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = fails(&out);
     assert!(err.contains("open.obj") && err.contains("not watertight"), "{err}");
     let out = avplug(&["stable-poses", "no_such_object"]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("neither an existing mesh file nor a built-in object"));
+    assert!(fails(&out).contains("neither an existing mesh file nor a built-in object"));
 
     let out = avplug(&["objects", "--json", "--segments", "24"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    ok(&out);
     let rows: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let names: Vec<&str> = rows.as_array().unwrap().iter().map(|r| r["name"].as_str().unwrap()).collect();
     assert_eq!(names, ["lightbulb", "cfl", "flashlight", "spray_bottle", "fire_extinguisher"]);

@@ -1,10 +1,6 @@
 //! `avplug show TRACE --step K`: the step pictures of a traced rollout, through the real binary.
 
-use crate::cli::avplug;
-
-fn stderr(out: &std::process::Output) -> String {
-    String::from_utf8_lossy(&out.stderr).to_string()
-}
+use crate::support::{avplug, fails};
 
 #[test]
 fn a_trace_without_a_header_is_refused_with_a_clear_error() {
@@ -12,8 +8,8 @@ fn a_trace_without_a_header_is_refused_with_a_clear_error() {
     let trace = dir.path().join("old.jsonl");
     std::fs::write(&trace, "{\"step\":0,\"view\":{\"position\":[0.0,0.0,0.6],\"focal_point\":[0.0,0.0,0.0]}}\n").unwrap();
     let out = avplug(&["show", trace.to_str().unwrap(), "--step", "0"]);
-    assert!(!out.status.success());
-    assert!(stderr(&out).contains("has no header line"), "{}", stderr(&out));
+    let err = fails(&out);
+    assert!(err.contains("has no header line"), "{err}");
 }
 
 #[cfg(feature = "native")]
@@ -21,14 +17,15 @@ mod replay {
     use std::path::Path;
 
     use super::*;
+    use crate::support::{ok, test_scene};
 
     /// Runs `rollout` on the hidden-target scene (a copy in `dir`) with a trace; returns the trace path.
     fn traced_rollout(dir: &Path) -> std::path::PathBuf {
         let scene = dir.join("hidden.toml");
-        std::fs::copy(format!("{}/scenes/test/hidden.toml", env!("CARGO_MANIFEST_DIR")), &scene).unwrap();
+        std::fs::copy(test_scene("hidden"), &scene).unwrap();
         let trace = dir.join("trace.jsonl");
         let out = avplug(&["rollout", scene.to_str().unwrap(), "--initial", "60,0", "--trace", trace.to_str().unwrap(), "--json"]);
-        assert!(out.status.success(), "{}", stderr(&out));
+        ok(&out);
         trace
     }
 
@@ -53,8 +50,7 @@ mod replay {
         assert_eq!(header["policy"], "avplug");
         let pics = dir.path().join("pics");
         let out = show(&trace, "0", &pics);
-        let stdout = String::from_utf8_lossy(&out.stdout);
-        assert!(out.status.success(), "{}", stderr(&out));
+        let stdout = ok(&out);
         assert!(stdout.contains("hidden-target"), "{stdout}");
         assert!(!stdout.contains("not drawn"), "{stdout}");
         for panel in ["a_depth", "b_slice", "c_location", "d_views", "e_quality", "scene3d"] {
@@ -74,8 +70,7 @@ mod replay {
         let trace = traced_rollout(dir.path());
         let pics = dir.path().join("pics");
         let out = show(&trace, "1", &pics);
-        let stdout = String::from_utf8_lossy(&out.stdout);
-        assert!(out.status.success(), "{}", stderr(&out));
+        let stdout = ok(&out);
         assert!(stdout.contains("c_location not drawn") && stdout.contains("d_views not drawn"), "{stdout}");
         assert!(pics.join("step001_a_depth.png").exists() && !pics.join("step001_d_views.png").exists());
     }
@@ -84,9 +79,8 @@ mod replay {
     fn a_step_beyond_the_trace_is_a_clear_error() {
         let dir = tempfile::tempdir().unwrap();
         let trace = traced_rollout(dir.path());
-        let out = show(&trace, "7", &dir.path().join("pics"));
-        assert!(!out.status.success());
-        assert!(stderr(&out).contains("--step 7 is beyond the trace") && stderr(&out).contains("steps 0 to 1"), "{}", stderr(&out));
+        let err = fails(&show(&trace, "7", &dir.path().join("pics")));
+        assert!(err.contains("--step 7 is beyond the trace") && err.contains("steps 0 to 1"), "{err}");
     }
 
     #[test]
@@ -102,9 +96,7 @@ mod replay {
         record["view"]["position"][0] = serde_json::json!(x + 0.02);
         lines[k] = record.to_string();
         std::fs::write(&trace, lines.join("\n") + "\n").unwrap();
-        let out = show(&trace, "1", &dir.path().join("pics"));
-        assert!(!out.status.success());
-        let err = stderr(&out);
+        let err = fails(&show(&trace, "1", &dir.path().join("pics")));
         assert!(err.contains("does not match the trace") && err.contains("step 1"), "{err}");
     }
 
@@ -115,8 +107,7 @@ mod replay {
         let scene = dir.path().join("hidden.toml");
         let text = std::fs::read_to_string(&scene).unwrap();
         std::fs::write(&scene, text.replace("x = -0.12", "x = -0.10")).unwrap();
-        let out = show(&trace, "0", &dir.path().join("pics"));
-        assert!(!out.status.success());
-        assert!(stderr(&out).contains("changed since the trace was written"), "{}", stderr(&out));
+        let err = fails(&show(&trace, "0", &dir.path().join("pics")));
+        assert!(err.contains("changed since the trace was written"), "{err}");
     }
 }
