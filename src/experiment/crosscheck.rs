@@ -59,9 +59,15 @@ pub fn compare_rollouts(
     }
     let same_views = |p: &[RolloutSummary; 2]| {
         p[0].views.len() == p[1].views.len()
-            && p[0].views.iter().zip(&p[1].views).all(|(u, v)| (0..3).all(|i| (u[i] - v[i]).abs() < 1e-9))
+            && p[0].views.iter().zip(&p[1].views).all(|(u, v)| (0..3).all(|i| (u[i] - v[i]).abs() <= tol.rollout_view_m))
     };
     let differing = pairs.iter().filter(|p| p[0].success != p[1].success || p[0].steps != p[1].steps || !same_views(p));
+    let largest_view_difference = pairs
+        .iter()
+        .filter(|p| p[0].views.len() == p[1].views.len())
+        .flat_map(|p| p[0].views.iter().zip(&p[1].views))
+        .flat_map(|(u, v)| (0..3).map(move |i| (u[i] - v[i]).abs()))
+        .fold(0.0, f64::max);
     let n = pairs.len().max(1) as f64;
     let steps = |k: usize| pairs.iter().map(|p| p[k].steps as f64).sum::<f64>() / n;
     let successes = |k: usize| pairs.iter().filter(|p| p[k].success).count() as f64;
@@ -73,6 +79,7 @@ pub fn compare_rollouts(
             Metric::info("mean steps (b)", steps(1)),
             Metric::info("successes (a)", successes(0)),
             Metric::info("successes (b)", successes(1)),
+            Metric::info("largest view difference (m)", largest_view_difference),
             Metric::at_most("rollouts that differ", differing.count() as f64 / n, tol.rollout_disagreement),
         ],
     );

@@ -92,10 +92,20 @@ pub struct Tolerances {
     /// about three pixels of a 640 x 480 frame.
     pub depth_id_disagreement: f64,
     /// Fraction of rollouts whose step count, success or chosen views
-    /// differ between the backend sets. Zero: every component agrees
-    /// exactly, the planner's sampling is seeded, and the simulator (the
-    /// same in both) decides the attempts.
+    /// differ between the backend sets. Zero: every planning component
+    /// agrees exactly and the planner's sampling is seeded.
     pub rollout_disagreement: f64,
+    /// Largest distance, metres, between two views that count as the same
+    /// in a rollout comparison. Each set renders the simulated frames with
+    /// its own ray caster, and Embree's `f32` depths differ from the pure
+    /// caster's by about 1e-6 relative (`depth_error_mean_m`); views placed
+    /// from observed points inherit differences of that order.
+    #[serde(default = "default_rollout_view_m")]
+    pub rollout_view_m: f64,
+}
+
+fn default_rollout_view_m() -> f64 {
+    1e-6
 }
 
 impl Default for Tolerances {
@@ -113,6 +123,7 @@ impl Default for Tolerances {
             depth_error_mean_m: 1e-6,
             depth_id_disagreement: 1e-5,
             rollout_disagreement: 0.0,
+            rollout_view_m: default_rollout_view_m(),
         }
     }
 }
