@@ -613,6 +613,40 @@ mod contour_agreement {
     }
 
     #[test]
+    fn pure_morphology_equals_opencv_with_kernels_beyond_one_mask() {
+        // imageproc's masks reach 255 cells from their centre; larger kernels
+        // are chained or split by rows (see contour_rs).
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let (n, p) = (OpenCvContours::new(), PureContours::new());
+        for (w, h) in [(300, 9), (7, 300), (260, 12)] {
+            let sparse = random_grid(&mut rng, w, h);
+            let dense = avplug::geometry::BinaryGrid {
+                width: w,
+                height: h,
+                cells: sparse.cells.iter().map(|&c| u8::from(c == 0)).collect(),
+            };
+            for size in [257, 512, 2 * w.max(h) + 1] {
+                for kernel in [Kernel::Square(size), Kernel::Cross(size), Kernel::Ellipse(size)] {
+                    for g in [&sparse, &dense] {
+                        for iterations in 1..=(1 + usize::from(size == 512)) {
+                            assert_eq!(
+                                n.erode(g, kernel, iterations).unwrap(),
+                                p.erode(g, kernel, iterations).unwrap(),
+                                "{w} x {h} erode {kernel:?} x{iterations}"
+                            );
+                            assert_eq!(
+                                n.dilate(g, kernel, iterations).unwrap(),
+                                p.dilate(g, kernel, iterations).unwrap(),
+                                "{w} x {h} dilate {kernel:?} x{iterations}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
     fn pure_fill_equals_opencv() {
         let mut rng = ChaCha8Rng::seed_from_u64(8);
         let (n, p) = (OpenCvContours::new(), PureContours::new());

@@ -1,17 +1,23 @@
 //! [`PureContours`]: a pure-Rust [`ContourTracer`] that reproduces the
 //! OpenCV backend (`OpenCvContours`) cell for cell.
 //!
-//! * Contours: Suzuki–Abe border following as OpenCV's `findContours`
-//!   implements it (the grid framed by one clear cell, raster scan, border
-//!   marks, Freeman chain codes), so the point lists, their start points
-//!   and their order are OpenCV's. Hierarchy as `RETR_CCOMP`: a hole's parent
-//!   is the outer boundary of the 8-connected component its border belongs
-//!   to; outer boundaries have no parent. Contours come in OpenCV's order:
-//!   outer boundaries from the last found (lowest start) to the first, each
-//!   followed by its holes, again last found first.
-//! * Erosion and dilation with OpenCV's structuring elements
-//!   (`getStructuringElement`: anchor at the centre, `size / 2`) and default
-//!   border (outside cells count as set for erosion, clear for dilation).
+//! * Contours: imageproc's [`find_contours`], Suzuki–Abe border following as
+//!   OpenCV's `findContours` implements it (same start cells, same search
+//!   order, same border marks), so the point lists and their start points are
+//!   OpenCV's. Three small steps around it give OpenCV's `RETR_CCOMP` output:
+//!   the grid is framed by one clear cell, as OpenCV frames it (imageproc does
+//!   not start an outer border at column 0); the hierarchy is flattened to two
+//!   levels (a hole's parent is the outer boundary of its 8-connected
+//!   component, outer boundaries have no parent); and the contours are put in
+//!   OpenCV's order: outer boundaries from the last found (lowest start) to the
+//!   first, each followed by its holes, again last found first.
+//!   `CHAIN_APPROX_SIMPLE` keeps the points where the chain turns (the
+//!   start point too when the chain turns there), as OpenCV does.
+//! * Erosion and dilation: imageproc's [`grayscale_erode`] and
+//!   [`grayscale_dilate`] with OpenCV's structuring elements
+//!   (`getStructuringElement`: anchor at the centre, `size / 2`). imageproc
+//!   skips cells outside the grid, which is OpenCV's default border (outside
+//!   cells count as set for erosion, clear for dilation).
 //! * [`ContourTracer::fill_polygons`]: OpenCV 4.6's `fillPoly` with `LINE_8`
 //!   and 8 fractional bits: each edge's 8-connected line between the
 //!   vertices rounded to cells (clipped to the grid as `clipLine` does), then
@@ -24,6 +30,9 @@
 //!
 //! Inputs are validated as the OpenCV shim does, with the same error names.
 
+use image::{GrayImage, Luma};
+use imageproc::contours::{find_contours, BorderType};
+use imageproc::morphology::{grayscale_dilate, grayscale_erode, Mask};
 use nalgebra::Point2;
 
 use super::contour::{keep_strictly_convex, orientation, ChainApproximation};
@@ -64,162 +73,88 @@ fn check_grid(what: &str, width: usize, height: usize, len: usize) -> Result<()>
     Ok(())
 }
 
-// ---------------------------------------------------------------------------
-// Border following
-// ---------------------------------------------------------------------------
-
-/// Freeman chain code steps: 0 east, then counter-clockwise on screen (y down).
-const CODE_DELTAS: [(i32, i32); 8] = [(1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1), (0, 1), (1, 1)];
-/// Mark of a traced border cell.
-const MARK: i8 = 2;
-/// Mark of a traced border cell whose east neighbour is clear (`nbd | -128`).
-const RIGHT_MARK: i8 = 2 | -128;
-
-/// One traced border.
-struct Border {
-    points: Vec<(i32, i32)>,
-    is_hole: bool,
-    /// Index of the outer boundary of the border's component (itself for one).
-    outer: usize,
+/// The grid as a 0/1 image (non-zero cells set), framed by `pad` clear cells.
+fn to_image(grid: &BinaryGrid, pad: usize) -> GrayImage {
+    let (w, h) = (grid.width, grid.height);
+    let stride = w + 2 * pad;
+    let mut raw = vec![0u8; stride * (h + 2 * pad)];
+    for (y, row) in grid.cells.chunks_exact(w).enumerate() {
+        let out = &mut raw[(y + pad) * stride + pad..][..w];
+        out.iter_mut().zip(row).for_each(|(o, &c)| *o = u8::from(c != 0));
+    }
+    GrayImage::from_raw(stride as u32, (h + 2 * pad) as u32, raw).expect("buffer sized to the image")
 }
 
-/// `icvFetchContour`: follows the border from framed cell `i0` (point `pt`),
-/// marking it, and returns its points.
-#[allow(clippy::too_many_arguments)]
-fn follow_border(
-    img: &mut [i8],
-    owner: &mut [u32],
-    id: u32,
-    stride: isize,
-    i0: usize,
-    pt: (i32, i32),
-    is_hole: bool,
-    simple: bool,
-) -> Vec<(i32, i32)> {
-    let deltas: [isize; 8] = [1, 1 - stride, -stride, -stride - 1, -1, stride - 1, stride, stride + 1];
-    let at = |i: usize, s: usize| (i as isize + deltas[s & 7]) as usize;
-    let mut points = Vec::new();
-    let s_end0 = if is_hole { 0 } else { 4 };
-    let mut s = s_end0;
-    let mut i1;
-    loop {
-        s = (s + 7) & 7;
-        i1 = at(i0, s);
-        if img[i1] != 0 || s == s_end0 {
-            break;
-        }
+fn from_image(image: &GrayImage) -> BinaryGrid {
+    BinaryGrid {
+        width: image.width() as usize,
+        height: image.height() as usize,
+        cells: image.as_raw().iter().map(|&c| u8::from(c != 0)).collect(),
     }
-    if s == s_end0 {
-        // A single cell.
-        img[i0] = RIGHT_MARK;
-        owner[i0] = id;
-        points.push(pt);
-        return points;
-    }
-    let mut i3 = i0;
-    let mut pt = pt;
-    let mut prev_s = s ^ 4;
-    loop {
-        let s_end = s;
-        let mut i4;
-        loop {
-            s += 1;
-            i4 = at(i3, s);
-            if img[i4] != 0 {
-                break;
-            }
-        }
-        s &= 7;
-        owner[i3] = id;
-        // East neighbour examined and clear: a right border cell.
-        if s >= 1 && s - 1 < s_end {
-            img[i3] = RIGHT_MARK;
-        } else if img[i3] == 1 {
-            img[i3] = MARK;
-        }
-        if !simple || s != prev_s {
-            points.push(pt);
-            prev_s = s;
-        }
-        pt.0 += CODE_DELTAS[s].0;
-        pt.1 += CODE_DELTAS[s].1;
-        if i4 == i0 && i3 == i1 {
-            break;
-        }
-        i3 = i4;
-        s = (s + 4) & 7;
-    }
-    points
 }
+
+// ---------------------------------------------------------------------------
+// Contours
+// ---------------------------------------------------------------------------
 
 fn trace(grid: &BinaryGrid, simple: bool) -> Vec<Contour> {
-    let (w, h) = (grid.width, grid.height);
-    let stride = w + 2;
-    // Framed by one clear cell on every side, values 0 / 1.
-    let mut img = vec![0i8; stride * (h + 2)];
-    for y in 0..h {
-        for x in 0..w {
-            img[(y + 1) * stride + x + 1] = i8::from(grid.cells[y * w + x] != 0);
-        }
-    }
-    // The border that last marked each cell, and each border's outer boundary.
-    let mut owner = vec![u32::MAX; img.len()];
-    let mut borders: Vec<Border> = Vec::new();
-    let mut last_outer = 0;
-    for y in 1..=h {
-        let row = y * stride;
-        let mut prev: i8 = 0;
-        // First cell of the current run of set cells: always traced (marked)
-        // by the time the run's end is reached, so it names the run's component.
-        let mut run_start = row;
-        for x in 1..=w {
-            let p = img[row + x];
-            if p == prev {
-                continue;
-            }
-            if prev == 0 {
-                run_start = row + x;
-            }
-            let id = borders.len() as u32;
-            if prev == 0 && p == 1 {
-                let pt = (x as i32 - 1, y as i32 - 1);
-                let points = follow_border(&mut img, &mut owner, id, stride as isize, row + x, pt, false, simple);
-                last_outer = borders.len();
-                borders.push(Border { points, is_hole: false, outer: last_outer });
-                prev = img[row + x];
-            } else if p == 0 && prev >= 1 {
-                // Suzuki-Abe's parent rule for RETR_CCOMP: the outer boundary
-                // of the component the hole's border belongs to.
-                // (The run's first cell is always marked; the fallback only avoids indexing blindly.)
-                let outer = borders.get(owner[run_start] as usize).map_or(last_outer, |b| b.outer);
-                let pt = (x as i32 - 2, y as i32 - 1);
-                let points = follow_border(&mut img, &mut owner, id, stride as isize, row + x - 1, pt, true, simple);
-                borders.push(Border { points, is_hole: true, outer });
-                prev = img[row + x];
-            } else {
-                prev = p;
+    // OpenCV traces inside a frame of clear cells; imageproc only starts an
+    // outer border at a set cell whose west neighbour is inside the image and
+    // clear, so without the frame a component on column 0 would be missed.
+    let found = find_contours::<i32>(&to_image(grid, 1));
+    // imageproc's parents follow Suzuki–Abe's full tree: a hole's parent is the
+    // outer border of its component, an outer border's parent the hole it
+    // lies in. RETR_CCOMP keeps the first and drops the second.
+    let outer_of = |mut i: usize| {
+        while found[i].border_type == BorderType::Hole {
+            match found[i].parent {
+                Some(p) => i = p,
+                None => break,
             }
         }
-    }
-    // OpenCV's tree order: outer boundaries last found first, each followed
-    // by its holes, last found first.
-    let mut holes_of: Vec<Vec<usize>> = vec![Vec::new(); borders.len()];
-    for (i, b) in borders.iter().enumerate() {
-        if b.is_hole {
-            holes_of[b.outer].push(i);
+        i
+    };
+    let mut holes_of: Vec<Vec<usize>> = vec![Vec::new(); found.len()];
+    for (i, c) in found.iter().enumerate() {
+        if c.border_type == BorderType::Hole {
+            holes_of[outer_of(i)].push(i);
         }
     }
-    let is_hole: Vec<bool> = borders.iter().map(|b| b.is_hole).collect();
-    let mut slots: Vec<Vec<(i32, i32)>> = borders.into_iter().map(|b| b.points).collect();
-    let mut contours = Vec::with_capacity(slots.len());
-    for outer in (0..slots.len()).rev().filter(|&i| !is_hole[i]) {
+    let points = |i: usize| {
+        let pts: Vec<(i32, i32)> = found[i].points.iter().map(|p| (p.x - 1, p.y - 1)).collect();
+        if simple {
+            turning_points(&pts)
+        } else {
+            pts
+        }
+    };
+    // OpenCV's order: outer boundaries last found first, each followed by
+    // its holes, last found first.
+    let mut contours = Vec::with_capacity(found.len());
+    for outer in (0..found.len()).rev().filter(|&i| found[i].border_type == BorderType::Outer) {
         let parent = contours.len();
-        contours.push(Contour { points: std::mem::take(&mut slots[outer]), is_hole: false, parent: None });
+        contours.push(Contour { points: points(outer), is_hole: false, parent: None });
         for &hole in holes_of[outer].iter().rev() {
-            contours.push(Contour { points: std::mem::take(&mut slots[hole]), is_hole: true, parent: Some(parent) });
+            contours.push(Contour { points: points(hole), is_hole: true, parent: Some(parent) });
         }
     }
     contours
+}
+
+/// `CHAIN_APPROX_SIMPLE` on a closed chain of 8-neighbour steps: the points
+/// whose outgoing step differs from the incoming one (imageproc has no chain
+/// compression). OpenCV's incoming step at the start point is the chain's
+/// closing step, so the chain is treated as cyclic.
+fn turning_points(points: &[(i32, i32)]) -> Vec<(i32, i32)> {
+    let n = points.len();
+    if n < 2 {
+        return points.to_vec();
+    }
+    let step = |a: (i32, i32), b: (i32, i32)| (b.0 - a.0, b.1 - a.1);
+    (0..n)
+        .filter(|&i| step(points[(i + n - 1) % n], points[i]) != step(points[i], points[(i + 1) % n]))
+        .map(|i| points[i])
+        .collect()
 }
 
 // ---------------------------------------------------------------------------
@@ -227,7 +162,9 @@ fn trace(grid: &BinaryGrid, simple: bool) -> Vec<Contour> {
 // ---------------------------------------------------------------------------
 
 /// `getStructuringElement(shape, size x size)` as rows of `[lo, hi]` column
-/// offsets from the anchor `(size / 2, size / 2)`: `(dy, lo, hi)`.
+/// offsets from the anchor `(size / 2, size / 2)`: `(dy, lo, hi)`. Every row
+/// contains column offset 0. (imageproc's `Mask::square`/`diamond`/`disk`
+/// have odd sizes only and other shapes than OpenCV's cross and ellipse.)
 fn kernel_rows(kernel: Kernel) -> Vec<(i64, i64, i64)> {
     let (size, shape) = match kernel {
         Kernel::Square(s) => (s, 0),
@@ -268,62 +205,116 @@ fn kernel_size(kernel: Kernel) -> usize {
     }
 }
 
-/// One erosion (`erode`) or dilation of a 0/1 grid by `rows`: each distinct
-/// row run becomes a horizontal pass (window counts from prefix sums), and
-/// the passes are combined row by row (AND for erosion, OR for dilation).
-fn morph_once(cells: &[u8], w: usize, h: usize, rows: &[(i64, i64, i64)], erode: bool) -> Vec<u8> {
-    // Rows padded by `pad` neutral cells on each side (set for erosion, clear
-    // for dilation), as prefix counts: window sums need no clamping.
-    let pad = rows.iter().map(|&(_, lo, hi)| lo.abs().max(hi.abs())).max().unwrap_or(0) as usize;
-    let stride = w + 2 * pad + 1;
-    let neutral = u32::from(erode);
-    let mut prefix = vec![0u32; h * stride];
-    for y in 0..h {
-        let p = &mut prefix[y * stride..(y + 1) * stride];
-        let row = &cells[y * w..(y + 1) * w];
-        for i in 0..w + 2 * pad {
-            let v = if i < pad || i >= pad + w { neutral } else { u32::from(row[i - pad]) };
-            p[i + 1] = p[i] + v;
-        }
+/// Largest offset from its centre an imageproc [`Mask`] can hold
+/// ([`Mask::from_image`] takes a `u8` centre in an image under 512 cells).
+const MASK_REACH: i64 = 255;
+
+/// A mask of the given `(dx, dy)` offsets, all within [`MASK_REACH`] and
+/// including `(0, 0)`.
+fn mask_of(offsets: impl Iterator<Item = (i64, i64)>) -> Mask {
+    let offsets: Vec<(i64, i64)> = offsets.collect();
+    let (x0, y0) = offsets.iter().fold((0, 0), |(x, y), &(dx, dy)| (x.min(dx), y.min(dy)));
+    let (x1, y1) = offsets.iter().fold((0, 0), |(x, y), &(dx, dy)| (x.max(dx), y.max(dy)));
+    let mut image = GrayImage::new((x1 - x0 + 1) as u32, (y1 - y0 + 1) as u32);
+    for (dx, dy) in offsets {
+        image.put_pixel((dx - x0) as u32, (dy - y0) as u32, Luma([1]));
     }
-    let mut runs: Vec<(i64, i64)> = rows.iter().map(|&(_, lo, hi)| (lo, hi)).collect();
-    runs.sort_unstable();
-    runs.dedup();
-    let passes: Vec<Vec<u8>> = runs
-        .iter()
-        .map(|&(lo, hi)| {
-            let len = (hi - lo + 1) as u32;
-            let (from, to) = ((pad as i64 + lo) as usize, (pad as i64 + hi + 1) as usize);
-            let mut pass = vec![0u8; w * h];
-            for y in 0..h {
-                let p = &prefix[y * stride..(y + 1) * stride];
-                let out = &mut pass[y * w..(y + 1) * w];
-                for (x, o) in out.iter_mut().enumerate() {
-                    let set = p[x + to] - p[x + from];
-                    *o = u8::from(if erode { set == len } else { set > 0 });
+    Mask::from_image(&image, (-x0) as u8, (-y0) as u8)
+}
+
+/// A 1-D run of offsets `[lo, hi]` (`lo <= 0 <= hi`) along x or y as masks
+/// within imageproc's reach, to be applied one after the other: the run is
+/// their Minkowski sum, and since each piece contains offset 0 the chain
+/// equals one pass with the whole run under the neutral border.
+fn run_masks(lo: i64, hi: i64, along_x: bool) -> Vec<Mask> {
+    let (mut lo, mut hi) = (lo, hi);
+    let mut masks = Vec::new();
+    while lo < 0 || hi > 0 {
+        let (l, h) = (lo.max(-MASK_REACH), hi.min(MASK_REACH));
+        masks.push(mask_of((l..=h).map(|d| if along_x { (d, 0) } else { (0, d) })));
+        lo -= l;
+        hi -= h;
+    }
+    masks
+}
+
+/// One erosion or dilation of `image` by the structuring element `rows`.
+struct Morph {
+    erode: bool,
+    plan: Plan,
+}
+
+enum Plan {
+    /// Masks applied in sequence (a square: a row run then a column run; or
+    /// one mask holding the whole element).
+    Chain(Vec<Mask>),
+    /// The element beyond one mask's reach: per row `(dy, run)` a horizontal
+    /// pass with `runs[run]`, shifted by `dy` and combined (AND for erosion,
+    /// OR for dilation).
+    Rows { runs: Vec<Vec<Mask>>, rows: Vec<(i64, usize)> },
+}
+
+impl Morph {
+    fn new(kernel: Kernel, width: usize, height: usize, erode: bool) -> Self {
+        // Offsets that never reach a cell of the grid change nothing.
+        let (wx, wy) = (width as i64 - 1, height as i64 - 1);
+        let rows: Vec<(i64, i64, i64)> = kernel_rows(kernel)
+            .into_iter()
+            .filter(|&(dy, _, _)| dy.abs() <= wy)
+            .map(|(dy, lo, hi)| (dy, lo.max(-wx), hi.min(wx)))
+            .collect();
+        let plan = if let Kernel::Square(_) = kernel {
+            let (lo, hi) = (rows[0].1, rows[0].2);
+            let (top, bottom) = (rows[0].0, rows[rows.len() - 1].0);
+            Plan::Chain(run_masks(lo, hi, true).into_iter().chain(run_masks(top, bottom, false)).collect())
+        } else if rows.iter().all(|&(dy, lo, hi)| dy.abs() <= MASK_REACH && lo >= -MASK_REACH && hi <= MASK_REACH) {
+            Plan::Chain(vec![mask_of(rows.iter().flat_map(|&(dy, lo, hi)| (lo..=hi).map(move |dx| (dx, dy))))])
+        } else {
+            let mut distinct: Vec<(i64, i64)> = rows.iter().map(|&(_, lo, hi)| (lo, hi)).collect();
+            distinct.sort_unstable();
+            distinct.dedup();
+            let rows = rows
+                .iter()
+                .map(|&(dy, lo, hi)| (dy, distinct.binary_search(&(lo, hi)).expect("a collected run")))
+                .collect();
+            Plan::Rows { runs: distinct.iter().map(|&(lo, hi)| run_masks(lo, hi, true)).collect(), rows }
+        };
+        Morph { erode, plan }
+    }
+
+    fn chain(&self, image: &GrayImage, masks: &[Mask]) -> GrayImage {
+        let op = if self.erode { grayscale_erode } else { grayscale_dilate };
+        masks.iter().fold(image.clone(), |img, mask| op(&img, mask))
+    }
+
+    fn apply(&self, image: &GrayImage) -> GrayImage {
+        match &self.plan {
+            Plan::Chain(masks) => self.chain(image, masks),
+            Plan::Rows { runs, rows } => {
+                // Shifting rows is the one step imageproc has no mask for
+                // beyond its reach.
+                let passes: Vec<GrayImage> = runs.iter().map(|masks| self.chain(image, masks)).collect();
+                let (w, h) = (image.width() as usize, image.height() as i64);
+                let mut out = GrayImage::from_pixel(image.width(), image.height(), Luma([u8::from(self.erode)]));
+                for &(dy, run) in rows {
+                    let src = passes[run].as_raw();
+                    for (y, dst) in out.chunks_exact_mut(w).enumerate() {
+                        let yy = y as i64 + dy;
+                        if !(0..h).contains(&yy) {
+                            continue; // rows outside the grid are neutral
+                        }
+                        let row = &src[yy as usize * w..][..w];
+                        if self.erode {
+                            dst.iter_mut().zip(row).for_each(|(d, s)| *d = (*d).min(*s));
+                        } else {
+                            dst.iter_mut().zip(row).for_each(|(d, s)| *d = (*d).max(*s));
+                        }
+                    }
                 }
-            }
-            pass
-        })
-        .collect();
-    let mut out = vec![u8::from(erode); w * h];
-    for &(dy, lo, hi) in rows {
-        let pass = &passes[runs.binary_search(&(lo, hi)).unwrap_or(0)];
-        for y in 0..h {
-            let yy = y as i64 + dy;
-            if yy < 0 || yy >= h as i64 {
-                continue; // rows outside the grid are neutral
-            }
-            let src = &pass[yy as usize * w..(yy as usize + 1) * w];
-            let dst = &mut out[y * w..(y + 1) * w];
-            if erode {
-                dst.iter_mut().zip(src).for_each(|(d, s)| *d &= s);
-            } else {
-                dst.iter_mut().zip(src).for_each(|(d, s)| *d |= s);
+                out
             }
         }
     }
-    out
 }
 
 fn morphology(grid: &BinaryGrid, kernel: Kernel, iterations: usize, erode: bool) -> Result<BinaryGrid> {
@@ -340,14 +331,15 @@ fn morphology(grid: &BinaryGrid, kernel: Kernel, iterations: usize, erode: bool)
     if iterations > i32::MAX as usize {
         return Err(Error::invalid("iterations", format!("{iterations} exceeds 32 bits")));
     }
-    let mut cells: Vec<u8> = grid.cells.iter().map(|&c| u8::from(c != 0)).collect();
-    if size > 1 {
-        let rows = kernel_rows(kernel);
-        for _ in 0..iterations {
-            cells = morph_once(&cells, w, h, &rows, erode);
-        }
+    if size == 1 || iterations == 0 {
+        return Ok(BinaryGrid { width: w, height: h, cells: grid.cells.iter().map(|&c| u8::from(c != 0)).collect() });
     }
-    Ok(BinaryGrid { width: w, height: h, cells })
+    let morph = Morph::new(kernel, w, h, erode);
+    let mut image = to_image(grid, 0);
+    for _ in 0..iterations {
+        image = morph.apply(&image);
+    }
+    Ok(from_image(&image))
 }
 
 // ---------------------------------------------------------------------------
