@@ -863,6 +863,61 @@ fn frames_round_trip_through_png_and_npy() {
         .contains("'shape': (3, 4)"));
 }
 
+/// A `.npy` file with the given header fields and data bytes (format 1.0, or
+/// 2.0 with `wide`).
+fn npy_bytes(descr: &str, fortran: bool, shape: &str, data: &[u8], wide: bool) -> Vec<u8> {
+    let fortran = if fortran { "True" } else { "False" };
+    let mut header = format!("{{'descr': '{descr}', 'fortran_order': {fortran}, 'shape': {shape}, }}");
+    let before = if wide { 12 } else { 10 };
+    header.push_str(&" ".repeat((64 - (before + header.len() + 1) % 64) % 64));
+    header.push('\n');
+    let mut bytes = b"\x93NUMPY".to_vec();
+    if wide {
+        bytes.extend_from_slice(&[2, 0]);
+        bytes.extend_from_slice(&(header.len() as u32).to_le_bytes());
+    } else {
+        bytes.extend_from_slice(&[1, 0]);
+        bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
+    }
+    bytes.extend_from_slice(header.as_bytes());
+    bytes.extend_from_slice(data);
+    bytes
+}
+
+#[test]
+fn npy_depth_reads_float32_and_float64_in_either_byte_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("d.npy");
+    let values: Vec<f64> = (0..6).map(|i| 0.25 * f64::from(i) + 0.1).collect();
+    let expected: Vec<f32> = values.iter().map(|&v| v as f32).collect();
+    let cases: [(&str, Vec<u8>, bool); 5] = [
+        ("<f4", expected.iter().flat_map(|v| v.to_le_bytes()).collect(), false),
+        (">f4", expected.iter().flat_map(|v| v.to_be_bytes()).collect(), false),
+        ("<f8", values.iter().flat_map(|v| v.to_le_bytes()).collect(), false),
+        (">f8", values.iter().flat_map(|v| v.to_be_bytes()).collect(), false),
+        ("<f4", expected.iter().flat_map(|v| v.to_le_bytes()).collect(), true),
+    ];
+    for (descr, data, wide) in cases {
+        std::fs::write(&path, npy_bytes(descr, false, "(2, 3)", &data, wide)).unwrap();
+        let (shape, read) = read_npy_f32(&path).unwrap();
+        assert_eq!(shape, (2, 3), "{descr}");
+        assert_eq!(read, expected, "{descr}");
+    }
+    let f4: Vec<u8> = expected.iter().flat_map(|v| v.to_le_bytes()).collect();
+    let bad: [(Vec<u8>, &str); 5] = [
+        (npy_bytes("<i4", false, "(2, 3)", &f4, false), "dtype"),
+        (npy_bytes("<f4", true, "(2, 3)", &f4, false), "Fortran"),
+        (npy_bytes("<f4", false, "(6,)", &f4, false), "not 2-D"),
+        (npy_bytes("<f4", false, "(2, 3)", &f4[..20], false), "data bytes"),
+        (b"PK\x03\x04 not an npy file".to_vec(), "magic"),
+    ];
+    for (bytes, what) in bad {
+        std::fs::write(&path, bytes).unwrap();
+        let err = read_npy_f32(&path).unwrap_err().to_string();
+        assert!(err.contains("d.npy") && err.contains(what), "{what}: {err}");
+    }
+}
+
 #[test]
 fn bad_frames_get_errors_naming_the_file_and_pixel() {
     let dir = tempfile::tempdir().unwrap();

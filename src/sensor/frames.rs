@@ -2,8 +2,8 @@
 //! `avplug render`.
 //!
 //! - `depth.png`: 16-bit greyscale, depth in millimetres, 0 = no return; or
-//!   `depth.npy`: float32 (little-endian, C order, shape `(height, width)`),
-//!   metres, 0 = no return. When both exist `depth.npy` is read (it is exact).
+//!   `depth.npy`: float32 or float64 (either byte order, C order, shape
+//!   `(height, width)`), metres, 0 = no return; written as little-endian float32. When both exist `depth.npy` is read (it is exact).
 //! - `mask.png`: 8- or 16-bit greyscale, non-zero = target.
 //! - `camera.json`: `{"width", "height", "fx", "fy", "cx", "cy",
 //!   "T_world_camera"}`, the last a 4x4 row-major camera-to-world transform
@@ -273,6 +273,10 @@ pub fn read_frame(dir: impl AsRef<Path>) -> Result<Frame> {
 }
 
 /// Writes a float32 `.npy` (format version 1.0, little-endian, C order) of shape `(rows, cols)`.
+///
+/// Written here rather than with npyz's writer, which pads the header to 16
+/// bytes and writes the shape as `(rows, cols, )`: this writes numpy's own
+/// header (`'shape': (rows, cols)`, padded to 64 bytes).
 pub fn write_npy_f32(path: &Path, rows: usize, cols: usize, values: &[f32]) -> Result<()> {
     if values.len() != rows * cols {
         return Err(Error::invalid(
@@ -297,84 +301,49 @@ pub fn write_npy_f32(path: &Path, rows: usize, cols: usize, values: &[f32]) -> R
     file.write_all(&bytes).map_err(|e| Error::io(path, e))
 }
 
-/// Reads a 2-D float32 little-endian C-order `.npy` (versions 1–3): `((rows, cols), values)`.
+/// Reads a 2-D `.npy` of float32 or float64 (either byte order, C order,
+/// any format version) with npyz: `((rows, cols), values)` as `f32`.
 pub fn read_npy_f32(path: &Path) -> Result<((usize, usize), Vec<f32>)> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let bad = |problem: &str| Error::bad_file(path, problem.to_string());
-    if bytes.len() < 10 || &bytes[..6] != b"\x93NUMPY" {
-        return Err(bad("not a .npy file (bad magic)"));
+    let bad = |problem: String| Error::bad_file(path, problem);
+    if bytes.len() < 6 || &bytes[..6] != b"\x93NUMPY" {
+        return Err(bad("not a .npy file (bad magic)".into()));
     }
-    let (header_len, start) = match bytes[6] {
-        1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
-        2 | 3 if bytes.len() >= 12 => (
-            u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
-            12,
-        ),
-        v => {
-            return Err(Error::bad_file(
-                path,
-                format!("unsupported .npy version {v}"),
-            ))
-        }
+    // The header through a cursor, so that the data's length can be checked.
+    let mut cursor = std::io::Cursor::new(&bytes[..]);
+    let header =
+        npyz::NpyHeader::from_reader(&mut cursor).map_err(|e| bad(format!("bad .npy header: {e}")))?;
+    let data = &bytes[cursor.position() as usize..];
+    let dtype = header.dtype();
+    let descr = dtype.descr();
+    if header.order() != npyz::Order::C {
+        return Err(bad("Fortran-order arrays are not supported (save in C order)".into()));
+    }
+    let shape = header.shape().to_vec();
+    let [rows, cols] = shape[..] else {
+        return Err(bad(format!("shape {shape:?} is not 2-D (height, width)")));
     };
-    let header = bytes
-        .get(start..start + header_len)
-        .ok_or_else(|| bad("truncated header"))?;
-    let header = std::str::from_utf8(header).map_err(|_| bad("header is not text"))?;
-    let field = |key: &str| -> Option<&str> {
-        let at = header.find(&format!("'{key}'"))? + key.len() + 2;
-        let rest = header[at..].trim_start().strip_prefix(':')?.trim_start();
-        Some(rest)
+    let too_big = || bad(format!("shape ({rows}, {cols}) is too large"));
+    let (rows, cols) = (usize::try_from(rows).map_err(|_| too_big())?, usize::try_from(cols).map_err(|_| too_big())?);
+    let item = match descr.as_str() {
+        "'<f4'" | "'>f4'" => 4,
+        "'<f8'" | "'>f8'" => 8,
+        _ => return Err(bad(format!("dtype {descr} is not float32 or float64 ('<f4', '>f4', '<f8', '>f8')"))),
     };
-    let descr = field("descr").ok_or_else(|| bad("header has no 'descr'"))?;
-    if !(descr.starts_with("'<f4'") || descr.starts_with("'float32'")) {
-        return Err(Error::bad_file(
-            path,
-            format!(
-                "dtype {} is not little-endian float32 ('<f4')",
-                descr.split(',').next().unwrap_or(descr)
-            ),
-        ));
+    let expected = rows.checked_mul(cols).and_then(|n| n.checked_mul(item)).ok_or_else(too_big)?;
+    if data.len() != expected {
+        return Err(bad(format!(
+            "{} data bytes for shape ({rows}, {cols}) of {}",
+            data.len(),
+            if item == 4 { "float32" } else { "float64" }
+        )));
     }
-    let fortran = field("fortran_order").ok_or_else(|| bad("header has no 'fortran_order'"))?;
-    if !fortran.starts_with("False") {
-        return Err(bad(
-            "Fortran-order arrays are not supported (save in C order)",
-        ));
-    }
-    let shape = field("shape").ok_or_else(|| bad("header has no 'shape'"))?;
-    let inner = shape
-        .strip_prefix('(')
-        .and_then(|s| s.split(')').next())
-        .ok_or_else(|| bad("malformed shape"))?;
-    let dims: Vec<usize> = inner
-        .split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .map(|s| {
-            s.parse::<usize>()
-                .map_err(|_| Error::bad_file(path, format!("bad shape entry '{s}'")))
-        })
-        .collect::<Result<_>>()?;
-    let [rows, cols] = dims[..] else {
-        return Err(Error::bad_file(
-            path,
-            format!("shape {dims:?} is not 2-D (height, width)"),
-        ));
+    let file = npyz::NpyFile::with_header(header, data);
+    let values: std::io::Result<Vec<f32>> = if item == 4 {
+        file.into_vec::<f32>()
+    } else {
+        file.into_vec::<f64>().map(|v| v.into_iter().map(|x| x as f32).collect())
     };
-    let data = &bytes[start + header_len..];
-    if data.len() != 4 * rows * cols {
-        return Err(Error::bad_file(
-            path,
-            format!(
-                "{} data bytes for shape ({rows}, {cols}) of float32",
-                data.len()
-            ),
-        ));
-    }
-    let values = data
-        .chunks_exact(4)
-        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect();
+    let values = values.map_err(|e| bad(format!("bad .npy data: {e}")))?;
     Ok(((rows, cols), values))
 }
