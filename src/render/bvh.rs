@@ -106,7 +106,7 @@ impl MeshRayCaster {
         let mesh = self.mesh.as_ref()?;
         let d = ray.direction;
         let finite = d.iter().chain(ray.origin.iter()).all(|v| v.is_finite()) && ray.t_near.is_finite();
-        if !finite || !(d.norm_squared() > 0.0) || !(ray.t_near <= ray.t_far) {
+        if !finite || d.norm_squared() == 0.0 || ray.t_far.is_nan() || ray.t_far < ray.t_near {
             return None;
         }
         let origin = if ray.t_near == 0.0 { ray.origin } else { ray.origin + d * ray.t_near };
