@@ -58,15 +58,6 @@ impl Frame {
 
     /// The camera file's contents (`camera.json` of a frame folder).
     pub fn camera_json(&self) -> CameraJson {
-        let i = &self.intrinsics;
-        CameraJson {
-            width: i.width,
-            height: i.height,
-            fx: i.fx,
-            fy: i.fy,
-            cx: i.cx,
-            cy: i.cy,
-            t_world_camera: rows_of_isometry(&self.world_from_camera),
-        }
+        CameraJson { intrinsics: self.intrinsics, t_world_camera: rows_of_isometry(&self.world_from_camera) }
     }
 }
