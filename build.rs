@@ -118,9 +118,7 @@ fn main() {
             .into_iter()
             .map(|(name, build, stamp_file, stamp)| {
                 s.spawn(move || match build.try_compile(&format!("avplug_{name}")) {
-                    Ok(()) => {
-                        fs::write(&stamp_file, stamp).map_err(|e| format!("{name}: cannot write stamp: {e}"))
-                    }
+                    Ok(()) => fs::write(&stamp_file, stamp).map_err(|e| format!("{name}: cannot write stamp: {e}")),
                     Err(e) => Err(format!("{name} shim (cpp/{name}.cc) failed to compile: {e}")),
                 })
             })
@@ -205,7 +203,10 @@ fn probe_cgal(lib: &NativeLib) -> Result<Probe, String> {
     for dep in ["boost/version.hpp", "gmp.h", "mpfr.h"] {
         let candidates = [inc.join(dep), Path::new("/usr/include").join(dep), multiarch_include().join(dep)];
         if !candidates.iter().any(|c| c.exists()) {
-            return Err(format!("{dep} not found (looked in {})", candidates.map(|c| c.display().to_string()).join(", ")));
+            return Err(format!(
+                "{dep} not found (looked in {})",
+                candidates.map(|c| c.display().to_string()).join(", ")
+            ));
         }
     }
     Ok(Probe {

@@ -24,19 +24,25 @@ fn slab() -> TriangleMesh {
         .map(|i| Point3::new([lo[0], hi[0]][i & 1], [lo[1], hi[1]][(i >> 1) & 1], [lo[2], hi[2]][i >> 2]))
         .collect();
     let t = vec![
-        [0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
-        [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5],
+        [0, 2, 1],
+        [1, 2, 3],
+        [4, 5, 6],
+        [5, 7, 6],
+        [0, 1, 4],
+        [1, 5, 4],
+        [2, 6, 3],
+        [3, 6, 7],
+        [0, 4, 2],
+        [2, 4, 6],
+        [1, 3, 5],
+        [3, 7, 5],
     ];
     TriangleMesh::new("table", v, t).unwrap()
 }
 
 fn planners(c: &mut Criterion) {
     let bulb = BuiltinObject::Lightbulb.prepared().unwrap();
-    let model = SuctionModel::new(
-        bulb.model.rigid_body().unwrap(),
-        SuctionCup::default(),
-    )
-    .unwrap();
+    let model = SuctionModel::new(bulb.model.rigid_body().unwrap(), SuctionCup::default()).unwrap();
     let set = GraspSet::compute(&model, &GraspSetParams { count: 2000, ..GraspSetParams::default() }).unwrap();
     // The bulb upright at the origin, a flashlight lying 6 cm away and a
     // spray bottle standing 7 cm away on the other side.
@@ -47,7 +53,8 @@ fn planners(c: &mut Criterion) {
         Translation3::new(0.06, -0.08, 0.022),
         UnitQuaternion::from_euler_angles(std::f64::consts::FRAC_PI_2, 0.0, 0.0),
     );
-    let neighbours = vec![flashlight.transformed(&lying), spray.transformed(&Isometry3::translation(-0.07, 0.02, 0.0)), slab()];
+    let neighbours =
+        vec![flashlight.transformed(&lying), spray.transformed(&Isometry3::translation(-0.07, 0.02, 0.0)), slab()];
     let mut all = vec![bulb.model.mesh.transformed(&pose)];
     all.extend(neighbours.iter().cloned());
     let scene = MeshRayCaster::new(&all).unwrap();
@@ -72,7 +79,9 @@ fn planners(c: &mut Criterion) {
     });
     let everything: Vec<bool> = frame.depth.depth.iter().map(|&d| d > 0.0).collect();
     group.bench_function("depth_planner_640x480_full_mask", |b| {
-        b.iter(|| plan_depth_grasps(black_box(&frame.depth), &everything, &intrinsics, &camera, &cup, &depth_params).unwrap())
+        b.iter(|| {
+            plan_depth_grasps(black_box(&frame.depth), &everything, &intrinsics, &camera, &cup, &depth_params).unwrap()
+        })
     });
 
     let g = visible[0].grasp;
@@ -80,7 +89,9 @@ fn planners(c: &mut Criterion) {
     let target_world = bulb.model.mesh.transformed(&pose);
     let obstacles = MeshRayCaster::new(&neighbours).unwrap();
     let check = GroundTruthChecker::new(&obstacles, &target_world, tool, GroundTruthParams::default()).unwrap();
-    group.bench_function("ground_truth_one_grasp_bvh", |b| b.iter(|| check.check(black_box(&g.contact), &g.approach).unwrap()));
+    group.bench_function("ground_truth_one_grasp_bvh", |b| {
+        b.iter(|| check.check(black_box(&g.contact), &g.approach).unwrap())
+    });
     #[cfg(feature = "native")]
     {
         let device = avplug::backends::native::EmbreeDevice::new().unwrap();

@@ -31,9 +31,7 @@ fn inserts(c: &mut Criterion) {
         ("box_limited", InsertOptions { bounds: Some(workspace), ..Default::default() }),
     ];
     for (name, options) in cases {
-        group.bench_function(name, |b| {
-            bench_insert(b, || OcTree::new(RESOLUTION).unwrap(), &points, eye, &options)
-        });
+        group.bench_function(name, |b| bench_insert(b, || OcTree::new(RESOLUTION).unwrap(), &points, eye, &options));
     }
     group.finish();
 }

@@ -10,8 +10,8 @@ use avplug::geometry::View;
 use std::path::Path;
 use std::time::Duration;
 
-use avplug::experiment::runner::{make_policy, prepare_target, PolicyKind, RolloutSetup};
 use avplug::backends::Backends;
+use avplug::experiment::runner::{make_policy, prepare_target, PolicyKind, RolloutSetup};
 use avplug::experiment::world::{workspace_of, SimWorld};
 use avplug::geometry::SphericalAngles;
 use avplug::planner::World;
@@ -29,7 +29,11 @@ fn step(c: &mut Criterion) {
     let mut world =
         SimWorld::new(&sim, obstacles.as_ref(), target.grasps.clone(), setup.oracle, setup.tool, 0.75).unwrap();
     for (name, polar, azimuth) in [("hidden", 60.0, 0.0), ("visible", 30.0, 90.0)] {
-        let view = View::on_sphere(&ws.sphere, SphericalAngles { polar_deg: polar, azimuth_deg: azimuth }, nalgebra::Point3::origin());
+        let view = View::on_sphere(
+            &ws.sphere,
+            SphericalAngles { polar_deg: polar, azimuth_deg: azimuth },
+            nalgebra::Point3::origin(),
+        );
         let obs = world.observe(&view).unwrap();
         let grasps = world.plan_grasps(&view, &obs).unwrap();
         for kind in [PolicyKind::Avplug, PolicyKind::Gridsearch] {
@@ -42,7 +46,10 @@ fn step(c: &mut Criterion) {
             });
         }
         // The stages the AVPLUG step runs from this view.
-        let probe = make_policy(PolicyKind::Avplug, &setup, &sim, &target, &view, 0).unwrap().plan(&view, &obs, &grasps, true).unwrap();
+        let probe = make_policy(PolicyKind::Avplug, &setup, &sim, &target, &view, 0)
+            .unwrap()
+            .plan(&view, &obs, &grasps, true)
+            .unwrap();
         let mut group = c.benchmark_group(format!("avplug_stages_{name}_view"));
         for stage in probe.stages.iter().map(|s| s.stage.clone()) {
             group.bench_function(&stage, |b| {

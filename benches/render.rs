@@ -94,7 +94,6 @@ fn build(device: &EmbreeDevice, meshes: &[TriangleMesh], quality: BuildQuality) 
     b.commit().unwrap()
 }
 
-
 fn render(c: &mut Criterion) {
     let meshes = clutter();
     let triangles: Vec<usize> = meshes[1..].iter().map(|m| m.triangles.len()).collect();

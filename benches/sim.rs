@@ -4,9 +4,7 @@ use avplug::backends::Backends;
 use avplug::geometry::View;
 use avplug::geometry::{SphericalAngles, ViewSphere};
 
-use avplug::scene::{
-    sample_scene, Environment, EnvironmentKind, ObjectSet, SamplerOptions, Scene, SimScene,
-};
+use avplug::scene::{sample_scene, Environment, EnvironmentKind, ObjectSet, SamplerOptions, Scene, SimScene};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Point3;
 
@@ -35,15 +33,10 @@ fn rendering(c: &mut Criterion) {
     let sim = SimScene::new(scene, Backends::default().ray_casters).unwrap();
     let view = View::on_sphere(
         &ViewSphere::new(0.6).unwrap(),
-        SphericalAngles {
-            polar_deg: 45.0,
-            azimuth_deg: 10.0,
-        },
+        SphericalAngles { polar_deg: 45.0, azimuth_deg: 10.0 },
         Point3::origin(),
     );
-    c.bench_function("render_640x480_tier3", |b| {
-        b.iter(|| sim.render(&view).unwrap())
-    });
+    c.bench_function("render_640x480_tier3", |b| b.iter(|| sim.render(&view).unwrap()));
 }
 
 criterion_group!(benches, sampling, rendering);

@@ -3,7 +3,9 @@
 //! native libraries on random inputs.
 
 mod map {
-    use avplug::map::{Aabb, InsertOptions, Occupancy, OccupancyMap, RayBatches, RayOutcome, SensorModel, UnknownPolicy, VoxelMap};
+    use avplug::map::{
+        Aabb, InsertOptions, Occupancy, OccupancyMap, RayBatches, RayOutcome, SensorModel, UnknownPolicy, VoxelMap,
+    };
     use nalgebra::{Point3, Vector3};
 
     use crate::support::{
@@ -198,8 +200,8 @@ mod map {
 
 #[cfg(feature = "native")]
 mod map_agreement {
-    use avplug::map::{Aabb, InsertOptions, Occupancy, OccupancyMap, RayBatches, UnknownPolicy, VoxelMap};
     use avplug::backends::native::OcTree;
+    use avplug::map::{Aabb, InsertOptions, Occupancy, OccupancyMap, RayBatches, UnknownPolicy, VoxelMap};
     use nalgebra::{Point3, Vector3};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -334,7 +336,10 @@ mod map_agreement {
 }
 
 mod contour {
-    use avplug::geometry::{regions_from_contours, simple_regions, BinaryGrid, ChainApproximation, ContourTracer, Kernel, Polygon, PureContours, Smoothing};
+    use avplug::geometry::{
+        regions_from_contours, simple_regions, BinaryGrid, ChainApproximation, ContourTracer, Kernel, Polygon,
+        PureContours, Smoothing,
+    };
     use avplug::Error;
     use nalgebra::Point2;
 
@@ -460,8 +465,8 @@ mod contour {
 
 #[cfg(feature = "native")]
 mod wide_scan_agreement {
-    use avplug::map::{Aabb, InsertOptions, OccupancyMap, RayBatches, UnknownPolicy, VoxelMap};
     use avplug::backends::native::OcTree;
+    use avplug::map::{Aabb, InsertOptions, OccupancyMap, RayBatches, UnknownPolicy, VoxelMap};
     use nalgebra::{Point3, Vector3};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -508,8 +513,8 @@ mod frame_agreement {
     //! A rendered 640x480 frame at 1 cm: table points land within ±3e-8 m of
     //! z = 0, on both sides of a cell boundary, so this is where f32/f64
     //! rounding would show.
-    use avplug::map::{Aabb, InsertOptions, OccupancyMap, VoxelMap};
     use avplug::backends::native::OcTree;
+    use avplug::map::{Aabb, InsertOptions, OccupancyMap, VoxelMap};
     use nalgebra::Point3;
 
     use crate::support::synthetic_frame;
@@ -550,12 +555,12 @@ mod frame_agreement {
 
 #[cfg(feature = "native")]
 mod contour_agreement {
-    use avplug::geometry::{ChainApproximation, ContourTracer, Kernel, Polygon, PureContours};
+    use avplug::backends::conformance::contours::random_grid;
     use avplug::backends::native::OpenCvContours;
+    use avplug::geometry::{ChainApproximation, ContourTracer, Kernel, Polygon, PureContours};
     use nalgebra::Point2;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-    use avplug::backends::conformance::contours::random_grid;
 
     #[test]
     fn pure_contours_equal_opencv_point_for_point() {
@@ -802,12 +807,12 @@ mod minkowski {
 
 #[cfg(feature = "native")]
 mod minkowski_agreement {
-    use avplug::geometry::{MinkowskiSum, Polygon, PolygonWithHoles, PureMinkowski};
+    use avplug::backends::conformance::minkowski::{random_convex, random_region, raster_iou};
     use avplug::backends::native::CgalMinkowski;
+    use avplug::geometry::{MinkowskiSum, Polygon, PolygonWithHoles, PureMinkowski};
     use nalgebra::Point2;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-    use avplug::backends::conformance::minkowski::{random_convex, random_region, raster_iou};
 
     #[test]
     fn pure_sums_match_cgal_in_area_and_iou() {
@@ -853,10 +858,12 @@ mod minkowski_agreement {
 #[cfg(feature = "native")]
 mod error_agreement {
     //! Bad input gets the same typed error, naming the same input, from both backends.
-    use avplug::geometry::{BinaryGrid, ContourTracer, Kernel, MinkowskiSum, Polygon, PolygonWithHoles, PureContours, PureMinkowski};
-    use avplug::backends::native::{CgalMinkowski, OpenCvContours};
-    use avplug::map::{Aabb, InsertOptions, OccupancyMap, RayBatches, UnknownPolicy, VoxelMap};
     use avplug::backends::native::OcTree;
+    use avplug::backends::native::{CgalMinkowski, OpenCvContours};
+    use avplug::geometry::{
+        BinaryGrid, ContourTracer, Kernel, MinkowskiSum, Polygon, PolygonWithHoles, PureContours, PureMinkowski,
+    };
+    use avplug::map::{Aabb, InsertOptions, OccupancyMap, RayBatches, UnknownPolicy, VoxelMap};
     use avplug::Error;
     use nalgebra::{Point2, Point3, Vector3};
 

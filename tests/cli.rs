@@ -1,11 +1,13 @@
 //! The real binary, run as a user would.
 
 use avplug::backends::Backends;
-use avplug::geometry::{SphericalAngles, ViewSphere};
 use avplug::geometry::View;
+use avplug::geometry::{SphericalAngles, ViewSphere};
 use avplug::render::NO_HIT;
 use avplug::scene::environment::box_mesh;
-use avplug::scene::{sample_scene, write_obj, Environment, EnvironmentKind, ObjectSet, SamplerOptions, Scene, SceneFile, SimScene};
+use avplug::scene::{
+    sample_scene, write_obj, Environment, EnvironmentKind, ObjectSet, SamplerOptions, Scene, SceneFile, SimScene,
+};
 use avplug::sensor::frames::read_frame;
 use nalgebra::Point3;
 
@@ -133,8 +135,20 @@ fn an_interrupted_experiment_resumes_without_loss_or_duplicates() {
     let out = dir.path().to_str().unwrap();
     let run = || {
         let o = avplug(&[
-            "experiment", "--envs", "tabletop", "--tiers", "1", "--policies", "avplug,gridsearch", "--rollouts", "2",
-            "--seed", "9", "--out", out, "--quiet",
+            "experiment",
+            "--envs",
+            "tabletop",
+            "--tiers",
+            "1",
+            "--policies",
+            "avplug,gridsearch",
+            "--rollouts",
+            "2",
+            "--seed",
+            "9",
+            "--out",
+            out,
+            "--quiet",
         ]);
         ok(&o)
     };
@@ -157,14 +171,12 @@ fn an_interrupted_experiment_resumes_without_loss_or_duplicates() {
             .collect::<Vec<_>>()
     };
     assert_eq!(table(&first), table(&second), "the summary changed on resume");
-    let rows: Vec<serde_json::Value> = std::fs::read_to_string(&rows_path)
-        .unwrap()
-        .lines()
-        .filter_map(|l| serde_json::from_str(l).ok())
-        .collect();
+    let rows: Vec<serde_json::Value> =
+        std::fs::read_to_string(&rows_path).unwrap().lines().filter_map(|l| serde_json::from_str(l).ok()).collect();
     assert_eq!(rows.len(), 4, "no loss, no duplicates");
     let dropped: serde_json::Value = serde_json::from_str(&dropped).unwrap();
-    assert!(rows.iter().any(|r| r["policy"] == dropped["policy"] && r["scene_index"] == dropped["scene_index"]
+    assert!(rows.iter().any(|r| r["policy"] == dropped["policy"]
+        && r["scene_index"] == dropped["scene_index"]
         && r["steps"] == dropped["steps"]));
     for f in ["summary.md", "summary.csv", "summary.json"] {
         assert!(dir.path().join(f).exists(), "{f}");
@@ -176,7 +188,8 @@ fn an_interrupted_experiment_resumes_without_loss_or_duplicates() {
 fn rollout_stages_prints_the_median_of_each_stage_per_branch() {
     let out = avplug(&["rollout", &test_scene("hidden"), "--initial", "60,0", "--stages"]);
     let stdout = ok(&out);
-    let summary: Vec<&str> = stdout.lines().skip_while(|l| !l.starts_with("median planning time per stage over 2 steps")).collect();
+    let summary: Vec<&str> =
+        stdout.lines().skip_while(|l| !l.starts_with("median planning time per stage over 2 steps")).collect();
     assert_eq!(summary.len(), 3, "{stdout}");
     let hidden = summary.iter().find(|l| l.trim_start().starts_with("hidden-target")).expect("hidden-target line");
     for stage in ["map_update", "slice", "location", "rays"] {
@@ -212,9 +225,7 @@ fn cli_samples_renders_and_inspects_a_builtin_scene() {
     let dir = tempfile::tempdir().unwrap();
     let scene = dir.path().join("t2.toml");
     let s = scene.to_str().unwrap();
-    ok(&avplug(&[
-        "scene", "sample", "--env", "counter", "--tier", "2", "--seed", "5", "--out", s,
-    ]));
+    ok(&avplug(&["scene", "sample", "--env", "counter", "--tier", "2", "--seed", "5", "--out", s]));
     let file = SceneFile::read(&scene).unwrap();
     assert_eq!(file.environment, EnvironmentKind::Counter);
     assert_eq!(
@@ -229,28 +240,16 @@ fn cli_samples_renders_and_inspects_a_builtin_scene() {
     );
     let out = dir.path().join("frame");
     let o = out.to_str().unwrap();
-    let stdout = ok(&avplug(&[
-        "render", s, "--view", "60,-20", "--focal", "0.05,0", "--out", o,
-    ]));
+    let stdout = ok(&avplug(&["render", s, "--view", "60,-20", "--focal", "0.05,0", "--out", o]));
     assert!(stdout.contains("target pixels"));
-    for f in [
-        "depth.png",
-        "depth.npy",
-        "mask.png",
-        "camera.json",
-        "ids.png",
-        "preview.png",
-    ] {
+    for f in ["depth.png", "depth.npy", "mask.png", "camera.json", "ids.png", "preview.png"] {
         assert!(out.join(f).exists(), "{f} missing");
     }
     let frame = read_frame(&out).unwrap();
     let sim = SimScene::load(&scene, Backends::default().ray_casters).unwrap();
     let v = View::on_sphere(
         &ViewSphere::new(0.6).unwrap(),
-        SphericalAngles {
-            polar_deg: 60.0,
-            azimuth_deg: -20.0,
-        },
+        SphericalAngles { polar_deg: 60.0, azimuth_deg: -20.0 },
         Point3::new(0.05, 0.0, 0.0),
     );
     let obs = sim.render(&v).unwrap();
@@ -263,35 +262,17 @@ fn cli_samples_renders_and_inspects_a_builtin_scene() {
     let preview = image::open(out.join("preview.png")).unwrap().into_rgb8();
     assert_eq!(preview.dimensions(), (640, 480));
     // Target pixels are red in the preview.
-    let i = obs
-        .target_mask
-        .iter()
-        .position(|m| *m)
-        .expect("target visible");
+    let i = obs.target_mask.iter().position(|m| *m).expect("target visible");
     let px = preview.get_pixel(i as u32 % 640, i as u32 / 640);
     assert!(px[0] > 2 * px[1] && px[0] > 2 * px[2], "{px:?}");
-    let stdout = ok(&avplug(&[
-        "inspect", s, "--view", "60,-20", "--focal", "0.05,0",
-    ]));
+    let stdout = ok(&avplug(&["inspect", s, "--view", "60,-20", "--focal", "0.05,0"]));
     assert!(
-        stdout.contains("<- target")
-            && stdout.contains("fire_extinguisher")
-            && stdout.contains("glass bulb"),
+        stdout.contains("<- target") && stdout.contains("fire_extinguisher") && stdout.contains("glass bulb"),
         "{stdout}"
     );
-    assert!(
-        stdout.contains(&format!("target {} pixels", obs.target_pixels())),
-        "{stdout}"
-    );
+    assert!(stdout.contains(&format!("target {} pixels", obs.target_pixels())), "{stdout}");
     // A view inside the counter's cabinet renders, with a warning.
-    let out2 = avplug(&[
-        "render",
-        s,
-        "--view",
-        "20,0",
-        "--out",
-        dir.path().join("blocked").to_str().unwrap(),
-    ]);
+    let out2 = avplug(&["render", s, "--view", "20,0", "--out", dir.path().join("blocked").to_str().unwrap()]);
     ok(&out2);
     assert!(stderr(&out2).contains("outside the scene's bounds"));
 }
@@ -322,32 +303,15 @@ fn cli_works_on_a_user_mesh() {
     let loaded = Scene::load(&scene).unwrap();
     assert_eq!(loaded.objects.len(), 6);
     let size = loaded.target().object.model.size();
-    assert!(
-        (size.x - 0.05).abs() < 1e-9 && (size.z - 0.08).abs() < 1e-9,
-        "{size:?}"
-    );
+    assert!((size.x - 0.05).abs() < 1e-9 && (size.z - 0.08).abs() < 1e-9, "{size:?}");
     let out = dir.path().join("frame");
-    ok(&avplug(&[
-        "render",
-        s,
-        "--view",
-        "0,0",
-        "--out",
-        out.to_str().unwrap(),
-    ]));
+    ok(&avplug(&["render", s, "--view", "0,0", "--out", out.to_str().unwrap()]));
     let frame = read_frame(&out).unwrap();
     assert!(frame.target_mask.iter().filter(|m| **m).count() > 500);
     let stdout = ok(&avplug(&["inspect", s, "--view", "0,0"]));
-    assert!(
-        stdout.contains("block.obj") && stdout.contains("body"),
-        "{stdout}"
-    );
+    assert!(stdout.contains("block.obj") && stdout.contains("body"), "{stdout}");
     // A scene file with a relative mesh path next to it.
-    std::fs::copy(
-        dir.path().join("block.obj"),
-        dir.path().join("sub").join("block.obj"),
-    )
-    .unwrap();
+    std::fs::copy(dir.path().join("block.obj"), dir.path().join("sub").join("block.obj")).unwrap();
     let rel = dir.path().join("sub").join("rel.toml");
     write(&rel, "environment = \"tabletop\"\n[[objects]]\nmesh = \"block.obj\"\nscale = 0.001\ntarget = true\npose = { stable_pose = 0, x = 0.0, y = 0.0, yaw_deg = 10.0 }\n");
     ok(&avplug(&["inspect", rel.to_str().unwrap()]));
@@ -357,10 +321,7 @@ fn cli_works_on_a_user_mesh() {
 fn cli_rejects_bad_scene_files_and_arguments_clearly() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.toml");
-    write(
-        &bad,
-        &format!("environment = \"tabletop\"\n{GOOD_OBJECT}{GOOD_OBJECT}"),
-    );
+    write(&bad, &format!("environment = \"tabletop\"\n{GOOD_OBJECT}{GOOD_OBJECT}"));
     let (bad, out_dir) = (bad.to_str().unwrap(), dir.path().to_str().unwrap());
     let good = repo("scenes/test/open.toml");
     let sampled = dir.path().join("x.toml");

@@ -2,7 +2,10 @@
 //! (OpenCV bridge) and the polygon helpers the planner uses (paper §IV-B).
 
 use avplug::backends::native::OpenCvContours;
-use avplug::geometry::{regions_from_contours, simple_regions, BinaryGrid, ChainApproximation, Contour, ContourTracer, Kernel, Polygon, PolygonWithHoles, Smoothing};
+use avplug::geometry::{
+    regions_from_contours, simple_regions, BinaryGrid, ChainApproximation, Contour, ContourTracer, Kernel, Polygon,
+    PolygonWithHoles, Smoothing,
+};
 use avplug::Error;
 use nalgebra::Point2;
 use rand::{Rng, SeedableRng};

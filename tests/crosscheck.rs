@@ -4,7 +4,9 @@ use avplug::backends::conformance::contours::{compare_morphology, hausdorff, ran
 use avplug::backends::conformance::map::{cell_centres, compare_occupancy_maps};
 use avplug::backends::conformance::minkowski::{compare_minkowski, random_minkowski_cases, raster_iou};
 use avplug::backends::conformance::{ScanFrame, Tolerances};
-use avplug::geometry::{BinaryGrid, ContourTracer, Contour, Kernel, MinkowskiSum, Polygon, PolygonWithHoles, PureContours, PureMinkowski};
+use avplug::geometry::{
+    BinaryGrid, Contour, ContourTracer, Kernel, MinkowskiSum, Polygon, PolygonWithHoles, PureContours, PureMinkowski,
+};
 use avplug::map::{Aabb, InsertOptions, MapFactory, OccupancyMap, VoxelMap};
 use nalgebra::{Point3, Vector3};
 
@@ -37,7 +39,11 @@ impl MinkowskiSum for HolelessSum {
     }
     fn minkowski_sum(&self, region: &PolygonWithHoles, convex: &Polygon) -> avplug::Result<Vec<PolygonWithHoles>> {
         let outer = PolygonWithHoles::without_holes(region.outer.clone());
-        Ok(PureMinkowski.minkowski_sum(&outer, convex)?.into_iter().map(|p| PolygonWithHoles::without_holes(p.outer)).collect())
+        Ok(PureMinkowski
+            .minkowski_sum(&outer, convex)?
+            .into_iter()
+            .map(|p| PolygonWithHoles::without_holes(p.outer))
+            .collect())
     }
 }
 
@@ -89,8 +95,9 @@ fn comparisons_pass_an_implementation_against_itself_and_catch_a_wrong_one() {
     // Maps: one cell-centred point per table cell gives 40 x 40 occupied
     // cells; a coarser map disagrees with the finer one on labels.
     let origin = Point3::new(0.005, 0.005, 0.6);
-    let points: Vec<Point3<f64>> =
-        (0..40).flat_map(|i| (0..40).map(move |j| Point3::new(-0.195 + 0.01 * i as f64, -0.195 + 0.01 * j as f64, 0.005))).collect();
+    let points: Vec<Point3<f64>> = (0..40)
+        .flat_map(|i| (0..40).map(move |j| Point3::new(-0.195 + 0.01 * i as f64, -0.195 + 0.01 * j as f64, 0.005)))
+        .collect();
     let frames = [ScanFrame { origin, points }];
     let bounds = Aabb::new(Point3::new(-0.2, -0.2, -0.02), Point3::new(0.2, 0.2, 0.1)).unwrap();
     let rays = [(origin, Vector3::new(0.0, 0.0, -1.0), 1.0)];
@@ -110,7 +117,10 @@ fn cli_quick_crosscheck_passes_and_reports_every_component() {
     let out = crate::support::avplug(&["crosscheck", "--quick", "--json", "--out", out_file.to_str().unwrap()]);
     crate::support::ok(&out);
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("crosscheck JSON");
-    assert_eq!(report, serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(&out_file).unwrap()).unwrap());
+    assert_eq!(
+        report,
+        serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(&out_file).unwrap()).unwrap()
+    );
     assert_eq!(report["passed"], true);
     assert_eq!(report["options"]["quick"], true);
     let components = report["components"].as_array().unwrap();

@@ -7,7 +7,7 @@ use avplug::geometry::mesh::TriangleMesh;
 use avplug::grasp::model::in_suction_wrench_space;
 use avplug::grasp::quality_map::{quality_colour, AZIMUTH_BINS, POLAR_BINS};
 use avplug::grasp::{
-    CacheOutcome, GraspSet, GraspSetParams, Gravity, RigidBody, QualityMap, SealFailure, SuctionCup, SuctionGrasp,
+    CacheOutcome, GraspSet, GraspSetParams, Gravity, QualityMap, RigidBody, SealFailure, SuctionCup, SuctionGrasp,
     SuctionModel, WeightedPose,
 };
 use avplug::render::bvh::MeshRayCaster;
@@ -534,7 +534,11 @@ fn perfect_grasps_every_way(n: usize) -> Vec<SuctionGrasp> {
             let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
             let phi = i as f64 * PI * (3.0 - 5f64.sqrt());
             let s = (1.0 - z * z).sqrt();
-            SuctionGrasp { contact: Point3::origin(), approach: Vector3::new(s * phi.cos(), s * phi.sin(), z), quality: 1.0 }
+            SuctionGrasp {
+                contact: Point3::origin(),
+                approach: Vector3::new(s * phi.cos(), s * phi.sin(), z),
+                quality: 1.0,
+            }
         })
         .collect()
 }
@@ -652,7 +656,11 @@ fn within_psi_a_face_is_worth_every_view_in_its_cone() {
     // centred within 15 deg, each crediting the part of the grasp's yaw ring
     // inside the cone — none at the far end of the cone, all at its centre.
     let t = 150f64.to_radians();
-    let tilted = synthetic_set(vec![SuctionGrasp { contact: Point3::origin(), approach: Vector3::new(t.sin(), 0.0, t.cos()), quality: 1.0 }]);
+    let tilted = synthetic_set(vec![SuctionGrasp {
+        contact: Point3::origin(),
+        approach: Vector3::new(t.sin(), 0.0, t.cos()),
+        quality: 1.0,
+    }]);
     let m = QualityMap::compute_within(&tilted, &upright(), psi).unwrap();
     let v = |polar_deg: f64| {
         let t = polar_deg.to_radians();
@@ -662,7 +670,10 @@ fn within_psi_a_face_is_worth_every_view_in_its_cone() {
     assert_eq!(v(167.5), 0.0);
     assert!(v(152.5) > v(142.5) && v(142.5) > 0.0 && v(162.5) > 0.0, "{} {} {}", v(142.5), v(152.5), v(162.5));
     // psi = 0 is the plain map; psi out of range is refused.
-    assert_eq!(QualityMap::compute_within(&set, &upright(), 0.0).unwrap(), QualityMap::compute(&set, &upright()).unwrap());
+    assert_eq!(
+        QualityMap::compute_within(&set, &upright(), 0.0).unwrap(),
+        QualityMap::compute(&set, &upright()).unwrap()
+    );
     for bad in [-1.0, 91.0, f64::NAN] {
         let e = QualityMap::compute_within(&set, &upright(), bad).unwrap_err().to_string();
         assert!(e.contains("psi"), "{e}");

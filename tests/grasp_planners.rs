@@ -53,15 +53,15 @@ fn oracle_returns_the_visible_grasps_aligned_with_the_optical_axis_best_first() 
     let (pose, frame, intrinsics, camera) = oracle_scene();
     let tilt = |deg: f64| [deg.to_radians().sin(), 0.0, -deg.to_radians().cos()];
     let grasps = vec![
-        grasp([-0.015, 0.0, 0.02], [0.0, 0.0, -1.0], 0.5), // 0 visible
+        grasp([-0.015, 0.0, 0.02], [0.0, 0.0, -1.0], 0.5),  // 0 visible
         grasp([-0.005, 0.01, 0.02], [0.0, 0.0, -1.0], 0.9), // 1 visible
-        grasp([0.010, 0.0, 0.02], [0.0, 0.0, -1.0], 0.95), // 2 under the plate
+        grasp([0.010, 0.0, 0.02], [0.0, 0.0, -1.0], 0.95),  // 2 under the plate
         grasp([0.015, -0.01, 0.02], [0.0, 0.0, -1.0], 0.8), // 3 under the plate
-        grasp([0.02, 0.0, 0.0], [-1.0, 0.0, 0.0], 1.0), // 4 side face: 90 deg off axis
-        grasp([0.0, 0.0, -0.02], [0.0, 0.0, 1.0], 1.0), // 5 bottom: hidden and reversed
-        grasp([-0.01, -0.01, 0.02], tilt(10.0), 0.7), // 6 visible, 10 deg: inside a 15 deg cone
-        grasp([-0.01, 0.01, 0.02], tilt(20.0), 0.99), // 7 visible, 20 deg: outside a 15 deg cone
-        grasp([-0.01, 0.0, 0.03], [0.0, 0.0, -1.0], 0.6), // 8 floats 10 mm above its pixel
+        grasp([0.02, 0.0, 0.0], [-1.0, 0.0, 0.0], 1.0),     // 4 side face: 90 deg off axis
+        grasp([0.0, 0.0, -0.02], [0.0, 0.0, 1.0], 1.0),     // 5 bottom: hidden and reversed
+        grasp([-0.01, -0.01, 0.02], tilt(10.0), 0.7),       // 6 visible, 10 deg: inside a 15 deg cone
+        grasp([-0.01, 0.01, 0.02], tilt(20.0), 0.99),       // 7 visible, 20 deg: outside a 15 deg cone
+        grasp([-0.01, 0.0, 0.03], [0.0, 0.0, -1.0], 0.6),   // 8 floats 10 mm above its pixel
     ];
     let narrow = OracleParams { cone_deg: 15.0, ..OracleParams::default() };
     let out = oracle_grasps(&grasps, &pose, &frame, 0, &intrinsics, &camera, &narrow).unwrap();
@@ -90,7 +90,9 @@ fn oracle_returns_the_visible_grasps_aligned_with_the_optical_axis_best_first() 
     let out = oracle_grasps(&grasps, &pose, &frame, 0, &intrinsics, &camera, &loose).unwrap();
     assert!(out.iter().any(|g| g.index == 8));
     // The wrong id sees nothing.
-    assert!(oracle_grasps(&grasps, &pose, &frame, 1, &intrinsics, &camera, &OracleParams::default()).unwrap().is_empty());
+    assert!(oracle_grasps(&grasps, &pose, &frame, 1, &intrinsics, &camera, &OracleParams::default())
+        .unwrap()
+        .is_empty());
 }
 
 #[test]
@@ -114,12 +116,15 @@ fn oracle_rejects_mismatched_frames_and_bad_parameters() {
     assert!(oracle_grasps(&grasps, &nan_pose, &frame, 0, &intrinsics, &camera, &OracleParams::default()).is_err());
     // Degenerate grasps are skipped, not fatal.
     let odd = vec![grasp([0.0, 0.0, 0.02], [0.0, 0.0, 0.0], 1.0), grasp([f64::NAN, 0.0, 0.0], [0.0, 0.0, -1.0], 1.0)];
-    let odd: Vec<SuctionGrasp> = odd.into_iter().map(|mut g| {
-        if g.approach.iter().any(|v| v.is_nan()) {
-            g.approach = Vector3::zeros();
-        }
-        g
-    }).collect();
+    let odd: Vec<SuctionGrasp> = odd
+        .into_iter()
+        .map(|mut g| {
+            if g.approach.iter().any(|v| v.is_nan()) {
+                g.approach = Vector3::zeros();
+            }
+            g
+        })
+        .collect();
     assert!(oracle_grasps(&odd, &pose, &frame, 0, &intrinsics, &camera, &OracleParams::default()).unwrap().is_empty());
 }
 
@@ -128,11 +133,7 @@ fn oracle_on_the_light_bulb_returns_high_quality_grasps_from_above_and_the_side(
     use avplug::grasp::{GraspSet, GraspSetParams, SuctionModel};
     use avplug::scene::BuiltinObject;
     let bulb = BuiltinObject::Lightbulb.prepared().unwrap();
-    let model = SuctionModel::new(
-        bulb.model.rigid_body().unwrap(),
-        SuctionCup::default(),
-    )
-    .unwrap();
+    let model = SuctionModel::new(bulb.model.rigid_body().unwrap(), SuctionCup::default()).unwrap();
     let set = GraspSet::compute(&model, &GraspSetParams { count: 600, ..GraspSetParams::default() }).unwrap();
     // Upright on the table (object frame: lowest point at z = 0).
     let pose = Isometry3::identity();
@@ -193,7 +194,8 @@ fn depth_planner_finds_flat_centres_and_no_ring_that_leaves_the_mask() {
     let (_, frame, intrinsics, camera) = oracle_scene();
     let mask: Vec<bool> = frame.ids.iter().map(|&id| id == 0).collect();
     let cup = SuctionCup::default();
-    let out = plan_depth_grasps(&frame.depth, &mask, &intrinsics, &camera, &cup, &DepthPlannerParams::default()).unwrap();
+    let out =
+        plan_depth_grasps(&frame.depth, &mask, &intrinsics, &camera, &cup, &DepthPlannerParams::default()).unwrap();
     assert!(!out.is_empty());
     for g in &out {
         assert!(g.grasp.quality > 0.99, "q {} at {:?}", g.grasp.quality, g.pixel);
@@ -241,8 +243,9 @@ fn depth_planner_scores_a_step_under_the_ring_low_and_survives_real_sensor_defec
     let cup = SuctionCup::default();
     let params = DepthPlannerParams { max_grasps: 100_000, ..DepthPlannerParams::default() };
     // A 6 mm step at u = 320 across a masked square, 0.5 m away.
-    let (mut depth, mask) =
-        plane_image(&intrinsics, 0.5, Vector3::new(0.0, 0.0, -1.0), |u, v| u.abs_diff(320) < 80 && v.abs_diff(240) < 80);
+    let (mut depth, mask) = plane_image(&intrinsics, 0.5, Vector3::new(0.0, 0.0, -1.0), |u, v| {
+        u.abs_diff(320) < 80 && v.abs_diff(240) < 80
+    });
     for v in 0..480 {
         for u in 320..640 {
             depth.depth[v * 640 + u] -= 0.006;
@@ -256,8 +259,11 @@ fn depth_planner_scores_a_step_under_the_ring_low_and_survives_real_sensor_defec
         .filter(|g| (312..=316).contains(&g.pixel[0]) && g.pixel[1].abs_diff(240) < 40)
         .map(|g| g.grasp.quality)
         .collect();
-    let flat: Vec<f64> =
-        out.iter().filter(|g| g.pixel[0].abs_diff(280) <= 3 && g.pixel[1].abs_diff(240) < 40).map(|g| g.grasp.quality).collect();
+    let flat: Vec<f64> = out
+        .iter()
+        .filter(|g| g.pixel[0].abs_diff(280) <= 3 && g.pixel[1].abs_diff(240) < 40)
+        .map(|g| g.grasp.quality)
+        .collect();
     assert!(!near_step.is_empty() && !flat.is_empty());
     // Ring straddling the step: an RMS of a millimetre or more.
     eprintln!(
@@ -271,7 +277,9 @@ fn depth_planner_scores_a_step_under_the_ring_low_and_survives_real_sensor_defec
     // Noise, holes, NaN, infinities, negative values: still an answer, no panic.
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let noise = rand_distr::Normal::new(0.0, 0.0005).unwrap();
-    let (mut noisy, mask) = plane_image(&intrinsics, 0.5, Vector3::new(0.0, 0.0, -1.0), |u, v| u.abs_diff(320) < 100 && v.abs_diff(240) < 100);
+    let (mut noisy, mask) = plane_image(&intrinsics, 0.5, Vector3::new(0.0, 0.0, -1.0), |u, v| {
+        u.abs_diff(320) < 100 && v.abs_diff(240) < 100
+    });
     for d in noisy.depth.iter_mut() {
         *d += rng.sample::<f64, _>(noise) as f32;
         let r: f64 = rng.random();
@@ -343,7 +351,13 @@ fn ground_truth_catches_a_tool_that_grazes_a_neighbour_and_passes_one_with_clear
     assert!(check.check(&contact, &Vector3::zeros()).is_err());
     assert!(check.check(&Point3::new(f64::NAN, 0.0, 0.0), &down).is_err());
     assert!(ToolModel { shaft_radius_m: -1.0, ..tool }.validate().is_err());
-    assert!(GroundTruthChecker::new(&obstacles, &target, tool, GroundTruthParams { side_lines: 2, ..Default::default() }).is_err());
+    assert!(GroundTruthChecker::new(
+        &obstacles,
+        &target,
+        tool,
+        GroundTruthParams { side_lines: 2, ..Default::default() }
+    )
+    .is_err());
 }
 
 #[test]
@@ -402,8 +416,9 @@ fn point_cloud_check_tests_the_tools_real_radius() {
     let params = PointCloudCheckParams::default();
     let at = |x: f64, z: f64, target: bool| (Point3::new(x, 0.0, z), target);
     let run = |pts: &[(Point3<f64>, bool)]| {
-        let c = PointCloudChecker::new(pts.iter().map(|p| p.0).collect(), pts.iter().map(|p| p.1).collect(), tool, params)
-            .unwrap();
+        let c =
+            PointCloudChecker::new(pts.iter().map(|p| p.0).collect(), pts.iter().map(|p| p.1).collect(), tool, params)
+                .unwrap();
         c.check(&contact, &down).unwrap()
     };
     // Beside the shaft: inside its radius blocks, outside does not.
@@ -444,8 +459,8 @@ fn check_tally_counts_both_kinds_of_disagreement() {
 #[cfg(feature = "native")]
 mod octree {
     use super::*;
-    use avplug::grasp::{compare_checks, octree_ray_check, CheckDisagreement, OctreeRayParams};
     use avplug::backends::native::OcTree;
+    use avplug::grasp::{compare_checks, octree_ray_check, CheckDisagreement, OctreeRayParams};
     use avplug::map::{InsertOptions, OccupancyMap, RayOutcome};
 
     /// Renders `meshes` (target first) from each camera, deprojects, inserts
@@ -460,8 +475,14 @@ mod octree {
             let frame = caster.render(&intrinsics, camera).unwrap();
             let mask: Vec<bool> = frame.ids.iter().map(|&id| id == 0).collect();
             let all = frame.depth.deproject(&intrinsics, camera, None).unwrap();
-            let on_target: Vec<bool> =
-                frame.depth.depth.iter().zip(&mask).filter(|(d, _)| **d != DepthImage::NO_RETURN).map(|(_, m)| *m).collect();
+            let on_target: Vec<bool> = frame
+                .depth
+                .depth
+                .iter()
+                .zip(&mask)
+                .filter(|(d, _)| **d != DepthImage::NO_RETURN)
+                .map(|(_, m)| *m)
+                .collect();
             map.insert_point_cloud(&all, Point3::from(camera.translation.vector), &InsertOptions::default()).unwrap();
             points.extend(all);
             flags.extend(on_target);
@@ -512,14 +533,21 @@ mod octree {
     /// A target box among random neighbour boxes (at least `min_gap` from
     /// it), observed from above and two oblique views; grasps on its top
     /// tilted by up to `max_tilt_deg`.
-    fn clutter_disagreement(seed: u64, res: f64, tool: ToolModel, min_gap: f64, max_tilt_deg: f64) -> CheckDisagreement {
+    fn clutter_disagreement(
+        seed: u64,
+        res: f64,
+        tool: ToolModel,
+        min_gap: f64,
+        max_tilt_deg: f64,
+    ) -> CheckDisagreement {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let target = block([-0.015, -0.015, 0.0], [0.015, 0.015, 0.06]);
         let mut meshes = vec![target.clone()];
         let mut obstacles = vec![table()];
         while meshes.len() < 7 {
             let (x, y) = (rng.random_range(-0.12..0.12), rng.random_range(-0.12..0.12));
-            let (hx, hy, hz) = (rng.random_range(0.01..0.03), rng.random_range(0.01..0.03), rng.random_range(0.05..0.2));
+            let (hx, hy, hz) =
+                (rng.random_range(0.01..0.03), rng.random_range(0.01..0.03), rng.random_range(0.05..0.2));
             // Keep a few millimetres between the neighbour and the target.
             let gap_x = (f64::abs(x) - hx - 0.015).max(0.0);
             let gap_y = (f64::abs(y) - hy - 0.015).max(0.0);
@@ -546,7 +574,8 @@ mod octree {
         let grasps: Vec<(Point3<f64>, Vector3<f64>)> = (0..60)
             .map(|_| {
                 let c = Point3::new(rng.random_range(-0.007..0.007), rng.random_range(-0.007..0.007), 0.06);
-                let (tilt, az) = (rng.random_range(0.0..max_tilt_deg).to_radians(), rng.random_range(0.0..std::f64::consts::TAU));
+                let (tilt, az) =
+                    (rng.random_range(0.0..max_tilt_deg).to_radians(), rng.random_range(0.0..std::f64::consts::TAU));
                 (c, -Vector3::new(tilt.sin() * az.cos(), tilt.sin() * az.sin(), tilt.cos()))
             })
             .collect();

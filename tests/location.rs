@@ -50,8 +50,10 @@ fn overlaps(a: &[Point2<f64>], b: &[Point2<f64>]) -> bool {
         for i in 0..poly.len() {
             let e = poly[(i + 1) % poly.len()] - poly[i];
             let n = nalgebra::Vector2::new(-e.y, e.x);
-            let (amin, amax) = a.iter().map(|p| n.dot(&p.coords)).fold((f64::MAX, f64::MIN), |(l, h), v| (l.min(v), h.max(v)));
-            let (bmin, bmax) = b.iter().map(|p| n.dot(&p.coords)).fold((f64::MAX, f64::MIN), |(l, h), v| (l.min(v), h.max(v)));
+            let (amin, amax) =
+                a.iter().map(|p| n.dot(&p.coords)).fold((f64::MAX, f64::MIN), |(l, h), v| (l.min(v), h.max(v)));
+            let (bmin, bmax) =
+                b.iter().map(|p| n.dot(&p.coords)).fold((f64::MAX, f64::MIN), |(l, h), v| (l.min(v), h.max(v)));
             if amax <= bmin + 1e-12 || bmax <= amin + 1e-12 {
                 return false;
             }
@@ -65,7 +67,8 @@ fn overlaps(a: &[Point2<f64>], b: &[Point2<f64>]) -> bool {
 fn brute_force(s: &WorksurfaceSlice, fp: &Polygon) -> Vec<usize> {
     let g = &s.grid;
     let h = g.cell / 2.0;
-    let known: Vec<usize> = (0..g.len()).filter(|&k| s.labels[k] != Occupancy::Unknown || !s.on_worksurface[k]).collect();
+    let known: Vec<usize> =
+        (0..g.len()).filter(|&k| s.labels[k] != Occupancy::Unknown || !s.on_worksurface[k]).collect();
     (0..g.len())
         .filter(|&k| s.labels[k] == Occupancy::Unknown && s.on_worksurface[k])
         .filter(|&k| {
@@ -88,8 +91,9 @@ fn a_square_footprint_fits_where_the_analytic_answer_says() {
     let d = estimate_location(&s, &fp, &OpenCvContours::new(), &CgalMinkowski, SumFill::Decomposed).unwrap();
     let cells = feasible(&d);
     // Centres at least 2 cm from the hole's edges: cells 22..28 (6 x 6).
-    let exact: Vec<usize> =
-        (0..d.grid.len()).filter(|&k| (22..28).contains(&(k % d.grid.width)) && (22..28).contains(&(k / d.grid.width))).collect();
+    let exact: Vec<usize> = (0..d.grid.len())
+        .filter(|&k| (22..28).contains(&(k % d.grid.width)) && (22..28).contains(&(k / d.grid.width)))
+        .collect();
     assert_eq!(exact, brute_force(&s, &fp[0].polygon));
     // The traced hole boundary runs through the centres of the known cells
     // around it and cuts the hole's corners diagonally (8-connected tracing);
@@ -114,10 +118,7 @@ fn no_location_is_feasible_when_the_footprint_does_not_fit() {
 fn weights_of_footprints_add_where_several_fit() {
     // A 3 cm x 12 cm slot: a 2 cm square fits, a 4 cm square does not.
     let s = slice(|i, j| (10..13).contains(&i) && (10..22).contains(&j));
-    let fp = [
-        Footprint { weight: 0.25, polygon: square(0.02) },
-        Footprint { weight: 0.75, polygon: square(0.04) },
-    ];
+    let fp = [Footprint { weight: 0.25, polygon: square(0.02) }, Footprint { weight: 0.75, polygon: square(0.04) }];
     let d = estimate_location(&s, &fp, &OpenCvContours::new(), &CgalMinkowski, SumFill::Decomposed).unwrap();
     let cells = feasible(&d);
     let exact = brute_force(&s, &fp[0].polygon);
@@ -144,8 +145,14 @@ fn random_slices_match_the_brute_force_answer() {
             rects.iter().any(|&(x0, y0, x1, y1)| (x0..x1).contains(&i) && (y0..y1).contains(&j)) && (i, j) != spur
         });
         let fp = rect(0.03, 0.05, rng.random_range(0.0..3.1));
-        let d = estimate_location(&s, &[Footprint { weight: 1.0, polygon: fp.clone() }], &OpenCvContours::new(), &CgalMinkowski, SumFill::Decomposed)
-            .unwrap();
+        let d = estimate_location(
+            &s,
+            &[Footprint { weight: 1.0, polygon: fp.clone() }],
+            &OpenCvContours::new(),
+            &CgalMinkowski,
+            SumFill::Decomposed,
+        )
+        .unwrap();
         let ours = feasible(&d);
         let exact = brute_force(&s, &fp);
         // Contours through cell centres bulge across diagonal steps, so the
@@ -160,8 +167,14 @@ fn random_slices_match_the_brute_force_answer() {
 #[test]
 fn sampling_draws_distinct_feasible_cells_deterministically() {
     let s = slice(|i, j| (20..30).contains(&i) && (20..30).contains(&j));
-    let d = estimate_location(&s, &[Footprint { weight: 1.0, polygon: square(0.04) }], &OpenCvContours::new(), &CgalMinkowski, SumFill::Decomposed)
-        .unwrap();
+    let d = estimate_location(
+        &s,
+        &[Footprint { weight: 1.0, polygon: square(0.04) }],
+        &OpenCvContours::new(),
+        &CgalMinkowski,
+        SumFill::Decomposed,
+    )
+    .unwrap();
     let a = d.sample(10, &mut ChaCha8Rng::seed_from_u64(3));
     let b = d.sample(10, &mut ChaCha8Rng::seed_from_u64(3));
     assert_eq!(a, b);
@@ -202,7 +215,6 @@ fn centre_fill_sets_exactly_the_cells_whose_centres_are_strictly_inside() {
     assert_eq!(g.count(), 49 - 9);
 }
 
-
 /// A convex polygon with `n` vertices on an ellipse, rotated by `yaw`.
 fn ellipse(n: usize, a: f64, b: f64, yaw: f64) -> Polygon {
     let (s, c) = yaw.sin_cos();
@@ -233,7 +245,8 @@ fn the_default_sum_fill_matches_the_centre_fill_of_cgal_sums() {
         let discs: Vec<(f64, f64, f64)> = (0..rng.random_range(0..3))
             .map(|_| (rng.random_range(8.0..42.0), rng.random_range(8.0..42.0), rng.random_range(2.0..9.0)))
             .collect();
-        let islands: Vec<(usize, usize)> = (0..rng.random_range(0..4)).map(|_| (rng.random_range(5..45), rng.random_range(5..45))).collect();
+        let islands: Vec<(usize, usize)> =
+            (0..rng.random_range(0..4)).map(|_| (rng.random_range(5..45), rng.random_range(5..45))).collect();
         let spur = rng.random_bool(0.3).then(|| (rng.random_range(5..45), rng.random_range(5..45)));
         let s = slice(|i, j| {
             let in_rect = rects.iter().any(|&(x0, y0, x1, y1)| (x0..x1).contains(&i) && (y0..y1).contains(&j));
@@ -248,7 +261,9 @@ fn the_default_sum_fill_matches_the_centre_fill_of_cgal_sums() {
                 let polygon = match trial % 3 {
                     0 => rect(rng.random_range(0.01..0.06), rng.random_range(0.01..0.06), yaw),
                     1 => ellipse(40, rng.random_range(0.005..0.03), rng.random_range(0.005..0.03), yaw),
-                    _ => ellipse(rng.random_range(3..9), rng.random_range(0.01..0.03), rng.random_range(0.01..0.03), yaw),
+                    _ => {
+                        ellipse(rng.random_range(3..9), rng.random_range(0.01..0.03), rng.random_range(0.01..0.03), yaw)
+                    }
                 };
                 Footprint { weight: 0.25, polygon }
             })

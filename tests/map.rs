@@ -421,4 +421,3 @@ fn bad_inputs_are_errors_naming_the_input() {
     // The map is untouched by the rejected calls.
     assert_eq!(map.classify(on_axis(1.01)).unwrap(), Occupancy::Occupied);
 }
-

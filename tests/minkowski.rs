@@ -1,5 +1,5 @@
-use avplug::geometry::{convex_hull, MinkowskiSum, PointLocation, Polygon, PolygonWithHoles};
 use avplug::backends::native::CgalMinkowski;
+use avplug::geometry::{convex_hull, MinkowskiSum, PointLocation, Polygon, PolygonWithHoles};
 use avplug::Error;
 use nalgebra::Point2;
 use proptest::prelude::*;

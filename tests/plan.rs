@@ -4,7 +4,6 @@ use avplug::backends::Backends;
 use avplug::geometry::View;
 use std::path::Path;
 
-
 use avplug::scene::SimScene;
 use avplug::sensor::frames::{write_npy_f32, write_png16};
 use nalgebra::{Point3, Vector3};
@@ -51,7 +50,8 @@ fn assert_moves_to_a_view_that_sees_the_target(backends: &str) {
         assert_eq!(r["plan"]["reasons"]["target_pixels"], 0);
         assert_eq!(r["grasps_found"], 0);
         assert!(r["plan"]["reasons"]["feasible_cells"].as_u64().unwrap() > 0);
-        let stages: Vec<&str> = r["plan"]["stages"].as_array().unwrap().iter().map(|s| s["stage"].as_str().unwrap()).collect();
+        let stages: Vec<&str> =
+            r["plan"]["stages"].as_array().unwrap().iter().map(|s| s["stage"].as_str().unwrap()).collect();
         assert_eq!(stages, ["map_update", "grasp_check", "slice", "location", "rays", "score"]);
     }
     // The recorded camera of frame 0 sits on the 0.6 m sphere at polar 60, azimuth 0.
@@ -59,7 +59,8 @@ fn assert_moves_to_a_view_that_sees_the_target(backends: &str) {
     assert!((p0 - Point3::new(0.6 * 60f64.to_radians().sin(), 0.0, 0.6 * 0.5)).norm() < 1e-6, "{p0}");
     let decision = &plan["decision"];
     assert_eq!(decision["kind"], "move", "{decision}");
-    let view = View { position: point(&decision["view"]["position"]), focal_point: point(&decision["view"]["focal_point"]) };
+    let view =
+        View { position: point(&decision["view"]["position"]), focal_point: point(&decision["view"]["focal_point"]) };
     assert!((view.position.coords.norm() - 0.6).abs() < 1e-6, "next view off the sphere: {view:?}");
     let a = view.angles().unwrap();
     assert!((0.0..=85.0 + 1e-9).contains(&a.polar_deg) && (-90.0..=90.0).contains(&a.azimuth_deg), "{a:?}");
@@ -113,17 +114,32 @@ fn the_text_report_names_the_decision_and_png_depth_is_read() {
     render(&test_scene("hidden"), "60,0", &dir.path().join("a"));
     // Depth from the 16-bit millimetre PNG alone.
     std::fs::remove_file(dir.path().join("a").join("depth.npy")).unwrap();
-    let o = avplug(&["plan", dir.path().to_str().unwrap(), "--backends", "pure", "--polar", "45,75", "--azimuth", "-45,45", "--radius", "0.5"]);
+    let o = avplug(&[
+        "plan",
+        dir.path().to_str().unwrap(),
+        "--backends",
+        "pure",
+        "--polar",
+        "45,75",
+        "--azimuth",
+        "-45,45",
+        "--radius",
+        "0.5",
+    ]);
     let stdout = ok(&o);
     assert!(stdout.contains("branch hidden-target"), "{stdout}");
     let last = stdout.lines().last().unwrap();
     assert!(last.starts_with("next: move the camera to"), "{stdout}");
     // The overrides bound the next view: the robot's 0.5 m sphere, polar 45..75, azimuth -45..45.
-    let json = plan_json(dir.path(), &["--backends", "pure", "--polar", "45,75", "--azimuth", "-45,45", "--radius", "0.5"]);
+    let json =
+        plan_json(dir.path(), &["--backends", "pure", "--polar", "45,75", "--azimuth", "-45,45", "--radius", "0.5"]);
     let p = point(&json["decision"]["view"]["position"]);
     let a = avplug::geometry::SphericalAngles::of(&p.coords).unwrap();
     assert!((p.coords.norm() - 0.5).abs() < 1e-6, "{p}");
-    assert!((45.0 - 1e-6..=75.0 + 1e-6).contains(&a.polar_deg) && (-45.0 - 1e-6..=45.0 + 1e-6).contains(&a.azimuth_deg), "{a:?}");
+    assert!(
+        (45.0 - 1e-6..=75.0 + 1e-6).contains(&a.polar_deg) && (-45.0 - 1e-6..=45.0 + 1e-6).contains(&a.azimuth_deg),
+        "{a:?}"
+    );
 }
 
 fn plan_error(frames: &Path) -> String {
@@ -150,7 +166,8 @@ fn bad_frames_fail_naming_the_file() {
     assert!(e.contains("single frame"), "{e}");
 
     // NaN depth: the error names depth.npy and the pixel.
-    let cam: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(frame.join("camera.json")).unwrap()).unwrap();
+    let cam: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(frame.join("camera.json")).unwrap()).unwrap();
     let (w, h) = (cam["width"].as_u64().unwrap() as usize, cam["height"].as_u64().unwrap() as usize);
     let mut depth = vec![0.5f32; w * h];
     depth[w + 2] = f32::NAN;

@@ -63,7 +63,8 @@ fn nearest_grid_view_finds_the_start() {
 #[test]
 fn views_point_their_optical_axis_at_the_focal_point() {
     let sphere = ViewSphere::new(0.6).unwrap();
-    let v = View::on_sphere(&sphere, SphericalAngles { polar_deg: 60.0, azimuth_deg: 30.0 }, Point3::new(0.05, -0.02, 0.3));
+    let v =
+        View::on_sphere(&sphere, SphericalAngles { polar_deg: 60.0, azimuth_deg: 30.0 }, Point3::new(0.05, -0.02, 0.3));
     assert_eq!(v.focal_point.z, 0.0);
     assert!((v.position.coords.norm() - 0.6).abs() < 1e-12);
     let pose = v.pose().unwrap();

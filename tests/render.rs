@@ -379,7 +379,6 @@ fn large_batches_agree_with_single_queries() {
     assert!(seen[0] > 100 && seen[1] > 100, "{seen:?}");
 }
 
-
 #[test]
 fn native_render_agrees_with_the_default_render() {
     let sphere = icosphere(Point3::new(0.02, 0.03, 0.1), 0.1, 3);
@@ -567,7 +566,8 @@ fn a_vertical_view_off_the_origin_misses_no_pixel_of_the_table() {
     let mut builder = device.scene_builder().unwrap();
     builder.add_mesh(&table).unwrap();
     let scene = builder.commit().unwrap();
-    let view = avplug::geometry::View { position: Point3::new(0.1, -0.1, 0.6), focal_point: Point3::new(0.1, -0.1, 0.0) };
+    let view =
+        avplug::geometry::View { position: Point3::new(0.1, -0.1, 0.6), focal_point: Point3::new(0.1, -0.1, 0.0) };
     let pose = view.pose().unwrap();
     let frame = scene.render(&avplug::sensor::Intrinsics::default(), &pose).unwrap();
     let misses = frame.ids.iter().filter(|&&id| id == avplug::render::NO_HIT).count();

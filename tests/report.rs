@@ -36,7 +36,8 @@ fn untimed_rows(dir: &std::path::Path) -> Vec<serde_json::Value> {
 #[cfg(feature = "native")]
 fn run_ok(args: &[&str]) -> (String, String) {
     let o = avplug(args);
-    let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout).to_string(), String::from_utf8_lossy(&o.stderr).to_string());
+    let (stdout, stderr) =
+        (String::from_utf8_lossy(&o.stdout).to_string(), String::from_utf8_lossy(&o.stderr).to_string());
     assert!(o.status.success(), "avplug {args:?} failed:\n{stdout}\n{stderr}");
     (stdout, stderr)
 }
@@ -50,8 +51,22 @@ fn two_shards_merged_give_the_unsharded_summary_and_gaps_and_conflicts_are_repor
     let experiment = |out: &str, shard: &str| {
         let (all, shard_arg) = (path(out), shard.to_string());
         run_ok(&[
-            "experiment", "--envs", "tabletop", "--tiers", "1", "--policies", "avplug,gridsearch", "--rollouts", "3",
-            "--seed", "9", "--shard", &shard_arg, "--out", &all, "--quiet",
+            "experiment",
+            "--envs",
+            "tabletop",
+            "--tiers",
+            "1",
+            "--policies",
+            "avplug,gridsearch",
+            "--rollouts",
+            "3",
+            "--seed",
+            "9",
+            "--shard",
+            &shard_arg,
+            "--out",
+            &all,
+            "--quiet",
         ])
         .0
     };
@@ -69,7 +84,11 @@ fn two_shards_merged_give_the_unsharded_summary_and_gaps_and_conflicts_are_repor
     experiment("s1", "1/2");
     let (merged, _) = run_ok(&["merge", &path("s0"), &path("s1"), "--out", &path("merged")]);
     assert!(merged.contains("6 rollouts from 2 folders"), "{merged}");
-    assert_eq!(untimed_summary(&dir("all")), untimed_summary(&dir("merged")), "merged shards differ from the unsharded run");
+    assert_eq!(
+        untimed_summary(&dir("all")),
+        untimed_summary(&dir("merged")),
+        "merged shards differ from the unsharded run"
+    );
     assert_eq!(untimed_rows(&dir("all")), untimed_rows(&dir("merged")), "the rows differ");
     for f in ["summary.md", "summary.csv", "fig5_steps.png", "distance.svg", "success.png", "spec.json"] {
         assert!(dir("merged").join(f).exists(), "merge wrote no {f}");

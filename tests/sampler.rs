@@ -20,40 +20,12 @@ fn inside_hull(hull: &avplug::scene::ConvexHull3, p: &Point3<f64>) -> bool {
 #[test]
 fn tiers_have_the_papers_objects() {
     let count = |set: &ObjectSet, name: &str| {
-        set.objects
-            .iter()
-            .filter(|o| o.builtin.as_deref() == Some(name))
-            .map(|o| o.count)
-            .sum::<usize>()
+        set.objects.iter().filter(|o| o.builtin.as_deref() == Some(name)).map(|o| o.count).sum::<usize>()
     };
     let expect = [
-        (
-            1,
-            [
-                ("flashlight", 2),
-                ("spray_bottle", 2),
-                ("cfl", 5),
-                ("fire_extinguisher", 0),
-            ],
-        ),
-        (
-            2,
-            [
-                ("flashlight", 0),
-                ("spray_bottle", 2),
-                ("cfl", 5),
-                ("fire_extinguisher", 2),
-            ],
-        ),
-        (
-            3,
-            [
-                ("flashlight", 2),
-                ("spray_bottle", 2),
-                ("cfl", 3),
-                ("fire_extinguisher", 2),
-            ],
-        ),
+        (1, [("flashlight", 2), ("spray_bottle", 2), ("cfl", 5), ("fire_extinguisher", 0)]),
+        (2, [("flashlight", 0), ("spray_bottle", 2), ("cfl", 5), ("fire_extinguisher", 2)]),
+        (3, [("flashlight", 2), ("spray_bottle", 2), ("cfl", 3), ("fire_extinguisher", 2)]),
     ];
     for (tier, counts) in expect {
         let set = ObjectSet::tier(tier).unwrap();
@@ -75,11 +47,7 @@ fn sampled_scenes_never_interpenetrate_and_stay_on_the_worksurface() {
     for tier in 1..=3 {
         let set = ObjectSet::tier(tier).unwrap();
         for seed in 0..12u64 {
-            let kind = if seed % 2 == 0 {
-                EnvironmentKind::Tabletop
-            } else {
-                EnvironmentKind::Counter
-            };
+            let kind = if seed % 2 == 0 { EnvironmentKind::Tabletop } else { EnvironmentKind::Counter };
             let env = Environment::new(kind);
             let file = sample_scene(&env, &set, seed, &SamplerOptions::default()).unwrap();
             let scene = Scene::from_file(file, Path::new(""), Path::new("sampled")).unwrap();
@@ -94,28 +62,15 @@ fn sampled_scenes_never_interpenetrate_and_stay_on_the_worksurface() {
                         .model
                         .parts
                         .iter()
-                        .map(|p| {
-                            avplug::scene::convex_hull_3d(
-                                "part",
-                                &p.mesh.transformed(&o.pose).vertices,
-                            )
-                            .unwrap()
-                        })
+                        .map(|p| avplug::scene::convex_hull_3d("part", &p.mesh.transformed(&o.pose).vertices).unwrap())
                         .collect()
                 })
                 .collect();
             for (i, mesh) in meshes.iter().enumerate() {
                 let (lo, hi) = mesh.bounds();
+                assert!(lo.z.abs() < 1e-9, "tier {tier} seed {seed} object {i} rests at z = {}", lo.z);
                 assert!(
-                    lo.z.abs() < 1e-9,
-                    "tier {tier} seed {seed} object {i} rests at z = {}",
-                    lo.z
-                );
-                assert!(
-                    lo.x >= -0.2 - 1e-9
-                        && hi.x <= 0.2 + 1e-9
-                        && lo.y >= -0.2 - 1e-9
-                        && hi.y <= 0.2 + 1e-9,
+                    lo.x >= -0.2 - 1e-9 && hi.x <= 0.2 + 1e-9 && lo.y >= -0.2 - 1e-9 && hi.y <= 0.2 + 1e-9,
                     "tier {tier} seed {seed} object {i} hangs over the edge: {lo:?} {hi:?}"
                 );
                 for (j, parts) in hulls.iter().enumerate() {
@@ -146,12 +101,9 @@ fn sampling_is_seeded_and_follows_pose_probabilities() {
     assert_ne!(a, c);
     // The target alone on the worksurface: its poses come up with their
     // probabilities and its positions fill the worksurface uniformly.
-    let lonely = ObjectSet::parse(
-        "[[objects]]\nbuiltin = \"cfl\"\ntarget = true\n",
-        Path::new("one.toml"),
-        Path::new(""),
-    )
-    .unwrap();
+    let lonely =
+        ObjectSet::parse("[[objects]]\nbuiltin = \"cfl\"\ntarget = true\n", Path::new("one.toml"), Path::new(""))
+            .unwrap();
     let cfl = avplug::scene::PlaceableObject::builtin(avplug::scene::BuiltinObject::Cfl).unwrap();
     let mut hits = vec![0usize; cfl.poses.len()];
     let mut quadrants = [0usize; 4];
@@ -179,10 +131,7 @@ fn sampling_is_seeded_and_follows_pose_probabilities() {
         );
     }
     for q in quadrants {
-        assert!(
-            (q as f64 - n as f64 / 4.0).abs() < 4.0 * (n as f64 * 0.1875).sqrt(),
-            "quadrants {quadrants:?}"
-        );
+        assert!((q as f64 - n as f64 / 4.0).abs() < 4.0 * (n as f64 * 0.1875).sqrt(), "quadrants {quadrants:?}");
     }
 }
 
@@ -190,24 +139,17 @@ fn sampling_is_seeded_and_follows_pose_probabilities() {
 fn an_impossible_object_set_fails_with_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("crowd.toml");
-    write(&path, "[[objects]]\nbuiltin = \"lightbulb\"\ntarget = true\n[[objects]]\nbox = [0.15, 0.15, 0.1]\ncount = 9\n");
+    write(
+        &path,
+        "[[objects]]\nbuiltin = \"lightbulb\"\ntarget = true\n[[objects]]\nbox = [0.15, 0.15, 0.1]\ncount = 9\n",
+    );
     let set = ObjectSet::read(&path).unwrap();
     let options = SamplerOptions { tries_per_object: 50, backtracks: 20, gap: 0.001, ..SamplerOptions::default() };
-    let err = sample_scene(
-        &Environment::new(EnvironmentKind::Tabletop),
-        &set,
-        0,
-        &options,
-    )
-    .unwrap_err()
-    .to_string();
+    let err = sample_scene(&Environment::new(EnvironmentKind::Tabletop), &set, 0, &options).unwrap_err().to_string();
     assert!(err.contains("could not place all 10 objects"), "{err}");
     write(&path, "[[objects]]\nbuiltin = \"cfl\"\ncount = 2\n");
     let err = ObjectSet::read(&path).unwrap_err().to_string();
-    assert!(
-        err.contains("crowd.toml") && err.contains("target"),
-        "{err}"
-    );
+    assert!(err.contains("crowd.toml") && err.contains("target"), "{err}");
 }
 
 #[test]
@@ -217,7 +159,8 @@ fn upright_clutter_stands_and_the_target_keeps_its_stable_pose() {
     let options = SamplerOptions { occluder_poses: PoseDraw::Upright, ..SamplerOptions::default() };
     for seed in 0..4 {
         let file = sample_scene(&env, &ObjectSet::tier(2).unwrap(), seed, &options).unwrap();
-        let scene = avplug::scene::Scene::from_file(file, std::path::Path::new(""), std::path::Path::new("sampled")).unwrap();
+        let scene =
+            avplug::scene::Scene::from_file(file, std::path::Path::new(""), std::path::Path::new("sampled")).unwrap();
         for (k, o) in scene.objects.iter().enumerate() {
             let tilt = (o.pose.rotation * nalgebra::Vector3::z()).z;
             let has_upright = o.object.poses.iter().any(|p| (p.transform.rotation * nalgebra::Vector3::z()).z > 0.98);

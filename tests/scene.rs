@@ -7,8 +7,8 @@ use std::path::Path;
 use avplug::geometry::TriangleMesh;
 use avplug::scene::shapes::{cuboid, prism_xz, revolve, uv_sphere};
 use avplug::scene::{
-    check_closed, footprint, load_mesh, stable_poses, write_obj, BuiltinObject, MassProperties,
-    ObjectModel, Scene, StablePose,
+    check_closed, footprint, load_mesh, stable_poses, write_obj, BuiltinObject, MassProperties, ObjectModel, Scene,
+    StablePose,
 };
 use avplug::Error;
 use nalgebra::{Point3, Vector3};
@@ -120,10 +120,13 @@ fn sphere_mass_properties_converge_to_the_closed_form() {
 
 #[test]
 fn combined_parts_equal_the_whole() {
-    let whole = MassProperties::of_mesh("whole", &cuboid(Point3::origin(), Point3::new(2.0, 1.0, 1.0)).unwrap(), 3.0).unwrap();
-    let left = MassProperties::of_mesh("left", &cuboid(Point3::origin(), Point3::new(1.0, 1.0, 1.0)).unwrap(), 3.0).unwrap();
+    let whole =
+        MassProperties::of_mesh("whole", &cuboid(Point3::origin(), Point3::new(2.0, 1.0, 1.0)).unwrap(), 3.0).unwrap();
+    let left =
+        MassProperties::of_mesh("left", &cuboid(Point3::origin(), Point3::new(1.0, 1.0, 1.0)).unwrap(), 3.0).unwrap();
     let right =
-        MassProperties::of_mesh("right", &cuboid(Point3::new(1.0, 0.0, 0.0), Point3::new(2.0, 1.0, 1.0)).unwrap(), 3.0).unwrap();
+        MassProperties::of_mesh("right", &cuboid(Point3::new(1.0, 0.0, 0.0), Point3::new(2.0, 1.0, 1.0)).unwrap(), 3.0)
+            .unwrap();
     let both = MassProperties::combine(&[left, right]).unwrap();
     assert!((both.mass - whole.mass).abs() < 1e-12);
     assert!((both.center_of_mass - whole.center_of_mass).norm() < 1e-12);
@@ -314,8 +317,10 @@ fn long_box_poses_follow_face_solid_angles() {
     assert!(big > mid && mid > small);
     assert!(poses[0].normal.z.abs() > 0.99 && poses[1].normal.z.abs() > 0.99);
     // And an independent Monte Carlo drop agrees.
-    let planes: Vec<(Vector3<f64>, f64)> =
-        [(Vector3::x(), x / 2.0), (Vector3::y(), y / 2.0), (Vector3::z(), z / 2.0)].iter().flat_map(|&(n, o)| [(n, o), (-n, o)]).collect();
+    let planes: Vec<(Vector3<f64>, f64)> = [(Vector3::x(), x / 2.0), (Vector3::y(), y / 2.0), (Vector3::z(), z / 2.0)]
+        .iter()
+        .flat_map(|&(n, o)| [(n, o), (-n, o)])
+        .collect();
     let mc = exit_fractions(&planes, &com, 200_000);
     for (i, (n, _)) in planes.iter().enumerate() {
         let p = pose_with_normal(&poses, *n).unwrap().probability;
@@ -459,7 +464,10 @@ fn builtin_objects_are_closed_and_real_sized() {
     let size = |o: BuiltinObject| models[&o].size();
     let mass = |o: BuiltinObject| models[&o].mass.mass;
     let bulb = size(BuiltinObject::Lightbulb);
-    assert!((bulb.x - 0.060).abs() < 0.001 && (bulb.y - 0.060).abs() < 0.001 && (bulb.z - 0.110).abs() < 0.001, "{bulb:?}");
+    assert!(
+        (bulb.x - 0.060).abs() < 0.001 && (bulb.y - 0.060).abs() < 0.001 && (bulb.z - 0.110).abs() < 0.001,
+        "{bulb:?}"
+    );
     assert!((0.02..0.05).contains(&mass(BuiltinObject::Lightbulb)));
     assert!((0.03..0.09).contains(&mass(BuiltinObject::Cfl)));
     assert!((0.1..0.4).contains(&mass(BuiltinObject::Flashlight)));
@@ -535,7 +543,8 @@ fn builtin_stable_poses_are_consistent_and_the_bulb_lies_on_its_side() {
     assert!(lying > 0.8, "lying on the side: {lying}");
     // A lying bulb's footprint is about its 110 mm length.
     let f = poses[0].footprint(&bulb.mesh.vertices, 0.0).unwrap();
-    let span = f.vertices.iter().map(|a| f.vertices.iter().map(|b| (a - b).norm()).fold(0.0, f64::max)).fold(0.0, f64::max);
+    let span =
+        f.vertices.iter().map(|a| f.vertices.iter().map(|b| (a - b).norm()).fold(0.0, f64::max)).fold(0.0, f64::max);
     assert!(span > 0.1 && span < 0.13, "footprint diameter {span}");
     // The fire extinguisher stands upright on its flat bottom with some chance.
     let ext = BuiltinObject::FireExtinguisher.model().unwrap().stable_poses().unwrap();
@@ -617,7 +626,8 @@ fn poses_equal_up_to_yaw_merge() {
     assert!((merged[0].probability - 2.0 * flat).abs() < 1e-9);
 
     let (r, h, segments) = (0.03, 0.2, 48);
-    let cylinder = revolve(&[(0.0, -h / 2.0), (r, -h / 2.0), (r, h / 2.0), (0.0, h / 2.0)], segments, |r, _, _| r).unwrap();
+    let cylinder =
+        revolve(&[(0.0, -h / 2.0), (r, -h / 2.0), (r, h / 2.0), (0.0, h / 2.0)], segments, |r, _, _| r).unwrap();
     let poses = poses_of(&cylinder, Point3::origin());
     let merged = merge_similar_poses(&poses, &cylinder.vertices, 0.01).unwrap();
     assert_eq!(merged.len(), 2, "sides and caps");
@@ -636,7 +646,9 @@ fn check_random_hull(seed: u64, count: usize, flat: f64) {
     use avplug::scene::stable_poses_of_points;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut points: Vec<Point3<f64>> = (0..count)
-        .map(|_| Point3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), flat * rng.random_range(-1.0..1.0)))
+        .map(|_| {
+            Point3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), flat * rng.random_range(-1.0..1.0))
+        })
         .collect();
     points.extend([
         Point3::new(1.5, 0.0, -flat),

@@ -14,9 +14,7 @@ pub const GOOD_OBJECT: &str = "[[objects]]\nbuiltin = \"lightbulb\"\ntarget = tr
 fn load_err(dir: &Path, name: &str, text: &str) -> String {
     let path = dir.join(name);
     write(&path, text);
-    let err = Scene::load(&path)
-        .expect_err(&format!("{name} should not load"))
-        .to_string();
+    let err = Scene::load(&path).expect_err(&format!("{name} should not load")).to_string();
     assert!(err.contains(name), "error does not name the file: {err}");
     err
 }
@@ -34,7 +32,9 @@ fn scene_files_with_defects_get_errors_naming_file_object_and_problem() {
     let cases: [(&str, String, &[&str]); 12] = [
         (
             "no_target.toml",
-            format!("{env}[[objects]]\nbuiltin = \"cfl\"\npose = {{ stable_pose = 0, x = 0.0, y = 0.0, yaw_deg = 0.0 }}\n"),
+            format!(
+                "{env}[[objects]]\nbuiltin = \"cfl\"\npose = {{ stable_pose = 0, x = 0.0, y = 0.0, yaw_deg = 0.0 }}\n"
+            ),
             &["no object is the target"],
         ),
         (
@@ -58,11 +58,7 @@ fn scene_files_with_defects_get_errors_naming_file_object_and_problem() {
         ("builtin.toml", edited("lightbulb", "teapot"), &["teapot", "not a built-in"]),
         ("index.toml", edited("stable_pose = 0", "stable_pose = 99"), &["stable pose 99 does not exist"]),
         ("halfpose.toml", edited(", yaw_deg = 0.0", ""), &["stable_pose", "together"]),
-        (
-            "skew.toml",
-            edited("pose = { stable_pose = 0, x = 0.0, y = 0.0, yaw_deg = 0.0 }", skew),
-            &["not a rotation"],
-        ),
+        ("skew.toml", edited("pose = { stable_pose = 0, x = 0.0, y = 0.0, yaw_deg = 0.0 }", skew), &["not a rotation"]),
         ("env.toml", format!("environment = \"kitchen\"\n{GOOD_OBJECT}"), &["kitchen"]),
     ];
     for (name, text, needles) in &cases {
@@ -78,13 +74,7 @@ fn sampled_scene_files_round_trip_exactly() {
     let dir = tempfile::tempdir().unwrap();
     for kind in EnvironmentKind::ALL {
         let env = Environment::new(kind);
-        let file = sample_scene(
-            &env,
-            &ObjectSet::tier(3).unwrap(),
-            7,
-            &SamplerOptions::default(),
-        )
-        .unwrap();
+        let file = sample_scene(&env, &ObjectSet::tier(3).unwrap(), 7, &SamplerOptions::default()).unwrap();
         let path = dir.path().join(format!("{kind}.toml"));
         file.write(&path).unwrap();
         let back = SceneFile::read(&path).unwrap();
@@ -97,18 +87,12 @@ fn sampled_scene_files_round_trip_exactly() {
             let m = rows_of_isometry(&o.pose);
             for r in 0..4 {
                 for c in 0..4 {
-                    assert!(
-                        (m[r][c] - written[r][c]).abs() < 1e-15,
-                        "{m:?} vs {written:?}"
-                    );
+                    assert!((m[r][c] - written[r][c]).abs() < 1e-15, "{m:?} vs {written:?}");
                 }
             }
         }
         // Writing the loaded scene again gives the same text.
-        assert_eq!(
-            scene.file.to_toml().unwrap(),
-            std::fs::read_to_string(&path).unwrap()
-        );
+        assert_eq!(scene.file.to_toml().unwrap(), std::fs::read_to_string(&path).unwrap());
     }
 }
 
@@ -117,20 +101,14 @@ fn stable_pose_entries_place_the_centre_of_mass() {
     let file = SceneFile::parse(
         &format!(
             "environment = \"tabletop\"\n{}",
-            GOOD_OBJECT.replace(
-                "x = 0.0, y = 0.0, yaw_deg = 0.0",
-                "x = 0.05, y = -0.03, yaw_deg = 40.0"
-            )
+            GOOD_OBJECT.replace("x = 0.0, y = 0.0, yaw_deg = 0.0", "x = 0.05, y = -0.03, yaw_deg = 40.0")
         ),
         Path::new("inline.toml"),
     )
     .unwrap();
     let scene = Scene::from_file(file, Path::new(""), Path::new("inline.toml")).unwrap();
     let com = scene.objects[0].world_center_of_mass();
-    assert!(
-        (com.x - 0.05).abs() < 1e-12 && (com.y + 0.03).abs() < 1e-12,
-        "{com:?}"
-    );
+    assert!((com.x - 0.05).abs() < 1e-12 && (com.y + 0.03).abs() < 1e-12, "{com:?}");
     let lowest = scene.objects[0].world_mesh().bounds().0.z;
     assert!(lowest.abs() < 1e-9, "rests at z = {lowest}");
 }

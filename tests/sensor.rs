@@ -44,55 +44,27 @@ fn nan_depth_is_an_error_naming_the_pixel() {
 
 #[test]
 fn depth_noise_grows_with_depth_squared_and_drops_pixels() {
-    let noise = DepthNoise {
-        dropout: 0.0,
-        edge_dropout: 0.0,
-        ..DepthNoise::default()
-    };
+    let noise = DepthNoise { dropout: 0.0, edge_dropout: 0.0, ..DepthNoise::default() };
     for z in [0.5f32, 1.0, 2.0] {
-        let flat = DepthImage {
-            width: 400,
-            height: 250,
-            depth: vec![z; 100_000],
-        };
+        let flat = DepthImage { width: 400, height: 250, depth: vec![z; 100_000] };
         let noisy = noise.apply(&flat, 9).unwrap();
         let n = noisy.depth.len() as f64;
         let mean = noisy.depth.iter().map(|d| *d as f64).sum::<f64>() / n;
-        let sd = (noisy
-            .depth
-            .iter()
-            .map(|d| (*d as f64 - mean).powi(2))
-            .sum::<f64>()
-            / n)
-            .sqrt();
+        let sd = (noisy.depth.iter().map(|d| (*d as f64 - mean).powi(2)).sum::<f64>() / n).sqrt();
         let expected = noise.sigma(z as f64);
-        assert!(
-            (mean - z as f64).abs() < 5.0 * expected / n.sqrt() + 1e-6,
-            "mean {mean} at {z}"
-        );
-        assert!(
-            (sd / expected - 1.0).abs() < 0.03,
-            "sd {sd} vs {expected} at {z}"
-        );
+        assert!((mean - z as f64).abs() < 5.0 * expected / n.sqrt() + 1e-6, "mean {mean} at {z}");
+        assert!((sd / expected - 1.0).abs() < 0.03, "sd {sd} vs {expected} at {z}");
     }
     assert!((noise.sigma(2.0) - (0.0012 + 0.0019 * 1.6f64.powi(2))).abs() < 1e-12);
     // Dropout: random everywhere, more on edges; the same seed gives the same frame.
-    let dropping = DepthNoise {
-        dropout: 0.1,
-        edge_dropout: 1.0,
-        ..DepthNoise::default()
-    };
+    let dropping = DepthNoise { dropout: 0.1, edge_dropout: 1.0, ..DepthNoise::default() };
     let mut step = vec![1.0f32; 100 * 100];
     for (i, d) in step.iter_mut().enumerate() {
         if i % 100 >= 50 {
             *d = 1.5;
         }
     }
-    let image = DepthImage {
-        width: 100,
-        height: 100,
-        depth: step,
-    };
+    let image = DepthImage { width: 100, height: 100, depth: step };
     let a = dropping.apply(&image, 1).unwrap();
     assert_eq!(a, dropping.apply(&image, 1).unwrap());
     assert_ne!(a, dropping.apply(&image, 2).unwrap());
@@ -100,46 +72,20 @@ fn depth_noise_grows_with_depth_squared_and_drops_pixels() {
         assert_eq!(a.depth[row * 100 + 49], 0.0);
         assert_eq!(a.depth[row * 100 + 50], 0.0);
     }
-    let interior: Vec<f32> = (0..100 * 100)
-        .filter(|i| (i % 100) < 40)
-        .map(|i| a.depth[i])
-        .collect();
+    let interior: Vec<f32> = (0..100 * 100).filter(|i| (i % 100) < 40).map(|i| a.depth[i]).collect();
     let dropped = interior.iter().filter(|d| **d == 0.0).count() as f64 / interior.len() as f64;
     assert!((dropped - 0.1).abs() < 0.02, "dropout {dropped}");
-    assert!(DepthNoise {
-        dropout: 1.5,
-        ..DepthNoise::default()
-    }
-    .apply(&image, 0)
-    .is_err());
+    assert!(DepthNoise { dropout: 1.5, ..DepthNoise::default() }.apply(&image, 0).is_err());
 }
 
 // ---------------------------------------------------------------- recorded frames
 
 fn small_frame() -> Frame {
-    let intrinsics = Intrinsics {
-        width: 4,
-        height: 3,
-        fx: 10.0,
-        fy: 11.0,
-        cx: 1.5,
-        cy: 1.0,
-    };
-    let depth = vec![
-        0.0, 0.5, 0.75, 1.0, 1.25, 1.2345, 0.0, 2.0, 3.0, 4.0, 0.001, 65.0,
-    ];
+    let intrinsics = Intrinsics { width: 4, height: 3, fx: 10.0, fy: 11.0, cx: 1.5, cy: 1.0 };
+    let depth = vec![0.0, 0.5, 0.75, 1.0, 1.25, 1.2345, 0.0, 2.0, 3.0, 4.0, 0.001, 65.0];
     let mask = depth.iter().map(|d| *d > 1.0).collect();
     let world_from_camera = view(30.0, 10.0).pose().unwrap();
-    Frame {
-        intrinsics,
-        world_from_camera,
-        depth: DepthImage {
-            width: 4,
-            height: 3,
-            depth,
-        },
-        target_mask: mask,
-    }
+    Frame { intrinsics, world_from_camera, depth: DepthImage { width: 4, height: 3, depth }, target_mask: mask }
 }
 
 #[test]
@@ -152,12 +98,7 @@ fn frames_round_trip_through_png_and_npy() {
     assert_eq!(back.depth, frame.depth);
     assert_eq!(back.target_mask, frame.target_mask);
     assert_eq!(back.intrinsics, frame.intrinsics);
-    assert!(
-        (back.world_from_camera.to_homogeneous() - frame.world_from_camera.to_homogeneous())
-            .abs()
-            .max()
-            < 1e-12
-    );
+    assert!((back.world_from_camera.to_homogeneous() - frame.world_from_camera.to_homogeneous()).abs().max() < 1e-12);
     // PNG only: millimetres.
     std::fs::remove_file(dir.path().join("depth.npy")).unwrap();
     let back = read_frame(dir.path()).unwrap();
@@ -166,8 +107,7 @@ fn frames_round_trip_through_png_and_npy() {
         assert_eq!(*a == 0.0, *b == 0.0);
     }
     let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("camera.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("camera.json")).unwrap()).unwrap();
     for key in ["width", "height", "fx", "fy", "cx", "cy", "T_world_camera"] {
         assert!(json.get(key).is_some(), "camera.json lacks {key}");
     }
@@ -182,9 +122,7 @@ fn frames_round_trip_through_png_and_npy() {
     assert_eq!(&bytes[..8], b"\x93NUMPY\x01\x00");
     let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
     assert_eq!((10 + header_len) % 64, 0);
-    assert!(std::str::from_utf8(&bytes[10..10 + header_len])
-        .unwrap()
-        .contains("'shape': (3, 4)"));
+    assert!(std::str::from_utf8(&bytes[10..10 + header_len]).unwrap().contains("'shape': (3, 4)"));
 }
 
 #[test]
@@ -195,49 +133,22 @@ fn bad_frames_get_errors_naming_the_file_and_pixel() {
     frame.depth.depth[6] = f32::NAN;
     write_npy_f32(&dir.path().join("depth.npy"), 3, 4, &frame.depth.depth).unwrap();
     let err = read_frame(dir.path()).unwrap_err().to_string();
-    assert!(
-        err.contains("depth.npy") && err.contains("pixel (2, 1)") && err.contains("NaN"),
-        "{err}"
-    );
-    write_npy_f32(
-        &dir.path().join("depth.npy"),
-        4,
-        3,
-        &small_frame().depth.depth,
-    )
-    .unwrap();
+    assert!(err.contains("depth.npy") && err.contains("pixel (2, 1)") && err.contains("NaN"), "{err}");
+    write_npy_f32(&dir.path().join("depth.npy"), 4, 3, &small_frame().depth.depth).unwrap();
     let err = read_frame(dir.path()).unwrap_err().to_string();
-    assert!(
-        err.contains("depth.npy") && err.contains("3x4") && err.contains("4x3"),
-        "{err}"
-    );
+    assert!(err.contains("depth.npy") && err.contains("3x4") && err.contains("4x3"), "{err}");
     std::fs::remove_file(dir.path().join("depth.npy")).unwrap();
-    image::GrayImage::new(4, 3)
-        .save(dir.path().join("depth.png"))
-        .unwrap();
+    image::GrayImage::new(4, 3).save(dir.path().join("depth.png")).unwrap();
     let err = read_frame(dir.path()).unwrap_err().to_string();
     assert!(err.contains("depth.png") && err.contains("16-bit"), "{err}");
-    write_frame(
-        dir.path(),
-        &small_frame(),
-        DepthFormats {
-            png: true,
-            npy: false,
-        },
-    )
-    .unwrap();
-    image::GrayImage::new(5, 3)
-        .save(dir.path().join("mask.png"))
-        .unwrap();
+    write_frame(dir.path(), &small_frame(), DepthFormats { png: true, npy: false }).unwrap();
+    image::GrayImage::new(5, 3).save(dir.path().join("mask.png")).unwrap();
     let err = read_frame(dir.path()).unwrap_err().to_string();
     assert!(err.contains("mask.png") && err.contains("5x3"), "{err}");
     let cam = dir.path().join("camera.json");
     std::fs::write(&cam, r#"{"width": 4, "height": 3, "fx": 10, "fy": 10, "cx": 1, "cy": 1, "T_world_camera": [[2,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}"#).unwrap();
     let err = read_frame(dir.path()).unwrap_err().to_string();
-    assert!(
-        err.contains("camera.json") && err.contains("T_world_camera"),
-        "{err}"
-    );
+    assert!(err.contains("camera.json") && err.contains("T_world_camera"), "{err}");
 }
 
 /// A `.npy` file with the given header fields and data bytes (format 1.0, or
@@ -294,4 +205,3 @@ fn npy_depth_reads_float32_and_float64_in_either_byte_order() {
         assert!(err.contains("d.npy") && err.contains(what), "{what}: {err}");
     }
 }
-

@@ -6,7 +6,8 @@ use crate::support::{avplug, fails};
 fn a_trace_without_a_header_is_refused_with_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let trace = dir.path().join("old.jsonl");
-    std::fs::write(&trace, "{\"step\":0,\"view\":{\"position\":[0.0,0.0,0.6],\"focal_point\":[0.0,0.0,0.0]}}\n").unwrap();
+    std::fs::write(&trace, "{\"step\":0,\"view\":{\"position\":[0.0,0.0,0.6],\"focal_point\":[0.0,0.0,0.0]}}\n")
+        .unwrap();
     let out = avplug(&["show", trace.to_str().unwrap(), "--step", "0"]);
     let err = fails(&out);
     assert!(err.contains("has no header line"), "{err}");
@@ -24,7 +25,15 @@ mod replay {
         let scene = dir.join("hidden.toml");
         std::fs::copy(test_scene("hidden"), &scene).unwrap();
         let trace = dir.join("trace.jsonl");
-        let out = avplug(&["rollout", scene.to_str().unwrap(), "--initial", "60,0", "--trace", trace.to_str().unwrap(), "--json"]);
+        let out = avplug(&[
+            "rollout",
+            scene.to_str().unwrap(),
+            "--initial",
+            "60,0",
+            "--trace",
+            trace.to_str().unwrap(),
+            "--json",
+        ]);
         ok(&out);
         trace
     }

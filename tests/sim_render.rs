@@ -1,8 +1,8 @@
 //! Renders of simulated scenes (`SimScene`) with the default ray caster:
 //! depth, geometry ids, target masks and the documented test scenes.
 
-use avplug::render::NO_HIT;
 use avplug::backends::Backends;
+use avplug::render::NO_HIT;
 use avplug::scene::{object_id, SimFrame, SimScene, ENVIRONMENT_ID};
 use avplug::sensor::DepthImage;
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -27,30 +27,19 @@ fn renders_have_depth_ids_and_a_target_mask_consistent_with_the_geometry() {
     for (m, id) in obs.target_mask.iter().zip(&obs.ids) {
         assert_eq!(*m, *id == sim.target_id());
     }
-    assert!(
-        obs.target_pixels() > 200,
-        "target shows {} pixels",
-        obs.target_pixels()
-    );
+    assert!(obs.target_pixels() > 200, "target shows {} pixels", obs.target_pixels());
     // Table pixels deproject onto z = 0, object pixels onto their object's box.
     let points = obs.points().unwrap();
     let ids = returned_ids(&obs);
     assert_eq!(points.len(), ids.len());
-    let boxes: Vec<_> = sim
-        .scene()
-        .objects
-        .iter()
-        .map(|o| o.world_mesh().bounds())
-        .collect();
+    let boxes: Vec<_> = sim.scene().objects.iter().map(|o| o.world_mesh().bounds()).collect();
     for (p, id) in points.iter().zip(&ids) {
         if *id == ENVIRONMENT_ID {
             assert!(p.z.abs() < 1e-4, "table point at z = {}", p.z);
         } else {
             let (lo, hi) = boxes[*id as usize - 1];
             assert!(
-                p.iter()
-                    .zip(lo.iter().zip(hi.iter()))
-                    .all(|(c, (l, h))| *c > l - 1e-4 && *c < h + 1e-4),
+                p.iter().zip(lo.iter().zip(hi.iter())).all(|(c, (l, h))| *c > l - 1e-4 && *c < h + 1e-4),
                 "{p:?} outside object {id}"
             );
         }
@@ -75,17 +64,9 @@ fn top_down_view_of_the_bare_table_has_depth_equal_to_the_radius() {
     let obs = sim.render(&v).unwrap();
     let c = 240 * 640 + 320;
     assert_eq!(obs.ids[c], ENVIRONMENT_ID);
-    assert!(
-        (obs.depth.depth[c] - 0.6).abs() < 1e-5,
-        "{}",
-        obs.depth.depth[c]
-    );
+    assert!((obs.depth.depth[c] - 0.6).abs() < 1e-5, "{}", obs.depth.depth[c]);
     // Looking up sees nothing: no return and no id.
-    let up = Isometry3::face_towards(
-        &Point3::new(0.0, 0.0, 0.5),
-        &Point3::new(0.0, 0.0, 2.0),
-        &Vector3::x(),
-    );
+    let up = Isometry3::face_towards(&Point3::new(0.0, 0.0, 0.5), &Point3::new(0.0, 0.0, 2.0), &Vector3::x());
     let obs = sim.render_from(&up).unwrap();
     assert!(obs.depth.depth.iter().all(|d| *d == DepthImage::NO_RETURN));
     assert!(obs.ids.iter().all(|id| *id == NO_HIT));
@@ -95,54 +76,28 @@ fn top_down_view_of_the_bare_table_has_depth_equal_to_the_radius() {
 fn test_scenes_hide_and_reveal_the_target_as_documented() {
     let open = SimScene::load(repo("scenes/test/open.toml"), Backends::default().ray_casters).unwrap();
     for (p, a) in [(0.0, 0.0), (45.0, -90.0), (60.0, 0.0), (85.0, 90.0)] {
-        assert!(
-            open.render(&view(p, a)).unwrap().target_pixels() > 1000,
-            "open scene from ({p}, {a})"
-        );
+        assert!(open.render(&view(p, a)).unwrap().target_pixels() > 1000, "open scene from ({p}, {a})");
     }
     let hidden = SimScene::load(repo("scenes/test/hidden.toml"), Backends::default().ray_casters).unwrap();
     for p in [30.0, 45.0, 60.0, 85.0] {
-        assert_eq!(
-            hidden.render(&view(p, 0.0)).unwrap().target_pixels(),
-            0,
-            "hidden scene from polar {p}"
-        );
+        assert_eq!(hidden.render(&view(p, 0.0)).unwrap().target_pixels(), 0, "hidden scene from polar {p}");
     }
     for (p, a) in [(0.0, 0.0), (60.0, 90.0), (60.0, -90.0)] {
-        assert!(
-            hidden.render(&view(p, a)).unwrap().target_pixels() > 1000,
-            "hidden scene from ({p}, {a})"
-        );
+        assert!(hidden.render(&view(p, a)).unwrap().target_pixels() > 1000, "hidden scene from ({p}, {a})");
     }
     let gap = SimScene::load(repo("scenes/test/gap.toml"), Backends::default().ray_casters).unwrap();
     // Counter views (polar 55..85): only those through the gap see the bulb.
     for (p, a) in [(70.0, 60.0), (60.0, -45.0), (85.0, 90.0), (55.0, -90.0)] {
-        assert_eq!(
-            gap.render(&view(p, a)).unwrap().target_pixels(),
-            0,
-            "gap scene from ({p}, {a})"
-        );
+        assert_eq!(gap.render(&view(p, a)).unwrap().target_pixels(), 0, "gap scene from ({p}, {a})");
     }
     for (p, a) in [(70.0, 0.0), (60.0, 5.0), (80.0, -5.0)] {
-        assert!(
-            gap.render(&view(p, a)).unwrap().target_pixels() > 500,
-            "gap scene from ({p}, {a})"
-        );
+        assert!(gap.render(&view(p, a)).unwrap().target_pixels() > 500, "gap scene from ({p}, {a})");
     }
     // Visibility by surface: a lying bulb in the open shows close to half its surface.
     let vis = open.target_visibility(&view(0.0, 0.0), 4000, 1).unwrap();
-    assert!(
-        vis.surface_fraction > 0.3 && vis.surface_fraction < 0.55,
-        "{vis:?}"
-    );
+    assert!(vis.surface_fraction > 0.3 && vis.surface_fraction < 0.55, "{vis:?}");
     assert_eq!(vis.pixels, vis.parts.iter().map(|p| p.1).sum::<usize>());
-    assert_eq!(
-        hidden
-            .target_visibility(&view(60.0, 0.0), 4000, 1)
-            .unwrap()
-            .surface_fraction,
-        0.0
-    );
+    assert_eq!(hidden.target_visibility(&view(60.0, 0.0), 4000, 1).unwrap().surface_fraction, 0.0);
 }
 
 #[test]
@@ -153,26 +108,15 @@ fn geometry_ids_are_stable_per_object() {
     let mut seen: Vec<u32> = obs.ids.iter().copied().filter(|&i| i != NO_HIT).collect();
     seen.sort_unstable();
     seen.dedup();
-    assert!(seen
-        .iter()
-        .all(|&id| id as usize <= sim.scene().objects.len()));
+    assert!(seen.iter().all(|&id| id as usize <= sim.scene().objects.len()));
     assert!(seen.len() >= 8, "top view sees ids {seen:?}");
     // Each object's id hits only inside its own bounding box.
-    let points = obs
-        .depth
-        .deproject(&obs.intrinsics, &obs.world_from_camera, None)
-        .unwrap();
+    let points = obs.depth.deproject(&obs.intrinsics, &obs.world_from_camera, None).unwrap();
     let ids = returned_ids(&obs);
     for (k, o) in sim.scene().objects.iter().enumerate() {
         let (lo, hi) = o.world_mesh().bounds();
-        for (p, _) in points
-            .iter()
-            .zip(&ids)
-            .filter(|(_, id)| **id == object_id(k))
-        {
-            assert!(
-                p.x > lo.x - 1e-4 && p.x < hi.x + 1e-4 && p.y > lo.y - 1e-4 && p.y < hi.y + 1e-4
-            );
+        for (p, _) in points.iter().zip(&ids).filter(|(_, id)| **id == object_id(k)) {
+            assert!(p.x > lo.x - 1e-4 && p.x < hi.x + 1e-4 && p.y > lo.y - 1e-4 && p.y < hi.y + 1e-4);
         }
     }
 }

@@ -13,10 +13,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use avplug::geometry::mesh::TriangleMesh;
-use avplug::geometry::{BinaryGrid, Contour, MinkowskiSum, Polygon, PolygonWithHoles, SphericalAngles, ViewSphere};
 use avplug::geometry::View;
-use avplug::sensor::{look_at, DepthImage, Intrinsics};
+use avplug::geometry::{BinaryGrid, Contour, MinkowskiSum, Polygon, PolygonWithHoles, SphericalAngles, ViewSphere};
 use avplug::map::{InsertOptions, OccupancyMap, RayOutcome, UnknownPolicy};
+use avplug::sensor::{look_at, DepthImage, Intrinsics};
 use avplug::Error;
 use nalgebra::{Point2, Point3, Vector3};
 use rand::{Rng, SeedableRng};
@@ -43,10 +43,7 @@ pub fn write(path: &Path, text: &str) {
 pub fn view(polar: f64, azimuth: f64) -> View {
     View::on_sphere(
         &ViewSphere::new(0.6).unwrap(),
-        SphericalAngles {
-            polar_deg: polar,
-            azimuth_deg: azimuth,
-        },
+        SphericalAngles { polar_deg: polar, azimuth_deg: azimuth },
         Point3::origin(),
     )
 }
@@ -154,7 +151,12 @@ pub fn box_max() -> Point3<f64> {
 
 /// Points on the faces of the box `[min, max]` that face `origin`, on a grid
 /// of `spacing` (edges included).
-pub fn box_faces_seen_from(origin: &Point3<f64>, min: &Point3<f64>, max: &Point3<f64>, spacing: f64) -> Vec<Point3<f64>> {
+pub fn box_faces_seen_from(
+    origin: &Point3<f64>,
+    min: &Point3<f64>,
+    max: &Point3<f64>,
+    spacing: f64,
+) -> Vec<Point3<f64>> {
     let mut points = Vec::new();
     for axis in 0..3 {
         for (plane, outward) in [(min[axis], -1.0), (max[axis], 1.0)] {

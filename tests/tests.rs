@@ -17,9 +17,9 @@ mod map;
 mod minkowski;
 mod plan;
 mod planner;
-mod report;
 #[cfg(feature = "native")]
 mod render;
+mod report;
 mod sampler;
 mod scene;
 mod scene_files;

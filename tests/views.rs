@@ -1,10 +1,10 @@
 //! Which grid views give a grasp at once, and the occluded-start initial view.
 
-use avplug::geometry::View;
+use avplug::backends::Backends;
 use avplug::experiment::runner::{prepare_target, RolloutSetup};
 use avplug::experiment::views::{draw_initial_view, feasible_view, survey_views, InitialViewDraw, ViewJudge};
-use avplug::backends::Backends;
 use avplug::experiment::{initial_view, workspace_of};
+use avplug::geometry::View;
 use avplug::geometry::{SphericalAngles, ViewSphere};
 use avplug::planner::TargetKnowledge;
 use avplug::scene::SimScene;
@@ -46,7 +46,8 @@ fn hidden_targets_are_not_graspable_and_the_gap_only_from_some_views() {
     let sim = scene("gap");
     let target = prepare_target(&sim, &setup).unwrap();
     let verdicts = survey_views(&sim, &setup, &target).unwrap();
-    let grid: usize = workspace_of(&sim).unwrap().bounds.grid(setup.planner.grid_step_deg).unwrap().iter().map(Vec::len).sum();
+    let grid: usize =
+        workspace_of(&sim).unwrap().bounds.grid(setup.planner.grid_step_deg).unwrap().iter().map(Vec::len).sum();
     assert_eq!(verdicts.len(), grid);
     let graspable = verdicts.iter().filter(|v| v.graspable).count();
     assert!(graspable > 0 && graspable < verdicts.len(), "{graspable} of {}", verdicts.len());
@@ -58,7 +59,9 @@ fn hidden_targets_are_not_graspable_and_the_gap_only_from_some_views() {
     // finds a view the survey calls graspable.
     let witness = feasible_view(&sim, &setup, &target).unwrap().expect("the gap scene is feasible");
     let angles = SphericalAngles::of(&witness.position.coords).unwrap();
-    let surveyed = verdicts.iter().find(|v| (v.angles.polar_deg - angles.polar_deg).abs() < 1e-6 && (v.angles.azimuth_deg - angles.azimuth_deg).abs() < 1e-6);
+    let surveyed = verdicts.iter().find(|v| {
+        (v.angles.polar_deg - angles.polar_deg).abs() < 1e-6 && (v.angles.azimuth_deg - angles.azimuth_deg).abs() < 1e-6
+    });
     assert!(surveyed.expect("a grid view").graspable, "{angles:?}");
     // With psi = 0 no grasp is executable from any view: infeasible.
     let mut strict = setup.clone();

@@ -95,7 +95,10 @@ impl Backends {
         }
         #[cfg(not(feature = "native"))]
         {
-            Err(crate::Error::invalid("backends", "this build has no native backends (build with the `native` feature)"))
+            Err(crate::Error::invalid(
+                "backends",
+                "this build has no native backends (build with the `native` feature)",
+            ))
         }
     }
 

@@ -112,7 +112,9 @@ impl BatchSpec {
             .enumerate()
             .filter(|(i, _)| self.shard.1 == 0 || i % self.shard.1 == self.shard.0)
             .flat_map(|(i, job)| {
-                self.policies.iter().map(move |p| (i, (job.env.name().to_string(), job.tier, job.index, p.name().to_string())))
+                self.policies
+                    .iter()
+                    .map(move |p| (i, (job.env.name().to_string(), job.tier, job.index, p.name().to_string())))
             })
             .collect()
     }
@@ -133,7 +135,13 @@ impl BatchSpec {
 /// Scene `index` of the (`env`, `tier`) cell of `spec`, exactly as the batch
 /// samples it under `setup` (which decides feasibility), with the seed its
 /// rollouts use.
-pub fn cell_scene(spec: &BatchSpec, setup: &RolloutSetup, env: EnvironmentKind, tier: u32, index: usize) -> Result<(Scene, u64)> {
+pub fn cell_scene(
+    spec: &BatchSpec,
+    setup: &RolloutSetup,
+    env: EnvironmentKind,
+    tier: u32,
+    index: usize,
+) -> Result<(Scene, u64)> {
     let seed = derive_seed(spec.seed, &[env as u64, u64::from(tier), index as u64]);
     let cache = Mutex::new(Vec::new());
     let (sim, _, seed, _) = job_sim(spec, setup, &Job { env, tier, index, seed }, &cache)?;
@@ -146,9 +154,18 @@ type TargetCache = Mutex<Vec<(String, TargetKnowledge)>>;
 
 /// The job's scene, ready to run, with its target's knowledge, the seed it
 /// was sampled with and how many infeasible scenes it replaced.
-fn job_sim(spec: &BatchSpec, setup: &RolloutSetup, job: &Job, targets: &TargetCache) -> Result<(SimScene, TargetKnowledge, u64, usize)> {
+fn job_sim(
+    spec: &BatchSpec,
+    setup: &RolloutSetup,
+    job: &Job,
+    targets: &TargetCache,
+) -> Result<(SimScene, TargetKnowledge, u64, usize)> {
     for redraw in 0..=MAX_FEASIBILITY_REDRAWS {
-        let attempt = if redraw == 0 { job.clone() } else { Job { seed: derive_seed(job.seed, &[0xfea5_1b1e, redraw]), ..job.clone() } };
+        let attempt = if redraw == 0 {
+            job.clone()
+        } else {
+            Job { seed: derive_seed(job.seed, &[0xfea5_1b1e, redraw]), ..job.clone() }
+        };
         let (scene, seed) = job_scene(spec, &attempt)?;
         let target_name = scene.target().object.model.name.clone();
         let sim = SimScene::new(scene, setup.backends.backends()?.ray_casters)?;
@@ -164,7 +181,12 @@ fn job_sim(spec: &BatchSpec, setup: &RolloutSetup, job: &Job, targets: &TargetCa
         if !spec.feasible_only || crate::experiment::views::feasible_view(&sim, setup, &target)?.is_some() {
             return Ok((sim, target, seed, redraw as usize));
         }
-        tracing::debug!("{} tier {} scene {}: seed {seed} gives no graspable grid view; redrawing", job.env.name(), job.tier, job.index);
+        tracing::debug!(
+            "{} tier {} scene {}: seed {seed} gives no graspable grid view; redrawing",
+            job.env.name(),
+            job.tier,
+            job.index
+        );
     }
     Err(Error::invalid(
         "scene",
@@ -186,7 +208,12 @@ fn job_scene(spec: &BatchSpec, job: &Job) -> Result<(Scene, u64)> {
     let mut last = None;
     for retry in 0..8u64 {
         let seed = if retry == 0 { job.seed } else { derive_seed(job.seed, &[retry]) };
-        match sample_scene(&env, &set, seed, &SamplerOptions { occluder_poses: spec.occluder_poses, ..SamplerOptions::default() }) {
+        match sample_scene(
+            &env,
+            &set,
+            seed,
+            &SamplerOptions { occluder_poses: spec.occluder_poses, ..SamplerOptions::default() },
+        ) {
             Ok(file) => return Ok((Scene::from_file(file, Path::new(""), Path::new("sampled scene"))?, seed)),
             Err(e) => last = Some(e),
         }
@@ -255,7 +282,12 @@ pub trait Progress: Sync {
 
 /// Runs the batch, appending to `rows_path`; rollouts already recorded there
 /// are not run again. Returns every row of the batch (old and new), in job order.
-pub fn run_batch(spec: &BatchSpec, setup: &RolloutSetup, rows_path: &Path, progress: &dyn Progress) -> Result<Vec<RolloutRow>> {
+pub fn run_batch(
+    spec: &BatchSpec,
+    setup: &RolloutSetup,
+    rows_path: &Path,
+    progress: &dyn Progress,
+) -> Result<Vec<RolloutRow>> {
     if spec.shard.1 == 0 || spec.shard.0 >= spec.shard.1 {
         return Err(Error::invalid("shard", format!("{}/{} (need I/N with I < N)", spec.shard.0, spec.shard.1)));
     }
@@ -275,7 +307,8 @@ pub fn run_batch(spec: &BatchSpec, setup: &RolloutSetup, rows_path: &Path, progr
     if let Some(dir) = rows_path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     }
-    let out = std::fs::OpenOptions::new().create(true).append(true).open(rows_path).map_err(|e| Error::io(rows_path, e))?;
+    let out =
+        std::fs::OpenOptions::new().create(true).append(true).open(rows_path).map_err(|e| Error::io(rows_path, e))?;
     let out = Mutex::new(out);
     // The target's knowledge depends on the target only: prepare it once per object set.
     let targets: TargetCache = Mutex::new(Vec::new());
@@ -295,7 +328,8 @@ pub fn run_batch(spec: &BatchSpec, setup: &RolloutSetup, rows_path: &Path, progr
         let initial = crate::experiment::views::draw_initial_view(&sim, setup, &target, setup.initial_views, seed)?;
         for policy in pending {
             let result = run_rollout(&sim, policy, setup, &target, seed, Some(initial.view), false, |_, _| {})?;
-            let start = result.records.first().and_then(|r| crate::geometry::SphericalAngles::of(&r.view.position.coords).ok());
+            let start =
+                result.records.first().and_then(|r| crate::geometry::SphericalAngles::of(&r.view.position.coords).ok());
             let row = RolloutRow {
                 env: job.env.name().to_string(),
                 tier: job.tier,
@@ -328,7 +362,9 @@ pub fn run_batch(spec: &BatchSpec, setup: &RolloutSetup, rows_path: &Path, progr
     let mut ordered = Vec::new();
     for job in &jobs {
         for p in &spec.policies {
-            if let Some(r) = all.iter().find(|r| key(&r.env, r.tier, r.scene_index, &r.policy) == key(job.env.name(), job.tier, job.index, p.name())) {
+            if let Some(r) = all.iter().find(|r| {
+                key(&r.env, r.tier, r.scene_index, &r.policy) == key(job.env.name(), job.tier, job.index, p.name())
+            }) {
                 ordered.push(r.clone());
             }
         }

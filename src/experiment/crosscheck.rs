@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::backends::conformance::map::random_map_rays;
 use crate::backends::conformance::{
-    native_vs_pure, Bound, CaseCounts, ComponentReport, Metric, SceneInputs, ScanFrame, Tolerances,
+    native_vs_pure, Bound, CaseCounts, ComponentReport, Metric, ScanFrame, SceneInputs, Tolerances,
 };
 use crate::backends::BackendChoice;
 use crate::experiment::runner::{prepare_target, run_rollout, PolicyKind, RolloutSetup};
@@ -59,7 +59,11 @@ pub fn compare_rollouts(
     }
     let same_views = |p: &[RolloutSummary; 2]| {
         p[0].views.len() == p[1].views.len()
-            && p[0].views.iter().zip(&p[1].views).all(|(u, v)| (0..3).all(|i| (u[i] - v[i]).abs() <= tol.rollout_view_m))
+            && p[0]
+                .views
+                .iter()
+                .zip(&p[1].views)
+                .all(|(u, v)| (0..3).all(|i| (u[i] - v[i]).abs() <= tol.rollout_view_m))
     };
     let differing = pairs.iter().filter(|p| p[0].success != p[1].success || p[0].steps != p[1].steps || !same_views(p));
     let largest_view_difference = pairs
@@ -97,7 +101,8 @@ pub fn sample_scenes(env: EnvironmentKind, tier: u32, seeds: &[u64]) -> Result<V
             for s in seed..seed + 8 {
                 match sample_scene(&environment, &set, s, &SamplerOptions::default()) {
                     Ok(file) => {
-                        let scene = Scene::from_file(file, std::path::Path::new(""), std::path::Path::new("sampled scene"))?;
+                        let scene =
+                            Scene::from_file(file, std::path::Path::new(""), std::path::Path::new("sampled scene"))?;
                         return Ok((scene, s));
                     }
                     Err(e) => last = Some(e),
@@ -159,7 +164,10 @@ pub struct CrosscheckReport {
 impl CrosscheckReport {
     /// The report as a text table, one row per metric.
     pub fn table(&self) -> String {
-        let mut out = format!("{:<22} {:>6}  {:<34} {:>13} {:>13}  {}\n", "component", "cases", "metric", "value", "tolerance", "verdict");
+        let mut out = format!(
+            "{:<22} {:>6}  {:<34} {:>13} {:>13}  {}\n",
+            "component", "cases", "metric", "value", "tolerance", "verdict"
+        );
         for c in &self.components {
             for m in &c.metrics {
                 let (tolerance, verdict) = match m.bound {
@@ -167,8 +175,15 @@ impl CrosscheckReport {
                     Bound::AtLeast => (format!(">= {:.4}", m.tolerance), if m.passed { "ok" } else { "FAIL" }),
                     Bound::None => (String::new(), ""),
                 };
-                let value = if m.value.fract() == 0.0 && m.value.abs() < 1e12 { format!("{}", m.value) } else { format!("{:.4e}", m.value) };
-                out += &format!("{:<22} {:>6}  {:<34} {:>13} {:>13}  {verdict}\n", c.component, c.cases, m.name, value, tolerance);
+                let value = if m.value.fract() == 0.0 && m.value.abs() < 1e12 {
+                    format!("{}", m.value)
+                } else {
+                    format!("{:.4e}", m.value)
+                };
+                out += &format!(
+                    "{:<22} {:>6}  {:<34} {:>13} {:>13}  {verdict}\n",
+                    c.component, c.cases, m.name, value, tolerance
+                );
             }
         }
         out += if self.passed { "all components agree within tolerance\n" } else { "DISAGREEMENT beyond tolerance\n" };

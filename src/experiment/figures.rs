@@ -115,11 +115,19 @@ impl Cells {
 }
 
 fn panel_title(env: &str, tier: u32) -> String {
-    if tier == 0 { format!("{env}, own objects") } else { format!("{env}, tier {tier}") }
+    if tier == 0 {
+        format!("{env}, own objects")
+    } else {
+        format!("{env}, tier {tier}")
+    }
 }
 
 fn short_cell_label(env: &str, tier: u32) -> String {
-    if tier == 0 { env.to_string() } else { format!("{env} {tier}") }
+    if tier == 0 {
+        env.to_string()
+    } else {
+        format!("{env} {tier}")
+    }
 }
 
 /// The colour of the `index`-th policy, AVPLUG blue and GridSearch orange
@@ -175,7 +183,11 @@ fn histogram(values: &[f64], discrete: bool) -> (f64, f64, Vec<usize>) {
 }
 
 /// The largest font size up to `max` at which `text` fits across `area`.
-fn fitted_size<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, text: &str, max: u32) -> std::result::Result<u32, String> {
+fn fitted_size<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    text: &str,
+    max: u32,
+) -> std::result::Result<u32, String> {
     let width = area.dim_in_pixel().0;
     let mut size = max;
     while size > 9 {
@@ -220,10 +232,16 @@ fn draw_histogram<DB: DrawingBackend>(
     let x_ticks = if discrete { int_ticks(hi) } else { Vec::new() };
     let y_ticks = int_ticks(top);
     let mut builder = ChartBuilder::on(area);
-    builder.margin(6).margin_right(16).caption(caption, (FONT, 14).into_font().color(&color)).x_label_area_size(34).y_label_area_size(44);
+    builder
+        .margin(6)
+        .margin_right(16)
+        .caption(caption, (FONT, 14).into_font().color(&color))
+        .x_label_area_size(34)
+        .y_label_area_size(44);
     let x_ticks = if discrete { x_ticks } else { nice_ticks(hi, 0.0) };
-    let mut chart =
-        builder.build_cartesian_2d(TickedAxis::new(lo, hi, x_ticks), TickedAxis::new(0.0, top, y_ticks)).map_err(msg)?;
+    let mut chart = builder
+        .build_cartesian_2d(TickedAxis::new(lo, hi, x_ticks), TickedAxis::new(0.0, top, y_ticks))
+        .map_err(msg)?;
     chart
         .configure_mesh()
         .disable_x_mesh()
@@ -263,13 +281,18 @@ fn draw_distributions<DB: DrawingBackend>(
             if !cells.has_cell(env, tier) {
                 let (w, h) = inner.dim_in_pixel();
                 inner
-                    .draw(&Text::new("not run", (w as i32 / 2 - 25, h as i32 / 2), (FONT, 15).into_font().color(&BLACK.mix(0.6))))
+                    .draw(&Text::new(
+                        "not run",
+                        (w as i32 / 2 - 25, h as i32 / 2),
+                        (FONT, 15).into_font().color(&BLACK.mix(0.6)),
+                    ))
                     .map_err(msg)?;
                 continue;
             }
             let parts = inner.split_evenly((cells.policies.len(), 1));
             for (p, policy) in cells.policies.iter().enumerate() {
-                let (run, ok) = cells.cells.get(&(env.clone(), tier, policy.clone())).map_or((0, &[][..]), |c| (c.0, &c.1[..]));
+                let (run, ok) =
+                    cells.cells.get(&(env.clone(), tier, policy.clone())).map_or((0, &[][..]), |c| (c.0, &c.1[..]));
                 let values: Vec<f64> = ok.iter().map(value).collect();
                 draw_histogram(&parts[p], policy, policy_color(policy, p), run, &values, discrete, x_desc)?;
             }
@@ -298,7 +321,10 @@ fn draw_success<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, cells: &Cells
         .caption("Success rate per environment and tier", (FONT, 22))
         .x_label_area_size(40)
         .y_label_area_size(56)
-        .build_cartesian_2d(TickedAxis::new(0.0, n, centres), TickedAxis::new(0.0, 1.18, vec![0.0, 0.2, 0.4, 0.6, 0.8, 1.0]))
+        .build_cartesian_2d(
+            TickedAxis::new(0.0, n, centres),
+            TickedAxis::new(0.0, 1.18, vec![0.0, 0.2, 0.4, 0.6, 0.8, 1.0]),
+        )
         .map_err(msg)?;
     let labels: Vec<String> = groups.iter().map(|(e, t)| short_cell_label(e, *t)).collect();
     chart

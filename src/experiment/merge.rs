@@ -85,7 +85,11 @@ fn first_difference(a: &serde_json::Value, b: &serde_json::Value, path: &str) ->
                 let sub = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
                 match (x.get(k), y.get(k)) {
                     (Some(p), Some(q)) => first_difference(p, q, &sub),
-                    (p, q) => Some((sub, p.map_or("(absent)".into(), |v| v.to_string()), q.map_or("(absent)".into(), |v| v.to_string()))),
+                    (p, q) => Some((
+                        sub,
+                        p.map_or("(absent)".into(), |v| v.to_string()),
+                        q.map_or("(absent)".into(), |v| v.to_string()),
+                    )),
                 }
             })
         }
@@ -323,11 +327,19 @@ mod tests {
     fn shards_join_in_job_order_with_duplicates_dropped_and_gaps_reported() {
         let root = tempfile::tempdir().unwrap();
         // Scenes 0 and 2 are shard 0/2, scene 1 is shard 1/2.
-        let a = folder(root.path(), "a", (0, 2), &[row(2, "avplug", 1, 3.0), row(0, "avplug", 0, 1.0), row(0, "gridsearch", 4, 1.0)]);
+        let a = folder(
+            root.path(),
+            "a",
+            (0, 2),
+            &[row(2, "avplug", 1, 3.0), row(0, "avplug", 0, 1.0), row(0, "gridsearch", 4, 1.0)],
+        );
         let b = folder(root.path(), "b", (1, 2), &[row(1, "gridsearch", 7, 2.0), row(0, "avplug", 0, 9.0)]);
         let m = merge_dirs(&[a, b]).unwrap();
         let keys: Vec<(usize, String)> = m.rows.iter().map(|r| (r.scene_index, r.policy.clone())).collect();
-        assert_eq!(keys, vec![(0, "avplug".into()), (0, "gridsearch".into()), (1, "gridsearch".into()), (2, "avplug".into())]);
+        assert_eq!(
+            keys,
+            vec![(0, "avplug".into()), (0, "gridsearch".into()), (1, "gridsearch".into()), (2, "avplug".into())]
+        );
         assert_eq!(m.rows[0].planning_ms, 1.0, "the first folder's copy is kept");
         assert_eq!(m.duplicates, 1);
         let missing: Vec<(usize, String)> = m.missing.iter().map(|x| (x.scene, x.key.3.clone())).collect();
@@ -343,10 +355,14 @@ mod tests {
         let changed = RolloutRow { steps: 3, ..row(0, "avplug", 0, 1.0) };
         let b = folder(root.path(), "b", (1, 2), &[changed]);
         let e = merge_dirs(&[a.clone(), b]).unwrap_err().to_string();
-        assert!(e.contains("tabletop tier 1 scene 0 avplug") && e.contains("steps is 0 in one and 3 in the other"), "{e}");
+        assert!(
+            e.contains("tabletop tier 1 scene 0 avplug") && e.contains("steps is 0 in one and 3 in the other"),
+            "{e}"
+        );
         let c = root.path().join("c");
         std::fs::create_dir_all(&c).unwrap();
-        write_spec(&c, &SpecFile::new(&BatchSpec { seed: 6, ..batch((1, 2)) }, &RolloutSetup::default()).unwrap()).unwrap();
+        write_spec(&c, &SpecFile::new(&BatchSpec { seed: 6, ..batch((1, 2)) }, &RolloutSetup::default()).unwrap())
+            .unwrap();
         rewrite_rows(&c.join(ROWS_FILE), &[]).unwrap();
         let e = merge_dirs(&[a, c]).unwrap_err().to_string();
         assert!(e.contains("batch.seed") && e.contains('5') && e.contains('6'), "{e}");
@@ -357,7 +373,11 @@ mod tests {
         let root = tempfile::tempdir().unwrap();
         let plain = root.path().join("plain");
         std::fs::create_dir_all(&plain).unwrap();
-        rewrite_rows(&plain.join(ROWS_FILE), &[row(1, "gridsearch", 2, 1.0), row(0, "avplug", 0, 1.0), row(7, "avplug", 1, 1.0)]).unwrap();
+        rewrite_rows(
+            &plain.join(ROWS_FILE),
+            &[row(1, "gridsearch", 2, 1.0), row(0, "avplug", 0, 1.0), row(7, "avplug", 1, 1.0)],
+        )
+        .unwrap();
         let m = merge_dirs(std::slice::from_ref(&plain)).unwrap();
         assert!(m.spec.is_none() && m.missing.is_empty());
         let order: Vec<usize> = m.rows.iter().map(|r| r.scene_index).collect();

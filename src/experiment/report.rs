@@ -40,7 +40,9 @@ pub fn write_report(dir: &Path, rows: &[RolloutRow], options: &BootstrapOptions)
     let markdown = format!("{}\n{}", to_markdown(&summary), method_note(options));
     let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::invalid("summary", e.to_string()))?;
     let mut summary_files = Vec::new();
-    for (name, text) in [("summary.md", markdown.as_str()), ("summary.csv", to_csv(&summary).as_str()), ("summary.json", json.as_str())] {
+    for (name, text) in
+        [("summary.md", markdown.as_str()), ("summary.csv", to_csv(&summary).as_str()), ("summary.json", json.as_str())]
+    {
         let path = dir.join(name);
         std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
         summary_files.push(path);

@@ -4,13 +4,13 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
+use crate::backends::BackendChoice;
 use crate::experiment::views::{draw_initial_view, InitialViewDraw};
 use crate::experiment::world::{workspace_of, SimWorld};
+use crate::geometry::View;
 use crate::grasp::gripper::ToolModel;
 use crate::grasp::oracle::OracleParams;
 use crate::grasp::{default_cache_dir, GraspSetParams, SuctionCup};
-use crate::backends::BackendChoice;
-use crate::geometry::View;
 use crate::planner::{
     rollout, Avplug, GridSearch, PlannerConfig, Policy, RolloutResult, Scoring, StepRecord, TargetKnowledge,
 };
@@ -105,7 +105,12 @@ pub fn make_policy(
     let workspace = workspace_of(sim)?;
     let backends = setup.backends.backends()?;
     Ok(match kind {
-        PolicyKind::Gridsearch => Box::new(GridSearch::new(setup.planner.clone(), workspace, backends.maps.new_map(setup.planner.resolution)?, initial)?),
+        PolicyKind::Gridsearch => Box::new(GridSearch::new(
+            setup.planner.clone(),
+            workspace,
+            backends.maps.new_map(setup.planner.resolution)?,
+            initial,
+        )?),
         PolicyKind::Avplug | PolicyKind::Visibility => {
             let scoring = if kind == PolicyKind::Avplug { Scoring::ExpectedQuality } else { Scoring::InformationGain };
             Box::new(Avplug::new(setup.planner.clone(), workspace, target.prior.clone(), backends, scoring, seed)?)
@@ -136,8 +141,14 @@ pub fn run_rollout(
     let mut policy = make_policy(kind, setup, sim, target, &initial, seed)?;
     policy.set_inspection(inspect);
     let obstacles = sim.obstacle_caster()?;
-    let mut world =
-        SimWorld::new(sim, obstacles.as_ref(), target.grasps.clone(), setup.oracle, setup.tool, setup.planner.quality_threshold)?;
+    let mut world = SimWorld::new(
+        sim,
+        obstacles.as_ref(),
+        target.grasps.clone(),
+        setup.oracle,
+        setup.tool,
+        setup.planner.quality_threshold,
+    )?;
     let mut result =
         rollout(&mut world, policy.as_mut(), initial, crate::planner::RolloutRules::of(&setup.planner), on_record)?;
     let mut names = setup.backends.backends()?.names(setup.planner.location_sums);

@@ -62,7 +62,11 @@ pub struct SummaryRow {
 impl SummaryRow {
     /// Success rate in [0, 1].
     pub fn success_rate(&self) -> f64 {
-        if self.rollouts == 0 { 0.0 } else { self.successes as f64 / self.rollouts as f64 }
+        if self.rollouts == 0 {
+            0.0
+        } else {
+            self.successes as f64 / self.rollouts as f64
+        }
     }
 }
 
@@ -136,7 +140,8 @@ fn summarize_rows(rows: &[RolloutRow], options: &BootstrapOptions) -> Vec<Summar
     keys.sort_by_key(|k| (env_order.iter().position(|e| *e == k.0), k.1, k.2 != "gridsearch", k.2.clone()));
     keys.into_iter()
         .map(|(env, tier, policy)| {
-            let cell: Vec<&RolloutRow> = rows.iter().filter(|r| r.env == env && r.tier == tier && r.policy == policy).collect();
+            let cell: Vec<&RolloutRow> =
+                rows.iter().filter(|r| r.env == env && r.tier == tier && r.policy == policy).collect();
             let ok: Vec<&&RolloutRow> = cell.iter().filter(|r| r.success).collect();
             let steps: Vec<f64> = ok.iter().map(|r| r.steps as f64).collect();
             let distances: Vec<f64> = ok.iter().map(|r| r.distance_m).collect();
@@ -197,7 +202,8 @@ pub fn to_markdown(rows: &[SummaryRow]) -> String {
          |---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
-        let paper = r.paper.map_or("–".to_string(), |p| format!("{:.1} / {:.1}, {:.1} / {:.1}", p[0], p[1], p[2], p[3]));
+        let paper =
+            r.paper.map_or("–".to_string(), |p| format!("{:.1} / {:.1}, {:.1} / {:.1}", p[0], p[1], p[2], p[3]));
         s.push_str(&format!(
             "| {} | {} | {} | {} | {} | {} | {} | {}/{} ({:.0} %) | {:.2} | {:.1}, {:.1} | {} | {}, {} / {} |\n",
             r.env,

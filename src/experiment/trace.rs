@@ -18,13 +18,13 @@ use sha2::{Digest, Sha256};
 
 use crate::experiment::runner::{make_policy, prepare_target, PolicyKind, RolloutSetup};
 use crate::experiment::world::{workspace_of, SimWorld};
+use crate::geometry::View;
 use crate::grasp::SuctionGrasp;
 use crate::map::Occupancy;
-use crate::geometry::View;
 use crate::planner::{rollout, AttemptOutcome, Decision, RolloutResult, RolloutRules, StepInsight, StepRecord, World};
-use crate::sensor::Frame;
 use crate::plot::step::StepFigure;
 use crate::scene::SimScene;
+use crate::sensor::Frame;
 use crate::{Error, Result};
 
 /// The trace format version the header carries.
@@ -170,11 +170,7 @@ impl Trace {
 
     /// The last step the trace holds; an [`Error::BadFile`] when it holds none.
     pub fn last_step(&self) -> Result<usize> {
-        self.records
-            .iter()
-            .map(|r| r.step)
-            .max()
-            .ok_or_else(|| Error::bad_file(&self.path, "the trace holds no steps"))
+        self.records.iter().map(|r| r.step).max().ok_or_else(|| Error::bad_file(&self.path, "the trace holds no steps"))
     }
 
     /// Checks that the scene file the header names still has the bytes the
@@ -182,7 +178,10 @@ impl Trace {
     pub fn check_scene(&self) -> Result<()> {
         let header = &self.header;
         let sha = file_sha256(&header.scene).map_err(|e| {
-            Error::bad_file(&self.path, format!("the trace's scene file {} cannot be read ({e})", header.scene.display()))
+            Error::bad_file(
+                &self.path,
+                format!("the trace's scene file {} cannot be read ({e})", header.scene.display()),
+            )
         })?;
         if sha != header.scene_sha256 {
             return Err(Error::bad_file(
@@ -227,7 +226,8 @@ pub fn decided_view(d: &Decision) -> Option<View> {
 }
 
 fn angles(view: &View) -> String {
-    view.angles().map_or_else(|_| format!("{:?}", view.position), |a| format!("({:.2}, {:.2}) deg", a.polar_deg, a.azimuth_deg))
+    view.angles()
+        .map_or_else(|_| format!("{:?}", view.position), |a| format!("({:.2}, {:.2}) deg", a.polar_deg, a.azimuth_deg))
 }
 
 /// Where a replayed record differs from the recorded one, if it does: its
@@ -314,8 +314,14 @@ pub fn replay_step(trace: &Trace, step: usize) -> Result<ReplayedStep> {
     policy.set_inspection(true);
     let obstacles = sim.obstacle_caster()?;
     let stop = Cell::new(false);
-    let inner =
-        SimWorld::new(&sim, obstacles.as_ref(), target.grasps.clone(), setup.oracle, setup.tool, setup.planner.quality_threshold)?;
+    let inner = SimWorld::new(
+        &sim,
+        obstacles.as_ref(),
+        target.grasps.clone(),
+        setup.oracle,
+        setup.tool,
+        setup.planner.quality_threshold,
+    )?;
     let mut world = ReplayWorld { inner, observed: 0, step, observation: None, stop: &stop };
 
     // Of the record of `step`: the record, the policy's insight, the occupied voxels.
@@ -325,38 +331,42 @@ pub fn replay_step(trace: &Trace, step: usize) -> Result<ReplayedStep> {
     let mut capture_failure: Option<Error> = None;
     let pad = setup.planner.resolution * 4.0 + 0.2;
     let map_box = workspace.map_bounds(setup.planner.workspace_height, pad, setup.planner.resolution)?;
-    let outcome = rollout(&mut world, policy.as_mut(), header.initial, RolloutRules::of(&setup.planner), |record, policy| {
-        if mismatch.is_some() || stop.get() {
-            return;
-        }
-        let index = replayed;
-        replayed += 1;
-        match trace.records.get(index) {
-            None => {
-                mismatch = Some(format!("the replay made record {index} (step {}) past the trace's end", record.step));
+    let outcome =
+        rollout(&mut world, policy.as_mut(), header.initial, RolloutRules::of(&setup.planner), |record, policy| {
+            if mismatch.is_some() || stop.get() {
+                return;
             }
-            Some(recorded) => {
-                if let Some(why) = divergence(record, recorded) {
-                    mismatch = Some(format!("record {index} (step {}): the replay {why}", recorded.step));
+            let index = replayed;
+            replayed += 1;
+            match trace.records.get(index) {
+                None => {
+                    mismatch =
+                        Some(format!("the replay made record {index} (step {}) past the trace's end", record.step));
+                }
+                Some(recorded) => {
+                    if let Some(why) = divergence(record, recorded) {
+                        mismatch = Some(format!("record {index} (step {}): the replay {why}", recorded.step));
+                    }
                 }
             }
-        }
-        if mismatch.is_some() {
-            stop.set(true);
-            return;
-        }
-        if record.step == step {
-            let occupied = match policy.map().map(|m| m.leaves_in_box(&map_box)) {
-                Some(Ok(leaves)) => leaves.into_iter().filter(|l| l.occupancy == Occupancy::Occupied).map(|l| l.center).collect(),
-                Some(Err(e)) => {
-                    capture_failure.get_or_insert(e);
-                    Vec::new()
-                }
-                None => Vec::new(),
-            };
-            captured = Some((record.clone(), policy.insight().cloned(), occupied));
-        }
-    });
+            if mismatch.is_some() {
+                stop.set(true);
+                return;
+            }
+            if record.step == step {
+                let occupied = match policy.map().map(|m| m.leaves_in_box(&map_box)) {
+                    Some(Ok(leaves)) => {
+                        leaves.into_iter().filter(|l| l.occupancy == Occupancy::Occupied).map(|l| l.center).collect()
+                    }
+                    Some(Err(e)) => {
+                        capture_failure.get_or_insert(e);
+                        Vec::new()
+                    }
+                    None => Vec::new(),
+                };
+                captured = Some((record.clone(), policy.insight().cloned(), occupied));
+            }
+        });
     if let Some(why) = mismatch {
         return Err(Error::bad_file(
             &trace.path,

@@ -72,8 +72,14 @@ impl<'a> ViewJudge<'a> {
         setup: &RolloutSetup,
         target: &TargetKnowledge,
     ) -> Result<Self> {
-        let world =
-            SimWorld::new(sim, obstacles, target.grasps.clone(), setup.oracle, setup.tool, setup.planner.quality_threshold)?;
+        let world = SimWorld::new(
+            sim,
+            obstacles,
+            target.grasps.clone(),
+            setup.oracle,
+            setup.tool,
+            setup.planner.quality_threshold,
+        )?;
         Ok(ViewJudge { world, threshold: setup.planner.quality_threshold, psi_deg: setup.planner.psi_deg })
     }
 
@@ -111,7 +117,9 @@ impl ViewJudge<'_> {
             }
         }
         for v in views {
-            if clear.iter().any(|g| crate::planner::grasps::axis_angle_deg(v, &g.approach) <= self.psi_deg) && self.judge(v)?.graspable {
+            if clear.iter().any(|g| crate::planner::grasps::axis_angle_deg(v, &g.approach) <= self.psi_deg)
+                && self.judge(v)?.graspable
+            {
                 return Ok(Some(*v));
             }
         }

@@ -10,14 +10,14 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::geometry::SphericalAngles;
-use crate::grasp::oracle::{oracle_grasps, OracleParams};
-use crate::grasp::gripper::{GroundTruthChecker, GroundTruthParams, ToolModel};
-use crate::grasp::{GraspSet, SuctionGrasp};
 use crate::geometry::View;
+use crate::grasp::gripper::{GroundTruthChecker, GroundTruthParams, ToolModel};
+use crate::grasp::oracle::{oracle_grasps, OracleParams};
+use crate::grasp::{GraspSet, SuctionGrasp};
 use crate::planner::{AttemptOutcome, Workspace, World};
-use crate::sensor::Frame;
 use crate::render::{RayCaster, RenderedFrame};
 use crate::scene::world::{SimFrame, SimScene};
+use crate::sensor::Frame;
 use crate::{Error, Result};
 
 /// The planner's view of a scene's environment.
@@ -73,7 +73,11 @@ impl SimWorld<'_> {
             .grasps
             .iter()
             .filter(|g| g.quality >= self.quality_threshold)
-            .map(|g| SuctionGrasp { contact: pose * g.contact, approach: pose.rotation * g.approach, quality: g.quality })
+            .map(|g| SuctionGrasp {
+                contact: pose * g.contact,
+                approach: pose.rotation * g.approach,
+                quality: g.quality,
+            })
             .collect()
     }
 }

@@ -431,7 +431,6 @@ pub enum ChainApproximation {
     Simple,
 }
 
-
 /// Removes vertices of a counter-clockwise, nearly convex ring that are not
 /// strict left turns in exact arithmetic (single-precision hulls can keep
 /// points that are collinear or a hair inside in double precision).

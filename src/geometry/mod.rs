@@ -10,19 +10,19 @@ pub mod mesh;
 pub mod minkowski;
 pub mod minkowski_rs;
 pub mod polygon;
-pub mod raster;
 pub mod pose;
+pub mod raster;
 pub mod sphere;
 pub mod view;
 
-pub use contour_rs::PureContours;
 pub use contour::{regions_from_contours, simple_regions, ChainApproximation, Smoothing, TracedRegions};
+pub use contour_rs::PureContours;
 pub use mesh::TriangleMesh;
-pub use sphere::{SphericalAngles, ViewBounds, ViewSphere};
-pub use view::View;
 pub use minkowski::check_minkowski_operands;
 pub use minkowski_rs::PureMinkowski;
 pub use polygon::{convex_hull, PointLocation};
+pub use sphere::{SphericalAngles, ViewBounds, ViewSphere};
+pub use view::View;
 
 use nalgebra::Point2;
 use serde::{Deserialize, Serialize};

@@ -8,22 +8,14 @@ pub fn check_rigid(m: &[[f64; 4]; 4]) -> Result<()> {
     let flat: Vec<f64> = m.iter().flatten().copied().collect();
     crate::error::ensure_finite("transform", &flat)?;
     if m[3] != [0.0, 0.0, 0.0, 1.0] {
-        return Err(Error::invalid(
-            "transform",
-            format!("last row {:?} must be [0, 0, 0, 1]", m[3]),
-        ));
+        return Err(Error::invalid("transform", format!("last row {:?} must be [0, 0, 0, 1]", m[3])));
     }
     let r = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
-    let err = (r.transpose() * r - nalgebra::Matrix3::identity())
-        .abs()
-        .max();
+    let err = (r.transpose() * r - nalgebra::Matrix3::identity()).abs().max();
     if err > 1e-6 || r.determinant() < 0.0 {
         return Err(Error::invalid(
             "transform",
-            format!(
-                "rotation part is not a rotation (|R^T R - I| = {err:.2e}, det = {:.3})",
-                r.determinant()
-            ),
+            format!("rotation part is not a rotation (|R^T R - I| = {err:.2e}, det = {:.3})", r.determinant()),
         ));
     }
     Ok(())
@@ -33,10 +25,7 @@ pub fn check_rigid(m: &[[f64; 4]; 4]) -> Result<()> {
 pub fn isometry_of_rows(m: &[[f64; 4]; 4]) -> nalgebra::Isometry3<f64> {
     let r = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
     let rotation = nalgebra::UnitQuaternion::from_matrix(&r);
-    nalgebra::Isometry3::from_parts(
-        nalgebra::Translation3::new(m[0][3], m[1][3], m[2][3]),
-        rotation,
-    )
+    nalgebra::Isometry3::from_parts(nalgebra::Translation3::new(m[0][3], m[1][3], m[2][3]), rotation)
 }
 
 /// Row-major 4x4 of an isometry.

@@ -86,10 +86,8 @@ pub fn fill_sum_centres(grid: &mut BinaryGrid, rings: &[Polygon], convex: &Polyg
     }
     let mut chords = Chords::new(grid.height);
     let mean = g.iter().fold(nalgebra::Vector2::zeros(), |a, v| a + v.coords) / m as f64;
-    let moved: Vec<Polygon> = rings
-        .iter()
-        .map(|r| Polygon { vertices: r.vertices.iter().map(|v| v + mean).collect() })
-        .collect();
+    let moved: Vec<Polygon> =
+        rings.iter().map(|r| Polygon { vertices: r.vertices.iter().map(|v| v + mean).collect() }).collect();
     chords.add_even_odd(&moved);
 
     let edges: Vec<nalgebra::Vector2<f64>> = (0..m).map(|i| g[(i + 1) % m] - g[i]).collect();
@@ -198,7 +196,8 @@ impl Chords {
             let n = ring.vertices.len();
             for i in 0..n {
                 let (p, q) = lowest_first(ring.vertices[i], ring.vertices[(i + 1) % n]);
-                let hits: Vec<(usize, f64)> = self.lines_in(p.y, q.y).map(|(line, y)| (line, crossing(p, q, y))).collect();
+                let hits: Vec<(usize, f64)> =
+                    self.lines_in(p.y, q.y).map(|(line, y)| (line, crossing(p, q, y))).collect();
                 for (line, x) in hits {
                     self.crossings[line].push(x);
                 }
@@ -250,7 +249,11 @@ impl Chords {
 /// The edge's endpoints, lower first (ties by x), so both pieces sharing an
 /// edge compute the same crossings.
 fn lowest_first(a: Point2<f64>, b: Point2<f64>) -> (Point2<f64>, Point2<f64>) {
-    if (a.y, a.x) <= (b.y, b.x) { (a, b) } else { (b, a) }
+    if (a.y, a.x) <= (b.y, b.x) {
+        (a, b)
+    } else {
+        (b, a)
+    }
 }
 
 /// Where the edge `p -> q` (`p.y <= y < q.y`) crosses height `y`.

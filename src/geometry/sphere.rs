@@ -96,14 +96,23 @@ impl ViewBounds {
 
     /// Checks ordering and ranges.
     pub fn validate(&self) -> Result<()> {
-        crate::error::ensure_finite("view bounds", &[self.polar_deg[0], self.polar_deg[1], self.azimuth_deg[0], self.azimuth_deg[1]])?;
+        crate::error::ensure_finite(
+            "view bounds",
+            &[self.polar_deg[0], self.polar_deg[1], self.azimuth_deg[0], self.azimuth_deg[1]],
+        )?;
         let [t0, t1] = self.polar_deg;
         let [f0, f1] = self.azimuth_deg;
         if !(0.0..=180.0).contains(&t0) || !(0.0..=180.0).contains(&t1) || t0 > t1 {
-            return Err(Error::invalid("view bounds", format!("polar range [{t0}, {t1}] must be ordered within [0, 180]")));
+            return Err(Error::invalid(
+                "view bounds",
+                format!("polar range [{t0}, {t1}] must be ordered within [0, 180]"),
+            ));
         }
         if !(-180.0..=180.0).contains(&f0) || !(-180.0..=180.0).contains(&f1) || f0 > f1 {
-            return Err(Error::invalid("view bounds", format!("azimuth range [{f0}, {f1}] must be ordered within [-180, 180]")));
+            return Err(Error::invalid(
+                "view bounds",
+                format!("azimuth range [{f0}, {f1}] must be ordered within [-180, 180]"),
+            ));
         }
         Ok(())
     }
@@ -135,7 +144,10 @@ impl ViewBounds {
                 vec![SphericalAngles { polar_deg: 0.0, azimuth_deg: 0.0 }]
             } else {
                 (0..steps(self.azimuth_deg[0], self.azimuth_deg[1]))
-                    .map(|j| SphericalAngles { polar_deg: polar, azimuth_deg: self.azimuth_deg[0] + j as f64 * step_deg })
+                    .map(|j| SphericalAngles {
+                        polar_deg: polar,
+                        azimuth_deg: self.azimuth_deg[0] + j as f64 * step_deg,
+                    })
                     .collect()
             };
             rows.push(row);

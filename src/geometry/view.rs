@@ -28,7 +28,10 @@ impl View {
     pub fn looking_along(position: Point3<f64>, direction: Vector3<f64>) -> Result<Self> {
         crate::error::ensure_finite("view position", position.coords.as_slice())?;
         if direction.z.is_nan() || direction.z >= -1e-9 {
-            return Err(Error::invalid("view direction", format!("{direction:?} does not point down to the worksurface")));
+            return Err(Error::invalid(
+                "view direction",
+                format!("{direction:?} does not point down to the worksurface"),
+            ));
         }
         let s = -position.z / direction.z;
         Ok(View { position, focal_point: position + direction * s })

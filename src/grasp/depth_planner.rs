@@ -63,7 +63,10 @@ impl DepthPlannerParams {
     /// Checks ranges.
     pub fn validate(&self) -> Result<()> {
         if !(self.max_normal_angle_deg.is_finite() && (0.0..=90.0).contains(&self.max_normal_angle_deg)) {
-            return Err(Error::invalid("normal angle", format!("{} deg is outside [0, 90]", self.max_normal_angle_deg)));
+            return Err(Error::invalid(
+                "normal angle",
+                format!("{} deg is outside [0, 90]", self.max_normal_angle_deg),
+            ));
         }
         if !(1..=256).contains(&self.stride_px) {
             return Err(Error::invalid("candidate stride", format!("{} px is outside 1..=256", self.stride_px)));
@@ -145,7 +148,12 @@ pub fn plan_depth_grasps(
     if depth.width != w || depth.height != h || depth.depth.len() != w * h {
         return Err(Error::invalid(
             "depth image",
-            format!("{}x{} ({} values) does not match the {w}x{h} intrinsics", depth.width, depth.height, depth.depth.len()),
+            format!(
+                "{}x{} ({} values) does not match the {w}x{h} intrinsics",
+                depth.width,
+                depth.height,
+                depth.depth.len()
+            ),
         ));
     }
     if mask.len() != w * h {

@@ -36,8 +36,8 @@ pub use gripper::{
     compare_checks, octree_ray_check, CheckDisagreement, CheckTally, GroundTruthChecker, GroundTruthParams,
     GroundTruthVerdict, OctreeRayParams, PointCloudCheckParams, PointCloudChecker, PointCloudVerdict, ToolModel,
 };
-pub use oracle::{oracle_grasps, OracleParams, VisibleGrasp};
 pub use model::{Gravity, SampleOutcome, Seal, SealFailure, SuctionModel, WrenchCheck};
+pub use oracle::{oracle_grasps, OracleParams, VisibleGrasp};
 pub use quality_map::QualityMap;
 pub use set::{default_cache_dir, CacheOutcome, GraspSet, GraspSetParams};
 

@@ -137,16 +137,25 @@ pub trait OccupancyMap: Send + Sync {
 
     /// Inserts a point cloud observed from `origin`: cells at the points become
     /// more occupied, cells on the rays from `origin` to them more free.
-    fn insert_point_cloud(&mut self, points: &[Point3<f64>], origin: Point3<f64>, options: &InsertOptions)
-        -> Result<()>;
+    fn insert_point_cloud(
+        &mut self,
+        points: &[Point3<f64>],
+        origin: Point3<f64>,
+        options: &InsertOptions,
+    ) -> Result<()>;
 
     /// The label of the cell containing `p`.
     fn classify(&self, p: Point3<f64>) -> Result<Occupancy>;
 
     /// Casts a ray from `origin` along `direction` (need not be unit length,
     /// must be non-zero) for at most `max_range` metres (must be > 0).
-    fn cast_ray(&self, origin: Point3<f64>, direction: Vector3<f64>, max_range: f64, unknown: UnknownPolicy)
-        -> Result<RayOutcome>;
+    fn cast_ray(
+        &self,
+        origin: Point3<f64>,
+        direction: Vector3<f64>,
+        max_range: f64,
+        unknown: UnknownPolicy,
+    ) -> Result<RayOutcome>;
 
     /// All known leaves whose centres lie in `bounds`.
     fn leaves_in_box(&self, bounds: &Aabb) -> Result<Vec<Leaf>>;

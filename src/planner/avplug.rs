@@ -23,9 +23,9 @@ use crate::planner::grasps::{ClearanceCheck, GraspBook};
 use crate::planner::location::{estimate_location, Footprint};
 use crate::planner::policy::{Decision, Policy, Reasons, StepPlan, Stopwatch};
 use crate::planner::slice::WorksurfaceSlice;
-use crate::planner::StepInsight;
 use crate::planner::workspace::{insert_observation, Workspace};
 use crate::planner::PlannerConfig;
+use crate::planner::StepInsight;
 use crate::sensor::Frame;
 use crate::{Error, Result};
 
@@ -57,7 +57,8 @@ impl TargetPrior {
             for k in 0..yaw_bins {
                 let yaw = (k as f64 + 0.5) * std::f64::consts::TAU / yaw_bins as f64;
                 let (s, c) = yaw.sin_cos();
-                let vertices = poly.vertices.iter().map(|v| nalgebra::Point2::new(c * v.x - s * v.y, s * v.x + c * v.y)).collect();
+                let vertices =
+                    poly.vertices.iter().map(|v| nalgebra::Point2::new(c * v.x - s * v.y, s * v.x + c * v.y)).collect();
                 out.push(Footprint { weight: p / total / yaw_bins as f64, polygon: Polygon { vertices } });
             }
         }
@@ -201,7 +202,11 @@ impl Policy for Avplug {
                 "grasp q={:.3} clear in the map ({} colliding, {} unreachable)",
                 grasp.quality, choice.colliding, choice.unreachable
             );
-            return Ok(StepPlan { decision: Decision::Grasp { grasp, view: aligned }, stages: watch.into_stages(), reasons });
+            return Ok(StepPlan {
+                decision: Decision::Grasp { grasp, view: aligned },
+                stages: watch.into_stages(),
+                reasons,
+            });
         }
 
         // §IV-B: candidate target locations.
@@ -223,9 +228,16 @@ impl Policy for Avplug {
         } else {
             reasons.branch = "hidden-target".into();
             let pad = self.footprint_radius() + self.config.resolution;
-            let slice = watch.time("slice", || WorksurfaceSlice::from_map(self.map.as_ref(), self.workspace.half_size, pad))?;
+            let slice =
+                watch.time("slice", || WorksurfaceSlice::from_map(self.map.as_ref(), self.workspace.half_size, pad))?;
             let dist = watch.time("location", || {
-                estimate_location(&slice, &self.target.footprints, self.backends.contours.as_ref(), self.backends.minkowski.as_ref(), self.config.location_sums)
+                estimate_location(
+                    &slice,
+                    &self.target.footprints,
+                    self.backends.contours.as_ref(),
+                    self.backends.minkowski.as_ref(),
+                    self.config.location_sums,
+                )
             })?;
             reasons.feasible_cells = dist.stats.feasible_cells;
             let mut cells = dist.sample(self.config.candidate_locations, &mut self.rng);

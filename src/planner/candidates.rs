@@ -12,9 +12,9 @@ use rand::Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::geometry::View;
 use crate::geometry::{SphericalAngles, ViewBounds, ViewSphere};
 use crate::map::{OccupancyMap, UnknownPolicy};
-use crate::geometry::View;
 use crate::planner::{DirectionSampling, TieBreak};
 use crate::Result;
 
@@ -41,7 +41,11 @@ pub struct CandidateView {
 
 /// Outward unit directions over `bounds`: the bounds' grid or uniform samples
 /// (uniform on the sphere patch, seeded by `rng`).
-pub fn outward_directions(bounds: &ViewBounds, sampling: DirectionSampling, rng: &mut impl Rng) -> Result<Vec<Vector3<f64>>> {
+pub fn outward_directions(
+    bounds: &ViewBounds,
+    sampling: DirectionSampling,
+    rng: &mut impl Rng,
+) -> Result<Vec<Vector3<f64>>> {
     bounds.validate()?;
     Ok(match sampling {
         DirectionSampling::Grid { step_deg } => {
@@ -112,8 +116,6 @@ pub fn choose<'a>(
     let mut top = candidates.iter().filter(fresh).filter(|c| c.score >= best - tolerance);
     match tie_break {
         TieBreak::First => top.next(),
-        TieBreak::Nearest => top.min_by(|a, b| {
-            a.view.distance_to(current).total_cmp(&b.view.distance_to(current))
-        }),
+        TieBreak::Nearest => top.min_by(|a, b| a.view.distance_to(current).total_cmp(&b.view.distance_to(current))),
     }
 }

@@ -167,14 +167,21 @@ impl PlannerConfig {
         if !(self.revisit_deg.is_finite() && self.revisit_deg >= 0.0) {
             return Err(Error::invalid("revisit_deg", format!("{} must be >= 0", self.revisit_deg)));
         }
-        for (what, v) in [("candidate_locations", self.candidate_locations), ("yaw_bins", self.yaw_bins), ("insert_stride", self.insert_stride), ("max_steps", self.max_steps)] {
+        for (what, v) in [
+            ("candidate_locations", self.candidate_locations),
+            ("yaw_bins", self.yaw_bins),
+            ("insert_stride", self.insert_stride),
+            ("max_steps", self.max_steps),
+        ] {
             if v == 0 {
                 return Err(Error::invalid(what, "must be at least 1"));
             }
         }
         match self.directions {
             DirectionSampling::Grid { step_deg } => positive("directions.step_deg", step_deg)?,
-            DirectionSampling::Random { count: 0 } => return Err(Error::invalid("directions.count", "must be at least 1")),
+            DirectionSampling::Random { count: 0 } => {
+                return Err(Error::invalid("directions.count", "must be at least 1"))
+            }
             DirectionSampling::Random { .. } => {}
         }
         Ok(())

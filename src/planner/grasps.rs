@@ -10,10 +10,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::geometry::View;
 use crate::geometry::{SphericalAngles, ViewBounds, ViewSphere};
 use crate::grasp::SuctionGrasp;
 use crate::map::{OccupancyMap, RayBatches, UnknownPolicy};
-use crate::geometry::View;
 use crate::Result;
 
 /// Angle between `approach` and `view`'s optical axis, degrees.
@@ -129,7 +129,11 @@ pub struct ClearanceCheck<'a> {
 
 impl<'a> ClearanceCheck<'a> {
     /// The check of `config` in `map` over `workspace`.
-    pub fn new(map: &'a dyn OccupancyMap, workspace: &'a crate::planner::Workspace, config: &crate::planner::PlannerConfig) -> Self {
+    pub fn new(
+        map: &'a dyn OccupancyMap,
+        workspace: &'a crate::planner::Workspace,
+        config: &crate::planner::PlannerConfig,
+    ) -> Self {
         ClearanceCheck {
             map,
             sphere: &workspace.sphere,
@@ -161,7 +165,9 @@ impl<'a> ClearanceCheck<'a> {
             let start = g.contact + out * clearance;
             let mut rays = vec![(start, out, range - clearance)];
             if tool_radius > 0.0 && ring > 0 {
-                let u = out.cross(&if out.x.abs() < 0.9 { nalgebra::Vector3::x() } else { nalgebra::Vector3::y() }).normalize();
+                let u = out
+                    .cross(&if out.x.abs() < 0.9 { nalgebra::Vector3::x() } else { nalgebra::Vector3::y() })
+                    .normalize();
                 let v = out.cross(&u);
                 for k in 0..ring {
                     let a = k as f64 * std::f64::consts::TAU / ring as f64;

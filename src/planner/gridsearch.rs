@@ -9,8 +9,8 @@
 
 use nalgebra::Point3;
 
-use crate::geometry::{SphericalAngles, ViewBounds, ViewSphere};
 use crate::geometry::View;
+use crate::geometry::{SphericalAngles, ViewBounds, ViewSphere};
 use crate::planner::workspace::{MapInsert, Workspace};
 use crate::sensor::Frame;
 use crate::{Error, Result};
@@ -133,7 +133,16 @@ impl GridSearch {
         config.validate()?;
         let (r, c) = GridSweep::nearest_grid_view(&workspace.bounds, config.grid_step_deg, initial.angles()?)?;
         let sweep = GridSweep::new(&workspace.bounds, config.grid_step_deg, r, c)?;
-        Ok(GridSearch { config, workspace, sweep, next: 0, map, pending: Vec::new(), eager: false, book: Default::default() })
+        Ok(GridSearch {
+            config,
+            workspace,
+            sweep,
+            next: 0,
+            map,
+            pending: Vec::new(),
+            eager: false,
+            book: Default::default(),
+        })
     }
 
     /// The sweep being followed.
@@ -147,7 +156,6 @@ impl GridSearch {
         }
         Ok(())
     }
-
 }
 
 impl crate::planner::Policy for GridSearch {

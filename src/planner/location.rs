@@ -29,7 +29,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::raster::fill_centres;
-use crate::geometry::{convex_hull, BinaryGrid, ContourTracer, Kernel, MinkowskiSum, Polygon, PolygonWithHoles, SumFill};
+use crate::geometry::{
+    convex_hull, BinaryGrid, ContourTracer, Kernel, MinkowskiSum, Polygon, PolygonWithHoles, SumFill,
+};
 use crate::map::Occupancy;
 use crate::planner::slice::{SliceGrid, WorksurfaceSlice};
 use crate::{Error, Result};
@@ -157,7 +159,9 @@ pub fn estimate_location(
                 .polygon
                 .vertices
                 .iter()
-                .flat_map(|v| cell_square.iter().map(move |(dx, dy)| Point2::new(-v.x / g.cell + dx, -v.y / g.cell + dy)))
+                .flat_map(|v| {
+                    cell_square.iter().map(move |(dx, dy)| Point2::new(-v.x / g.cell + dx, -v.y / g.cell + dy))
+                })
                 .collect();
             let grown = convex_hull(&reflected)?;
             let mut inflated = BinaryGrid::new(g.width, g.height);
@@ -167,8 +171,10 @@ pub fn estimate_location(
             let sums = regions_in_cells.len();
             let reflected_raw: Vec<Point2<f64>> = fp.polygon.vertices.iter().map(|v| Point2::new(-v.x, -v.y)).collect();
             for rect in &rectangles {
-                let pts: Vec<Point2<f64>> =
-                    rect.iter().flat_map(|c| reflected_raw.iter().map(move |v| Point2::new(c.x + v.x, c.y + v.y))).collect();
+                let pts: Vec<Point2<f64>> = rect
+                    .iter()
+                    .flat_map(|c| reflected_raw.iter().map(move |v| Point2::new(c.x + v.x, c.y + v.y)))
+                    .collect();
                 let hull = convex_hull(&pts)?;
                 fill_centres(&mut inflated, &[to_pixels(&hull, g)]);
             }
@@ -176,7 +182,11 @@ pub fn estimate_location(
                 .map(|k| {
                     let feasible =
                         slice.labels[k] == Occupancy::Unknown && slice.on_worksurface[k] && inflated.cells[k] == 0;
-                    if feasible { fp.weight } else { 0.0 }
+                    if feasible {
+                        fp.weight
+                    } else {
+                        0.0
+                    }
                 })
                 .collect();
             Ok((mass, sums))

@@ -10,9 +10,9 @@ pub mod gridsearch;
 pub mod insight;
 pub mod location;
 pub mod policy;
+pub mod recorded;
 pub mod rollout;
 pub mod slice;
-pub mod recorded;
 pub mod target;
 pub mod workspace;
 

@@ -4,8 +4,8 @@ use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
-use crate::grasp::SuctionGrasp;
 use crate::geometry::View;
+use crate::grasp::SuctionGrasp;
 use crate::sensor::Frame;
 use crate::Result;
 

@@ -12,7 +12,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::backends::{BackendChoice, BackendNames};
 use crate::geometry::View;
-use crate::grasp::{default_cache_dir, plan_depth_grasps, DepthPlannerParams, GraspSetParams, SuctionCup, SuctionGrasp};
+use crate::grasp::{
+    default_cache_dir, plan_depth_grasps, DepthPlannerParams, GraspSetParams, SuctionCup, SuctionGrasp,
+};
 use crate::planner::{Avplug, Decision, PlannerConfig, Policy, Scoring, StepPlan, TargetKnowledge, Workspace};
 use crate::scene::file::ObjectSource;
 use crate::scene::PlaceableObject;
@@ -107,7 +109,10 @@ pub fn list_frames(dir: &Path) -> Result<Vec<PathBuf>> {
         return Err(Error::bad_file(dir, "is a single frame; pass the folder that holds the frame folders"));
     }
     if frames.is_empty() {
-        return Err(Error::bad_file(dir, "holds no frame folders (one folder per frame, e.g. 000/ with camera.json, depth, mask.png)"));
+        return Err(Error::bad_file(
+            dir,
+            "holds no frame folders (one folder per frame, e.g. 000/ with camera.json, depth, mask.png)",
+        ));
     }
     frames.sort();
     Ok(frames)

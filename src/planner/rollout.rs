@@ -16,9 +16,9 @@ use std::time::Instant;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::grasp::SuctionGrasp;
 use crate::backends::BackendNames;
 use crate::geometry::View;
+use crate::grasp::SuctionGrasp;
 use crate::planner::{Decision, Policy, Reasons, StageTime};
 use crate::sensor::Frame;
 use crate::Result;

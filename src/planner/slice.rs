@@ -69,7 +69,8 @@ impl SliceGrid {
     pub fn cell_of(&self, p: Point2<f64>) -> Option<(usize, usize)> {
         let i = ((p.x - self.min.x) / self.cell).floor();
         let j = ((p.y - self.min.y) / self.cell).floor();
-        (i >= 0.0 && j >= 0.0 && (i as usize) < self.width && (j as usize) < self.height).then_some((i as usize, j as usize))
+        (i >= 0.0 && j >= 0.0 && (i as usize) < self.width && (j as usize) < self.height)
+            .then_some((i as usize, j as usize))
     }
 }
 

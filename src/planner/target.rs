@@ -85,15 +85,10 @@ impl TargetKnowledge {
             poses.iter().map(|p| WeightedPose { probability: p.probability, pose: p.transform }).collect();
         let quality_map = QualityMap::compute_within(&grasps, &weighted, psi_deg)?;
         let poses = merge_similar_poses(poses, hull_vertices, POSE_MERGE_TOLERANCE)?;
-        let shapes: Vec<(f64, crate::geometry::Polygon)> = poses
-            .iter()
-            .map(|p| Ok((p.probability, p.footprint(hull_vertices, 0.0)?)))
-            .collect::<Result<_>>()?;
+        let shapes: Vec<(f64, crate::geometry::Polygon)> =
+            poses.iter().map(|p| Ok((p.probability, p.footprint(hull_vertices, 0.0)?))).collect::<Result<_>>()?;
         let footprints = TargetPrior::footprints_from_poses(&shapes, yaw_bins)?;
-        let radius = hull_vertices
-            .iter()
-            .map(|v| (v - object.mass.center_of_mass).norm())
-            .fold(0.0, f64::max);
+        let radius = hull_vertices.iter().map(|v| (v - object.mass.center_of_mass).norm()).fold(0.0, f64::max);
         let quality_map = Arc::new(quality_map);
         let prior = TargetPrior { footprints, scorer: quality_map.clone(), radius };
         Ok(TargetKnowledge { poses, grasps: Arc::new(grasps), quality_map, prior })

@@ -32,7 +32,6 @@ impl Workspace {
     }
 }
 
-
 impl Workspace {
     /// The planner's view of an environment: its worksurface, view sphere
     /// and allowed views, with optional overrides (a real robot's sphere and
@@ -101,7 +100,11 @@ impl MapInsert {
         } else {
             None
         };
-        Ok(MapInsert { points, origin, options: InsertOptions { max_range: None, discretize: config.discretize, bounds } })
+        Ok(MapInsert {
+            points,
+            origin,
+            options: InsertOptions { max_range: None, discretize: config.discretize, bounds },
+        })
     }
 
     /// Inserts the points into `map`.
@@ -109,4 +112,3 @@ impl MapInsert {
         map.insert_point_cloud(&self.points, self.origin, &self.options)
     }
 }
-

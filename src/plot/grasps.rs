@@ -25,7 +25,14 @@ pub fn grasp_set_picture(object: &ObjectModel, grasps: &[SuctionGrasp]) -> Resul
     let (lo, hi) = object.mesh.bounds();
     let centre = nalgebra::center(&lo, &hi);
     let radius = (hi - lo).norm() / 2.0;
-    let intrinsics = Intrinsics { width: SIDE, height: SIDE, fx: 525.0, fy: 525.0, cx: SIDE as f64 / 2.0 - 0.5, cy: SIDE as f64 / 2.0 - 0.5 };
+    let intrinsics = Intrinsics {
+        width: SIDE,
+        height: SIDE,
+        fx: 525.0,
+        fy: 525.0,
+        cx: SIDE as f64 / 2.0 - 0.5,
+        cy: SIDE as f64 / 2.0 - 0.5,
+    };
     let half_fov = ((SIDE as f64 / 2.0) / 525.0).atan();
     let distance = radius / half_fov.sin() * 1.05;
     let mut img = RgbImage::from_pixel(2 * SIDE as u32, SIDE as u32, Rgb([255, 255, 255]));

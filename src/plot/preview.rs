@@ -49,12 +49,7 @@ pub fn scene_preview(sim: &SimScene, intrinsics: &Intrinsics, world_from_camera:
     let pose = world_from_camera;
     let eye = Point3::from(pose.translation.vector);
     let rays: Vec<Ray> = (0..intr.width * intr.height)
-        .map(|i| {
-            Ray::new(
-                eye,
-                pose.rotation * intr.pixel_ray((i % intr.width) as f64, (i / intr.width) as f64),
-            )
-        })
+        .map(|i| Ray::new(eye, pose.rotation * intr.pixel_ray((i % intr.width) as f64, (i / intr.width) as f64)))
         .collect();
     let hits = sim.caster().intersect(&rays)?;
     let scene = sim.scene();
@@ -67,9 +62,7 @@ pub fn scene_preview(sim: &SimScene, intrinsics: &Intrinsics, world_from_camera:
                 let part = match hit.geometry_id {
                     // Environment pieces are boxes of 12 triangles each.
                     ENVIRONMENT_ID => hit.primitive_id as usize / 12,
-                    id => scene.objects[id as usize - 1]
-                        .object
-                        .part_of(hit.primitive_id as usize),
+                    id => scene.objects[id as usize - 1].object.part_of(hit.primitive_id as usize),
                 };
                 let base = base_colour(hit.geometry_id, target_id, part);
                 let dir: Vector3<f64> = ray.direction.normalize();

@@ -15,13 +15,13 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use crate::geometry::View;
 use crate::geometry::{SphericalAngles, TriangleMesh, ViewBounds};
 use crate::grasp::{QualityMap, SuctionGrasp};
 use crate::map::Occupancy;
-use crate::geometry::View;
 use crate::planner::{Decision, StepInsight};
-use crate::sensor::Frame;
 use crate::plot::{draw_error, ensure_fonts, path_for, Format, FONT};
+use crate::sensor::Frame;
 use crate::sensor::{DepthImage, Intrinsics};
 use crate::{Error, Result};
 
@@ -77,7 +77,8 @@ pub enum Panel {
 
 impl Panel {
     /// Every panel, in the order of the composite figure.
-    pub const ALL: [Panel; 6] = [Panel::Depth, Panel::Slice, Panel::Location, Panel::Views, Panel::Quality, Panel::Scene];
+    pub const ALL: [Panel; 6] =
+        [Panel::Depth, Panel::Slice, Panel::Location, Panel::Views, Panel::Quality, Panel::Scene];
 
     /// File name part (`step000_<name>.png`).
     pub fn name(self) -> &'static str {
@@ -113,11 +114,13 @@ impl StepFigure {
             },
             Panel::Location => match insight {
                 None => Some(without()),
-                Some(i) if i.location.is_none() && i.candidate_locations.is_empty() => Some(if self.branch == "grasp" {
-                    "the policy chose a visible grasp, so it estimated no target location".to_string()
-                } else {
-                    format!("no candidate locations at this step (branch {})", self.branch)
-                }),
+                Some(i) if i.location.is_none() && i.candidate_locations.is_empty() => {
+                    Some(if self.branch == "grasp" {
+                        "the policy chose a visible grasp, so it estimated no target location".to_string()
+                    } else {
+                        format!("no candidate locations at this step (branch {})", self.branch)
+                    })
+                }
                 _ => None,
             },
             Panel::Views => match insight {
@@ -127,7 +130,10 @@ impl StepFigure {
                 }
                 _ => None,
             },
-            Panel::Quality => self.quality_map.is_none().then(|| format!("the {} policy scores views without the quality map", self.policy)),
+            Panel::Quality => self
+                .quality_map
+                .is_none()
+                .then(|| format!("the {} policy scores views without the quality map", self.policy)),
         }
     }
 
@@ -240,7 +246,8 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigur
 }
 
 /// A chart over a rectangle of the plane.
-type PlaneChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
+type PlaneChart<'a, DB> =
+    ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
 
 /// Fills a `cols x rows` raster whose cell `(c, r)` spans
 /// `[x0 + c dx, x0 + (c+1) dx] x [y0 + r dy, y0 + (r+1) dy]`, merging runs of
@@ -321,7 +328,8 @@ fn depth_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigu
         .caption("(a) depth, target mask (red), chosen grasp", caption_style())
         .margin(8)
         .build_cartesian_2d(0.0..wf, 0.0..hf)?;
-    let returns: Vec<f64> = o.depth.depth.iter().copied().filter(|d| *d != DepthImage::NO_RETURN).map(f64::from).collect();
+    let returns: Vec<f64> =
+        o.depth.depth.iter().copied().filter(|d| *d != DepthImage::NO_RETURN).map(f64::from).collect();
     let near = returns.iter().copied().fold(f64::INFINITY, f64::min);
     let far = returns.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let span = (far - near).max(1e-6);
@@ -424,7 +432,13 @@ fn slice_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigu
         })
     })?;
     worksurface_outline(&mut chart, fig)?;
-    for (label, colour) in [("occupied", OCCUPIED), ("free", FREE), ("unknown", UNKNOWN), ("target (visible)", TARGET), ("off the worksurface", OFF_SURFACE)] {
+    for (label, colour) in [
+        ("occupied", OCCUPIED),
+        ("free", FREE),
+        ("unknown", UNKNOWN),
+        ("target (visible)", TARGET),
+        ("off the worksurface", OFF_SURFACE),
+    ] {
         legend_entry(&mut chart, label, colour)?;
     }
     draw_legend(&mut chart)
@@ -432,7 +446,8 @@ fn slice_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigu
 
 fn worksurface_outline<DB: DrawingBackend>(chart: &mut PlaneChart<'_, DB>, fig: &StepFigure) -> Drawn<DB> {
     let [hx, hy] = fig.worksurface_half;
-    chart.draw_series(std::iter::once(Rectangle::new([(-hx, -hy), (hx, hy)], RGBColor(90, 90, 160).stroke_width(1))))?;
+    chart
+        .draw_series(std::iter::once(Rectangle::new([(-hx, -hy), (hx, hy)], RGBColor(90, 90, 160).stroke_width(1))))?;
     Ok(())
 }
 
@@ -499,13 +514,20 @@ fn views_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigu
     let b = fig.view_bounds;
     let mut chart = ChartBuilder::on(area)
         .caption(
-            if fig.policy == "visibility" { "(d) candidate views by information gain" } else { "(d) candidate views by expected quality" },
+            if fig.policy == "visibility" {
+                "(d) candidate views by information gain"
+            } else {
+                "(d) candidate views by expected quality"
+            },
             caption_style(),
         )
         .margin(8)
         .x_label_area_size(32)
         .y_label_area_size(44)
-        .build_cartesian_2d((b.azimuth_deg[0] - 5.0)..(b.azimuth_deg[1] + 5.0), (b.polar_deg[1] + 5.0)..(b.polar_deg[0] - 5.0))?;
+        .build_cartesian_2d(
+            (b.azimuth_deg[0] - 5.0)..(b.azimuth_deg[1] + 5.0),
+            (b.polar_deg[1] + 5.0)..(b.polar_deg[0] - 5.0),
+        )?;
     chart
         .configure_mesh()
         .x_desc("azimuth (deg)")
@@ -533,7 +555,9 @@ fn views_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigu
         .label("camera path")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 10, y)], CAMERA.stroke_width(2)));
     if let Some(&now) = path.last() {
-        chart.draw_series(std::iter::once(EmptyElement::at(now) + Rectangle::new([(-5, -5), (5, 5)], CAMERA.filled())))?;
+        chart.draw_series(std::iter::once(
+            EmptyElement::at(now) + Rectangle::new([(-5, -5), (5, 5)], CAMERA.filled()),
+        ))?;
     }
     if let Some(p) = insight.chosen.and_then(|c| angles(&c.view.position)) {
         chart
@@ -608,7 +632,9 @@ fn scene_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigu
     let table = vec![(-hx, 0.0, -hy), (hx, 0.0, -hy), (hx, 0.0, hy), (-hx, 0.0, hy), (-hx, 0.0, -hy)];
     chart.draw_series(std::iter::once(PathElement::new(table, RGBColor(90, 90, 160).stroke_width(2))))?;
     let every = fig.occupied.len().div_ceil(MAX_VOXELS).max(1);
-    chart.draw_series(fig.occupied.iter().step_by(every).map(|p| Circle::new(at(p), 1, RGBColor(120, 170, 225).filled())))?;
+    chart.draw_series(
+        fig.occupied.iter().step_by(every).map(|p| Circle::new(at(p), 1, RGBColor(120, 170, 225).filled())),
+    )?;
     // Wireframes over the voxels: the target must stay visible.
     for (mesh, is_target) in &fig.objects {
         let colour = if *is_target { TARGET } else { RGBColor(110, 110, 110) };

@@ -25,8 +25,8 @@ use parry3d_f64::shape::{FeatureId, TriMesh};
 use rayon::prelude::*;
 
 use super::{Ray, RayCaster, RayHit, RenderedFrame};
-use crate::sensor::Intrinsics;
 use crate::geometry::mesh::TriangleMesh;
+use crate::sensor::Intrinsics;
 use crate::{Error, Result};
 
 /// Batches at least this long are traced in parallel.
@@ -58,7 +58,6 @@ impl std::fmt::Debug for MeshRayCaster {
 impl MeshRayCaster {
     /// Its name in reports.
     pub const NAME: &'static str = "parry3d";
-
 
     /// Builds the hierarchy over `meshes` (each validated; zero-area triangles
     /// are skipped, as no ray can hit them).

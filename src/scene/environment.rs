@@ -99,16 +99,10 @@ impl Environment {
     pub fn validate(&self) -> Result<()> {
         let [wx, wy] = self.worksurface;
         if !(wx.is_finite() && wy.is_finite() && wx > 0.0 && wy > 0.0) {
-            return Err(Error::invalid(
-                "worksurface",
-                format!("size [{wx}, {wy}] must be positive and finite"),
-            ));
+            return Err(Error::invalid("worksurface", format!("size [{wx}, {wy}] must be positive and finite")));
         }
         if !(self.sphere_radius.is_finite() && self.sphere_radius > 0.0) {
-            return Err(Error::invalid(
-                "sphere radius",
-                format!("{} must be positive and finite", self.sphere_radius),
-            ));
+            return Err(Error::invalid("sphere radius", format!("{} must be positive and finite", self.sphere_radius)));
         }
         let half_diagonal = 0.5 * (wx * wx + wy * wy).sqrt();
         if self.sphere_radius <= half_diagonal {
@@ -123,10 +117,7 @@ impl Environment {
         self.view_bounds.validate()?;
         self.intrinsics.validate()?;
         if self.kind == EnvironmentKind::Counter && self.view_bounds.polar_deg[0] <= 0.0 {
-            return Err(Error::invalid(
-                "view bounds",
-                "a counter's cabinet needs a minimum polar angle above 0 deg",
-            ));
+            return Err(Error::invalid("view bounds", "a counter's cabinet needs a minimum polar angle above 0 deg"));
         }
         Ok(())
     }
@@ -156,14 +147,8 @@ impl Environment {
                 let under = self.cabinet_underside();
                 vec![
                     ("counter", box_mesh([wall_x, -hy, -t], [reach, hy, 0.0])),
-                    (
-                        "back wall",
-                        box_mesh([wall_x - 0.05, -hy, -t], [wall_x, hy, under + 0.4]),
-                    ),
-                    (
-                        "cabinet",
-                        box_mesh([wall_x, -hy, under], [reach, hy, under + 0.3]),
-                    ),
+                    ("back wall", box_mesh([wall_x - 0.05, -hy, -t], [wall_x, hy, under + 0.4])),
+                    ("cabinet", box_mesh([wall_x, -hy, under], [reach, hy, under + 0.3])),
                 ]
             }
         })
@@ -199,12 +184,6 @@ pub fn box_mesh(lo: [f64; 3], hi: [f64; 3]) -> TriangleMesh {
         [0, 4, 6, 2], // x = lo
         [1, 3, 7, 5], // x = hi
     ];
-    let triangles = quads
-        .iter()
-        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
-        .collect();
-    TriangleMesh {
-        vertices,
-        triangles,
-    }
+    let triangles = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
+    TriangleMesh { vertices, triangles }
 }

@@ -31,12 +31,10 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::ViewBounds;
-use crate::scene::environment::{
-    Environment, EnvironmentKind, DEFAULT_SPHERE_RADIUS, DEFAULT_WORKSURFACE,
-};
-use crate::sensor::Intrinsics;
 use crate::geometry::pose::check_rigid;
+use crate::geometry::ViewBounds;
+use crate::scene::environment::{Environment, EnvironmentKind, DEFAULT_SPHERE_RADIUS, DEFAULT_WORKSURFACE};
+use crate::sensor::Intrinsics;
 use crate::{Error, Result};
 
 /// Relative tolerance with which stable poses equal up to a yaw are merged
@@ -187,8 +185,7 @@ impl SceneFile {
 
     /// Parses TOML. `origin` names the file in errors.
     pub fn parse(text: &str, origin: &Path) -> Result<Self> {
-        let file: SceneFile =
-            toml::from_str(text).map_err(|e| Error::bad_file(origin, e.to_string()))?;
+        let file: SceneFile = toml::from_str(text).map_err(|e| Error::bad_file(origin, e.to_string()))?;
         file.check(origin)?;
         Ok(file)
     }
@@ -217,38 +214,19 @@ impl SceneFile {
     /// each object's source and pose. Errors name `origin` and the object.
     pub fn check(&self, origin: &Path) -> Result<()> {
         let bad = |problem: String| Error::bad_file(origin, problem);
-        self.environment()
-            .validate()
-            .map_err(|e| bad(e.to_string()))?;
+        self.environment().validate().map_err(|e| bad(e.to_string()))?;
         if self.objects.is_empty() {
             return Err(bad("the scene has no objects".into()));
         }
-        let targets: Vec<usize> = self
-            .objects
-            .iter()
-            .enumerate()
-            .filter(|(_, o)| o.target)
-            .map(|(i, _)| i)
-            .collect();
+        let targets: Vec<usize> = self.objects.iter().enumerate().filter(|(_, o)| o.target).map(|(i, _)| i).collect();
         match targets.len() {
-            0 => {
-                return Err(bad(
-                    "no object is the target (set `target = true` on one)".into()
-                ))
-            }
+            0 => return Err(bad("no object is the target (set `target = true` on one)".into())),
             1 => {}
-            _ => {
-                return Err(bad(format!(
-                    "objects {targets:?} are all marked as the target; exactly one may be"
-                )))
-            }
+            _ => return Err(bad(format!("objects {targets:?} are all marked as the target; exactly one may be"))),
         }
         for (i, o) in self.objects.iter().enumerate() {
-            o.source(Path::new(""))
-                .map_err(|e| bad(format!("object {i} ({}): {e}", o.label())))?;
-            o.pose
-                .spec()
-                .map_err(|e| bad(format!("object {i} ({}): {e}", o.label())))?;
+            o.source(Path::new("")).map_err(|e| bad(format!("object {i} ({}): {e}", o.label())))?;
+            o.pose.spec().map_err(|e| bad(format!("object {i} ({}): {e}", o.label())))?;
         }
         Ok(())
     }
@@ -261,11 +239,7 @@ impl SceneFile {
 
 impl ObjectEntry {
     /// A built-in object at a transform.
-    pub fn builtin(
-        object: crate::scene::BuiltinObject,
-        transform: [[f64; 4]; 4],
-        target: bool,
-    ) -> Self {
+    pub fn builtin(object: crate::scene::BuiltinObject, transform: [[f64; 4]; 4], target: bool) -> Self {
         ObjectEntry {
             builtin: Some(object.name().into()),
             mesh: None,
@@ -273,10 +247,7 @@ impl ObjectEntry {
             scale: None,
             density: None,
             target,
-            pose: PoseEntry {
-                transform: Some(transform),
-                ..Default::default()
-            },
+            pose: PoseEntry { transform: Some(transform), ..Default::default() },
         }
     }
 
@@ -297,10 +268,7 @@ impl ObjectEntry {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(Error::invalid(
-                    what,
-                    format!("{v} must be positive and finite"),
-                ))
+                Err(Error::invalid(what, format!("{v} must be positive and finite")))
             }
         };
         match (&self.builtin, &self.mesh, &self.box_size) {
@@ -311,44 +279,26 @@ impl ObjectEntry {
                         "scale and density apply to mesh files and boxes, not built-in objects",
                     ));
                 }
-                Ok(ObjectSource::Builtin(
-                    crate::scene::BuiltinObject::from_name(name)?,
-                ))
+                Ok(ObjectSource::Builtin(crate::scene::BuiltinObject::from_name(name)?))
             }
             (None, Some(path), None) => {
                 let scale = self.scale.unwrap_or(1.0);
                 positive("scale", scale)?;
                 positive("density", density)?;
-                Ok(ObjectSource::Mesh {
-                    path: base_dir.join(path),
-                    scale,
-                    density,
-                })
+                Ok(ObjectSource::Mesh { path: base_dir.join(path), scale, density })
             }
             (None, None, Some(size)) => {
                 if self.scale.is_some() {
-                    return Err(Error::invalid(
-                        "object",
-                        "scale applies to mesh files; give a box its size",
-                    ));
+                    return Err(Error::invalid("object", "scale applies to mesh files; give a box its size"));
                 }
                 for &s in size {
                     positive("box size", s)?;
                 }
                 positive("density", density)?;
-                Ok(ObjectSource::Box {
-                    size: *size,
-                    density,
-                })
+                Ok(ObjectSource::Box { size: *size, density })
             }
-            (None, None, None) => Err(Error::invalid(
-                "object",
-                "needs one of `builtin`, `mesh` or `box`",
-            )),
-            _ => Err(Error::invalid(
-                "object",
-                "give only one of `builtin`, `mesh` and `box`",
-            )),
+            (None, None, None) => Err(Error::invalid("object", "needs one of `builtin`, `mesh` or `box`")),
+            _ => Err(Error::invalid("object", "give only one of `builtin`, `mesh` and `box`")),
         }
     }
 }
@@ -357,39 +307,23 @@ impl PoseEntry {
     /// The checked pose: either all of `stable_pose, x, y, yaw_deg` or only
     /// `transform` (finite, rigid, last row 0 0 0 1).
     pub fn spec(&self) -> Result<PoseSpec> {
-        let placed = [
-            self.stable_pose.is_some(),
-            self.x.is_some(),
-            self.y.is_some(),
-            self.yaw_deg.is_some(),
-        ];
+        let placed = [self.stable_pose.is_some(), self.x.is_some(), self.y.is_some(), self.yaw_deg.is_some()];
         match (self.transform, placed) {
             (Some(m), [false, false, false, false]) => {
                 check_rigid(&m)?;
                 Ok(PoseSpec::Transform(m))
             }
-            (Some(_), _) => Err(Error::invalid(
-                "pose",
-                "give either `transform` or `stable_pose, x, y, yaw_deg`, not both",
-            )),
-            (None, [true, true, true, true]) => {
-                let (x, y, yaw_deg) = (
-                    self.x.unwrap_or(0.0),
-                    self.y.unwrap_or(0.0),
-                    self.yaw_deg.unwrap_or(0.0),
-                );
-                crate::error::ensure_finite("pose (x, y, yaw_deg)", &[x, y, yaw_deg])?;
-                Ok(PoseSpec::Stable {
-                    index: self.stable_pose.unwrap_or(0),
-                    x,
-                    y,
-                    yaw_deg,
-                })
+            (Some(_), _) => {
+                Err(Error::invalid("pose", "give either `transform` or `stable_pose, x, y, yaw_deg`, not both"))
             }
-            (None, _) => Err(Error::invalid(
-                "pose",
-                "needs `stable_pose`, `x`, `y` and `yaw_deg` together, or a `transform`",
-            )),
+            (None, [true, true, true, true]) => {
+                let (x, y, yaw_deg) = (self.x.unwrap_or(0.0), self.y.unwrap_or(0.0), self.yaw_deg.unwrap_or(0.0));
+                crate::error::ensure_finite("pose (x, y, yaw_deg)", &[x, y, yaw_deg])?;
+                Ok(PoseSpec::Stable { index: self.stable_pose.unwrap_or(0), x, y, yaw_deg })
+            }
+            (None, _) => {
+                Err(Error::invalid("pose", "needs `stable_pose`, `x`, `y` and `yaw_deg` together, or a `transform`"))
+            }
         }
     }
 }

@@ -58,11 +58,17 @@ pub fn load_mesh(path: impl AsRef<Path>, scale: f64) -> Result<TriangleMesh> {
     };
     let name = path.display().to_string();
     if let Some(i) = vertices.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
-        return Err(Error::Mesh { name, problem: format!("vertex {i} is not finite: {:?}", vertices[i].coords.as_slice()) });
+        return Err(Error::Mesh {
+            name,
+            problem: format!("vertex {i} is not finite: {:?}", vertices[i].coords.as_slice()),
+        });
     }
     let n = vertices.len();
     if let Some(i) = triangles.iter().position(|t| t.iter().any(|&k| k >= n)) {
-        return Err(Error::Mesh { name, problem: format!("face {i} indexes past the {n} vertices: {:?}", triangles[i]) });
+        return Err(Error::Mesh {
+            name,
+            problem: format!("face {i} indexes past the {n} vertices: {:?}", triangles[i]),
+        });
     }
     let scaled: Vec<Point3<f64>> = vertices.iter().map(|v| Point3::from(v.coords * scale)).collect();
     let mesh = weld(&scaled, &triangles);
@@ -183,7 +189,9 @@ pub fn check_closed(name: &str, mesh: &TriangleMesh) -> Result<()> {
     }
     let volume = mesh.signed_volume();
     if !(volume > 0.0) {
-        return err(format!("encloses a non-positive volume ({volume:.3e} m^3): the faces are inside out (normals point inward)"));
+        return err(format!(
+            "encloses a non-positive volume ({volume:.3e} m^3): the faces are inside out (normals point inward)"
+        ));
     }
     Ok(())
 }
@@ -262,7 +270,8 @@ fn read_ply(path: &Path) -> Result<RawMesh> {
             _ => return None,
         })
     };
-    let vertex_elements = ply.payload.get("vertex").ok_or_else(|| Error::bad_file(path, "PLY file has no 'vertex' element"))?;
+    let vertex_elements =
+        ply.payload.get("vertex").ok_or_else(|| Error::bad_file(path, "PLY file has no 'vertex' element"))?;
     let mut vertices = Vec::with_capacity(vertex_elements.len());
     for (i, v) in vertex_elements.iter().enumerate() {
         match (scalar(v.get("x")), scalar(v.get("y")), scalar(v.get("z"))) {
@@ -284,7 +293,10 @@ fn read_ply(path: &Path) -> Result<RawMesh> {
             _ => return Err(Error::bad_file(path, format!("PLY face {f} lacks an integer 'vertex_indices' list"))),
         };
         if indices.len() < 3 {
-            return Err(Error::bad_file(path, format!("PLY face {f} has {} vertices (needs 3 or more)", indices.len())));
+            return Err(Error::bad_file(
+                path,
+                format!("PLY face {f} has {} vertices (needs 3 or more)", indices.len()),
+            ));
         }
         if let Some(&k) = indices.iter().find(|&&k| k < 0 || k as usize >= vertices.len()) {
             return Err(Error::bad_file(path, format!("PLY face {f} uses vertex {k} of {}", vertices.len())));

@@ -21,12 +21,12 @@ pub mod shapes;
 pub mod stable_poses;
 pub mod world;
 
+pub use environment::{Environment, EnvironmentKind};
+pub use file::{ObjectEntry, PoseEntry, SceneFile};
 pub use hull::{convex_hull_3d, footprint, ConvexHull3};
 pub use mass::MassProperties;
 pub use mesh_io::{check_closed, check_surface, load_mesh, weld, write_obj, MeshFormat};
 pub use objects::{BuiltinObject, ObjectModel, ObjectPart, PreparedObject, DEFAULT_SEGMENTS};
-pub use stable_poses::{merge_similar_poses, prune_poses, stable_poses, stable_poses_of_points, StablePose};
-pub use environment::{Environment, EnvironmentKind};
-pub use file::{ObjectEntry, PoseEntry, SceneFile};
 pub use sampler::{sample_scene, ObjectSet, PoseDraw, SamplerOptions};
-pub use world::{object_id, PlaceableObject, SimFrame, Scene, SceneObject, SimScene, TargetVisibility, ENVIRONMENT_ID};
+pub use stable_poses::{merge_similar_poses, prune_poses, stable_poses, stable_poses_of_points, StablePose};
+pub use world::{object_id, PlaceableObject, Scene, SceneObject, SimFrame, SimScene, TargetVisibility, ENVIRONMENT_ID};

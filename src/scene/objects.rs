@@ -18,8 +18,8 @@ use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::TriangleMesh;
-use crate::scene::mass::MassProperties;
 use crate::scene::hull::convex_hull_3d;
+use crate::scene::mass::MassProperties;
 use crate::scene::mesh_io::check_closed;
 use crate::scene::shapes::{prism_xz, revolve, sweep_tube, z_onto};
 use crate::scene::stable_poses::{stable_poses, StablePose};
@@ -255,8 +255,12 @@ fn hermite2(p0: (f64, f64), m0: (f64, f64), p1: (f64, f64), m1: (f64, f64), piec
     (1..=pieces)
         .map(|k| {
             let t = k as f64 / pieces as f64;
-            let (h00, h10, h01, h11) =
-                (2.0 * t.powi(3) - 3.0 * t * t + 1.0, t.powi(3) - 2.0 * t * t + t, -2.0 * t.powi(3) + 3.0 * t * t, t.powi(3) - t * t);
+            let (h00, h10, h01, h11) = (
+                2.0 * t.powi(3) - 3.0 * t * t + 1.0,
+                t.powi(3) - 2.0 * t * t + t,
+                -2.0 * t.powi(3) + 3.0 * t * t,
+                t.powi(3) - t * t,
+            );
             (h00 * p0.0 + h10 * m0.0 + h01 * p1.0 + h11 * m1.0, h00 * p0.1 + h10 * m0.1 + h01 * p1.1 + h11 * m1.1)
         })
         .collect()
@@ -266,8 +270,12 @@ fn hermite3(p0: Point3<f64>, m0: Vector3<f64>, p1: Point3<f64>, m1: Vector3<f64>
     (1..=pieces)
         .map(|k| {
             let t = k as f64 / pieces as f64;
-            let (h00, h10, h01, h11) =
-                (2.0 * t.powi(3) - 3.0 * t * t + 1.0, t.powi(3) - 2.0 * t * t + t, -2.0 * t.powi(3) + 3.0 * t * t, t.powi(3) - t * t);
+            let (h00, h10, h01, h11) = (
+                2.0 * t.powi(3) - 3.0 * t * t + 1.0,
+                t.powi(3) - 2.0 * t * t + t,
+                -2.0 * t.powi(3) + 3.0 * t * t,
+                t.powi(3) - t * t,
+            );
             Point3::from(h00 * p0.coords + h10 * m0 + h01 * p1.coords + h11 * m1)
         })
         .collect()
@@ -288,9 +296,7 @@ fn e26_base(d: Detail) -> Result<TriangleMesh> {
     profile.extend(resample(&[(12.6, 6.2), (12.6, 23.0)], 0.45 * d.step));
     profile.extend([(12.9, 24.0), (12.9, 25.0), (0.0, 25.0)]);
     let pitch = 3.6;
-    revolve(&profile, d.segments, |r, z, theta| {
-        r + 0.7 * window(z, 7.0, 22.5, 1.5) * (TAU * z / pitch - theta).sin()
-    })
+    revolve(&profile, d.segments, |r, z, theta| r + 0.7 * window(z, 7.0, 22.5, 1.5) * (TAU * z / pitch - theta).sin())
 }
 
 /// Lightbulb: glass 2500 kg/m^3 with a 0.5 mm wall fills about 7 % of the
@@ -348,8 +354,9 @@ fn cfl(d: Detail) -> Result<Vec<ObjectPart>> {
         let z = ballast_top + lead + pitch * theta / TAU;
         Point3::new(coil * (theta + offset).cos(), coil * (theta + offset).sin(), z)
     };
-    let helix_tangent =
-        |theta: f64, offset: f64| Vector3::new(-coil * (theta + offset).sin(), coil * (theta + offset).cos(), pitch / TAU);
+    let helix_tangent = |theta: f64, offset: f64| {
+        Vector3::new(-coil * (theta + offset).sin(), coil * (theta + offset).cos(), pitch / TAU)
+    };
     let top = TAU * turns;
     let steps = (turns * per_turn as f64).ceil() as usize;
     let leg = |offset: f64| -> Vec<Point3<f64>> {
@@ -462,7 +469,8 @@ fn fire_extinguisher(d: Detail) -> Result<Vec<ObjectPart>> {
     let neck_top = 240.0;
     profile.extend([(neck, neck_top), (0.0, neck_top)]);
     let cylinder = revolve(&profile, d.segments, |r, _, _| r)?;
-    let valve = revolve(&[(0.0, neck_top), (10.0, neck_top), (10.0, 255.0), (0.0, 255.0)], d.segments / 2, |r, _, _| r)?;
+    let valve =
+        revolve(&[(0.0, neck_top), (10.0, neck_top), (10.0, 255.0), (0.0, 255.0)], d.segments / 2, |r, _, _| r)?;
     let head = prism_xz(&[(-12.0, 255.0), (14.0, 255.0), (14.0, 264.0), (-12.0, 264.0)], -9.0, 9.0)?;
     let carry_handle = prism_xz(&[(-12.0, 256.0), (-12.0, 262.0), (-62.0, 254.0), (-62.0, 250.0)], -8.0, 8.0)?;
     let lever = prism_xz(&[(-12.0, 264.0), (14.0, 264.0), (10.0, 267.0), (-56.0, 272.0), (-59.0, 269.5)], -8.0, 8.0)?;
@@ -472,12 +480,19 @@ fn fire_extinguisher(d: Detail) -> Result<Vec<ObjectPart>> {
     let (start, bend_end, low_end) =
         (Point3::new(14.0, 0.0, 259.5), Point3::new(hose_x, 0.0, 212.0), Point3::new(hose_x, 0.0, 70.0));
     let mut hose_path = vec![start];
-    hose_path.extend(hermite3(start, Vector3::new(60.0, 0.0, 0.0), bend_end, Vector3::new(0.0, 0.0, -60.0), (24.0 / d.step) as usize));
+    hose_path.extend(hermite3(
+        start,
+        Vector3::new(60.0, 0.0, 0.0),
+        bend_end,
+        Vector3::new(0.0, 0.0, -60.0),
+        (24.0 / d.step) as usize,
+    ));
     let straight = ((bend_end.z - low_end.z) / (10.0 * d.step)).ceil() as usize;
     hose_path.extend((1..=straight).map(|k| bend_end + (low_end - bend_end) * (k as f64 / straight as f64)));
     let hose = sweep_tube(&hose_path, hose_radius, (d.segments / 4).max(8))?;
-    let nozzle = revolve(&[(0.0, 52.0), (3.5, 52.0), (6.5, 56.0), (6.0, 70.0), (0.0, 70.0)], d.segments / 2, |r, _, _| r)?
-        .transformed(&Isometry3::translation(hose_x, 0.0, 0.0));
+    let nozzle =
+        revolve(&[(0.0, 52.0), (3.5, 52.0), (6.5, 56.0), (6.0, 70.0), (0.0, 70.0)], d.segments / 2, |r, _, _| r)?
+            .transformed(&Isometry3::translation(hose_x, 0.0, 0.0));
     Ok(vec![
         part("cylinder", "steel shell with dry powder", 1300.0, cylinder),
         part("valve", "brass", 4000.0, valve),

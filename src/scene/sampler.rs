@@ -39,9 +39,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::geometry::pose::rows_of_isometry;
 use crate::geometry::Polygon;
 use crate::scene::environment::Environment;
-use crate::geometry::pose::rows_of_isometry;
 use crate::scene::file::{ObjectEntry, ObjectSource, PoseEntry, SceneFile};
 use crate::scene::world::PlaceableObject;
 use crate::{Error, Result};
@@ -100,17 +100,12 @@ impl ObjectSet {
         let text = TIERS
             .get((n as usize).wrapping_sub(1))
             .ok_or_else(|| Error::invalid("tier", format!("{n} (tiers are 1, 2 and 3)")))?;
-        Self::parse(
-            text,
-            Path::new(&format!("scenes/objects/tier{n}.toml")),
-            Path::new(""),
-        )
+        Self::parse(text, Path::new(&format!("scenes/objects/tier{n}.toml")), Path::new(""))
     }
 
     /// Parses TOML; `origin` names the file in errors, mesh paths resolve against `base_dir`.
     pub fn parse(text: &str, origin: &Path, base_dir: &Path) -> Result<Self> {
-        let mut set: ObjectSet =
-            toml::from_str(text).map_err(|e| Error::bad_file(origin, e.to_string()))?;
+        let mut set: ObjectSet = toml::from_str(text).map_err(|e| Error::bad_file(origin, e.to_string()))?;
         set.base_dir = base_dir.to_path_buf();
         set.check(origin)?;
         Ok(set)
@@ -125,24 +120,13 @@ impl ObjectSet {
 
     fn check(&self, origin: &Path) -> Result<()> {
         let bad = |problem: String| Error::bad_file(origin, problem);
-        let targets: Vec<usize> = self
-            .objects
-            .iter()
-            .enumerate()
-            .filter(|(_, o)| o.target)
-            .map(|(i, _)| i)
-            .collect();
+        let targets: Vec<usize> = self.objects.iter().enumerate().filter(|(_, o)| o.target).map(|(i, _)| i).collect();
         if targets.len() != 1 {
-            return Err(bad(format!(
-                "exactly one entry must be the target (found {})",
-                targets.len()
-            )));
+            return Err(bad(format!("exactly one entry must be the target (found {})", targets.len())));
         }
         for (i, o) in self.objects.iter().enumerate() {
             let entry = o.as_scene_entry();
-            entry
-                .source(&self.base_dir)
-                .map_err(|e| bad(format!("entry {i} ({}): {e}", entry.label())))?;
+            entry.source(&self.base_dir).map_err(|e| bad(format!("entry {i} ({}): {e}", entry.label())))?;
             if o.count == 0 {
                 return Err(bad(format!("entry {i} ({}): count is 0", entry.label())));
             }
@@ -221,12 +205,7 @@ impl Default for SamplerOptions {
 /// written absolute, so the scene file can be saved anywhere. Objects are
 /// listed in set order (the target where the set lists it); larger ones are
 /// placed first.
-pub fn sample_scene(
-    env: &Environment,
-    set: &ObjectSet,
-    seed: u64,
-    options: &SamplerOptions,
-) -> Result<SceneFile> {
+pub fn sample_scene(env: &Environment, set: &ObjectSet, seed: u64, options: &SamplerOptions) -> Result<SceneFile> {
     env.validate()?;
     let mut items: Vec<(ObjectEntry, Arc<PlaceableObject>)> = Vec::with_capacity(set.len());
     for o in &set.objects {
@@ -255,7 +234,8 @@ pub fn sample_scene(
                 .iter()
                 .map(|p| if (p.transform.rotation * nalgebra::Vector3::z()).z > UPRIGHT_COS { 1.0 } else { 0.0 })
                 .collect();
-            let use_upright = options.occluder_poses == PoseDraw::Upright && !e.target && upright.iter().any(|w| *w > 0.0);
+            let use_upright =
+                options.occluder_poses == PoseDraw::Upright && !e.target && upright.iter().any(|w| *w > 0.0);
             let w: Vec<f64> = if use_upright { upright } else { o.poses.iter().map(|p| p.probability).collect() };
             WeightedIndex::new(w).map_err(|err| Error::invalid("stable poses", format!("{}: {err}", e.label())))
         })
@@ -264,12 +244,7 @@ pub fn sample_scene(
     // about the vertical turns its footprint.
     let footprints: Vec<Vec<Footprints>> = items
         .iter()
-        .map(|(_, o)| {
-            o.poses
-                .iter()
-                .map(|p| Footprints::of(o, p))
-                .collect::<Result<_>>()
-        })
+        .map(|(_, o)| o.poses.iter().map(|p| Footprints::of(o, p)).collect::<Result<_>>())
         .collect::<Result<_>>()?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let half = [env.worksurface[0] / 2.0, env.worksurface[1] / 2.0];
@@ -297,11 +272,7 @@ pub fn sample_scene(
             let whole = shifted(whole, shift);
             // Part footprints only when a whole footprint overlaps.
             let place_parts = || -> Vec<Bounded> {
-                shape
-                    .parts
-                    .iter()
-                    .map(|p| shifted(bounded(rotated(&p.0, yaw)), shift))
-                    .collect()
+                shape.parts.iter().map(|p| shifted(bounded(rotated(&p.0, yaw)), shift)).collect()
             };
             let mut parts: Option<Vec<Bounded>> = None;
             let free = placed.iter().all(|(_, other, _)| {
@@ -310,21 +281,14 @@ pub fn sample_scene(
                 }
                 let parts = parts.get_or_insert_with(place_parts);
                 parts.iter().all(|a| {
-                    separated(a, &other.whole, options.gap)
-                        || other.parts.iter().all(|b| separated(a, b, options.gap))
+                    separated(a, &other.whole, options.gap) || other.parts.iter().all(|b| separated(a, b, options.gap))
                 })
             });
             if !free {
                 continue;
             }
-            let fp = Footprints {
-                whole,
-                parts: parts.unwrap_or_else(place_parts),
-            };
-            spot = Some((
-                fp,
-                rows_of_isometry(&object.poses[index].placement(x, y, yaw)),
-            ));
+            let fp = Footprints { whole, parts: parts.unwrap_or_else(place_parts) };
+            spot = Some((fp, rows_of_isometry(&object.poses[index].placement(x, y, yaw))));
             break;
         }
         match spot {
@@ -360,10 +324,7 @@ pub fn sample_scene(
         .into_iter()
         .map(|(k, _, transform)| {
             let mut entry = items[k].0.clone();
-            entry.pose = PoseEntry {
-                transform: Some(transform),
-                ..Default::default()
-            };
+            entry.pose = PoseEntry { transform: Some(transform), ..Default::default() };
             entry
         })
         .collect();
@@ -421,19 +382,11 @@ struct Footprints {
 
 impl Footprints {
     fn of(object: &PlaceableObject, pose: &crate::scene::StablePose) -> Result<Self> {
-        let whole = bounded(outer_polygon(
-            &pose.footprint(&object.hull_vertices, 0.0)?,
-            OUTER_SIDES,
-        ));
+        let whole = bounded(outer_polygon(&pose.footprint(&object.hull_vertices, 0.0)?, OUTER_SIDES));
         let parts = object
             .part_hulls
             .iter()
-            .map(|h| {
-                Ok(bounded(outer_polygon(
-                    &pose.footprint(h, 0.0)?,
-                    OUTER_SIDES,
-                )))
-            })
+            .map(|h| Ok(bounded(outer_polygon(&pose.footprint(h, 0.0)?, OUTER_SIDES))))
             .collect::<Result<_>>()?;
         Ok(Footprints { whole, parts })
     }
@@ -442,10 +395,7 @@ impl Footprints {
 /// Whether two bounded convex polygons are at least `gap` apart.
 fn separated(a: &Bounded, b: &Bounded, gap: f64) -> bool {
     let ((alo, ahi), (blo, bhi)) = (a.1, b.1);
-    let boxes = blo.x - ahi.x >= gap
-        || alo.x - bhi.x >= gap
-        || blo.y - ahi.y >= gap
-        || alo.y - bhi.y >= gap;
+    let boxes = blo.x - ahi.x >= gap || alo.x - bhi.x >= gap || blo.y - ahi.y >= gap || alo.y - bhi.y >= gap;
     boxes || convex_separated(&a.0, &b.0, gap)
 }
 
@@ -465,19 +415,11 @@ fn bounds_2d(p: &Polygon) -> (Point2<f64>, Point2<f64>) {
 
 fn rotated(p: &Polygon, angle: f64) -> Polygon {
     let (s, c) = angle.sin_cos();
-    Polygon {
-        vertices: p
-            .vertices
-            .iter()
-            .map(|v| Point2::new(c * v.x - s * v.y, s * v.x + c * v.y))
-            .collect(),
-    }
+    Polygon { vertices: p.vertices.iter().map(|v| Point2::new(c * v.x - s * v.y, s * v.x + c * v.y)).collect() }
 }
 
 fn translated(p: &Polygon, d: Vector2<f64>) -> Polygon {
-    Polygon {
-        vertices: p.vertices.iter().map(|v| v + d).collect(),
-    }
+    Polygon { vertices: p.vertices.iter().map(|v| v + d).collect() }
 }
 
 /// Whether two convex polygons are at least `gap` apart along some edge
@@ -505,7 +447,5 @@ fn project(p: &Polygon, axis: &Vector2<f64>) -> (f64, f64) {
     p.vertices
         .iter()
         .map(|v| v.coords.dot(axis))
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), t| {
-            (lo.min(t), hi.max(t))
-        })
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), t| (lo.min(t), hi.max(t)))
 }

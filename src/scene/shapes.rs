@@ -26,11 +26,7 @@ fn orient_outward(mut mesh: TriangleMesh) -> TriangleMesh {
 /// first and last points must have radius 0 and every point between a
 /// positive radius. `radial(r, z, theta)` may displace the radius of each
 /// ring vertex (threads, ridges); pass `|r, _, _| r` for a plain solid.
-pub fn revolve(
-    profile: &[(f64, f64)],
-    segments: usize,
-    radial: impl Fn(f64, f64, f64) -> f64,
-) -> Result<TriangleMesh> {
+pub fn revolve(profile: &[(f64, f64)], segments: usize, radial: impl Fn(f64, f64, f64) -> f64) -> Result<TriangleMesh> {
     let n = profile.len();
     if n < 3 || segments < 3 {
         return Err(Error::invalid("profile", "needs 3 or more points and 3 or more segments"));
@@ -100,7 +96,13 @@ pub fn sweep_tube(path: &[Point3<f64>], radius: f64, sides: usize) -> Result<Tri
 /// The triangles of `rings` rings of `per_ring` vertices each (vertex `j`
 /// of ring `i` at `at(i, j)`, `j` taken modulo `per_ring`): quads between
 /// neighbouring rings, and fans to the cap vertices `first` and `last`.
-fn capped_rings(rings: usize, per_ring: usize, first: u32, last: u32, at: impl Fn(usize, usize) -> u32) -> Vec<[u32; 3]> {
+fn capped_rings(
+    rings: usize,
+    per_ring: usize,
+    first: u32,
+    last: u32,
+    at: impl Fn(usize, usize) -> u32,
+) -> Vec<[u32; 3]> {
     let mut triangles = Vec::with_capacity(2 * per_ring * rings);
     for j in 0..per_ring {
         triangles.push([first, at(0, j + 1), at(0, j)]);

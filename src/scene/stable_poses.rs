@@ -21,8 +21,8 @@ use std::collections::HashMap;
 use nalgebra::{Isometry3, Point2, Point3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::{Polygon, TriangleMesh};
 use crate::geometry::convex_hull as convex_hull_2d;
+use crate::geometry::{Polygon, TriangleMesh};
 use crate::scene::hull::{convex_hull_3d, footprint};
 use crate::scene::mesh_io::check_closed;
 use crate::{Error, Result};
@@ -84,7 +84,11 @@ pub fn stable_poses(name: &str, mesh: &TriangleMesh, center_of_mass: &Point3<f64
 /// Stable poses of the convex hull of `points` with the given centre of
 /// mass, as [`stable_poses`] without the closedness check (for point sets
 /// and hulls).
-pub fn stable_poses_of_points(name: &str, points: &[Point3<f64>], center_of_mass: &Point3<f64>) -> Result<Vec<StablePose>> {
+pub fn stable_poses_of_points(
+    name: &str,
+    points: &[Point3<f64>],
+    center_of_mass: &Point3<f64>,
+) -> Result<Vec<StablePose>> {
     let err = |problem: String| Error::Mesh { name: name.into(), problem };
     if !center_of_mass.iter().all(|c| c.is_finite()) {
         return Err(Error::invalid("centre of mass", format!("{center_of_mass:?} is not finite")));
@@ -220,8 +224,12 @@ pub fn stable_poses_of_points(name: &str, points: &[Point3<f64>], center_of_mass
 /// Keeps the poses with at least `min_probability` (always the most likely
 /// one) and rescales their probabilities to sum to 1.
 pub fn prune_poses(poses: &[StablePose], min_probability: f64) -> Vec<StablePose> {
-    let mut kept: Vec<StablePose> =
-        poses.iter().enumerate().filter(|(i, p)| *i == 0 || p.probability >= min_probability).map(|(_, p)| p.clone()).collect();
+    let mut kept: Vec<StablePose> = poses
+        .iter()
+        .enumerate()
+        .filter(|(i, p)| *i == 0 || p.probability >= min_probability)
+        .map(|(_, p)| p.clone())
+        .collect();
     let total: f64 = kept.iter().map(|p| p.probability).sum();
     if total > 0.0 {
         for p in &mut kept {
@@ -395,11 +403,8 @@ fn merge_coplanar(
             // The face is convex: its boundary is the 2-D hull of its vertices.
             match convex_hull_2d(&planar) {
                 Ok(ring) => {
-                    face.ring_ids = ring
-                        .vertices
-                        .iter()
-                        .map(|q| ids[planar.iter().position(|p| p == q).unwrap_or(0)])
-                        .collect();
+                    face.ring_ids =
+                        ring.vertices.iter().map(|q| ids[planar.iter().position(|p| p == q).unwrap_or(0)]).collect();
                     face.polygon = ring.vertices;
                 }
                 Err(_) => {

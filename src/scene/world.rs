@@ -11,17 +11,14 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::geometry::{Polygon, TriangleMesh};
+use crate::geometry::pose::isometry_of_rows;
 use crate::geometry::View;
+use crate::geometry::{Polygon, TriangleMesh};
 use crate::render::{PlacedMesh, Ray, RayCaster, RayCasterFactory};
 use crate::scene::environment::{box_mesh, Environment};
-use crate::geometry::pose::isometry_of_rows;
-use crate::scene::file::{
-    ObjectSource, PoseSpec, SceneFile, POSE_MERGE_TOLERANCE, POSE_MIN_PROBABILITY,
-};
+use crate::scene::file::{ObjectSource, PoseSpec, SceneFile, POSE_MERGE_TOLERANCE, POSE_MIN_PROBABILITY};
 use crate::scene::{
-    convex_hull_3d, footprint, load_mesh, merge_similar_poses, prune_poses, BuiltinObject,
-    ObjectModel, StablePose,
+    convex_hull_3d, footprint, load_mesh, merge_similar_poses, prune_poses, BuiltinObject, ObjectModel, StablePose,
 };
 use crate::sensor::Frame;
 use crate::{Error, Result};
@@ -33,14 +30,11 @@ pub const ENVIRONMENT_ID: u32 = 0;
 fn scene_caster(scene: &Scene, casters: &dyn RayCasterFactory, without: Option<usize>) -> Result<Box<dyn RayCaster>> {
     let env_mesh = scene.environment.mesh()?;
     let mut placed = vec![PlacedMesh { id: ENVIRONMENT_ID, mesh: &env_mesh, pose: Isometry3::identity() }];
-    placed.extend(
-        scene
-            .objects
-            .iter()
-            .enumerate()
-            .filter(|(k, _)| Some(*k) != without)
-            .map(|(k, o)| PlacedMesh { id: object_id(k), mesh: &o.object.model.mesh, pose: o.pose }),
-    );
+    placed.extend(scene.objects.iter().enumerate().filter(|(k, _)| Some(*k) != without).map(|(k, o)| PlacedMesh {
+        id: object_id(k),
+        mesh: &o.object.model.mesh,
+        pose: o.pose,
+    }));
     casters.build(&placed)
 }
 
@@ -75,11 +69,7 @@ impl PlaceableObject {
         Self::with_poses(model, hull_vertices, &poses)
     }
 
-    fn with_poses(
-        model: ObjectModel,
-        hull_vertices: Vec<Point3<f64>>,
-        poses: &[StablePose],
-    ) -> Result<Self> {
+    fn with_poses(model: ObjectModel, hull_vertices: Vec<Point3<f64>>, poses: &[StablePose]) -> Result<Self> {
         let merged = merge_similar_poses(poses, &hull_vertices, POSE_MERGE_TOLERANCE)?;
         let poses = prune_poses(&merged, POSE_MIN_PROBABILITY);
         let mut part_starts = Vec::with_capacity(model.parts.len());
@@ -88,78 +78,41 @@ impl PlaceableObject {
         for part in &model.parts {
             part_starts.push(start);
             start += part.mesh.triangles.len();
-            part_hulls.push(
-                convex_hull_3d(
-                    &format!("{} ({})", model.name, part.name),
-                    &part.mesh.vertices,
-                )?
-                .vertices,
-            );
+            part_hulls.push(convex_hull_3d(&format!("{} ({})", model.name, part.name), &part.mesh.vertices)?.vertices);
         }
-        Ok(PlaceableObject {
-            model,
-            hull_vertices,
-            poses,
-            part_starts,
-            part_hulls,
-        })
+        Ok(PlaceableObject { model, hull_vertices, poses, part_starts, part_hulls })
     }
 
     /// A built-in object, prepared once and shared.
     pub fn builtin(object: BuiltinObject) -> Result<Arc<Self>> {
-        static CACHE: [OnceLock<std::result::Result<Arc<PlaceableObject>, String>>; 5] = [
-            OnceLock::new(),
-            OnceLock::new(),
-            OnceLock::new(),
-            OnceLock::new(),
-            OnceLock::new(),
-        ];
-        let slot = &CACHE[BuiltinObject::ALL
-            .iter()
-            .position(|&o| o == object)
-            .unwrap_or(0)];
+        static CACHE: [OnceLock<std::result::Result<Arc<PlaceableObject>, String>>; 5] =
+            [OnceLock::new(), OnceLock::new(), OnceLock::new(), OnceLock::new(), OnceLock::new()];
+        let slot = &CACHE[BuiltinObject::ALL.iter().position(|&o| o == object).unwrap_or(0)];
         let entry = slot.get_or_init(|| {
             let build = || -> Result<Arc<PlaceableObject>> {
                 let prepared = object.prepared()?;
-                let placeable = Self::with_poses(
-                    prepared.model.clone(),
-                    prepared.hull_vertices.clone(),
-                    &prepared.poses,
-                )?;
+                let placeable =
+                    Self::with_poses(prepared.model.clone(), prepared.hull_vertices.clone(), &prepared.poses)?;
                 Ok(Arc::new(placeable))
             };
             build().map_err(|e| e.to_string())
         });
-        entry.clone().map_err(|problem| Error::Mesh {
-            name: object.name().into(),
-            problem,
-        })
+        entry.clone().map_err(|problem| Error::Mesh { name: object.name().into(), problem })
     }
 
     /// The object a source names (mesh files are loaded and checked).
     pub fn from_source(source: &ObjectSource) -> Result<Arc<Self>> {
         match source {
             ObjectSource::Builtin(b) => Self::builtin(*b),
-            ObjectSource::Mesh {
-                path,
-                scale,
-                density,
-            } => {
+            ObjectSource::Mesh { path, scale, density } => {
                 let mesh = load_mesh(path, *scale)?;
                 let name = path.display().to_string();
-                Ok(Arc::new(Self::new(ObjectModel::from_mesh(
-                    &name, mesh, "uniform", *density,
-                )?)?))
+                Ok(Arc::new(Self::new(ObjectModel::from_mesh(&name, mesh, "uniform", *density)?)?))
             }
             ObjectSource::Box { size, density } => {
-                let mesh = box_mesh(
-                    [-size[0] / 2.0, -size[1] / 2.0, 0.0],
-                    [size[0] / 2.0, size[1] / 2.0, size[2]],
-                );
+                let mesh = box_mesh([-size[0] / 2.0, -size[1] / 2.0, 0.0], [size[0] / 2.0, size[1] / 2.0, size[2]]);
                 let name = format!("box {}x{}x{}", size[0], size[1], size[2]);
-                Ok(Arc::new(Self::new(ObjectModel::from_mesh(
-                    &name, mesh, "uniform", *density,
-                )?)?))
+                Ok(Arc::new(Self::new(ObjectModel::from_mesh(&name, mesh, "uniform", *density)?)?))
             }
         }
     }
@@ -171,9 +124,7 @@ impl PlaceableObject {
 
     /// Index of the part triangle `primitive` belongs to.
     pub fn part_of(&self, primitive: usize) -> usize {
-        self.part_starts
-            .partition_point(|&s| s <= primitive)
-            .saturating_sub(1)
+        self.part_starts.partition_point(|&s| s <= primitive).saturating_sub(1)
     }
 }
 
@@ -242,63 +193,37 @@ impl Scene {
         let mut objects = Vec::with_capacity(file.objects.len());
         for (i, entry) in file.objects.iter().enumerate() {
             let label = entry.label();
-            let bad = |problem: String| {
-                Error::bad_file(origin, format!("object {i} ({label}): {problem}"))
-            };
+            let bad = |problem: String| Error::bad_file(origin, format!("object {i} ({label}): {problem}"));
             let source = entry.source(base_dir).map_err(|e| bad(e.to_string()))?;
             let object = PlaceableObject::from_source(&source).map_err(|e| bad(e.to_string()))?;
             let pose = match entry.pose.spec().map_err(|e| bad(e.to_string()))? {
                 PoseSpec::Transform(m) => isometry_of_rows(&m),
-                PoseSpec::Stable {
-                    index,
-                    x,
-                    y,
-                    yaw_deg,
-                } => {
+                PoseSpec::Stable { index, x, y, yaw_deg } => {
                     let stable = object.poses.get(index).ok_or_else(|| {
-                        bad(format!(
-                            "stable pose {index} does not exist (the object has {})",
-                            object.poses.len()
-                        ))
+                        bad(format!("stable pose {index} does not exist (the object has {})", object.poses.len()))
                     })?;
                     stable.placement(x, y, yaw_deg.to_radians())
                 }
             };
             let fp = object.footprint_at(&pose).map_err(|e| bad(e.to_string()))?;
-            if let Some(p) = fp.vertices.iter().find(|p| {
-                p.x.abs() > wx / 2.0 + PLACEMENT_TOLERANCE
-                    || p.y.abs() > wy / 2.0 + PLACEMENT_TOLERANCE
-            }) {
+            if let Some(p) = fp
+                .vertices
+                .iter()
+                .find(|p| p.x.abs() > wx / 2.0 + PLACEMENT_TOLERANCE || p.y.abs() > wy / 2.0 + PLACEMENT_TOLERANCE)
+            {
                 return Err(bad(format!(
                     "off the worksurface: its footprint reaches ({:.4}, {:.4}), outside the {wx} m x {wy} m worksurface",
                     p.x, p.y
                 )));
             }
-            let lowest = object
-                .hull_vertices
-                .iter()
-                .map(|v| (pose * v).z)
-                .fold(f64::INFINITY, f64::min);
+            let lowest = object.hull_vertices.iter().map(|v| (pose * v).z).fold(f64::INFINITY, f64::min);
             if lowest < -1e-3 {
-                return Err(bad(format!(
-                    "sinks {:.1} mm into the worksurface",
-                    -lowest * 1e3
-                )));
+                return Err(bad(format!("sinks {:.1} mm into the worksurface", -lowest * 1e3)));
             }
-            objects.push(SceneObject {
-                label,
-                object,
-                pose,
-                target: entry.target,
-            });
+            objects.push(SceneObject { label, object, pose, target: entry.target });
         }
         let target = file.target_index().unwrap_or(0);
-        Ok(Scene {
-            file,
-            environment,
-            objects,
-            target,
-        })
+        Ok(Scene { file, environment, objects, target })
     }
 
     /// The target object.
@@ -419,12 +344,7 @@ impl SimScene {
     /// fraction of its surface seen, from `samples` area-weighted surface
     /// points (seeded; a point counts when it projects into the image,
     /// faces the camera and the first hit toward it is the target there).
-    pub fn target_visibility(
-        &self,
-        view: &View,
-        samples: usize,
-        seed: u64,
-    ) -> Result<TargetVisibility> {
+    pub fn target_visibility(&self, view: &View, samples: usize, seed: u64) -> Result<TargetVisibility> {
         let pose = view.pose()?;
         let intrinsics = self.scene.environment.intrinsics;
         let target = self.scene.target();
@@ -434,12 +354,7 @@ impl SimScene {
         let (w, h) = (intrinsics.width, intrinsics.height);
         let eye = Point3::from(pose.translation.vector);
         let rays: Vec<Ray> = (0..w * h)
-            .map(|i| {
-                Ray::new(
-                    eye,
-                    pose.rotation * intrinsics.pixel_ray((i % w) as f64, (i / w) as f64),
-                )
-            })
+            .map(|i| Ray::new(eye, pose.rotation * intrinsics.pixel_ray((i % w) as f64, (i / w) as f64)))
             .collect();
         let hits = self.caster.intersect(&rays)?;
         let mut part_pixels = vec![0usize; part_names.len()];
@@ -452,11 +367,7 @@ impl SimScene {
         }
         // Surface samples.
         let mesh = target.world_mesh();
-        let areas: Vec<f64> = mesh
-            .triangles
-            .iter()
-            .map(|t| mesh.triangle_area(t))
-            .collect();
+        let areas: Vec<f64> = mesh.triangles.iter().map(|t| mesh.triangle_area(t)).collect();
         let total: f64 = areas.iter().sum();
         let mut cumulative = Vec::with_capacity(areas.len());
         let mut acc = 0.0;
@@ -472,9 +383,7 @@ impl SimScene {
         let camera_from_world = pose.inverse();
         for _ in 0..samples {
             let pick = rng.random::<f64>() * total;
-            let t = cumulative
-                .partition_point(|&c| c < pick)
-                .min(mesh.triangles.len() - 1);
+            let t = cumulative.partition_point(|&c| c < pick).min(mesh.triangles.len() - 1);
             let [a, b, c] = mesh.triangles[t].map(|k| mesh.vertices[k as usize]);
             let (mut u, mut v) = (rng.random::<f64>(), rng.random::<f64>());
             if u + v > 1.0 {
@@ -486,21 +395,13 @@ impl SimScene {
             drawn[part] += 1;
             let q = camera_from_world * p;
             let in_image = q.z > 1e-6 && {
-                let (px, py) = (
-                    intrinsics.fx * q.x / q.z + intrinsics.cx,
-                    intrinsics.fy * q.y / q.z + intrinsics.cy,
-                );
+                let (px, py) = (intrinsics.fx * q.x / q.z + intrinsics.cx, intrinsics.fy * q.y / q.z + intrinsics.cy);
                 px >= -0.5 && py >= -0.5 && px < w as f64 - 0.5 && py < h as f64 - 0.5
             };
             let facing = normal.dot(&(eye - p)) > 0.0;
             if in_image && facing {
                 let dir: Vector3<f64> = p - eye;
-                sample_rays.push(Ray {
-                    origin: eye,
-                    direction: dir,
-                    t_near: 0.0,
-                    t_far: 1.0 + 1e-3,
-                });
+                sample_rays.push(Ray { origin: eye, direction: dir, t_near: 0.0, t_far: 1.0 + 1e-3 });
                 sample_info.push(part);
             }
         }
@@ -520,11 +421,7 @@ impl SimScene {
             .enumerate()
             .map(|(i, name)| (name, part_pixels[i], frac(seen[i], drawn[i])))
             .collect();
-        Ok(TargetVisibility {
-            pixels,
-            surface_fraction: frac(seen.iter().sum(), samples),
-            parts,
-        })
+        Ok(TargetVisibility { pixels, surface_fraction: frac(seen.iter().sum(), samples), parts })
     }
 }
 

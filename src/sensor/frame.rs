@@ -36,7 +36,10 @@ impl Frame {
             ));
         }
         if self.target_mask.len() != w * h {
-            return Err(Error::invalid("target mask", format!("{} values for {} pixels", self.target_mask.len(), w * h)));
+            return Err(Error::invalid(
+                "target mask",
+                format!("{} values for {} pixels", self.target_mask.len(), w * h),
+            ));
         }
         crate::error::ensure_finite("camera pose", self.world_from_camera.to_homogeneous().as_slice())
     }

@@ -42,10 +42,7 @@ pub struct DepthFormats {
 
 impl Default for DepthFormats {
     fn default() -> Self {
-        DepthFormats {
-            png: true,
-            npy: true,
-        }
+        DepthFormats { png: true, npy: true }
     }
 }
 
@@ -64,47 +61,29 @@ pub fn write_frame(dir: impl AsRef<Path>, frame: &Frame, formats: DepthFormats) 
     let dir = dir.as_ref();
     frame.validate()?;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let (w, h) = (
-        frame.intrinsics.width as u32,
-        frame.intrinsics.height as u32,
-    );
+    let (w, h) = (frame.intrinsics.width as u32, frame.intrinsics.height as u32);
     if formats.png {
         let mm: Vec<u16> = frame.depth.depth.iter().map(|&d| depth_to_mm(d)).collect();
         write_png16(&dir.join("depth.png"), w, h, mm)?;
     }
     if formats.npy {
-        write_npy_f32(
-            &dir.join("depth.npy"),
-            frame.depth.height,
-            frame.depth.width,
-            &frame.depth.depth,
-        )?;
+        write_npy_f32(&dir.join("depth.npy"), frame.depth.height, frame.depth.width, &frame.depth.depth)?;
     }
-    let mask: Vec<u8> = frame
-        .target_mask
-        .iter()
-        .map(|&m| if m { 255 } else { 0 })
-        .collect();
+    let mask: Vec<u8> = frame.target_mask.iter().map(|&m| if m { 255 } else { 0 }).collect();
     let path = dir.join("mask.png");
     ImageBuffer::<Luma<u8>, _>::from_raw(w, h, mask)
         .ok_or_else(|| Error::invalid("mask", "size mismatch"))?
         .save(&path)
         .map_err(|e| Error::bad_file(&path, e.to_string()))?;
     let path = dir.join("camera.json");
-    let json = serde_json::to_string_pretty(&frame.camera_json())
-        .map_err(|e| Error::bad_file(&path, e.to_string()))?;
+    let json = serde_json::to_string_pretty(&frame.camera_json()).map_err(|e| Error::bad_file(&path, e.to_string()))?;
     std::fs::write(&path, json + "\n").map_err(|e| Error::io(&path, e))
 }
 
 /// Writes a 16-bit greyscale PNG.
 pub fn write_png16(path: &Path, width: u32, height: u32, values: Vec<u16>) -> Result<()> {
     ImageBuffer::<Luma<u16>, _>::from_raw(width, height, values)
-        .ok_or_else(|| {
-            Error::invalid(
-                "16-bit image",
-                format!("pixel count does not match {width}x{height}"),
-            )
-        })?
+        .ok_or_else(|| Error::invalid("16-bit image", format!("pixel count does not match {width}x{height}")))?
         .save(path)
         .map_err(|e| Error::bad_file(path, e.to_string()))
 }
@@ -114,24 +93,17 @@ pub fn read_frame(dir: impl AsRef<Path>) -> Result<Frame> {
     let dir = dir.as_ref();
     let cam_path = dir.join("camera.json");
     let text = std::fs::read_to_string(&cam_path).map_err(|e| Error::io(&cam_path, e))?;
-    let cam: CameraJson =
-        serde_json::from_str(&text).map_err(|e| Error::bad_file(&cam_path, e.to_string()))?;
+    let cam: CameraJson = serde_json::from_str(&text).map_err(|e| Error::bad_file(&cam_path, e.to_string()))?;
     let intrinsics = cam.intrinsics;
-    intrinsics
-        .validate()
-        .map_err(|e| Error::bad_file(&cam_path, e.to_string()))?;
-    check_rigid(&cam.t_world_camera)
-        .map_err(|e| Error::bad_file(&cam_path, format!("T_world_camera: {e}")))?;
+    intrinsics.validate().map_err(|e| Error::bad_file(&cam_path, e.to_string()))?;
+    check_rigid(&cam.t_world_camera).map_err(|e| Error::bad_file(&cam_path, format!("T_world_camera: {e}")))?;
     let world_from_camera = isometry_of_rows(&cam.t_world_camera);
     let (w, h) = (intrinsics.width, intrinsics.height);
     let size_check = |path: &Path, iw: usize, ih: usize| {
         if (iw, ih) == (w, h) {
             Ok(())
         } else {
-            Err(Error::bad_file(
-                path,
-                format!("image is {iw}x{ih} but camera.json says {w}x{h}"),
-            ))
+            Err(Error::bad_file(path, format!("image is {iw}x{ih} but camera.json says {w}x{h}")))
         }
     };
     let npy = dir.join("depth.npy");
@@ -143,32 +115,19 @@ pub fn read_frame(dir: impl AsRef<Path>) -> Result<Frame> {
     } else if png.exists() {
         let img = image::open(&png).map_err(|e| Error::bad_file(&png, e.to_string()))?;
         let DynamicImage::ImageLuma16(img) = img else {
-            return Err(Error::bad_file(
-                &png,
-                "depth PNG must be 16-bit greyscale (millimetres)",
-            ));
+            return Err(Error::bad_file(&png, "depth PNG must be 16-bit greyscale (millimetres)"));
         };
         size_check(&png, img.width() as usize, img.height() as usize)?;
-        img.into_raw()
-            .into_iter()
-            .map(|mm| mm as f32 / 1000.0)
-            .collect()
+        img.into_raw().into_iter().map(|mm| mm as f32 / 1000.0).collect()
     } else {
-        return Err(Error::bad_file(
-            dir,
-            "no depth.npy or depth.png in the frame folder",
-        ));
+        return Err(Error::bad_file(dir, "no depth.npy or depth.png in the frame folder"));
     };
     let depth_path = if npy.exists() { npy } else { png };
     if let Some(i) = depth.iter().position(|d| !d.is_finite() || *d < 0.0) {
-        return Err(Error::bad_file(
-            &depth_path,
-            format!("pixel ({}, {}) has depth {}", i % w, i / w, depth[i]),
-        ));
+        return Err(Error::bad_file(&depth_path, format!("pixel ({}, {}) has depth {}", i % w, i / w, depth[i])));
     }
     let mask_path = dir.join("mask.png");
-    let mask_img =
-        image::open(&mask_path).map_err(|e| Error::bad_file(&mask_path, e.to_string()))?;
+    let mask_img = image::open(&mask_path).map_err(|e| Error::bad_file(&mask_path, e.to_string()))?;
     let mask: Vec<bool> = match mask_img {
         DynamicImage::ImageLuma8(m) => {
             size_check(&mask_path, m.width() as usize, m.height() as usize)?;
@@ -178,26 +137,11 @@ pub fn read_frame(dir: impl AsRef<Path>) -> Result<Frame> {
             size_check(&mask_path, m.width() as usize, m.height() as usize)?;
             m.into_raw().into_iter().map(|v| v != 0).collect()
         }
-        _ => {
-            return Err(Error::bad_file(
-                &mask_path,
-                "mask PNG must be greyscale (non-zero = target)",
-            ))
-        }
+        _ => return Err(Error::bad_file(&mask_path, "mask PNG must be greyscale (non-zero = target)")),
     };
-    let frame = Frame {
-        intrinsics,
-        world_from_camera,
-        depth: DepthImage {
-            width: w,
-            height: h,
-            depth,
-        },
-        target_mask: mask,
-    };
-    frame
-        .validate()
-        .map_err(|e| Error::bad_file(dir, e.to_string()))?;
+    let frame =
+        Frame { intrinsics, world_from_camera, depth: DepthImage { width: w, height: h, depth }, target_mask: mask };
+    frame.validate().map_err(|e| Error::bad_file(dir, e.to_string()))?;
     Ok(frame)
 }
 
@@ -208,13 +152,9 @@ pub fn read_frame(dir: impl AsRef<Path>) -> Result<Frame> {
 /// header (`'shape': (rows, cols)`, padded to 64 bytes).
 pub fn write_npy_f32(path: &Path, rows: usize, cols: usize, values: &[f32]) -> Result<()> {
     if values.len() != rows * cols {
-        return Err(Error::invalid(
-            "npy array",
-            format!("{} values for shape ({rows}, {cols})", values.len()),
-        ));
+        return Err(Error::invalid("npy array", format!("{} values for shape ({rows}, {cols})", values.len())));
     }
-    let mut header =
-        format!("{{'descr': '<f4', 'fortran_order': False, 'shape': ({rows}, {cols}), }}");
+    let mut header = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': ({rows}, {cols}), }}");
     // Magic (6) + version (2) + header length (2) + header + '\n' is a multiple of 64.
     let unpadded = 10 + header.len() + 1;
     header.push_str(&" ".repeat((64 - unpadded % 64) % 64));
@@ -240,8 +180,7 @@ pub fn read_npy_f32(path: &Path) -> Result<((usize, usize), Vec<f32>)> {
     }
     // The header through a cursor, so that the data's length can be checked.
     let mut cursor = std::io::Cursor::new(&bytes[..]);
-    let header =
-        npyz::NpyHeader::from_reader(&mut cursor).map_err(|e| bad(format!("bad .npy header: {e}")))?;
+    let header = npyz::NpyHeader::from_reader(&mut cursor).map_err(|e| bad(format!("bad .npy header: {e}")))?;
     let data = &bytes[cursor.position() as usize..];
     let dtype = header.dtype();
     let descr = dtype.descr();

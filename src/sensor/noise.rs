@@ -60,16 +60,10 @@ impl DepthNoise {
         ];
         crate::error::ensure_finite("depth noise", &values)?;
         if values.iter().any(|v| *v < 0.0) {
-            return Err(Error::invalid(
-                "depth noise",
-                "parameters must be non-negative",
-            ));
+            return Err(Error::invalid("depth noise", "parameters must be non-negative"));
         }
         if self.dropout > 1.0 || self.edge_dropout > 1.0 {
-            return Err(Error::invalid(
-                "depth noise",
-                "dropout chances must be within [0, 1]",
-            ));
+            return Err(Error::invalid("depth noise", "dropout chances must be within [0, 1]"));
         }
         Ok(())
     }
@@ -95,31 +89,17 @@ impl DepthNoise {
                 continue;
             }
             let (x, y) = (i % w, i / w);
-            let differs = |j: usize| {
-                d[j] == DepthImage::NO_RETURN || (d[j] - z).abs() as f64 > self.edge_threshold
-            };
+            let differs = |j: usize| d[j] == DepthImage::NO_RETURN || (d[j] - z).abs() as f64 > self.edge_threshold;
             let edge = (x > 0 && differs(i - 1))
                 || (x + 1 < w && differs(i + 1))
                 || (y > 0 && differs(i - w))
                 || (y + 1 < h && differs(i + w));
-            let drop_chance = if edge {
-                self.dropout.max(self.edge_dropout)
-            } else {
-                self.dropout
-            };
+            let drop_chance = if edge { self.dropout.max(self.edge_dropout) } else { self.dropout };
             let dropped = rng.random::<f64>() < drop_chance;
             let n: f64 = StandardNormal.sample(&mut rng);
             let noisy = f64::from(z) + n * self.sigma(f64::from(z));
-            out[i] = if dropped || noisy <= 0.0 {
-                DepthImage::NO_RETURN
-            } else {
-                noisy as f32
-            };
+            out[i] = if dropped || noisy <= 0.0 { DepthImage::NO_RETURN } else { noisy as f32 };
         }
-        Ok(DepthImage {
-            width: w,
-            height: h,
-            depth: out,
-        })
+        Ok(DepthImage { width: w, height: h, depth: out })
     }
 }

@@ -62,7 +62,9 @@ pub fn hausdorff(a: &[(i32, i32)], b: &[(i32, i32)]) -> f64 {
     let directed = |p: &[(i32, i32)], q: &[(i32, i32)]| {
         p.iter()
             .map(|&(x, y)| {
-                q.iter().map(|&(u, v)| (i64::from(x - u).pow(2) + i64::from(y - v).pow(2)) as f64).fold(f64::INFINITY, f64::min)
+                q.iter()
+                    .map(|&(u, v)| (i64::from(x - u).pow(2) + i64::from(y - v).pow(2)) as f64)
+                    .fold(f64::INFINITY, f64::min)
             })
             .fold(0.0f64, f64::max)
             .sqrt()
@@ -177,5 +179,9 @@ fn disagreement_report(
     };
     let cells: usize = pairs.iter().map(|(x, _)| x.cells.len()).sum();
     let diff: usize = pairs.iter().map(|(x, y)| differing(x, y)).sum();
-    ComponentReport::new(component, cases, vec![Metric::at_most(metric, diff as f64 / cells.max(1) as f64, tol.cell_disagreement)])
+    ComponentReport::new(
+        component,
+        cases,
+        vec![Metric::at_most(metric, diff as f64 / cells.max(1) as f64, tol.cell_disagreement)],
+    )
 }

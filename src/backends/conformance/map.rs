@@ -108,4 +108,3 @@ pub fn random_map_rays(seed: u64, bounds: &Aabb, count: usize) -> Vec<(Point3<f6
         })
         .collect()
 }
-

@@ -67,7 +67,8 @@ pub fn random_minkowski_cases(seed: u64, count: usize) -> Vec<(PolygonWithHoles,
 /// Fraction of the points of an `n x n` grid over the common box of `a` and
 /// `b` inside both over those inside either.
 pub fn raster_iou(a: &[PolygonWithHoles], b: &[PolygonWithHoles], n: usize) -> f64 {
-    let (mut lo, mut hi) = (Point2::new(f64::INFINITY, f64::INFINITY), Point2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
+    let (mut lo, mut hi) =
+        (Point2::new(f64::INFINITY, f64::INFINITY), Point2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
     for v in a.iter().chain(b).flat_map(|p| &p.outer.vertices) {
         lo = Point2::new(lo.x.min(v.x), lo.y.min(v.y));
         hi = Point2::new(hi.x.max(v.x), hi.y.max(v.y));
@@ -119,4 +120,3 @@ pub fn compare_minkowski(
         ],
     ))
 }
-

@@ -191,7 +191,6 @@ impl ComponentReport {
     }
 }
 
-
 /// A depth frame's points and where they were seen from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScanFrame {
@@ -270,13 +269,16 @@ pub fn native_vs_pure(
     #[cfg(not(feature = "native"))]
     {
         let _ = (scenes, counts, seed, tol);
-        Err(crate::Error::invalid("backends", "conformance against the native backends needs a build with the `native` feature"))
+        Err(crate::Error::invalid(
+            "backends",
+            "conformance against the native backends needs a build with the `native` feature",
+        ))
     }
     #[cfg(feature = "native")]
     {
         use crate::backends::native::{CgalMinkowski, EmbreeRayCasters, OcTrees, OpenCvContours};
-        use crate::map::InsertOptions;
         use crate::geometry::{PureContours, PureMinkowski};
+        use crate::map::InsertOptions;
         use crate::map::VoxelMaps;
         use crate::render::{PlacedMesh, PureRayCasters, RayCasterFactory};
 

@@ -26,8 +26,9 @@ pub fn compare_ray_casters(
     for pose in poses {
         let (w, h) = (intrinsics.width, intrinsics.height);
         let origin = Point3::from(pose.translation.vector);
-        let rays: Vec<Ray> =
-            (0..w * h).map(|i| Ray::new(origin, pose.rotation * intrinsics.pixel_ray((i % w) as f64, (i / w) as f64))).collect();
+        let rays: Vec<Ray> = (0..w * h)
+            .map(|i| Ray::new(origin, pose.rotation * intrinsics.pixel_ray((i % w) as f64, (i / w) as f64)))
+            .collect();
         let (x, y) = (a.intersect(&rays)?, b.intersect(&rays)?);
         for ((p, q), ray) in x.iter().zip(&y).zip(&rays) {
             pixels += 1;
@@ -61,4 +62,3 @@ pub fn compare_ray_casters(
         ],
     ))
 }
-

@@ -30,9 +30,9 @@ use cxx::UniquePtr;
 use nalgebra::{Isometry3, Vector3};
 use rayon::prelude::*;
 
-use crate::render::{PlacedMesh, Ray, RayCaster, RayCasterFactory, RayHit, RenderedFrame, NO_HIT};
 use crate::ffi::embree::ffi;
 use crate::geometry::TriangleMesh;
+use crate::render::{PlacedMesh, Ray, RayCaster, RayCasterFactory, RayHit, RenderedFrame, NO_HIT};
 use crate::sensor::{DepthImage, Intrinsics};
 use crate::{Error, Result};
 

@@ -13,8 +13,10 @@ use cxx::UniquePtr;
 use nalgebra::{Point3, Vector3};
 use rayon::prelude::*;
 
-use crate::map::{Aabb, InsertOptions, Leaf, MapFactory, Occupancy, OccupancyMap, RayOutcome, SensorModel, UnknownPolicy};
 use crate::ffi::octomap::ffi;
+use crate::map::{
+    Aabb, InsertOptions, Leaf, MapFactory, Occupancy, OccupancyMap, RayOutcome, SensorModel, UnknownPolicy,
+};
 use crate::{Error, Result};
 
 const LIBRARY: &str = "octomap";
@@ -315,7 +317,6 @@ impl OccupancyMap for OcTree {
         Ok(labels.into_iter().map(occupancy_of).collect())
     }
 }
-
 
 fn occupancy_of(label: i8) -> Occupancy {
     match label {

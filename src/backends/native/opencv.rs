@@ -2,8 +2,8 @@
 
 use nalgebra::Point2;
 
-use crate::geometry::contour::ChainApproximation;
 use crate::ffi::opencv::ffi;
+use crate::geometry::contour::ChainApproximation;
 use crate::geometry::{BinaryGrid, Contour, ContourTracer, Kernel, Polygon};
 use crate::{Error, Result};
 
@@ -63,13 +63,7 @@ impl OpenCvContours {
         self.approximation
     }
 
-    fn morphology(
-        &self,
-        grid: &BinaryGrid,
-        op: ffi::MorphOp,
-        kernel: Kernel,
-        iterations: usize,
-    ) -> Result<BinaryGrid> {
+    fn morphology(&self, grid: &BinaryGrid, op: ffi::MorphOp, kernel: Kernel, iterations: usize) -> Result<BinaryGrid> {
         let (shape, size) = match kernel {
             Kernel::Square(s) => (ffi::KernelShape::Rect, s),
             Kernel::Cross(s) => (ffi::KernelShape::Cross, s),

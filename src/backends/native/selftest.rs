@@ -41,7 +41,9 @@ fn check_octomap() -> Result<String> {
     let sensor = Point3::new(0.005, 0.005, 0.005);
     let n = 60;
     let cloud: Vec<_> = (0..=n)
-        .flat_map(|i| (0..=n).map(move |j| Point3::new(FACE_X, -0.0725 + 0.0025 * i as f64, -0.0725 + 0.0025 * j as f64)))
+        .flat_map(|i| {
+            (0..=n).map(move |j| Point3::new(FACE_X, -0.0725 + 0.0025 * i as f64, -0.0725 + 0.0025 * j as f64))
+        })
         .collect();
     let mut map = OcTree::new(RES)?;
     map.insert_point_cloud(&cloud, sensor, &InsertOptions::default())?;
@@ -53,8 +55,14 @@ fn check_octomap() -> Result<String> {
     ensure!("octomap", (distance - expected).abs() <= RES, "hit at {distance:.4} m, expected {expected:.4} ± {RES} m");
     let before = map.classify(Point3::new(0.25, sensor.y, sensor.z))?;
     let behind = map.classify(Point3::new(0.75, sensor.y, sensor.z))?;
-    ensure!("octomap", before == Occupancy::Free && behind == Occupancy::Unknown, "labels {before:?} before / {behind:?} behind the face");
-    Ok(format!("ray hits a box face at {distance:.4} m (expected {expected:.4} ± {RES}); free before it, unknown behind"))
+    ensure!(
+        "octomap",
+        before == Occupancy::Free && behind == Occupancy::Unknown,
+        "labels {before:?} before / {behind:?} behind the face"
+    );
+    Ok(format!(
+        "ray hits a box face at {distance:.4} m (expected {expected:.4} ± {RES}); free before it, unknown behind"
+    ))
 }
 
 /// CGAL: unit square ⊕ unit square is a square of side 2 (area 4, four
@@ -66,7 +74,8 @@ fn check_cgal() -> Result<String> {
     let sum = CgalMinkowski.minkowski_sum(&PolygonWithHoles::without_holes(unit.clone()), &unit)?;
     ensure!("cgal", sum.len() == 1, "{} polygons, expected 1", sum.len());
     let area = sum[0].area();
-    ensure!("cgal", 
+    ensure!(
+        "cgal",
         (area - 4.0).abs() < 1e-12 && sum[0].outer.vertices.len() == 4 && sum[0].holes.is_empty(),
         "area {area}, {} vertices, {} holes",
         sum[0].outer.vertices.len(),
@@ -93,8 +102,18 @@ fn check_opencv() -> Result<String> {
     let contours = tracer.contours(&ring)?;
     let outers: Vec<usize> = (0..contours.len()).filter(|&i| !contours[i].is_hole).collect();
     let holes: Vec<usize> = (0..contours.len()).filter(|&i| contours[i].is_hole).collect();
-    ensure!("opencv", outers.len() == 1 && holes.len() == 1, "ring: {} outer(s), {} hole(s)", outers.len(), holes.len());
-    ensure!("opencv", contours[holes[0]].parent == Some(outers[0]), "ring: the hole's parent is not the outer boundary");
+    ensure!(
+        "opencv",
+        outers.len() == 1 && holes.len() == 1,
+        "ring: {} outer(s), {} hole(s)",
+        outers.len(),
+        holes.len()
+    );
+    ensure!(
+        "opencv",
+        contours[holes[0]].parent == Some(outers[0]),
+        "ring: the hole's parent is not the outer boundary"
+    );
 
     let mut square = BinaryGrid::new(9, 9);
     for y in 2..7 {
@@ -103,7 +122,12 @@ fn check_opencv() -> Result<String> {
         }
     }
     let eroded = tracer.erode(&square, Kernel::Square(3), 1)?;
-    ensure!("opencv", eroded.count() == 9 && eroded.get(3, 3) && eroded.get(5, 5), "erosion: {} cells, not 3x3", eroded.count());
+    ensure!(
+        "opencv",
+        eroded.count() == 9 && eroded.get(3, 3) && eroded.get(5, 5),
+        "erosion: {} cells, not 3x3",
+        eroded.count()
+    );
 
     let corners = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0), (0.5, 0.5)].map(|(x, y)| Point2::new(x, y));
     let hull = tracer.convex_hull(&corners)?;
@@ -114,8 +138,8 @@ fn check_opencv() -> Result<String> {
 /// Embree: a plane 0.75 m in front of the default camera renders to that
 /// depth at every pixel, with its id everywhere.
 fn check_embree() -> Result<String> {
-    use crate::geometry::TriangleMesh;
     use super::EmbreeDevice;
+    use crate::geometry::TriangleMesh;
     use crate::render::RayCaster;
     use crate::sensor::Intrinsics;
     use nalgebra::{Isometry3, Point3};

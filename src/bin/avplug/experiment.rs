@@ -5,10 +5,10 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use avplug::experiment::batch::{run_batch, BatchSpec, Progress, SceneSource};
-use avplug::experiment::runner::PolicyKind;
 use avplug::experiment::bootstrap::BootstrapOptions;
 use avplug::experiment::merge::{read_spec, write_spec, SpecFile, ROWS_FILE};
 use avplug::experiment::report::{write_report, Report};
+use avplug::experiment::runner::PolicyKind;
 use avplug::experiment::RolloutRow;
 use avplug::scene::{EnvironmentKind, PoseDraw};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
@@ -99,7 +99,13 @@ pub fn run(args: Args) -> Result<()> {
         Some(path) => SceneSource::Objects(path.clone()),
         None => SceneSource::Tiers(args.tiers.clone()),
     };
-    let spec = BatchSpec { envs: args.envs.clone(), scenes, policies: args.policies.clone(), rollouts: args.rollouts, seed: args.seed, shard: parse_shard(&args.shard)?,
+    let spec = BatchSpec {
+        envs: args.envs.clone(),
+        scenes,
+        policies: args.policies.clone(),
+        rollouts: args.rollouts,
+        seed: args.seed,
+        shard: parse_shard(&args.shard)?,
         occluder_poses: args.occluders,
         feasible_only: !args.all_scenes,
     };

@@ -66,10 +66,7 @@ pub struct QualityMapArgs {
 
 fn grasp_set(args: &SetArgs) -> Result<(ObjectModel, GraspSet)> {
     let object = load_object(&args.mesh, args.scale)?;
-    let model = SuctionModel::new(
-        object.rigid_body()?,
-        SuctionCup::default(),
-    )?;
+    let model = SuctionModel::new(object.rigid_body()?, SuctionCup::default())?;
     let params = GraspSetParams { count: args.count, seed: args.seed, ..GraspSetParams::default() };
     let set = match &args.cache {
         Some(dir) => {
@@ -94,29 +91,42 @@ pub fn run_grasps(args: GraspsArgs) -> Result<()> {
         return Ok(());
     }
     let size = object.size();
-    println!("object      {} ({:.0} x {:.0} x {:.0} mm, {:.0} g)", object.name, size.x * 1e3, size.y * 1e3, size.z * 1e3, object.mass.mass * 1e3);
+    println!(
+        "object      {} ({:.0} x {:.0} x {:.0} mm, {:.0} g)",
+        object.name,
+        size.x * 1e3,
+        size.y * 1e3,
+        size.z * 1e3,
+        object.mass.mass * 1e3
+    );
     println!("grasps      {}", set.grasps.len());
     println!("mean q      {:.3}", set.mean_quality());
     println!("q >= 0.75   {:.1} %", 100.0 * set.fraction_at_least(0.75));
     println!("q >= 0.8    {:.1} %", 100.0 * set.fraction_at_least(0.8));
-    println!("q = 0       {:.1} %", 100.0 * set.grasps.iter().filter(|g| g.quality == 0.0).count() as f64 / set.grasps.len().max(1) as f64);
+    println!(
+        "q = 0       {:.1} %",
+        100.0 * set.grasps.iter().filter(|g| g.quality == 0.0).count() as f64 / set.grasps.len().max(1) as f64
+    );
     println!("quality histogram:");
     let hist = set.quality_histogram(10);
     let top = hist.iter().copied().max().unwrap_or(0).max(1);
     for (i, n) in hist.iter().enumerate() {
         let bar = "#".repeat((n * 50).div_ceil(top));
-        println!("  [{:.1}, {:.1}{} {:>6}  {bar}", i as f64 / 10.0, (i + 1) as f64 / 10.0, if i == 9 { "]" } else { ")" }, n);
+        println!(
+            "  [{:.1}, {:.1}{} {:>6}  {bar}",
+            i as f64 / 10.0,
+            (i + 1) as f64 / 10.0,
+            if i == 9 { "]" } else { ")" },
+            n
+        );
     }
     Ok(())
 }
 
 pub fn run_quality_map(args: QualityMapArgs) -> Result<()> {
     let (object, set) = grasp_set(&args.set)?;
-    let poses: Vec<WeightedPose> = object
-        .stable_poses()?
-        .iter()
-        .map(|p| WeightedPose { probability: p.probability, pose: p.transform })
-        .collect();
+    let poses: Vec<WeightedPose> =
+        object.stable_poses()?.iter().map(|p| WeightedPose { probability: p.probability, pose: p.transform }).collect();
     let map = QualityMap::compute_within(&set, &poses, args.psi)?;
     if let Some(path) = &args.png {
         map.write_png(path, args.cell_px)?;

@@ -80,10 +80,7 @@ pub fn run(args: Args) -> Result<()> {
             100.0 * vis.surface_fraction
         );
         for (name, pixels, fraction) in &vis.parts {
-            println!(
-                "  part {name:<16} {pixels:>7} pixels, {:>5.1}% of its surface visible",
-                100.0 * fraction
-            );
+            println!("  part {name:<16} {pixels:>7} pixels, {:>5.1}% of its surface visible", 100.0 * fraction);
         }
     }
     println!("(rest: stable pose index @ yaw in degrees, '-' when the object rests otherwise)");

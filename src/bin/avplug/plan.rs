@@ -62,8 +62,10 @@ fn target_source(spec: &str, scale: f64) -> Result<ObjectSource> {
 }
 
 fn angles(view: &View) -> String {
-    view.angles()
-        .map_or_else(|_| "?".into(), |a: SphericalAngles| format!("polar {:.1} deg, azimuth {:.1} deg", a.polar_deg, a.azimuth_deg))
+    view.angles().map_or_else(
+        |_| "?".into(),
+        |a: SphericalAngles| format!("polar {:.1} deg, azimuth {:.1} deg", a.polar_deg, a.azimuth_deg),
+    )
 }
 
 fn vec3(v: &[f64]) -> String {

@@ -4,9 +4,9 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use avplug::geometry::{SphericalAngles, ViewSphere};
 use avplug::backends::Backends;
 use avplug::geometry::View;
+use avplug::geometry::{SphericalAngles, ViewSphere};
 use avplug::plot::preview::scene_preview;
 use avplug::render::NO_HIT;
 use avplug::scene::SimScene;
@@ -45,15 +45,10 @@ pub struct ViewArgs {
 impl ViewArgs {
     /// The view on `scene`'s sphere; warns on stderr when outside its bounds.
     pub fn resolve(&self, scene: &SimScene) -> Result<View> {
-        let Some(Pair(polar, azimuth)) = self.view else {
-            bail!("give a view with --view POLAR,AZIMUTH (degrees)")
-        };
+        let Some(Pair(polar, azimuth)) = self.view else { bail!("give a view with --view POLAR,AZIMUTH (degrees)") };
         let Pair(x, y) = self.focal;
         let env = &scene.scene().environment;
-        let angles = SphericalAngles {
-            polar_deg: polar,
-            azimuth_deg: azimuth,
-        };
+        let angles = SphericalAngles { polar_deg: polar, azimuth_deg: azimuth };
         if !env.view_bounds.contains(angles) {
             eprintln!(
                 "warning: view ({polar}, {azimuth}) is outside the scene's bounds polar {:?}, azimuth {:?}",
@@ -75,23 +70,11 @@ pub fn run(args: Args) -> Result<()> {
     write_frame(&args.out, &obs.frame, DepthFormats::default())?;
     let intr = obs.frame.intrinsics;
     let (w, h) = (intr.width as u32, intr.height as u32);
-    let ids: Vec<u16> = obs
-        .ids
-        .iter()
-        .map(|&id| {
-            if id == NO_HIT {
-                u16::MAX
-            } else {
-                id.min(65534) as u16
-            }
-        })
-        .collect();
+    let ids: Vec<u16> = obs.ids.iter().map(|&id| if id == NO_HIT { u16::MAX } else { id.min(65534) as u16 }).collect();
     write_png16(&args.out.join("ids.png"), w, h, ids)?;
     let preview = scene_preview(&sim, &intr, &obs.frame.world_from_camera)?;
     let path = args.out.join("preview.png");
-    preview
-        .save(&path)
-        .with_context(|| format!("writing {}", path.display()))?;
+    preview.save(&path).with_context(|| format!("writing {}", path.display()))?;
     println!(
         "wrote {}: depth.png, depth.npy, mask.png, camera.json, ids.png, preview.png ({} target pixels)",
         args.out.display(),

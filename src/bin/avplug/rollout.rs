@@ -74,7 +74,8 @@ fn stage_medians(records: &[(String, Vec<StageTime>, f64)]) -> Vec<String> {
             let per_stage: Vec<String> = names
                 .iter()
                 .map(|name| {
-                    let times = steps.iter().map(|r| r.1.iter().filter(|s| s.stage == *name).map(|s| s.ms).sum()).collect();
+                    let times =
+                        steps.iter().map(|r| r.1.iter().filter(|s| s.stage == *name).map(|s| s.ms).sum()).collect();
                     format!("{name} {:.1}", median(times))
                 })
                 .collect();
@@ -85,9 +86,8 @@ fn stage_medians(records: &[(String, Vec<StageTime>, f64)]) -> Vec<String> {
 }
 
 fn describe(r: &StepRecord) -> String {
-    let angles = SphericalAngles::of(&r.view.position.coords).map_or(String::new(), |a| {
-        format!("view ({:5.1}, {:6.1}) deg", a.polar_deg, a.azimuth_deg)
-    });
+    let angles = SphericalAngles::of(&r.view.position.coords)
+        .map_or(String::new(), |a| format!("view ({:5.1}, {:6.1}) deg", a.polar_deg, a.azimuth_deg));
     let stages: Vec<String> = r.stages.iter().map(|s| format!("{} {:.1}", s.stage, s.ms)).collect();
     let decision = match r.decision {
         Decision::Grasp { grasp, .. } => format!("grasp q={:.3}", grasp.quality),
@@ -97,9 +97,10 @@ fn describe(r: &StepRecord) -> String {
         }
         Decision::Fail => "give up".into(),
     };
-    let attempt = r.attempt.as_ref().map_or(String::new(), |a| {
-        format!(" -> {} ({})", if a.success { "SUCCESS" } else { "failed" }, a.reason)
-    });
+    let attempt = r
+        .attempt
+        .as_ref()
+        .map_or(String::new(), |a| format!(" -> {} ({})", if a.success { "SUCCESS" } else { "failed" }, a.reason));
     format!(
         "step {:3} {angles} | target px {:6} | G: {} grasps | {:13} | {decision}{attempt}\n         {} | {:.1} ms [{}]",
         r.step,
@@ -136,32 +137,45 @@ pub fn run(args: Args) -> Result<()> {
     // Resolved here (as `run_rollout` would) so the trace header records it.
     let initial = match initial {
         Some(v) => v,
-        None => avplug::experiment::views::draw_initial_view(&sim, &setup, &target, setup.initial_views, args.seed)?.view,
+        None => {
+            avplug::experiment::views::draw_initial_view(&sim, &setup, &target, setup.initial_views, args.seed)?.view
+        }
     };
     let mut trace = match &args.trace {
-        Some(path) => Some(TraceWriter::create(path, &TraceHeader::new(&args.scene, kind, args.seed, initial, setup.clone())?)?),
+        Some(path) => {
+            Some(TraceWriter::create(path, &TraceHeader::new(&args.scene, kind, args.seed, initial, setup.clone())?)?)
+        }
         None => None,
     };
     let mut timings: Vec<(String, Vec<StageTime>, f64)> = Vec::new();
-    let result = run_rollout(&sim, kind, &setup, &target, args.seed, Some(initial), args.export_map.is_some(), |record, policy| {
-        timings.push((record.reasons.branch.clone(), record.stages.clone(), record.planning_ms));
-        if !args.json {
-            println!("{}", describe(record));
-        }
-        if let Some(t) = trace.as_mut() {
-            if let Err(e) = t.record(record) {
-                failure.get_or_insert(e.into());
+    let result = run_rollout(
+        &sim,
+        kind,
+        &setup,
+        &target,
+        args.seed,
+        Some(initial),
+        args.export_map.is_some(),
+        |record, policy| {
+            timings.push((record.reasons.branch.clone(), record.stages.clone(), record.planning_ms));
+            if !args.json {
+                println!("{}", describe(record));
             }
-        }
-        if let (Some(dir), Some(map)) = (&args.export_map, policy.map()) {
-            if args.export_steps.is_empty() || args.export_steps.contains(&record.step) {
-                let path = dir.join(format!("step{:03}.bt", record.step));
-                if let Err(e) = map.write_bt_file(&path) {
+            if let Some(t) = trace.as_mut() {
+                if let Err(e) = t.record(record) {
                     failure.get_or_insert(e.into());
                 }
             }
-        }
-    })?;
+            if let (Some(dir), Some(map)) = (&args.export_map, policy.map()) {
+                if args.export_steps.is_empty() || args.export_steps.contains(&record.step) {
+                    let path = dir.join(format!("step{:03}.bt", record.step));
+                    if let Err(e) = map.write_bt_file(&path) {
+                        failure.get_or_insert(e.into());
+                    }
+                }
+            }
+        },
+    )?;
     if let Some(e) = failure {
         return Err(e);
     }

@@ -58,13 +58,7 @@ fn sample(args: SampleArgs) -> Result<()> {
     let file = sample_scene(&env, &set, args.seed, &options)?;
     file.write(&args.out)?;
     // Read back what was written: a scene file that does not load is a bug.
-    let scene =
-        Scene::load(&args.out).with_context(|| format!("re-reading {}", args.out.display()))?;
-    println!(
-        "wrote {} ({} objects, target {})",
-        args.out.display(),
-        scene.objects.len(),
-        scene.target().label
-    );
+    let scene = Scene::load(&args.out).with_context(|| format!("re-reading {}", args.out.display()))?;
+    println!("wrote {} ({} objects, target {})", args.out.display(), scene.objects.len(), scene.target().label);
     Ok(())
 }

@@ -115,12 +115,21 @@ impl PairParser {
 impl clap::builder::TypedValueParser for PairParser {
     type Value = Pair;
 
-    fn parse_ref(&self, cmd: &clap::Command, arg: Option<&clap::Arg>, value: &std::ffi::OsStr) -> Result<Pair, clap::Error> {
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<Pair, clap::Error> {
         let text = value.to_string_lossy();
         Self::pair(&text).map_err(|problem| {
             let flag = arg.and_then(|a| a.get_long()).map_or_else(|| "the value".to_string(), |l| format!("--{l}"));
-            let name = arg.and_then(|a| a.get_value_names()).and_then(|n| n.first()).map_or("A,B".to_string(), |n| n.to_string());
-            let message = format!("{flag} {text}: {problem}; expected {name} in {}, e.g. {}\n", self.unit, self.example);
+            let name = arg
+                .and_then(|a| a.get_value_names())
+                .and_then(|n| n.first())
+                .map_or("A,B".to_string(), |n| n.to_string());
+            let message =
+                format!("{flag} {text}: {problem}; expected {name} in {}, e.g. {}\n", self.unit, self.example);
             clap::Error::raw(clap::error::ErrorKind::ValueValidation, message).with_cmd(cmd)
         })
     }

@@ -47,7 +47,12 @@ pub fn run(args: Args) -> Result<()> {
         record.reasons.note
     );
     if let Some(result) = &trace.result {
-        println!("  the rollout: {} after {} steps ({})", if result.success { "success" } else { "failure" }, result.steps, result.ended);
+        println!(
+            "  the rollout: {} after {} steps ({})",
+            if result.success { "success" } else { "failure" },
+            result.steps,
+            result.ended
+        );
     }
     for panel in Panel::ALL {
         if let Some(why) = figure.absent(panel) {

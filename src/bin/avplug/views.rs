@@ -4,11 +4,11 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use rayon::prelude::*;
 use avplug::experiment::batch::{cell_scene, BatchSpec, SceneSource};
 use avplug::experiment::runner::{prepare_target, PolicyKind};
 use avplug::experiment::views::{survey_views, ViewVerdict};
 use avplug::scene::{EnvironmentKind, PoseDraw, SimScene};
+use rayon::prelude::*;
 
 /// Arguments of `avplug views`.
 #[derive(clap::Args)]
@@ -88,7 +88,10 @@ pub fn run(args: Args) -> Result<()> {
             (0..args.count)
                 .map(|k| -> Result<(String, SimScene)> {
                     let (scene, _) = cell_scene(&spec, &setup, env, args.tier, k)?;
-                    Ok((format!("{} tier {} scene {k}", args.env, args.tier), SimScene::new(scene, setup.backends.backends()?.ray_casters)?))
+                    Ok((
+                        format!("{} tier {} scene {k}", args.env, args.tier),
+                        SimScene::new(scene, setup.backends.backends()?.ray_casters)?,
+                    ))
                 })
                 .collect::<Result<_>>()?
         }
