@@ -10,9 +10,7 @@ use std::hint::black_box;
 use avplug::geometry::{ContourTracer, Kernel, MinkowskiSum, Polygon, PolygonWithHoles, PureContours, PureMinkowski};
 use avplug::map::{InsertOptions, OccupancyMap, RayBatches, UnknownPolicy, VoxelMap};
 use criterion::{criterion_group, criterion_main, Criterion};
-use nalgebra::{Point2, Point3, Vector3};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use nalgebra::Point2;
 
 #[path = "../tests/support.rs"]
 mod support;
@@ -41,14 +39,7 @@ fn occupancy(c: &mut Criterion) {
     let mut pure = VoxelMap::new(RESOLUTION).unwrap();
     native.insert_point_cloud(&points, eye, &InsertOptions::default()).unwrap();
     pure.insert_point_cloud(&points, eye, &InsertOptions::default()).unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let rays: Vec<_> = (0..10_000)
-        .map(|_| {
-            let origin = Point3::new(rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2), 0.015);
-            let (polar, azimuth) = (rng.random_range(0.0..85f64.to_radians()), rng.random_range(-1.6..1.6));
-            (origin, Vector3::new(polar.sin() * f64::cos(azimuth), polar.sin() * f64::sin(azimuth), polar.cos()))
-        })
-        .collect();
+    let rays = support::planner_like_rays(7, 10_000);
     assert_eq!(
         native.cast_rays(&rays, VIEW_RADIUS, UnknownPolicy::PassThrough).unwrap(),
         pure.cast_rays(&rays, VIEW_RADIUS, UnknownPolicy::PassThrough).unwrap()

@@ -10,9 +10,7 @@ use std::hint::black_box;
 
 use avplug::map::{Aabb, InsertOptions, OccupancyMap, RayBatches, UnknownPolicy};
 use criterion::{criterion_group, criterion_main, Criterion};
-use nalgebra::{Point3, Vector3};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use nalgebra::Point3;
 
 #[path = "../tests/support.rs"]
 mod support;
@@ -42,15 +40,7 @@ fn ray_casts(c: &mut Criterion) {
     map.insert_point_cloud(&points, eye, &InsertOptions::default()).unwrap();
     // Planner-like queries: from just above the worksurface outward over the
     // upper hemisphere, unknown cells passable, up to the view sphere.
-    let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let rays: Vec<_> = (0..10_000)
-        .map(|_| {
-            let origin = Point3::new(rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2), 0.015);
-            let (polar, azimuth) = (rng.random_range(0.0..85f64.to_radians()), rng.random_range(-1.6..1.6));
-            let dir = Vector3::new(polar.sin() * f64::cos(azimuth), polar.sin() * f64::sin(azimuth), polar.cos());
-            (origin, dir)
-        })
-        .collect();
+    let rays = support::planner_like_rays(7, 10_000);
     let mut group = c.benchmark_group("octomap_cast_10k_rays");
     group.sample_size(20);
     group.bench_function("serial", |b| {

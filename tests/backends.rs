@@ -9,8 +9,7 @@ mod map {
     use nalgebra::{Point3, Vector3};
 
     use crate::support::{
-        assert_empty_is_unknown, assert_sideways_unknown, box_cloud, invalid_what, on_axis, sensor, with_box_scene,
-        FACE_X, RES,
+        assert_empty_is_unknown, assert_sideways_unknown, box_cloud, invalid_what, on_axis, sensor, with_box_scene, RES,
     };
 
     // The box scene of tests/map.rs (tests/support.rs).
@@ -82,23 +81,12 @@ mod map {
 
     #[test]
     fn voxel_bounds_max_range_and_discretize() {
-        let workspace = Aabb::new(Point3::new(0.5, -0.3, -0.3), Point3::new(1.3, 0.3, 0.3)).unwrap();
-        let lone = Point3::new(FACE_X, 0.605, 0.01);
-        let mut cloud = box_cloud();
-        cloud.push(lone);
+        let (workspace, lone, cloud) = crate::support::box_cloud_with_outlier();
         let mut bounded = VoxelMap::new(RES).unwrap();
         bounded
             .insert_point_cloud(&cloud, sensor(), &InsertOptions { bounds: Some(workspace), ..Default::default() })
             .unwrap();
-        assert_eq!(bounded.classify(on_axis(0.21)).unwrap(), Occupancy::Unknown);
-        assert_eq!(bounded.classify(lone).unwrap(), Occupancy::Unknown);
-        for x in [0.51, 0.71, 0.93] {
-            assert_eq!(bounded.classify(on_axis(x)).unwrap(), Occupancy::Free, "x = {x}");
-        }
-        assert_eq!(bounded.classify(on_axis(1.01)).unwrap(), Occupancy::Occupied);
-        let everything = Aabb::new(Point3::new(-2.0, -2.0, -2.0), Point3::new(2.0, 2.0, 2.0)).unwrap();
-        let inside = |c: &Point3<f64>| (0..3).all(|i| c[i] >= workspace.min[i] - RES && c[i] <= workspace.max[i] + RES);
-        assert!(bounded.leaves_in_box(&everything).unwrap().iter().all(|l| inside(&l.center)));
+        crate::support::assert_insert_kept_to(&bounded, &workspace, lone);
 
         let ranged = box_map(&InsertOptions { max_range: Some(0.5), ..Default::default() });
         assert_eq!(ranged.classify(on_axis(0.31)).unwrap(), Occupancy::Free);
@@ -115,6 +103,7 @@ mod map {
             .collect();
         let mut map = VoxelMap::new(RES).unwrap();
         map.insert_point_cloud(&quads, sensor(), &InsertOptions { discretize: true, ..Default::default() }).unwrap();
+        let everything = Aabb::new(Point3::new(-2.0, -2.0, -2.0), Point3::new(2.0, 2.0, 2.0)).unwrap();
         let occupied =
             map.leaves_in_box(&everything).unwrap().iter().filter(|l| l.occupancy == Occupancy::Occupied).count();
         assert_eq!(occupied, 21 * 21);

@@ -134,22 +134,12 @@ fn an_interrupted_experiment_resumes_without_loss_or_duplicates() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().to_str().unwrap();
     let run = || {
-        let o = avplug(&[
-            "experiment",
-            "--envs",
-            "tabletop",
-            "--tiers",
-            "1",
-            "--policies",
-            "avplug,gridsearch",
-            "--rollouts",
-            "2",
-            "--seed",
-            "9",
-            "--out",
-            out,
-            "--quiet",
-        ]);
+        let mut args: Vec<&str> =
+            "experiment --envs tabletop --tiers 1 --policies avplug,gridsearch --rollouts 2 --seed 9 --quiet"
+                .split(' ')
+                .collect();
+        args.extend(["--out", out]);
+        let o = avplug(&args);
         ok(&o)
     };
     let first = run();

@@ -180,12 +180,18 @@ fn per_ray_ranges_stop_each_ray_at_its_own_range() {
     assert_eq!(what, "max range of ray 1");
 }
 
-#[test]
-fn bt_round_trip_keeps_labels_and_leaves() {
+/// The box map, written as `name` into a fresh temporary folder.
+fn box_map_written_to(name: &str) -> (OcTree, tempfile::TempDir, std::path::PathBuf) {
     let map = box_map(&InsertOptions::default());
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("box.bt");
+    let path = dir.path().join(name);
     map.write_bt(&path).unwrap();
+    (map, dir, path)
+}
+
+#[test]
+fn bt_round_trip_keeps_labels_and_leaves() {
+    let (map, dir, path) = box_map_written_to("box.bt");
     let back = OcTree::read_bt(&path).unwrap();
     assert_eq!(back.resolution(), RES);
     assert_eq!(back.num_leaf_nodes(), map.num_leaf_nodes());
@@ -216,10 +222,7 @@ fn bt_round_trip_keeps_labels_and_leaves() {
 
 #[test]
 fn damaged_bt_files_are_errors_naming_the_path() {
-    let map = box_map(&InsertOptions::default());
-    let dir = tempfile::tempdir().unwrap();
-    let good = dir.path().join("good.bt");
-    map.write_bt(&good).unwrap();
+    let (map, dir, good) = box_map_written_to("good.bt");
     let bytes = std::fs::read(&good).unwrap();
 
     let truncated = dir.path().join("truncated.bt");
@@ -248,11 +251,7 @@ fn damaged_bt_files_are_errors_naming_the_path() {
 
 #[test]
 fn bounding_box_limited_insert_leaves_outside_cells_unknown() {
-    let workspace = Aabb::new(Point3::new(0.5, -0.3, -0.3), Point3::new(1.3, 0.3, 0.3)).unwrap();
-    // A lone point beside the box, outside the workspace in y.
-    let lone = Point3::new(FACE_X, 0.605, 0.01);
-    let mut cloud = box_cloud();
-    cloud.push(lone);
+    let (workspace, lone, cloud) = crate::support::box_cloud_with_outlier();
     let mut unbounded = OcTree::new(RES).unwrap();
     unbounded.insert_point_cloud(&cloud, sensor(), &InsertOptions::default()).unwrap();
     let mut bounded = OcTree::new(RES).unwrap();
@@ -261,21 +260,11 @@ fn bounding_box_limited_insert_leaves_outside_cells_unknown() {
         .unwrap();
 
     assert_eq!(unbounded.classify(on_axis(0.21)).unwrap(), Occupancy::Free);
-    assert_eq!(bounded.classify(on_axis(0.21)).unwrap(), Occupancy::Unknown);
     assert_eq!(unbounded.classify(lone).unwrap(), Occupancy::Occupied);
-    assert_eq!(bounded.classify(lone).unwrap(), Occupancy::Unknown);
-    // Inside the workspace both agree.
-    for x in [0.51, 0.71, 0.93] {
-        assert_eq!(bounded.classify(on_axis(x)).unwrap(), Occupancy::Free, "x = {x}");
-    }
-    assert_eq!(bounded.classify(on_axis(1.01)).unwrap(), Occupancy::Occupied);
-
-    // No known cell of the bounded map lies outside the workspace rounded out to cells.
+    crate::support::assert_insert_kept_to(&bounded, &workspace, lone);
+    // The unbounded insert knows cells outside the workspace.
     let everything = Aabb::new(Point3::new(-2.0, -2.0, -2.0), Point3::new(2.0, 2.0, 2.0)).unwrap();
     let inside = |c: &Point3<f64>| (0..3).all(|i| c[i] >= workspace.min[i] - RES && c[i] <= workspace.max[i] + RES);
-    let bounded_leaves = bounded.leaves_in_box(&everything).unwrap();
-    assert!(!bounded_leaves.is_empty());
-    assert!(bounded_leaves.iter().all(|l| inside(&l.center)));
     assert!(unbounded.leaves_in_box(&everything).unwrap().iter().any(|l| !inside(&l.center)));
 
     // The limit applies to that insert only.

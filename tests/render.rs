@@ -96,20 +96,10 @@ fn cuboid(lo: Point3<f64>, hi: Point3<f64>) -> TriangleMesh {
         )
     };
     let vertices = (0..8).map(c).collect();
-    let triangles = vec![
-        [0, 2, 1],
-        [1, 2, 3], // z = lo
-        [4, 5, 6],
-        [5, 7, 6], // z = hi
-        [0, 1, 4],
-        [1, 5, 4], // y = lo
-        [2, 6, 3],
-        [3, 6, 7], // y = hi
-        [0, 4, 2],
-        [2, 4, 6], // x = lo
-        [1, 3, 5],
-        [3, 7, 5], // x = hi
-    ];
+    // Two triangles per face: z = lo, z = hi, y = lo, y = hi, x = lo, x = hi.
+    let faces = [[[0, 2, 1], [1, 2, 3]], [[4, 5, 6], [5, 7, 6]], [[0, 1, 4], [1, 5, 4]]];
+    let more = [[[2, 6, 3], [3, 6, 7]], [[0, 4, 2], [2, 4, 6]], [[1, 3, 5], [3, 7, 5]]];
+    let triangles = faces.into_iter().chain(more).flatten().collect();
     TriangleMesh::new("box", vertices, triangles).unwrap()
 }
 

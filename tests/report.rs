@@ -50,25 +50,12 @@ fn two_shards_merged_give_the_unsharded_summary_and_gaps_and_conflicts_are_repor
     let path = |name: &str| dir(name).to_str().unwrap().to_string();
     let experiment = |out: &str, shard: &str| {
         let (all, shard_arg) = (path(out), shard.to_string());
-        run_ok(&[
-            "experiment",
-            "--envs",
-            "tabletop",
-            "--tiers",
-            "1",
-            "--policies",
-            "avplug,gridsearch",
-            "--rollouts",
-            "3",
-            "--seed",
-            "9",
-            "--shard",
-            &shard_arg,
-            "--out",
-            &all,
-            "--quiet",
-        ])
-        .0
+        let mut args: Vec<&str> =
+            "experiment --envs tabletop --tiers 1 --policies avplug,gridsearch --rollouts 3 --seed 9 --quiet"
+                .split(' ')
+                .collect();
+        args.extend(["--shard", &shard_arg, "--out", &all]);
+        run_ok(&args).0
     };
     let whole = experiment("all", "0/1");
     // The experiment reports its speed and its figures.

@@ -21,6 +21,13 @@ mod replay {
     use crate::support::{ok, test_scene};
 
     /// Runs `rollout` on the hidden-target scene (a copy in `dir`) with a trace; returns the trace path.
+    /// A traced rollout in a fresh temporary folder (kept alive by the guard).
+    fn traced_rollout_in_temp() -> (tempfile::TempDir, std::path::PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let trace = traced_rollout(dir.path());
+        (dir, trace)
+    }
+
     fn traced_rollout(dir: &Path) -> std::path::PathBuf {
         let scene = dir.join("hidden.toml");
         std::fs::copy(test_scene("hidden"), &scene).unwrap();
@@ -51,8 +58,7 @@ mod replay {
 
     #[test]
     fn the_hidden_target_step_draws_every_panel() {
-        let dir = tempfile::tempdir().unwrap();
-        let trace = traced_rollout(dir.path());
+        let (dir, trace) = traced_rollout_in_temp();
         let header: serde_json::Value =
             serde_json::from_str(std::fs::read_to_string(&trace).unwrap().lines().next().unwrap()).unwrap();
         assert_eq!(header["avplug_trace"], 1);
@@ -75,8 +81,7 @@ mod replay {
 
     #[test]
     fn the_grasp_step_says_which_panels_are_absent() {
-        let dir = tempfile::tempdir().unwrap();
-        let trace = traced_rollout(dir.path());
+        let (dir, trace) = traced_rollout_in_temp();
         let pics = dir.path().join("pics");
         let out = show(&trace, "1", &pics);
         let stdout = ok(&out);
@@ -86,16 +91,14 @@ mod replay {
 
     #[test]
     fn a_step_beyond_the_trace_is_a_clear_error() {
-        let dir = tempfile::tempdir().unwrap();
-        let trace = traced_rollout(dir.path());
+        let (dir, trace) = traced_rollout_in_temp();
         let err = fails(&show(&trace, "7", &dir.path().join("pics")));
         assert!(err.contains("--step 7 is beyond the trace") && err.contains("steps 0 to 1"), "{err}");
     }
 
     #[test]
     fn a_tampered_view_is_reported_as_a_mismatch() {
-        let dir = tempfile::tempdir().unwrap();
-        let trace = traced_rollout(dir.path());
+        let (dir, trace) = traced_rollout_in_temp();
         let text = std::fs::read_to_string(&trace).unwrap();
         let mut lines: Vec<String> = text.lines().map(String::from).collect();
         // The step-1 record: move its observed view by 2 cm.
@@ -111,8 +114,7 @@ mod replay {
 
     #[test]
     fn a_changed_scene_file_is_a_clear_error() {
-        let dir = tempfile::tempdir().unwrap();
-        let trace = traced_rollout(dir.path());
+        let (dir, trace) = traced_rollout_in_temp();
         let scene = dir.path().join("hidden.toml");
         let text = std::fs::read_to_string(&scene).unwrap();
         std::fs::write(&scene, text.replace("x = -0.12", "x = -0.10")).unwrap();

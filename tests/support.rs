@@ -15,7 +15,7 @@ use std::process::{Command, Output};
 use avplug::geometry::mesh::TriangleMesh;
 use avplug::geometry::View;
 use avplug::geometry::{BinaryGrid, Contour, MinkowskiSum, Polygon, PolygonWithHoles, SphericalAngles, ViewSphere};
-use avplug::map::{InsertOptions, OccupancyMap, RayOutcome, UnknownPolicy};
+use avplug::map::{Aabb, InsertOptions, Occupancy, OccupancyMap, RayOutcome, UnknownPolicy};
 use avplug::sensor::{look_at, DepthImage, Intrinsics};
 use avplug::Error;
 use nalgebra::{Point2, Point3, Vector3};
@@ -178,6 +178,34 @@ pub fn box_faces_seen_from(
         }
     }
     points
+}
+
+/// The box cloud with a lone point beside the box, and the workspace box
+/// that excludes that point (in y): `(workspace, lone point, cloud)`.
+pub fn box_cloud_with_outlier() -> (Aabb, Point3<f64>, Vec<Point3<f64>>) {
+    let workspace = Aabb::new(Point3::new(0.5, -0.3, -0.3), Point3::new(1.3, 0.3, 0.3)).unwrap();
+    let lone = Point3::new(FACE_X, 0.605, 0.01);
+    let mut cloud = box_cloud();
+    cloud.push(lone);
+    (workspace, lone, cloud)
+}
+
+/// What a box-cloud insert limited to `workspace` must give (see
+/// [`box_cloud_with_outlier`]): cells before the workspace and the lone point
+/// stay unknown, those inside are carved and hit as usual, and no known cell
+/// lies outside the workspace rounded out to cells.
+pub fn assert_insert_kept_to(bounded: &dyn OccupancyMap, workspace: &Aabb, lone: Point3<f64>) {
+    assert_eq!(bounded.classify(on_axis(0.21)).unwrap(), Occupancy::Unknown);
+    assert_eq!(bounded.classify(lone).unwrap(), Occupancy::Unknown);
+    for x in [0.51, 0.71, 0.93] {
+        assert_eq!(bounded.classify(on_axis(x)).unwrap(), Occupancy::Free, "x = {x}");
+    }
+    assert_eq!(bounded.classify(on_axis(1.01)).unwrap(), Occupancy::Occupied);
+    let everything = Aabb::new(Point3::new(-2.0, -2.0, -2.0), Point3::new(2.0, 2.0, 2.0)).unwrap();
+    let inside = |c: &Point3<f64>| (0..3).all(|i| c[i] >= workspace.min[i] - RES && c[i] <= workspace.max[i] + RES);
+    let leaves = bounded.leaves_in_box(&everything).unwrap();
+    assert!(!leaves.is_empty());
+    assert!(leaves.iter().all(|l| inside(&l.center)));
 }
 
 /// The box faces the sensor sees (only the near face), on a 5 mm grid.
@@ -439,6 +467,20 @@ pub fn revolution(profile: &[(f64, f64)], segments: usize) -> TriangleMesh {
 }
 
 // ---------------------------------------------------------------- bench helpers
+
+/// Planner-like ray queries over the synthetic frame's table: from just
+/// above the worksurface outward over the upper hemisphere (seeded).
+pub fn planner_like_rays(seed: u64, count: usize) -> Vec<(Point3<f64>, Vector3<f64>)> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    (0..count)
+        .map(|_| {
+            let origin = Point3::new(rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2), 0.015);
+            let (polar, azimuth) = (rng.random_range(0.0..85f64.to_radians()), rng.random_range(-1.6..1.6));
+            (origin, Vector3::new(polar.sin() * f64::cos(azimuth), polar.sin() * f64::sin(azimuth), polar.cos()))
+        })
+        .collect()
+}
 
 /// Times inserting `points` seen from `eye` into a fresh map from `new_map`,
 /// one map per iteration made outside the timed part.

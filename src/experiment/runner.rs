@@ -141,14 +141,7 @@ pub fn run_rollout(
     let mut policy = make_policy(kind, setup, sim, target, &initial, seed)?;
     policy.set_inspection(inspect);
     let obstacles = sim.obstacle_caster()?;
-    let mut world = SimWorld::new(
-        sim,
-        obstacles.as_ref(),
-        target.grasps.clone(),
-        setup.oracle,
-        setup.tool,
-        setup.planner.quality_threshold,
-    )?;
+    let mut world = SimWorld::for_setup(sim, obstacles.as_ref(), target, setup)?;
     let mut result =
         rollout(&mut world, policy.as_mut(), initial, crate::planner::RolloutRules::of(&setup.planner), on_record)?;
     let mut names = setup.backends.backends()?.names(setup.planner.location_sums);

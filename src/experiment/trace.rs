@@ -314,14 +314,7 @@ pub fn replay_step(trace: &Trace, step: usize) -> Result<ReplayedStep> {
     policy.set_inspection(true);
     let obstacles = sim.obstacle_caster()?;
     let stop = Cell::new(false);
-    let inner = SimWorld::new(
-        &sim,
-        obstacles.as_ref(),
-        target.grasps.clone(),
-        setup.oracle,
-        setup.tool,
-        setup.planner.quality_threshold,
-    )?;
+    let inner = SimWorld::for_setup(&sim, obstacles.as_ref(), &target, setup)?;
     let mut world = ReplayWorld { inner, observed: 0, step, observation: None, stop: &stop };
 
     // Of the record of `step`: the record, the policy's insight, the occupied voxels.

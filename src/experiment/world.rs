@@ -9,12 +9,13 @@ use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::experiment::runner::RolloutSetup;
 use crate::geometry::SphericalAngles;
 use crate::geometry::View;
 use crate::grasp::gripper::{GroundTruthChecker, GroundTruthParams, ToolModel};
 use crate::grasp::oracle::{oracle_grasps, OracleParams};
 use crate::grasp::{GraspSet, SuctionGrasp};
-use crate::planner::{AttemptOutcome, Workspace, World};
+use crate::planner::{AttemptOutcome, TargetKnowledge, Workspace, World};
 use crate::render::{RayCaster, RenderedFrame};
 use crate::scene::world::{SimFrame, SimScene};
 use crate::sensor::Frame;
@@ -46,6 +47,17 @@ pub struct SimWorld<'a> {
 }
 
 impl<'a> SimWorld<'a> {
+    /// The world of a rollout under `setup`: the oracle, the tool and the
+    /// quality threshold it asks for, with the target's grasp set.
+    pub fn for_setup(
+        sim: &'a SimScene,
+        obstacles: &'a dyn RayCaster,
+        target: &TargetKnowledge,
+        setup: &RolloutSetup,
+    ) -> Result<Self> {
+        Self::new(sim, obstacles, target.grasps.clone(), setup.oracle, setup.tool, setup.planner.quality_threshold)
+    }
+
     /// A world over `sim`, whose `obstacles` caster holds everything but the
     /// target ([`SimScene::obstacle_caster`]); `grasps` is the target's grasp set.
     pub fn new(

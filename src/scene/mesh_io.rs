@@ -233,8 +233,13 @@ fn read_obj(path: &Path) -> Result<RawMesh> {
             triangles.push([t[0] as usize + offset, t[1] as usize + offset, t[2] as usize + offset]);
         }
     }
+    with_faces(path, "OBJ file has no faces", vertices, triangles)
+}
+
+/// The mesh read from `path`, or `empty` as its error when it has no triangle.
+fn with_faces(path: &Path, empty: &str, vertices: Vec<Point3<f64>>, triangles: Vec<[usize; 3]>) -> Result<RawMesh> {
     if triangles.is_empty() {
-        return Err(Error::bad_file(path, "OBJ file has no faces"));
+        return Err(Error::bad_file(path, empty));
     }
     Ok((vertices, triangles))
 }
@@ -245,10 +250,7 @@ fn read_stl(path: &Path) -> Result<RawMesh> {
     let stl = stl_io::read_stl(&mut reader).map_err(|e| Error::bad_file(path, format!("cannot parse STL: {e}")))?;
     let vertices = stl.vertices.iter().map(|v| Point3::new(v[0] as f64, v[1] as f64, v[2] as f64)).collect();
     let triangles: Vec<[usize; 3]> = stl.faces.iter().map(|f| f.vertices).collect();
-    if triangles.is_empty() {
-        return Err(Error::bad_file(path, "STL file has no facets"));
-    }
-    Ok((vertices, triangles))
+    with_faces(path, "STL file has no facets", vertices, triangles)
 }
 
 fn read_ply(path: &Path) -> Result<RawMesh> {
@@ -306,8 +308,5 @@ fn read_ply(path: &Path) -> Result<RawMesh> {
             triangles.push([indices[0] as usize, indices[j] as usize, indices[j + 1] as usize]);
         }
     }
-    if triangles.is_empty() {
-        return Err(Error::bad_file(path, "PLY file has no faces"));
-    }
-    Ok((vertices, triangles))
+    with_faces(path, "PLY file has no faces", vertices, triangles)
 }

@@ -249,18 +249,22 @@ fn resample(points: &[(f64, f64)], max_step: f64) -> Vec<(f64, f64)> {
     out
 }
 
+/// The cubic Hermite basis at `t` in [0, 1]: the weights of `p0`, `m0`, `p1`, `m1`.
+fn hermite_basis(t: f64) -> (f64, f64, f64, f64) {
+    (
+        2.0 * t.powi(3) - 3.0 * t * t + 1.0,
+        t.powi(3) - 2.0 * t * t + t,
+        -2.0 * t.powi(3) + 3.0 * t * t,
+        t.powi(3) - t * t,
+    )
+}
+
 /// Cubic Hermite curve from `p0` (tangent `m0`) to `p1` (tangent `m1`),
 /// `pieces` segments, without its first point.
 fn hermite2(p0: (f64, f64), m0: (f64, f64), p1: (f64, f64), m1: (f64, f64), pieces: usize) -> Vec<(f64, f64)> {
     (1..=pieces)
         .map(|k| {
-            let t = k as f64 / pieces as f64;
-            let (h00, h10, h01, h11) = (
-                2.0 * t.powi(3) - 3.0 * t * t + 1.0,
-                t.powi(3) - 2.0 * t * t + t,
-                -2.0 * t.powi(3) + 3.0 * t * t,
-                t.powi(3) - t * t,
-            );
+            let (h00, h10, h01, h11) = hermite_basis(k as f64 / pieces as f64);
             (h00 * p0.0 + h10 * m0.0 + h01 * p1.0 + h11 * m1.0, h00 * p0.1 + h10 * m0.1 + h01 * p1.1 + h11 * m1.1)
         })
         .collect()
@@ -269,13 +273,7 @@ fn hermite2(p0: (f64, f64), m0: (f64, f64), p1: (f64, f64), m1: (f64, f64), piec
 fn hermite3(p0: Point3<f64>, m0: Vector3<f64>, p1: Point3<f64>, m1: Vector3<f64>, pieces: usize) -> Vec<Point3<f64>> {
     (1..=pieces)
         .map(|k| {
-            let t = k as f64 / pieces as f64;
-            let (h00, h10, h01, h11) = (
-                2.0 * t.powi(3) - 3.0 * t * t + 1.0,
-                t.powi(3) - 2.0 * t * t + t,
-                -2.0 * t.powi(3) + 3.0 * t * t,
-                t.powi(3) - t * t,
-            );
+            let (h00, h10, h01, h11) = hermite_basis(k as f64 / pieces as f64);
             Point3::from(h00 * p0.coords + h10 * m0 + h01 * p1.coords + h11 * m1)
         })
         .collect()
