@@ -886,10 +886,10 @@ mod error_agreement {
                 ]
             })
             .collect();
-        let fills: [&dyn Fn(usize, usize, &[Polygon]) -> avplug::Result<BinaryGrid>; 2] =
-            [&|w, h, ps| n.fill_polygons(w, h, ps), &|w, h, ps| p.fill_polygons(w, h, ps)];
-        let hulls: [&dyn Fn(&[Point2<f64>]) -> avplug::Result<Polygon>; 2] =
-            [&|ps| n.convex_hull(ps), &|ps| p.convex_hull(ps)];
+        type Fill<'a> = &'a dyn Fn(usize, usize, &[Polygon]) -> avplug::Result<BinaryGrid>;
+        type Hull<'a> = &'a dyn Fn(&[Point2<f64>]) -> avplug::Result<Polygon>;
+        let fills: [Fill; 2] = [&|w, h, ps| n.fill_polygons(w, h, ps), &|w, h, ps| p.fill_polygons(w, h, ps)];
+        let hulls: [Hull; 2] = [&|ps| n.convex_hull(ps), &|ps| p.convex_hull(ps)];
         for (k, (fill, hull)) in fills.iter().zip(hulls).enumerate() {
             answers[k].extend([
                 what(fill(0, 4, &[tri.clone()])),

@@ -398,7 +398,9 @@ pub fn write_figures(dir: &Path, rows: &[RolloutRow]) -> Result<Vec<PathBuf>> {
     let cells = Cells::of(rows);
     let size = (PANEL.0 * cells.tiers.len() as u32, TITLE_BAND + PANEL.1 * cells.envs.len() as u32);
     let mut written = Vec::new();
-    let distributions: [(&str, &str, fn(&RolloutRow) -> f64, bool, &str); 2] = [
+    // (file, title, value, discrete, axis label)
+    type Distribution<'a> = (&'a str, &'a str, fn(&RolloutRow) -> f64, bool, &'a str);
+    let distributions: [Distribution; 2] = [
         (
             STEPS_FIGURE,
             "Steps to success of successful rollouts (cf. the paper's Fig. 5; own axis per policy)",

@@ -6,7 +6,8 @@ use crate::{Error, Result};
 
 /// Runs every bridge's known-answer check.
 pub fn run() -> Vec<BridgeCheck> {
-    let checks: [(&'static str, fn() -> Result<String>); 4] =
+    type Check = fn() -> Result<String>;
+    let checks: [(&'static str, Check); 4] =
         [("octomap", check_octomap), ("cgal", check_cgal), ("opencv", check_opencv), ("embree", check_embree)];
     checks.into_iter().map(|(library, check)| BridgeCheck { library, outcome: check() }).collect()
 }
