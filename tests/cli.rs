@@ -329,3 +329,32 @@ fn cli_rejects_bad_scene_files_and_arguments_clearly() {
         }
     }
 }
+
+/// `rollout --json` names the implementation of every component that ran:
+/// the pure set runs no native code, and `location_sums = "polygon"` sends
+/// the location estimate through the set's Minkowski backend.
+#[test]
+fn rollout_json_reports_the_backends_that_ran() {
+    let scene = test_scene("hidden");
+    let backends_of = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["rollout", scene.as_str(), "--initial", "60,0", "--json"];
+        args.extend_from_slice(extra);
+        let json: serde_json::Value = serde_json::from_str(&ok(&avplug(&args))).expect("rollout JSON");
+        json["backends"].clone()
+    };
+    let pure = serde_json::json!({"map": "voxel", "contours": "imageproc", "minkowski": "decomposed", "ray_caster": "parry3d"});
+    assert_eq!(backends_of(&["--backends", "pure"]), pure);
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("polygon.toml");
+    write(&config, "location_sums = \"polygon\"\n");
+    let polygon_pure = backends_of(&["--backends", "pure", "--config", config.to_str().unwrap()]);
+    assert_eq!(polygon_pure["minkowski"], "i_overlay");
+    if cfg!(feature = "native") {
+        let native = serde_json::json!({"map": "octomap", "contours": "opencv", "minkowski": "decomposed", "ray_caster": "embree"});
+        assert_eq!(backends_of(&[]), native);
+        assert_eq!(backends_of(&["--config", config.to_str().unwrap()])["minkowski"], "cgal");
+    } else {
+        assert_eq!(backends_of(&[]), pure);
+        assert!(!fails(&avplug(&["rollout", scene.as_str(), "--backends", "native"])).is_empty());
+    }
+}

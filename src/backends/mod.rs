@@ -119,7 +119,7 @@ impl Backends {
             map: self.maps.name().into(),
             contours: self.contours.name().into(),
             minkowski: sums.implementation(self.minkowski.as_ref()).into(),
-            ray_caster: self.ray_casters.name().into(),
+            ray_caster: Some(self.ray_casters.name().into()),
         }
     }
 }
@@ -129,13 +129,15 @@ impl Backends {
 pub struct BackendNames {
     /// Occupancy map ("octomap", "voxel").
     pub map: String,
-    /// Contours and morphology ("opencv", "rust").
+    /// Contours and morphology ("opencv", "imageproc").
     pub contours: String,
     /// Minkowski sums of the location estimate ("cgal", "i_overlay", or
     /// "decomposed" for the exact decomposed fill, which runs no backend).
     pub minkowski: String,
-    /// Ray casting ("embree", "bvh").
-    pub ray_caster: String,
+    /// Ray casting and depth rendering ("embree", "parry3d"); `None` where
+    /// nothing was rendered (planning from recorded frames).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ray_caster: Option<String>,
 }
 
 /// Versions of the linked native libraries, as `(library, version)`; empty

@@ -145,7 +145,7 @@ pub fn run_rollout(
     let mut result =
         rollout(&mut world, policy.as_mut(), initial, crate::planner::RolloutRules::of(&setup.planner), on_record)?;
     let mut names = setup.backends.backends()?.names(setup.planner.location_sums);
-    names.ray_caster = sim.ray_casters().name().into();
+    names.ray_caster = Some(sim.ray_casters().name().into());
     result.backends = Some(names);
     Ok(result)
 }

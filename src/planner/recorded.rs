@@ -158,7 +158,8 @@ pub fn plan_frames(
         return Err(Error::invalid("frames", "no frames to plan on"));
     }
     let backends = setup.backends.backends()?;
-    let names = backends.names(setup.planner.location_sums);
+    // Recorded frames need no rendering: no ray caster runs.
+    let names = BackendNames { ray_caster: None, ..backends.names(setup.planner.location_sums) };
     let mut policy = Avplug::new(
         setup.planner.clone(),
         workspace,
