@@ -12,7 +12,6 @@ use avplug::sensor::frames::read_frame;
 use nalgebra::Point3;
 
 use crate::scene_files::GOOD_OBJECT;
-#[cfg(feature = "native")]
 use crate::support::test_scene;
 use crate::support::{avplug, fails, ok, repo, stderr, write};
 
