@@ -2,7 +2,7 @@
 //!
 //! The planner turns the occupied cells of the worksurface slice into a
 //! [`BinaryGrid`], traces its contours ([`ContourTracer`], e.g.
-//! [`OpenCvContours`]), maps them to metric polygons with holes
+//! `backends::native::OpenCvContours`), maps them to metric polygons with holes
 //! ([`regions_from_contours`]) and, where a contour is not simple (1-cell
 //! spurs, diagonal pinches, 1-cell-wide walls), smooths the grid by erosion
 //! and dilation until it is ([`simple_regions`]). The regions then go into

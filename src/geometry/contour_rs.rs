@@ -25,7 +25,7 @@
 //!   at vertex y rounded to cells). Later OpenCV releases changed how edges
 //!   leaving the grid are clipped; this follows the release the native
 //!   backend links (4.6, Debian 12).
-//! * [`ContourTracer::convex_hull`]: Andrew's monotone chain with exact
+//! * [`PureContours::convex_hull`]: Andrew's monotone chain with exact
 //!   orientation tests; counter-clockwise (y up), strictly convex vertices.
 //!
 //! Inputs are validated as the OpenCV shim does, with the same error names.

@@ -28,7 +28,7 @@ fn native(e: cxx::Exception) -> Error {
 ///   touching the border is not eroded from that side. Results are 0/1.
 ///   Kernel sizes run from 1 to `2 * max(width, height) + 1` (a larger
 ///   kernel spans the grid from every cell anyway); 0 iterations copy.
-/// * [`ContourTracer::fill_polygons`]: pixel coordinates with cell centres
+/// * [`OpenCvContours::fill_polygons`]: pixel coordinates with cell centres
 ///   at integers (the coordinates of [`Contour`] points), vertices passed
 ///   to OpenCV in fixed point with 1/256 cell precision. All polygons are
 ///   filled together with OpenCV's scan-line rule, which is even-odd (a
@@ -38,7 +38,7 @@ fn native(e: cxx::Exception) -> Error {
 ///   8, one from 0.6 to 8.6 columns 1 to 9), so filling a traced contour
 ///   gives back its cells and a filled polygon covers about half a cell
 ///   more than its area all round.
-/// * [`ContourTracer::convex_hull`] runs on single-precision copies and
+/// * [`OpenCvContours::convex_hull`] runs on single-precision copies and
 ///   returns the original points, counter-clockwise (y up), with every
 ///   vertex strictly convex in exact arithmetic. Fewer than three
 ///   non-collinear points are an error.
