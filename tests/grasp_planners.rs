@@ -168,10 +168,7 @@ fn oracle_on_the_light_bulb_returns_high_quality_grasps_from_above_and_the_side(
 /// A depth image of a plane through `(0, 0, depth)` with unit normal `n`
 /// (camera frame), masked where `mask(u, v)`.
 fn plane_image(
-    intrinsics: &Intrinsics,
-    depth: f64,
-    n: Vector3<f64>,
-    mask: impl Fn(usize, usize) -> bool,
+    intrinsics: &Intrinsics, depth: f64, n: Vector3<f64>, mask: impl Fn(usize, usize) -> bool,
 ) -> (DepthImage, Vec<bool>) {
     let (w, h) = (intrinsics.width, intrinsics.height);
     let mut d = vec![0.0f32; w * h];
@@ -534,11 +531,7 @@ mod octree {
     /// it), observed from above and two oblique views; grasps on its top
     /// tilted by up to `max_tilt_deg`.
     fn clutter_disagreement(
-        seed: u64,
-        res: f64,
-        tool: ToolModel,
-        min_gap: f64,
-        max_tilt_deg: f64,
+        seed: u64, res: f64, tool: ToolModel, min_gap: f64, max_tilt_deg: f64,
     ) -> CheckDisagreement {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let target = block([-0.015, -0.015, 0.0], [0.015, 0.015, 0.06]);

@@ -152,10 +152,7 @@ pub fn box_max() -> Point3<f64> {
 /// Points on the faces of the box `[min, max]` that face `origin`, on a grid
 /// of `spacing` (edges included).
 pub fn box_faces_seen_from(
-    origin: &Point3<f64>,
-    min: &Point3<f64>,
-    max: &Point3<f64>,
-    spacing: f64,
+    origin: &Point3<f64>, min: &Point3<f64>, max: &Point3<f64>, spacing: f64,
 ) -> Vec<Point3<f64>> {
     let mut points = Vec::new();
     for axis in 0..3 {
@@ -485,10 +482,7 @@ pub fn planner_like_rays(seed: u64, count: usize) -> Vec<(Point3<f64>, Vector3<f
 /// Times inserting `points` seen from `eye` into a fresh map from `new_map`,
 /// one map per iteration made outside the timed part.
 pub fn bench_insert<M: OccupancyMap>(
-    b: &mut criterion::Bencher,
-    new_map: impl Fn() -> M,
-    points: &[Point3<f64>],
-    eye: Point3<f64>,
+    b: &mut criterion::Bencher, new_map: impl Fn() -> M, points: &[Point3<f64>], eye: Point3<f64>,
     options: &InsertOptions,
 ) {
     b.iter_batched(

@@ -124,7 +124,9 @@ impl Backends {
     }
 }
 
-/// The implementation that ran each component, as reports print it.
+/// The implementation of each component a run was given, as reports print
+/// it. AVPLUG and its visibility variant run all four; GridSearch runs only
+/// the map and the ray caster.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct BackendNames {
     /// Occupancy map ("octomap", "voxel").

@@ -136,11 +136,7 @@ impl BatchSpec {
 /// samples it under `setup` (which decides feasibility), with the seed its
 /// rollouts use.
 pub fn cell_scene(
-    spec: &BatchSpec,
-    setup: &RolloutSetup,
-    env: EnvironmentKind,
-    tier: u32,
-    index: usize,
+    spec: &BatchSpec, setup: &RolloutSetup, env: EnvironmentKind, tier: u32, index: usize,
 ) -> Result<(Scene, u64)> {
     let seed = derive_seed(spec.seed, &[env as u64, u64::from(tier), index as u64]);
     let cache = Mutex::new(Vec::new());
@@ -155,10 +151,7 @@ type TargetCache = Mutex<Vec<(String, TargetKnowledge)>>;
 /// The job's scene, ready to run, with its target's knowledge, the seed it
 /// was sampled with and how many infeasible scenes it replaced.
 fn job_sim(
-    spec: &BatchSpec,
-    setup: &RolloutSetup,
-    job: &Job,
-    targets: &TargetCache,
+    spec: &BatchSpec, setup: &RolloutSetup, job: &Job, targets: &TargetCache,
 ) -> Result<(SimScene, TargetKnowledge, u64, usize)> {
     for redraw in 0..=MAX_FEASIBILITY_REDRAWS {
         let attempt = if redraw == 0 {
@@ -283,10 +276,7 @@ pub trait Progress: Sync {
 /// Runs the batch, appending to `rows_path`; rollouts already recorded there
 /// are not run again. Returns every row of the batch (old and new), in job order.
 pub fn run_batch(
-    spec: &BatchSpec,
-    setup: &RolloutSetup,
-    rows_path: &Path,
-    progress: &dyn Progress,
+    spec: &BatchSpec, setup: &RolloutSetup, rows_path: &Path, progress: &dyn Progress,
 ) -> Result<Vec<RolloutRow>> {
     if spec.shard.1 == 0 || spec.shard.0 >= spec.shard.1 {
         return Err(Error::invalid("shard", format!("{}/{} (need I/N with I < N)", spec.shard.0, spec.shard.1)));

@@ -36,10 +36,7 @@ pub struct RolloutSummary {
 /// `setups` (a user may swap the setups' backends) and compares steps,
 /// success and the chosen views.
 pub fn compare_rollouts(
-    scenes: &[(Scene, u64)],
-    kind: PolicyKind,
-    setups: [&RolloutSetup; 2],
-    tol: &Tolerances,
+    scenes: &[(Scene, u64)], kind: PolicyKind, setups: [&RolloutSetup; 2], tol: &Tolerances,
 ) -> Result<(ComponentReport, Vec<[RolloutSummary; 2]>)> {
     let mut pairs = Vec::new();
     for (scene, seed) in scenes {

@@ -184,9 +184,7 @@ fn histogram(values: &[f64], discrete: bool) -> (f64, f64, Vec<usize>) {
 
 /// The largest font size up to `max` at which `text` fits across `area`.
 fn fitted_size<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    text: &str,
-    max: u32,
+    area: &DrawingArea<DB, Shift>, text: &str, max: u32,
 ) -> std::result::Result<u32, String> {
     let width = area.dim_in_pixel().0;
     let mut size = max;
@@ -202,12 +200,7 @@ fn fitted_size<DB: DrawingBackend>(
 
 /// One policy's histogram in `area`.
 fn draw_histogram<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    policy: &str,
-    color: RGBColor,
-    run: usize,
-    successes: &[f64],
-    discrete: bool,
+    area: &DrawingArea<DB, Shift>, policy: &str, color: RGBColor, run: usize, successes: &[f64], discrete: bool,
     x_desc: &str,
 ) -> DrawResult {
     let mut sorted = successes.to_vec();
@@ -264,11 +257,7 @@ fn draw_histogram<DB: DrawingBackend>(
 
 /// A distribution figure: a panel per (env, tier), a histogram per policy.
 fn draw_distributions<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    cells: &Cells,
-    title: &str,
-    value: fn(&RolloutRow) -> f64,
-    discrete: bool,
+    root: &DrawingArea<DB, Shift>, cells: &Cells, title: &str, value: fn(&RolloutRow) -> f64, discrete: bool,
     x_desc: &str,
 ) -> DrawResult {
     root.fill(&WHITE).map_err(msg)?;
@@ -361,9 +350,7 @@ fn draw_success<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, cells: &Cells
 
 /// Draws one figure into `stem` with both formats' extensions.
 fn write_both(
-    stem: &Path,
-    size: (u32, u32),
-    draw_png: impl Fn(&DrawingArea<BitMapBackend<'_>, Shift>) -> DrawResult,
+    stem: &Path, size: (u32, u32), draw_png: impl Fn(&DrawingArea<BitMapBackend<'_>, Shift>) -> DrawResult,
     draw_svg: impl Fn(&DrawingArea<SVGBackend<'_>, Shift>) -> DrawResult,
 ) -> Result<Vec<PathBuf>> {
     plot::ensure_fonts()?;

@@ -95,12 +95,7 @@ pub fn prepare_target(sim: &SimScene, setup: &RolloutSetup) -> Result<TargetKnow
 
 /// A fresh policy of `kind` for a scene.
 pub fn make_policy(
-    kind: PolicyKind,
-    setup: &RolloutSetup,
-    sim: &SimScene,
-    target: &TargetKnowledge,
-    initial: &View,
-    seed: u64,
+    kind: PolicyKind, setup: &RolloutSetup, sim: &SimScene, target: &TargetKnowledge, initial: &View, seed: u64,
 ) -> Result<Box<dyn Policy>> {
     let workspace = workspace_of(sim)?;
     let backends = setup.backends.backends()?;
@@ -125,14 +120,8 @@ pub fn make_policy(
 /// AVPLUG's step internals; the decisions are the same either way.
 #[allow(clippy::too_many_arguments)]
 pub fn run_rollout(
-    sim: &SimScene,
-    kind: PolicyKind,
-    setup: &RolloutSetup,
-    target: &TargetKnowledge,
-    seed: u64,
-    initial: Option<View>,
-    inspect: bool,
-    on_record: impl FnMut(&StepRecord, &dyn Policy),
+    sim: &SimScene, kind: PolicyKind, setup: &RolloutSetup, target: &TargetKnowledge, seed: u64, initial: Option<View>,
+    inspect: bool, on_record: impl FnMut(&StepRecord, &dyn Policy),
 ) -> Result<RolloutResult> {
     let initial = match initial {
         Some(v) => v,

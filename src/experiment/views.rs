@@ -67,10 +67,7 @@ pub struct ViewJudge<'a> {
 impl<'a> ViewJudge<'a> {
     /// A judge over `sim` with its `obstacles` caster ([`SimScene::obstacle_caster`]).
     pub fn new(
-        sim: &'a SimScene,
-        obstacles: &'a dyn crate::render::RayCaster,
-        setup: &RolloutSetup,
-        target: &TargetKnowledge,
+        sim: &'a SimScene, obstacles: &'a dyn crate::render::RayCaster, setup: &RolloutSetup, target: &TargetKnowledge,
     ) -> Result<Self> {
         let world = SimWorld::new(
             sim,
@@ -166,11 +163,7 @@ pub struct InitialView {
 /// [`InitialViewDraw::Occluded`], the first non-graspable view of a seeded
 /// shuffle of the grid (so only as many views are rendered as needed).
 pub fn draw_initial_view(
-    sim: &SimScene,
-    setup: &RolloutSetup,
-    target: &TargetKnowledge,
-    draw: InitialViewDraw,
-    seed: u64,
+    sim: &SimScene, setup: &RolloutSetup, target: &TargetKnowledge, draw: InitialViewDraw, seed: u64,
 ) -> Result<InitialView> {
     let workspace = workspace_of(sim)?;
     let uniform = InitialView {

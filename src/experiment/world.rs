@@ -50,10 +50,7 @@ impl<'a> SimWorld<'a> {
     /// The world of a rollout under `setup`: the oracle, the tool and the
     /// quality threshold it asks for, with the target's grasp set.
     pub fn for_setup(
-        sim: &'a SimScene,
-        obstacles: &'a dyn RayCaster,
-        target: &TargetKnowledge,
-        setup: &RolloutSetup,
+        sim: &'a SimScene, obstacles: &'a dyn RayCaster, target: &TargetKnowledge, setup: &RolloutSetup,
     ) -> Result<Self> {
         Self::new(sim, obstacles, target.grasps.clone(), setup.oracle, setup.tool, setup.planner.quality_threshold)
     }
@@ -61,11 +58,7 @@ impl<'a> SimWorld<'a> {
     /// A world over `sim`, whose `obstacles` caster holds everything but the
     /// target ([`SimScene::obstacle_caster`]); `grasps` is the target's grasp set.
     pub fn new(
-        sim: &'a SimScene,
-        obstacles: &'a dyn RayCaster,
-        grasps: Arc<GraspSet>,
-        oracle: OracleParams,
-        tool: ToolModel,
+        sim: &'a SimScene, obstacles: &'a dyn RayCaster, grasps: Arc<GraspSet>, oracle: OracleParams, tool: ToolModel,
         quality_threshold: f64,
     ) -> Result<Self> {
         let scene = sim.scene();

@@ -23,9 +23,7 @@ pub(crate) mod ffi {
         /// lengths in `region_ring_lengths`) with the convex polygon `convex_xy`.
         /// Throws `invalid input: ...` on any invalid ring.
         fn minkowski_sum_with_convex(
-            region_xy: &[f64],
-            region_ring_lengths: &[usize],
-            convex_xy: &[f64],
+            region_xy: &[f64], region_ring_lengths: &[usize], convex_xy: &[f64],
         ) -> Result<FlatPolygonsWithHoles>;
     }
 }

@@ -38,10 +38,7 @@ pub(crate) mod ffi {
         /// Copies a triangle mesh (3 floats per vertex, 3 indices per
         /// triangle) into the scene under `geometry_id`.
         fn attach_triangle_mesh(
-            self: Pin<&mut Scene>,
-            geometry_id: u32,
-            vertices: &[f32],
-            indices: &[u32],
+            self: Pin<&mut Scene>, geometry_id: u32, vertices: &[f32], indices: &[u32],
         ) -> Result<()>;
         /// Builds the acceleration structure; queries need it.
         fn commit(self: Pin<&mut Scene>) -> Result<()>;
@@ -50,11 +47,7 @@ pub(crate) mod ffi {
         /// direction, t_far); misses have distance +inf and id `u32::MAX`,
         /// normals are raw geometric normals (3 floats per ray).
         fn intersect(
-            self: &Scene,
-            rays: &[f32],
-            distance: &mut [f32],
-            geometry_id: &mut [u32],
-            primitive_id: &mut [u32],
+            self: &Scene, rays: &[f32], distance: &mut [f32], geometry_id: &mut [u32], primitive_id: &mut [u32],
             normal: &mut [f32],
         ) -> Result<()>;
         /// 1 where a ray's segment meets a surface, else 0.
@@ -63,12 +56,7 @@ pub(crate) mod ffi {
         fn packet_width(self: &Scene) -> u32;
         /// Rows `[row_begin, row_end)` of a planar-depth and id render.
         fn render_rows(
-            self: &Scene,
-            camera: &PinholeCamera,
-            row_begin: u32,
-            row_end: u32,
-            depth: &mut [f32],
-            ids: &mut [u32],
+            self: &Scene, camera: &PinholeCamera, row_begin: u32, row_end: u32, depth: &mut [f32], ids: &mut [u32],
         ) -> Result<()>;
     }
 }

@@ -93,11 +93,7 @@ pub(crate) mod ffi {
         fn classify(self: &Tree, xyz: &[f64], labels: &mut [i8]) -> Result<()>;
         /// One `castRay` with `maxRange = max_range` (> 0).
         fn cast_ray(
-            self: &Tree,
-            origin: &Vec3,
-            direction: &Vec3,
-            ignore_unknown: bool,
-            max_range: f64,
+            self: &Tree, origin: &Vec3, direction: &Vec3, ignore_unknown: bool, max_range: f64,
         ) -> Result<RayReport>;
         /// Every leaf `begin_leafs_bbx(min, max)` visits.
         fn leaves_in_box(self: &Tree, min: &Vec3, max: &Vec3) -> Result<Vec<LeafReport>>;

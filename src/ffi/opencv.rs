@@ -64,13 +64,7 @@ pub(crate) mod ffi {
         /// with `cv::getStructuringElement(shape, size x size)`, `iterations` times.
         #[allow(clippy::too_many_arguments)]
         fn morphology(
-            src: &[u8],
-            dst: &mut [u8],
-            width: usize,
-            height: usize,
-            op: MorphOp,
-            shape: KernelShape,
-            size: usize,
+            src: &[u8], dst: &mut [u8], width: usize, height: usize, op: MorphOp, shape: KernelShape, size: usize,
             iterations: usize,
         ) -> Result<()>;
 

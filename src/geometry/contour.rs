@@ -142,9 +142,7 @@ fn without_straight_runs(points: &[(i32, i32)]) -> Vec<(i32, i32)> {
 /// not a hole) with the holes whose parent it is, mapped as in
 /// [`Contour::to_polygon`]. Errors on a hole without a valid outer parent.
 pub fn regions_from_contours(
-    contours: &[Contour],
-    cell_size: f64,
-    origin: Point2<f64>,
+    contours: &[Contour], cell_size: f64, origin: Point2<f64>,
 ) -> Result<Vec<PolygonWithHoles>> {
     check_frame(cell_size, origin)?;
     let mut slot: Vec<Option<usize>> = vec![None; contours.len()];
@@ -211,13 +209,8 @@ pub struct TracedRegions {
 /// not simple after `max_rounds` rounds. Components that vanish under
 /// smoothing are dropped.
 pub fn simple_regions(
-    tracer: &dyn ContourTracer,
-    grid: &BinaryGrid,
-    cell_size: f64,
-    origin: Point2<f64>,
-    smoothing: Smoothing,
-    kernel: Kernel,
-    max_rounds: usize,
+    tracer: &dyn ContourTracer, grid: &BinaryGrid, cell_size: f64, origin: Point2<f64>, smoothing: Smoothing,
+    kernel: Kernel, max_rounds: usize,
 ) -> Result<TracedRegions> {
     check_frame(cell_size, origin)?;
     let mut current = grid.clone();

@@ -120,11 +120,7 @@ impl SumFill {
     /// Both strategies give the same cells up to floating-point rounding of
     /// the sum's boundary.
     pub fn fill(
-        self,
-        backend: &dyn MinkowskiSum,
-        grid: &mut BinaryGrid,
-        region: &PolygonWithHoles,
-        convex: &Polygon,
+        self, backend: &dyn MinkowskiSum, grid: &mut BinaryGrid, region: &PolygonWithHoles, convex: &Polygon,
     ) -> Result<()> {
         match self {
             SumFill::Decomposed => {

@@ -134,11 +134,7 @@ fn fit_plane(points: &[Vector3<f64>]) -> Option<(Vector3<f64>, Vector3<f64>, f64
 /// Grasps on the target from one depth image: `mask[i]` marks the target's
 /// pixels; `world_from_camera` places the results in the world. Best first.
 pub fn plan_depth_grasps(
-    depth: &DepthImage,
-    mask: &[bool],
-    intrinsics: &Intrinsics,
-    world_from_camera: &Isometry3<f64>,
-    cup: &SuctionCup,
+    depth: &DepthImage, mask: &[bool], intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>, cup: &SuctionCup,
     params: &DepthPlannerParams,
 ) -> Result<Vec<DepthGrasp>> {
     params.validate()?;

@@ -253,10 +253,7 @@ impl<'a> GroundTruthChecker<'a> {
     /// A checker for a scene: `obstacles` (everything but the target) and the
     /// target's mesh already placed in the world.
     pub fn new(
-        obstacles: &'a dyn RayCaster,
-        target_world: &TriangleMesh,
-        tool: ToolModel,
-        params: GroundTruthParams,
+        obstacles: &'a dyn RayCaster, target_world: &TriangleMesh, tool: ToolModel, params: GroundTruthParams,
     ) -> Result<Self> {
         tool.validate()?;
         params.validate()?;
@@ -447,10 +444,7 @@ impl Default for OctreeRayParams {
 /// occupied ones do). Returns the map's answer: [`RayOutcome::Clear`] means
 /// the grasp is declared collision-free.
 pub fn octree_ray_check(
-    map: &dyn OccupancyMap,
-    contact: &Point3<f64>,
-    approach: &Vector3<f64>,
-    params: &OctreeRayParams,
+    map: &dyn OccupancyMap, contact: &Point3<f64>, approach: &Vector3<f64>, params: &OctreeRayParams,
 ) -> Result<RayOutcome> {
     let a = unit_approach(contact, approach)?;
     if !(params.start_offset_voxels.is_finite() && params.start_offset_voxels >= 0.0) {
@@ -531,10 +525,7 @@ impl PointCloudChecker {
     /// A checker over observed world points; `is_target[i]` marks points of
     /// the target's mask (same length as `points`).
     pub fn new(
-        points: Vec<Point3<f64>>,
-        is_target: Vec<bool>,
-        tool: ToolModel,
-        params: PointCloudCheckParams,
+        points: Vec<Point3<f64>>, is_target: Vec<bool>, tool: ToolModel, params: PointCloudCheckParams,
     ) -> Result<Self> {
         tool.validate()?;
         if points.len() != is_target.len() {
@@ -673,11 +664,8 @@ pub struct CheckDisagreement {
 /// Runs the ground truth and both predicted checks on every `(contact,
 /// approach)` grasp (world frame) and tallies the disagreements.
 pub fn compare_checks(
-    grasps: &[(Point3<f64>, Vector3<f64>)],
-    truth: &GroundTruthChecker<'_>,
-    map: &dyn OccupancyMap,
-    octree: &OctreeRayParams,
-    cloud: &PointCloudChecker,
+    grasps: &[(Point3<f64>, Vector3<f64>)], truth: &GroundTruthChecker<'_>, map: &dyn OccupancyMap,
+    octree: &OctreeRayParams, cloud: &PointCloudChecker,
 ) -> Result<CheckDisagreement> {
     let mut out = CheckDisagreement::default();
     for (c, a) in grasps {

@@ -180,9 +180,7 @@ impl SuctionModel {
     /// here). The contact is first projected onto the surface along the
     /// approach.
     pub fn seal(
-        &self,
-        contact: &Point3<f64>,
-        approach: &Vector3<f64>,
+        &self, contact: &Point3<f64>, approach: &Vector3<f64>,
     ) -> Result<std::result::Result<Seal, SealFailure>> {
         let a = unit_approach(approach)?;
         ensure_finite("grasp contact", contact.coords.as_slice())?;
@@ -197,11 +195,7 @@ impl SuctionModel {
 
     /// Core of [`SuctionModel::seal`] on a unit approach; fills `ring`.
     fn seal_inner(
-        &self,
-        contact: &Point3<f64>,
-        a: &Vector3<f64>,
-        frame: &Frame,
-        ring: &mut [Point3<f64>; MAX_VERTICES],
+        &self, contact: &Point3<f64>, a: &Vector3<f64>, frame: &Frame, ring: &mut [Point3<f64>; MAX_VERTICES],
         diagnose: bool,
     ) -> std::result::Result<(Point3<f64>, f64), SealFailure> {
         let p = self.project_contact(contact, a)?;
@@ -211,9 +205,7 @@ impl SuctionModel {
 
     /// The contact: where the approach line through `contact` meets the surface.
     fn project_contact(
-        &self,
-        contact: &Point3<f64>,
-        a: &Vector3<f64>,
+        &self, contact: &Point3<f64>, a: &Vector3<f64>,
     ) -> std::result::Result<Point3<f64>, SealFailure> {
         let back = self.back_off();
         let origin = contact - a * back;
@@ -229,12 +221,7 @@ impl SuctionModel {
     /// soon as both its ends are known, so a failing sample stops early) and
     /// the cone; returns the largest strain.
     fn seal_ring(
-        &self,
-        p: &Point3<f64>,
-        a: &Vector3<f64>,
-        frame: &Frame,
-        ring: &mut [Point3<f64>; MAX_VERTICES],
-        diagnose: bool,
+        &self, p: &Point3<f64>, a: &Vector3<f64>, frame: &Frame, ring: &mut [Point3<f64>; MAX_VERTICES], diagnose: bool,
     ) -> std::result::Result<f64, SealFailure> {
         let cup = &self.cup;
         let (h, r, limit) = (cup.cone_height_m, cup.radius_m, cup.max_spring_strain);
@@ -295,11 +282,7 @@ impl SuctionModel {
     /// Tells a perimeter vertex with no surface within the strain limit's
     /// reach from one whose surface is there but too far (for [`SuctionModel::seal`]'s report).
     fn classify_ring_miss(
-        &self,
-        contact: &Point3<f64>,
-        q: &Point3<f64>,
-        a: &Vector3<f64>,
-        vertex: usize,
+        &self, contact: &Point3<f64>, q: &Point3<f64>, a: &Vector3<f64>, vertex: usize,
     ) -> SealFailure {
         let back = self.back_off();
         let origin = q - a * back;
@@ -322,11 +305,7 @@ impl SuctionModel {
     /// `w = (F, (com - contact) x F)` with `F = m g gravity_dir`; the contact
     /// must supply `-w`, expressed in the contact frame.
     pub fn wrench(
-        &self,
-        contact: &Point3<f64>,
-        approach: &Vector3<f64>,
-        com: &Point3<f64>,
-        gravity_dir: &Vector3<f64>,
+        &self, contact: &Point3<f64>, approach: &Vector3<f64>, com: &Point3<f64>, gravity_dir: &Vector3<f64>,
     ) -> Result<WrenchCheck> {
         let a = unit_approach(approach)?;
         ensure_finite("grasp contact", contact.coords.as_slice())?;
@@ -346,10 +325,7 @@ impl SuctionModel {
 
     /// The unit approach and gravity direction of a grasp, its contact checked.
     fn checked_directions(
-        &self,
-        contact: &Point3<f64>,
-        approach: &Vector3<f64>,
-        gravity: Gravity,
+        &self, contact: &Point3<f64>, approach: &Vector3<f64>, gravity: Gravity,
     ) -> Result<(Vector3<f64>, Vector3<f64>)> {
         let a = unit_approach(approach)?;
         ensure_finite("grasp contact", contact.coords.as_slice())?;
@@ -359,11 +335,7 @@ impl SuctionModel {
 
     /// One perturbed sample of the grasp (see [`SuctionModel::quality`]).
     pub fn sample<R: Rng + ?Sized>(
-        &self,
-        contact: &Point3<f64>,
-        approach: &Vector3<f64>,
-        gravity: Gravity,
-        rng: &mut R,
+        &self, contact: &Point3<f64>, approach: &Vector3<f64>, gravity: Gravity, rng: &mut R,
     ) -> Result<SampleOutcome> {
         let (a, g) = self.checked_directions(contact, approach, gravity)?;
         Ok(self.sample_inner(contact, &a, &g, true, rng))
@@ -377,12 +349,7 @@ impl SuctionModel {
     }
 
     fn sample_inner<R: Rng + ?Sized>(
-        &self,
-        contact: &Point3<f64>,
-        a: &Vector3<f64>,
-        g: &Vector3<f64>,
-        full: bool,
-        rng: &mut R,
+        &self, contact: &Point3<f64>, a: &Vector3<f64>, g: &Vector3<f64>, full: bool, rng: &mut R,
     ) -> SampleOutcome {
         let cup = &self.cup;
         let com0 = self.object.center_of_mass;
@@ -430,11 +397,7 @@ impl SuctionModel {
     /// samples (object pose, approach, contact point, centre of mass; see
     /// [`SuctionCup`]) whose cup seals and holds the gravity wrench.
     pub fn quality<R: Rng + ?Sized>(
-        &self,
-        contact: &Point3<f64>,
-        approach: &Vector3<f64>,
-        gravity: Gravity,
-        rng: &mut R,
+        &self, contact: &Point3<f64>, approach: &Vector3<f64>, gravity: Gravity, rng: &mut R,
     ) -> Result<f64> {
         let (a, g) = self.checked_directions(contact, approach, gravity)?;
         let n = self.cup.samples;
@@ -445,11 +408,7 @@ impl SuctionModel {
     /// [`SuctionModel::quality`] with a ChaCha8 generator seeded by `seed`:
     /// the same seed gives the same quality.
     pub fn quality_seeded(
-        &self,
-        contact: &Point3<f64>,
-        approach: &Vector3<f64>,
-        gravity: Gravity,
-        seed: u64,
+        &self, contact: &Point3<f64>, approach: &Vector3<f64>, gravity: Gravity, seed: u64,
     ) -> Result<f64> {
         self.quality(contact, approach, gravity, &mut ChaCha8Rng::seed_from_u64(seed))
     }

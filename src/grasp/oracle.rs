@@ -77,13 +77,8 @@ pub struct VisibleGrasp {
 /// target (`frame.ids == target_id` with agreeing depth) and whose approach
 /// lies within the cone of the optical axis; best quality first (ties: set order).
 pub fn oracle_grasps(
-    grasps: &[SuctionGrasp],
-    world_from_object: &Isometry3<f64>,
-    frame: &RenderedFrame,
-    target_id: u32,
-    intrinsics: &Intrinsics,
-    world_from_camera: &Isometry3<f64>,
-    params: &OracleParams,
+    grasps: &[SuctionGrasp], world_from_object: &Isometry3<f64>, frame: &RenderedFrame, target_id: u32,
+    intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>, params: &OracleParams,
 ) -> Result<Vec<VisibleGrasp>> {
     params.validate()?;
     intrinsics.validate()?;

@@ -162,9 +162,7 @@ impl GraspSet {
     /// Loads the set from `cache_dir` if a valid file is there; otherwise
     /// computes it and writes the file (creating the directory).
     pub fn load_or_compute(
-        model: &SuctionModel,
-        params: &GraspSetParams,
-        cache_dir: &Path,
+        model: &SuctionModel, params: &GraspSetParams, cache_dir: &Path,
     ) -> Result<(GraspSet, CacheOutcome)> {
         params.validate()?;
         let key = Self::cache_key(model, params)?;

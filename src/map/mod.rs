@@ -138,10 +138,7 @@ pub trait OccupancyMap: Send + Sync {
     /// Inserts a point cloud observed from `origin`: cells at the points become
     /// more occupied, cells on the rays from `origin` to them more free.
     fn insert_point_cloud(
-        &mut self,
-        points: &[Point3<f64>],
-        origin: Point3<f64>,
-        options: &InsertOptions,
+        &mut self, points: &[Point3<f64>], origin: Point3<f64>, options: &InsertOptions,
     ) -> Result<()>;
 
     /// The label of the cell containing `p`.
@@ -150,11 +147,7 @@ pub trait OccupancyMap: Send + Sync {
     /// Casts a ray from `origin` along `direction` (need not be unit length,
     /// must be non-zero) for at most `max_range` metres (must be > 0).
     fn cast_ray(
-        &self,
-        origin: Point3<f64>,
-        direction: Vector3<f64>,
-        max_range: f64,
-        unknown: UnknownPolicy,
+        &self, origin: Point3<f64>, direction: Vector3<f64>, max_range: f64, unknown: UnknownPolicy,
     ) -> Result<RayOutcome>;
 
     /// All known leaves whose centres lie in `bounds`.
@@ -176,10 +169,7 @@ pub trait OccupancyMap: Send + Sync {
 pub trait RayBatches: OccupancyMap {
     /// Casts many `(origin, direction)` rays with one range and policy.
     fn cast_rays(
-        &self,
-        rays: &[(Point3<f64>, Vector3<f64>)],
-        max_range: f64,
-        unknown: UnknownPolicy,
+        &self, rays: &[(Point3<f64>, Vector3<f64>)], max_range: f64, unknown: UnknownPolicy,
     ) -> Result<Vec<RayOutcome>> {
         checks::max_range(max_range)?;
         rays.par_iter()
@@ -193,9 +183,7 @@ pub trait RayBatches: OccupancyMap {
     /// range (e.g. up to where it leaves the view sphere, so nothing beyond
     /// can block it).
     fn cast_rays_with_ranges(
-        &self,
-        rays: &[(Point3<f64>, Vector3<f64>, f64)],
-        unknown: UnknownPolicy,
+        &self, rays: &[(Point3<f64>, Vector3<f64>, f64)], unknown: UnknownPolicy,
     ) -> Result<Vec<RayOutcome>> {
         rays.par_iter()
             .enumerate()
@@ -321,10 +309,7 @@ pub(crate) mod checks {
     /// `±limit`: the sensor origin, the options' range and bounds, and every
     /// point. Returns the maximum range, -1 for none (OctoMap's convention).
     pub(crate) fn insert(
-        points: &[Point3<f64>],
-        origin: &Point3<f64>,
-        options: &super::InsertOptions,
-        limit: f64,
+        points: &[Point3<f64>], origin: &Point3<f64>, options: &super::InsertOptions, limit: f64,
     ) -> Result<f64> {
         point_within(origin, limit, || "sensor origin".to_string())?;
         let range = match options.max_range {

@@ -382,11 +382,7 @@ impl VoxelMap {
     /// cell border and the parameter per cell; `half_step` rounds the
     /// half-cell offset as the traversal being reproduced does.
     fn dda_start(
-        &self,
-        current: &Key,
-        origin: [f32; 3],
-        direction: [f32; 3],
-        half_step: impl Fn(f64) -> f64,
+        &self, current: &Key, origin: [f32; 3], direction: [f32; 3], half_step: impl Fn(f64) -> f64,
     ) -> ([i32; 3], [f64; 3], [f64; 3]) {
         let mut step = [0i32; 3];
         let mut t_max = [f64::MAX; 3];
@@ -490,10 +486,7 @@ impl OccupancyMap for VoxelMap {
     /// updated once. Rays are traced in parallel into a dense bitset over the
     /// scan's key box.
     fn insert_point_cloud(
-        &mut self,
-        points: &[Point3<f64>],
-        origin: Point3<f64>,
-        options: &InsertOptions,
+        &mut self, points: &[Point3<f64>], origin: Point3<f64>, options: &InsertOptions,
     ) -> Result<()> {
         let max_range = super::checks::insert(points, &origin, options, self.coordinate_limit() - self.resolution)?;
         let sensor = to_f32(&origin);
@@ -633,11 +626,7 @@ impl OccupancyMap for VoxelMap {
     /// start cell) is [`RayOutcome::Unknown`]; a ray starting in an occupied
     /// cell hits it at once.
     fn cast_ray(
-        &self,
-        origin: Point3<f64>,
-        direction: Vector3<f64>,
-        max_range: f64,
-        unknown: UnknownPolicy,
+        &self, origin: Point3<f64>, direction: Vector3<f64>, max_range: f64, unknown: UnknownPolicy,
     ) -> Result<RayOutcome> {
         let dir = super::checks::ray(&origin, &direction, max_range, self.coordinate_limit() - self.resolution)?;
         let far = origin + dir * (max_range + 2.0 * self.resolution);
@@ -716,11 +705,7 @@ impl VoxelMap {
     /// The insert for scans whose key box is too large for a bitset: keys
     /// are collected, sorted and deduplicated.
     fn insert_sorted(
-        &mut self,
-        planned: &[PlannedRay],
-        sensor: [f32; 3],
-        bounded: bool,
-        in_bbx_key: &(dyn Fn(&Key) -> bool + Sync),
+        &mut self, planned: &[PlannedRay], sensor: [f32; 3], bounded: bool, in_bbx_key: &(dyn Fn(&Key) -> bool + Sync),
     ) {
         let mut occupied: Vec<u64> =
             planned.iter().filter(|r| r.occupied).filter_map(|r| self.key_checked(r.end)).map(|k| pack(&k)).collect();

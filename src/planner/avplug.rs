@@ -95,11 +95,7 @@ pub struct Avplug {
 impl Avplug {
     /// A policy with an empty map from `backends` at the configured resolution.
     pub fn new(
-        config: PlannerConfig,
-        workspace: Workspace,
-        target: TargetPrior,
-        backends: Backends,
-        scoring: Scoring,
+        config: PlannerConfig, workspace: Workspace, target: TargetPrior, backends: Backends, scoring: Scoring,
         seed: u64,
     ) -> Result<Self> {
         config.validate()?;

@@ -42,9 +42,7 @@ pub struct CandidateView {
 /// Outward unit directions over `bounds`: the bounds' grid or uniform samples
 /// (uniform on the sphere patch, seeded by `rng`).
 pub fn outward_directions(
-    bounds: &ViewBounds,
-    sampling: DirectionSampling,
-    rng: &mut impl Rng,
+    bounds: &ViewBounds, sampling: DirectionSampling, rng: &mut impl Rng,
 ) -> Result<Vec<Vector3<f64>>> {
     bounds.validate()?;
     Ok(match sampling {
@@ -68,13 +66,8 @@ pub fn outward_directions(
 /// sphere exit point lies within `bounds`. Each ray starts `start_offset`
 /// metres out from its location (past a visible target's own voxels).
 pub fn candidate_views(
-    map: &dyn OccupancyMap,
-    sphere: &ViewSphere,
-    bounds: &ViewBounds,
-    locations: &[Point3<f64>],
-    start_offset: f64,
-    directions: &[Vector3<f64>],
-    scorer: &dyn ApproachScorer,
+    map: &dyn OccupancyMap, sphere: &ViewSphere, bounds: &ViewBounds, locations: &[Point3<f64>], start_offset: f64,
+    directions: &[Vector3<f64>], scorer: &dyn ApproachScorer,
 ) -> Result<Vec<CandidateView>> {
     let pairs: Vec<(usize, usize)> =
         (0..locations.len()).flat_map(|i| (0..directions.len()).map(move |j| (i, j))).collect();
@@ -100,11 +93,7 @@ pub fn candidate_views(
 /// The best candidate: highest score, then the tie-break among those within
 /// `tolerance` of it, skipping views within `revisit_deg` of a visited one.
 pub fn choose<'a>(
-    candidates: &'a [CandidateView],
-    current: &View,
-    visited: &[View],
-    tie_break: TieBreak,
-    tolerance: f64,
+    candidates: &'a [CandidateView], current: &View, visited: &[View], tie_break: TieBreak, tolerance: f64,
     revisit_deg: f64,
 ) -> Option<&'a CandidateView> {
     let cos_revisit = revisit_deg.to_radians().cos();

@@ -130,9 +130,7 @@ pub struct ClearanceCheck<'a> {
 impl<'a> ClearanceCheck<'a> {
     /// The check of `config` in `map` over `workspace`.
     pub fn new(
-        map: &'a dyn OccupancyMap,
-        workspace: &'a crate::planner::Workspace,
-        config: &crate::planner::PlannerConfig,
+        map: &'a dyn OccupancyMap, workspace: &'a crate::planner::Workspace, config: &crate::planner::PlannerConfig,
     ) -> Self {
         ClearanceCheck {
             map,

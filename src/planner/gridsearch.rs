@@ -125,9 +125,7 @@ const MAX_PENDING: usize = 16;
 impl GridSearch {
     /// A sweep starting at the grid view nearest `initial`.
     pub fn new(
-        config: crate::planner::PlannerConfig,
-        workspace: Workspace,
-        map: Box<dyn crate::map::OccupancyMap>,
+        config: crate::planner::PlannerConfig, workspace: Workspace, map: Box<dyn crate::map::OccupancyMap>,
         initial: &View,
     ) -> Result<Self> {
         config.validate()?;
@@ -164,11 +162,7 @@ impl crate::planner::Policy for GridSearch {
     }
 
     fn plan(
-        &mut self,
-        view: &View,
-        observation: &Frame,
-        grasps: &[crate::grasp::SuctionGrasp],
-        fresh: bool,
+        &mut self, view: &View, observation: &Frame, grasps: &[crate::grasp::SuctionGrasp], fresh: bool,
     ) -> Result<crate::planner::StepPlan> {
         use crate::planner::{Decision, Reasons, StepPlan, Stopwatch};
         let mut watch = Stopwatch::default();

@@ -104,10 +104,7 @@ impl LocationDistribution {
 
 /// Estimates the hidden target's location distribution from the slice.
 pub fn estimate_location(
-    slice: &WorksurfaceSlice,
-    footprints: &[Footprint],
-    tracer: &dyn ContourTracer,
-    minkowski: &dyn MinkowskiSum,
+    slice: &WorksurfaceSlice, footprints: &[Footprint], tracer: &dyn ContourTracer, minkowski: &dyn MinkowskiSum,
     sums: SumFill,
 ) -> Result<LocationDistribution> {
     if footprints.is_empty() {
@@ -216,9 +213,7 @@ pub fn estimate_location(
 /// qualified.
 #[allow(clippy::type_complexity)]
 fn simple_regions(
-    grid: &BinaryGrid,
-    tracer: &dyn ContourTracer,
-    g: &SliceGrid,
+    grid: &BinaryGrid, tracer: &dyn ContourTracer, g: &SliceGrid,
 ) -> Result<(Vec<(PolygonWithHoles, PolygonWithHoles)>, bool)> {
     let contours = tracer.contours(grid)?;
     let in_cells = |c: &crate::geometry::Contour| c.to_polygon(1.0, Point2::new(-0.5, -0.5));

@@ -149,10 +149,7 @@ pub fn depth_grasps(observation: &Frame, setup: &FramePlanSetup) -> Result<Vec<S
 /// AVPLUG policy for `target` in `workspace`. Errors name the frame folder
 /// or file at fault.
 pub fn plan_frames(
-    frames: &[PathBuf],
-    target: &TargetKnowledge,
-    workspace: Workspace,
-    setup: &FramePlanSetup,
+    frames: &[PathBuf], target: &TargetKnowledge, workspace: Workspace, setup: &FramePlanSetup,
 ) -> Result<FramesPlan> {
     if frames.is_empty() {
         return Err(Error::invalid("frames", "no frames to plan on"));
@@ -201,10 +198,7 @@ pub fn plan_frames(
 
 /// Plans on every frame folder in `dir` ([`list_frames`], [`plan_frames`]).
 pub fn plan_from_frames_dir(
-    dir: &Path,
-    target: &TargetKnowledge,
-    workspace: Workspace,
-    setup: &FramePlanSetup,
+    dir: &Path, target: &TargetKnowledge, workspace: Workspace, setup: &FramePlanSetup,
 ) -> Result<FramesPlan> {
     let frames = list_frames(dir)?;
     plan_frames(&frames, target, workspace, setup)

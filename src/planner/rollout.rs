@@ -119,10 +119,7 @@ impl RolloutRules {
 /// Runs `policy` in `world` from `initial` under `rules`, calling
 /// `on_record` after every record (with the policy, to inspect its state).
 pub fn rollout(
-    world: &mut dyn World,
-    policy: &mut dyn Policy,
-    initial: View,
-    rules: RolloutRules,
+    world: &mut dyn World, policy: &mut dyn Policy, initial: View, rules: RolloutRules,
     mut on_record: impl FnMut(&StepRecord, &dyn Policy),
 ) -> Result<RolloutResult> {
     let horizon = rules.horizon;

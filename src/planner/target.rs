@@ -40,10 +40,7 @@ impl TargetKnowledge {
     /// [`TargetKnowledge::prepare`] for a placeable object (a built-in one, a
     /// mesh file, or a scene's target), with the planner's yaw bins and psi.
     pub fn of_object(
-        object: &PlaceableObject,
-        cup: SuctionCup,
-        params: &GraspSetParams,
-        cache_dir: Option<&Path>,
+        object: &PlaceableObject, cup: SuctionCup, params: &GraspSetParams, cache_dir: Option<&Path>,
         planner: &PlannerConfig,
     ) -> Result<Self> {
         Self::prepare(
@@ -64,14 +61,8 @@ impl TargetKnowledge {
     /// the quality map over the grasps within `psi_deg` of each direction
     /// (the oracle's tolerance; [`QualityMap::compute_within`]).
     pub fn prepare(
-        object: &ObjectModel,
-        hull_vertices: &[Point3<f64>],
-        poses: &[StablePose],
-        cup: SuctionCup,
-        params: &GraspSetParams,
-        cache_dir: Option<&Path>,
-        yaw_bins: usize,
-        psi_deg: f64,
+        object: &ObjectModel, hull_vertices: &[Point3<f64>], poses: &[StablePose], cup: SuctionCup,
+        params: &GraspSetParams, cache_dir: Option<&Path>, yaw_bins: usize, psi_deg: f64,
     ) -> Result<Self> {
         let body = object.rigid_body()?;
         let model = SuctionModel::new(body, cup)?;

@@ -38,10 +38,7 @@ impl Workspace {
     /// reach). Errors if the bounds are invalid or the sphere does not clear
     /// the worksurface's corners.
     pub fn of_environment(
-        env: &Environment,
-        radius: Option<f64>,
-        polar_deg: Option<[f64; 2]>,
-        azimuth_deg: Option<[f64; 2]>,
+        env: &Environment, radius: Option<f64>, polar_deg: Option<[f64; 2]>, azimuth_deg: Option<[f64; 2]>,
     ) -> Result<Self> {
         let bounds = ViewBounds {
             polar_deg: polar_deg.unwrap_or(env.view_bounds.polar_deg),
@@ -65,11 +62,7 @@ impl Workspace {
 /// intrinsics and camera pose and inserts it with the camera as sensor origin,
 /// limited to the workspace box (padded by `pad`) when so configured.
 pub fn insert_observation(
-    map: &mut dyn OccupancyMap,
-    observation: &Frame,
-    config: &PlannerConfig,
-    workspace: &Workspace,
-    pad: f64,
+    map: &mut dyn OccupancyMap, observation: &Frame, config: &PlannerConfig, workspace: &Workspace, pad: f64,
 ) -> Result<()> {
     MapInsert::of(observation, config, workspace, pad)?.apply(map)
 }

@@ -254,11 +254,7 @@ type PlaneChart<'a, DB> =
 /// equal colour along each row; `None` cells are left out.
 #[allow(clippy::too_many_arguments)]
 fn raster<DB: DrawingBackend>(
-    chart: &mut PlaneChart<'_, DB>,
-    cols: usize,
-    rows: usize,
-    origin: (f64, f64),
-    step: (f64, f64),
+    chart: &mut PlaneChart<'_, DB>, cols: usize, rows: usize, origin: (f64, f64), step: (f64, f64),
     colour: impl Fn(usize, usize) -> Option<RGBColor>,
 ) -> Drawn<DB> {
     let mut rects = Vec::new();
@@ -378,9 +374,7 @@ fn target_cells(fig: &StepFigure, grid: &crate::planner::SliceGrid) -> Vec<bool>
 }
 
 fn slice_chart<'a, DB: DrawingBackend>(
-    area: &'a DrawingArea<DB, Shift>,
-    caption: &str,
-    grid: &crate::planner::SliceGrid,
+    area: &'a DrawingArea<DB, Shift>, caption: &str, grid: &crate::planner::SliceGrid,
 ) -> std::result::Result<PlaneChart<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
     let (x0, y0) = (grid.min.x, grid.min.y);
     let (x1, y1) = (x0 + grid.width as f64 * grid.cell, y0 + grid.height as f64 * grid.cell);
@@ -389,9 +383,7 @@ fn slice_chart<'a, DB: DrawingBackend>(
 
 /// A panel's chart over `x` by `y` with its caption and axis labels.
 fn plane_chart<'a, DB: DrawingBackend>(
-    area: &'a DrawingArea<DB, Shift>,
-    caption: &str,
-    (x, y): (std::ops::Range<f64>, std::ops::Range<f64>),
+    area: &'a DrawingArea<DB, Shift>, caption: &str, (x, y): (std::ops::Range<f64>, std::ops::Range<f64>),
     (x_desc, y_desc): (&str, &str),
 ) -> std::result::Result<PlaneChart<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
     let mut chart = ChartBuilder::on(area)

@@ -81,9 +81,7 @@ pub trait RayCaster: Send + Sync {
 /// A pinhole render through [`RayCaster::intersect`]: one ray through each
 /// pixel centre; with z = 1 in the camera frame the ray parameter is the depth.
 pub fn render_by_rays(
-    caster: &(impl RayCaster + ?Sized),
-    intrinsics: &Intrinsics,
-    world_from_camera: &Isometry3<f64>,
+    caster: &(impl RayCaster + ?Sized), intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>,
 ) -> Result<RenderedFrame> {
     intrinsics.validate()?;
     crate::error::ensure_finite("camera pose", world_from_camera.to_homogeneous().as_slice())?;

@@ -97,11 +97,7 @@ pub fn sweep_tube(path: &[Point3<f64>], radius: f64, sides: usize) -> Result<Tri
 /// of ring `i` at `at(i, j)`, `j` taken modulo `per_ring`): quads between
 /// neighbouring rings, and fans to the cap vertices `first` and `last`.
 fn capped_rings(
-    rings: usize,
-    per_ring: usize,
-    first: u32,
-    last: u32,
-    at: impl Fn(usize, usize) -> u32,
+    rings: usize, per_ring: usize, first: u32, last: u32, at: impl Fn(usize, usize) -> u32,
 ) -> Vec<[u32; 3]> {
     let mut triangles = Vec::with_capacity(2 * per_ring * rings);
     for j in 0..per_ring {

@@ -85,9 +85,7 @@ pub fn stable_poses(name: &str, mesh: &TriangleMesh, center_of_mass: &Point3<f64
 /// mass, as [`stable_poses`] without the closedness check (for point sets
 /// and hulls).
 pub fn stable_poses_of_points(
-    name: &str,
-    points: &[Point3<f64>],
-    center_of_mass: &Point3<f64>,
+    name: &str, points: &[Point3<f64>], center_of_mass: &Point3<f64>,
 ) -> Result<Vec<StablePose>> {
     let err = |problem: String| Error::Mesh { name: name.into(), problem };
     if !center_of_mass.iter().all(|c| c.is_finite()) {
@@ -335,10 +333,7 @@ fn solid_angle(a: Vector3<f64>, b: Vector3<f64>, c: Vector3<f64>) -> f64 {
 }
 
 fn merge_coplanar(
-    vertices: &[Point3<f64>],
-    triangles: &[[u32; 3]],
-    normals: &[Vector3<f64>],
-    com: &Point3<f64>,
+    vertices: &[Point3<f64>], triangles: &[[u32; 3]], normals: &[Vector3<f64>], com: &Point3<f64>,
 ) -> Vec<Face> {
     // Union-find over triangles sharing an edge with (nearly) equal normals.
     let mut parent: Vec<usize> = (0..triangles.len()).collect();

@@ -98,21 +98,14 @@ impl DepthImage {
     /// World points of every pixel with a return (optionally only where
     /// `mask` is set), using `intrinsics` and `T_world_camera`.
     pub fn deproject(
-        &self,
-        intrinsics: &Intrinsics,
-        world_from_camera: &Isometry3<f64>,
-        mask: Option<&[bool]>,
+        &self, intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>, mask: Option<&[bool]>,
     ) -> Result<Vec<Point3<f64>>> {
         self.deproject_strided(intrinsics, world_from_camera, mask, 1)
     }
 
     /// [`DepthImage::deproject`] of every `stride`-th pixel in both directions.
     pub fn deproject_strided(
-        &self,
-        intrinsics: &Intrinsics,
-        world_from_camera: &Isometry3<f64>,
-        mask: Option<&[bool]>,
-        stride: usize,
+        &self, intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>, mask: Option<&[bool]>, stride: usize,
     ) -> Result<Vec<Point3<f64>>> {
         if stride == 0 {
             return Err(Error::invalid("deprojection stride", "must be at least 1"));

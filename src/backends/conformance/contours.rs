@@ -76,9 +76,7 @@ pub fn hausdorff(a: &[(i32, i32)], b: &[(i32, i32)]) -> f64 {
 /// identical contour lists, and the Hausdorff distance between their points.
 pub fn compare_contours(
     make_a: &dyn Fn(ChainApproximation) -> Box<dyn ContourTracer>,
-    make_b: &dyn Fn(ChainApproximation) -> Box<dyn ContourTracer>,
-    grids: &[BinaryGrid],
-    tol: &Tolerances,
+    make_b: &dyn Fn(ChainApproximation) -> Box<dyn ContourTracer>, grids: &[BinaryGrid], tol: &Tolerances,
 ) -> Result<ComponentReport> {
     let (mut mismatched, mut worst, mut total) = (0usize, 0.0f64, 0usize);
     for approx in [ChainApproximation::AllPoints, ChainApproximation::Simple] {
@@ -122,11 +120,7 @@ pub fn random_fill_polygons(rng: &mut ChaCha8Rng, width: usize, height: usize) -
 /// Erodes and dilates each grid with a kernel of each shape and size
 /// 1–9 and 0–3 iterations: the fraction of cells that differ.
 pub fn compare_morphology(
-    a: &dyn ContourTracer,
-    b: &dyn ContourTracer,
-    grids: &[BinaryGrid],
-    seed: u64,
-    tol: &Tolerances,
+    a: &dyn ContourTracer, b: &dyn ContourTracer, grids: &[BinaryGrid], seed: u64, tol: &Tolerances,
 ) -> Result<ComponentReport> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut pairs = Vec::new();
@@ -146,11 +140,7 @@ pub type PolygonFill<'a> = &'a dyn Fn(usize, usize, &[Polygon]) -> Result<Binary
 /// Fills random polygons on each grid's size with both fills: the fraction
 /// of cells that differ.
 pub fn compare_polygon_fill(
-    a: PolygonFill<'_>,
-    b: PolygonFill<'_>,
-    grids: &[BinaryGrid],
-    seed: u64,
-    tol: &Tolerances,
+    a: PolygonFill<'_>, b: PolygonFill<'_>, grids: &[BinaryGrid], seed: u64, tol: &Tolerances,
 ) -> Result<ComponentReport> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_f111);
     let mut pairs = Vec::new();
@@ -164,11 +154,7 @@ pub fn compare_polygon_fill(
 /// The fraction of cells set in one grid of each pair and not the other
 /// (every cell of a pair whose sizes differ), held to the cell tolerance.
 fn disagreement_report(
-    component: &str,
-    metric: &str,
-    cases: usize,
-    pairs: &[(BinaryGrid, BinaryGrid)],
-    tol: &Tolerances,
+    component: &str, metric: &str, cases: usize, pairs: &[(BinaryGrid, BinaryGrid)], tol: &Tolerances,
 ) -> ComponentReport {
     let differing = |x: &BinaryGrid, y: &BinaryGrid| {
         if x.width != y.width || x.height != y.height {

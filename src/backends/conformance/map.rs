@@ -14,14 +14,8 @@ use crate::{Error, Result};
 /// `query_box` and the outcomes of `rays` (`(origin, direction, range)`)
 /// under both unknown policies.
 pub fn compare_occupancy_maps(
-    make_a: &dyn MapFactory,
-    make_b: &dyn MapFactory,
-    resolution: f64,
-    options: &InsertOptions,
-    frames: &[ScanFrame],
-    query_box: &Aabb,
-    rays: &[(Point3<f64>, Vector3<f64>, f64)],
-    tol: &Tolerances,
+    make_a: &dyn MapFactory, make_b: &dyn MapFactory, resolution: f64, options: &InsertOptions, frames: &[ScanFrame],
+    query_box: &Aabb, rays: &[(Point3<f64>, Vector3<f64>, f64)], tol: &Tolerances,
 ) -> Result<ComponentReport> {
     let (mut a, mut b) = (make_a.new_map(resolution)?, make_b.new_map(resolution)?);
     for f in frames {

@@ -95,10 +95,7 @@ pub fn raster_iou(a: &[PolygonWithHoles], b: &[PolygonWithHoles], n: usize) -> f
 /// Sums each case with both implementations: relative area difference,
 /// rasterised IoU, and the counts of pieces and holes.
 pub fn compare_minkowski(
-    a: &dyn MinkowskiSum,
-    b: &dyn MinkowskiSum,
-    cases: &[(PolygonWithHoles, Polygon)],
-    tol: &Tolerances,
+    a: &dyn MinkowskiSum, b: &dyn MinkowskiSum, cases: &[(PolygonWithHoles, Polygon)], tol: &Tolerances,
 ) -> Result<ComponentReport> {
     let (mut worst_area, mut worst_iou, mut topology) = (0.0f64, 1.0f64, 0usize);
     for (region, footprint) in cases {

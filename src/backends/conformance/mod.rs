@@ -261,10 +261,7 @@ pub struct CaseCounts {
 /// the map and render kits on `scenes`, the others on seeded random cases.
 /// An error in a build without the `native` feature.
 pub fn native_vs_pure(
-    scenes: &[SceneInputs],
-    counts: CaseCounts,
-    seed: u64,
-    tol: &Tolerances,
+    scenes: &[SceneInputs], counts: CaseCounts, seed: u64, tol: &Tolerances,
 ) -> Result<Vec<ComponentReport>> {
     #[cfg(not(feature = "native"))]
     {

@@ -14,11 +14,7 @@ use crate::Result;
 /// cosine of the incidence angle, which takes out the amplification of
 /// grazing hits), and the fraction of pixels whose mesh id differs.
 pub fn compare_ray_casters(
-    a: &dyn RayCaster,
-    b: &dyn RayCaster,
-    intrinsics: &Intrinsics,
-    poses: &[Isometry3<f64>],
-    tol: &Tolerances,
+    a: &dyn RayCaster, b: &dyn RayCaster, intrinsics: &Intrinsics, poses: &[Isometry3<f64>], tol: &Tolerances,
 ) -> Result<ComponentReport> {
     intrinsics.validate()?;
     let (mut pixels, mut id_diff, mut same, mut hits) = (0usize, 0usize, 0usize, 0usize);

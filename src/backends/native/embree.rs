@@ -305,11 +305,7 @@ impl EmbreeScene {
     /// camera-frame direction `(x, y, 1)`, i.e. the camera z of the hit, not
     /// the ray length.
     pub fn render_into(
-        &self,
-        intrinsics: &Intrinsics,
-        world_from_camera: &Isometry3<f64>,
-        depth: &mut [f32],
-        ids: &mut [u32],
+        &self, intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>, depth: &mut [f32], ids: &mut [u32],
     ) -> Result<()> {
         let camera = pinhole(intrinsics, world_from_camera)?;
         let pixels = intrinsics.width * intrinsics.height;

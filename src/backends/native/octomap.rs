@@ -210,10 +210,7 @@ impl OccupancyMap for OcTree {
     /// origin until the ray leaves the box. Cells whose key lies outside the
     /// box are never updated.
     fn insert_point_cloud(
-        &mut self,
-        points: &[Point3<f64>],
-        origin: Point3<f64>,
-        options: &InsertOptions,
+        &mut self, points: &[Point3<f64>], origin: Point3<f64>, options: &InsertOptions,
     ) -> Result<()> {
         let max_range =
             crate::map::checks::insert(points, &origin, options, self.coordinate_limit() - self.resolution())?;
@@ -248,11 +245,7 @@ impl OccupancyMap for OcTree {
     /// (or the start cell) means [`RayOutcome::Unknown`]. A ray starting in an
     /// occupied cell hits it at once.
     fn cast_ray(
-        &self,
-        origin: Point3<f64>,
-        direction: Vector3<f64>,
-        max_range: f64,
-        unknown: UnknownPolicy,
+        &self, origin: Point3<f64>, direction: Vector3<f64>, max_range: f64, unknown: UnknownPolicy,
     ) -> Result<RayOutcome> {
         let dir = crate::map::checks::ray(&origin, &direction, max_range, self.coordinate_limit() - self.resolution())?;
         // castRay steps one cell past max_range before it stops.

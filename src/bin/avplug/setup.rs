@@ -116,10 +116,7 @@ impl clap::builder::TypedValueParser for PairParser {
     type Value = Pair;
 
     fn parse_ref(
-        &self,
-        cmd: &clap::Command,
-        arg: Option<&clap::Arg>,
-        value: &std::ffi::OsStr,
+        &self, cmd: &clap::Command, arg: Option<&clap::Arg>, value: &std::ffi::OsStr,
     ) -> Result<Pair, clap::Error> {
         let text = value.to_string_lossy();
         Self::pair(&text).map_err(|problem| {
