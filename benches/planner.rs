@@ -14,7 +14,7 @@ use avplug::backends::Backends;
 use avplug::experiment::runner::{make_policy, prepare_target, PolicyKind, RolloutSetup};
 use avplug::experiment::world::{workspace_of, SimWorld};
 use avplug::geometry::SphericalAngles;
-use avplug::planner::World;
+use avplug::planner::{ObservationUse, World};
 use avplug::scene::SimScene;
 use criterion::{criterion_group, criterion_main, Criterion};
 
@@ -26,15 +26,14 @@ fn step(c: &mut Criterion) {
     let target = prepare_target(&sim, &setup).unwrap();
     let ws = workspace_of(&sim).unwrap();
     let obstacles = sim.obstacle_caster().unwrap();
-    let mut world =
-        SimWorld::new(&sim, obstacles.as_ref(), target.grasps.clone(), setup.oracle, setup.tool, 0.75).unwrap();
+    let mut world = SimWorld::new(&sim, obstacles, target.grasps.clone(), setup.oracle, setup.tool, 0.75).unwrap();
     for (name, polar, azimuth) in [("hidden", 60.0, 0.0), ("visible", 30.0, 90.0)] {
         let view = View::on_sphere(
             &ws.sphere,
             SphericalAngles { polar_deg: polar, azimuth_deg: azimuth },
             nalgebra::Point3::origin(),
         );
-        let obs = world.observe(&view).unwrap();
+        let obs = world.observe(&view, &ObservationUse::EVERYTHING).unwrap();
         let grasps = world.plan_grasps(&view, &obs).unwrap();
         for kind in [PolicyKind::Avplug, PolicyKind::Gridsearch] {
             c.bench_function(&format!("{}_step_{name}_view", kind.name()), |b| {

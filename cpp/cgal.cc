@@ -2,6 +2,7 @@
 #include "avplug/src/ffi/cgal.rs.h"
 
 #include <CGAL/Exact_predicates_exact_constructions_kernel.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Polygon_2.h>
 #include <CGAL/Polygon_with_holes_2.h>
 #include <CGAL/box_intersection_d.h>
@@ -19,11 +20,19 @@ namespace avplug::cgal {
 
 namespace {
 
+// The sum needs exact constructions (the convolution's crossings); checks of
+// the double inputs and of the rounded output need exact predicates only, which
+// the inexact-constructions kernel evaluates on the doubles themselves,
+// without the lazy kernel's exact fallbacks (frequent here: contours traced on
+// a grid are full of collinear and touching edges).
 using Kernel = CGAL::Exact_predicates_exact_constructions_kernel;
 using Point = Kernel::Point_2;
-using Segment = Kernel::Segment_2;
 using Polygon = CGAL::Polygon_2<Kernel>;
 using PolygonWithHoles = CGAL::Polygon_with_holes_2<Kernel>;
+using InputKernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+using InputPoint = InputKernel::Point_2;
+using InputSegment = InputKernel::Segment_2;
+using InputPolygon = CGAL::Polygon_2<InputKernel>;
 
 // Larger coordinates make squared terms overflow the interval filter and
 // crash CGAL's sweep (measured: fine at 1e153, segfault at 1e155). Mirrors
@@ -45,7 +54,7 @@ std::string point_text(double x, double y) {
 
 // One ring, checked in isolation: enough vertices, finite and bounded, no repeated
 // consecutive vertex, non-zero area, simple. Returns it counter-clockwise.
-Polygon checked_ring(const std::string& what, const double* xy, std::size_t n) {
+InputPolygon checked_ring(const std::string& what, const double* xy, std::size_t n) {
   if (n < 3) reject(what, "has " + std::to_string(n) + " vertices (needs at least 3)");
   for (std::size_t i = 0; i < n; ++i) {
     double x = xy[2 * i], y = xy[2 * i + 1];
@@ -60,9 +69,9 @@ Polygon checked_ring(const std::string& what, const double* xy, std::size_t n) {
       reject(what, "vertices " + std::to_string(i) + " and " + std::to_string(j) + " coincide at " +
                        point_text(xy[2 * i], xy[2 * i + 1]));
   }
-  Polygon ring;
-  for (std::size_t i = 0; i < n; ++i) ring.push_back(Point(xy[2 * i], xy[2 * i + 1]));
-  if (CGAL::is_zero(ring.area())) reject(what, "has zero area");
+  InputPolygon ring;
+  for (std::size_t i = 0; i < n; ++i) ring.push_back(InputPoint(xy[2 * i], xy[2 * i + 1]));
+  if (ring.orientation() == CGAL::COLLINEAR) reject(what, "has zero area");
   if (!ring.is_simple()) reject(what, "is not simple (its edges cross or touch)");
   if (ring.orientation() == CGAL::CLOCKWISE) ring.reverse_orientation();
   return ring;
@@ -71,10 +80,10 @@ Polygon checked_ring(const std::string& what, const double* xy, std::size_t n) {
 // Rings of a region must not share a single point: holes lie strictly inside
 // the outer boundary and strictly apart from each other. Edge pairs whose
 // boxes overlap are tested exactly; boxes keep this near n log n.
-void check_rings_apart(const std::vector<Polygon>& rings) {
+void check_rings_apart(const std::vector<InputPolygon>& rings) {
   using Box = CGAL::Box_intersection_d::Box_with_info_d<double, 2, std::pair<std::size_t, std::size_t>>;
   std::vector<Box> boxes;
-  std::vector<std::vector<Segment>> edges(rings.size());
+  std::vector<std::vector<InputSegment>> edges(rings.size());
   for (std::size_t r = 0; r < rings.size(); ++r) {
     for (auto e = rings[r].edges_begin(); e != rings[r].edges_end(); ++e) {
       boxes.emplace_back(e->bbox(), std::make_pair(r, edges[r].size()));
@@ -118,19 +127,30 @@ bool hole_closes(const Polygon& hole, const Polygon& footprint) {
 }
 
 // A vertex strictly between its neighbours on one line adds nothing.
-bool redundant(const Point& prev, const Point& cur, const Point& next) {
+bool redundant(const InputPoint& prev, const InputPoint& cur, const InputPoint& next) {
   return CGAL::collinear(prev, cur, next) && CGAL::collinear_are_strictly_ordered_along_line(prev, cur, next);
 }
 
-// Appends a result ring without its straight-through vertices (the convolution
-// leaves one wherever two of its edges meet on a line): the same point set,
-// in its canonical form. Coordinates are rounded to the nearest double.
+// The exact polygon from a checked ring of doubles.
+Polygon exact_ring(const InputPolygon& ring) {
+  Polygon exact;
+  for (auto v = ring.vertices_begin(); v != ring.vertices_end(); ++v) exact.push_back(Point(v->x(), v->y()));
+  return exact;
+}
+
+// Appends a result ring, rounded to the nearest doubles, without its
+// straight-through vertices (the convolution leaves one wherever two of its
+// edges meet on a line): the same point set, in its canonical form.
 void append_ring(const Polygon& ring, FlatPolygonsWithHoles& out) {
-  std::vector<Point> kept;
+  std::vector<InputPoint> kept;
   for (auto v = ring.vertices_begin(); v != ring.vertices_end(); ++v) {
-    while (kept.size() >= 2 && redundant(kept[kept.size() - 2], kept.back(), *v)) kept.pop_back();
-    kept.push_back(*v);
+    // + 0.0 turns a negative zero into zero.
+    const InputPoint p(CGAL::to_double(v->x()) + 0.0, CGAL::to_double(v->y()) + 0.0);
+    if (!kept.empty() && kept.back() == p) continue;
+    while (kept.size() >= 2 && redundant(kept[kept.size() - 2], kept.back(), p)) kept.pop_back();
+    kept.push_back(p);
   }
+  while (kept.size() > 1 && kept.back() == kept.front()) kept.pop_back();
   // The seam between the last and the first vertex.
   for (bool changed = true; changed && kept.size() > 3;) {
     changed = false;
@@ -142,10 +162,9 @@ void append_ring(const Polygon& ring, FlatPolygonsWithHoles& out) {
       changed = true;
     }
   }
-  for (const Point& p : kept) {
-    // + 0.0 turns a negative zero into zero.
-    out.xy.push_back(CGAL::to_double(p.x()) + 0.0);
-    out.xy.push_back(CGAL::to_double(p.y()) + 0.0);
+  for (const InputPoint& p : kept) {
+    out.xy.push_back(p.x());
+    out.xy.push_back(p.y());
   }
   out.ring_lengths.push_back(kept.size());
 }
@@ -165,7 +184,7 @@ FlatPolygonsWithHoles minkowski_sum_with_convex(rust::Slice<const double> region
                          " vertices (needs two per vertex)");
   if (convex_xy.size() % 2 != 0) reject("footprint", "odd number of coordinates");
 
-  std::vector<Polygon> rings;
+  std::vector<InputPolygon> rings;
   std::size_t offset = 0;
   for (std::size_t r = 0; r < region_ring_lengths.size(); ++r) {
     std::size_t n = region_ring_lengths[r];
@@ -174,19 +193,21 @@ FlatPolygonsWithHoles minkowski_sum_with_convex(rust::Slice<const double> region
     offset += n;
   }
   check_rings_apart(rings);
-  Polygon footprint = checked_ring("footprint", convex_xy.data(), convex_xy.size() / 2);
-  if (!footprint.is_convex()) reject("footprint", "is not convex");
+  InputPolygon checked_footprint = checked_ring("footprint", convex_xy.data(), convex_xy.size() / 2);
+  if (!checked_footprint.is_convex()) reject("footprint", "is not convex");
+  const Polygon footprint = exact_ring(checked_footprint);
 
   // CGAL 5.5's minkowski_sum_2 first drops the holes that close (Hole_filter_2),
   // erasing them from a std::deque while it still holds iterators into it: with
   // two or more such holes it reads freed memory (CGAL issue #7304, fixed in
   // 5.6). So the same filter runs here and the reduced convolution, which is
   // what minkowski_sum_2 calls next, is called directly.
-  PolygonWithHoles region(rings[0]);
+  PolygonWithHoles region(exact_ring(rings[0]));
   for (std::size_t h = 1; h < rings.size(); ++h) {
-    if (hole_closes(rings[h], footprint)) continue;
-    rings[h].reverse_orientation();  // holes clockwise
-    region.add_hole(rings[h]);
+    Polygon hole = exact_ring(rings[h]);
+    if (hole_closes(hole, footprint)) continue;
+    hole.reverse_orientation();  // holes clockwise
+    region.add_hole(hole);
   }
 
   CGAL::Minkowski_sum_by_reduced_convolution_2<Kernel, Polygon::Container> reduced_convolution;

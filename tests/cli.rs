@@ -191,12 +191,14 @@ fn rollout_stages_prints_the_median_of_each_stage_per_branch() {
 #[cfg(feature = "native")]
 fn location_sums_through_cgal_polygons_give_the_same_rollout() {
     let dir = tempfile::tempdir().unwrap();
-    let config = dir.path().join("polygon.toml");
-    std::fs::write(&config, "location_sums = \"polygon\"\n").unwrap();
+    let config = dir.path().join("decomposed.toml");
+    std::fs::write(&config, "location_sums = \"decomposed\"\n").unwrap();
     let hidden = test_scene("hidden");
     for initial in ["60,0", "60,30"] {
-        let fast = rollout_json(&[&hidden, "--initial", initial]);
-        let cgal = rollout_json(&[&hidden, "--initial", initial, "--config", config.to_str().unwrap()]);
+        let cgal = rollout_json(&[&hidden, "--initial", initial]);
+        assert_eq!(cgal["backends"]["minkowski"], "cgal", "{cgal}");
+        let fast = rollout_json(&[&hidden, "--initial", initial, "--config", config.to_str().unwrap()]);
+        assert_eq!(fast["backends"]["minkowski"], "decomposed", "{fast}");
         for key in ["success", "steps", "distance_m", "approach"] {
             assert_eq!(fast[key], cgal[key], "{key} from {initial}: decomposed {fast}\npolygon {cgal}");
         }
@@ -330,8 +332,8 @@ fn cli_rejects_bad_scene_files_and_arguments_clearly() {
 }
 
 /// `rollout --json` names the implementation of every component that ran:
-/// the pure set runs no native code, and `location_sums = "polygon"` sends
-/// the location estimate through the set's Minkowski backend.
+/// the pure set runs no native code and fills the decomposed sums, the
+/// native set sums with CGAL, and `location_sums` overrides either.
 #[test]
 fn rollout_json_reports_the_backends_that_ran() {
     let scene = test_scene("hidden");
@@ -349,11 +351,51 @@ fn rollout_json_reports_the_backends_that_ran() {
     let polygon_pure = backends_of(&["--backends", "pure", "--config", config.to_str().unwrap()]);
     assert_eq!(polygon_pure["minkowski"], "i_overlay");
     if cfg!(feature = "native") {
-        let native = serde_json::json!({"map": "octomap", "contours": "opencv", "minkowski": "decomposed", "ray_caster": "embree"});
+        let native =
+            serde_json::json!({"map": "octomap", "contours": "opencv", "minkowski": "cgal", "ray_caster": "embree"});
         assert_eq!(backends_of(&[]), native);
-        assert_eq!(backends_of(&["--config", config.to_str().unwrap()])["minkowski"], "cgal");
+        write(&config, "location_sums = \"decomposed\"\n");
+        assert_eq!(backends_of(&["--config", config.to_str().unwrap()])["minkowski"], "decomposed");
     } else {
         assert_eq!(backends_of(&[]), pure);
         assert!(!fails(&avplug(&["rollout", scene.as_str(), "--backends", "native"])).is_empty());
     }
+}
+
+/// `experiment --profile` prints where the time went, `summary.json` holds
+/// the same sums, and every row its rollout's stages: GridSearch's
+/// observations are all rendered in part, AVPLUG's whole.
+#[test]
+#[cfg(feature = "native")]
+fn experiment_profile_sums_the_stages_of_its_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let args =
+        ["experiment", "--envs", "tabletop", "--tiers", "1", "--rollouts", "1", "--quiet", "--profile", "--out", out];
+    let stdout = ok(&avplug(&args));
+    assert!(stdout.contains("time by stage over 2 rollouts"), "{stdout}");
+    for stage in ["scene sampling", "feasibility check", "initial view", "rendering", "map updates", "planning"] {
+        assert!(stdout.contains(stage), "{stage} missing: {stdout}");
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
+    let profile = &summary["profile"];
+    assert_eq!(profile["rollouts"], 2);
+    let shares: f64 = profile["stages"].as_array().unwrap().iter().map(|s| s["share"].as_f64().unwrap()).sum();
+    assert!((shares - 1.0).abs() < 1e-9, "shares sum to {shares}");
+    assert!(summary["cells"].as_array().unwrap().len() == 2, "{summary}");
+    let rows: Vec<serde_json::Value> = std::fs::read_to_string(dir.path().join("rollouts.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    for r in &rows {
+        let p = &r["profile"];
+        assert!(p["renders"].as_u64().unwrap() >= 1, "{r}");
+        let partial = if r["policy"] == "gridsearch" { p["renders"].clone() } else { serde_json::json!(0) };
+        assert_eq!(p["partial_renders"], partial, "{r}");
+    }
+    // The scene's own stages are charged once, to its first rollout.
+    let sampled: Vec<f64> = rows.iter().map(|r| r["profile"]["sampling_ms"].as_f64().unwrap()).collect();
+    assert!(sampled.iter().filter(|&&ms| ms > 0.0).count() == 1, "{sampled:?}");
 }

@@ -8,7 +8,8 @@ use crate::support::{avplug, fails};
 #[cfg(feature = "native")]
 fn untimed_summary(dir: &std::path::Path) -> Vec<serde_json::Value> {
     let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
-    let mut rows: Vec<serde_json::Value> = serde_json::from_str(&text).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let mut rows: Vec<serde_json::Value> = serde_json::from_value(summary["cells"].clone()).unwrap();
     for r in &mut rows {
         let o = r.as_object_mut().unwrap();
         o.remove("planning_ms_mean");
@@ -26,6 +27,7 @@ fn untimed_rows(dir: &std::path::Path) -> Vec<serde_json::Value> {
         .map(|l| {
             let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
             v.as_object_mut().unwrap().remove("planning_ms");
+            v.as_object_mut().unwrap().remove("profile");
             v
         })
         .collect();

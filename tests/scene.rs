@@ -411,6 +411,43 @@ fn stable_poses_reject_open_meshes_and_outside_com() {
 
 // ---------------------------------------------------------------- footprints
 
+/// A round object's 128-gon footprint, simplified: a convex subsequence of
+/// its vertices, every dropped vertex within the tolerance of the ring, far
+/// fewer vertices, and the ring unchanged at tolerance 0.
+#[test]
+fn simplified_footprints_keep_within_the_tolerance_and_stay_convex() {
+    use avplug::geometry::Polygon;
+    let circle = Polygon {
+        vertices: (0..128)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 128.0;
+                nalgebra::Point2::new(0.03 * a.cos() + 0.01, 0.02 * a.sin())
+            })
+            .collect(),
+    };
+    assert_eq!(circle.simplified(0.0), circle);
+    for tolerance in [0.0001, 0.0005, 0.002] {
+        let simple = circle.simplified(tolerance);
+        assert!(simple.is_convex(), "{tolerance}");
+        assert!(simple.vertices.len() < circle.vertices.len() / 2, "{} vertices", simple.vertices.len());
+        let mut next = 0;
+        for v in &simple.vertices {
+            next += circle.vertices[next..].iter().position(|c| c == v).expect("a vertex of the original") + 1;
+        }
+        let n = simple.vertices.len();
+        for c in &circle.vertices {
+            let gap = (0..n)
+                .map(|i| {
+                    let (a, b) = (simple.vertices[i], simple.vertices[(i + 1) % n]);
+                    let t = ((c - a).dot(&(b - a)) / (b - a).norm_squared()).clamp(0.0, 1.0);
+                    (c - (a + (b - a) * t)).norm()
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert!(gap <= tolerance + 1e-12, "{c} is {gap} off at tolerance {tolerance}");
+        }
+    }
+}
+
 #[test]
 fn footprints_are_ccw_hulls_turned_by_yaw() {
     let mesh = unit_box(0.4, 0.2, 0.1);

@@ -120,3 +120,41 @@ fn geometry_ids_are_stable_per_object() {
         }
     }
 }
+
+/// A partial render traces, for each pixel it renders, the whole frame's ray:
+/// the same depth and id there, and no return elsewhere. Checked for both ray
+/// casters, with a stride of 2 and 4 and a window off the principal point.
+#[test]
+fn partial_renders_match_the_whole_frame_where_they_render() {
+    let mut sets = vec![Backends::pure()];
+    if let Ok(native) = Backends::native() {
+        sets.push(native);
+    }
+    for backends in sets {
+        let sim = SimScene::load(repo("scenes/tabletop_tier2.toml"), backends.ray_casters.clone()).unwrap();
+        for (polar, azimuth) in [(40.0, 20.0), (70.0, -110.0)] {
+            let v = view(polar, azimuth);
+            let whole = sim.render(&v).unwrap();
+            let w = whole.intrinsics.width;
+            for (stride, window) in [(2, Some(([301, 377], [199, 260]))), (4, None), (2, Some(([0, 9], [470, 480])))] {
+                let part = sim.render_partial(&v, stride, window).unwrap();
+                assert_eq!(part.intrinsics, whole.intrinsics);
+                let mut rendered = 0;
+                for i in 0..whole.ids.len() {
+                    let (x, y) = (i % w, i / w);
+                    let in_window = window.is_some_and(|(u, r)| (u[0]..u[1]).contains(&x) && (r[0]..r[1]).contains(&y));
+                    if (x % stride == 0 && y % stride == 0) || in_window {
+                        rendered += 1;
+                        assert_eq!(part.depth.depth[i].to_bits(), whole.depth.depth[i].to_bits(), "depth at {x},{y}");
+                        assert_eq!(part.ids[i], whole.ids[i], "id at {x},{y} ({})", backends.ray_casters.name());
+                        assert_eq!(part.target_mask[i], whole.target_mask[i]);
+                    } else {
+                        assert_eq!(part.depth.depth[i], DepthImage::NO_RETURN);
+                        assert_eq!(part.ids[i], NO_HIT);
+                    }
+                }
+                assert!(rendered >= whole.ids.len() / (stride * stride), "{rendered} pixels rendered");
+            }
+        }
+    }
+}

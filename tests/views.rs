@@ -29,7 +29,7 @@ fn setup() -> RolloutSetup {
 fn with_judge<R>(sim: &SimScene, setup: &RolloutSetup, f: impl FnOnce(&mut ViewJudge, &TargetKnowledge) -> R) -> R {
     let target = prepare_target(sim, setup).unwrap();
     let obstacles = sim.obstacle_caster().unwrap();
-    let mut judge = ViewJudge::new(sim, obstacles.as_ref(), setup, &target).unwrap();
+    let mut judge = ViewJudge::new(sim, obstacles, setup, &target).unwrap();
     f(&mut judge, &target)
 }
 
@@ -126,7 +126,10 @@ fn the_views_command_maps_the_grid_and_rollouts_start_occluded() {
 
 #[test]
 #[cfg(feature = "native")]
-fn gridsearch_decides_the_same_with_its_map_updates_deferred_or_eager() {
+/// Uninspected, GridSearch defers its map updates and the simulator renders
+/// only the pixels and grasps it uses; inspected, it updates at once from
+/// whole frames. The decisions are the same.
+fn gridsearch_decides_the_same_deferred_from_partial_frames_or_eager_from_whole_ones() {
     use avplug::experiment::runner::{run_rollout, PolicyKind};
     let sim = scene("hidden");
     let setup = setup();
@@ -138,9 +141,29 @@ fn gridsearch_decides_the_same_with_its_map_updates_deferred_or_eager() {
             checks.push(record.reasons.grasps_colliding)
         })
         .unwrap();
+        assert_eq!(r.times.partial_observations, if inspect { 0 } else { r.times.observations });
         (r.success, r.steps, r.distance_m, r.ended, checks)
     };
     let (deferred, eager) = (run(false), run(true));
     assert!(deferred.0 && deferred.1 > 5, "{deferred:?}");
     assert_eq!(deferred, eager);
+}
+
+/// The judge's quick test, from the pixels around the contacts of the grasps
+/// that could decide it, agrees with its whole-frame verdict on every grid view.
+#[test]
+fn the_partial_graspable_test_agrees_with_the_whole_frame_verdict() {
+    let sim = scene("gap");
+    let setup = setup();
+    let views = avplug::experiment::views::grid_views(&sim, setup.planner.grid_step_deg).unwrap();
+    let (mut graspable, mut agree) = (0, 0);
+    with_judge(&sim, &setup, |judge, _| {
+        for v in views.iter().step_by(3) {
+            let whole = judge.judge(v).unwrap().graspable;
+            assert_eq!(judge.graspable(v).unwrap(), whole, "{:?}", v.angles());
+            graspable += usize::from(whole);
+            agree += 1;
+        }
+    });
+    assert!(graspable > 0 && graspable < agree, "{graspable} of {agree} graspable");
 }

@@ -58,6 +58,11 @@ pub struct Backends {
     pub minkowski: Arc<dyn MinkowskiSum>,
     /// Builds the ray casters that render scenes and check tool paths.
     pub ray_casters: Arc<dyn RayCasterFactory>,
+    /// How the location estimate fills its sums unless the planner's
+    /// configuration says otherwise: native backends build CGAL's exact
+    /// sums, the pure ones fill the exact decomposition (their i_overlay
+    /// sums are the cross-check).
+    pub location_sums: SumFill,
 }
 
 impl std::fmt::Debug for Backends {
@@ -67,6 +72,7 @@ impl std::fmt::Debug for Backends {
             .field("contours", &self.contours.name())
             .field("minkowski", &self.minkowski.name())
             .field("ray_casters", &self.ray_casters.name())
+            .field("location_sums", &self.location_sums)
             .finish()
     }
 }
@@ -109,16 +115,23 @@ impl Backends {
             contours: Arc::new(PureContours::new()),
             minkowski: Arc::new(PureMinkowski),
             ray_casters: Arc::new(PureRayCasters),
+            location_sums: SumFill::Decomposed,
         }
     }
 
-    /// Which implementation runs each component when the location estimate
-    /// fills its sums as `sums` says.
-    pub fn names(&self, sums: SumFill) -> BackendNames {
+    /// How the location estimate fills its sums when the configuration
+    /// asks for `configured` (`None`: these backends' own way).
+    pub fn sum_fill(&self, configured: Option<SumFill>) -> SumFill {
+        configured.unwrap_or(self.location_sums)
+    }
+
+    /// Which implementation runs each component when the configuration
+    /// asks the location estimate to fill its sums as `sums` says.
+    pub fn names(&self, sums: Option<SumFill>) -> BackendNames {
         BackendNames {
             map: self.maps.name().into(),
             contours: self.contours.name().into(),
-            minkowski: sums.implementation(self.minkowski.as_ref()).into(),
+            minkowski: self.sum_fill(sums).implementation(self.minkowski.as_ref()).into(),
             ray_caster: Some(self.ray_casters.name().into()),
         }
     }

@@ -7,10 +7,12 @@ use std::collections::HashSet;
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
+use std::time::Instant;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::experiment::profile::StageTimes;
 use crate::experiment::runner::{prepare_target, run_rollout, PolicyKind, RolloutSetup};
 use crate::experiment::RolloutRow;
 use crate::planner::TargetKnowledge;
@@ -140,20 +142,36 @@ pub fn cell_scene(
 ) -> Result<(Scene, u64)> {
     let seed = derive_seed(spec.seed, &[env as u64, u64::from(tier), index as u64]);
     let cache = Mutex::new(Vec::new());
-    let (sim, _, seed, _) = job_sim(spec, setup, &Job { env, tier, index, seed }, &cache)?;
-    Ok((sim.scene().clone(), seed))
+    let prepared = job_sim(spec, setup, &Job { env, tier, index, seed }, &cache)?;
+    Ok((prepared.sim.scene().clone(), prepared.seed))
 }
 
 /// The targets prepared so far, by object name (the knowledge depends on the
 /// target only).
 type TargetCache = Mutex<Vec<(String, TargetKnowledge)>>;
 
-/// The job's scene, ready to run, with its target's knowledge, the seed it
-/// was sampled with and how many infeasible scenes it replaced.
-fn job_sim(
-    spec: &BatchSpec, setup: &RolloutSetup, job: &Job, targets: &TargetCache,
-) -> Result<(SimScene, TargetKnowledge, u64, usize)> {
+/// A job's scene, ready to run.
+struct PreparedScene {
+    sim: SimScene,
+    /// Its target's knowledge.
+    target: TargetKnowledge,
+    /// The seed it was sampled with.
+    seed: u64,
+    /// Infeasible scenes it replaced.
+    redraws: usize,
+    /// Time spent sampling and checking feasibility (`sampling_ms`, `feasibility_ms`).
+    times: StageTimes,
+}
+
+fn ms_since(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// The job's scene, ready to run.
+fn job_sim(spec: &BatchSpec, setup: &RolloutSetup, job: &Job, targets: &TargetCache) -> Result<PreparedScene> {
+    let mut times = StageTimes::default();
     for redraw in 0..=MAX_FEASIBILITY_REDRAWS {
+        let t = Instant::now();
         let attempt = if redraw == 0 {
             job.clone()
         } else {
@@ -171,8 +189,12 @@ fn job_sim(
                 t
             }
         };
-        if !spec.feasible_only || crate::experiment::views::feasible_view(&sim, setup, &target)?.is_some() {
-            return Ok((sim, target, seed, redraw as usize));
+        times.sampling_ms += ms_since(t);
+        let t = Instant::now();
+        let feasible = !spec.feasible_only || crate::experiment::views::feasible_view(&sim, setup, &target)?.is_some();
+        times.feasibility_ms += ms_since(t);
+        if feasible {
+            return Ok(PreparedScene { sim, target, seed, redraws: redraw as usize, times });
         }
         tracing::debug!(
             "{} tier {} scene {}: seed {seed} gives no graspable grid view; redrawing",
@@ -313,11 +335,31 @@ pub fn run_batch(
         if pending.is_empty() {
             return Ok(());
         }
-        let (sim, target, seed, scene_redraws) = job_sim(spec, setup, job, &targets)?;
+        let PreparedScene { sim, target, seed, redraws: scene_redraws, times: scene_times } =
+            job_sim(spec, setup, job, &targets)?;
         // Drawn once, so every policy starts from the same view.
+        let t = Instant::now();
         let initial = crate::experiment::views::draw_initial_view(&sim, setup, &target, setup.initial_views, seed)?;
+        // The scene's stages are charged to its first rollout.
+        let mut scene_times = Some(StageTimes { initial_view_ms: ms_since(t), ..scene_times });
         for policy in pending {
+            let t = Instant::now();
             let result = run_rollout(&sim, policy, setup, &target, seed, Some(initial.view), false, |_, _| {})?;
+            let rollout_ms = ms_since(t);
+            let times = &result.times;
+            let measured =
+                times.observe_ms + times.grasp_planner_ms + times.attempt_ms + times.map_update_ms + times.planning_ms;
+            let profile = StageTimes {
+                setup_ms: (rollout_ms - measured).max(0.0),
+                render_ms: times.observe_ms,
+                map_update_ms: times.map_update_ms,
+                planning_ms: times.planning_ms,
+                grasp_planner_ms: times.grasp_planner_ms,
+                ground_truth_ms: times.attempt_ms,
+                renders: times.observations,
+                partial_renders: times.partial_observations,
+                ..scene_times.take().unwrap_or_default()
+            };
             let start =
                 result.records.first().and_then(|r| crate::geometry::SphericalAngles::of(&r.view.position.coords).ok());
             let row = RolloutRow {
@@ -337,6 +379,7 @@ pub fn run_batch(
                 occluded_start: initial.occluded,
                 scene_redraws,
                 ended: result.ended,
+                profile,
             };
             let line = serde_json::to_string(&row).map_err(|e| Error::invalid("rollout row", e.to_string()))?;
             {

@@ -107,6 +107,7 @@ fn outcome(row: &RolloutRow) -> Result<serde_json::Value> {
     let mut v = serde_json::to_value(row).map_err(|e| Error::invalid("rollout row", e.to_string()))?;
     if let Some(o) = v.as_object_mut() {
         o.remove("planning_ms");
+        o.remove("profile");
     }
     Ok(v)
 }
@@ -311,6 +312,7 @@ mod tests {
             initial_view_deg: [45.0, 10.0],
             occluded_start: true,
             scene_redraws: 0,
+            profile: Default::default(),
             ended: "grasp succeeded".into(),
         }
     }

@@ -6,6 +6,7 @@ pub mod bootstrap;
 pub mod crosscheck;
 pub mod figures;
 pub mod merge;
+pub mod profile;
 pub mod report;
 pub mod runner;
 pub mod summary;
@@ -61,4 +62,7 @@ pub struct RolloutRow {
     pub scene_redraws: usize,
     /// Why the rollout ended.
     pub ended: String,
+    /// Where its time went (timings: a rerun measures them anew).
+    #[serde(default)]
+    pub profile: profile::StageTimes,
 }

@@ -6,9 +6,17 @@ use std::path::{Path, PathBuf};
 
 use crate::experiment::bootstrap::BootstrapOptions;
 use crate::experiment::figures::write_figures;
+use crate::experiment::profile::{profile, Profile};
 use crate::experiment::summary::{summarize_with, to_csv, to_markdown, SummaryRow};
 use crate::experiment::RolloutRow;
 use crate::{Error, Result};
+
+/// `summary.json`: the table's cells and where the rows' time went.
+#[derive(serde::Serialize)]
+struct SummaryFile<'a> {
+    cells: &'a [SummaryRow],
+    profile: Profile,
+}
 
 /// What [`write_report`] wrote.
 #[derive(Debug, Clone)]
@@ -38,7 +46,8 @@ pub fn write_report(dir: &Path, rows: &[RolloutRow], options: &BootstrapOptions)
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let summary = summarize_with(rows, options)?;
     let markdown = format!("{}\n{}", to_markdown(&summary), method_note(options));
-    let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::invalid("summary", e.to_string()))?;
+    let json = serde_json::to_string_pretty(&SummaryFile { cells: &summary, profile: profile(rows) })
+        .map_err(|e| Error::invalid("summary", e.to_string()))?;
     let mut summary_files = Vec::new();
     for (name, text) in
         [("summary.md", markdown.as_str()), ("summary.csv", to_csv(&summary).as_str()), ("summary.json", json.as_str())]

@@ -130,9 +130,10 @@ pub fn run_rollout(
     let mut policy = make_policy(kind, setup, sim, target, &initial, seed)?;
     policy.set_inspection(inspect);
     let obstacles = sim.obstacle_caster()?;
-    let mut world = SimWorld::for_setup(sim, obstacles.as_ref(), target, setup)?;
+    let mut world = SimWorld::for_setup(sim, obstacles, target, setup)?;
     let mut result =
         rollout(&mut world, policy.as_mut(), initial, crate::planner::RolloutRules::of(&setup.planner), on_record)?;
+    result.times.partial_observations = world.renders()[1];
     let mut names = setup.backends.backends()?.names(setup.planner.location_sums);
     names.ray_caster = Some(sim.ray_casters().name().into());
     result.backends = Some(names);

@@ -21,7 +21,9 @@ use crate::experiment::world::{workspace_of, SimWorld};
 use crate::geometry::View;
 use crate::grasp::SuctionGrasp;
 use crate::map::Occupancy;
-use crate::planner::{rollout, AttemptOutcome, Decision, RolloutResult, RolloutRules, StepInsight, StepRecord, World};
+use crate::planner::{
+    rollout, AttemptOutcome, Decision, ObservationUse, RolloutResult, RolloutRules, StepInsight, StepRecord, World,
+};
 use crate::plot::step::StepFigure;
 use crate::scene::SimScene;
 use crate::sensor::Frame;
@@ -269,12 +271,12 @@ struct ReplayWorld<'a> {
 const STOPPED: &str = "replay stopped";
 
 impl World for ReplayWorld<'_> {
-    fn observe(&mut self, view: &View) -> Result<Frame> {
+    fn observe(&mut self, view: &View, used: &ObservationUse) -> Result<Frame> {
         if self.observed > self.step || self.stop.get() {
             self.stop.set(true);
             return Err(Error::invalid("replay", STOPPED));
         }
-        let o = self.inner.observe(view)?;
+        let o = self.inner.observe(view, used)?;
         if self.observed == self.step {
             self.observation = Some(o.clone());
         }
@@ -314,7 +316,7 @@ pub fn replay_step(trace: &Trace, step: usize) -> Result<ReplayedStep> {
     policy.set_inspection(true);
     let obstacles = sim.obstacle_caster()?;
     let stop = Cell::new(false);
-    let inner = SimWorld::for_setup(&sim, obstacles.as_ref(), &target, setup)?;
+    let inner = SimWorld::for_setup(&sim, obstacles, &target, setup)?;
     let mut world = ReplayWorld { inner, observed: 0, step, observation: None, stop: &stop };
 
     // Of the record of `step`: the record, the policy's insight, the occupied voxels.

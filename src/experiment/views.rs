@@ -18,7 +18,7 @@ use crate::experiment::runner::RolloutSetup;
 use crate::experiment::world::{workspace_of, SimWorld};
 use crate::geometry::SphericalAngles;
 use crate::geometry::View;
-use crate::planner::{TargetKnowledge, World};
+use crate::planner::{ObservationUse, TargetKnowledge, World};
 use crate::scene::SimScene;
 use crate::Result;
 
@@ -83,7 +83,7 @@ impl<'a> ViewJudge<'a> {
     /// The verdict on `view`.
     pub fn judge(&mut self, view: &View) -> Result<ViewVerdict> {
         let angles = SphericalAngles::of(&view.position.coords)?;
-        let observation = self.world.observe(view)?;
+        let observation = self.world.observe(view, &ObservationUse::EVERYTHING)?;
         let target_pixels = observation.target_mask.iter().filter(|&&m| m).count();
         let grasps = self.world.plan_grasps(view, &observation)?;
         let executable = crate::planner::grasps::within_psi(&grasps, view, self.psi_deg);
@@ -97,26 +97,57 @@ impl<'a> ViewJudge<'a> {
         }
         Ok(ViewVerdict { angles, target_pixels, good_grasps: good.len(), graspable })
     }
+
+    /// Whether `view` is graspable, as [`ViewJudge::judge`] decides it, from
+    /// a render of only the pixels around the contacts of the grasps that
+    /// could make it so (within psi, of quality q).
+    pub fn graspable(&mut self, view: &View) -> Result<bool> {
+        let used = ObservationUse {
+            grasps_within_deg: Some(self.psi_deg),
+            min_grasp_quality: Some(self.threshold),
+            pixel_stride: Some(CONTACTS_ONLY),
+        };
+        let observation = self.world.observe(view, &used)?;
+        let grasps = self.world.plan_grasps(view, &observation)?;
+        for g in crate::planner::grasps::within_psi(&grasps, view, self.psi_deg) {
+            if g.quality >= self.threshold && self.world.attempt(&g, view)?.success {
+                return Ok(true);
+            }
+        }
+        Ok(false)
+    }
 }
+
+/// A pixel stride far beyond any image: of a partial render, only the
+/// grasps' pixels (and pixel (0, 0)) are traced.
+const CONTACTS_ONLY: usize = 1 << 20;
 
 impl ViewJudge<'_> {
     /// The first of `views` that is graspable, if any. Only views within psi
     /// of a good grasp whose approach and extraction the ground truth finds
-    /// clear can be; they alone are rendered, so a scene without any such
-    /// grasp is settled without rendering a view.
+    /// clear can be; they alone are rendered, and each grasp is judged by
+    /// the ground truth once, when a view first needs it.
     pub fn first_graspable(&mut self, views: &[View]) -> Result<Option<View>> {
         // The ground truth does not depend on the view the attempt starts from.
         let Some(any) = views.first().copied() else { return Ok(None) };
-        let mut clear = Vec::new();
-        for g in self.world.placed_good_grasps() {
-            if self.world.attempt(&g, &any)?.success {
-                clear.push(g);
-            }
-        }
+        let good = self.world.placed_good_grasps();
+        let mut clear: Vec<Option<bool>> = vec![None; good.len()];
         for v in views {
-            if clear.iter().any(|g| crate::planner::grasps::axis_angle_deg(v, &g.approach) <= self.psi_deg)
-                && self.judge(v)?.graspable
-            {
+            let mut candidate = false;
+            for (g, verdict) in good.iter().zip(clear.iter_mut()) {
+                if crate::planner::grasps::axis_angle_deg(v, &g.approach) > self.psi_deg {
+                    continue;
+                }
+                let is_clear = match verdict {
+                    Some(c) => *c,
+                    None => *verdict.insert(self.world.attempt(g, &any)?.success),
+                };
+                if is_clear {
+                    candidate = true;
+                    break;
+                }
+            }
+            if candidate && self.graspable(v)? {
                 return Ok(Some(*v));
             }
         }
@@ -129,7 +160,7 @@ impl ViewJudge<'_> {
 /// paper's premise for H, §V-D). Returns such a view.
 pub fn feasible_view(sim: &SimScene, setup: &RolloutSetup, target: &TargetKnowledge) -> Result<Option<View>> {
     let obstacles = sim.obstacle_caster()?;
-    let mut judge = ViewJudge::new(sim, obstacles.as_ref(), setup, target)?;
+    let mut judge = ViewJudge::new(sim, obstacles, setup, target)?;
     judge.first_graspable(&grid_views(sim, setup.planner.grid_step_deg)?)
 }
 
@@ -144,7 +175,7 @@ pub fn grid_views(sim: &SimScene, grid_step_deg: f64) -> Result<Vec<View>> {
 /// The verdict on every grid view of `sim`.
 pub fn survey_views(sim: &SimScene, setup: &RolloutSetup, target: &TargetKnowledge) -> Result<Vec<ViewVerdict>> {
     let obstacles = sim.obstacle_caster()?;
-    let mut judge = ViewJudge::new(sim, obstacles.as_ref(), setup, target)?;
+    let mut judge = ViewJudge::new(sim, obstacles, setup, target)?;
     grid_views(sim, setup.planner.grid_step_deg)?.iter().map(|v| judge.judge(v)).collect()
 }
 
@@ -177,9 +208,9 @@ pub fn draw_initial_view(
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x0cc1_0ded);
     views.shuffle(&mut rng);
     let obstacles = sim.obstacle_caster()?;
-    let mut judge = ViewJudge::new(sim, obstacles.as_ref(), setup, target)?;
+    let mut judge = ViewJudge::new(sim, obstacles, setup, target)?;
     for v in views {
-        if !judge.judge(&v)?.graspable {
+        if !judge.graspable(&v)? {
             return Ok(InitialView { view: v, occluded: true });
         }
     }

@@ -15,7 +15,7 @@ use crate::geometry::View;
 use crate::grasp::gripper::{GroundTruthChecker, GroundTruthParams, ToolModel};
 use crate::grasp::oracle::{oracle_grasps, OracleParams};
 use crate::grasp::{GraspSet, SuctionGrasp};
-use crate::planner::{AttemptOutcome, TargetKnowledge, Workspace, World};
+use crate::planner::{AttemptOutcome, ObservationUse, TargetKnowledge, Workspace, World};
 use crate::render::{RayCaster, RenderedFrame};
 use crate::scene::world::{SimFrame, SimScene};
 use crate::sensor::Frame;
@@ -41,10 +41,21 @@ pub struct SimWorld<'a> {
     sim: &'a SimScene,
     checker: GroundTruthChecker<'a>,
     grasps: Arc<GraspSet>,
+    /// Every grasp's quality and approach placed by the target's true pose.
+    placed_approaches: Vec<(f64, nalgebra::Vector3<f64>)>,
+    /// Frames rendered whole and in part.
+    renders: [usize; 2],
     oracle: OracleParams,
     quality_threshold: f64,
     last_frame: Option<RenderedFrame>,
+    /// After a partial render, the grasps the policy can use (indices into
+    /// the grasp set); `None` after a whole one.
+    usable: Option<Vec<usize>>,
 }
+
+/// Margin on a policy's grasp angle within which a view still counts as
+/// having grasps, degrees: far beyond any rounding of the angle.
+const GRASP_ANGLE_MARGIN_DEG: f64 = 1.0;
 
 impl<'a> SimWorld<'a> {
     /// The world of a rollout under `setup`: the oracle, the tool and the
@@ -65,7 +76,18 @@ impl<'a> SimWorld<'a> {
         let target = scene.target();
         let params = GroundTruthParams { view_sphere_radius_m: scene.environment.sphere_radius, ..Default::default() };
         let checker = GroundTruthChecker::new(obstacles, &target.world_mesh(), tool, params)?;
-        Ok(SimWorld { sim, checker, grasps, oracle, quality_threshold, last_frame: None })
+        let placed_approaches = grasps.grasps.iter().map(|g| (g.quality, target.pose.rotation * g.approach)).collect();
+        Ok(SimWorld {
+            sim,
+            checker,
+            grasps,
+            placed_approaches,
+            oracle,
+            quality_threshold,
+            last_frame: None,
+            usable: None,
+            renders: [0, 0],
+        })
     }
 }
 
@@ -87,9 +109,75 @@ impl SimWorld<'_> {
     }
 }
 
+impl SimWorld<'_> {
+    /// Indices of the target's grasps of quality at least `min_quality`
+    /// whose approach, wherever the target is seen from, lies within `deg`
+    /// of `view`'s optical axis: the only ones the oracle can return there
+    /// that such a policy uses.
+    fn grasps_within(&self, view: &View, deg: f64, min_quality: f64) -> Vec<usize> {
+        (0..self.placed_approaches.len())
+            .filter(|&i| {
+                let (q, a) = &self.placed_approaches[i];
+                *q >= min_quality && crate::planner::grasps::axis_angle_deg(view, a) <= deg
+            })
+            .collect()
+    }
+
+    /// The pixels (columns, rows: half-open) around the image points of
+    /// `grasps`' contacts that the oracle's visibility test reads, one pixel
+    /// wider against rounding; `None` when none is in front of the camera.
+    fn contact_window(&self, view: &View, grasps: &[usize]) -> Result<Option<([usize; 2], [usize; 2])>> {
+        let intrinsics = self.sim.scene().environment.intrinsics;
+        let camera_from_object = view.pose()?.inverse() * self.sim.scene().target().pose;
+        let r = self.oracle.neighbourhood_px as i64 + 1;
+        let (w, h) = (intrinsics.width as i64, intrinsics.height as i64);
+        let mut bounds: Option<[i64; 4]> = None;
+        for &i in grasps {
+            let p = camera_from_object * self.grasps.grasps[i].contact;
+            if !(p.z > 0.0) {
+                continue;
+            }
+            let (u, v) = (intrinsics.fx * p.x / p.z + intrinsics.cx, intrinsics.fy * p.y / p.z + intrinsics.cy);
+            if !(u.is_finite() && v.is_finite()) {
+                continue;
+            }
+            let (u, v) = ((u.round() as i64).clamp(-r, w + r), (v.round() as i64).clamp(-r, h + r));
+            let b = bounds.get_or_insert([u, u, v, v]);
+            *b = [b[0].min(u), b[1].max(u), b[2].min(v), b[3].max(v)];
+        }
+        Ok(bounds.and_then(|[u0, u1, v0, v1]| {
+            let (u0, u1) = ((u0 - r).max(0), (u1 + r + 1).min(w));
+            let (v0, v1) = ((v0 - r).max(0), (v1 + r + 1).min(h));
+            (u0 < u1 && v0 < v1).then_some(([u0 as usize, u1 as usize], [v0 as usize, v1 as usize]))
+        }))
+    }
+
+    /// Frames rendered so far: whole, and in part ([`ObservationUse::pixel_stride`]).
+    pub fn renders(&self) -> [usize; 2] {
+        self.renders
+    }
+}
+
 impl World for SimWorld<'_> {
-    fn observe(&mut self, view: &View) -> Result<Frame> {
-        let SimFrame { frame, ids } = self.sim.render(view)?;
+    /// A policy that uses only grasps near the optical axis and a stride of
+    /// the pixels (GridSearch) gets just those pixels and the ones around
+    /// the contacts of the grasps it could use: what it takes from the frame
+    /// and from the oracle is the same as from the whole frame, for about a
+    /// quarter of the rays.
+    fn observe(&mut self, view: &View, used: &ObservationUse) -> Result<Frame> {
+        let partial = match (used.grasps_within_deg, used.pixel_stride) {
+            (Some(deg), Some(stride)) if stride > 1 => {
+                let min_quality = used.min_grasp_quality.unwrap_or(f64::NEG_INFINITY);
+                Some((stride, self.grasps_within(view, deg + GRASP_ANGLE_MARGIN_DEG, min_quality)))
+            }
+            _ => None,
+        };
+        let SimFrame { frame, ids } = match &partial {
+            Some((stride, grasps)) => self.sim.render_partial(view, *stride, self.contact_window(view, grasps)?)?,
+            None => self.sim.render(view)?,
+        };
+        self.renders[usize::from(partial.is_some())] += 1;
+        self.usable = partial.map(|p| p.1);
         self.last_frame = Some(RenderedFrame { depth: frame.depth.clone(), ids });
         Ok(frame)
     }
@@ -97,8 +185,18 @@ impl World for SimWorld<'_> {
     fn plan_grasps(&mut self, _view: &View, observation: &Frame) -> Result<Vec<SuctionGrasp>> {
         let frame = self.last_frame.as_ref().ok_or_else(|| Error::invalid("grasp planning", "nothing observed yet"))?;
         let target = self.sim.scene().target();
+        // After a partial render, only the grasps the policy can use, in
+        // their order (the oracle's ties keep it).
+        let usable: Vec<SuctionGrasp>;
+        let grasps = match &self.usable {
+            Some(indices) => {
+                usable = indices.iter().map(|&i| self.grasps.grasps[i]).collect();
+                &usable
+            }
+            None => &self.grasps.grasps,
+        };
         let visible = oracle_grasps(
-            &self.grasps.grasps,
+            grasps,
             &target.pose,
             frame,
             self.sim.target_id(),

@@ -131,6 +131,44 @@ impl Polygon {
     pub fn contains(&self, p: &Point2<f64>) -> bool {
         self.locate(p, 0.0) != PointLocation::Outside
     }
+
+    /// The ring with the vertices that lie within `tolerance` of the
+    /// simplified boundary removed (Ramer–Douglas–Peucker on the closed ring,
+    /// split at vertex 0 and the vertex farthest from it). Every removed vertex
+    /// is within `tolerance` of the edge that replaced it, and the kept
+    /// vertices are a subsequence of the original, so a convex polygon stays
+    /// convex and only shrinks. Rings of three or fewer vertices, and a
+    /// `tolerance` that is not positive, return the ring unchanged.
+    pub fn simplified(&self, tolerance: f64) -> Polygon {
+        let v = &self.vertices;
+        let n = v.len();
+        if n <= 3 || !(tolerance > 0.0) {
+            return self.clone();
+        }
+        let far = (1..n).max_by(|&a, &b| (v[a] - v[0]).norm().total_cmp(&(v[b] - v[0]).norm())).unwrap_or(n / 2);
+        let mut keep = vec![false; n];
+        keep[0] = true;
+        keep[far] = true;
+        // Chains as index ranges of the ring, the second wrapping back to 0.
+        let mut stack = vec![(0, far), (far, n)];
+        while let Some((first, last)) = stack.pop() {
+            let (a, b) = (v[first], v[last % n]);
+            let farthest =
+                (first + 1..last).map(|i| (i, distance_to_segment(&v[i], &a, &b))).max_by(|x, y| x.1.total_cmp(&y.1));
+            if let Some((i, d)) = farthest {
+                if d > tolerance {
+                    keep[i] = true;
+                    stack.push((first, i));
+                    stack.push((i, last));
+                }
+            }
+        }
+        let kept: Vec<Point2<f64>> = v.iter().zip(&keep).filter(|(_, k)| **k).map(|(p, _)| *p).collect();
+        if kept.len() < 3 {
+            return self.clone();
+        }
+        Polygon { vertices: kept }
+    }
 }
 
 impl PolygonWithHoles {

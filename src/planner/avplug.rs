@@ -232,7 +232,7 @@ impl Policy for Avplug {
                     &self.target.footprints,
                     self.backends.contours.as_ref(),
                     self.backends.minkowski.as_ref(),
-                    self.config.location_sums,
+                    self.backends.sum_fill(self.config.location_sums),
                 )
             })?;
             reasons.feasible_cells = dist.stats.feasible_cells;

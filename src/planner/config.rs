@@ -96,8 +96,17 @@ pub struct PlannerConfig {
     /// Views closer than this (degrees, on the sphere) to a visited view are
     /// not proposed again.
     pub revisit_deg: f64,
-    /// How the hidden-target location estimate rasterises its Minkowski sums.
-    pub location_sums: SumFill,
+    /// How the hidden-target location estimate rasterises its Minkowski
+    /// sums; absent: the backends' own way (native: CGAL's exact polygon
+    /// sums; pure: the decomposed fill).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub location_sums: Option<SumFill>,
+    /// The target's footprints are simplified to within this distance,
+    /// metres (vertices of the convex footprint closer than this to the
+    /// simplified boundary are dropped, so it only shrinks): a round object's
+    /// hull has a hundred vertices or more, and every Minkowski sum's cost
+    /// grows with them. 0 keeps every vertex.
+    pub footprint_tolerance: f64,
 }
 
 impl Default for PlannerConfig {
@@ -122,7 +131,8 @@ impl Default for PlannerConfig {
             limit_to_workspace: true,
             workspace_height: 0.4,
             revisit_deg: 10.0,
-            location_sums: SumFill::Decomposed,
+            location_sums: None,
+            footprint_tolerance: 0.0005,
         }
     }
 }
@@ -163,6 +173,9 @@ impl PlannerConfig {
         }
         if !(self.score_tolerance.is_finite() && self.score_tolerance >= 0.0) {
             return Err(Error::invalid("score_tolerance", format!("{} must be >= 0", self.score_tolerance)));
+        }
+        if !(self.footprint_tolerance.is_finite() && self.footprint_tolerance >= 0.0) {
+            return Err(Error::invalid("footprint_tolerance", format!("{} must be >= 0", self.footprint_tolerance)));
         }
         if !(self.revisit_deg.is_finite() && self.revisit_deg >= 0.0) {
             return Err(Error::invalid("revisit_deg", format!("{} must be >= 0", self.revisit_deg)));

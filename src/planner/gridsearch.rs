@@ -217,6 +217,17 @@ impl crate::planner::Policy for GridSearch {
         self.book.mark_failed(grasp);
     }
 
+    /// Grasps within psi of quality q alone, and of a frame without any, the
+    /// pixels the map insert takes (every pixel when inspected, so pictures
+    /// are whole).
+    fn observation_use(&self) -> crate::planner::ObservationUse {
+        crate::planner::ObservationUse {
+            grasps_within_deg: Some(self.config.psi_deg),
+            min_grasp_quality: Some(self.config.quality_threshold),
+            pixel_stride: (!self.eager).then_some(self.config.insert_stride),
+        }
+    }
+
     fn map(&self) -> Option<&dyn crate::map::OccupancyMap> {
         Some(self.map.as_ref())
     }

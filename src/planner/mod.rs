@@ -23,7 +23,9 @@ pub use gridsearch::{GridSearch, GridSweep};
 pub use insight::StepInsight;
 pub use location::{estimate_location, Footprint, LocationDistribution};
 pub use policy::{Decision, Policy, Reasons, StageTime, StepPlan, Stopwatch};
-pub use rollout::{rollout, AttemptOutcome, RolloutResult, RolloutRules, StepRecord, World};
+pub use rollout::{
+    rollout, AttemptOutcome, ObservationUse, RolloutResult, RolloutRules, RolloutTimes, StepRecord, World,
+};
 pub use slice::{SliceGrid, WorksurfaceSlice};
 pub use target::TargetKnowledge;
 pub use workspace::{insert_observation, MapInsert, Workspace};

@@ -86,6 +86,11 @@ pub trait Policy: Send {
     /// The grasp returned last failed when attempted; it is not proposed again.
     fn grasp_failed(&mut self, grasp: &SuctionGrasp);
 
+    /// What the policy will use of its next observation; by default all of it.
+    fn observation_use(&self) -> crate::planner::ObservationUse {
+        crate::planner::ObservationUse::EVERYTHING
+    }
+
     /// The occupancy map the policy has built, if it keeps one.
     fn map(&self) -> Option<&dyn crate::map::OccupancyMap> {
         None

@@ -32,10 +32,31 @@ pub struct AttemptOutcome {
     pub reason: String,
 }
 
+/// What a policy will use of its next observation and of the grasps found
+/// in it ([`Policy::observation_use`]), so that a simulator can leave out
+/// what cannot change the policy's decision. A robot's camera returns whole
+/// frames whatever this says.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObservationUse {
+    /// Only grasps within this angle of the optical axis, degrees (`None`: every grasp).
+    pub grasps_within_deg: Option<f64>,
+    /// Only grasps of at least this quality (`None`: any).
+    pub min_grasp_quality: Option<f64>,
+    /// Of a frame with no such grasp, only every n-th pixel in both
+    /// directions, from pixel (0, 0) (`None`: every pixel).
+    pub pixel_stride: Option<usize>,
+}
+
+impl ObservationUse {
+    /// Every pixel and every grasp.
+    pub const EVERYTHING: ObservationUse =
+        ObservationUse { grasps_within_deg: None, min_grasp_quality: None, pixel_stride: None };
+}
+
 /// Where observations, grasps and attempts come from: the simulator, or a robot.
 pub trait World {
-    /// The observation from `view`.
-    fn observe(&mut self, view: &View) -> Result<Frame>;
+    /// The observation from `view`, for a policy that uses of it what `used` says.
+    fn observe(&mut self, view: &View, used: &ObservationUse) -> Result<Frame>;
     /// The grasp planner G on that observation (world-frame grasps with quality).
     fn plan_grasps(&mut self, view: &View, observation: &Frame) -> Result<Vec<SuctionGrasp>>;
     /// Attempts `grasp`, aligned from `view`.
@@ -89,11 +110,40 @@ pub struct RolloutResult {
     pub planning_ms_mean: f64,
     /// Why the rollout ended.
     pub ended: String,
+    /// Where the rollout's time went.
+    #[serde(default)]
+    pub times: RolloutTimes,
     /// Which implementation ran each component (set by whoever chose them).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub backends: Option<BackendNames>,
     /// The per-step log.
     pub records: Vec<StepRecord>,
+}
+
+/// Where a rollout's time went, in milliseconds: the world's calls (in
+/// simulation the render, the oracle and the ground truth) and the policy's.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct RolloutTimes {
+    /// [`World::observe`], summed.
+    pub observe_ms: f64,
+    /// [`World::plan_grasps`] (the grasp planner G), summed.
+    pub grasp_planner_ms: f64,
+    /// [`World::attempt`], summed.
+    pub attempt_ms: f64,
+    /// The policies' `map_update` stage, summed.
+    pub map_update_ms: f64,
+    /// The rest of the policy's planning, summed.
+    pub planning_ms: f64,
+    /// Observations made.
+    pub observations: usize,
+    /// Of those, observations the world made in part (a simulator leaving
+    /// out what the policy does not use, [`ObservationUse`]).
+    #[serde(default)]
+    pub partial_observations: usize,
+}
+
+fn ms_since(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
 }
 
 /// Attempts per observation before the rollout stops trusting the policy.
@@ -135,23 +185,31 @@ pub fn rollout(
         approach: None,
         planning_ms_mean: 0.0,
         ended: String::new(),
+        times: RolloutTimes::default(),
         backends: None,
         records: Vec::new(),
     };
     let mut planning_total = 0.0;
     let mut planning_calls = 0usize;
     'outer: loop {
-        let observation = world.observe(&view)?;
+        let t = Instant::now();
+        let observation = world.observe(&view, &policy.observation_use())?;
+        result.times.observe_ms += ms_since(t);
+        result.times.observations += 1;
         let t = Instant::now();
         let grasps = world.plan_grasps(&view, &observation)?;
-        let grasp_planner_ms = t.elapsed().as_secs_f64() * 1e3;
+        let grasp_planner_ms = ms_since(t);
+        result.times.grasp_planner_ms += grasp_planner_ms;
         let mut fed: &[SuctionGrasp] = &grasps;
         for attempt in 0..MAX_ATTEMPTS_PER_VIEW {
             let t = Instant::now();
             let plan = policy.plan(&view, &observation, fed, attempt == 0)?;
-            let planning_ms = t.elapsed().as_secs_f64() * 1e3;
+            let planning_ms = ms_since(t);
             planning_total += planning_ms;
             planning_calls += 1;
+            let map_update_ms: f64 = plan.stages.iter().filter(|s| s.stage == "map_update").map(|s| s.ms).sum();
+            result.times.map_update_ms += map_update_ms;
+            result.times.planning_ms += (planning_ms - map_update_ms).max(0.0);
             let mut record = StepRecord {
                 step: result.steps,
                 view,
@@ -171,7 +229,9 @@ pub fn rollout(
                         result.align_steps += 1;
                         result.distance_m += view.distance_to(&aligned);
                     }
+                    let t = Instant::now();
                     let outcome = world.attempt(&grasp, &aligned)?;
+                    result.times.attempt_ms += ms_since(t);
                     let success = outcome.success;
                     record.attempt = Some(outcome);
                     on_record(&record, &*policy);

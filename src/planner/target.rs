@@ -43,26 +43,18 @@ impl TargetKnowledge {
         object: &PlaceableObject, cup: SuctionCup, params: &GraspSetParams, cache_dir: Option<&Path>,
         planner: &PlannerConfig,
     ) -> Result<Self> {
-        Self::prepare(
-            &object.model,
-            &object.hull_vertices,
-            &object.poses,
-            cup,
-            params,
-            cache_dir,
-            planner.yaw_bins,
-            planner.psi_deg,
-        )
+        Self::prepare(&object.model, &object.hull_vertices, &object.poses, cup, params, cache_dir, planner)
     }
 
     /// Computes (or loads from `cache_dir`) the grasp set of `object` and
     /// derives the rest: `hull_vertices` and stable `poses` as the scene
-    /// module gives them, `yaw_bins` footprints per merged stable pose, and
-    /// the quality map over the grasps within `psi_deg` of each direction
-    /// (the oracle's tolerance; [`QualityMap::compute_within`]).
+    /// module gives them, the planner's `yaw_bins` footprints per merged
+    /// stable pose (simplified to its `footprint_tolerance`), and the quality
+    /// map over the grasps within its `psi_deg` of each direction (the
+    /// oracle's tolerance; [`QualityMap::compute_within`]).
     pub fn prepare(
         object: &ObjectModel, hull_vertices: &[Point3<f64>], poses: &[StablePose], cup: SuctionCup,
-        params: &GraspSetParams, cache_dir: Option<&Path>, yaw_bins: usize, psi_deg: f64,
+        params: &GraspSetParams, cache_dir: Option<&Path>, planner: &PlannerConfig,
     ) -> Result<Self> {
         let body = object.rigid_body()?;
         let model = SuctionModel::new(body, cup)?;
@@ -74,11 +66,13 @@ impl TargetKnowledge {
         // exactly, so poses that differ only by yaw need no merging there.
         let weighted: Vec<WeightedPose> =
             poses.iter().map(|p| WeightedPose { probability: p.probability, pose: p.transform }).collect();
-        let quality_map = QualityMap::compute_within(&grasps, &weighted, psi_deg)?;
+        let quality_map = QualityMap::compute_within(&grasps, &weighted, planner.psi_deg)?;
         let poses = merge_similar_poses(poses, hull_vertices, POSE_MERGE_TOLERANCE)?;
-        let shapes: Vec<(f64, crate::geometry::Polygon)> =
-            poses.iter().map(|p| Ok((p.probability, p.footprint(hull_vertices, 0.0)?))).collect::<Result<_>>()?;
-        let footprints = TargetPrior::footprints_from_poses(&shapes, yaw_bins)?;
+        let shapes: Vec<(f64, crate::geometry::Polygon)> = poses
+            .iter()
+            .map(|p| Ok((p.probability, p.footprint(hull_vertices, 0.0)?.simplified(planner.footprint_tolerance))))
+            .collect::<Result<_>>()?;
+        let footprints = TargetPrior::footprints_from_poses(&shapes, planner.yaw_bins)?;
         let radius = hull_vertices.iter().map(|v| (v - object.mass.center_of_mass).norm()).fold(0.0, f64::max);
         let quality_map = Arc::new(quality_map);
         let prior = TargetPrior { footprints, scorer: quality_map.clone(), radius };

@@ -275,6 +275,22 @@ pub struct SimScene {
     scene: Scene,
     casters: Arc<dyn RayCasterFactory>,
     caster: Box<dyn RayCaster>,
+    /// Built on first use: the feasibility check, the initial-view draw and
+    /// every rollout of the scene share it.
+    obstacles: OnceLock<Box<dyn RayCaster>>,
+}
+
+/// `c - offset` when it is exact in floating point (the rounding error of the
+/// difference, by Knuth's two-sum, is zero).
+fn exact_shift(c: f64, offset: usize) -> Option<f64> {
+    if (offset as f64) as usize != offset {
+        return None;
+    }
+    let b = -(offset as f64);
+    let sum = c + b;
+    let bb = sum - c;
+    let error = (c - (sum - bb)) + (b - bb);
+    (error == 0.0 && sum.is_finite()).then_some(sum)
 }
 
 impl std::fmt::Debug for SimScene {
@@ -290,13 +306,18 @@ impl SimScene {
     /// Builds the ray-casting scene with `casters`.
     pub fn new(scene: Scene, casters: Arc<dyn RayCasterFactory>) -> Result<Self> {
         let caster = scene_caster(&scene, casters.as_ref(), None)?;
-        Ok(SimScene { scene, casters, caster })
+        Ok(SimScene { scene, casters, caster, obstacles: OnceLock::new() })
     }
 
     /// A caster over everything in the scene but the target, with the same
-    /// ids: what the tool must not touch.
-    pub fn obstacle_caster(&self) -> Result<Box<dyn RayCaster>> {
-        scene_caster(&self.scene, self.casters.as_ref(), Some(self.scene.target))
+    /// ids: what the tool must not touch. Built once per scene.
+    pub fn obstacle_caster(&self) -> Result<&dyn RayCaster> {
+        if let Some(c) = self.obstacles.get() {
+            return Ok(c.as_ref());
+        }
+        let built = scene_caster(&self.scene, self.casters.as_ref(), Some(self.scene.target))?;
+        // A racing builder's copy is dropped; both are the same scene.
+        Ok(self.obstacles.get_or_init(|| built).as_ref())
     }
 
     /// The factory the scene's casters come from.
@@ -328,6 +349,75 @@ impl SimScene {
     /// The camera pose of `view`, checked against nothing (any view renders).
     pub fn render(&self, view: &View) -> Result<SimFrame> {
         self.render_from(&view.pose()?)
+    }
+
+    /// The frame from `view` with only some pixels rendered: every
+    /// `stride`-th pixel in both directions from pixel (0, 0), and every pixel
+    /// of `window` (columns, rows: half-open ranges); the others are no return
+    /// and hit nothing. Each rendered pixel's ray is bit for bit the ray of
+    /// the whole frame's pixel, and so is its depth: the lattice is traced as
+    /// a camera whose intrinsics are the scene's divided by `stride` (a power
+    /// of two, so the scaling is exact in floating point) and the window as a
+    /// camera whose principal point is moved by the window's corner (exact
+    /// when the difference is; checked). Where exactness cannot be had (a
+    /// stride that is not a power of two, an inexact shift) the whole frame
+    /// is rendered instead.
+    pub fn render_partial(
+        &self, view: &View, stride: usize, window: Option<([usize; 2], [usize; 2])>,
+    ) -> Result<SimFrame> {
+        let world_from_camera = view.pose()?;
+        let full = self.scene.environment.intrinsics;
+        let window = window.filter(|(u, v)| u[0] < u[1].min(full.width) && v[0] < v[1].min(full.height));
+        let window_camera = match window {
+            None => None,
+            Some((u, v)) => match (exact_shift(full.cx, u[0]), exact_shift(full.cy, v[0])) {
+                (Some(cx), Some(cy)) => Some((
+                    [u[0], v[0]],
+                    crate::sensor::Intrinsics {
+                        width: u[1].min(full.width) - u[0],
+                        height: v[1].min(full.height) - v[0],
+                        cx,
+                        cy,
+                        ..full
+                    },
+                )),
+                _ => return self.render_from(&world_from_camera),
+            },
+        };
+        if stride <= 1 || !stride.is_power_of_two() {
+            return self.render_from(&world_from_camera);
+        }
+        let s = stride as f64;
+        let lattice = crate::sensor::Intrinsics {
+            width: full.width.div_ceil(stride),
+            height: full.height.div_ceil(stride),
+            fx: full.fx / s,
+            fy: full.fy / s,
+            cx: full.cx / s,
+            cy: full.cy / s,
+        };
+        let n = full.width * full.height;
+        let mut depth = vec![crate::sensor::DepthImage::NO_RETURN; n];
+        let mut ids = vec![crate::render::NO_HIT; n];
+        let mut paste = |camera: &crate::sensor::Intrinsics, corner: [usize; 2], step: usize| -> Result<()> {
+            let rendered = self.caster.render(camera, &world_from_camera)?;
+            for y in 0..camera.height {
+                for x in 0..camera.width {
+                    let (from, to) = (y * camera.width + x, (corner[1] + y * step) * full.width + corner[0] + x * step);
+                    depth[to] = rendered.depth.depth[from];
+                    ids[to] = rendered.ids[from];
+                }
+            }
+            Ok(())
+        };
+        paste(&lattice, [0, 0], stride)?;
+        if let Some((corner, camera)) = window_camera {
+            paste(&camera, corner, 1)?;
+        }
+        let target = self.target_id();
+        let target_mask = ids.iter().map(|&id| id == target).collect();
+        let depth = crate::sensor::DepthImage { width: full.width, height: full.height, depth };
+        Ok(SimFrame { frame: Frame { intrinsics: full, world_from_camera, depth, target_mask }, ids })
     }
 
     /// Renders from `world_from_camera` (OpenCV axes) with the scene's intrinsics.

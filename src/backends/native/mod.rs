@@ -18,6 +18,7 @@ pub use opencv::OpenCvContours;
 
 use super::Backends;
 use crate::ffi;
+use crate::geometry::SumFill;
 
 /// OctoMap, OpenCV, CGAL and Embree.
 pub(super) fn backends() -> Backends {
@@ -26,6 +27,7 @@ pub(super) fn backends() -> Backends {
         contours: Arc::new(OpenCvContours::new()),
         minkowski: Arc::new(CgalMinkowski),
         ray_casters: Arc::new(EmbreeRayCasters),
+        location_sums: SumFill::Polygon,
     }
 }
 

@@ -58,6 +58,9 @@ pub struct Args {
     /// No progress bars.
     #[arg(long)]
     quiet: bool,
+    /// Print where the time went: each stage summed over the rows (also in `summary.json`).
+    #[arg(long)]
+    profile: bool,
 }
 
 /// Prints the table and where the reports went.
@@ -150,5 +153,8 @@ pub fn run(args: Args) -> Result<()> {
         new as f64 / wall.max(1e-9),
         args.out.display()
     );
+    if args.profile {
+        print!("{}", avplug::experiment::profile::to_text(&avplug::experiment::profile::profile(&rows)));
+    }
     Ok(())
 }
