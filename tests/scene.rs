@@ -240,7 +240,7 @@ fn bad_mesh_files_get_errors_naming_file_and_defect() {
         assert!(e.contains(name) && e.contains(needle), "{name}: {e}");
     };
     check("nan.obj", &cube_obj_text("v nan 0 0\nf 1 2 9\n"), "not finite");
-    check("flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 4\n", "degenerate");
+    check("flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n", "no triangle is left");
     check("garbage.ply", "ply\nformat ascii 1.0\nelement vertex banana\n", "PLY");
     check("empty.stl", "solid x\nendsolid x\n", "STL");
     let e = load_mesh(dir.path().join("mesh.xyz"), 1.0).unwrap_err().to_string();
@@ -597,9 +597,13 @@ fn cli_reports_bad_meshes_and_lists_objects() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("open.obj");
     write(&path, "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\n");
-    let out = avplug(&["stable-poses", path.to_str().unwrap()]);
+    let out = avplug(&["stable-poses", path.to_str().unwrap(), "--strict-meshes"]);
     let err = fails(&out);
     assert!(err.contains("open.obj") && err.contains("not watertight"), "{err}");
+    // Without strict mode an open mesh is an object whose mass is of its hull.
+    let out = avplug(&["stable-poses", path.to_str().unwrap()]);
+    ok(&out);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("convex hull"));
     let out = avplug(&["stable-poses", "no_such_object"]);
     assert!(fails(&out).contains("neither an existing mesh file nor a built-in object"));
 

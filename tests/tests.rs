@@ -6,6 +6,7 @@ mod crosscheck;
 mod environment;
 mod grasp;
 mod grasp_planners;
+mod meshes;
 
 #[cfg(feature = "native")]
 mod contour;

@@ -24,7 +24,13 @@ pub fn check_rigid(m: &[[f64; 4]; 4]) -> Result<()> {
 /// The rigid transform of a checked row-major 4x4.
 pub fn isometry_of_rows(m: &[[f64; 4]; 4]) -> nalgebra::Isometry3<f64> {
     let r = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
-    let rotation = nalgebra::UnitQuaternion::from_matrix(&r);
+    // Shepperd's closed form, exact for any angle; the iterative
+    // `from_matrix` starts from the identity and stalls near half turns
+    // (an upside-down object came back tilted by a milliradian). The guess
+    // is then polished against rounding in the written matrix.
+    let guess = nalgebra::UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(r));
+    let polished = nalgebra::Rotation3::from_matrix_eps(&r, 1e-15, 100, guess.to_rotation_matrix());
+    let rotation = nalgebra::UnitQuaternion::from_rotation_matrix(&polished);
     nalgebra::Isometry3::from_parts(nalgebra::Translation3::new(m[0][3], m[1][3], m[2][3]), rotation)
 }
 

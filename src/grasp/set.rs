@@ -160,13 +160,17 @@ impl GraspSet {
     }
 
     /// Loads the set from `cache_dir` if a valid file is there; otherwise
-    /// computes it and writes the file (creating the directory).
+    /// computes it and writes the file (creating the directory). Threads of
+    /// one process asking for the same key at once wait for the first one:
+    /// the set is computed once and the others load it.
     pub fn load_or_compute(
         model: &SuctionModel, params: &GraspSetParams, cache_dir: &Path,
     ) -> Result<(GraspSet, CacheOutcome)> {
         params.validate()?;
         let key = Self::cache_key(model, params)?;
         let path = Self::cache_path(cache_dir, &key);
+        let slot = key_lock(&path);
+        let _computing = slot.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         let outcome = match std::fs::read(&path) {
             Ok(bytes) => match decode(&bytes, &key, params.count) {
                 Ok(grasps) => {
@@ -233,6 +237,17 @@ impl GraspSet {
         }
         h
     }
+}
+
+/// The lock of one cache file in this process: held while its set is read or
+/// computed, so one key is computed once however many threads want it.
+/// Entries are a path and an empty mutex each, one per distinct set.
+fn key_lock(path: &Path) -> std::sync::Arc<std::sync::Mutex<()>> {
+    use std::collections::HashMap;
+    use std::sync::{Arc, Mutex, OnceLock};
+    static LOCKS: OnceLock<Mutex<HashMap<PathBuf, Arc<Mutex<()>>>>> = OnceLock::new();
+    let mut locks = LOCKS.get_or_init(Default::default).lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    locks.entry(path.to_path_buf()).or_default().clone()
 }
 
 /// Area-weighted surface points with their (jittered) inward normals.

@@ -16,6 +16,8 @@
 //! mesh = "meshes/mug.obj"
 //! scale = 0.001                   # mesh files only (default 1)
 //! density = 800.0                 # kg/m^3 (mesh files and boxes; default 1000)
+//! # mass = 0.35                   # or the mass, kg (sets the density of its solid)
+//! # strict_mesh = true            # refuse the mesh if it needs any repair or is not closed
 //! pose = { transform = [[1.0, 0.0, 0.0, 0.1], [0.0, 1.0, 0.0, 0.1], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]] }
 //! ```
 //!
@@ -84,6 +86,12 @@ pub struct ObjectEntry {
     /// Density of a mesh file's or box's solid, kg/m^3.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub density: Option<f64>,
+    /// Mass of a mesh file or box, kg (instead of a density).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass: Option<f64>,
+    /// Refuse a mesh file that needs any repair or does not bound a solid.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub strict_mesh: bool,
     /// Whether this is the target (exactly one object is).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub target: bool,
@@ -125,6 +133,10 @@ pub enum ObjectSource {
         scale: f64,
         /// Density, kg/m^3.
         density: f64,
+        /// Mass, kg, when given instead of the density.
+        mass: Option<f64>,
+        /// Refuse any repair and any mesh that is not closed.
+        strict: bool,
     },
     /// A uniform box.
     Box {
@@ -132,6 +144,8 @@ pub enum ObjectSource {
         size: [f64; 3],
         /// Density, kg/m^3.
         density: f64,
+        /// Mass, kg, when given instead of the density.
+        mass: Option<f64>,
     },
 }
 
@@ -246,6 +260,8 @@ impl ObjectEntry {
             box_size: None,
             scale: None,
             density: None,
+            mass: None,
+            strict_mesh: false,
             target,
             pose: PoseEntry { transform: Some(transform), ..Default::default() },
         }
@@ -273,10 +289,10 @@ impl ObjectEntry {
         };
         match (&self.builtin, &self.mesh, &self.box_size) {
             (Some(name), None, None) => {
-                if self.scale.is_some() || self.density.is_some() {
+                if self.scale.is_some() || self.density.is_some() || self.mass.is_some() || self.strict_mesh {
                     return Err(Error::invalid(
                         "object",
-                        "scale and density apply to mesh files and boxes, not built-in objects",
+                        "scale, density, mass and strict_mesh apply to mesh files (and boxes), not built-in objects",
                     ));
                 }
                 Ok(ObjectSource::Builtin(crate::scene::BuiltinObject::from_name(name)?))
@@ -285,20 +301,66 @@ impl ObjectEntry {
                 let scale = self.scale.unwrap_or(1.0);
                 positive("scale", scale)?;
                 positive("density", density)?;
-                Ok(ObjectSource::Mesh { path: base_dir.join(path), scale, density })
+                let mass = self.mass_checked()?;
+                Ok(ObjectSource::Mesh { path: base_dir.join(path), scale, density, mass, strict: self.strict_mesh })
             }
             (None, None, Some(size)) => {
-                if self.scale.is_some() {
-                    return Err(Error::invalid("object", "scale applies to mesh files; give a box its size"));
+                if self.scale.is_some() || self.strict_mesh {
+                    return Err(Error::invalid(
+                        "object",
+                        "scale and strict_mesh apply to mesh files; give a box its size",
+                    ));
                 }
                 for &s in size {
                     positive("box size", s)?;
                 }
                 positive("density", density)?;
-                Ok(ObjectSource::Box { size: *size, density })
+                Ok(ObjectSource::Box { size: *size, density, mass: self.mass_checked()? })
             }
             (None, None, None) => Err(Error::invalid("object", "needs one of `builtin`, `mesh` or `box`")),
             _ => Err(Error::invalid("object", "give only one of `builtin`, `mesh` and `box`")),
+        }
+    }
+}
+
+impl ObjectEntry {
+    /// The mass, checked: positive, finite and not given with a density.
+    fn mass_checked(&self) -> Result<Option<f64>> {
+        match (self.mass, self.density) {
+            (Some(_), Some(_)) => Err(Error::invalid("object", "give a density or a mass, not both")),
+            (Some(m), None) if !(m.is_finite() && m > 0.0) => {
+                Err(Error::invalid("mass", format!("{m} kg must be positive and finite")))
+            }
+            (m, _) => Ok(m),
+        }
+    }
+}
+
+/// Effective densities (kg/m^3) of household objects as their meshes enclose
+/// them (mostly air), by name, for `--density` and documentation: what a
+/// mesh file is given when its real mass is not known. See docs/conventions.md
+/// ("Density of mesh objects") for where each figure comes from.
+pub const DENSITY_PRESETS: [(&str, f64, &str); 5] = [
+    ("solid", 1000.0, "solid plastic, wood, a full drink or a can of food"),
+    ("full", 700.0, "a full bottle or carton (liquid and headspace)"),
+    ("packaged", 200.0, "a box of dry food (cereal, pasta, crackers)"),
+    ("hollow", 100.0, "hollow goods: a shoe box, a toy, a roll of paper towels"),
+    ("empty", 50.0, "an empty bottle, jar or carton"),
+];
+
+/// A density given as kg/m^3 or as a name of [`DENSITY_PRESETS`].
+pub fn parse_density(text: &str) -> Result<f64> {
+    if let Some((_, d, _)) = DENSITY_PRESETS.iter().find(|(name, _, _)| *name == text) {
+        return Ok(*d);
+    }
+    match text.parse::<f64>() {
+        Ok(d) if d.is_finite() && d > 0.0 => Ok(d),
+        _ => {
+            let names: Vec<&str> = DENSITY_PRESETS.iter().map(|(n, _, _)| *n).collect();
+            Err(Error::invalid(
+                "density",
+                format!("'{text}' is neither a positive number (kg/m^3) nor one of {}", names.join(", ")),
+            ))
         }
     }
 }

@@ -77,3 +77,141 @@ impl MassProperties {
         Ok(MassProperties { volume, mass, center_of_mass: Point3::from(com), inertia })
     }
 }
+
+/// Which solid an object's mass properties come from.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MassSolid {
+    /// The mesh is closed (one or more disjoint shells, cavities allowed):
+    /// the enclosed volume, exact for the polyhedron.
+    #[default]
+    ClosedMesh,
+    /// Several closed bodies that overlap (convex decompositions, models
+    /// assembled from parts): their union, integrated over a grid of
+    /// vertical columns ([`UNION_COLUMNS`] per side).
+    UnionOfBodies,
+    /// An open or non-manifold surface: the convex hull of its vertices,
+    /// filled (an open cup counts as full).
+    ConvexHull,
+}
+
+impl MassSolid {
+    /// How the solid is described in tables and logs.
+    pub fn describe(self) -> &'static str {
+        match self {
+            MassSolid::ClosedMesh => "closed mesh",
+            MassSolid::UnionOfBodies => "union of closed bodies",
+            MassSolid::ConvexHull => "convex hull",
+        }
+    }
+}
+
+/// Columns per side of the grid [`MassProperties::of_union`] integrates on.
+pub const UNION_COLUMNS: usize = 128;
+
+impl MassProperties {
+    /// Mass properties of the union of closed, outward-facing `bodies` (they
+    /// may overlap) with uniform `density`: each of `columns` x `columns`
+    /// vertical lines over their bounding box is cut by every body into
+    /// inside intervals, the intervals are united, and volume and moments
+    /// are integrated along them exactly in z and by the midpoint rule in x
+    /// and y (error falls with the square of the column spacing).
+    pub fn of_union(name: &str, bodies: &[TriangleMesh], density: f64, columns: usize) -> Result<Self> {
+        use crate::render::bvh::MeshRayCaster;
+        use crate::render::Ray;
+        if !(density.is_finite() && density > 0.0) {
+            return Err(Error::invalid("density", format!("{density} kg/m^3 (must be finite and positive)")));
+        }
+        let columns = columns.max(2);
+        let mut all = TriangleMesh::default();
+        for b in bodies {
+            all.append(b);
+        }
+        all.validate(name)?;
+        let (lo, hi) = all.bounds();
+        let casters = bodies.iter().map(|b| MeshRayCaster::new(std::slice::from_ref(b))).collect::<Result<Vec<_>>>()?;
+        let (dx, dy) = ((hi.x - lo.x) / columns as f64, (hi.y - lo.y) / columns as f64);
+        let height = hi.z - lo.z;
+        let start = lo.z - 0.01 * height - 1e-6;
+        let reach = 1.02 * height + 2e-6;
+        let epsilon = 1e-9 * (hi - lo).norm();
+        let cell = dx * dy;
+        let (mut volume, mut first, mut second) = (0.0, Vector3::zeros(), Matrix3::zeros());
+        let mut intervals: Vec<(f64, f64)> = Vec::new();
+        for i in 0..columns {
+            for j in 0..columns {
+                // Off-centre by an irrational fraction: columns avoid the edges
+                // and vertices of axis-aligned meshes.
+                let x = lo.x + (i as f64 + 0.5 + 0.013_71) * dx;
+                let y = lo.y + (j as f64 + 0.5 - 0.011_29) * dy;
+                intervals.clear();
+                for caster in &casters {
+                    let mut t = 0.0;
+                    let mut depth = 0i32;
+                    let mut entered = 0.0;
+                    while let Some(hit) = caster.intersect_one(&Ray {
+                        origin: Point3::new(x, y, start),
+                        direction: Vector3::z(),
+                        t_near: t,
+                        t_far: reach,
+                    }) {
+                        t = hit.distance + epsilon;
+                        if hit.normal.z < 0.0 {
+                            if depth == 0 {
+                                entered = hit.distance;
+                            }
+                            depth += 1;
+                        } else if depth > 0 {
+                            depth -= 1;
+                            if depth == 0 {
+                                intervals.push((start + entered, start + hit.distance));
+                            }
+                        }
+                    }
+                }
+                intervals.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let mut merged: Option<(f64, f64)> = None;
+                let mut add = |(z0, z1): (f64, f64)| {
+                    let length = z1 - z0;
+                    volume += cell * length;
+                    let zm = 0.5 * (z0 + z1) * length; // integral of z dz
+                    let zz = (z1.powi(3) - z0.powi(3)) / 3.0; // integral of z^2 dz
+                    first += cell * Vector3::new(x * length, y * length, zm);
+                    second += cell
+                        * Matrix3::new(
+                            (x * x + dx * dx / 12.0) * length,
+                            x * y * length,
+                            x * zm,
+                            x * y * length,
+                            (y * y + dy * dy / 12.0) * length,
+                            y * zm,
+                            x * zm,
+                            y * zm,
+                            zz,
+                        );
+                };
+                for &(z0, z1) in &intervals {
+                    merged = match merged {
+                        Some((a, b)) if z0 <= b => Some((a, b.max(z1))),
+                        Some(done) => {
+                            add(done);
+                            Some((z0, z1))
+                        }
+                        None => Some((z0, z1)),
+                    };
+                }
+                if let Some(done) = merged {
+                    add(done);
+                }
+            }
+        }
+        if !(volume > 0.0) {
+            return Err(Error::Mesh { name: name.into(), problem: "its closed bodies enclose no volume".into() });
+        }
+        let centroid = first / volume;
+        let mass = density * volume;
+        let covariance = density * second - mass * centroid * centroid.transpose();
+        let inertia = Matrix3::identity() * covariance.trace() - covariance;
+        Ok(MassProperties { volume, mass, center_of_mass: Point3::from(centroid), inertia })
+    }
+}

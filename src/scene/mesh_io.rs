@@ -1,10 +1,14 @@
 //! Loading OBJ, STL and PLY meshes, and the checks that make a mesh usable.
 //!
 //! [`load_mesh`] reads a file in metres (times a scale), welds vertices that
-//! the format splits, and checks the surface ([`check_surface`]: finite
-//! vertices, no zero-area triangles). Mass properties and stable poses need
-//! more, [`check_closed`]: every edge shared by exactly two triangles, used
-//! once in each direction, and a positive enclosed volume.
+//! the format splits and repairs what real models get wrong ([`repair_mesh`]:
+//! near-duplicate vertices, zero-area and duplicate faces, inconsistent
+//! winding), saying what it changed ([`MeshRepairs`]); a strict mode refuses
+//! any repair. [`check_surface`] checks a surface (finite vertices, no
+//! zero-area triangles); [`check_closed`] whether it bounds a solid: every
+//! edge shared by exactly two triangles, used once in each direction, and a
+//! positive enclosed volume. Open and non-manifold surfaces are valid
+//! objects; [`crate::scene::ObjectModel`] picks the solid for their mass.
 
 use std::collections::HashMap;
 use std::fs::File;
@@ -12,6 +16,7 @@ use std::io::{BufReader, Write};
 use std::path::Path;
 
 use nalgebra::Point3;
+use serde::{Deserialize, Serialize};
 
 use crate::geometry::TriangleMesh;
 use crate::{Error, Result};
@@ -41,13 +46,98 @@ impl MeshFormat {
 }
 
 /// Loads a triangle mesh from an OBJ, STL or PLY file whose coordinates are in
-/// metres times `1 / scale` (each vertex is multiplied by `scale`).
-///
-/// Vertices at bit-identical positions are welded into one, so formats that
-/// repeat a vertex per triangle (STL) come out indexed. The surface is then
-/// checked with [`check_surface`]; errors name the file and the defect.
+/// metres times `1 / scale` (each vertex is multiplied by `scale`), repaired as
+/// [`repair_mesh`] does; repairs are logged as a `tracing` warning. See
+/// [`load_mesh_with`] for the report and a strict mode.
 pub fn load_mesh(path: impl AsRef<Path>, scale: f64) -> Result<TriangleMesh> {
+    Ok(load_mesh_with(path, &MeshLoadOptions { scale, strict: false })?.mesh)
+}
+
+/// How [`load_mesh_with`] reads a mesh file.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MeshLoadOptions {
+    /// Multiplies every vertex (e.g. 0.001 for a file in millimetres).
+    pub scale: f64,
+    /// Refuse the file if it needs any repair (near-duplicate vertices,
+    /// degenerate or duplicate faces, inconsistent winding) instead of
+    /// repairing it.
+    pub strict: bool,
+}
+
+impl Default for MeshLoadOptions {
+    fn default() -> Self {
+        MeshLoadOptions { scale: 1.0, strict: false }
+    }
+}
+
+/// A mesh as loaded, with what was repaired.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadedMesh {
+    /// The repaired mesh, metres.
+    pub mesh: TriangleMesh,
+    /// What [`repair_mesh`] changed.
+    pub repairs: MeshRepairs,
+}
+
+/// What [`repair_mesh`] changed in a mesh. Merging vertices at bit-identical
+/// positions is not a repair: formats such as STL store one copy per triangle.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MeshRepairs {
+    /// Vertices merged into another one a rounding distance away (within
+    /// [`WELD_TOLERANCE`] of the mesh's size) but not at the same position.
+    pub welded_vertices: usize,
+    /// Faces dropped for zero area (a repeated vertex after welding, or all
+    /// three on a line).
+    pub degenerate_faces: usize,
+    /// Faces dropped because another face has the same three vertices.
+    pub duplicate_faces: usize,
+    /// Faces turned over so that neighbours use each shared edge in opposite
+    /// directions (and closed shells face outward).
+    pub flipped_faces: usize,
+}
+
+impl MeshRepairs {
+    /// Whether nothing was repaired.
+    pub fn is_empty(&self) -> bool {
+        *self == MeshRepairs::default()
+    }
+}
+
+impl std::fmt::Display for MeshRepairs {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut parts = Vec::new();
+        let mut say = |n: usize, what: &str| {
+            if n > 0 {
+                parts.push(format!("{n} {what}"));
+            }
+        };
+        say(self.welded_vertices, "near-duplicate vertices welded");
+        say(self.degenerate_faces, "zero-area faces dropped");
+        say(self.duplicate_faces, "duplicate faces dropped");
+        say(self.flipped_faces, "faces flipped to a consistent winding");
+        if parts.is_empty() {
+            f.write_str("none")
+        } else {
+            f.write_str(&parts.join(", "))
+        }
+    }
+}
+
+/// Vertices closer than this fraction of the mesh's bounding-box diagonal
+/// are welded (rounding of coordinates written with 6–7 significant digits).
+pub const WELD_TOLERANCE: f64 = 1e-7;
+
+/// Largest bounding-box diagonal a loaded mesh may have, metres: larger is a
+/// unit mistake (millimetres read as metres) for an object on a table.
+pub const MAX_MESH_SIZE_M: f64 = 100.0;
+
+/// [`load_mesh`] with options, returning the repairs. Refused: unreadable or
+/// empty files, indices out of range, non-finite coordinates, a size above
+/// [`MAX_MESH_SIZE_M`], no triangle left after the repairs, and in strict
+/// mode any repair.
+pub fn load_mesh_with(path: impl AsRef<Path>, options: &MeshLoadOptions) -> Result<LoadedMesh> {
     let path = path.as_ref();
+    let scale = options.scale;
     if !(scale.is_finite() && scale > 0.0) {
         return Err(Error::invalid("mesh scale", format!("{scale} (must be finite and positive)")));
     }
@@ -71,9 +161,217 @@ pub fn load_mesh(path: impl AsRef<Path>, scale: f64) -> Result<TriangleMesh> {
         });
     }
     let scaled: Vec<Point3<f64>> = vertices.iter().map(|v| Point3::from(v.coords * scale)).collect();
-    let mesh = weld(&scaled, &triangles);
-    check_surface(&name, &mesh)?;
-    Ok(mesh)
+    let exact = weld(&scaled, &triangles);
+    let (lo, hi) = exact.bounds();
+    let size = (hi - lo).norm();
+    if size > MAX_MESH_SIZE_M {
+        return Err(Error::Mesh {
+            name,
+            problem: format!(
+                "is {size:.1} m across (more than {MAX_MESH_SIZE_M} m): wrong units? (--scale 0.001 reads millimetres)"
+            ),
+        });
+    }
+    let (mesh, repairs) = repair_mesh(&name, &exact)?;
+    if !repairs.is_empty() {
+        if options.strict {
+            return Err(Error::Mesh { name, problem: format!("needs repairs (strict mode): {repairs}") });
+        }
+        tracing::warn!("{name}: repaired: {repairs}");
+    }
+    Ok(LoadedMesh { mesh, repairs })
+}
+
+/// Repairs a surface as robotics mesh tools do (trimesh's `process` and
+/// `fix_normals`): welds vertices within [`WELD_TOLERANCE`] of the size,
+/// drops zero-area and duplicate faces, then orients every connected patch
+/// consistently (breadth first across edges shared by exactly two faces) and
+/// turns closed shells enclosing a negative volume outward. Non-manifold
+/// edges and holes are left as they are: they are valid surfaces to render
+/// and collide with. Errors when nothing usable is left.
+pub fn repair_mesh(name: &str, mesh: &TriangleMesh) -> Result<(TriangleMesh, MeshRepairs)> {
+    mesh.validate(name)?;
+    let mut repairs = MeshRepairs::default();
+    let (lo, hi) = mesh.bounds();
+    let size = (hi - lo).norm();
+    if !(size > 0.0) {
+        return Err(Error::Mesh { name: name.into(), problem: "all vertices are at one point".into() });
+    }
+    // Weld on a grid of the tolerance (as trimesh rounds to its merge digits).
+    let cell = WELD_TOLERANCE * size;
+    let mut index_of: HashMap<[i64; 3], u32> = HashMap::with_capacity(mesh.vertices.len());
+    let mut remap = Vec::with_capacity(mesh.vertices.len());
+    let mut vertices: Vec<Point3<f64>> = Vec::new();
+    for v in &mesh.vertices {
+        let key = [v.x, v.y, v.z].map(|c| (c / cell).round() as i64);
+        let k = *index_of.entry(key).or_insert_with(|| {
+            vertices.push(*v);
+            (vertices.len() - 1) as u32
+        });
+        if vertices[k as usize] != *v {
+            repairs.welded_vertices += 1;
+        }
+        remap.push(k);
+    }
+    let min_double_area = 1e-12 * size * size;
+    let mut seen: HashMap<[u32; 3], ()> = HashMap::with_capacity(mesh.triangles.len());
+    let mut triangles: Vec<[u32; 3]> = Vec::with_capacity(mesh.triangles.len());
+    for t in &mesh.triangles {
+        let t = t.map(|k| remap[k as usize]);
+        let [a, b, c] = t.map(|k| vertices[k as usize]);
+        let repeated = t[0] == t[1] || t[1] == t[2] || t[0] == t[2];
+        if repeated || (b - a).cross(&(c - a)).norm() <= min_double_area {
+            repairs.degenerate_faces += 1;
+            continue;
+        }
+        let mut sorted = t;
+        sorted.sort_unstable();
+        if seen.insert(sorted, ()).is_some() {
+            repairs.duplicate_faces += 1;
+            continue;
+        }
+        triangles.push(t);
+    }
+    if triangles.is_empty() {
+        return Err(Error::Mesh {
+            name: name.into(),
+            problem: format!("no triangle is left after dropping {} zero-area faces", repairs.degenerate_faces),
+        });
+    }
+    let mut repaired = weld(&vertices, &triangles.iter().map(|t| t.map(|k| k as usize)).collect::<Vec<_>>());
+    repairs.flipped_faces = orient_consistently(&mut repaired);
+    Ok((repaired, repairs))
+}
+
+/// Turns faces over so that each connected patch uses every manifold edge
+/// once in each direction, then turns closed patches with negative volume
+/// inside out; returns how many faces changed (a patch is turned the way
+/// that changes fewer of its faces).
+fn orient_consistently(mesh: &mut TriangleMesh) -> usize {
+    let n = mesh.triangles.len();
+    let mut faces_of_edge: HashMap<(u32, u32), Vec<usize>> = HashMap::with_capacity(3 * n);
+    for (f, t) in mesh.triangles.iter().enumerate() {
+        for i in 0..3 {
+            let (a, b) = (t[i], t[(i + 1) % 3]);
+            faces_of_edge.entry((a.min(b), a.max(b))).or_default().push(f);
+        }
+    }
+    let uses = |t: &[u32; 3], a: u32, b: u32| (0..3).any(|i| t[i] == a && t[(i + 1) % 3] == b);
+    let mut flip = vec![false; n];
+    let mut patch = vec![usize::MAX; n];
+    let mut patches: Vec<Vec<usize>> = Vec::new();
+    for seed in 0..n {
+        if patch[seed] != usize::MAX {
+            continue;
+        }
+        let id = patches.len();
+        let mut members = vec![seed];
+        patch[seed] = id;
+        let mut queue = std::collections::VecDeque::from([seed]);
+        while let Some(f) = queue.pop_front() {
+            let mut t = mesh.triangles[f];
+            if flip[f] {
+                t.swap(1, 2);
+            }
+            for i in 0..3 {
+                let (a, b) = (t[i], t[(i + 1) % 3]);
+                let shared = &faces_of_edge[&(a.min(b), a.max(b))];
+                if shared.len() != 2 {
+                    continue;
+                }
+                let g = if shared[0] == f { shared[1] } else { shared[0] };
+                if patch[g] != usize::MAX {
+                    continue;
+                }
+                patch[g] = id;
+                // A consistent neighbour uses the edge as b -> a.
+                flip[g] = uses(&mesh.triangles[g], a, b);
+                members.push(g);
+                queue.push_back(g);
+            }
+        }
+        patches.push(members);
+    }
+    let mut changed = 0;
+    for members in &patches {
+        let mut oriented: Vec<[u32; 3]> = members
+            .iter()
+            .map(|&f| {
+                let mut t = mesh.triangles[f];
+                if flip[f] {
+                    t.swap(1, 2);
+                }
+                t
+            })
+            .collect();
+        let flipped = members.iter().filter(|&&f| flip[f]).count();
+        // Closed patches face outward; open ones keep the majority's winding.
+        let turn = if closed(&oriented) {
+            let origin = mesh.vertices[oriented[0][0] as usize];
+            let six_volume: f64 = oriented
+                .iter()
+                .map(|t| {
+                    let [a, b, c] = t.map(|k| mesh.vertices[k as usize] - origin);
+                    a.dot(&b.cross(&c))
+                })
+                .sum();
+            six_volume < 0.0
+        } else {
+            2 * flipped > members.len()
+        };
+        if turn {
+            oriented.iter_mut().for_each(|t| t.swap(1, 2));
+        }
+        for (&f, t) in members.iter().zip(&oriented) {
+            if *t != mesh.triangles[f] {
+                changed += 1;
+                mesh.triangles[f] = *t;
+            }
+        }
+    }
+    changed
+}
+
+/// The mesh split into its connected pieces (triangles sharing a vertex are
+/// connected), each with its own vertices, in order of first triangle.
+pub fn connected_components(mesh: &TriangleMesh) -> Vec<TriangleMesh> {
+    let mut parent: Vec<usize> = (0..mesh.vertices.len()).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    for t in &mesh.triangles {
+        let r0 = root(&mut parent, t[0] as usize);
+        for &k in &t[1..] {
+            let r = root(&mut parent, k as usize);
+            parent[r] = r0;
+        }
+    }
+    let mut piece_of_root: HashMap<usize, usize> = HashMap::new();
+    let mut pieces: Vec<Vec<[usize; 3]>> = Vec::new();
+    for t in &mesh.triangles {
+        let r = root(&mut parent, t[0] as usize);
+        let k = *piece_of_root.entry(r).or_insert_with(|| {
+            pieces.push(Vec::new());
+            pieces.len() - 1
+        });
+        pieces[k].push(t.map(|i| i as usize));
+    }
+    pieces.iter().map(|triangles| weld(&mesh.vertices, triangles)).collect()
+}
+
+/// Whether every directed edge of `triangles` is matched by its reverse once.
+fn closed(triangles: &[[u32; 3]]) -> bool {
+    let mut directed: HashMap<(u32, u32), i32> = HashMap::with_capacity(3 * triangles.len());
+    for t in triangles {
+        for i in 0..3 {
+            *directed.entry((t[i], t[(i + 1) % 3])).or_insert(0) += 1;
+        }
+    }
+    directed.iter().all(|(&(a, b), &n)| n == 1 && directed.get(&(b, a)) == Some(&1))
 }
 
 /// Merges vertices at bit-identical positions and drops the unused ones.

@@ -24,8 +24,11 @@ pub mod world;
 pub use environment::{Environment, EnvironmentKind};
 pub use file::{ObjectEntry, PoseEntry, SceneFile};
 pub use hull::{convex_hull_3d, footprint, ConvexHull3};
-pub use mass::MassProperties;
-pub use mesh_io::{check_closed, check_surface, load_mesh, weld, write_obj, MeshFormat};
+pub use mass::{MassProperties, MassSolid};
+pub use mesh_io::{
+    check_closed, check_surface, connected_components, load_mesh, load_mesh_with, repair_mesh, weld, write_obj,
+    LoadedMesh, MeshFormat, MeshLoadOptions, MeshRepairs,
+};
 pub use objects::{BuiltinObject, ObjectModel, ObjectPart, PreparedObject, DEFAULT_SEGMENTS};
 pub use sampler::{sample_scene, ObjectSet, PoseDraw, SamplerOptions};
 pub use stable_poses::{merge_similar_poses, prune_poses, stable_poses, stable_poses_of_points, StablePose};

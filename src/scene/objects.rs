@@ -11,6 +11,7 @@
 //! objects of that size.
 
 use std::f64::consts::{PI, TAU};
+use std::path::Path;
 use std::str::FromStr;
 use std::sync::OnceLock;
 
@@ -19,10 +20,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::geometry::TriangleMesh;
 use crate::scene::hull::convex_hull_3d;
-use crate::scene::mass::MassProperties;
-use crate::scene::mesh_io::check_closed;
+use crate::scene::mass::{MassProperties, MassSolid, UNION_COLUMNS};
+use crate::scene::mesh_io::{
+    check_closed, check_surface, connected_components, load_mesh_with, MeshLoadOptions, MeshRepairs,
+};
 use crate::scene::shapes::{prism_xz, revolve, sweep_tube, z_onto};
-use crate::scene::stable_poses::{stable_poses, StablePose};
+use crate::scene::stable_poses::{stable_poses_of_points, StablePose};
 use crate::{Error, Result};
 
 /// Angular segments of a revolved part at the default resolution (about
@@ -170,6 +173,15 @@ pub struct ObjectModel {
     pub mesh: TriangleMesh,
     /// Mass properties of the whole object.
     pub mass: MassProperties,
+    /// The solid the mass properties are of.
+    #[serde(default)]
+    pub solid: MassSolid,
+    /// Connected pieces of the mesh.
+    #[serde(default)]
+    pub bodies: usize,
+    /// What loading repaired in the mesh file (nothing for built-in objects).
+    #[serde(default)]
+    pub repairs: MeshRepairs,
 }
 
 impl ObjectModel {
@@ -192,7 +204,16 @@ impl ObjectModel {
             mesh.append(&part.mesh);
         }
         let mass = MassProperties::combine(&masses)?;
-        Ok(ObjectModel { name: name.into(), parts, mesh, mass })
+        let bodies = parts.len();
+        Ok(ObjectModel {
+            name: name.into(),
+            parts,
+            mesh,
+            mass,
+            solid: MassSolid::ClosedMesh,
+            bodies,
+            repairs: MeshRepairs::default(),
+        })
     }
 
     /// A uniform object from a closed mesh (e.g. one [`crate::scene::load_mesh`] read).
@@ -202,15 +223,110 @@ impl ObjectModel {
         Self::from_parts(name, vec![part])
     }
 
+    /// A uniform object from any usable surface (e.g. one
+    /// [`crate::scene::load_mesh`] read): closed, open, non-manifold or in
+    /// several pieces. The mesh is rendered and collided with as it is; the
+    /// mass properties are those of the solid [`MassSolid`] names, chosen as
+    /// follows. A closed mesh is its own solid, unless it is several closed
+    /// bodies whose bounding boxes overlap and whose union is more than 1 %
+    /// smaller than the sum of their volumes: then the union. Anything else
+    /// (holes, edges shared by three or more faces) is filled to its convex
+    /// hull.
+    pub fn from_surface(name: &str, mesh: TriangleMesh, material: &str, density: f64) -> Result<Self> {
+        if !(density.is_finite() && density > 0.0) {
+            return Err(Error::invalid("density", format!("{density} kg/m^3 (must be finite and positive)")));
+        }
+        check_surface(name, &mesh)?;
+        let pieces = connected_components(&mesh);
+        let (mass, solid) = if check_closed(name, &mesh).is_ok() {
+            let exact = MassProperties::of_closed_mesh(&mesh, density);
+            let boxes: Vec<_> = pieces.iter().map(TriangleMesh::bounds).collect();
+            let overlapping = (0..boxes.len()).any(|i| {
+                (i + 1..boxes.len()).any(|j| {
+                    let ((alo, ahi), (blo, bhi)) = (boxes[i], boxes[j]);
+                    (0..3).all(|k| alo[k] < bhi[k] && blo[k] < ahi[k])
+                })
+            });
+            let outward = pieces.iter().all(|p| p.signed_volume() > 0.0);
+            if overlapping && outward {
+                let union = MassProperties::of_union(name, &pieces, density, UNION_COLUMNS)?;
+                if union.volume < 0.99 * exact.volume {
+                    (union, MassSolid::UnionOfBodies)
+                } else {
+                    (exact, MassSolid::ClosedMesh)
+                }
+            } else {
+                (exact, MassSolid::ClosedMesh)
+            }
+        } else {
+            let hull = convex_hull_3d(name, &mesh.vertices)?;
+            let solid = TriangleMesh { vertices: hull.vertices, triangles: hull.triangles };
+            (MassProperties::of_closed_mesh(&solid, density), MassSolid::ConvexHull)
+        };
+        let bodies = pieces.len();
+        let part = ObjectPart { name: "body".into(), material: material.into(), density, mesh: mesh.clone() };
+        Ok(ObjectModel {
+            name: name.into(),
+            parts: vec![part],
+            mesh,
+            mass,
+            solid,
+            bodies,
+            repairs: MeshRepairs::default(),
+        })
+    }
+
+    /// A uniform object of `density` from a mesh file, loaded and repaired
+    /// with `options` ([`crate::scene::load_mesh_with`]) and made a solid as
+    /// [`ObjectModel::from_surface`] does. In strict mode the mesh must also
+    /// be closed ([`check_closed`]).
+    pub fn from_file(path: &Path, options: &MeshLoadOptions, density: f64) -> Result<Self> {
+        let loaded = load_mesh_with(path, options)?;
+        let name = path.display().to_string();
+        if options.strict {
+            check_closed(&name, &loaded.mesh).map_err(|e| match e {
+                Error::Mesh { name, problem } => {
+                    Error::Mesh { name, problem: format!("{problem} (strict mode needs a closed mesh)") }
+                }
+                other => other,
+            })?;
+        }
+        let mut model = Self::from_surface(&name, loaded.mesh, "uniform", density)?;
+        model.repairs = loaded.repairs;
+        Ok(model)
+    }
+
+    /// The object with its mass set to `kg`: every part's density scaled by
+    /// the same factor (centre of mass unchanged, inertia scaled).
+    pub fn with_mass(mut self, kg: f64) -> Result<Self> {
+        if !(kg.is_finite() && kg > 0.0) {
+            return Err(Error::invalid("mass", format!("{kg} kg must be positive and finite")));
+        }
+        let factor = kg / self.mass.mass;
+        for part in &mut self.parts {
+            part.density *= factor;
+        }
+        self.mass.mass = kg;
+        self.mass.inertia *= factor;
+        Ok(self)
+    }
+
+    /// The density of a uniform object (of its first part).
+    pub fn density(&self) -> f64 {
+        self.parts.first().map_or(0.0, |p| p.density)
+    }
+
     /// Axis-aligned size (x, y, z extents) in metres.
     pub fn size(&self) -> Vector3<f64> {
         let (lo, hi) = self.mesh.bounds();
         hi - lo
     }
 
-    /// Stable resting poses on a horizontal plane, most likely first.
+    /// Stable resting poses on a horizontal plane, most likely first: those
+    /// of the mesh's convex hull with the object's centre of mass (as
+    /// trimesh computes them), whatever solid the mass is of.
     pub fn stable_poses(&self) -> Result<Vec<StablePose>> {
-        stable_poses(&self.name, &self.mesh, &self.mass.center_of_mass)
+        stable_poses_of_points(&self.name, &self.mesh.vertices, &self.mass.center_of_mass)
     }
 }
 

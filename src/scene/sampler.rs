@@ -65,6 +65,12 @@ pub struct ObjectSetEntry {
     /// Density, kg/m^3 (mesh files and boxes).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub density: Option<f64>,
+    /// Mass, kg (mesh files and boxes; instead of a density).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass: Option<f64>,
+    /// Refuse a mesh file that needs any repair or does not bound a solid.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub strict_mesh: bool,
     /// How many of it.
     #[serde(default = "one")]
     pub count: usize,
@@ -160,6 +166,8 @@ impl ObjectSetEntry {
             box_size: self.box_size,
             scale: self.scale,
             density: self.density,
+            mass: self.mass,
+            strict_mesh: self.strict_mesh,
             target: self.target,
             pose: PoseEntry::default(),
         }

@@ -18,7 +18,8 @@ use crate::render::{PlacedMesh, Ray, RayCaster, RayCasterFactory};
 use crate::scene::environment::{box_mesh, Environment};
 use crate::scene::file::{ObjectSource, PoseSpec, SceneFile, POSE_MERGE_TOLERANCE, POSE_MIN_PROBABILITY};
 use crate::scene::{
-    convex_hull_3d, footprint, load_mesh, merge_similar_poses, prune_poses, BuiltinObject, ObjectModel, StablePose,
+    convex_hull_3d, footprint, merge_similar_poses, prune_poses, BuiltinObject, MeshLoadOptions, ObjectModel,
+    StablePose,
 };
 use crate::sensor::Frame;
 use crate::{Error, Result};
@@ -104,15 +105,24 @@ impl PlaceableObject {
     pub fn from_source(source: &ObjectSource) -> Result<Arc<Self>> {
         match source {
             ObjectSource::Builtin(b) => Self::builtin(*b),
-            ObjectSource::Mesh { path, scale, density } => {
-                let mesh = load_mesh(path, *scale)?;
-                let name = path.display().to_string();
-                Ok(Arc::new(Self::new(ObjectModel::from_mesh(&name, mesh, "uniform", *density)?)?))
+            ObjectSource::Mesh { path, scale, density, mass, strict } => {
+                let options = MeshLoadOptions { scale: *scale, strict: *strict };
+                let model = ObjectModel::from_file(path, &options, *density)?;
+                let model = match mass {
+                    Some(kg) => model.with_mass(*kg)?,
+                    None => model,
+                };
+                Ok(Arc::new(Self::new(model)?))
             }
-            ObjectSource::Box { size, density } => {
+            ObjectSource::Box { size, density, mass } => {
                 let mesh = box_mesh([-size[0] / 2.0, -size[1] / 2.0, 0.0], [size[0] / 2.0, size[1] / 2.0, size[2]]);
                 let name = format!("box {}x{}x{}", size[0], size[1], size[2]);
-                Ok(Arc::new(Self::new(ObjectModel::from_mesh(&name, mesh, "uniform", *density)?)?))
+                let model = ObjectModel::from_mesh(&name, mesh, "uniform", *density)?;
+                let model = match mass {
+                    Some(kg) => model.with_mass(*kg)?,
+                    None => model,
+                };
+                Ok(Arc::new(Self::new(model)?))
             }
         }
     }

@@ -8,18 +8,17 @@ use avplug::grasp::{GraspSet, GraspSetParams, QualityMap, SuctionCup, SuctionMod
 use avplug::plot::grasps::grasp_set_picture;
 use avplug::scene::ObjectModel;
 
-use crate::stable_poses::load_object;
+use crate::stable_poses::{load_object, MeshObjectArgs};
 
 /// Where and how a grasp set is computed (shared by both commands).
 #[derive(clap::Args)]
 pub struct SetArgs {
-    /// A mesh file (.obj, .stl, .ply; metres unless --scale; uniform density
-    /// 1000 kg/m^3) or a built-in object name (lightbulb, cfl, flashlight,
+    /// A mesh file (.obj, .stl, .ply; metres unless --scale; uniform density,
+    /// see --density) or a built-in object name (lightbulb, cfl, flashlight,
     /// spray_bottle, fire_extinguisher).
     mesh: String,
-    /// Multiplies every vertex of a mesh file (e.g. 0.001 for millimetres).
-    #[arg(long, default_value_t = 1.0)]
-    scale: f64,
+    #[command(flatten)]
+    object: MeshObjectArgs,
     /// Number of grasps sampled over the surface (default: the experiments' set size).
     #[arg(long, default_value_t = avplug::grasp::GraspSetParams::default().count)]
     count: usize,
@@ -65,7 +64,7 @@ pub struct QualityMapArgs {
 }
 
 fn grasp_set(args: &SetArgs) -> Result<(ObjectModel, GraspSet)> {
-    let object = load_object(&args.mesh, args.scale)?;
+    let object = load_object(&args.mesh, &args.object)?;
     let model = SuctionModel::new(object.rigid_body()?, SuctionCup::default())?;
     let params = GraspSetParams { count: args.count, seed: args.seed, ..GraspSetParams::default() };
     let set = match &args.cache {
@@ -98,6 +97,13 @@ pub fn run_grasps(args: GraspsArgs) -> Result<()> {
         size.y * 1e3,
         size.z * 1e3,
         object.mass.mass * 1e3
+    );
+    println!(
+        "mass        {:.1} g of {} at {:.0} kg/m^3 ({} bodies)",
+        object.mass.mass * 1e3,
+        object.solid.describe(),
+        object.density(),
+        object.bodies
     );
     println!("grasps      {}", set.grasps.len());
     println!("mean q      {:.3}", set.mean_quality());

@@ -5,6 +5,7 @@ mod experiment;
 mod grasps;
 mod inspect;
 mod merge;
+mod objects_check;
 mod plan;
 mod render;
 mod rollout;
@@ -32,7 +33,7 @@ enum Command {
     Selftest(selftest::Args),
     /// Stable resting poses of a mesh file or built-in object, as JSON.
     StablePoses(stable_poses::Args),
-    /// The built-in objects: sizes, triangles, masses, stable poses.
+    /// The built-in objects: sizes, triangles, masses, stable poses (`objects check FILES` for mesh files).
     Objects(stable_poses::ObjectsArgs),
     /// Scene files: sample scenes of the paper's tiers or of an object set.
     Scene(scene::Args),

@@ -54,7 +54,13 @@ pub struct Args {
 fn target_source(spec: &str, scale: f64) -> Result<ObjectSource> {
     let path = Path::new(spec);
     if path.exists() {
-        return Ok(ObjectSource::Mesh { path: path.to_path_buf(), scale, density: DEFAULT_DENSITY });
+        return Ok(ObjectSource::Mesh {
+            path: path.to_path_buf(),
+            scale,
+            density: DEFAULT_DENSITY,
+            mass: None,
+            strict: false,
+        });
     }
     let object = BuiltinObject::from_name(spec)
         .with_context(|| format!("--target {spec} is neither an existing mesh file nor a built-in object"))?;

@@ -12,9 +12,8 @@ pub struct Args {
     /// A mesh file (.obj, .stl, .ply; metres unless --scale) or a built-in
     /// object name (lightbulb, cfl, flashlight, spray_bottle, fire_extinguisher).
     mesh: String,
-    /// Multiplies every vertex of a mesh file (e.g. 0.001 for millimetres).
-    #[arg(long, default_value_t = 1.0)]
-    scale: f64,
+    #[command(flatten)]
+    object: MeshObjectArgs,
     /// Drop poses less likely than this (the rest are rescaled to sum to 1).
     #[arg(long, default_value_t = 0.0)]
     min_probability: f64,
@@ -35,22 +34,66 @@ struct PoseJson {
     com_height: f64,
 }
 
+/// How a mesh file becomes an object (shared by the commands that read one).
+#[derive(clap::Args, Clone)]
+pub struct MeshObjectArgs {
+    /// Multiplies every vertex of a mesh file (e.g. 0.001 for millimetres).
+    #[arg(long, default_value_t = 1.0)]
+    pub scale: f64,
+    /// Refuse a mesh file that needs any repair (welding, dropped faces,
+    /// flipped winding) or does not bound a closed solid.
+    #[arg(long)]
+    pub strict_meshes: bool,
+    /// Density of a mesh file's solid: kg/m^3 or a household preset (solid
+    /// 1000, full 700, packaged 200, hollow 100, empty 50; docs/conventions.md).
+    #[arg(long, default_value = "1000", conflicts_with = "mass")]
+    pub density: String,
+    /// Mass of the object, kg (instead of a density; built-in objects too).
+    #[arg(long)]
+    pub mass: Option<f64>,
+}
+
+impl Default for MeshObjectArgs {
+    fn default() -> Self {
+        MeshObjectArgs { scale: 1.0, strict_meshes: false, density: "1000".into(), mass: None }
+    }
+}
+
+/// Loads the mesh file `path` as an object with `args` (repairs reported on stderr).
+pub fn load_object_file(path: &Path, args: &MeshObjectArgs) -> Result<ObjectModel> {
+    let density = scene::file::parse_density(&args.density)?;
+    let options = scene::MeshLoadOptions { scale: args.scale, strict: args.strict_meshes };
+    let object = ObjectModel::from_file(path, &options, density)?;
+    Ok(match args.mass {
+        Some(kg) => object.with_mass(kg)?,
+        None => object,
+    })
+}
+
 /// Loads `spec` as a mesh file if it exists, else as a built-in object.
-pub fn load_object(spec: &str, scale: f64) -> Result<ObjectModel> {
+pub fn load_object(spec: &str, args: &MeshObjectArgs) -> Result<ObjectModel> {
     let path = Path::new(spec);
     if path.exists() {
-        let mesh = scene::load_mesh(path, scale)?;
-        // Stable poses depend on the centre of mass only: any uniform density does.
-        return Ok(ObjectModel::from_mesh(spec, mesh, "uniform", 1000.0)?);
+        let object = load_object_file(path, args)?;
+        if !object.repairs.is_empty() {
+            eprintln!("{}: repaired: {}", object.name, object.repairs);
+        }
+        if object.solid != scene::MassSolid::ClosedMesh {
+            eprintln!("{}: not closed; mass and centre of mass are of its {}", object.name, object.solid.describe());
+        }
+        return Ok(object);
     }
-    BuiltinObject::from_name(spec)
+    let object = BuiltinObject::from_name(spec)
         .with_context(|| format!("{spec} is neither an existing mesh file nor a built-in object"))?
-        .model()
-        .map_err(Into::into)
+        .model()?;
+    Ok(match args.mass {
+        Some(kg) => object.with_mass(kg)?,
+        None => object,
+    })
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let object = load_object(&args.mesh, args.scale)?;
+    let object = load_object(&args.mesh, &args.object)?;
     let mut poses = object.stable_poses()?;
     if let Some(tolerance) = args.merge_similar {
         poses = scene::merge_similar_poses(&poses, &object.mesh.vertices, tolerance)?;
@@ -71,7 +114,10 @@ pub fn run(args: Args) -> Result<()> {
 
 /// Arguments of `avplug objects`.
 #[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct ObjectsArgs {
+    #[command(subcommand)]
+    check: Option<ObjectsCommand>,
     /// Angular segments per revolved part (default resolution: 64).
     #[arg(long, default_value_t = scene::DEFAULT_SEGMENTS)]
     segments: usize,
@@ -98,7 +144,17 @@ struct ObjectJson {
     most_likely_distinct_pose: f64,
 }
 
+#[derive(clap::Subcommand)]
+enum ObjectsCommand {
+    /// Check mesh files before building an object set: loading, repairs,
+    /// closedness, bodies, size, mass and its solid, stable poses, grasp quality.
+    Check(crate::objects_check::Args),
+}
+
 pub fn run_objects(args: ObjectsArgs) -> Result<()> {
+    if let Some(ObjectsCommand::Check(check)) = args.check {
+        return crate::objects_check::run(check);
+    }
     let mut rows = Vec::new();
     for builtin in BuiltinObject::ALL {
         let object = builtin.model_with_segments(args.segments)?;
