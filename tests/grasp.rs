@@ -291,11 +291,12 @@ fn spheres_seal_when_much_larger_than_the_cup_only() {
     let hit = big.caster().intersect_one(&Ray::new(Point3::from(dir * 0.2), -dir)).unwrap();
     let contact = Point3::from(dir * (0.2 - hit.distance));
     assert!(big.quality_seeded(&contact, &-dir, Gravity::AlongApproach, 1).unwrap() >= 0.9);
-    // Radius 9 mm: the ring lands on it but the cone springs stretch > 10 %.
+    // Radius 9 mm: the ring lands on it, the seated cone fits, but the
+    // surface under the lip is inclined 56 deg, beyond what the lip bends to.
     let mid = model(sphere(0.009, 96, 48), 0.01, Point3::origin());
     assert!(matches!(
         mid.seal(&Point3::new(0.0, 0.0, 0.009), &-Vector3::z()).unwrap(),
-        Err(SealFailure::SpringStrain { .. })
+        Err(SealFailure::LipSlope { angle_rad, .. }) if (angle_rad.to_degrees() - 56.4).abs() < 2.0
     ));
     let small = model(sphere(0.004, 48, 24), 0.01, Point3::origin());
     assert!(matches!(
@@ -699,4 +700,60 @@ fn within_psi_a_cube_is_graspable_from_views_off_its_face_normals() {
     assert!(cone.value(&off).unwrap() > 0.3 * cone.value(&-Vector3::z()).unwrap());
     // Halfway between the top and the sides (45 deg) is out of every face's cone.
     assert_eq!(cone.value(&Vector3::new(1.0, 0.0, -1.0)).unwrap(), 0.0);
+}
+
+// ---------------------------------------------------------------- seal on curved surfaces
+
+#[test]
+fn a_ping_pong_ball_gets_good_grasps_for_most_of_its_set() {
+    // 40 mm, 2.7 g.
+    let ball = model(sphere(0.02, 96, 48), 0.0027, Point3::origin());
+    let params = GraspSetParams { count: 60, ..GraspSetParams::default() };
+    let set = GraspSet::compute(&ball, &params).unwrap();
+    let share = set.fraction_at_least(0.75);
+    assert!(share >= 0.75, "share {share}, mean {}", set.mean_quality());
+}
+
+#[test]
+fn flat_faces_beat_small_curves() {
+    let mass = 0.05;
+    let q_of = |m: &SuctionModel, c: [f64; 3], a: [f64; 3]| {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let samples = 400;
+        let (c, a) = (Point3::from(c), Vector3::from(a));
+        (0..samples).filter(|_| m.sample(&c, &a, Gravity::AlongApproach, &mut rng).unwrap().resisted).count() as f64
+            / samples as f64
+    };
+    let slab = model(cuboid([0.0, 0.0, 0.0], [0.05, 0.05, 0.015]), mass, Point3::origin());
+    let flat = q_of(&slab, [0.0, 0.0, 0.015], [0.0, 0.0, -1.0]);
+    let ball = model(sphere(0.02, 96, 48), mass, Point3::origin());
+    let curved = q_of(&ball, [0.0, 0.0, 0.02], [0.0, 0.0, -1.0]);
+    let rod = model(cylinder(0.02, 0.12, 96), mass, Point3::origin());
+    let side = q_of(&rod, [0.02, 0.0, 0.0], [-1.0, 0.0, 0.0]);
+    let marble = model(sphere(0.012, 96, 48), mass, Point3::origin());
+    let tight = q_of(&marble, [0.0, 0.0, 0.012], [0.0, 0.0, -1.0]);
+    assert!(flat >= 0.98, "flat {flat}");
+    assert!(flat > curved && flat > side, "flat {flat}, 20 mm ball {curved}, 20 mm rod {side}");
+    assert!(curved >= 0.75 && tight < 0.5, "20 mm ball {curved}, 12 mm ball {tight}");
+}
+
+#[test]
+fn the_cup_seats_on_its_lip() {
+    // On a tilted plane the lip's mean depth is the contact's: the apex is
+    // the cone height behind the contact, as in Dex-Net 3.0.
+    let tilt = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 0.2);
+    let plane =
+        cuboid([0.0, 0.0, -0.01], [0.1, 0.1, 0.01]).transformed(&Isometry3::from_parts(Default::default(), tilt));
+    let m = model(plane, 0.05, Point3::new(0.0, 0.0, -0.01));
+    let seal = m.seal(&Point3::new(0.0, 0.0, 0.001), &-Vector3::z()).unwrap().unwrap();
+    let h = SuctionCup::default().cone_height_m;
+    assert!((seal.apex - (seal.contact + Vector3::z() * h)).norm() < 1e-9, "{seal:?}");
+    // On a ball the lip sits below the pole; the apex follows it.
+    let ball = model(sphere(0.02, 192, 96), 0.01, Point3::origin());
+    let seal = ball.seal(&Point3::new(0.0, 0.0, 0.02), &-Vector3::z()).unwrap().unwrap();
+    let lip = seal.ring.iter().map(|v| v.z).sum::<f64>() / seal.ring.len() as f64;
+    let sag = 0.02 - (0.02f64.powi(2) - 0.0075f64.powi(2)).sqrt();
+    assert!((seal.contact.z - lip - sag).abs() < 1e-4, "lip at {lip}");
+    assert!((seal.apex.z - (lip + h)).abs() < 1e-9);
+    assert!(seal.max_strain < 0.01, "{}", seal.max_strain);
 }

@@ -20,7 +20,8 @@ pub struct SuctionCup {
     /// Cup lip radius in metres. 7.5 mm: the paper's robot cup was 15 mm in
     /// diameter. Valid range (0, 0.1].
     pub radius_m: f64,
-    /// Height of the cone apex above the contact point, metres. 20 mm, about
+    /// Height of the cone apex above the seated lip (the lip's mean depth
+    /// along the approach; on a plane, the contact point), metres. 20 mm, about
     /// the body length of a 15 mm bellows cup. With the 10 % strain limit it
     /// lets the cup seal on a plane tilted up to about 17° from its axis
     /// (cone spring strain ≈ h r tan(a) / (r² + h²)), in line with the tilt
@@ -43,6 +44,18 @@ pub struct SuctionCup {
     /// Largest relative length change of any spring (perimeter, cone,
     /// flexion) for a seal. 0.1 as in Dex-Net 3.0. Valid range (0, 1).
     pub max_spring_strain: f64,
+    /// Steepest surface under the lip the cup seals on: the largest angle
+    /// between the surface normal under any perimeter vertex and the cup's
+    /// axis, radians. The lip is a thin flange that bends onto the surface
+    /// around it; on a sphere of radius R the surface under a lip of radius r
+    /// is inclined asin(r / R), so this limit is the cup's minimum radius of
+    /// curvature R_min = r / sin(limit) (the figure bellows-cup catalogues
+    /// list). 35 deg: R_min = 13 mm for the 7.5 mm lip, so a 40 mm ball
+    /// (22 deg under the lip, plus the approach perturbation) seals as a 15 mm
+    /// bellows cup does, and an 18 mm ball (56 deg) does not (docs/conventions.md,
+    /// "Seal on curved surfaces"). Planes never reach it: the cone springs
+    /// stop tilts near 17 deg. Valid range (0, pi/2].
+    pub max_lip_slope_rad: f64,
     /// Perturbed samples per robust quality. 100: the standard error of q is
     /// then at most 0.05. Valid range 1..=100000.
     pub samples: usize,
@@ -76,6 +89,7 @@ impl Default for SuctionCup {
             vacuum_force_n: 60_000.0 * std::f64::consts::PI * radius_m * radius_m,
             bending_kappa_n: 2.4,
             max_spring_strain: 0.1,
+            max_lip_slope_rad: 35f64.to_radians(),
             samples: 100,
             contact_sigma_m: 0.001,
             approach_sigma_rad: 0.1,
@@ -114,6 +128,7 @@ impl SuctionCup {
         range("vacuum_force_n", self.vacuum_force_n, 0.0, true, 1000.0, false)?;
         range("bending_kappa_n", self.bending_kappa_n, 0.0, true, 1000.0, false)?;
         range("max_spring_strain", self.max_spring_strain, 0.0, true, 1.0, true)?;
+        range("max_lip_slope_rad", self.max_lip_slope_rad, 0.0, true, std::f64::consts::FRAC_PI_2, false)?;
         range("contact_sigma_m", self.contact_sigma_m, 0.0, false, 0.1, false)?;
         range("approach_sigma_rad", self.approach_sigma_rad, 0.0, false, 1.0, false)?;
         range("pose_translation_sigma_m", self.pose_translation_sigma_m, 0.0, false, 0.1, false)?;

@@ -53,6 +53,14 @@ pub enum SealFailure {
         /// The worst relative length change seen.
         strain: f64,
     },
+    /// The surface under perimeter vertex `vertex` is steeper against the
+    /// cup's axis than the lip can bend to ([`SuctionCup::max_lip_slope_rad`]).
+    LipSlope {
+        /// Index of the perimeter vertex.
+        vertex: usize,
+        /// Angle between the surface normal there and the cup's axis, radians.
+        angle_rad: f64,
+    },
     /// The cone from the apex to perimeter vertex `vertex` passes through the object.
     ConeCollides {
         /// Index of the perimeter vertex.
@@ -67,7 +75,8 @@ pub struct Seal {
     pub contact: Point3<f64>,
     /// The perimeter projected onto the surface, counter-clockwise about the approach.
     pub ring: Vec<Point3<f64>>,
-    /// The cone apex, `cone_height` behind the contact along the approach.
+    /// The seated cup's cone apex: `cone_height` behind the lip's mean depth
+    /// along the approach, on the axis through the contact.
     pub apex: Point3<f64>,
     /// Largest relative spring length change.
     pub max_strain: f64,
@@ -185,10 +194,10 @@ impl SuctionModel {
         let a = unit_approach(approach)?;
         ensure_finite("grasp contact", contact.coords.as_slice())?;
         let mut ring = [Point3::origin(); MAX_VERTICES];
-        Ok(self.seal_inner(contact, &a, &Frame::new(a), &mut ring, true).map(|(p, strain)| Seal {
+        Ok(self.seal_inner(contact, &a, &Frame::new(a), &mut ring, true).map(|(p, strain, apex)| Seal {
             contact: p,
             ring: ring[..self.cup.perimeter_vertices].to_vec(),
-            apex: p - a * self.cup.cone_height_m,
+            apex,
             max_strain: strain,
         }))
     }
@@ -197,10 +206,10 @@ impl SuctionModel {
     fn seal_inner(
         &self, contact: &Point3<f64>, a: &Vector3<f64>, frame: &Frame, ring: &mut [Point3<f64>; MAX_VERTICES],
         diagnose: bool,
-    ) -> std::result::Result<(Point3<f64>, f64), SealFailure> {
+    ) -> std::result::Result<(Point3<f64>, f64, Point3<f64>), SealFailure> {
         let p = self.project_contact(contact, a)?;
-        let strain = self.seal_ring(&p, a, frame, ring, diagnose)?;
-        Ok((p, strain))
+        let (strain, apex) = self.seal_ring(&p, a, frame, ring, diagnose)?;
+        Ok((p, strain, apex))
     }
 
     /// The contact: where the approach line through `contact` meets the surface.
@@ -217,30 +226,42 @@ impl SuctionModel {
         Ok(origin + a * hit.distance)
     }
 
-    /// Projects the perimeter around contact `p`, checks the springs (each as
-    /// soon as both its ends are known, so a failing sample stops early) and
-    /// the cone; returns the largest strain.
+    /// Projects the perimeter around contact `p`, checks the perimeter and
+    /// flexion springs (each as soon as both its ends are known, so a failing
+    /// sample stops early), then the cone springs and the cone; returns the
+    /// largest strain and the seated apex.
+    ///
+    /// The cone springs end at the apex of the *seated* cup: `cone_height`
+    /// behind the lip's mean depth along the approach, on the cup's axis.
+    /// The lip, not the surface point under the cup's centre, is what touches
+    /// the object; the bellows takes up the difference axially (on a convex
+    /// surface the centre point bulges into the cup, on a concave one it lies
+    /// beyond the lip). On a plane the lip's mean depth is the contact's, so
+    /// planes see the apex `cone_height` behind the contact as in Dex-Net 3.0.
     fn seal_ring(
         &self, p: &Point3<f64>, a: &Vector3<f64>, frame: &Frame, ring: &mut [Point3<f64>; MAX_VERTICES], diagnose: bool,
-    ) -> std::result::Result<f64, SealFailure> {
+    ) -> std::result::Result<(f64, Point3<f64>), SealFailure> {
         let cup = &self.cup;
         let (h, r, limit) = (cup.cone_height_m, cup.radius_m, cup.max_spring_strain);
         let (l_per, l_flex, l_cone) = (cup.perimeter_rest_length(), cup.flexion_rest_length(), cup.cone_rest_length());
-        let apex = p - a * h;
-        // Perimeter rays start in the apex plane and stop where the cone
-        // spring would exceed its strain limit: a vertex landing farther away
-        // fails the strain test anyway, so a miss there is the same verdict.
-        let reach = (((1.0 + limit) * l_cone).powi(2) - r * r).sqrt();
+        // Perimeter rays start `back` behind the contact's plane and reach as
+        // far past it as a lip vertex may lie from the others' mean and still
+        // pass the cone strain limit (beyond, the verdict is the same).
+        let back = h + r;
+        let reach = back + (((1.0 + limit) * l_cone).powi(2) - r * r).sqrt();
         let n = cup.perimeter_vertices;
         let spring = |u: &Point3<f64>, v: &Point3<f64>, rest: f64| ((u - v).norm() - rest).abs() / rest;
         let mut strain: f64 = 0.0;
+        let mut depth_sum = 0.0;
+        let cos_lip = cup.max_lip_slope_rad.cos();
+        let mut steepest: Option<(usize, f64)> = None;
         for i in 0..n {
             let theta = std::f64::consts::TAU * i as f64 / n as f64;
-            let origin = p + (frame.x * theta.cos() + frame.y * theta.sin()) * r - a * h;
+            let origin = p + (frame.x * theta.cos() + frame.y * theta.sin()) * r - a * back;
             let ray = Ray { origin, direction: *a, t_near: 0.0, t_far: reach * (1.0 + 1e-9) };
             let Some(hit) = self.caster.intersect_one(&ray) else {
                 return Err(if diagnose {
-                    self.classify_ring_miss(p, &(origin + a * h), a, i)
+                    self.classify_ring_miss(p, &(origin + a * back), a, i)
                 } else {
                     SealFailure::RingOffSurface { vertex: i }
                 });
@@ -250,7 +271,11 @@ impl SuctionModel {
             }
             let v = origin + a * hit.distance;
             ring[i] = v;
-            strain = strain.max(spring(&v, &apex, l_cone));
+            depth_sum += hit.distance - back;
+            let facing = -hit.normal.dot(a);
+            if facing < cos_lip && steepest.is_none_or(|(_, c)| facing < c) {
+                steepest = Some((i, facing));
+            }
             if i >= 1 {
                 strain = strain.max(spring(&v, &ring[i - 1], l_per));
             }
@@ -265,8 +290,15 @@ impl SuctionModel {
             .max(spring(&ring[n - 1], &ring[0], l_per))
             .max(spring(&ring[n - 2], &ring[0], l_flex))
             .max(spring(&ring[n - 1], &ring[1], l_flex));
+        let apex = p + a * (depth_sum / n as f64 - h);
+        for v in ring.iter().take(n) {
+            strain = strain.max(spring(v, &apex, l_cone));
+        }
         if strain > limit {
             return Err(SealFailure::SpringStrain { strain });
+        }
+        if let Some((vertex, facing)) = steepest {
+            return Err(SealFailure::LipSlope { vertex, angle_rad: facing.clamp(-1.0, 1.0).acos() });
         }
         for (i, v) in ring.iter().enumerate().take(n) {
             let d = v - apex;
@@ -276,7 +308,7 @@ impl SuctionModel {
                 return Err(SealFailure::ConeCollides { vertex: i });
             }
         }
-        Ok(strain)
+        Ok((strain, apex))
     }
 
     /// Tells a perimeter vertex with no surface within the strain limit's
