@@ -339,3 +339,29 @@ fn grasps_take_a_density_or_a_mass() {
     let out = avplug(&["grasps", p, "--density", "200", "--mass", "0.05"]);
     assert!(fails(&out).contains("cannot be used with"));
 }
+
+#[test]
+fn the_shipped_household_meshes_load_as_documented() {
+    let dir = crate::support::repo("assets/meshes/robosuite");
+    let expect = [
+        ("cereal.obj", MassSolid::ConvexHull, 1),
+        ("milk.obj", MassSolid::ConvexHull, 7),
+        ("bottle.obj", MassSolid::ConvexHull, 0),
+        ("can.obj", MassSolid::ClosedMesh, 0),
+        ("bread.obj", MassSolid::ClosedMesh, 0),
+        ("lemon.obj", MassSolid::ClosedMesh, 0),
+    ];
+    for (file, solid, dropped) in expect {
+        let path = dir.join(file);
+        let object = ObjectModel::from_file(&path, &MeshLoadOptions::default(), 1000.0).unwrap();
+        assert_eq!((object.solid, object.repairs.degenerate_faces), (solid, dropped), "{file}");
+        assert!(!object.stable_poses().unwrap().is_empty());
+        let strict = ObjectModel::from_file(&path, &MeshLoadOptions { scale: 1.0, strict: true }, 1000.0);
+        assert_eq!(strict.is_ok(), solid == MassSolid::ClosedMesh, "{file}");
+    }
+    let set = ObjectSet::read(crate::support::repo("scenes/objects/household.toml")).unwrap();
+    let env = avplug::scene::Environment::new(avplug::scene::EnvironmentKind::Tabletop);
+    let file = sample_scene(&env, &set, 7, &SamplerOptions::default()).unwrap();
+    let scene = Scene::from_file(file, Path::new(""), Path::new("household")).unwrap();
+    assert_eq!(scene.objects.len(), 8);
+}
