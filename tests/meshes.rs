@@ -42,11 +42,11 @@ fn open_cup(segments: usize) -> TriangleMesh {
     let closed = revolution(&[(0.0, 0.0), (0.04, 0.0), (0.04, 0.09), (0.0, 0.09)], segments);
     // The top pole is the last vertex: drop its fan.
     let top = (closed.vertices.len() - 1) as u32;
-    let triangles = closed.triangles.iter().copied().filter(|t| !t.contains(&top)).collect();
+    let triangles: Vec<[u32; 3]> = closed.triangles.iter().copied().filter(|t| !t.contains(&top)).collect();
     avplug::scene::weld(&closed.vertices, &triangles_usize(&triangles))
 }
 
-fn triangles_usize(t: &Vec<[u32; 3]>) -> Vec<[usize; 3]> {
+fn triangles_usize(t: &[[u32; 3]]) -> Vec<[usize; 3]> {
     t.iter().map(|t| t.map(|k| k as usize)).collect()
 }
 

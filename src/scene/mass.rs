@@ -205,7 +205,7 @@ impl MassProperties {
                 }
             }
         }
-        if !(volume > 0.0) {
+        if volume.is_nan() || volume <= 0.0 {
             return Err(Error::Mesh { name: name.into(), problem: "its closed bodies enclose no volume".into() });
         }
         let centroid = first / volume;

@@ -194,7 +194,7 @@ pub fn repair_mesh(name: &str, mesh: &TriangleMesh) -> Result<(TriangleMesh, Mes
     let mut repairs = MeshRepairs::default();
     let (lo, hi) = mesh.bounds();
     let size = (hi - lo).norm();
-    if !(size > 0.0) {
+    if size.is_nan() || size <= 0.0 {
         return Err(Error::Mesh { name: name.into(), problem: "all vertices are at one point".into() });
     }
     // Weld on a grid of the tolerance (as trimesh rounds to its merge digits).
