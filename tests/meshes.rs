@@ -365,3 +365,44 @@ fn the_shipped_household_meshes_load_as_documented() {
     let scene = Scene::from_file(file, Path::new(""), Path::new("household")).unwrap();
     assert_eq!(scene.objects.len(), 8);
 }
+
+#[test]
+fn broken_stl_files_get_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let binary = |count: u32, triangles: &[[[f32; 3]; 3]], extra: &[u8]| {
+        let mut bytes = vec![0u8; 80];
+        bytes.extend(count.to_le_bytes());
+        for t in triangles {
+            bytes.extend([0f32; 3].iter().flat_map(|c| c.to_le_bytes()));
+            for v in t {
+                bytes.extend(v.iter().flat_map(|c| c.to_le_bytes()));
+            }
+            bytes.extend([0u8, 0u8]);
+        }
+        bytes.extend(extra);
+        bytes
+    };
+    let tri = [[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0]];
+    let line = [[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.2, 0.0, 0.0]];
+    let nan = [[0.0, 0.0, 0.0], [f32::NAN, 0.0, 0.0], [0.0, 0.1, 0.0]];
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("empty.stl", Vec::new(), "STL"),
+        ("header_only.stl", vec![0u8; 80], "STL"),
+        ("truncated.stl", binary(3, &[tri], &[]), "STL"),
+        ("no_facets.stl", b"solid x\nendsolid x\n".to_vec(), "STL"),
+        ("garbage.stl", b"solid x\nfacet banana\n".to_vec(), "STL"),
+        ("nan.stl", binary(1, &[nan], &[]), "not finite"),
+        ("line.stl", binary(1, &[line], &[]), "no triangle is left"),
+        ("huge.stl", binary(1, &[[[0.0, 0.0, 0.0], [1e6, 0.0, 0.0], [0.0, 1e6, 0.0]]], &[]), "wrong units"),
+    ];
+    for (name, bytes, needle) in cases {
+        let path = dir.path().join(name);
+        std::fs::write(&path, bytes).unwrap();
+        let e = load(&path, false).unwrap_err().to_string();
+        assert!(e.contains(name) && e.contains(needle), "{name}: {e}");
+    }
+    // A valid one-facet binary STL loads as a surface (and is no object).
+    let path = dir.path().join("sheet.stl");
+    std::fs::write(&path, binary(1, &[tri], &[])).unwrap();
+    assert_eq!(load(&path, false).unwrap().mesh.triangles.len(), 1);
+}
