@@ -406,3 +406,23 @@ fn broken_stl_files_get_clear_errors() {
     std::fs::write(&path, binary(1, &[tri], &[])).unwrap();
     assert_eq!(load(&path, false).unwrap().mesh.triangles.len(), 1);
 }
+
+#[test]
+fn inspect_says_which_solid_weighs_and_what_was_repaired() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("household.toml");
+    let set = crate::support::repo("scenes/objects/household.toml");
+    ok(&avplug(&[
+        "scene",
+        "sample",
+        "--objects",
+        set.to_str().unwrap(),
+        "--seed",
+        "3",
+        "--out",
+        scene.to_str().unwrap(),
+    ]));
+    let out = ok(&avplug(&["inspect", scene.to_str().unwrap()]));
+    assert!(out.contains("mass of its convex hull (1 bodies); repaired: 1 zero-area faces dropped"), "{out}");
+    assert!(out.contains("repaired: 7 zero-area faces dropped"), "{out}");
+}

@@ -65,6 +65,15 @@ pub fn run(args: Args) -> Result<()> {
             o.object.model.mass.mass * 1e3,
             if o.target { "  <- target" } else { "" }
         );
+        let model = &o.object.model;
+        if model.solid != avplug::scene::MassSolid::ClosedMesh || !model.repairs.is_empty() {
+            println!(
+                "        mass of its {} ({} bodies); repaired: {}",
+                model.solid.describe(),
+                model.bodies,
+                model.repairs
+            );
+        }
     }
     if args.view.view.is_some() {
         let view = args.view.resolve(&sim)?;
