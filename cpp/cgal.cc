@@ -52,6 +52,13 @@ std::string point_text(double x, double y) {
   return s.str();
 }
 
+// The shims are built with NDEBUG, which compiles out CGAL's own
+// CGAL_precondition/CGAL_assertion checks. The checks below run in every
+// build instead and cover what the reduced convolution presumes of its input:
+// finite, bounded coordinates; rings of three or more distinct consecutive
+// vertices with area; simple rings; holes strictly inside the outer boundary
+// and apart; a convex footprint.
+
 // One ring, checked in isolation: enough vertices, finite and bounded, no repeated
 // consecutive vertex, non-zero area, simple. Returns it counter-clockwise.
 InputPolygon checked_ring(const std::string& what, const double* xy, std::size_t n) {

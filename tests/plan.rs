@@ -42,9 +42,10 @@ fn assert_moves_to_a_view_that_sees_the_target(backends: &str) {
     render(&hidden, "60,0", &dir.path().join("000"));
     render(&hidden, "75,10", &dir.path().join("001"));
     let plan = plan_json(dir.path(), &["--backends", backends]);
-    // What ran: each component of the chosen set; planning renders nothing.
+    // What ran: each component of the chosen set (native sums with CGAL,
+    // pure fills the decomposed sums); planning renders nothing.
     let expected = match backends {
-        "native" => serde_json::json!({"map": "octomap", "contours": "opencv", "minkowski": "decomposed"}),
+        "native" => serde_json::json!({"map": "octomap", "contours": "opencv", "minkowski": "cgal"}),
         _ => serde_json::json!({"map": "voxel", "contours": "imageproc", "minkowski": "decomposed"}),
     };
     assert_eq!(plan["backends"], expected);
