@@ -15,6 +15,7 @@ use crate::planner::{
     rollout, Avplug, GridSearch, PlannerConfig, Policy, RolloutResult, Scoring, StepRecord, TargetKnowledge,
 };
 use crate::scene::SimScene;
+use crate::sensor::color::HsvDetector;
 use crate::Result;
 
 /// The policies of the paper.
@@ -63,6 +64,10 @@ pub struct RolloutSetup {
     /// How a rollout's initial view is drawn from its seed.
     #[serde(default)]
     pub initial_views: InitialViewDraw,
+    /// The policies' target mask: `None` the simulator's true mask, or the
+    /// robot's HSV detector on the rendered colour image.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_detector: Option<HsvDetector>,
 }
 
 impl Default for RolloutSetup {
@@ -76,6 +81,7 @@ impl Default for RolloutSetup {
             cache_dir: Some(default_cache_dir()),
             backends: BackendChoice::default(),
             initial_views: InitialViewDraw::default(),
+            target_detector: None,
         }
     }
 }

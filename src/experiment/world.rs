@@ -10,14 +10,17 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::experiment::runner::RolloutSetup;
+use crate::geometry::ContourTracer;
 use crate::geometry::SphericalAngles;
 use crate::geometry::View;
 use crate::grasp::gripper::{GroundTruthChecker, GroundTruthParams, ToolModel};
 use crate::grasp::oracle::{oracle_grasps, OracleParams};
 use crate::grasp::{GraspSet, SuctionGrasp};
 use crate::planner::{AttemptOutcome, TargetKnowledge, Workspace, World};
+use crate::render::color::color_image;
 use crate::render::{RayCaster, RenderedFrame};
 use crate::scene::world::{SimFrame, SimScene};
+use crate::sensor::color::HsvDetector;
 use crate::sensor::Frame;
 use crate::{Error, Result};
 
@@ -43,6 +46,7 @@ pub struct SimWorld<'a> {
     grasps: Arc<GraspSet>,
     oracle: OracleParams,
     quality_threshold: f64,
+    detector: Option<(HsvDetector, Arc<dyn ContourTracer>)>,
     last_frame: Option<RenderedFrame>,
 }
 
@@ -52,7 +56,24 @@ impl<'a> SimWorld<'a> {
     pub fn for_setup(
         sim: &'a SimScene, obstacles: &'a dyn RayCaster, target: &TargetKnowledge, setup: &RolloutSetup,
     ) -> Result<Self> {
-        Self::new(sim, obstacles, target.grasps.clone(), setup.oracle, setup.tool, setup.planner.quality_threshold)
+        let world = Self::new(
+            sim,
+            obstacles,
+            target.grasps.clone(),
+            setup.oracle,
+            setup.tool,
+            setup.planner.quality_threshold,
+        )?;
+        Ok(match setup.target_detector {
+            Some(detector) => world.with_detector(detector, setup.backends.backends()?.contours),
+            None => world,
+        })
+    }
+
+    /// The world whose observations carry `detector`'s mask of the rendered
+    /// colour image (opened with `morphology`) instead of the true mask.
+    pub fn with_detector(self, detector: HsvDetector, morphology: Arc<dyn ContourTracer>) -> Self {
+        SimWorld { detector: Some((detector, morphology)), ..self }
     }
 
     /// A world over `sim`, whose `obstacles` caster holds everything but the
@@ -65,7 +86,7 @@ impl<'a> SimWorld<'a> {
         let target = scene.target();
         let params = GroundTruthParams { view_sphere_radius_m: scene.environment.sphere_radius, ..Default::default() };
         let checker = GroundTruthChecker::new(obstacles, &target.world_mesh(), tool, params)?;
-        Ok(SimWorld { sim, checker, grasps, oracle, quality_threshold, last_frame: None })
+        Ok(SimWorld { sim, checker, grasps, oracle, quality_threshold, detector: None, last_frame: None })
     }
 }
 
@@ -89,7 +110,11 @@ impl SimWorld<'_> {
 
 impl World for SimWorld<'_> {
     fn observe(&mut self, view: &View) -> Result<Frame> {
-        let SimFrame { frame, ids } = self.sim.render(view)?;
+        let SimFrame { mut frame, ids } = self.sim.render(view)?;
+        if let Some((detector, morphology)) = &self.detector {
+            let color = color_image(&frame, &ids, self.sim.target_id())?;
+            frame.target_mask = detector.detect(&color, morphology.as_ref())?;
+        }
         self.last_frame = Some(RenderedFrame { depth: frame.depth.clone(), ids });
         Ok(frame)
     }

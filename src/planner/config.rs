@@ -98,6 +98,12 @@ pub struct PlannerConfig {
     pub revisit_deg: f64,
     /// How the hidden-target location estimate rasterises its Minkowski sums.
     pub location_sums: SumFill,
+    /// Returns farther than this from the camera, metres, carve free space
+    /// up to this range and mark nothing occupied (OctoMap's `maxrange`
+    /// insert). `None`: no limit; `avplug plan` uses the view sphere's
+    /// diameter unless this is set.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_range: Option<f64>,
 }
 
 impl Default for PlannerConfig {
@@ -123,6 +129,7 @@ impl Default for PlannerConfig {
             workspace_height: 0.4,
             revisit_deg: 10.0,
             location_sums: SumFill::Decomposed,
+            max_range: None,
         }
     }
 }
@@ -149,6 +156,9 @@ impl PlannerConfig {
         positive("grid_step_deg", self.grid_step_deg)?;
         positive("ray_start_height", self.ray_start_height)?;
         positive("workspace_height", self.workspace_height)?;
+        if let Some(range) = self.max_range {
+            positive("max_range", range)?;
+        }
         if !(self.contact_clearance.is_finite() && self.contact_clearance >= 0.0) {
             return Err(Error::invalid("contact_clearance", format!("{} must be >= 0", self.contact_clearance)));
         }

@@ -3,6 +3,10 @@
 //! rollouts make (each frame fresh), with the grasps of the robot's
 //! depth-image planner (§V-E) since real frames have no oracle. The decision
 //! for the last frame is what the robot should do next.
+//!
+//! A capture is a folder of frame folders or a TUM RGB-D sequence
+//! ([`Recording`]). A frame without a recorded mask gets its target mask
+//! from the HSV detector on its colour image, as on the paper's robot.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -18,7 +22,9 @@ use crate::grasp::{
 use crate::planner::{Avplug, Decision, PlannerConfig, Policy, Scoring, StepPlan, TargetKnowledge, Workspace};
 use crate::scene::file::ObjectSource;
 use crate::scene::PlaceableObject;
-use crate::sensor::frames::read_frame;
+use crate::sensor::color::HsvDetector;
+use crate::sensor::frames::{read_recorded_frame, FrameSelection, MaskSource, RecordedFrame};
+use crate::sensor::tum::{is_tum_sequence, open_tum, PinholeParams, TumAssociation, TumOptions, TumSequence};
 use crate::sensor::Frame;
 use crate::{Error, Result};
 
@@ -39,6 +45,8 @@ pub struct FramePlanSetup {
     pub backends: BackendChoice,
     /// Seed of the policy's sampling.
     pub seed: u64,
+    /// The target detector for frames without a recorded mask.
+    pub detector: HsvDetector,
 }
 
 impl Default for FramePlanSetup {
@@ -51,6 +59,7 @@ impl Default for FramePlanSetup {
             cache_dir: Some(default_cache_dir()),
             backends: BackendChoice::default(),
             seed: 0,
+            detector: HsvDetector::default(),
         }
     }
 }
@@ -65,10 +74,19 @@ pub fn prepare_target_source(source: &ObjectSource, setup: &FramePlanSetup) -> R
 /// What happened with one frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FrameRecord {
-    /// The frame's folder.
-    pub frame: PathBuf,
+    /// Where the frame came from: its folder, or its depth image in a sequence.
+    pub frame: String,
+    /// Its capture time, seconds, where the recording has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stamp: Option<f64>,
     /// The camera state the frame was taken from.
     pub view: View,
+    /// Pixels without valid depth (NaN, +-inf, <= 0, or 0 in a depth PNG).
+    pub invalid_depth_pixels: usize,
+    /// Pixels of the target mask.
+    pub target_pixels: usize,
+    /// Where the target mask came from: `mask` (recorded) or `hsv` (detected).
+    pub mask_source: MaskSource,
     /// Grasps the depth planner found on the masked target.
     pub grasps_found: usize,
     /// Quality of the best of them.
@@ -86,6 +104,13 @@ pub struct FrameRecord {
 pub struct FramesPlan {
     /// Which implementation ran each component.
     pub backends: BackendNames,
+    /// The kind of recording: `frames` (a folder of frame folders) or `tum`.
+    pub recording: String,
+    /// The map's max range, metres: farther returns carve free space only.
+    pub max_range_m: f64,
+    /// For a TUM sequence: what association kept.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub association: Option<TumAssociation>,
     /// One record per frame, in capture order.
     pub records: Vec<FrameRecord>,
     /// The decision for the last frame: what to do next.
@@ -145,46 +170,127 @@ pub fn depth_grasps(observation: &Frame, setup: &FramePlanSetup) -> Result<Vec<S
     Ok(found.into_iter().map(|g| g.grasp).collect())
 }
 
+/// A capture to plan on, read one frame at a time.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Recording {
+    /// Frame folders in capture order.
+    Folders(Vec<PathBuf>),
+    /// A TUM RGB-D sequence.
+    Tum(TumSequence),
+}
+
+/// How a recording is opened besides its own files.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RecordingOptions {
+    /// Intrinsics for recordings that do not carry them (TUM sequences).
+    pub intrinsics: Option<PinholeParams>,
+    /// Which frames to use.
+    pub selection: FrameSelection,
+}
+
+impl Recording {
+    /// The recording at `path`: a TUM sequence when it holds `depth.txt`,
+    /// otherwise a folder of frame folders.
+    pub fn open(path: &Path, options: &RecordingOptions) -> Result<Self> {
+        if !path.is_dir() {
+            return Err(Error::bad_file(path, "does not exist or is not a folder"));
+        }
+        if is_tum_sequence(path) {
+            let tum = TumOptions { intrinsics: options.intrinsics, selection: options.selection };
+            return Ok(Recording::Tum(open_tum(path, &tum)?));
+        }
+        let frames = list_frames(path)?;
+        Ok(Recording::Folders(options.selection.select(frames).map_err(|e| Error::bad_file(path, e.to_string()))?))
+    }
+
+    /// The kind's name in reports.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Recording::Folders(_) => "frames",
+            Recording::Tum(_) => "tum",
+        }
+    }
+
+    /// Frames in the recording.
+    pub fn len(&self) -> usize {
+        match self {
+            Recording::Folders(f) => f.len(),
+            Recording::Tum(t) => t.frames.len(),
+        }
+    }
+
+    /// Whether it holds no frame.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Reads frame `k` (capture order).
+    pub fn read(&self, k: usize) -> Result<RecordedFrame> {
+        match self {
+            Recording::Folders(f) => read_recorded_frame(&f[k]),
+            Recording::Tum(t) => t.read(&t.frames[k]),
+        }
+    }
+}
+
+/// The map's max range for `workspace` under `setup`: the configured one, or
+/// the view sphere's diameter.
+pub fn max_range(setup: &FramePlanSetup, workspace: &Workspace) -> f64 {
+    setup.planner.max_range.unwrap_or(2.0 * workspace.sphere.radius)
+}
+
 /// Plans on the frames in `frames` (folders, capture order) with a fresh
 /// AVPLUG policy for `target` in `workspace`. Errors name the frame folder
 /// or file at fault.
 pub fn plan_frames(
     frames: &[PathBuf], target: &TargetKnowledge, workspace: Workspace, setup: &FramePlanSetup,
 ) -> Result<FramesPlan> {
-    if frames.is_empty() {
+    plan_recording(&Recording::Folders(frames.to_vec()), target, workspace, setup)
+}
+
+/// Plans on every frame of `recording` in order with a fresh AVPLUG policy
+/// for `target` in `workspace`. Errors name the frame or file at fault.
+pub fn plan_recording(
+    recording: &Recording, target: &TargetKnowledge, workspace: Workspace, setup: &FramePlanSetup,
+) -> Result<FramesPlan> {
+    if recording.is_empty() {
         return Err(Error::invalid("frames", "no frames to plan on"));
     }
     let backends = setup.backends.backends()?;
     // Recorded frames need no rendering: no ray caster runs.
     let names = BackendNames { ray_caster: None, ..backends.names(setup.planner.location_sums) };
-    let mut policy = Avplug::new(
-        setup.planner.clone(),
-        workspace,
-        target.prior.clone(),
-        backends,
-        Scoring::ExpectedQuality,
-        setup.seed,
-    )?;
-    let in_frame = |dir: &Path, e: Error| match e {
+    let morphology = backends.contours.clone();
+    let max_range_m = max_range(setup, &workspace);
+    let planner = PlannerConfig { max_range: Some(max_range_m), ..setup.planner.clone() };
+    planner.validate()?;
+    let mut policy =
+        Avplug::new(planner, workspace, target.prior.clone(), backends, Scoring::ExpectedQuality, setup.seed)?;
+    let in_frame = |source: &str, e: Error| match e {
         e @ (Error::BadFile { .. } | Error::Io { .. }) => e,
-        other => Error::bad_file(dir, other.to_string()),
+        other => Error::bad_file(source, other.to_string()),
     };
-    let mut records = Vec::with_capacity(frames.len());
-    for dir in frames {
-        let observation = read_frame(dir)?;
-        observation.validate().map_err(|e| in_frame(dir, e))?;
+    let mut records = Vec::with_capacity(recording.len());
+    for k in 0..recording.len() {
+        let recorded = recording.read(k)?;
+        let (source, stamp, invalid_depth_pixels) =
+            (recorded.source.clone(), recorded.stamp, recorded.invalid_depth_pixels);
+        let (observation, mask_source) = recorded.into_frame(&setup.detector, morphology.as_ref())?;
         let position = Point3::from(observation.world_from_camera.translation.vector);
         let axis = observation.world_from_camera.rotation * Vector3::z();
-        let view = view_of_camera(position, axis).map_err(|e| in_frame(&dir.join("camera.json"), e))?;
+        let view = view_of_camera(position, axis).map_err(|e| in_frame(&source, e))?;
         let t = Instant::now();
-        let grasps = depth_grasps(&observation, setup).map_err(|e| in_frame(dir, e))?;
+        let grasps = depth_grasps(&observation, setup).map_err(|e| in_frame(&source, e))?;
         let grasp_planner_ms = t.elapsed().as_secs_f64() * 1e3;
         let t = Instant::now();
-        let plan = policy.plan(&view, &observation, &grasps, true).map_err(|e| in_frame(dir, e))?;
+        let plan = policy.plan(&view, &observation, &grasps, true).map_err(|e| in_frame(&source, e))?;
         let planning_ms = t.elapsed().as_secs_f64() * 1e3;
         records.push(FrameRecord {
-            frame: dir.clone(),
+            frame: source,
+            stamp,
             view,
+            invalid_depth_pixels,
+            target_pixels: observation.target_mask.iter().filter(|&&m| m).count(),
+            mask_source,
             grasps_found: grasps.len(),
             best_grasp_quality: grasps.iter().map(|g| g.quality).reduce(f64::max),
             grasp_planner_ms,
@@ -193,7 +299,25 @@ pub fn plan_frames(
         });
     }
     let decision = records.last().map(|r| r.plan.decision).unwrap_or(Decision::Fail);
-    Ok(FramesPlan { backends: names, records, decision })
+    let association = match recording {
+        Recording::Tum(t) => Some(t.association),
+        Recording::Folders(_) => None,
+    };
+    Ok(FramesPlan {
+        backends: names,
+        recording: recording.kind().to_string(),
+        max_range_m,
+        association,
+        records,
+        decision,
+    })
+}
+
+/// Plans on the recording at `path` ([`Recording::open`], [`plan_recording`]).
+pub fn plan_from_recording(
+    path: &Path, options: &RecordingOptions, target: &TargetKnowledge, workspace: Workspace, setup: &FramePlanSetup,
+) -> Result<FramesPlan> {
+    plan_recording(&Recording::open(path, options)?, target, workspace, setup)
 }
 
 /// Plans on every frame folder in `dir` ([`list_frames`], [`plan_frames`]).

@@ -60,7 +60,8 @@ impl Workspace {
 
 /// Inserts an observation into `map` (§IV-A): deprojects the depth with the
 /// intrinsics and camera pose and inserts it with the camera as sensor origin,
-/// limited to the workspace box (padded by `pad`) when so configured.
+/// limited to the workspace box (padded by `pad`) when so configured, and to
+/// the configured `max_range` (farther returns carve free space only).
 pub fn insert_observation(
     map: &mut dyn OccupancyMap, observation: &Frame, config: &PlannerConfig, workspace: &Workspace, pad: f64,
 ) -> Result<()> {
@@ -96,7 +97,7 @@ impl MapInsert {
         Ok(MapInsert {
             points,
             origin,
-            options: InsertOptions { max_range: None, discretize: config.discretize, bounds },
+            options: InsertOptions { max_range: config.max_range, discretize: config.discretize, bounds },
         })
     }
 

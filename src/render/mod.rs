@@ -5,6 +5,7 @@
 //! (`backends::native`) or the pure-Rust [`bvh::MeshRayCaster`].
 
 pub mod bvh;
+pub mod color;
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use rayon::prelude::*;

@@ -61,6 +61,10 @@ impl Frame {
 
     /// The camera file's contents (`camera.json` of a frame folder).
     pub fn camera_json(&self) -> CameraJson {
-        CameraJson { intrinsics: self.intrinsics, t_world_camera: rows_of_isometry(&self.world_from_camera) }
+        CameraJson {
+            intrinsics: self.intrinsics,
+            t_world_camera: rows_of_isometry(&self.world_from_camera),
+            depth_scale: None,
+        }
     }
 }

@@ -9,9 +9,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::{Error, Result};
 
+pub mod color;
 pub mod frame;
 pub mod frames;
 pub mod noise;
+pub mod tum;
 
 pub use frame::Frame;
 pub use frames::{read_frame, write_frame};
@@ -76,6 +78,46 @@ pub struct DepthImage {
 impl DepthImage {
     /// Marker for "no return" (the same 0 that 16-bit depth PNGs use).
     pub const NO_RETURN: f32 = 0.0;
+
+    /// The depth image of a sensor's raw `values` in metres, with the number of
+    /// pixels without a return. NaN (the `32FC1` convention of ROS depth
+    /// drivers), +-inf and values <= 0 are no returns, as OctoMap's point
+    /// cloud conversion and ROS's depth tools treat them: they become
+    /// [`DepthImage::NO_RETURN`].
+    pub fn from_sensor_metres(width: usize, height: usize, mut values: Vec<f32>) -> Result<(Self, usize)> {
+        if values.len() != width * height {
+            return Err(Error::invalid("depth image", format!("{} values for a {width}x{height} image", values.len())));
+        }
+        let mut invalid = 0;
+        for d in &mut values {
+            if !(d.is_finite() && *d > 0.0) {
+                *d = Self::NO_RETURN;
+                invalid += 1;
+            }
+        }
+        Ok((DepthImage { width, height, depth: values }, invalid))
+    }
+
+    /// The depth image of 16-bit sensor units, `units_per_metre` of them a
+    /// metre (1000 for millimetres, 5000 for TUM RGB-D), with the number of
+    /// zeros (no return).
+    pub fn from_sensor_units(
+        width: usize, height: usize, units: &[u16], units_per_metre: f64,
+    ) -> Result<(Self, usize)> {
+        if !(units_per_metre.is_finite() && units_per_metre > 0.0) {
+            return Err(Error::invalid(
+                "depth scale",
+                format!("{units_per_metre} units per metre must be positive and finite"),
+            ));
+        }
+        let metres = units.iter().map(|&u| (f64::from(u) / units_per_metre) as f32).collect();
+        Self::from_sensor_metres(width, height, metres)
+    }
+
+    /// Pixels without a return.
+    pub fn no_return_pixels(&self) -> usize {
+        self.depth.iter().filter(|&&d| d == Self::NO_RETURN).count()
+    }
 
     /// Checks the size and that every value is finite and non-negative, naming
     /// the first bad pixel.

@@ -1,23 +1,49 @@
-//! `avplug plan FRAMES_DIR`: what AVPLUG would do next after the recorded frames.
+//! `avplug plan RECORDING`: what AVPLUG would do next after the recorded
+//! frames (a folder of frame folders or a TUM RGB-D sequence).
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use avplug::backends::BackendChoice;
 use avplug::geometry::{SphericalAngles, View};
-use avplug::planner::recorded::{plan_from_frames_dir, prepare_target_source, FramePlanSetup, FrameRecord};
+use avplug::planner::recorded::{
+    plan_from_recording, prepare_target_source, FramePlanSetup, FrameRecord, RecordingOptions,
+};
 use avplug::planner::{Decision, PlannerConfig, Workspace};
 use avplug::scene::file::{ObjectSource, DEFAULT_DENSITY};
 use avplug::scene::{BuiltinObject, Environment, EnvironmentKind};
+use avplug::sensor::color::{HsvDetector, HsvRange};
+use avplug::sensor::frames::{FrameSelection, MaskSource};
 
 use crate::setup::{Pair, PairParser};
 
 /// Arguments of `avplug plan`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Folder with one sub-folder per frame (camera.json, depth.npy or
-    /// depth.png, mask.png), in capture order by name.
-    frames: PathBuf,
+    /// The recording: a folder with one sub-folder per frame (camera.json,
+    /// depth.npy or depth.png, mask.png and/or color.png), in capture order
+    /// by name; or a TUM RGB-D sequence (rgb.txt, depth.txt, groundtruth.txt).
+    #[arg(value_name = "RECORDING")]
+    recording: PathBuf,
+    /// The target detector's colours for frames without mask.png:
+    /// H_MIN,H_MAX,S_MIN,V_MIN in OpenCV's ranges (H in [0,180), S and V in
+    /// [0,255]); H_MIN > H_MAX wraps through 0, as red needs.
+    #[arg(long, value_name = "H_MIN,H_MAX,S_MIN,V_MIN", default_value_t = HsvRange::default())]
+    target_hsv: HsvRange,
+    /// Returns farther than this from the camera carve free space only,
+    /// metres (default: the config's max_range, else the view sphere's diameter).
+    #[arg(long, value_name = "METRES")]
+    max_range: Option<f64>,
+    /// Camera intrinsics FX,FY,CX,CY in pixels, for a TUM sequence without
+    /// them in its camera.json (overrides it).
+    #[arg(long, value_name = "FX,FY,CX,CY", value_delimiter = ',', num_args = 4, allow_hyphen_values = true)]
+    intrinsics: Option<Vec<f64>>,
+    /// Plan on frames A..B only (indices in capture order, half-open; A.. or ..B).
+    #[arg(long, value_name = "A..B")]
+    frames: Option<String>,
+    /// Plan on every N-th frame (of the --frames range).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    every: usize,
     /// The target: a built-in object name or a mesh file (.obj, .stl, .ply).
     #[arg(long, default_value = "lightbulb")]
     target: String,
@@ -75,11 +101,18 @@ fn vec3(v: &[f64]) -> String {
 fn describe(k: usize, r: &FrameRecord) -> String {
     let stages: Vec<String> = r.plan.stages.iter().map(|s| format!("{} {:.1}", s.stage, s.ms)).collect();
     let q = r.best_grasp_quality.map_or(String::new(), |q| format!(", best q={q:.3}"));
+    let stamp = r.stamp.map_or(String::new(), |t| format!(" at {t:.3} s"));
+    let mask = match r.mask_source {
+        MaskSource::Mask => "recorded mask",
+        MaskSource::Hsv => "HSV detector",
+    };
     format!(
-        "frame {k} {}: camera {} ({})\n  depth planner: {} grasps{q} ({:.1} ms)\n  branch {} | target px {} | grasps known {} ({} colliding) | feasible cells {} | locations {} | clear views {}\n  {}\n  planning {:.1} ms [{}]",
-        r.frame.display(),
+        "frame {k} {}{stamp}: camera {} ({})\n  {} target px ({mask}), {} px without depth\n  depth planner: {} grasps{q} ({:.1} ms)\n  branch {} | target px {} | grasps known {} ({} colliding) | feasible cells {} | locations {} | clear views {}\n  {}\n  planning {:.1} ms [{}]",
+        r.frame,
         vec3(r.view.position.coords.as_slice()),
         angles(&r.view),
+        r.target_pixels,
+        r.invalid_depth_pixels,
         r.grasps_found,
         r.grasp_planner_ms,
         r.plan.reasons.branch,
@@ -96,13 +129,33 @@ fn describe(k: usize, r: &FrameRecord) -> String {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    if !args.frames.is_dir() {
-        bail!("frames folder {} does not exist or is not a folder", args.frames.display());
+    if !args.recording.is_dir() {
+        bail!("recording {} does not exist or is not a folder", args.recording.display());
     }
-    let mut setup = FramePlanSetup { seed: args.seed, ..FramePlanSetup::default() };
+    let mut setup = FramePlanSetup {
+        seed: args.seed,
+        detector: HsvDetector::with_range(args.target_hsv),
+        ..FramePlanSetup::default()
+    };
     if let Some(path) = &args.config {
         setup.planner = PlannerConfig::from_file(path)?;
     }
+    if let Some(range) = args.max_range {
+        if !(range.is_finite() && range > 0.0) {
+            bail!("--max-range {range} must be a positive number of metres");
+        }
+        setup.planner.max_range = Some(range);
+    }
+    let intrinsics = match args.intrinsics.as_deref() {
+        None => None,
+        Some(&[fx, fy, cx, cy]) => Some([fx, fy, cx, cy]),
+        Some(other) => bail!("--intrinsics takes FX,FY,CX,CY (4 numbers), not {} numbers", other.len()),
+    };
+    let selection = match &args.frames {
+        Some(range) => FrameSelection::parse(range, args.every)?,
+        None => FrameSelection { every: args.every, ..FrameSelection::default() },
+    };
+    let options = RecordingOptions { intrinsics, selection };
     if let Some(b) = args.backends {
         setup.backends = b;
     }
@@ -111,10 +164,20 @@ pub fn run(args: Args) -> Result<()> {
     let azimuth = args.azimuth.map(|Pair(a, b)| [a, b]);
     let workspace = Workspace::of_environment(&env, args.radius, polar, azimuth)?;
     let target = prepare_target_source(&target_source(&args.target, args.scale)?, &setup)?;
-    let plan = plan_from_frames_dir(&args.frames, &target, workspace, &setup)?;
+    let plan = plan_from_recording(&args.recording, &options, &target, workspace, &setup)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&plan)?);
         return Ok(());
+    }
+    if let Some(a) = &plan.association {
+        println!(
+            "TUM sequence: {} depth images, {} without colour within 20 ms, {} without ground truth; {} associated, {} planned on",
+            a.depth_images,
+            a.without_color,
+            a.without_pose,
+            a.associated,
+            plan.records.len()
+        );
     }
     for (k, r) in plan.records.iter().enumerate() {
         println!("{}", describe(k, r));

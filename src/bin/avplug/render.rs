@@ -1,5 +1,6 @@
 //! `avplug render SCENE`: one simulated RGBD frame written as a recorded frame
-//! (depth.png, depth.npy, mask.png, camera.json) plus ids.png and preview.png.
+//! (depth.png, depth.npy, mask.png, color.png, camera.json) plus ids.png and
+//! preview.png.
 
 use std::path::PathBuf;
 
@@ -8,6 +9,7 @@ use avplug::backends::Backends;
 use avplug::geometry::View;
 use avplug::geometry::{SphericalAngles, ViewSphere};
 use avplug::plot::preview::scene_preview;
+use avplug::render::color::color_image;
 use avplug::render::NO_HIT;
 use avplug::scene::SimScene;
 use avplug::sensor::frames::{write_frame, write_png16, DepthFormats};
@@ -64,10 +66,14 @@ pub fn run(args: Args) -> Result<()> {
     let sim = SimScene::load(&args.scene, Backends::default().ray_casters)?;
     let view = args.view.resolve(&sim)?;
     let mut obs = sim.render(&view)?;
+    // Shaded by the true surface, before any depth noise.
+    let color = color_image(&obs.frame, &obs.ids, sim.target_id())?;
     if let Some(seed) = args.noise_seed {
         obs.frame.depth = DepthNoise::default().apply(&obs.frame.depth, seed)?;
     }
     write_frame(&args.out, &obs.frame, DepthFormats::default())?;
+    let path = args.out.join("color.png");
+    color.save(&path).with_context(|| format!("writing {}", path.display()))?;
     let intr = obs.frame.intrinsics;
     let (w, h) = (intr.width as u32, intr.height as u32);
     let ids: Vec<u16> = obs.ids.iter().map(|&id| if id == NO_HIT { u16::MAX } else { id.min(65534) as u16 }).collect();
@@ -76,7 +82,7 @@ pub fn run(args: Args) -> Result<()> {
     let path = args.out.join("preview.png");
     preview.save(&path).with_context(|| format!("writing {}", path.display()))?;
     println!(
-        "wrote {}: depth.png, depth.npy, mask.png, camera.json, ids.png, preview.png ({} target pixels)",
+        "wrote {}: depth.png, depth.npy, mask.png, color.png, camera.json, ids.png, preview.png ({} target pixels)",
         args.out.display(),
         obs.frame.target_pixels()
     );

@@ -7,6 +7,7 @@ use avplug::backends::BackendChoice;
 use avplug::experiment::runner::RolloutSetup;
 use avplug::experiment::views::InitialViewDraw;
 use avplug::planner::PlannerConfig;
+use avplug::sensor::color::{HsvDetector, HsvRange};
 
 /// `--config`, `--grasp-count`, `--oracle-cone`: what the planner and the
 /// simulated grasp oracle are (shared with `avplug views`).
@@ -58,6 +59,23 @@ pub struct SetupArgs {
     /// search starts with the target occluded) or `uniform` (from all grid views).
     #[arg(long, default_value = "occluded")]
     pub initial_views: InitialViewDraw,
+    /// The policies' target mask: `truth` (the simulator's) or `hsv` (the
+    /// robot's HSV detector on the rendered colour image, with --target-hsv).
+    #[arg(long, value_enum, default_value = "truth")]
+    pub target_detector: TargetDetector,
+    /// The HSV detector's colours H_MIN,H_MAX,S_MIN,V_MIN (OpenCV ranges;
+    /// H_MIN > H_MAX wraps through 0).
+    #[arg(long, value_name = "H_MIN,H_MAX,S_MIN,V_MIN", default_value_t = HsvRange::default())]
+    pub target_hsv: HsvRange,
+}
+
+/// Where the policies' target mask comes from in simulation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TargetDetector {
+    /// The simulator's true mask.
+    Truth,
+    /// The HSV colour detector.
+    Hsv,
 }
 
 impl SetupArgs {
@@ -68,6 +86,10 @@ impl SetupArgs {
             setup.backends = b;
         }
         setup.initial_views = self.initial_views;
+        setup.target_detector = match self.target_detector {
+            TargetDetector::Truth => None,
+            TargetDetector::Hsv => Some(HsvDetector::with_range(self.target_hsv)),
+        };
         Ok(setup)
     }
 }
