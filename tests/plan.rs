@@ -171,15 +171,13 @@ fn bad_frames_fail_naming_the_file() {
     let e = plan_error(&frame);
     assert!(e.contains("single frame"), "{e}");
 
-    // NaN depth: the error names depth.npy and the pixel.
+    // A depth array of the wrong shape: the error names depth.npy and both sizes.
     let cam: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(frame.join("camera.json")).unwrap()).unwrap();
     let (w, h) = (cam["width"].as_u64().unwrap() as usize, cam["height"].as_u64().unwrap() as usize);
-    let mut depth = vec![0.5f32; w * h];
-    depth[w + 2] = f32::NAN;
-    write_npy_f32(&frame.join("depth.npy"), h, w, &depth).unwrap();
+    write_npy_f32(&frame.join("depth.npy"), h - 1, w, &vec![0.5f32; w * (h - 1)]).unwrap();
     let e = plan_error(&frames);
-    assert!(e.contains("depth.npy") && e.contains("pixel (2, 1)") && e.contains("NaN"), "{e}");
+    assert!(e.contains("depth.npy") && e.contains(&format!("{w}x{}", h - 1)), "{e}");
 
     // A mask of the wrong size: the error names mask.png and both sizes.
     write_npy_f32(&frame.join("depth.npy"), h, w, &vec![0.5f32; w * h]).unwrap();

@@ -1,6 +1,6 @@
 //! The camera model and depth images, depth noise, and recorded frames on disk.
 
-use avplug::sensor::frames::{read_frame, read_npy_f32, write_frame, write_npy_f32, DepthFormats};
+use avplug::sensor::frames::{read_frame, read_npy_f32, read_recorded_frame, write_frame, write_npy_f32, DepthFormats};
 use avplug::sensor::Frame;
 use avplug::sensor::{look_at, DepthImage, DepthNoise, Intrinsics};
 use nalgebra::{Point3, Vector3};
@@ -130,10 +130,12 @@ fn bad_frames_get_errors_naming_the_file_and_pixel() {
     let dir = tempfile::tempdir().unwrap();
     let mut frame = small_frame();
     write_frame(dir.path(), &frame, DepthFormats::default()).unwrap();
-    frame.depth.depth[6] = f32::NAN;
+    // A sensor's NaN is no return, not an error.
+    frame.depth.depth[5] = f32::NAN;
     write_npy_f32(&dir.path().join("depth.npy"), 3, 4, &frame.depth.depth).unwrap();
-    let err = read_frame(dir.path()).unwrap_err().to_string();
-    assert!(err.contains("depth.npy") && err.contains("pixel (2, 1)") && err.contains("NaN"), "{err}");
+    let recorded = read_recorded_frame(dir.path()).unwrap();
+    assert_eq!(recorded.depth.depth[5], DepthImage::NO_RETURN);
+    assert_eq!(recorded.invalid_depth_pixels, 3, "NaN plus the two zeros");
     write_npy_f32(&dir.path().join("depth.npy"), 4, 3, &small_frame().depth.depth).unwrap();
     let err = read_frame(dir.path()).unwrap_err().to_string();
     assert!(err.contains("depth.npy") && err.contains("3x4") && err.contains("4x3"), "{err}");

@@ -17,9 +17,11 @@ mod map;
 mod minkowski;
 mod plan;
 mod planner;
+mod recordings;
 #[cfg(feature = "native")]
 mod render;
 mod report;
+mod rosbag;
 mod sampler;
 mod scene;
 mod scene_files;

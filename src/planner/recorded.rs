@@ -4,8 +4,8 @@
 //! depth-image planner (§V-E) since real frames have no oracle. The decision
 //! for the last frame is what the robot should do next.
 //!
-//! A capture is a folder of frame folders or a TUM RGB-D sequence
-//! ([`Recording`]). A frame without a recorded mask gets its target mask
+//! A capture is a folder of frame folders, a TUM RGB-D sequence or a ROS 2
+//! bag ([`Recording`]). A frame without a recorded mask gets its target mask
 //! from the HSV detector on its colour image, as on the paper's robot.
 
 use std::path::{Path, PathBuf};
@@ -24,6 +24,7 @@ use crate::scene::file::ObjectSource;
 use crate::scene::PlaceableObject;
 use crate::sensor::color::HsvDetector;
 use crate::sensor::frames::{read_recorded_frame, FrameSelection, MaskSource, RecordedFrame};
+use crate::sensor::rosbag::{is_ros_bag, open_bag, BagOptions, BagTopics, RosBag};
 use crate::sensor::tum::{is_tum_sequence, open_tum, PinholeParams, TumAssociation, TumOptions, TumSequence};
 use crate::sensor::Frame;
 use crate::{Error, Result};
@@ -104,13 +105,16 @@ pub struct FrameRecord {
 pub struct FramesPlan {
     /// Which implementation ran each component.
     pub backends: BackendNames,
-    /// The kind of recording: `frames` (a folder of frame folders) or `tum`.
+    /// The kind of recording: `frames` (a folder of frame folders), `tum` or `rosbag`.
     pub recording: String,
     /// The map's max range, metres: farther returns carve free space only.
     pub max_range_m: f64,
     /// For a TUM sequence: what association kept.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub association: Option<TumAssociation>,
+    /// For a ROS 2 bag: the topics and world frame read.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub topics: Option<BagTopics>,
     /// One record per frame, in capture order.
     pub records: Vec<FrameRecord>,
     /// The decision for the last frame: what to do next.
@@ -171,12 +175,14 @@ pub fn depth_grasps(observation: &Frame, setup: &FramePlanSetup) -> Result<Vec<S
 }
 
 /// A capture to plan on, read one frame at a time.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub enum Recording {
     /// Frame folders in capture order.
     Folders(Vec<PathBuf>),
     /// A TUM RGB-D sequence.
     Tum(TumSequence),
+    /// A ROS 2 bag.
+    Bag(RosBag),
 }
 
 /// How a recording is opened besides its own files.
@@ -186,12 +192,31 @@ pub struct RecordingOptions {
     pub intrinsics: Option<PinholeParams>,
     /// Which frames to use.
     pub selection: FrameSelection,
+    /// Topics and the world frame of ROS 2 bags (`None`: found automatically, `world`).
+    pub depth_topic: Option<String>,
+    /// The camera info topic of a bag.
+    pub info_topic: Option<String>,
+    /// The colour topic of a bag.
+    pub color_topic: Option<String>,
+    /// The tf frame of the planner's world in a bag.
+    pub world_frame: Option<String>,
 }
 
 impl Recording {
-    /// The recording at `path`: a TUM sequence when it holds `depth.txt`,
-    /// otherwise a folder of frame folders.
+    /// The recording at `path`: a ROS 2 bag (an `.mcap` file or a folder
+    /// with `metadata.yaml`), a TUM sequence (a folder with `depth.txt`), or
+    /// a folder of frame folders.
     pub fn open(path: &Path, options: &RecordingOptions) -> Result<Self> {
+        if is_ros_bag(path) {
+            let bag = BagOptions {
+                depth_topic: options.depth_topic.clone(),
+                info_topic: options.info_topic.clone(),
+                color_topic: options.color_topic.clone(),
+                world_frame: options.world_frame.clone(),
+                selection: options.selection,
+            };
+            return Ok(Recording::Bag(open_bag(path, &bag)?));
+        }
         if !path.is_dir() {
             return Err(Error::bad_file(path, "does not exist or is not a folder"));
         }
@@ -208,6 +233,7 @@ impl Recording {
         match self {
             Recording::Folders(_) => "frames",
             Recording::Tum(_) => "tum",
+            Recording::Bag(_) => "rosbag",
         }
     }
 
@@ -216,6 +242,7 @@ impl Recording {
         match self {
             Recording::Folders(f) => f.len(),
             Recording::Tum(t) => t.frames.len(),
+            Recording::Bag(b) => b.frames.len(),
         }
     }
 
@@ -229,6 +256,7 @@ impl Recording {
         match self {
             Recording::Folders(f) => read_recorded_frame(&f[k]),
             Recording::Tum(t) => t.read(&t.frames[k]),
+            Recording::Bag(b) => b.read(&b.frames[k]),
         }
     }
 }
@@ -301,13 +329,18 @@ pub fn plan_recording(
     let decision = records.last().map(|r| r.plan.decision).unwrap_or(Decision::Fail);
     let association = match recording {
         Recording::Tum(t) => Some(t.association),
-        Recording::Folders(_) => None,
+        _ => None,
+    };
+    let topics = match recording {
+        Recording::Bag(b) => Some(b.topics.clone()),
+        _ => None,
     };
     Ok(FramesPlan {
         backends: names,
         recording: recording.kind().to_string(),
         max_range_m,
         association,
+        topics,
         records,
         decision,
     })

@@ -13,6 +13,7 @@ pub mod color;
 pub mod frame;
 pub mod frames;
 pub mod noise;
+pub mod rosbag;
 pub mod tum;
 
 pub use frame::Frame;

@@ -22,7 +22,8 @@ use crate::setup::{Pair, PairParser};
 pub struct Args {
     /// The recording: a folder with one sub-folder per frame (camera.json,
     /// depth.npy or depth.png, mask.png and/or color.png), in capture order
-    /// by name; or a TUM RGB-D sequence (rgb.txt, depth.txt, groundtruth.txt).
+    /// by name; a TUM RGB-D sequence (rgb.txt, depth.txt, groundtruth.txt);
+    /// or a ROS 2 bag (a rosbag2 folder with metadata.yaml, or an .mcap file).
     #[arg(value_name = "RECORDING")]
     recording: PathBuf,
     /// The target detector's colours for frames without mask.png:
@@ -36,14 +37,26 @@ pub struct Args {
     max_range: Option<f64>,
     /// Camera intrinsics FX,FY,CX,CY in pixels, for a TUM sequence without
     /// them in its camera.json (overrides it).
-    #[arg(long, value_name = "FX,FY,CX,CY", value_delimiter = ',', num_args = 4, allow_hyphen_values = true)]
-    intrinsics: Option<Vec<f64>>,
+    #[arg(long, value_name = "FX,FY,CX,CY", value_parser = pinhole)]
+    intrinsics: Option<[f64; 4]>,
     /// Plan on frames A..B only (indices in capture order, half-open; A.. or ..B).
     #[arg(long, value_name = "A..B")]
     frames: Option<String>,
     /// Plan on every N-th frame (of the --frames range).
     #[arg(long, value_name = "N", default_value_t = 1)]
     every: usize,
+    /// A bag's depth image topic (found automatically when there is one).
+    #[arg(long, value_name = "TOPIC")]
+    depth_topic: Option<String>,
+    /// A bag's camera info topic (found automatically when there is one).
+    #[arg(long, value_name = "TOPIC")]
+    info_topic: Option<String>,
+    /// A bag's colour image topic (found automatically when there is one).
+    #[arg(long, value_name = "TOPIC")]
+    color_topic: Option<String>,
+    /// The tf frame of the planner's world (worksurface centre, z up) in a bag.
+    #[arg(long, value_name = "FRAME", default_value = "world")]
+    world_frame: String,
     /// The target: a built-in object name or a mesh file (.obj, .stl, .ply).
     #[arg(long, default_value = "lightbulb")]
     target: String,
@@ -75,6 +88,17 @@ pub struct Args {
     /// Print one JSON document (per-frame records and the final decision).
     #[arg(long)]
     json: bool,
+}
+
+/// `FX,FY,CX,CY`: four finite numbers, pixels.
+fn pinhole(text: &str) -> std::result::Result<[f64; 4], String> {
+    let values: Vec<f64> = text
+        .split(',')
+        .map(|v| v.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
+        .collect::<Option<_>>()
+        .ok_or_else(|| format!("{text:?} has a value that is not a finite number (expected FX,FY,CX,CY in pixels)"))?;
+    <[f64; 4]>::try_from(values)
+        .map_err(|v| format!("{text:?} has {} values where FX,FY,CX,CY needs 4 (pixels)", v.len()))
 }
 
 fn target_source(spec: &str, scale: f64) -> Result<ObjectSource> {
@@ -129,8 +153,8 @@ fn describe(k: usize, r: &FrameRecord) -> String {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    if !args.recording.is_dir() {
-        bail!("recording {} does not exist or is not a folder", args.recording.display());
+    if !args.recording.exists() {
+        bail!("recording {} does not exist", args.recording.display());
     }
     let mut setup = FramePlanSetup {
         seed: args.seed,
@@ -146,16 +170,19 @@ pub fn run(args: Args) -> Result<()> {
         }
         setup.planner.max_range = Some(range);
     }
-    let intrinsics = match args.intrinsics.as_deref() {
-        None => None,
-        Some(&[fx, fy, cx, cy]) => Some([fx, fy, cx, cy]),
-        Some(other) => bail!("--intrinsics takes FX,FY,CX,CY (4 numbers), not {} numbers", other.len()),
-    };
+    let intrinsics = args.intrinsics;
     let selection = match &args.frames {
         Some(range) => FrameSelection::parse(range, args.every)?,
         None => FrameSelection { every: args.every, ..FrameSelection::default() },
     };
-    let options = RecordingOptions { intrinsics, selection };
+    let options = RecordingOptions {
+        intrinsics,
+        selection,
+        depth_topic: args.depth_topic.clone(),
+        info_topic: args.info_topic.clone(),
+        color_topic: args.color_topic.clone(),
+        world_frame: Some(args.world_frame.clone()),
+    };
     if let Some(b) = args.backends {
         setup.backends = b;
     }
@@ -177,6 +204,15 @@ pub fn run(args: Args) -> Result<()> {
             a.without_pose,
             a.associated,
             plan.records.len()
+        );
+    }
+    if let Some(t) = &plan.topics {
+        println!(
+            "ROS 2 bag: depth {}, camera info {}, colour {}, poses from tf frame {}",
+            t.depth,
+            t.info,
+            t.color.as_deref().unwrap_or("none"),
+            t.world_frame
         );
     }
     for (k, r) in plan.records.iter().enumerate() {
