@@ -36,7 +36,7 @@ pub fn base_color(id: u32, target_id: u32) -> [u8; 3] {
     }
     // Hues in [40, 320] deg: the golden angle spreads consecutive ids apart.
     let hue = 40.0 + (f64::from(id) * 137.507_764).rem_euclid(280.0);
-    let value = if id % 2 == 0 { 0.85 } else { 0.7 };
+    let value = if id.is_multiple_of(2) { 0.85 } else { 0.7 };
     hsv_to_rgb(hue, 0.65, value)
 }
 

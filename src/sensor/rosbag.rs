@@ -586,7 +586,7 @@ pub fn open_bag(path: &Path, options: &BagOptions) -> Result<RosBag> {
 
 /// The bytes of a `width`x`height` image of `bytes_per_pixel`, rows `step`
 /// apart, checked against the message's data.
-fn rows<'a>(image: &'a msg::Image, bytes_per_pixel: usize) -> std::result::Result<Vec<&'a [u8]>, String> {
+fn rows(image: &msg::Image, bytes_per_pixel: usize) -> std::result::Result<Vec<&[u8]>, String> {
     let (w, h, step) = (image.width as usize, image.height as usize, image.step as usize);
     let row = w * bytes_per_pixel;
     if step < row {
