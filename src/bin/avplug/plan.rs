@@ -125,13 +125,12 @@ fn vec3(v: &[f64]) -> String {
 fn describe(k: usize, r: &FrameRecord) -> String {
     let stages: Vec<String> = r.plan.stages.iter().map(|s| format!("{} {:.1}", s.stage, s.ms)).collect();
     let q = r.best_grasp_quality.map_or(String::new(), |q| format!(", best q={q:.3}"));
-    let stamp = r.stamp.map_or(String::new(), |t| format!(" at {t:.3} s"));
     let mask = match r.mask_source {
         MaskSource::Mask => "recorded mask",
         MaskSource::Hsv => "HSV detector",
     };
     format!(
-        "frame {k} {}{stamp}: camera {} ({})\n  {} target px ({mask}), {} px without depth\n  depth planner: {} grasps{q} ({:.1} ms)\n  branch {} | target px {} | grasps known {} ({} colliding) | feasible cells {} | locations {} | clear views {}\n  {}\n  planning {:.1} ms [{}]",
+        "frame {k} {}: camera {} ({})\n  {} target px ({mask}), {} px without depth\n  depth planner: {} grasps{q} ({:.1} ms)\n  branch {} | target px {} | grasps known {} ({} colliding) | feasible cells {} | locations {} | clear views {}\n  {}\n  planning {:.1} ms [{}]",
         r.frame,
         vec3(r.view.position.coords.as_slice()),
         angles(&r.view),
