@@ -531,3 +531,23 @@ fn colour_images_of_another_size_than_their_depth_are_refused() {
     let e = fails(&avplug(&["plan", tum.to_str().unwrap(), "--backends", "pure"]));
     assert!(e.contains(&first) && e.contains("320x240") && e.contains("640x480"), "{e}");
 }
+
+#[test]
+fn rollouts_can_see_the_target_through_the_detector() {
+    let open = test_scene("open");
+    let rollout = |extra: &[&str]| {
+        let mut args = vec!["rollout", open.as_str(), "--initial", "60,0", "--json", "--backends", "pure"];
+        args.extend_from_slice(extra);
+        let o = avplug(&args);
+        serde_json::from_str::<serde_json::Value>(&ok(&o)).expect("rollout JSON")
+    };
+    let truth = rollout(&[]);
+    let hsv = rollout(&["--target-detector", "hsv"]);
+    let pixels = |r: &serde_json::Value| r["records"][0]["reasons"]["target_pixels"].as_u64().unwrap();
+    let (t, h) = (pixels(&truth), pixels(&hsv));
+    assert!(t > 1000 && t.abs_diff(h) < t / 50, "true mask {t} px, detector {h} px");
+    assert_eq!(truth["success"], true);
+    assert_eq!(hsv["success"], true);
+    let e = fails(&avplug(&["rollout", open.as_str(), "--target-detector", "hsv", "--target-hsv", "1,2,3"]));
+    assert!(e.contains("--target-hsv"), "{e}");
+}
