@@ -17,7 +17,7 @@ use avplug::sensor::{DepthImage, Frame, Intrinsics};
 use image::{Rgb, RgbImage};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
-use crate::support::{avplug, fails, ok, test_scene, view};
+use crate::support::{assert_json_close, avplug, fails, frame_outcomes, ok, plan_recording_json, test_scene, view};
 
 /// The backend sets this build has.
 fn choices() -> Vec<BackendChoice> {
@@ -232,11 +232,7 @@ fn render(scene: &str, view: &str, out: &Path) {
 }
 
 fn plan_json(recording: &Path, extra: &[&str]) -> serde_json::Value {
-    let mut args = vec!["plan", recording.to_str().unwrap(), "--json", "--backends", "pure"];
-    args.extend_from_slice(extra);
-    let o = avplug(&args);
-    ok(&o);
-    serde_json::from_slice(&o.stdout).expect("plan JSON")
+    plan_recording_json(recording, extra)
 }
 
 #[test]
@@ -410,47 +406,6 @@ fn write_tum(dir: &Path, views: &[(f64, f64)]) -> std::path::PathBuf {
     tum
 }
 
-/// Asserts that two JSON values agree, numbers to 1e-9 (the same poses
-/// read as a quaternion and as a matrix differ in the last bits).
-fn assert_same(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
-    use serde_json::Value;
-    match (a, b) {
-        (Value::Number(x), Value::Number(y)) => {
-            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
-            assert!((x - y).abs() <= 1e-9 * (1.0 + x.abs()), "{at}: {x} vs {y}");
-        }
-        (Value::Array(x), Value::Array(y)) => {
-            assert_eq!(x.len(), y.len(), "{at}");
-            for (k, (u, v)) in x.iter().zip(y).enumerate() {
-                assert_same(u, v, &format!("{at}[{k}]"));
-            }
-        }
-        (Value::Object(x), Value::Object(y)) => {
-            assert_eq!(x.keys().collect::<Vec<_>>(), y.keys().collect::<Vec<_>>(), "{at}");
-            for (k, u) in x {
-                assert_same(u, &y[k], &format!("{at}.{k}"));
-            }
-        }
-        _ => assert_eq!(a, b, "{at}"),
-    }
-}
-
-/// Per frame: target pixels, pixels without depth, the planner's branch.
-fn frame_outcomes(plan: &serde_json::Value) -> Vec<(u64, u64, String)> {
-    plan["records"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| {
-            (
-                r["target_pixels"].as_u64().unwrap(),
-                r["invalid_depth_pixels"].as_u64().unwrap(),
-                r["plan"]["reasons"]["branch"].as_str().unwrap().to_string(),
-            )
-        })
-        .collect()
-}
-
 #[test]
 fn a_tum_sequence_plans_like_its_frame_folders() {
     let dir = tempfile::tempdir().unwrap();
@@ -468,7 +423,7 @@ fn a_tum_sequence_plans_like_its_frame_folders() {
     let from_folders = plan_json(&dir.path().join("folders"), &[]);
     assert_eq!(from_folders["recording"], "frames");
     assert_eq!(frame_outcomes(&from_tum), frame_outcomes(&from_folders));
-    assert_same(&from_tum["decision"], &from_folders["decision"], "decision");
+    assert_json_close(&from_tum["decision"], &from_folders["decision"], 1e-9, "decision");
     assert_eq!(from_tum["decision"]["kind"], "grasp", "{}", from_tum["decision"]);
     // --frames and --every pick frames of the associated list.
     let first = plan_json(&tum, &["--frames", "0..1"]);
@@ -536,18 +491,20 @@ fn colour_images_of_another_size_than_their_depth_are_refused() {
 fn rollouts_can_see_the_target_through_the_detector() {
     let open = test_scene("open");
     let rollout = |extra: &[&str]| {
-        let mut args = vec!["rollout", open.as_str(), "--initial", "60,0", "--json", "--backends", "pure"];
+        let mut args = vec!["rollout", open.as_str(), "--initial", "60,0", "--backends", "pure"];
         args.extend_from_slice(extra);
-        let o = avplug(&args);
-        serde_json::from_str::<serde_json::Value>(&ok(&o)).expect("rollout JSON")
+        ok(&avplug(&args))
+    };
+    // The log's first step: "step   0 view (...) deg | target px   3198 | ...".
+    let pixels = |log: &str| -> u64 {
+        let step = log.lines().find(|l| l.starts_with("step   0")).expect("step 0");
+        step.split("target px").nth(1).unwrap().split('|').next().unwrap().trim().parse().unwrap()
     };
     let truth = rollout(&[]);
     let hsv = rollout(&["--target-detector", "hsv"]);
-    let pixels = |r: &serde_json::Value| r["records"][0]["reasons"]["target_pixels"].as_u64().unwrap();
     let (t, h) = (pixels(&truth), pixels(&hsv));
     assert!(t > 1000 && t.abs_diff(h) < t / 50, "true mask {t} px, detector {h} px");
-    assert_eq!(truth["success"], true);
-    assert_eq!(hsv["success"], true);
+    assert!(truth.contains("SUCCESS") && hsv.contains("SUCCESS"), "{truth}\n{hsv}");
     let e = fails(&avplug(&["rollout", open.as_str(), "--target-detector", "hsv", "--target-hsv", "1,2,3"]));
     assert!(e.contains("--target-hsv"), "{e}");
 }

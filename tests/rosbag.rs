@@ -14,7 +14,7 @@ use avplug::sensor::rosbag::msg;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::Serialize;
 
-use crate::support::{avplug, fails, ok, test_scene, view};
+use crate::support::{assert_json_close, avplug, fails, frame_outcomes, ok, plan_recording_json, test_scene, view};
 
 /// Writes ROS 2 messages into an MCAP file as `ros2 bag record` does.
 struct BagWriter {
@@ -183,55 +183,10 @@ fn write_bag(bag: &Path, folders: &Path, views: &[(f64, f64)], encoding: DepthEn
     w.finish();
 }
 
-fn plan(recording: &Path, extra: &[&str]) -> serde_json::Value {
-    let mut args = vec!["plan", recording.to_str().unwrap(), "--json", "--backends", "pure"];
-    args.extend_from_slice(extra);
-    let o = avplug(&args);
-    ok(&o);
-    serde_json::from_slice(&o.stdout).expect("plan JSON")
-}
-
 fn plan_error(recording: &Path, extra: &[&str]) -> String {
     let mut args = vec!["plan", recording.to_str().unwrap(), "--backends", "pure"];
     args.extend_from_slice(extra);
     fails(&avplug(&args))
-}
-
-/// Per frame: target pixels, pixels without depth, the planner's branch.
-fn outcomes(plan: &serde_json::Value) -> Vec<(u64, u64, String)> {
-    plan["records"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| {
-            (
-                r["target_pixels"].as_u64().unwrap(),
-                r["invalid_depth_pixels"].as_u64().unwrap(),
-                r["plan"]["reasons"]["branch"].as_str().unwrap().to_string(),
-            )
-        })
-        .collect()
-}
-
-/// Numbers of two decisions agree to 1e-6 (a pose composed along tf differs
-/// from the rendered one in the last bits).
-fn assert_close(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
-    use serde_json::Value;
-    match (a, b) {
-        (Value::Number(x), Value::Number(y)) => {
-            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
-            assert!((x - y).abs() <= 1e-6 * (1.0 + x.abs()), "{at}: {x} vs {y}");
-        }
-        (Value::Array(x), Value::Array(y)) => {
-            assert_eq!(x.len(), y.len(), "{at}");
-            x.iter().zip(y).enumerate().for_each(|(k, (u, v))| assert_close(u, v, &format!("{at}[{k}]")));
-        }
-        (Value::Object(x), Value::Object(y)) => {
-            assert_eq!(x.keys().collect::<Vec<_>>(), y.keys().collect::<Vec<_>>(), "{at}");
-            x.iter().for_each(|(k, u)| assert_close(u, &y[k], &format!("{at}.{k}")));
-        }
-        _ => assert_eq!(a, b, "{at}"),
-    }
 }
 
 fn rosbag2_folder(dir: &Path) -> PathBuf {
@@ -247,7 +202,7 @@ fn a_ros_bag_plans_like_its_frame_folders() {
     let bag = rosbag2_folder(dir.path());
     let folders = dir.path().join("folders");
     write_bag(&bag.join("capture_0.mcap"), &folders, &[(75.0, 60.0), (60.0, 0.0)], DepthEncoding::Metres);
-    let from_bag = plan(&bag, &[]);
+    let from_bag = plan_recording_json(&bag, &[]);
     assert_eq!(from_bag["recording"], "rosbag");
     let topics = &from_bag["topics"];
     assert_eq!(topics["depth"], "/camera/depth/image_rect_raw");
@@ -260,17 +215,17 @@ fn a_ros_bag_plans_like_its_frame_folders() {
     assert!((records[1]["stamp"].as_f64().unwrap() - 1_700_000_000.75).abs() < 1e-6);
     assert!(records[0]["invalid_depth_pixels"].as_u64().unwrap() > 1000, "NaN holes counted");
     // The camera composed along tf is the rendered one.
-    let folder_plan = plan(&folders, &[]);
+    let folder_plan = plan_recording_json(&folders, &[]);
     for (a, b) in records.iter().zip(folder_plan["records"].as_array().unwrap()) {
-        assert_close(&a["view"], &b["view"], "view");
+        assert_json_close(&a["view"], &b["view"], 1e-6, "view");
     }
-    assert_eq!(outcomes(&from_bag), outcomes(&folder_plan));
-    assert_close(&from_bag["decision"], &folder_plan["decision"], "decision");
+    assert_eq!(frame_outcomes(&from_bag), frame_outcomes(&folder_plan));
+    assert_json_close(&from_bag["decision"], &folder_plan["decision"], 1e-6, "decision");
     assert_eq!(from_bag["decision"]["kind"], "grasp");
     // The .mcap file itself is a bag too, and --frames picks depth images.
-    let last = plan(&bag.join("capture_0.mcap"), &["--frames", "1.."]);
+    let last = plan_recording_json(&bag.join("capture_0.mcap"), &["--frames", "1.."]);
     assert_eq!(last["records"].as_array().unwrap().len(), 1);
-    assert_close(&last["records"][0]["view"], &records[1]["view"], "view");
+    assert_json_close(&last["records"][0]["view"], &records[1]["view"], 1e-6, "view");
     // The text report names the topics.
     let text = ok(&avplug(&["plan", bag.to_str().unwrap(), "--backends", "pure"]));
     assert!(text.contains("ROS 2 bag: depth /camera/depth/image_rect_raw"), "{text}");
@@ -282,9 +237,9 @@ fn a_millimetre_depth_bag_plans_like_its_frame_folders() {
     let bag = dir.path().join("mm.mcap");
     let folders = dir.path().join("folders");
     write_bag(&bag, &folders, &[(60.0, 0.0)], DepthEncoding::Millimetres);
-    let (from_bag, from_folders) = (plan(&bag, &[]), plan(&folders, &[]));
-    assert_eq!(outcomes(&from_bag), outcomes(&from_folders));
-    assert_close(&from_bag["decision"], &from_folders["decision"], "decision");
+    let (from_bag, from_folders) = (plan_recording_json(&bag, &[]), plan_recording_json(&folders, &[]));
+    assert_eq!(frame_outcomes(&from_bag), frame_outcomes(&from_folders));
+    assert_json_close(&from_bag["decision"], &from_folders["decision"], 1e-6, "decision");
 }
 
 fn image(topic_frame: &str, t: f64, encoding: &str, width: u32, height: u32, bytes_per_pixel: u32) -> msg::Image {

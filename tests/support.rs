@@ -73,6 +73,55 @@ pub fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).to_string()
 }
 
+// ---------------------------------------------------------------- planning on recordings
+
+/// `avplug plan RECORDING --json --backends pure` with `extra`, parsed.
+pub fn plan_recording_json(recording: &Path, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec!["plan", recording.to_str().unwrap(), "--json", "--backends", "pure"];
+    args.extend_from_slice(extra);
+    serde_json::from_str(&ok(&avplug(&args))).expect("plan JSON")
+}
+
+/// Per frame of a plan: target pixels, pixels without depth, the branch.
+pub fn frame_outcomes(plan: &serde_json::Value) -> Vec<(u64, u64, String)> {
+    plan["records"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            (
+                r["target_pixels"].as_u64().unwrap(),
+                r["invalid_depth_pixels"].as_u64().unwrap(),
+                r["plan"]["reasons"]["branch"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect()
+}
+
+/// Asserts that two JSON values agree, numbers to the relative `tol` (the
+/// same pose read along different routes differs in the last bits).
+pub fn assert_json_close(a: &serde_json::Value, b: &serde_json::Value, tol: f64, at: &str) {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            assert!((x - y).abs() <= tol * (1.0 + x.abs()), "{at}: {x} vs {y}");
+        }
+        (Value::Array(x), Value::Array(y)) => {
+            assert_eq!(x.len(), y.len(), "{at}");
+            for (k, (u, v)) in x.iter().zip(y).enumerate() {
+                assert_json_close(u, v, tol, &format!("{at}[{k}]"));
+            }
+        }
+        (Value::Object(x), Value::Object(y)) => {
+            assert_eq!(x.keys().collect::<Vec<_>>(), y.keys().collect::<Vec<_>>(), "{at}");
+            for (k, u) in x {
+                assert_json_close(u, &y[k], tol, &format!("{at}.{k}"));
+            }
+        }
+        _ => assert_eq!(a, b, "{at}"),
+    }
+}
 // ---------------------------------------------------------------- depth frame
 
 /// Radius of the view sphere the synthetic frame is taken from (m).
