@@ -10,14 +10,17 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::experiment::runner::RolloutSetup;
+use crate::geometry::ContourTracer;
 use crate::geometry::SphericalAngles;
 use crate::geometry::View;
 use crate::grasp::gripper::{GroundTruthChecker, GroundTruthParams, ToolModel};
 use crate::grasp::oracle::{oracle_grasps, OracleParams};
 use crate::grasp::{GraspSet, SuctionGrasp};
 use crate::planner::{AttemptOutcome, ObservationUse, TargetKnowledge, Workspace, World};
+use crate::render::color::color_image;
 use crate::render::{RayCaster, RenderedFrame};
 use crate::scene::world::{SimFrame, SimScene};
+use crate::sensor::color::HsvDetector;
 use crate::sensor::Frame;
 use crate::{Error, Result};
 
@@ -47,6 +50,7 @@ pub struct SimWorld<'a> {
     renders: [usize; 2],
     oracle: OracleParams,
     quality_threshold: f64,
+    detector: Option<(HsvDetector, Arc<dyn ContourTracer>)>,
     last_frame: Option<RenderedFrame>,
     /// After a partial render, the grasps the policy can use (indices into
     /// the grasp set); `None` after a whole one.
@@ -63,7 +67,24 @@ impl<'a> SimWorld<'a> {
     pub fn for_setup(
         sim: &'a SimScene, obstacles: &'a dyn RayCaster, target: &TargetKnowledge, setup: &RolloutSetup,
     ) -> Result<Self> {
-        Self::new(sim, obstacles, target.grasps.clone(), setup.oracle, setup.tool, setup.planner.quality_threshold)
+        let world = Self::new(
+            sim,
+            obstacles,
+            target.grasps.clone(),
+            setup.oracle,
+            setup.tool,
+            setup.planner.quality_threshold,
+        )?;
+        Ok(match setup.target_detector {
+            Some(detector) => world.with_detector(detector, setup.backends.backends()?.contours),
+            None => world,
+        })
+    }
+
+    /// The world whose observations carry `detector`'s mask of the rendered
+    /// colour image (opened with `morphology`) instead of the true mask.
+    pub fn with_detector(self, detector: HsvDetector, morphology: Arc<dyn ContourTracer>) -> Self {
+        SimWorld { detector: Some((detector, morphology)), ..self }
     }
 
     /// A world over `sim`, whose `obstacles` caster holds everything but the
@@ -87,6 +108,7 @@ impl<'a> SimWorld<'a> {
             last_frame: None,
             usable: None,
             renders: [0, 0],
+            detector: None,
         })
     }
 }
@@ -172,12 +194,16 @@ impl World for SimWorld<'_> {
             }
             _ => None,
         };
-        let SimFrame { frame, ids } = match &partial {
+        let SimFrame { mut frame, ids } = match &partial {
             Some((stride, grasps)) => self.sim.render_partial(view, *stride, self.contact_window(view, grasps)?)?,
             None => self.sim.render(view)?,
         };
         self.renders[usize::from(partial.is_some())] += 1;
         self.usable = partial.map(|p| p.1);
+        if let Some((detector, morphology)) = &self.detector {
+            let color = color_image(&frame, &ids, self.sim.target_id())?;
+            frame.target_mask = detector.detect(&color, morphology.as_ref())?;
+        }
         self.last_frame = Some(RenderedFrame { depth: frame.depth.clone(), ids });
         Ok(frame)
     }

@@ -107,6 +107,12 @@ pub struct PlannerConfig {
     /// hull has a hundred vertices or more, and every Minkowski sum's cost
     /// grows with them. 0 keeps every vertex.
     pub footprint_tolerance: f64,
+    /// Returns farther than this from the camera, metres, carve free space
+    /// up to this range and mark nothing occupied (OctoMap's `maxrange`
+    /// insert). `None`: no limit; `avplug plan` uses the view sphere's
+    /// diameter unless this is set.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_range: Option<f64>,
 }
 
 impl Default for PlannerConfig {
@@ -133,6 +139,7 @@ impl Default for PlannerConfig {
             revisit_deg: 10.0,
             location_sums: None,
             footprint_tolerance: 0.0005,
+            max_range: None,
         }
     }
 }
@@ -159,6 +166,9 @@ impl PlannerConfig {
         positive("grid_step_deg", self.grid_step_deg)?;
         positive("ray_start_height", self.ray_start_height)?;
         positive("workspace_height", self.workspace_height)?;
+        if let Some(range) = self.max_range {
+            positive("max_range", range)?;
+        }
         if !(self.contact_clearance.is_finite() && self.contact_clearance >= 0.0) {
             return Err(Error::invalid("contact_clearance", format!("{} must be >= 0", self.contact_clearance)));
         }
