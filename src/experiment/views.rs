@@ -69,14 +69,8 @@ impl<'a> ViewJudge<'a> {
     pub fn new(
         sim: &'a SimScene, obstacles: &'a dyn crate::render::RayCaster, setup: &RolloutSetup, target: &TargetKnowledge,
     ) -> Result<Self> {
-        let world = SimWorld::new(
-            sim,
-            obstacles,
-            target.grasps.clone(),
-            setup.oracle,
-            setup.tool,
-            setup.planner.quality_threshold,
-        )?;
+        // The oracle judges by geometry ids: a colour detector would change nothing.
+        let world = SimWorld::with_true_mask(sim, obstacles, target, setup)?;
         Ok(ViewJudge { world, threshold: setup.planner.quality_threshold, psi_deg: setup.planner.psi_deg })
     }
 

@@ -67,18 +67,19 @@ impl<'a> SimWorld<'a> {
     pub fn for_setup(
         sim: &'a SimScene, obstacles: &'a dyn RayCaster, target: &TargetKnowledge, setup: &RolloutSetup,
     ) -> Result<Self> {
-        let world = Self::new(
-            sim,
-            obstacles,
-            target.grasps.clone(),
-            setup.oracle,
-            setup.tool,
-            setup.planner.quality_threshold,
-        )?;
+        let world = Self::with_true_mask(sim, obstacles, target, setup)?;
         Ok(match setup.target_detector {
             Some(detector) => world.with_detector(detector, setup.backends.backends()?.contours),
             None => world,
         })
+    }
+
+    /// The world of [`SimWorld::for_setup`] with the true target mask
+    /// whatever detector `setup` names.
+    pub fn with_true_mask(
+        sim: &'a SimScene, obstacles: &'a dyn RayCaster, target: &TargetKnowledge, setup: &RolloutSetup,
+    ) -> Result<Self> {
+        Self::new(sim, obstacles, target.grasps.clone(), setup.oracle, setup.tool, setup.planner.quality_threshold)
     }
 
     /// The world whose observations carry `detector`'s mask of the rendered
