@@ -42,8 +42,11 @@ pub struct StageTimes {
     pub partial_renders: usize,
 }
 
+/// A stage's time in a row's [`StageTimes`].
+type StageOf = fn(&StageTimes) -> f64;
+
 /// The stages of [`StageTimes`], with their names in reports.
-const STAGES: [(&str, fn(&StageTimes) -> f64); 9] = [
+const STAGES: [(&str, StageOf); 9] = [
     ("scene sampling", |t| t.sampling_ms),
     ("feasibility check", |t| t.feasibility_ms),
     ("initial view", |t| t.initial_view_ms),

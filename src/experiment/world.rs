@@ -157,7 +157,7 @@ impl SimWorld<'_> {
         let mut bounds: Option<[i64; 4]> = None;
         for &i in grasps {
             let p = camera_from_object * self.grasps.grasps[i].contact;
-            if !(p.z > 0.0) {
+            if p.z.is_nan() || p.z <= 0.0 {
                 continue;
             }
             let (u, v) = (intrinsics.fx * p.x / p.z + intrinsics.cx, intrinsics.fy * p.y / p.z + intrinsics.cy);

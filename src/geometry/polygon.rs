@@ -142,7 +142,7 @@ impl Polygon {
     pub fn simplified(&self, tolerance: f64) -> Polygon {
         let v = &self.vertices;
         let n = v.len();
-        if n <= 3 || !(tolerance > 0.0) {
+        if n <= 3 || tolerance.is_nan() || tolerance <= 0.0 {
             return self.clone();
         }
         let far = (1..n).max_by(|&a, &b| (v[a] - v[0]).norm().total_cmp(&(v[b] - v[0]).norm())).unwrap_or(n / 2);

@@ -407,7 +407,8 @@ pub fn check_surface(name: &str, mesh: &TriangleMesh) -> Result<()> {
     mesh.validate(name)?;
     let (lo, hi) = mesh.bounds();
     let size = (hi - lo).norm();
-    if !(size > 0.0) {
+    // NaN fails too.
+    if size.is_nan() || size <= 0.0 {
         return Err(Error::Mesh { name: name.into(), problem: "all vertices are at one point".into() });
     }
     // Zero area up to rounding: twice the area below 1e-12 of the squared size.
@@ -486,7 +487,7 @@ pub fn check_closed(name: &str, mesh: &TriangleMesh) -> Result<()> {
         ));
     }
     let volume = mesh.signed_volume();
-    if !(volume > 0.0) {
+    if volume.is_nan() || volume <= 0.0 {
         return err(format!(
             "encloses a non-positive volume ({volume:.3e} m^3): the faces are inside out (normals point inward)"
         ));
