@@ -123,7 +123,8 @@ fn geometry_ids_are_stable_per_object() {
 
 /// A partial render traces, for each pixel it renders, the whole frame's ray:
 /// the same depth and id there, and no return elsewhere. Checked for both ray
-/// casters, with a stride of 2 and 4 and a window off the principal point.
+/// casters, with a stride of 2 and 4, windows off the principal point, and
+/// a window alone.
 #[test]
 fn partial_renders_match_the_whole_frame_where_they_render() {
     let mut sets = vec![Backends::pure()];
@@ -136,14 +137,21 @@ fn partial_renders_match_the_whole_frame_where_they_render() {
             let v = view(polar, azimuth);
             let whole = sim.render(&v).unwrap();
             let w = whole.intrinsics.width;
-            for (stride, window) in [(2, Some(([301, 377], [199, 260]))), (4, None), (2, Some(([0, 9], [470, 480])))] {
+            let cases = [
+                (Some(2), Some(([301, 377], [199, 260]))),
+                (Some(4), None),
+                (Some(2), Some(([0, 9], [470, 480]))),
+                (None, Some(([100, 140], [50, 90]))),
+            ];
+            for (stride, window) in cases {
                 let part = sim.render_partial(&v, stride, window).unwrap();
                 assert_eq!(part.intrinsics, whole.intrinsics);
                 let mut rendered = 0;
                 for i in 0..whole.ids.len() {
                     let (x, y) = (i % w, i / w);
                     let in_window = window.is_some_and(|(u, r)| (u[0]..u[1]).contains(&x) && (r[0]..r[1]).contains(&y));
-                    if (x % stride == 0 && y % stride == 0) || in_window {
+                    let on_lattice = stride.is_some_and(|s| x % s == 0 && y % s == 0);
+                    if on_lattice || in_window {
                         rendered += 1;
                         assert_eq!(part.depth.depth[i].to_bits(), whole.depth.depth[i].to_bits(), "depth at {x},{y}");
                         assert_eq!(part.ids[i], whole.ids[i], "id at {x},{y} ({})", backends.ray_casters.name());
@@ -153,7 +161,8 @@ fn partial_renders_match_the_whole_frame_where_they_render() {
                         assert_eq!(part.ids[i], NO_HIT);
                     }
                 }
-                assert!(rendered >= whole.ids.len() / (stride * stride), "{rendered} pixels rendered");
+                let least = stride.map_or(40 * 40, |s| whole.ids.len() / (s * s));
+                assert!(rendered >= least, "{rendered} pixels rendered");
             }
         }
     }

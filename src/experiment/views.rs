@@ -18,7 +18,7 @@ use crate::experiment::runner::RolloutSetup;
 use crate::experiment::world::{workspace_of, SimWorld};
 use crate::geometry::SphericalAngles;
 use crate::geometry::View;
-use crate::planner::{ObservationUse, TargetKnowledge, World};
+use crate::planner::{ObservationUse, PixelUse, TargetKnowledge, World};
 use crate::scene::SimScene;
 use crate::Result;
 
@@ -99,7 +99,7 @@ impl<'a> ViewJudge<'a> {
         let used = ObservationUse {
             grasps_within_deg: Some(self.psi_deg),
             min_grasp_quality: Some(self.threshold),
-            pixel_stride: Some(CONTACTS_ONLY),
+            pixels: PixelUse::None,
         };
         let observation = self.world.observe(view, &used)?;
         let grasps = self.world.plan_grasps(view, &observation)?;
@@ -111,10 +111,6 @@ impl<'a> ViewJudge<'a> {
         Ok(false)
     }
 }
-
-/// A pixel stride far beyond any image: of a partial render, only the
-/// grasps' pixels (and pixel (0, 0)) are traced.
-const CONTACTS_ONLY: usize = 1 << 20;
 
 impl ViewJudge<'_> {
     /// The first of `views` that is graspable, if any. Only views within psi

@@ -14,9 +14,9 @@ use crate::geometry::ContourTracer;
 use crate::geometry::SphericalAngles;
 use crate::geometry::View;
 use crate::grasp::gripper::{GroundTruthChecker, GroundTruthParams, ToolModel};
-use crate::grasp::oracle::{oracle_grasps, OracleParams};
+use crate::grasp::oracle::{contact_pixel, oracle_grasps, OracleParams};
 use crate::grasp::{GraspSet, SuctionGrasp};
-use crate::planner::{AttemptOutcome, ObservationUse, TargetKnowledge, Workspace, World};
+use crate::planner::{AttemptOutcome, ObservationUse, PixelUse, TargetKnowledge, Workspace, World};
 use crate::render::color::color_image;
 use crate::render::{RayCaster, RenderedFrame};
 use crate::scene::world::{SimFrame, SimScene};
@@ -147,8 +147,8 @@ impl SimWorld<'_> {
     }
 
     /// The pixels (columns, rows: half-open) around the image points of
-    /// `grasps`' contacts that the oracle's visibility test reads, one pixel
-    /// wider against rounding; `None` when none is in front of the camera.
+    /// `grasps`' contacts that the oracle's visibility test reads (one pixel
+    /// wider); `None` when none is in front of the camera.
     fn contact_window(&self, view: &View, grasps: &[usize]) -> Result<Option<([usize; 2], [usize; 2])>> {
         let intrinsics = self.sim.scene().environment.intrinsics;
         let camera_from_object = view.pose()?.inverse() * self.sim.scene().target().pose;
@@ -156,15 +156,10 @@ impl SimWorld<'_> {
         let (w, h) = (intrinsics.width as i64, intrinsics.height as i64);
         let mut bounds: Option<[i64; 4]> = None;
         for &i in grasps {
-            let p = camera_from_object * self.grasps.grasps[i].contact;
-            if p.z.is_nan() || p.z <= 0.0 {
+            let Some([u, v]) = contact_pixel(&intrinsics, &(camera_from_object * self.grasps.grasps[i].contact)) else {
                 continue;
-            }
-            let (u, v) = (intrinsics.fx * p.x / p.z + intrinsics.cx, intrinsics.fy * p.y / p.z + intrinsics.cy);
-            if !(u.is_finite() && v.is_finite()) {
-                continue;
-            }
-            let (u, v) = ((u.round() as i64).clamp(-r, w + r), (v.round() as i64).clamp(-r, h + r));
+            };
+            let (u, v) = (u.clamp(-r, w + r), v.clamp(-r, h + r));
             let b = bounds.get_or_insert([u, u, v, v]);
             *b = [b[0].min(u), b[1].max(u), b[2].min(v), b[3].max(v)];
         }
@@ -175,7 +170,7 @@ impl SimWorld<'_> {
         }))
     }
 
-    /// Frames rendered so far: whole, and in part ([`ObservationUse::pixel_stride`]).
+    /// Frames rendered so far: whole, and in part ([`ObservationUse::pixels`]).
     pub fn renders(&self) -> [usize; 2] {
         self.renders
     }
@@ -188,15 +183,21 @@ impl World for SimWorld<'_> {
     /// and from the oracle is the same as from the whole frame, for about a
     /// quarter of the rays.
     fn observe(&mut self, view: &View, used: &ObservationUse) -> Result<Frame> {
-        let partial = match (used.grasps_within_deg, used.pixel_stride) {
-            (Some(deg), Some(stride)) if stride > 1 => {
+        let lattice = match used.pixels {
+            PixelUse::All => None,
+            PixelUse::Lattice(stride) if stride <= 1 => None,
+            PixelUse::Lattice(stride) => Some(Some(stride)),
+            PixelUse::None => Some(None),
+        };
+        let partial = match (used.grasps_within_deg, lattice) {
+            (Some(deg), Some(lattice)) => {
                 let min_quality = used.min_grasp_quality.unwrap_or(f64::NEG_INFINITY);
-                Some((stride, self.grasps_within(view, deg + GRASP_ANGLE_MARGIN_DEG, min_quality)))
+                Some((lattice, self.grasps_within(view, deg + GRASP_ANGLE_MARGIN_DEG, min_quality)))
             }
             _ => None,
         };
         let SimFrame { mut frame, ids } = match &partial {
-            Some((stride, grasps)) => self.sim.render_partial(view, *stride, self.contact_window(view, grasps)?)?,
+            Some((lattice, grasps)) => self.sim.render_partial(view, *lattice, self.contact_window(view, grasps)?)?,
             None => self.sim.render(view)?,
         };
         self.renders[usize::from(partial.is_some())] += 1;

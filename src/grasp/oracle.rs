@@ -72,6 +72,18 @@ pub struct VisibleGrasp {
     pub axis_angle_deg: f64,
 }
 
+/// The pixel nearest to `p`'s image, a point in the camera frame; `None`
+/// behind the camera or where the projection is not finite. The oracle reads
+/// the pixels around it.
+pub fn contact_pixel(intrinsics: &Intrinsics, p: &Point3<f64>) -> Option<[i64; 2]> {
+    if p.z.is_nan() || p.z <= 0.0 {
+        return None;
+    }
+    let u = intrinsics.fx * p.x / p.z + intrinsics.cx;
+    let v = intrinsics.fy * p.y / p.z + intrinsics.cy;
+    (u.is_finite() && v.is_finite()).then(|| [u.round() as i64, v.round() as i64])
+}
+
 /// The world-frame grasps of `grasps` (object frame, placed by
 /// `world_from_object`) whose contact is visible in `frame` as part of the
 /// target (`frame.ids == target_id` with agreeing depth) and whose approach
@@ -114,15 +126,7 @@ pub fn oracle_grasps(
             continue;
         }
         let p: Point3<f64> = camera_from_object * g.contact;
-        if p.z.is_nan() || p.z <= 0.0 {
-            continue;
-        }
-        let u = intrinsics.fx * p.x / p.z + intrinsics.cx;
-        let v = intrinsics.fy * p.y / p.z + intrinsics.cy;
-        if !(u.is_finite() && v.is_finite()) {
-            continue;
-        }
-        let (ui, vi) = (u.round() as i64, v.round() as i64);
+        let Some([ui, vi]) = contact_pixel(intrinsics, &p) else { continue };
         if ui + r < 0 || vi + r < 0 || ui - r >= w as i64 || vi - r >= h as i64 {
             continue;
         }

@@ -224,7 +224,11 @@ impl crate::planner::Policy for GridSearch {
         crate::planner::ObservationUse {
             grasps_within_deg: Some(self.config.psi_deg),
             min_grasp_quality: Some(self.config.quality_threshold),
-            pixel_stride: (!self.eager).then_some(self.config.insert_stride),
+            pixels: if self.eager {
+                crate::planner::PixelUse::All
+            } else {
+                crate::planner::PixelUse::Lattice(self.config.insert_stride)
+            },
         }
     }
 

@@ -24,7 +24,7 @@ pub use insight::StepInsight;
 pub use location::{estimate_location, Footprint, LocationDistribution};
 pub use policy::{Decision, Policy, Reasons, StageTime, StepPlan, Stopwatch};
 pub use rollout::{
-    rollout, AttemptOutcome, ObservationUse, RolloutResult, RolloutRules, RolloutTimes, StepRecord, World,
+    rollout, AttemptOutcome, ObservationUse, PixelUse, RolloutResult, RolloutRules, RolloutTimes, StepRecord, World,
 };
 pub use slice::{SliceGrid, WorksurfaceSlice};
 pub use target::TargetKnowledge;

@@ -42,15 +42,25 @@ pub struct ObservationUse {
     pub grasps_within_deg: Option<f64>,
     /// Only grasps of at least this quality (`None`: any).
     pub min_grasp_quality: Option<f64>,
-    /// Of a frame with no such grasp, only every n-th pixel in both
-    /// directions, from pixel (0, 0) (`None`: every pixel).
-    pub pixel_stride: Option<usize>,
+    /// Which pixels, besides those the usable grasps' visibility needs.
+    pub pixels: PixelUse,
 }
 
 impl ObservationUse {
     /// Every pixel and every grasp.
     pub const EVERYTHING: ObservationUse =
-        ObservationUse { grasps_within_deg: None, min_grasp_quality: None, pixel_stride: None };
+        ObservationUse { grasps_within_deg: None, min_grasp_quality: None, pixels: PixelUse::All };
+}
+
+/// The pixels of a frame a policy uses, besides those its grasps need.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PixelUse {
+    /// Every pixel.
+    All,
+    /// Every n-th pixel in both directions, from pixel (0, 0) (a map insert's stride).
+    Lattice(usize),
+    /// None: only the grasps' pixels.
+    None,
 }
 
 /// Where observations, grasps and attempts come from: the simulator, or a robot.

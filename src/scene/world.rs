@@ -362,8 +362,9 @@ impl SimScene {
     }
 
     /// The frame from `view` with only some pixels rendered: every
-    /// `stride`-th pixel in both directions from pixel (0, 0), and every pixel
-    /// of `window` (columns, rows: half-open ranges); the others are no return
+    /// `stride`-th pixel in both directions from pixel (0, 0) (none for
+    /// `None`), and every pixel of `window` (columns, rows: half-open
+    /// ranges); the others are no return
     /// and hit nothing. Each rendered pixel's ray is bit for bit the ray of
     /// the whole frame's pixel, and so is its depth: the lattice is traced as
     /// a camera whose intrinsics are the scene's divided by `stride` (a power
@@ -373,7 +374,7 @@ impl SimScene {
     /// stride that is not a power of two, an inexact shift) the whole frame
     /// is rendered instead.
     pub fn render_partial(
-        &self, view: &View, stride: usize, window: Option<([usize; 2], [usize; 2])>,
+        &self, view: &View, stride: Option<usize>, window: Option<([usize; 2], [usize; 2])>,
     ) -> Result<SimFrame> {
         let world_from_camera = view.pose()?;
         let full = self.scene.environment.intrinsics;
@@ -394,18 +395,21 @@ impl SimScene {
                 _ => return self.render_from(&world_from_camera),
             },
         };
-        if stride <= 1 || !stride.is_power_of_two() {
+        if stride.is_some_and(|s| s <= 1 || !s.is_power_of_two()) {
             return self.render_from(&world_from_camera);
         }
-        let s = stride as f64;
-        let lattice = crate::sensor::Intrinsics {
-            width: full.width.div_ceil(stride),
-            height: full.height.div_ceil(stride),
-            fx: full.fx / s,
-            fy: full.fy / s,
-            cx: full.cx / s,
-            cy: full.cy / s,
-        };
+        let lattice = stride.map(|stride| {
+            let s = stride as f64;
+            let camera = crate::sensor::Intrinsics {
+                width: full.width.div_ceil(stride),
+                height: full.height.div_ceil(stride),
+                fx: full.fx / s,
+                fy: full.fy / s,
+                cx: full.cx / s,
+                cy: full.cy / s,
+            };
+            (camera, stride)
+        });
         let n = full.width * full.height;
         let mut depth = vec![crate::sensor::DepthImage::NO_RETURN; n];
         let mut ids = vec![crate::render::NO_HIT; n];
@@ -420,7 +424,9 @@ impl SimScene {
             }
             Ok(())
         };
-        paste(&lattice, [0, 0], stride)?;
+        if let Some((camera, stride)) = lattice {
+            paste(&camera, [0, 0], stride)?;
+        }
         if let Some((corner, camera)) = window_camera {
             paste(&camera, corner, 1)?;
         }
