@@ -2,7 +2,10 @@
 
 use avplug::backends::Backends;
 use avplug::experiment::runner::{prepare_target, RolloutSetup};
-use avplug::experiment::views::{draw_initial_view, feasible_view, survey_views, InitialViewDraw, ViewJudge};
+use avplug::experiment::views::{
+    draw_initial_view, feasible_view, graspable_grid_view, reachable_grid_views, survey_views, InitialViewDraw,
+    ViewJudge,
+};
 use avplug::experiment::{initial_view, workspace_of};
 use avplug::geometry::View;
 use avplug::geometry::{SphericalAngles, ViewSphere};
@@ -57,7 +60,8 @@ fn hidden_targets_are_not_graspable_and_the_gap_only_from_some_views() {
     }
     // The feasibility check, which renders only views near clear grasps,
     // finds a view the survey calls graspable.
-    let witness = feasible_view(&sim, &setup, &target).unwrap().expect("the gap scene is feasible");
+    let start = view(&sim, 85.0, -90.0);
+    let witness = feasible_view(&sim, &setup, &target, &start).unwrap().expect("the gap scene is feasible");
     let angles = SphericalAngles::of(&witness.position.coords).unwrap();
     let surveyed = verdicts.iter().find(|v| {
         (v.angles.polar_deg - angles.polar_deg).abs() < 1e-6 && (v.angles.azimuth_deg - angles.azimuth_deg).abs() < 1e-6
@@ -66,7 +70,55 @@ fn hidden_targets_are_not_graspable_and_the_gap_only_from_some_views() {
     // With psi = 0 no grasp is executable from any view: infeasible.
     let mut strict = setup.clone();
     strict.planner.psi_deg = 0.0;
-    assert!(feasible_view(&sim, &strict, &target).unwrap().is_none());
+    assert!(feasible_view(&sim, &strict, &target, &start).unwrap().is_none());
+}
+
+/// Fig. 8's failure as a scene: the true tool clears the gap, but a map
+/// check with a tool twice as wide refuses every grasp through it. Some
+/// grid view is graspable, yet no view gives GridSearch a grasp that
+/// succeeds, so the batch replaces the scene.
+#[test]
+fn a_scene_whose_clear_grasps_the_map_check_refuses_is_infeasible() {
+    let sim = scene("gap");
+    let setup = setup();
+    let target = prepare_target(&sim, &setup).unwrap();
+    let start = view(&sim, 85.0, -90.0);
+    assert!(feasible_view(&sim, &setup, &target, &start).unwrap().is_some());
+    let mut wide = setup.clone();
+    wide.planner.tool_radius = 0.06;
+    assert!(graspable_grid_view(&sim, &wide, &target).unwrap().is_some(), "the ground truth still clears the gap");
+    assert!(feasible_view(&sim, &wide, &target, &start).unwrap().is_none());
+}
+
+/// With the per-view map, GridSearch succeeds from every start from which
+/// the scene is feasible, and no later than at the feasibility witness; a
+/// start whose horizon ends before any such view is infeasible.
+#[test]
+#[cfg(feature = "native")]
+fn gridsearch_succeeds_from_every_start_the_feasibility_rule_accepts() {
+    use avplug::experiment::runner::{run_rollout, PolicyKind};
+    let sim = scene("gap");
+    let setup = setup();
+    let target = prepare_target(&sim, &setup).unwrap();
+    let (mut feasible, mut checked) = (0, 0);
+    for (polar, azimuth) in [(85.0, -90.0), (70.0, 0.0), (55.0, 45.0), (60.0, 90.0)] {
+        let start = view(&sim, polar, azimuth);
+        let reachable = reachable_grid_views(&sim, &setup, &start).unwrap();
+        let Some(witness) = feasible_view(&sim, &setup, &target, &start).unwrap() else { continue };
+        feasible += 1;
+        let r = run_rollout(&sim, PolicyKind::Gridsearch, &setup, &target, 0, Some(start), false, |_, _| {}).unwrap();
+        assert!(r.success, "from ({polar}, {azimuth}): {}", r.ended);
+        let at = reachable.iter().position(|v| v.position == witness.position).expect("the witness is reachable");
+        assert!(r.steps <= at, "from ({polar}, {azimuth}): {} steps, witness at {at}", r.steps);
+        checked += 1;
+    }
+    assert!(feasible > 0 && checked == feasible);
+    // A horizon of one move reaches two views: from the far corner, none near a clear grasp.
+    let mut short = setup.clone();
+    short.planner.max_steps = 1;
+    let corner = view(&sim, 85.0, -90.0);
+    assert_eq!(reachable_grid_views(&sim, &short, &corner).unwrap().len(), 2);
+    assert!(feasible_view(&sim, &short, &target, &corner).unwrap().is_none());
 }
 
 #[test]
@@ -131,22 +183,26 @@ fn the_views_command_maps_the_grid_and_rollouts_start_occluded() {
 /// whole frames. The decisions are the same.
 fn gridsearch_decides_the_same_deferred_from_partial_frames_or_eager_from_whole_ones() {
     use avplug::experiment::runner::{run_rollout, PolicyKind};
+    use avplug::planner::GridSearchMap;
     let sim = scene("hidden");
-    let setup = setup();
-    let target = prepare_target(&sim, &setup).unwrap();
     let start = view(&sim, 60.0, 0.0);
-    let run = |inspect: bool| {
-        let mut checks = Vec::new();
-        let r = run_rollout(&sim, PolicyKind::Gridsearch, &setup, &target, 0, Some(start), inspect, |record, _| {
-            checks.push(record.reasons.grasps_colliding)
-        })
-        .unwrap();
-        assert_eq!(r.times.partial_observations, if inspect { 0 } else { r.times.observations });
-        (r.success, r.steps, r.distance_m, r.ended, checks)
-    };
-    let (deferred, eager) = (run(false), run(true));
-    assert!(deferred.0 && deferred.1 > 5, "{deferred:?}");
-    assert_eq!(deferred, eager);
+    for map in [GridSearchMap::View, GridSearchMap::Accumulated] {
+        let mut setup = setup();
+        setup.planner.gridsearch_map = map;
+        let target = prepare_target(&sim, &setup).unwrap();
+        let run = |inspect: bool| {
+            let mut checks = Vec::new();
+            let r = run_rollout(&sim, PolicyKind::Gridsearch, &setup, &target, 0, Some(start), inspect, |record, _| {
+                checks.push(record.reasons.grasps_colliding)
+            })
+            .unwrap();
+            assert_eq!(r.times.partial_observations, if inspect { 0 } else { r.times.observations });
+            (r.success, r.steps, r.distance_m, r.ended, checks)
+        };
+        let (deferred, eager) = (run(false), run(true));
+        assert!(deferred.0 && deferred.1 > 5, "{map:?}: {deferred:?}");
+        assert_eq!(deferred, eager, "{map:?}");
+    }
 }
 
 /// The judge's quick test, from the pixels around the contacts of the grasps

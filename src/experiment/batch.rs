@@ -45,10 +45,12 @@ pub struct BatchSpec {
     pub shard: (usize, usize),
     /// How the clutter's poses are drawn.
     pub occluder_poses: PoseDraw,
-    /// Keep only scenes in which some grid view gives a clear grasp within
-    /// psi (the task is solvable, as the paper's horizon presumes): an
-    /// infeasible scene is replaced by the next one its seed derives, and
-    /// the row counts the replacements (`scene_redraws`).
+    /// Keep only scenes that are feasible from their initial view
+    /// ([`crate::experiment::views::feasible_view`]: GridSearch reaches,
+    /// within the horizon, a grid view from which its own pipeline plans a
+    /// grasp that the ground truth finds clear — the paper's premise for H,
+    /// §V-D): an infeasible scene is replaced by the next one its seed
+    /// derives, and the row counts the replacements (`scene_redraws`).
     #[serde(default)]
     pub feasible_only: bool,
 }
@@ -159,7 +161,10 @@ struct PreparedScene {
     seed: u64,
     /// Infeasible scenes it replaced.
     redraws: usize,
-    /// Time spent sampling and checking feasibility (`sampling_ms`, `feasibility_ms`).
+    /// The initial view every policy starts from.
+    initial: crate::experiment::views::InitialView,
+    /// Time spent sampling, drawing the initial view and checking
+    /// feasibility (`sampling_ms`, `initial_view_ms`, `feasibility_ms`).
     times: StageTimes,
 }
 
@@ -190,14 +195,20 @@ fn job_sim(spec: &BatchSpec, setup: &RolloutSetup, job: &Job, targets: &TargetCa
             }
         };
         times.sampling_ms += ms_since(t);
+        // Drawn once, so every policy starts from the same view.
         let t = Instant::now();
-        let feasible = !spec.feasible_only || crate::experiment::views::feasible_view(&sim, setup, &target)?.is_some();
+        let initial =
+            crate::experiment::views::draw_initial_view(&sim, setup, &target, setup.initial_views, seed)?;
+        times.initial_view_ms += ms_since(t);
+        let t = Instant::now();
+        let feasible = !spec.feasible_only
+            || crate::experiment::views::feasible_view(&sim, setup, &target, &initial.view)?.is_some();
         times.feasibility_ms += ms_since(t);
         if feasible {
-            return Ok(PreparedScene { sim, target, seed, redraws: redraw as usize, times });
+            return Ok(PreparedScene { sim, target, seed, redraws: redraw as usize, initial, times });
         }
         tracing::debug!(
-            "{} tier {} scene {}: seed {seed} gives no graspable grid view; redrawing",
+            "{} tier {} scene {}: seed {seed} gives GridSearch no grid view where it succeeds; redrawing",
             job.env.name(),
             job.tier,
             job.index
@@ -206,7 +217,8 @@ fn job_sim(spec: &BatchSpec, setup: &RolloutSetup, job: &Job, targets: &TargetCa
     Err(Error::invalid(
         "scene",
         format!(
-            "{} tier {} scene {}: {} scenes in a row had no grid view with a clear grasp within psi",
+            "{} tier {} scene {}: {} scenes in a row had no grid view, within the horizon of the initial view, \
+             from which GridSearch plans a grasp that succeeds",
             job.env.name(),
             job.tier,
             job.index,
@@ -335,13 +347,10 @@ pub fn run_batch(
         if pending.is_empty() {
             return Ok(());
         }
-        let PreparedScene { sim, target, seed, redraws: scene_redraws, times: scene_times } =
+        let PreparedScene { sim, target, seed, redraws: scene_redraws, initial, times: scene_times } =
             job_sim(spec, setup, job, &targets)?;
-        // Drawn once, so every policy starts from the same view.
-        let t = Instant::now();
-        let initial = crate::experiment::views::draw_initial_view(&sim, setup, &target, setup.initial_views, seed)?;
         // The scene's stages are charged to its first rollout.
-        let mut scene_times = Some(StageTimes { initial_view_ms: ms_since(t), ..scene_times });
+        let mut scene_times = Some(scene_times);
         for policy in pending {
             let t = Instant::now();
             let result = run_rollout(&sim, policy, setup, &target, seed, Some(initial.view), false, |_, _| {})?;

@@ -109,7 +109,7 @@ pub fn make_policy(
         PolicyKind::Gridsearch => Box::new(GridSearch::new(
             setup.planner.clone(),
             workspace,
-            backends.maps.new_map(setup.planner.resolution)?,
+            backends.maps.clone(),
             initial,
         )?),
         PolicyKind::Avplug | PolicyKind::Visibility => {

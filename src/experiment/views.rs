@@ -18,7 +18,8 @@ use crate::experiment::runner::RolloutSetup;
 use crate::experiment::world::{workspace_of, SimWorld};
 use crate::geometry::SphericalAngles;
 use crate::geometry::View;
-use crate::planner::{ObservationUse, PixelUse, TargetKnowledge, World};
+use crate::grasp::SuctionGrasp;
+use crate::planner::{rollout, GridSearch, GridSweep, ObservationUse, PixelUse, RolloutRules, TargetKnowledge, World};
 use crate::scene::SimScene;
 use crate::Result;
 
@@ -62,6 +63,9 @@ pub struct ViewJudge<'a> {
     world: SimWorld<'a>,
     threshold: f64,
     psi_deg: f64,
+    /// The target's good grasps placed in the scene, each with the ground
+    /// truth's verdict once a view has needed it.
+    good: Vec<(SuctionGrasp, Option<bool>)>,
 }
 
 impl<'a> ViewJudge<'a> {
@@ -71,7 +75,8 @@ impl<'a> ViewJudge<'a> {
     ) -> Result<Self> {
         // The oracle judges by geometry ids: a colour detector would change nothing.
         let world = SimWorld::with_true_mask(sim, obstacles, target, setup)?;
-        Ok(ViewJudge { world, threshold: setup.planner.quality_threshold, psi_deg: setup.planner.psi_deg })
+        let good = world.placed_good_grasps().into_iter().map(|g| (g, None)).collect();
+        Ok(ViewJudge { world, threshold: setup.planner.quality_threshold, psi_deg: setup.planner.psi_deg, good })
     }
 
     /// The verdict on `view`.
@@ -113,31 +118,38 @@ impl<'a> ViewJudge<'a> {
 }
 
 impl ViewJudge<'_> {
-    /// The first of `views` that is graspable, if any. Only views within psi
-    /// of a good grasp whose approach and extraction the ground truth finds
-    /// clear can be; they alone are rendered, and each grasp is judged by
-    /// the ground truth once, when a view first needs it.
-    pub fn first_graspable(&mut self, views: &[View]) -> Result<Option<View>> {
-        // The ground truth does not depend on the view the attempt starts from.
-        let Some(any) = views.first().copied() else { return Ok(None) };
-        let good = self.world.placed_good_grasps();
-        let mut clear: Vec<Option<bool>> = vec![None; good.len()];
-        for v in views {
-            let mut candidate = false;
-            for (g, verdict) in good.iter().zip(clear.iter_mut()) {
-                if crate::planner::grasps::axis_angle_deg(v, &g.approach) > self.psi_deg {
-                    continue;
-                }
-                let is_clear = match verdict {
-                    Some(c) => *c,
-                    None => *verdict.insert(self.world.attempt(g, &any)?.success),
-                };
-                if is_clear {
-                    candidate = true;
-                    break;
-                }
+    /// Whether a good grasp (quality q) whose approach and extraction the
+    /// ground truth finds clear lies within psi of `view`'s axis: only such
+    /// a view can be graspable, or give GridSearch a grasp that succeeds.
+    /// Nothing is rendered; each grasp is judged by the ground truth once,
+    /// when a view first needs it.
+    pub fn near_clear_grasp(&mut self, view: &View) -> Result<bool> {
+        for k in 0..self.good.len() {
+            let (g, verdict) = self.good[k];
+            if crate::planner::grasps::axis_angle_deg(view, &g.approach) > self.psi_deg {
+                continue;
             }
-            if candidate && self.graspable(v)? {
+            // The ground truth does not depend on the view the attempt starts from.
+            let clear = match verdict {
+                Some(c) => c,
+                None => {
+                    let c = self.world.attempt(&g, view)?.success;
+                    self.good[k].1 = Some(c);
+                    c
+                }
+            };
+            if clear {
+                return Ok(true);
+            }
+        }
+        Ok(false)
+    }
+
+    /// The first of `views` that is graspable, if any; only views near a
+    /// clear grasp ([`ViewJudge::near_clear_grasp`]) are rendered.
+    pub fn first_graspable(&mut self, views: &[View]) -> Result<Option<View>> {
+        for v in views {
+            if self.near_clear_grasp(v)? && self.graspable(v)? {
                 return Ok(Some(*v));
             }
         }
@@ -145,10 +157,64 @@ impl ViewJudge<'_> {
     }
 }
 
-/// Whether some grid view of `sim` is graspable: the task can be solved
-/// from the grid, so GridSearch finds a grasp if it visits every view (the
-/// paper's premise for H, §V-D). Returns such a view.
-pub fn feasible_view(sim: &SimScene, setup: &RolloutSetup, target: &TargetKnowledge) -> Result<Option<View>> {
+/// Whether GridSearch's own pipeline succeeds from `view` alone: its
+/// observation there, the grasps G finds within psi, its map check and its
+/// attempts, as in a rollout (a sweep of that one view). With the default
+/// per-view map ([`crate::planner::GridSearchMap::View`]) this is exactly what
+/// GridSearch decides whenever its sweep reaches `view`; grasps that failed
+/// at earlier views are not tried again there, which only saves attempts.
+///
+/// `world` is the rollouts' world of the scene ([`SimWorld::for_setup`]).
+pub fn gridsearch_succeeds_at(world: &mut SimWorld, sim: &SimScene, setup: &RolloutSetup, view: &View) -> Result<bool> {
+    let sweep = GridSweep::of_views(vec![view.angles()?])?;
+    let maps = setup.backends.backends()?.maps;
+    let mut policy = GridSearch::with_sweep(setup.planner.clone(), workspace_of(sim)?, maps, sweep)?;
+    let rules = RolloutRules { horizon: 0, ..RolloutRules::of(&setup.planner) };
+    Ok(rollout(world, &mut policy, *view, rules, |_, _| {})?.success)
+}
+
+/// The views GridSearch visits from `initial` within the horizon, in its
+/// order: its sweep from the grid view nearest `initial`, cut after H moves.
+pub fn reachable_grid_views(sim: &SimScene, setup: &RolloutSetup, initial: &View) -> Result<Vec<View>> {
+    let workspace = workspace_of(sim)?;
+    let step = setup.planner.grid_step_deg;
+    let (row, col) = GridSweep::nearest_grid_view(&workspace.bounds, step, initial.angles()?)?;
+    let sweep = GridSweep::new(&workspace.bounds, step, row, col)?;
+    let n = sweep.len().min(setup.planner.max_steps.saturating_add(1));
+    Ok((0..n).filter_map(|k| sweep.view(&workspace.sphere, k)).collect())
+}
+
+/// Whether a rollout from `initial` can succeed, as the paper's horizon
+/// presumes (§V-D: "if a successful approach vector exists, the GridSearch
+/// baseline will find it"): a view that GridSearch reaches from `initial`
+/// within the horizon from which its own pipeline
+/// ([`gridsearch_succeeds_at`]) plans a grasp that the ground truth finds
+/// clear. Returns the first such view of the sweep. A scene where every
+/// clear grasp is refused by the map check, or lies beyond the horizon, is
+/// infeasible.
+pub fn feasible_view(
+    sim: &SimScene, setup: &RolloutSetup, target: &TargetKnowledge, initial: &View,
+) -> Result<Option<View>> {
+    let obstacles = sim.obstacle_caster()?;
+    let mut judge = ViewJudge::new(sim, obstacles, setup, target)?;
+    let mut world = SimWorld::for_setup(sim, obstacles, target, setup)?;
+    let mut tried = 0;
+    for v in reachable_grid_views(sim, setup, initial)? {
+        if judge.near_clear_grasp(&v)? {
+            tried += 1;
+            if gridsearch_succeeds_at(&mut world, sim, setup, &v)? {
+                tracing::debug!("feasible: GridSearch succeeds at the {tried}. view near a clear grasp");
+                return Ok(Some(v));
+            }
+        }
+    }
+    tracing::debug!("infeasible: GridSearch succeeds at none of {tried} views near a clear grasp");
+    Ok(None)
+}
+
+/// Whether some grid view of `sim` is graspable (by the oracle and the
+/// ground truth, without any map): returns such a view.
+pub fn graspable_grid_view(sim: &SimScene, setup: &RolloutSetup, target: &TargetKnowledge) -> Result<Option<View>> {
     let obstacles = sim.obstacle_caster()?;
     let mut judge = ViewJudge::new(sim, obstacles, setup, target)?;
     judge.first_graspable(&grid_views(sim, setup.planner.grid_step_deg)?)

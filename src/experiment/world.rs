@@ -170,6 +170,29 @@ impl SimWorld<'_> {
         }))
     }
 
+    /// `rendered`, and whether the oracle sees one of `grasps` (indices into
+    /// the grasp set) in it.
+    fn any_visible(&self, grasps: &[usize], rendered: SimFrame) -> Result<(SimFrame, bool)> {
+        if grasps.is_empty() {
+            return Ok((rendered, false));
+        }
+        let candidates: Vec<SuctionGrasp> = grasps.iter().map(|&i| self.grasps.grasps[i]).collect();
+        let SimFrame { mut frame, ids } = rendered;
+        let empty = crate::sensor::DepthImage { width: 0, height: 0, depth: Vec::new() };
+        let image = RenderedFrame { depth: std::mem::replace(&mut frame.depth, empty), ids };
+        let visible = oracle_grasps(
+            &candidates,
+            &self.sim.scene().target().pose,
+            &image,
+            self.sim.target_id(),
+            &frame.intrinsics,
+            &frame.world_from_camera,
+            &self.oracle,
+        );
+        frame.depth = image.depth;
+        Ok((SimFrame { frame, ids: image.ids }, !visible?.is_empty()))
+    }
+
     /// Frames rendered so far: whole, and in part ([`ObservationUse::pixels`]).
     pub fn renders(&self) -> [usize; 2] {
         self.renders
@@ -185,9 +208,9 @@ impl World for SimWorld<'_> {
     fn observe(&mut self, view: &View, used: &ObservationUse) -> Result<Frame> {
         let lattice = match used.pixels {
             PixelUse::All => None,
-            PixelUse::Lattice(stride) if stride <= 1 => None,
+            PixelUse::Lattice(stride) | PixelUse::LatticeWithGrasps(stride) if stride <= 1 => None,
             PixelUse::Lattice(stride) => Some(Some(stride)),
-            PixelUse::None => Some(None),
+            PixelUse::LatticeWithGrasps(_) | PixelUse::None => Some(None),
         };
         let partial = match (used.grasps_within_deg, lattice) {
             (Some(deg), Some(lattice)) => {
@@ -197,7 +220,23 @@ impl World for SimWorld<'_> {
             _ => None,
         };
         let SimFrame { mut frame, ids } = match &partial {
-            Some((lattice, grasps)) => self.sim.render_partial(view, *lattice, self.contact_window(view, grasps)?)?,
+            Some((lattice, grasps)) => {
+                let window = self.contact_window(view, grasps)?;
+                let rendered = self.sim.render_partial(view, *lattice, window)?;
+                match used.pixels {
+                    // The window holds every pixel the oracle reads: the
+                    // lattice is rendered only when it finds a grasp there.
+                    PixelUse::LatticeWithGrasps(stride) => {
+                        let (rendered, visible) = self.any_visible(grasps, rendered)?;
+                        if visible {
+                            self.sim.render_partial(view, Some(stride), window)?
+                        } else {
+                            rendered
+                        }
+                    }
+                    _ => rendered,
+                }
+            }
             None => self.sim.render(view)?,
         };
         self.renders[usize::from(partial.is_some())] += 1;

@@ -551,6 +551,22 @@ impl PointCloudChecker {
         Ok(PointCloudChecker { points, is_target, tool, params })
     }
 
+    /// Adds observed points (world frame) with their target flags.
+    pub fn extend(&mut self, points: Vec<Point3<f64>>, is_target: Vec<bool>) -> Result<()> {
+        if points.len() != is_target.len() {
+            return Err(Error::invalid(
+                "observed points",
+                format!("{} points but {} target flags", points.len(), is_target.len()),
+            ));
+        }
+        if let Some(i) = points.iter().position(|p| !p.coords.iter().all(|v| v.is_finite())) {
+            return Err(Error::invalid("observed points", format!("point {i} is not finite")));
+        }
+        self.points.extend(points);
+        self.is_target.extend(is_target);
+        Ok(())
+    }
+
     /// Number of observed points.
     pub fn len(&self) -> usize {
         self.points.len()

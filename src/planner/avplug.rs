@@ -26,6 +26,7 @@ use crate::planner::slice::WorksurfaceSlice;
 use crate::planner::workspace::{insert_observation, Workspace};
 use crate::planner::PlannerConfig;
 use crate::planner::StepInsight;
+use crate::planner::points::ObservedPoints;
 use crate::sensor::Frame;
 use crate::{Error, Result};
 
@@ -82,6 +83,8 @@ pub struct Avplug {
     target: TargetPrior,
     backends: Backends,
     map: Box<dyn OccupancyMap>,
+    /// The observations' points, when the grasp check sweeps the tool through them.
+    points: Option<ObservedPoints>,
     scoring: Scoring,
     book: GraspBook,
     visited: Vec<View>,
@@ -101,6 +104,8 @@ impl Avplug {
         config.validate()?;
         workspace.bounds.validate()?;
         let map = backends.maps.new_map(config.resolution)?;
+        let points =
+            if config.grasp_check.uses_points() { Some(ObservedPoints::new(&config, &workspace)?) } else { None };
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let directions = outward_directions(&workspace.bounds, config.directions, &mut rng)?;
         Ok(Avplug {
@@ -109,6 +114,7 @@ impl Avplug {
             target,
             backends,
             map,
+            points,
             scoring,
             book: GraspBook::default(),
             visited: Vec::new(),
@@ -125,9 +131,13 @@ impl Avplug {
         self.last_location.as_ref()
     }
 
-    /// Inserts an observation into the map (§IV-A).
+    /// Inserts an observation into the map (§IV-A), and into the observed
+    /// points when the grasp check uses them.
     pub fn update_map(&mut self, observation: &Frame) -> Result<()> {
         let pad = self.footprint_radius() + self.config.resolution;
+        if let Some(points) = self.points.as_mut() {
+            points.add(observation, &self.config, &self.workspace, pad)?;
+        }
         insert_observation(self.map.as_mut(), observation, &self.config, &self.workspace, pad)
     }
 
@@ -179,7 +189,8 @@ impl Policy for Avplug {
         // view executes as it is (within psi: the termination condition)
         // before those that need a move to align with.
         self.book.add(grasps, self.config.quality_threshold);
-        let check = ClearanceCheck::new(self.map.as_ref(), &self.workspace, &self.config);
+        let points = self.points.as_ref().map(ObservedPoints::checker);
+        let check = ClearanceCheck::for_config(Some(self.map.as_ref()), points, &self.workspace, &self.config)?;
         let choice = watch.time("grasp_check", || self.book.first_clear_from(view, self.config.psi_deg, &check))?;
         reasons.grasps_known = self.book.len();
         reasons.grasps_colliding = choice.colliding;

@@ -66,6 +66,10 @@ pub struct PlannerConfig {
     pub max_steps: usize,
     /// Grid spacing of GridSearch, degrees (paper §V-C: 5).
     pub grid_step_deg: f64,
+    /// The map GridSearch checks a view's grasps in: `view` (that view's
+    /// observation alone, so its verdict on a view does not depend on the
+    /// sweep's start) or `accumulated` (every view so far).
+    pub gridsearch_map: crate::planner::GridSearchMap,
     /// Equal-score ordering of candidate views.
     pub tie_break: TieBreak,
     /// Scores within this of the best count as equal.
@@ -83,6 +87,16 @@ pub struct PlannerConfig {
     pub tool_radius: f64,
     /// Rays on that circle.
     pub tool_rays: usize,
+    /// How a grasp's approach is checked before it is attempted: `octree`
+    /// (the rays above, the paper's check), `points` (the tool swept through
+    /// the observed points, approach and extraction) or `both`.
+    pub grasp_check: crate::planner::GraspCheck,
+    /// The tool the point check sweeps (default: the simulator's tool).
+    pub point_check_tool: crate::grasp::gripper::ToolModel,
+    /// Clearance the point check demands beyond the tool's radius, metres:
+    /// 0 for exact simulated depth; a real sensor's noise plus the arm's
+    /// error on a robot.
+    pub point_check_clearance: f64,
     /// Insert every n-th pixel in both directions. At the view sphere's 0.6 m
     /// one 1 cm voxel spans about 9 pixels of the default camera, so a stride
     /// of 2 still puts several points in every surface voxel it sees.
@@ -126,12 +140,16 @@ impl Default for PlannerConfig {
             quality_threshold: 0.75,
             max_steps: 259,
             grid_step_deg: 5.0,
+            gridsearch_map: crate::planner::GridSearchMap::View,
             tie_break: TieBreak::Nearest,
             score_tolerance: 1e-6,
             ray_start_height: 0.03,
             contact_clearance: 0.02,
             tool_radius: 0.015,
             tool_rays: 8,
+            grasp_check: crate::planner::GraspCheck::Octree,
+            point_check_tool: crate::grasp::gripper::ToolModel::default(),
+            point_check_clearance: 0.0,
             insert_stride: 2,
             discretize: true,
             limit_to_workspace: true,
@@ -181,6 +199,13 @@ impl PlannerConfig {
         if !(self.tool_radius.is_finite() && self.tool_radius >= 0.0) {
             return Err(Error::invalid("tool_radius", format!("{} must be >= 0", self.tool_radius)));
         }
+        if !(self.point_check_clearance.is_finite() && self.point_check_clearance >= 0.0) {
+            return Err(Error::invalid(
+                "point_check_clearance",
+                format!("{} must be >= 0", self.point_check_clearance),
+            ));
+        }
+        self.point_check_tool.validate()?;
         if !(self.score_tolerance.is_finite() && self.score_tolerance >= 0.0) {
             return Err(Error::invalid("score_tolerance", format!("{} must be >= 0", self.score_tolerance)));
         }

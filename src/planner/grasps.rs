@@ -6,13 +6,14 @@
 //! allowed view bounds are unreachable, and the rest get a ray in the
 //! occupancy map from the contact outward along the negated approach; the
 //! first whose ray meets no occupied voxel is attempted. The others stay in
-//! the book in case the attempt fails.
+//! the book in case the attempt fails. Instead of the map, or besides it, the
+//! check can sweep the tool through the observed points ([`GraspCheck`]).
 
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::View;
 use crate::geometry::{SphericalAngles, ViewBounds, ViewSphere};
-use crate::grasp::SuctionGrasp;
+use crate::grasp::{PointCloudChecker, SuctionGrasp};
 use crate::map::{OccupancyMap, RayBatches, UnknownPolicy};
 use crate::Result;
 
@@ -25,6 +26,32 @@ pub fn axis_angle_deg(view: &View, approach: &nalgebra::Vector3<f64>) -> f64 {
 /// within `psi_deg` of its optical axis (the paper's termination condition).
 pub fn within_psi(grasps: &[SuctionGrasp], view: &View, psi_deg: f64) -> Vec<SuctionGrasp> {
     grasps.iter().copied().filter(|g| axis_angle_deg(view, &g.approach) <= psi_deg).collect()
+}
+
+/// How a planner checks a grasp's approach before attempting it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum GraspCheck {
+    /// Rays through the occupancy map (the paper's check, §IV-E).
+    #[default]
+    Octree,
+    /// The tool's real profile swept through the observed points, approach
+    /// and extraction ([`PointCloudChecker`]): no voxel overhangs a surface.
+    Points,
+    /// Both must find the grasp clear.
+    Both,
+}
+
+impl GraspCheck {
+    /// Whether the map's rays are checked.
+    pub fn uses_map(self) -> bool {
+        self != GraspCheck::Points
+    }
+
+    /// Whether the observed points are checked.
+    pub fn uses_points(self) -> bool {
+        self != GraspCheck::Octree
+    }
 }
 
 /// Grasps seen so far and what is known about them.
@@ -110,11 +137,15 @@ impl GraspBook {
 /// metres out from the contact so the target's own voxels do not block
 /// them, and end on the view sphere: the approach axis itself (the paper's
 /// check) and, with `tool_radius > 0`, `ring` more rays parallel to it on a
-/// circle of that radius (the tool's body). Grasps whose tool position would
-/// fall outside `bounds` are unreachable.
+/// circle of that radius (the tool's body). With `points`, the tool swept
+/// through the observed points must be clear as well (or instead, without a
+/// map). Grasps whose tool position would fall outside `bounds` are
+/// unreachable.
 pub struct ClearanceCheck<'a> {
-    /// The occupancy map.
-    pub map: &'a dyn OccupancyMap,
+    /// The occupancy map (`None`: the points alone decide).
+    pub map: Option<&'a dyn OccupancyMap>,
+    /// The observed points (`None`: the map alone decides).
+    pub points: Option<&'a PointCloudChecker>,
     /// The view sphere the tool starts from.
     pub sphere: &'a ViewSphere,
     /// The allowed view directions.
@@ -132,8 +163,36 @@ impl<'a> ClearanceCheck<'a> {
     pub fn new(
         map: &'a dyn OccupancyMap, workspace: &'a crate::planner::Workspace, config: &crate::planner::PlannerConfig,
     ) -> Self {
+        Self::of(Some(map), None, workspace, config)
+    }
+
+    /// The check `config.grasp_check` asks for, with `map` and `points`
+    /// where it uses them; an error when it needs one that is missing.
+    pub fn for_config(
+        map: Option<&'a dyn OccupancyMap>, points: Option<&'a PointCloudChecker>,
+        workspace: &'a crate::planner::Workspace, config: &crate::planner::PlannerConfig,
+    ) -> Result<Self> {
+        let mode = config.grasp_check;
+        let map = if mode.uses_map() {
+            Some(map.ok_or_else(|| crate::Error::invalid("grasp check", "the octree check needs a map"))?)
+        } else {
+            None
+        };
+        let points = if mode.uses_points() {
+            Some(points.ok_or_else(|| crate::Error::invalid("grasp check", "the point check needs observed points"))?)
+        } else {
+            None
+        };
+        Ok(Self::of(map, points, workspace, config))
+    }
+
+    fn of(
+        map: Option<&'a dyn OccupancyMap>, points: Option<&'a PointCloudChecker>,
+        workspace: &'a crate::planner::Workspace, config: &crate::planner::PlannerConfig,
+    ) -> Self {
         ClearanceCheck {
             map,
+            points,
             sphere: &workspace.sphere,
             bounds: &workspace.bounds,
             clearance: config.contact_clearance,
@@ -143,8 +202,8 @@ impl<'a> ClearanceCheck<'a> {
     }
 
     fn first_clear_of<'g>(&self, grasps: impl Iterator<Item = &'g SuctionGrasp>) -> Result<GraspChoice> {
-        let (map, sphere, bounds, clearance, tool_radius, ring) =
-            (self.map, self.sphere, self.bounds, self.clearance, self.tool_radius, self.ring);
+        let (sphere, bounds, clearance, tool_radius, ring) =
+            (self.sphere, self.bounds, self.clearance, self.tool_radius, self.ring);
         let mut choice = GraspChoice { chosen: None, colliding: 0, unreachable: 0 };
         for g in grasps {
             let out = -g.approach.normalize();
@@ -160,25 +219,36 @@ impl<'a> ClearanceCheck<'a> {
                 choice.unreachable += 1;
                 continue;
             };
-            let start = g.contact + out * clearance;
-            let mut rays = vec![(start, out, range - clearance)];
-            if tool_radius > 0.0 && ring > 0 {
-                let u = out
-                    .cross(&if out.x.abs() < 0.9 { nalgebra::Vector3::x() } else { nalgebra::Vector3::y() })
-                    .normalize();
-                let v = out.cross(&u);
-                for k in 0..ring {
-                    let a = k as f64 * std::f64::consts::TAU / ring as f64;
-                    let o = start + (u * a.cos() + v * a.sin()) * tool_radius;
-                    // Parallel rays end on the sphere too (or are cut where they leave it).
-                    let r = sphere.exit_point(&o, &out).map_or(0.0, |(_, s)| s);
-                    if r > 0.0 {
-                        rays.push((o, out, r));
+            let clear_in_map = match self.map {
+                None => true,
+                Some(map) => {
+                    let start = g.contact + out * clearance;
+                    let mut rays = vec![(start, out, range - clearance)];
+                    if tool_radius > 0.0 && ring > 0 {
+                        let u = out
+                            .cross(&if out.x.abs() < 0.9 { nalgebra::Vector3::x() } else { nalgebra::Vector3::y() })
+                            .normalize();
+                        let v = out.cross(&u);
+                        for k in 0..ring {
+                            let a = k as f64 * std::f64::consts::TAU / ring as f64;
+                            let o = start + (u * a.cos() + v * a.sin()) * tool_radius;
+                            // Parallel rays end on the sphere too (or are cut where they leave it).
+                            let r = sphere.exit_point(&o, &out).map_or(0.0, |(_, s)| s);
+                            if r > 0.0 {
+                                rays.push((o, out, r));
+                            }
+                        }
                     }
+                    let outcomes = map.cast_rays_with_ranges(&rays, UnknownPolicy::PassThrough)?;
+                    outcomes.iter().all(|o| o.is_clear())
                 }
-            }
-            let outcomes = map.cast_rays_with_ranges(&rays, UnknownPolicy::PassThrough)?;
-            if outcomes.iter().all(|o| o.is_clear()) {
+            };
+            let clear = clear_in_map
+                && match self.points {
+                    None => true,
+                    Some(points) => points.check(&g.contact, &g.approach)?.is_clear(),
+                };
+            if clear {
                 choice.chosen = Some((*g, view));
                 return Ok(choice);
             }

@@ -6,11 +6,25 @@
 //! sweeps back, and so on; after the top row it continues from the bottom row.
 //! Every grid view is visited exactly once. The focal point is the worksurface
 //! centre.
+//!
+//! At each view GridSearch decides from that view alone (by default,
+//! [`GridSearchMap::View`]): the grasps G finds there within psi, checked in a
+//! map of that view's observation. Its verdict on a view then does not
+//! depend on where the sweep started, so "some grid view gives a grasp that
+//! succeeds" (the experiment's feasibility rule, docs/reproduction.md) means
+//! GridSearch succeeds once its sweep reaches that view — the paper's
+//! "if a successful approach vector exists, the GridSearch baseline will find
+//! it" (§V-D). [`GridSearchMap::Accumulated`] checks in a map of every view so
+//! far instead, where voxels seen from other views can refuse the grasp.
+
+use std::sync::Arc;
 
 use nalgebra::Point3;
+use serde::{Deserialize, Serialize};
 
 use crate::geometry::View;
 use crate::geometry::{SphericalAngles, ViewBounds, ViewSphere};
+use crate::map::{MapFactory, OccupancyMap};
 use crate::planner::workspace::{MapInsert, Workspace};
 use crate::sensor::Frame;
 use crate::{Error, Result};
@@ -62,6 +76,15 @@ impl GridSweep {
         Ok(GridSweep { views })
     }
 
+    /// A sweep over `views` in the given order (e.g. a single view, to ask
+    /// what GridSearch decides there).
+    pub fn of_views(views: Vec<SphericalAngles>) -> Result<Self> {
+        if views.is_empty() {
+            return Err(Error::invalid("grid sweep", "needs at least one view"));
+        }
+        Ok(GridSweep { views })
+    }
+
     /// The grid position `(row, column)` nearest to `angles` (rows from the bottom).
     pub fn nearest_grid_view(bounds: &ViewBounds, step_deg: f64, angles: SphericalAngles) -> Result<(usize, usize)> {
         let mut rows = bounds.grid(step_deg)?;
@@ -100,6 +123,19 @@ impl GridSweep {
     }
 }
 
+/// Which map GridSearch checks a view's grasps in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum GridSearchMap {
+    /// A map of the current view's observation alone: the verdict on a view
+    /// depends on the view only (the paper's "a view from which it can plan
+    /// a grasp", §V-C).
+    #[default]
+    View,
+    /// A map of every observation of the sweep so far.
+    Accumulated,
+}
+
 /// The GridSearch policy: the sweep, with the same map-checked grasp
 /// evaluation as AVPLUG at every view, over the grasps that view can execute
 /// (within psi of its optical axis).
@@ -108,7 +144,12 @@ pub struct GridSearch {
     workspace: Workspace,
     sweep: GridSweep,
     next: usize,
-    map: Box<dyn crate::map::OccupancyMap>,
+    maps: Arc<dyn MapFactory>,
+    /// The map grasps are checked in (of this view, or of every view so
+    /// far); per view, made only when the view has a grasp to check.
+    map: Option<Box<dyn OccupancyMap>>,
+    /// The observed points the point check sweeps (per view, or every view so far).
+    points: Option<crate::planner::ObservedPoints>,
     /// Observations not yet in the map: the map is only read to check
     /// grasps, so updates wait until there is a grasp to check (or the
     /// queue is full, or the map is inspected), and are applied in order.
@@ -116,30 +157,58 @@ pub struct GridSearch {
     /// Apply every update at once (for map exports and inspection).
     eager: bool,
     book: crate::planner::grasps::GraspBook,
+    /// Failed attempts from the current view.
+    failed_here: usize,
 }
 
 /// Updates queued before they are applied regardless (bounds memory: one is
 /// about 1 MB of points).
 const MAX_PENDING: usize = 16;
 
+/// Failed attempts from one view after which the sweep moves on (below the
+/// rollout's own limit per view, so a view with many map-clear grasps that
+/// fail ends that view, not the search).
+pub const MAX_FAILED_ATTEMPTS_PER_VIEW: usize = 32;
+
 impl GridSearch {
-    /// A sweep starting at the grid view nearest `initial`.
+    /// A sweep starting at the grid view nearest `initial`, with maps from `maps`.
     pub fn new(
-        config: crate::planner::PlannerConfig, workspace: Workspace, map: Box<dyn crate::map::OccupancyMap>,
-        initial: &View,
+        config: crate::planner::PlannerConfig, workspace: Workspace, maps: Arc<dyn MapFactory>, initial: &View,
     ) -> Result<Self> {
         config.validate()?;
         let (r, c) = GridSweep::nearest_grid_view(&workspace.bounds, config.grid_step_deg, initial.angles()?)?;
         let sweep = GridSweep::new(&workspace.bounds, config.grid_step_deg, r, c)?;
+        Self::with_sweep(config, workspace, maps, sweep)
+    }
+
+    /// GridSearch following `sweep`, with maps from `maps`.
+    pub fn with_sweep(
+        config: crate::planner::PlannerConfig, workspace: Workspace, maps: Arc<dyn MapFactory>, sweep: GridSweep,
+    ) -> Result<Self> {
+        config.validate()?;
+        let (map, points) = match config.gridsearch_map {
+            GridSearchMap::View => (None, None),
+            GridSearchMap::Accumulated => (
+                Some(maps.new_map(config.resolution)?),
+                if config.grasp_check.uses_points() {
+                    Some(crate::planner::ObservedPoints::new(&config, &workspace)?)
+                } else {
+                    None
+                },
+            ),
+        };
         Ok(GridSearch {
             config,
             workspace,
             sweep,
             next: 0,
+            maps,
             map,
+            points,
             pending: Vec::new(),
             eager: false,
             book: Default::default(),
+            failed_here: 0,
         })
     }
 
@@ -148,11 +217,32 @@ impl GridSearch {
         &self.sweep
     }
 
-    fn flush_map(&mut self) -> Result<()> {
-        for update in self.pending.drain(..) {
-            update.apply(self.map.as_mut())?;
+    /// Applies the pending map updates; per view, first makes this view's
+    /// map (when the check or an inspection reads it) and its points (when
+    /// the check sweeps them) from `observation`.
+    fn flush_map(&mut self, observation: &Frame) -> Result<()> {
+        let pad = self.config.resolution;
+        if self.per_view() {
+            if self.map.is_none() && (self.config.grasp_check.uses_map() || self.eager) {
+                self.pending = vec![MapInsert::of(observation, &self.config, &self.workspace, pad)?];
+                self.map = Some(self.maps.new_map(self.config.resolution)?);
+            }
+            if self.points.is_none() && self.config.grasp_check.uses_points() {
+                let mut points = crate::planner::ObservedPoints::new(&self.config, &self.workspace)?;
+                points.add(observation, &self.config, &self.workspace, pad)?;
+                self.points = Some(points);
+            }
+        }
+        if let Some(map) = self.map.as_mut() {
+            for update in self.pending.drain(..) {
+                update.apply(map.as_mut())?;
+            }
         }
         Ok(())
+    }
+
+    fn per_view(&self) -> bool {
+        self.config.gridsearch_map == GridSearchMap::View
     }
 }
 
@@ -167,28 +257,45 @@ impl crate::planner::Policy for GridSearch {
         use crate::planner::{Decision, Reasons, StepPlan, Stopwatch};
         let mut watch = Stopwatch::default();
         let mut reasons = Reasons { branch: "sweep".into(), ..Default::default() };
-        let cfg = &self.config;
-        let pad = cfg.resolution;
         if fresh {
-            let update = MapInsert::of(observation, cfg, &self.workspace, pad)?;
-            self.pending.push(update);
+            if self.per_view() {
+                // This view's map and points are made when they are needed;
+                // the last view's are dropped.
+                self.map = None;
+                self.points = None;
+            } else {
+                let pad = self.config.resolution;
+                self.pending.push(MapInsert::of(observation, &self.config, &self.workspace, pad)?);
+                if let Some(points) = self.points.as_mut() {
+                    points.add(observation, &self.config, &self.workspace, pad)?;
+                }
+            }
+            self.failed_here = 0;
         }
         reasons.target_pixels = observation.target_pixels();
         // A grid view ends the search only with a grasp it can execute as it
         // is (within psi); GridSearch does not move off the grid to align.
-        let executable = crate::planner::grasps::within_psi(grasps, view, cfg.psi_deg);
+        let executable = crate::planner::grasps::within_psi(grasps, view, self.config.psi_deg);
         if fresh {
             self.book.forget_known();
         }
         self.book.add(&executable, self.config.quality_threshold);
-        if self.eager || !self.book.is_empty() || self.pending.len() >= MAX_PENDING {
-            watch.time("map_update", || self.flush_map())?;
+        let gave_up_here = self.failed_here >= MAX_FAILED_ATTEMPTS_PER_VIEW;
+        let has_grasps = !self.book.is_empty() && !gave_up_here;
+        if self.eager || has_grasps || self.pending.len() >= MAX_PENDING {
+            watch.time("map_update", || self.flush_map(observation))?;
         }
-        let choice = if self.book.is_empty() {
-            crate::planner::grasps::GraspChoice { chosen: None, colliding: 0, unreachable: 0 }
-        } else {
-            let check = crate::planner::grasps::ClearanceCheck::new(self.map.as_ref(), &self.workspace, &self.config);
+        let choice = if has_grasps {
+            let points = self.points.as_ref().map(crate::planner::ObservedPoints::checker);
+            let check = crate::planner::grasps::ClearanceCheck::for_config(
+                self.map.as_deref(),
+                points,
+                &self.workspace,
+                &self.config,
+            )?;
             watch.time("grasp_check", || self.book.first_clear(&check))?
+        } else {
+            crate::planner::grasps::GraspChoice { chosen: None, colliding: 0, unreachable: 0 }
         };
         reasons.grasps_known = self.book.len();
         reasons.grasps_colliding = choice.colliding;
@@ -202,7 +309,11 @@ impl crate::planner::Policy for GridSearch {
         self.next += 1;
         let decision = match self.sweep.view(&self.workspace.sphere, self.next) {
             Some(v) => {
-                reasons.note = format!("grid view {} of {}", self.next + 1, self.sweep.len());
+                reasons.note = if gave_up_here {
+                    format!("{MAX_FAILED_ATTEMPTS_PER_VIEW} failed attempts here; grid view {} of {}", self.next + 1, self.sweep.len())
+                } else {
+                    format!("grid view {} of {}", self.next + 1, self.sweep.len())
+                };
                 Decision::Move { view: v }
             }
             None => {
@@ -215,25 +326,30 @@ impl crate::planner::Policy for GridSearch {
 
     fn grasp_failed(&mut self, grasp: &crate::grasp::SuctionGrasp) {
         self.book.mark_failed(grasp);
+        self.failed_here += 1;
     }
 
     /// Grasps within psi of quality q alone, and of a frame without any, the
     /// pixels the map insert takes (every pixel when inspected, so pictures
-    /// are whole).
+    /// are whole). Deciding from the view alone, the map insert's pixels are
+    /// needed only when the frame has such a grasp.
     fn observation_use(&self) -> crate::planner::ObservationUse {
+        use crate::planner::PixelUse;
         crate::planner::ObservationUse {
             grasps_within_deg: Some(self.config.psi_deg),
             min_grasp_quality: Some(self.config.quality_threshold),
             pixels: if self.eager {
-                crate::planner::PixelUse::All
+                PixelUse::All
+            } else if self.per_view() {
+                PixelUse::LatticeWithGrasps(self.config.insert_stride)
             } else {
-                crate::planner::PixelUse::Lattice(self.config.insert_stride)
+                PixelUse::Lattice(self.config.insert_stride)
             },
         }
     }
 
     fn map(&self) -> Option<&dyn crate::map::OccupancyMap> {
-        Some(self.map.as_ref())
+        self.map.as_deref()
     }
 
     fn set_inspection(&mut self, on: bool) {

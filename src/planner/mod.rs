@@ -9,6 +9,7 @@ pub mod grasps;
 pub mod gridsearch;
 pub mod insight;
 pub mod location;
+pub mod points;
 pub mod policy;
 pub mod recorded;
 pub mod rollout;
@@ -19,9 +20,11 @@ pub mod workspace;
 pub use avplug::{Avplug, Scoring, TargetPrior};
 pub use candidates::{ApproachScorer, CandidateView};
 pub use config::{DirectionSampling, PlannerConfig, TieBreak};
-pub use gridsearch::{GridSearch, GridSweep};
+pub use grasps::GraspCheck;
+pub use gridsearch::{GridSearch, GridSearchMap, GridSweep};
 pub use insight::StepInsight;
 pub use location::{estimate_location, Footprint, LocationDistribution};
+pub use points::ObservedPoints;
 pub use policy::{Decision, Policy, Reasons, StageTime, StepPlan, Stopwatch};
 pub use rollout::{
     rollout, AttemptOutcome, ObservationUse, PixelUse, RolloutResult, RolloutRules, RolloutTimes, StepRecord, World,

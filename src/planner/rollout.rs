@@ -59,6 +59,9 @@ pub enum PixelUse {
     All,
     /// Every n-th pixel in both directions, from pixel (0, 0) (a map insert's stride).
     Lattice(usize),
+    /// That lattice only when the frame has a grasp the policy uses (within
+    /// the angle, of the quality); otherwise none.
+    LatticeWithGrasps(usize),
     /// None: only the grasps' pixels.
     None,
 }

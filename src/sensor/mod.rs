@@ -150,6 +150,24 @@ impl DepthImage {
     pub fn deproject_strided(
         &self, intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>, mask: Option<&[bool]>, stride: usize,
     ) -> Result<Vec<Point3<f64>>> {
+        let mut out = Vec::with_capacity(self.depth.len() / (stride.max(1) * stride.max(1)));
+        self.for_each_point(intrinsics, world_from_camera, mask, stride, |_, p| out.push(p))?;
+        Ok(out)
+    }
+
+    /// [`DepthImage::deproject_strided`] with each point's pixel index (row-major).
+    pub fn deproject_strided_pixels(
+        &self, intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>, stride: usize,
+    ) -> Result<Vec<(usize, Point3<f64>)>> {
+        let mut out = Vec::with_capacity(self.depth.len() / (stride.max(1) * stride.max(1)));
+        self.for_each_point(intrinsics, world_from_camera, None, stride, |i, p| out.push((i, p)))?;
+        Ok(out)
+    }
+
+    fn for_each_point(
+        &self, intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>, mask: Option<&[bool]>, stride: usize,
+        mut f: impl FnMut(usize, Point3<f64>),
+    ) -> Result<()> {
         if stride == 0 {
             return Err(Error::invalid("deprojection stride", "must be at least 1"));
         }
@@ -169,7 +187,6 @@ impl DepthImage {
                 return Err(Error::invalid("mask", format!("{} values for {} pixels", m.len(), self.depth.len())));
             }
         }
-        let mut out = Vec::with_capacity(self.depth.len() / (stride * stride));
         for y in (0..self.height).step_by(stride) {
             for x in (0..self.width).step_by(stride) {
                 let i = y * self.width + x;
@@ -178,10 +195,10 @@ impl DepthImage {
                     continue;
                 }
                 let p = Point3::from(intrinsics.pixel_ray(x as f64, y as f64) * f64::from(d));
-                out.push(world_from_camera * p);
+                f(i, world_from_camera * p);
             }
         }
-        Ok(out)
+        Ok(())
     }
 }
 
