@@ -116,4 +116,85 @@ fn planner_config_defaults_are_the_papers_and_bad_values_are_named() {
     std::fs::write(&path, "psi_deg = 120.0\n").unwrap();
     let e = PlannerConfig::from_file(&path).unwrap_err().to_string();
     assert!(e.contains("psi_deg"), "{e}");
+    assert_eq!(
+        (PlannerConfig::default().grasp_check, PlannerConfig::default().gridsearch_map),
+        (avplug::planner::GraspCheck::Octree, avplug::planner::GridSearchMap::View)
+    );
+    std::fs::write(&path, "grasp_check = \"points\"\ngridsearch_map = \"accumulated\"\n").unwrap();
+    let c = PlannerConfig::from_file(&path).unwrap();
+    assert_eq!(c.grasp_check, avplug::planner::GraspCheck::Points);
+    assert_eq!(c.gridsearch_map, avplug::planner::GridSearchMap::Accumulated);
+    std::fs::write(&path, "grasp_check = \"voxels\"\n").unwrap();
+    let e = PlannerConfig::from_file(&path).unwrap_err().to_string();
+    assert!(e.contains("voxels"), "{e}");
+    std::fs::write(&path, "point_check_clearance = -0.001\n").unwrap();
+    let e = PlannerConfig::from_file(&path).unwrap_err().to_string();
+    assert!(e.contains("point_check_clearance"), "{e}");
+    std::fs::write(&path, "point_check_tool = { cup_radius_m = 0.0, cup_length_m = 0.02, shaft_radius_m = 0.015, shaft_length_m = 0.23 }\n").unwrap();
+    let e = PlannerConfig::from_file(&path).unwrap_err().to_string();
+    assert!(e.contains("cup radius"), "{e}");
+}
+
+/// The grasp check uses what its mode names, and says what is missing.
+#[test]
+fn the_grasp_check_needs_the_map_or_the_points_its_mode_names() {
+    use avplug::grasp::SuctionGrasp;
+    use avplug::map::VoxelMap;
+    use avplug::planner::grasps::{ClearanceCheck, GraspBook};
+    use avplug::planner::{GraspCheck, ObservedPoints, Workspace};
+    let workspace = Workspace::of_environment(
+        &avplug::scene::Environment::new(avplug::scene::EnvironmentKind::Tabletop),
+        None,
+        None,
+        None,
+    )
+    .unwrap();
+    let map = VoxelMap::new(0.01).unwrap();
+    let mut config = PlannerConfig { grasp_check: GraspCheck::Points, ..PlannerConfig::default() };
+    let e = ClearanceCheck::for_config(Some(&map), None, &workspace, &config).err().unwrap().to_string();
+    assert!(e.contains("observed points"), "{e}");
+    config.grasp_check = GraspCheck::Octree;
+    let e = ClearanceCheck::for_config(None, None, &workspace, &config).err().unwrap().to_string();
+    assert!(e.contains("map"), "{e}");
+    // An empty map and no points: a grasp straight down is clear either way.
+    let points = ObservedPoints::new(&config, &workspace).unwrap();
+    let grasp = SuctionGrasp {
+        contact: nalgebra::Point3::new(0.0, 0.0, 0.05),
+        approach: -nalgebra::Vector3::z(),
+        quality: 0.9,
+    };
+    let mut book = GraspBook::default();
+    book.add(&[grasp], 0.5);
+    for mode in [GraspCheck::Octree, GraspCheck::Points, GraspCheck::Both] {
+        config.grasp_check = mode;
+        let check = ClearanceCheck::for_config(Some(&map), Some(points.checker()), &workspace, &config).unwrap();
+        assert!(book.first_clear(&check).unwrap().chosen.is_some(), "{mode:?}");
+    }
+    // A camera 0.3 m above the worksurface looking down sees a board 0.1 m
+    // under it, over the grasp: the points refuse the grasp, the empty map does not.
+    let intrinsics =
+        avplug::sensor::Intrinsics { width: 40, height: 30, fx: 30.0, fy: 30.0, cx: 19.5, cy: 14.5 };
+    let pose = avplug::sensor::look_at(
+        &nalgebra::Point3::new(0.0, 0.0, 0.3),
+        &nalgebra::Point3::origin(),
+        &nalgebra::Vector3::x(),
+    )
+    .unwrap();
+    let frame = avplug::sensor::Frame {
+        intrinsics,
+        world_from_camera: pose,
+        depth: avplug::sensor::DepthImage { width: 40, height: 30, depth: vec![0.1; 1200] },
+        target_mask: vec![false; 1200],
+    };
+    let mut seen = ObservedPoints::new(&config, &workspace).unwrap();
+    seen.add(&frame, &config, &workspace, 0.0).unwrap();
+    assert_eq!(seen.checker().len(), 20 * 15, "every second pixel in both directions");
+    let verdict = |mode| {
+        let config = PlannerConfig { grasp_check: mode, ..config.clone() };
+        let check = ClearanceCheck::for_config(Some(&map), Some(seen.checker()), &workspace, &config).unwrap();
+        book.first_clear(&check).unwrap().chosen.is_some()
+    };
+    assert!(verdict(GraspCheck::Octree));
+    assert!(!verdict(GraspCheck::Points));
+    assert!(!verdict(GraspCheck::Both));
 }

@@ -55,6 +55,16 @@ pub struct SummaryRow {
     pub planning_ms_p95: f64,
     /// Mean grasp attempts per rollout.
     pub attempts_mean: f64,
+    /// Attempts that failed: grasps the policy's check found clear and the
+    /// ground truth did not (a check's wrong acceptances).
+    #[serde(default)]
+    pub failed_attempts: usize,
+    /// Attempts in all.
+    #[serde(default)]
+    pub attempts: usize,
+    /// Sampled scenes replaced because they were infeasible (summed over the cell's rows).
+    #[serde(default)]
+    pub scenes_replaced: usize,
     /// The paper's (median steps, IQR steps, median distance, IQR distance), if it reports this cell.
     pub paper: Option<[f64; 4]>,
 }
@@ -175,6 +185,9 @@ fn summarize_rows(rows: &[RolloutRow], options: &BootstrapOptions) -> Vec<Summar
                 planning_ms_mean: plan.iter().sum::<f64>() / n,
                 planning_ms_p95: quantile(&plan, 0.95).unwrap_or(0.0),
                 attempts_mean: cell.iter().map(|r| r.attempts as f64).sum::<f64>() / n,
+                failed_attempts: cell.iter().map(|r| r.attempts - usize::from(r.success && r.attempts > 0)).sum(),
+                attempts: cell.iter().map(|r| r.attempts).sum(),
+                scenes_replaced: cell.iter().map(|r| r.scene_redraws).sum(),
                 env,
                 tier,
                 policy,
@@ -198,14 +211,14 @@ fn fmt_ci(median: Option<f64>, lo: Option<f64>, hi: Option<f64>, digits: usize) 
 /// The table as Markdown.
 pub fn to_markdown(rows: &[SummaryRow]) -> String {
     let mut s = String::from(
-        "| Scene | Tier | Policy | Steps median [95 % CI] | Steps IQR | Distance median [m] [95 % CI] | Distance IQR [m] | Success | Attempts | Planning ms/step (mean, p95) | Paper: steps median / IQR, distance median / IQR | Needed a move: n, steps median / IQR |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| Scene | Tier | Policy | Steps median [95 % CI] | Steps IQR | Distance median [m] [95 % CI] | Distance IQR [m] | Success | Attempts | Planning ms/step (mean, p95) | Paper: steps median / IQR, distance median / IQR | Needed a move: n, steps median / IQR | Failed attempts | Scenes replaced |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let paper =
             r.paper.map_or("–".to_string(), |p| format!("{:.1} / {:.1}, {:.1} / {:.1}", p[0], p[1], p[2], p[3]));
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {}/{} ({:.0} %) | {:.2} | {:.1}, {:.1} | {} | {}, {} / {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {}/{} ({:.0} %) | {:.2} | {:.1}, {:.1} | {} | {}, {} / {} | {} of {} | {} |\n",
             r.env,
             r.tier,
             r.policy,
@@ -222,7 +235,10 @@ pub fn to_markdown(rows: &[SummaryRow]) -> String {
             paper,
             r.moved,
             fmt(r.moved_steps_median, 1),
-            fmt(r.moved_steps_iqr, 1)
+            fmt(r.moved_steps_iqr, 1),
+            r.failed_attempts,
+            r.attempts,
+            r.scenes_replaced
         ));
     }
     s
@@ -231,13 +247,13 @@ pub fn to_markdown(rows: &[SummaryRow]) -> String {
 /// The table as CSV.
 pub fn to_csv(rows: &[SummaryRow]) -> String {
     let mut s = String::from(
-        "env,tier,policy,rollouts,successes,success_rate,steps_median,steps_iqr,distance_median_m,distance_iqr_m,attempts_mean,planning_ms_mean,planning_ms_p95,paper_steps_median,paper_steps_iqr,paper_distance_median_m,paper_distance_iqr_m,steps_median_lo,steps_median_hi,distance_median_lo_m,distance_median_hi_m\n",
+        "env,tier,policy,rollouts,successes,success_rate,steps_median,steps_iqr,distance_median_m,distance_iqr_m,attempts_mean,planning_ms_mean,planning_ms_p95,paper_steps_median,paper_steps_iqr,paper_distance_median_m,paper_distance_iqr_m,steps_median_lo,steps_median_hi,distance_median_lo_m,distance_median_hi_m,attempts,failed_attempts,scenes_replaced\n",
     );
     let o = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
     for r in rows {
         let p = |i: usize| r.paper.map_or(String::new(), |p| format!("{}", p[i]));
         s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.env,
             r.tier,
             r.policy,
@@ -258,7 +274,10 @@ pub fn to_csv(rows: &[SummaryRow]) -> String {
             o(r.steps_median_lo),
             o(r.steps_median_hi),
             o(r.distance_median_lo),
-            o(r.distance_median_hi)
+            o(r.distance_median_hi),
+            r.attempts,
+            r.failed_attempts,
+            r.scenes_replaced
         ));
     }
     s

@@ -44,10 +44,11 @@ pub struct Args {
     /// default) or `stable` (drawn by quasi-static probability: most lie down).
     #[arg(long, default_value = "upright")]
     occluders: PoseDraw,
-    /// Keep every sampled scene. By default a scene in which no grid view
-    /// gives a clear grasp within psi (the task cannot be solved from the
-    /// grid) is replaced by the next one its seed derives; rows count the
-    /// replacements in `scene_redraws`.
+    /// Keep every sampled scene. By default a scene is replaced by the next
+    /// one its seed derives unless GridSearch, from the initial view, reaches
+    /// within the horizon a grid view from which its own pipeline plans a
+    /// grasp that succeeds (so a successful approach vector exists, as the
+    /// paper's horizon presumes); rows count the replacements in `scene_redraws`.
     #[arg(long)]
     all_scenes: bool,
     #[command(flatten)]

@@ -78,6 +78,11 @@ pub struct Args {
     /// Planner configuration file (TOML; missing keys keep their defaults).
     #[arg(long)]
     config: Option<PathBuf>,
+    /// How a grasp's approach is checked: `octree` (the map's rays),
+    /// `points` (the tool swept through the observed points) or `both`;
+    /// default: the configuration's.
+    #[arg(long, value_enum)]
+    grasp_check: Option<avplug::planner::GraspCheck>,
     /// Backends of every component: native (OctoMap, OpenCV, CGAL, Embree)
     /// or pure (their pure-Rust twins); default: native when built with it.
     #[arg(long, value_enum)]
@@ -168,6 +173,9 @@ pub fn run(args: Args) -> Result<()> {
     };
     if let Some(path) = &args.config {
         setup.planner = PlannerConfig::from_file(path)?;
+    }
+    if let Some(check) = args.grasp_check {
+        setup.planner.grasp_check = check;
     }
     if let Some(range) = args.max_range {
         if !(range.is_finite() && range > 0.0) {

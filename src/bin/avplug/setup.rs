@@ -6,7 +6,7 @@ use anyhow::Result;
 use avplug::backends::BackendChoice;
 use avplug::experiment::runner::RolloutSetup;
 use avplug::experiment::views::InitialViewDraw;
-use avplug::planner::PlannerConfig;
+use avplug::planner::{GraspCheck, PlannerConfig};
 use avplug::sensor::color::{HsvDetector, HsvRange};
 
 /// `--config`, `--grasp-count`, `--oracle-cone`: what the planner and the
@@ -24,6 +24,11 @@ pub struct ModelArgs {
     /// that the simulated grasp planner reports; default: the library's.
     #[arg(long)]
     pub oracle_cone: Option<f64>,
+    /// How the planners check a grasp's approach before attempting it:
+    /// `octree` (the map's rays, the paper's check), `points` (the tool swept
+    /// through the observed points) or `both`; default: the configuration's.
+    #[arg(long, value_enum)]
+    pub grasp_check: Option<GraspCheck>,
 }
 
 impl ModelArgs {
@@ -36,6 +41,9 @@ impl ModelArgs {
         if let Some(n) = self.grasp_count {
             setup.grasp_set.count = n;
             setup.grasp_set.validate()?;
+        }
+        if let Some(check) = self.grasp_check {
+            setup.planner.grasp_check = check;
         }
         if let Some(c) = self.oracle_cone {
             setup.oracle.cone_deg = c;
