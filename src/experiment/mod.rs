@@ -3,6 +3,7 @@
 
 pub mod batch;
 pub mod bootstrap;
+pub mod compare;
 pub mod crosscheck;
 pub mod figures;
 pub mod merge;

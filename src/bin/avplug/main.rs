@@ -1,5 +1,6 @@
 //! The `avplug` command line: parses arguments and calls the library.
 
+mod compare;
 mod crosscheck;
 mod experiment;
 mod grasps;
@@ -47,6 +48,8 @@ enum Command {
     Experiment(experiment::Args),
     /// Join the output folders of sharded experiments into one report.
     Merge(merge::Args),
+    /// Two experiments' tables side by side, cell by cell (e.g. two grasp checks).
+    Compare(compare::Args),
     /// What AVPLUG does next after recorded frames: the next view or a grasp, with reasons.
     Plan(plan::Args),
     /// A suction grasp set on a mesh: statistics, quality histogram, picture, JSON.
@@ -76,6 +79,7 @@ fn main() -> Result<()> {
         Command::Rollout(args) => rollout::run(args),
         Command::Experiment(args) => experiment::run(args),
         Command::Merge(args) => merge::run(args),
+        Command::Compare(args) => compare::run(args),
         Command::Plan(args) => plan::run(args),
         Command::Grasps(args) => grasps::run_grasps(args),
         Command::QualityMap(args) => grasps::run_quality_map(args),
