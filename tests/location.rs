@@ -276,3 +276,30 @@ fn the_default_sum_fill_matches_the_centre_fill_of_cgal_sums() {
     }
     assert!(compared >= 20, "only {compared} trials had feasible cells");
 }
+
+#[test]
+fn footprint_vertices_snap_to_the_sum_grid_and_sum_exactly_with_cell_centres() {
+    use avplug::planner::location::{snap_to_sum_grid, SUM_GRID};
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    // A convolution vertex: a cell centre (an integer) plus a snapped footprint vertex.
+    let vertex = |rng: &mut ChaCha8Rng| {
+        let x: f64 = rng.random_range(-60.0..60.0);
+        let s = snap_to_sum_grid(x);
+        assert!((s - x).abs() <= 0.5 / SUM_GRID, "{x} -> {s}");
+        assert_eq!((s * SUM_GRID).fract(), 0.0, "{s} is not on the sum grid");
+        let c = f64::from(rng.random_range(-640i32..=640));
+        assert_eq!((c + s) - c, s, "{c} + {s} rounded");
+        c + s
+    };
+    let grid_units = |v: f64| (v * SUM_GRID) as i128;
+    for _ in 0..10_000 {
+        let (a, b, c, d) = (vertex(&mut rng), vertex(&mut rng), vertex(&mut rng), vertex(&mut rng));
+        // The differences and products of an orientation test are exact.
+        let (dx, dy) = (a - b, c - d);
+        assert_eq!(grid_units(dx), grid_units(a) - grid_units(b));
+        assert_eq!(grid_units(dy), grid_units(c) - grid_units(d));
+        assert_eq!(((dx * dy) * SUM_GRID * SUM_GRID) as i128, grid_units(dx) * grid_units(dy), "{dx} * {dy} rounded");
+    }
+    assert_eq!(snap_to_sum_grid(-2.5), -2.5);
+    assert_eq!(snap_to_sum_grid(1.0 / 3.0), 21845.0 / SUM_GRID);
+}

@@ -16,6 +16,10 @@
 //! the smoothed contours no longer cover are summed as the exact rectangles of
 //! their row runs, so no known cell is ever dropped.
 //!
+//! Sums are computed in cell units with the footprint's vertices on a grid
+//! of [`SUM_GRID`] steps a cell, so that the exact kernel's filters decide
+//! the ties of grid-traced contours without exact arithmetic.
+//!
 //! Only the cells whose centres lie strictly inside each sum matter, so the
 //! sums are rasterised as the configured [`SumFill`] says: by default the
 //! exact decomposition of a sum with a convex polygon (the region moved, plus
@@ -151,13 +155,15 @@ pub fn estimate_location(
                 return Err(Error::invalid("footprint weight", format!("{} must be finite and >= 0", fp.weight)));
             }
             // −F grown by the cell square (contours run through cell centres),
-            // in cell units like the regions it is summed with.
+            // in cell units like the regions it is summed with, its vertices
+            // on the sum grid.
             let reflected: Vec<Point2<f64>> = fp
                 .polygon
                 .vertices
                 .iter()
                 .flat_map(|v| {
-                    cell_square.iter().map(move |(dx, dy)| Point2::new(-v.x / g.cell + dx, -v.y / g.cell + dy))
+                    let (x, y) = (snap_to_sum_grid(-v.x / g.cell), snap_to_sum_grid(-v.y / g.cell));
+                    cell_square.iter().map(move |(dx, dy)| Point2::new(x + dx, y + dy))
                 })
                 .collect();
             let grown = convex_hull(&reflected)?;
@@ -204,6 +210,23 @@ pub fn estimate_location(
     }
     stats.feasible_cells = probability.iter().filter(|p| **p > 0.0).count();
     Ok(LocationDistribution { grid: g.clone(), probability, stats })
+}
+
+/// Sums are computed in cell units on a grid of `1 / SUM_GRID` of a cell:
+/// region vertices are cell centres (integers) and footprint vertices are
+/// rounded to multiples of `1 / SUM_GRID` (at most `0.5 / SUM_GRID` of a cell
+/// away, 76 nm at 1 cm). Every sum of a region vertex and a footprint vertex,
+/// and every product in an orientation test on such points, is then exact in
+/// `f64` while the points lie within 1,400 cells of each other, so the exact
+/// kernel's interval filters decide the many ties of grid-traced contours
+/// (shared coordinates, collinear edges) without falling back to rational
+/// arithmetic, which took about half of each of CGAL's sums. Only the speed
+/// depends on it: the sums are exact on any input.
+pub const SUM_GRID: f64 = 65536.0;
+
+/// `x` (cell units) rounded to the nearest multiple of `1 / SUM_GRID`.
+pub fn snap_to_sum_grid(x: f64) -> f64 {
+    (x * SUM_GRID).round() / SUM_GRID
 }
 
 /// Traced regions of `grid` whose boundaries are simple polygons with area,
