@@ -22,6 +22,16 @@ use crate::{Error, Result};
 /// Not worked around: CGAL issue #5830 (fixed in 5.6), where the reduced
 /// convolution can, rarely, miss a hole of the sum; the planner then loses
 /// some feasible locations but never gains infeasible ones.
+///
+/// Calls may run on several threads at once (the location estimate sums its
+/// footprints in parallel): each call builds its own CGAL objects and shares
+/// none with another, and the shim is compiled with CGAL's thread support
+/// (`CGAL_HAS_THREADS`, which CGAL's config defines whenever C++ threads are
+/// available and nothing in the build defines `CGAL_HAS_NO_THREADS`), under
+/// which the exact kernel's shared constants are thread-local, its handles'
+/// reference counts atomic and its lazy exact evaluation guarded by
+/// `std::call_once`; GMP and MPFR numbers are per object, MPFR's caches
+/// thread-local. `tests/minkowski.rs` checks parallel sums against serial ones.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct CgalMinkowski;
 
