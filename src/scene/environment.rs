@@ -13,6 +13,9 @@
 //!   every camera position on V with a polar angle below about 54.4 deg is
 //!   inside the cabinet: those views, and approaches from there, are blocked
 //!   by geometry, not only by the bounds. Allowed views see under it.
+//! - **Robot**: the counter as the paper's robot met it (§V-E): the same
+//!   pieces under the robot's kinematic bounds, polar 45–75 deg, azimuth
+//!   ±45 deg, on a 0.5 m view sphere (cabinet underside at 0.359 m).
 
 use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
@@ -29,17 +32,21 @@ pub enum EnvironmentKind {
     Tabletop,
     /// A counter with a back wall and a cabinet above: views from polar 55 to 85 deg.
     Counter,
+    /// The counter with the physical robot's bounds (§V-E): polar 45 to 75
+    /// deg, azimuth -45 to 45 deg, view sphere radius 0.5 m.
+    Robot,
 }
 
 impl EnvironmentKind {
-    /// Both environments.
-    pub const ALL: [EnvironmentKind; 2] = [EnvironmentKind::Tabletop, EnvironmentKind::Counter];
+    /// Every environment.
+    pub const ALL: [EnvironmentKind; 3] = [EnvironmentKind::Tabletop, EnvironmentKind::Counter, EnvironmentKind::Robot];
 
     /// The name scene files and the CLI use.
     pub fn name(self) -> &'static str {
         match self {
             EnvironmentKind::Tabletop => "tabletop",
             EnvironmentKind::Counter => "counter",
+            EnvironmentKind::Robot => "robot",
         }
     }
 
@@ -48,7 +55,21 @@ impl EnvironmentKind {
         match self {
             EnvironmentKind::Tabletop => ViewBounds::TABLETOP,
             EnvironmentKind::Counter => ViewBounds::COUNTER,
+            EnvironmentKind::Robot => ViewBounds::ROBOT,
         }
+    }
+
+    /// The view sphere's radius in this environment, metres.
+    pub fn default_sphere_radius(self) -> f64 {
+        match self {
+            EnvironmentKind::Robot => ROBOT_SPHERE_RADIUS,
+            _ => DEFAULT_SPHERE_RADIUS,
+        }
+    }
+
+    /// Whether the environment is the counter with its back wall and cabinet.
+    pub fn has_cabinet(self) -> bool {
+        matches!(self, EnvironmentKind::Counter | EnvironmentKind::Robot)
     }
 }
 
@@ -78,6 +99,8 @@ pub struct Environment {
 pub const DEFAULT_WORKSURFACE: [f64; 2] = [0.4, 0.4];
 /// The paper's simulated view sphere radius, metres.
 pub const DEFAULT_SPHERE_RADIUS: f64 = 0.6;
+/// The paper's physical robot's view sphere radius, metres (§V-E).
+pub const ROBOT_SPHERE_RADIUS: f64 = 0.5;
 /// Thickness of the table and counter slabs, metres.
 pub const SLAB_THICKNESS: f64 = 0.04;
 /// Clearance between the highest allowed camera position and the cabinet's underside, metres.
@@ -89,7 +112,7 @@ impl Environment {
         Environment {
             kind,
             worksurface: DEFAULT_WORKSURFACE,
-            sphere_radius: DEFAULT_SPHERE_RADIUS,
+            sphere_radius: kind.default_sphere_radius(),
             view_bounds: kind.default_view_bounds(),
             intrinsics: Intrinsics::default(),
         }
@@ -116,7 +139,7 @@ impl Environment {
         }
         self.view_bounds.validate()?;
         self.intrinsics.validate()?;
-        if self.kind == EnvironmentKind::Counter && self.view_bounds.polar_deg[0] <= 0.0 {
+        if self.kind.has_cabinet() && self.view_bounds.polar_deg[0] <= 0.0 {
             return Err(Error::invalid("view bounds", "a counter's cabinet needs a minimum polar angle above 0 deg"));
         }
         Ok(())
@@ -140,7 +163,7 @@ impl Environment {
                 let hy = (wy / 2.0 + 0.4).max(0.6);
                 vec![("table", box_mesh([-hx, -hy, -t], [hx, hy, 0.0]))]
             }
-            EnvironmentKind::Counter => {
+            EnvironmentKind::Counter | EnvironmentKind::Robot => {
                 let wall_x = -(wx / 2.0 + 0.05);
                 let reach = r + 0.05;
                 let hy = (wy / 2.0).max(r) + 0.1;

@@ -35,7 +35,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::geometry::pose::check_rigid;
 use crate::geometry::ViewBounds;
-use crate::scene::environment::{Environment, EnvironmentKind, DEFAULT_SPHERE_RADIUS, DEFAULT_WORKSURFACE};
+use crate::scene::environment::{Environment, EnvironmentKind, DEFAULT_WORKSURFACE};
 use crate::sensor::Intrinsics;
 use crate::{Error, Result};
 
@@ -175,7 +175,7 @@ impl SceneFile {
     pub fn environment(&self) -> Environment {
         let mut env = Environment::new(self.environment);
         env.worksurface = self.worksurface.unwrap_or(DEFAULT_WORKSURFACE);
-        env.sphere_radius = self.sphere_radius.unwrap_or(DEFAULT_SPHERE_RADIUS);
+        env.sphere_radius = self.sphere_radius.unwrap_or(env.sphere_radius);
         if let Some(b) = self.view_bounds {
             env.view_bounds = b;
         }
