@@ -10,13 +10,56 @@ use crate::experiment::world::{workspace_of, SimWorld};
 use crate::geometry::View;
 use crate::grasp::gripper::ToolModel;
 use crate::grasp::oracle::OracleParams;
-use crate::grasp::{default_cache_dir, GraspSetParams, SuctionCup};
+use crate::grasp::{default_cache_dir, DepthPlannerParams, GraspSetParams, PointCloudCheckParams, SuctionCup};
 use crate::planner::{
     rollout, Avplug, GridSearch, PlannerConfig, Policy, RolloutResult, Scoring, StepRecord, TargetKnowledge,
 };
 use crate::scene::SimScene;
 use crate::sensor::color::HsvDetector;
+use crate::sensor::DepthNoise;
 use crate::Result;
+
+/// The grasp planner G of a simulated rollout.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum GraspPlanner {
+    /// The simulation's oracle (§V-A): the target's precomputed grasps that
+    /// the camera sees, with their Dex-Net quality.
+    #[default]
+    Oracle,
+    /// The physical robot's (§V-E): the planarity-ranked depth-image planner
+    /// on the observed depth and target mask, keeping the grasps of quality
+    /// at least the planner's threshold that the tool's check against the
+    /// observed point cloud finds clear on approach and exit.
+    Depth {
+        /// The depth planner.
+        planner: DepthPlannerParams,
+        /// The tool's check against the observed points (its view sphere
+        /// radius is the scene's).
+        check: PointCloudCheckParams,
+        /// Observed points used by that check: every `stride`-th pixel in
+        /// both directions.
+        check_stride: usize,
+    },
+}
+
+impl GraspPlanner {
+    /// The robot's planner with its defaults: normals within 10 deg of the
+    /// optical axis, the ring planarity score, the point check on every
+    /// second pixel (at 0.5 m about 1 mm apart, a tenth of the cup's radius).
+    pub fn robot() -> Self {
+        GraspPlanner::Depth {
+            planner: DepthPlannerParams::default(),
+            check: PointCloudCheckParams::default(),
+            check_stride: 2,
+        }
+    }
+
+    /// Whether this is the oracle.
+    pub fn is_oracle(&self) -> bool {
+        matches!(self, GraspPlanner::Oracle)
+    }
+}
 
 /// The policies of the paper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
@@ -68,6 +111,13 @@ pub struct RolloutSetup {
     /// robot's HSV detector on the rendered colour image.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub target_detector: Option<HsvDetector>,
+    /// The grasp planner G.
+    #[serde(default, skip_serializing_if = "GraspPlanner::is_oracle")]
+    pub grasp_planner: GraspPlanner,
+    /// Noise on the policies' depth images (`None`: exact depth). The grasp
+    /// planner G sees the same noisy image; the ground truth never does.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth_noise: Option<DepthNoise>,
 }
 
 impl Default for RolloutSetup {
@@ -82,6 +132,8 @@ impl Default for RolloutSetup {
             backends: BackendChoice::default(),
             initial_views: InitialViewDraw::default(),
             target_detector: None,
+            grasp_planner: GraspPlanner::Oracle,
+            depth_noise: None,
         }
     }
 }
@@ -136,7 +188,7 @@ pub fn run_rollout(
     let mut policy = make_policy(kind, setup, sim, target, &initial, seed)?;
     policy.set_inspection(inspect);
     let obstacles = sim.obstacle_caster()?;
-    let mut world = SimWorld::for_setup(sim, obstacles, target, setup)?;
+    let mut world = SimWorld::for_setup(sim, obstacles, target, setup)?.with_noise_seed(seed);
     let mut result =
         rollout(&mut world, policy.as_mut(), initial, crate::planner::RolloutRules::of(&setup.planner), on_record)?;
     result.times.partial_observations = world.renders()[1];

@@ -41,7 +41,8 @@ pub struct ViewVerdict {
 pub enum InitialViewDraw {
     /// Uniformly from the grid views.
     Uniform,
-    /// Uniformly from the grid views that are not graspable: the target is
+    /// Uniformly from the grid views that are not graspable (judged with the
+    /// rollouts' grasp planner, [`ViewJudge::with_pipeline`]): the target is
     /// occluded (or its visible part ungraspable) when the search starts, the
     /// setting the paper's task describes. When every view is graspable the
     /// draw falls back to uniform.
@@ -71,6 +72,20 @@ impl<'a> ViewJudge<'a> {
     ) -> Result<Self> {
         // The oracle judges by geometry ids: a colour detector would change nothing.
         let world = SimWorld::with_true_mask(sim, obstacles, target, setup)?;
+        Ok(ViewJudge { world, threshold: setup.planner.quality_threshold, psi_deg: setup.planner.psi_deg })
+    }
+
+    /// A judge that sees what the rollouts' pipeline sees: with the robot's
+    /// grasp planner, its grasps on the detector's mask and noisy depth
+    /// (noise drawn from `seed`); with the oracle, the judge of [`ViewJudge::new`].
+    pub fn with_pipeline(
+        sim: &'a SimScene, obstacles: &'a dyn crate::render::RayCaster, setup: &RolloutSetup, target: &TargetKnowledge,
+        seed: u64,
+    ) -> Result<Self> {
+        if setup.grasp_planner.is_oracle() {
+            return Self::new(sim, obstacles, setup, target);
+        }
+        let world = SimWorld::for_setup(sim, obstacles, target, setup)?.with_noise_seed(seed);
         Ok(ViewJudge { world, threshold: setup.planner.quality_threshold, psi_deg: setup.planner.psi_deg })
     }
 
@@ -198,7 +213,7 @@ pub fn draw_initial_view(
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x0cc1_0ded);
     views.shuffle(&mut rng);
     let obstacles = sim.obstacle_caster()?;
-    let mut judge = ViewJudge::new(sim, obstacles, setup, target)?;
+    let mut judge = ViewJudge::with_pipeline(sim, obstacles, setup, target, seed)?;
     for v in views {
         if !judge.graspable(&v)? {
             return Ok(InitialView { view: v, occluded: true });

@@ -1,7 +1,8 @@
-//! The simulator as a rollout [`World`]: renders the scene, runs the oracle
-//! grasp planner on what the camera sees (§V-A), and judges grasp attempts
-//! against the true meshes (the tool's swept volume on approach and
-//! extraction must clear everything but the target).
+//! The simulator as a rollout [`World`]: renders the scene, runs the grasp
+//! planner G the setup names on what the camera sees (the oracle, §V-A, or
+//! the robot's depth planner with its point-cloud check, §V-E), and judges
+//! grasp attempts against the true meshes (the tool's swept volume on
+//! approach and extraction must clear everything but the target).
 
 use std::sync::Arc;
 
@@ -9,19 +10,19 @@ use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::experiment::runner::RolloutSetup;
+use crate::experiment::runner::{GraspPlanner, RolloutSetup};
 use crate::geometry::ContourTracer;
 use crate::geometry::SphericalAngles;
 use crate::geometry::View;
 use crate::grasp::gripper::{GroundTruthChecker, GroundTruthParams, ToolModel};
 use crate::grasp::oracle::{contact_pixel, oracle_grasps, OracleParams};
-use crate::grasp::{GraspSet, SuctionGrasp};
+use crate::grasp::{plan_depth_grasps, GraspSet, PointCloudCheckParams, PointCloudChecker, SuctionCup, SuctionGrasp};
 use crate::planner::{AttemptOutcome, ObservationUse, PixelUse, TargetKnowledge, Workspace, World};
 use crate::render::color::color_image;
 use crate::render::{RayCaster, RenderedFrame};
 use crate::scene::world::{SimFrame, SimScene};
 use crate::sensor::color::HsvDetector;
-use crate::sensor::Frame;
+use crate::sensor::{DepthNoise, Frame};
 use crate::{Error, Result};
 
 /// The planner's view of a scene's environment.
@@ -55,6 +56,18 @@ pub struct SimWorld<'a> {
     /// After a partial render, the grasps the policy can use (indices into
     /// the grasp set); `None` after a whole one.
     usable: Option<Vec<usize>>,
+    /// The grasp planner G.
+    grasp_planner: GraspPlanner,
+    /// The cup the depth planner ranks rings for, and the tool its point check sweeps.
+    cup: SuctionCup,
+    tool: ToolModel,
+    /// Noise on observed depth and the seed its draws derive from.
+    noise: Option<(DepthNoise, u64)>,
+    /// Observations made (each draws its own noise).
+    observations: u64,
+    /// The depth planner's grasps so far, each with whether its pixel shows
+    /// the true target (the ground truth's view of where the cup lands).
+    planned: Vec<(SuctionGrasp, bool)>,
 }
 
 /// Margin on a policy's grasp angle within which a view still counts as
@@ -67,7 +80,10 @@ impl<'a> SimWorld<'a> {
     pub fn for_setup(
         sim: &'a SimScene, obstacles: &'a dyn RayCaster, target: &TargetKnowledge, setup: &RolloutSetup,
     ) -> Result<Self> {
-        let world = Self::with_true_mask(sim, obstacles, target, setup)?;
+        let mut world = Self::with_true_mask(sim, obstacles, target, setup)?;
+        world.grasp_planner = setup.grasp_planner;
+        world.cup = setup.cup;
+        world.noise = setup.depth_noise.map(|n| (n, 0));
         Ok(match setup.target_detector {
             Some(detector) => world.with_detector(detector, setup.backends.backends()?.contours),
             None => world,
@@ -86,6 +102,12 @@ impl<'a> SimWorld<'a> {
     /// colour image (opened with `morphology`) instead of the true mask.
     pub fn with_detector(self, detector: HsvDetector, morphology: Arc<dyn ContourTracer>) -> Self {
         SimWorld { detector: Some((detector, morphology)), ..self }
+    }
+
+    /// The world with its depth noise (if any) drawn from `seed`: the same
+    /// seed gives the same noisy frames.
+    pub fn with_noise_seed(self, seed: u64) -> Self {
+        SimWorld { noise: self.noise.map(|(n, _)| (n, seed)), ..self }
     }
 
     /// A world over `sim`, whose `obstacles` caster holds everything but the
@@ -110,6 +132,12 @@ impl<'a> SimWorld<'a> {
             usable: None,
             renders: [0, 0],
             detector: None,
+            grasp_planner: GraspPlanner::Oracle,
+            cup: SuctionCup::default(),
+            tool,
+            noise: None,
+            observations: 0,
+            planned: Vec::new(),
         })
     }
 }
@@ -176,6 +204,91 @@ impl SimWorld<'_> {
     }
 }
 
+/// The seed of observation `k`'s depth noise in a world seeded with `seed`.
+fn noise_seed(seed: u64, k: u64) -> u64 {
+    let mut x = seed ^ 0x6e01_5e00_0000_0000u64.wrapping_add(k);
+    x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    x ^ (x >> 31)
+}
+
+impl SimWorld<'_> {
+    /// The robot's G on `observation`: the depth planner's grasps of quality
+    /// at least the threshold, best first, that the tool's check against
+    /// the frame's points (every `stride`-th pixel) finds clear on approach
+    /// and exit. Each is remembered with whether its pixel shows the true
+    /// target, for [`World::attempt`].
+    fn plan_depth(
+        &mut self, observation: &Frame, planner: &crate::grasp::DepthPlannerParams, check: PointCloudCheckParams,
+        stride: usize,
+    ) -> Result<Vec<SuctionGrasp>> {
+        let frame = self.last_frame.as_ref().ok_or_else(|| Error::invalid("grasp planning", "nothing observed yet"))?;
+        let found = plan_depth_grasps(
+            &observation.depth,
+            &observation.target_mask,
+            &observation.intrinsics,
+            &observation.world_from_camera,
+            &self.cup,
+            planner,
+        )?;
+        let candidates = found.len();
+        let best = found.first().map_or(0.0, |g| g.grasp.quality);
+        let good: Vec<_> = found.into_iter().filter(|g| g.grasp.quality >= self.quality_threshold).collect();
+        if good.is_empty() {
+            tracing::debug!(
+                "depth planner: {candidates} candidates, best q {best:.3}, none of q >= {}",
+                self.quality_threshold
+            );
+            return Ok(Vec::new());
+        }
+        let good_count = good.len();
+        let (points, is_target) = observed_points(observation, stride)?;
+        let check = PointCloudCheckParams { view_sphere_radius_m: self.sim.scene().environment.sphere_radius, ..check };
+        let checker = PointCloudChecker::new(points, is_target, self.tool, check)?;
+        let width = observation.intrinsics.width;
+        let target_id = self.sim.target_id();
+        let mut clear = Vec::new();
+        for g in good {
+            if checker.check(&g.grasp.contact, &g.grasp.approach)?.is_clear() {
+                let on_target = frame.ids[g.pixel[1] * width + g.pixel[0]] == target_id;
+                self.planned.push((g.grasp, on_target));
+                clear.push(g.grasp);
+            }
+        }
+        tracing::debug!(
+            "depth planner: {candidates} candidates, best q {best:.3}, {} of q >= {}, {} clear of the observed points",
+            good_count,
+            self.quality_threshold,
+            clear.len()
+        );
+        Ok(clear)
+    }
+}
+
+/// The world points of every `stride`-th pixel of `frame` with a return,
+/// each flagged with the frame's target mask.
+fn observed_points(frame: &Frame, stride: usize) -> Result<(Vec<Point3<f64>>, Vec<bool>)> {
+    if stride == 0 {
+        return Err(Error::invalid("point check stride", "must be at least 1"));
+    }
+    let (w, h) = (frame.intrinsics.width, frame.intrinsics.height);
+    let mut points = Vec::with_capacity(w * h / (stride * stride));
+    let mut is_target = Vec::with_capacity(points.capacity());
+    for v in (0..h).step_by(stride) {
+        for u in (0..w).step_by(stride) {
+            let i = v * w + u;
+            let d = frame.depth.depth[i];
+            if !(d.is_finite() && d > 0.0) {
+                continue;
+            }
+            let p = Point3::from(frame.intrinsics.pixel_ray(u as f64, v as f64) * f64::from(d));
+            points.push(frame.world_from_camera * p);
+            is_target.push(frame.target_mask.get(i).copied().unwrap_or(false));
+        }
+    }
+    Ok((points, is_target))
+}
+
 impl World for SimWorld<'_> {
     /// A policy that uses only grasps near the optical axis and a stride of
     /// the pixels (GridSearch) gets just those pixels and the ones around
@@ -189,7 +302,10 @@ impl World for SimWorld<'_> {
             PixelUse::Lattice(stride) => Some(Some(stride)),
             PixelUse::None => Some(None),
         };
+        // The depth planner reads the whole target: only the oracle's grasps
+        // allow a partial render.
         let partial = match (used.grasps_within_deg, lattice) {
+            _ if !self.grasp_planner.is_oracle() => None,
             (Some(deg), Some(lattice)) => {
                 let min_quality = used.min_grasp_quality.unwrap_or(f64::NEG_INFINITY);
                 Some((lattice, self.grasps_within(view, deg + GRASP_ANGLE_MARGIN_DEG, min_quality)))
@@ -206,11 +322,18 @@ impl World for SimWorld<'_> {
             let color = color_image(&frame, &ids, self.sim.target_id())?;
             frame.target_mask = detector.detect(&color, morphology.as_ref())?;
         }
+        if let Some((noise, seed)) = &self.noise {
+            frame.depth = noise.apply(&frame.depth, noise_seed(*seed, self.observations))?;
+        }
+        self.observations += 1;
         self.last_frame = Some(RenderedFrame { depth: frame.depth.clone(), ids });
         Ok(frame)
     }
 
     fn plan_grasps(&mut self, _view: &View, observation: &Frame) -> Result<Vec<SuctionGrasp>> {
+        if let GraspPlanner::Depth { planner, check, check_stride } = self.grasp_planner {
+            return self.plan_depth(observation, &planner, check, check_stride);
+        }
         let frame = self.last_frame.as_ref().ok_or_else(|| Error::invalid("grasp planning", "nothing observed yet"))?;
         let target = self.sim.scene().target();
         // After a partial render, only the grasps the policy can use, in
@@ -241,6 +364,21 @@ impl World for SimWorld<'_> {
                 success: false,
                 reason: format!("quality {:.3} below {:.2}", grasp.quality, self.quality_threshold),
             });
+        }
+        if !self.grasp_planner.is_oracle() {
+            let same = |g: &SuctionGrasp| g.contact == grasp.contact && g.approach == grasp.approach;
+            match self.planned.iter().find(|(g, _)| same(g)) {
+                Some((_, true)) => {}
+                Some((_, false)) => {
+                    return Ok(AttemptOutcome { success: false, reason: "the cup lands beside the target".into() })
+                }
+                None => {
+                    return Ok(AttemptOutcome {
+                        success: false,
+                        reason: "not a grasp the depth planner returned".into(),
+                    })
+                }
+            }
         }
         let verdict = self.checker.check(&grasp.contact, &grasp.approach)?;
         Ok(if verdict.is_clear() {
