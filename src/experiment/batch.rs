@@ -12,6 +12,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::experiment::physical::Protocol;
 use crate::experiment::profile::StageTimes;
 use crate::experiment::runner::{prepare_target, run_rollout, PolicyKind, RolloutSetup};
 use crate::experiment::RolloutRow;
@@ -51,27 +52,39 @@ pub struct BatchSpec {
     /// the row counts the replacements (`scene_redraws`).
     #[serde(default)]
     pub feasible_only: bool,
+    /// How each scene is run: once per policy (Table I), or from several
+    /// starts with repeats (Table II's protocol).
+    #[serde(default, skip_serializing_if = "Protocol::is_table1")]
+    pub protocol: Protocol,
 }
 
 /// Infeasible scenes replaced for one scene index before the batch gives up.
 const MAX_FEASIBILITY_REDRAWS: u64 = 32;
 
-/// The key rollout rows are recorded under: (env, tier, scene index, policy).
-pub type RowKey = (String, u32, usize, String);
+/// The key rollout rows are recorded under: (env, tier, scene index,
+/// policy, start, repeat); the last two are `None` in Table I's protocol.
+pub type RowKey = (String, u32, usize, String, Option<usize>, Option<usize>);
 
 /// The key of `row`.
 pub fn row_key(row: &RolloutRow) -> RowKey {
-    (row.env.clone(), row.tier, row.scene_index, row.policy.clone())
+    (row.env.clone(), row.tier, row.scene_index, row.policy.clone(), row.start, row.repeat)
 }
 
-/// One scene of the batch, run by every policy.
+/// One scene of the batch (from one start, in the physical protocol), run
+/// by every policy.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 struct Job {
     env: EnvironmentKind,
     tier: u32,
     index: usize,
     seed: u64,
+    /// The starting view's index (the physical protocol), or `None`: one
+    /// initial view drawn from the scene's seed.
+    start: Option<usize>,
 }
+
+/// One rollout of a job: the policy and its repeat (`None` in Table I).
+type Run = (PolicyKind, Option<usize>);
 
 /// A seed from the base seed and the job's coordinates (SplitMix64 steps).
 fn derive_seed(base: u64, parts: &[u64]) -> u64 {
@@ -96,7 +109,12 @@ impl BatchSpec {
             for &tier in &tiers {
                 for index in 0..self.rollouts {
                     let seed = derive_seed(self.seed, &[env as u64, u64::from(tier), index as u64]);
-                    jobs.push(Job { env, tier, index, seed });
+                    match self.protocol {
+                        Protocol::Table1 => jobs.push(Job { env, tier, index, seed, start: None }),
+                        Protocol::Physical { starts, .. } => {
+                            jobs.extend((0..starts).map(|s| Job { env, tier, index, seed, start: Some(s) }))
+                        }
+                    }
                 }
             }
         }
@@ -114,16 +132,34 @@ impl BatchSpec {
             .enumerate()
             .filter(|(i, _)| self.shard.1 == 0 || i % self.shard.1 == self.shard.0)
             .flat_map(|(i, job)| {
-                self.policies
-                    .iter()
-                    .map(move |p| (i, (job.env.name().to_string(), job.tier, job.index, p.name().to_string())))
+                self.runs().into_iter().map(move |(p, repeat)| {
+                    (i, (job.env.name().to_string(), job.tier, job.index, p.name().to_string(), job.start, repeat))
+                })
             })
             .collect()
     }
 
     /// Total rollouts in this shard.
     pub fn total(&self) -> usize {
-        self.jobs().len() * self.policies.len()
+        self.jobs().len() * self.runs().len()
+    }
+
+    /// The rollouts of each job, in the spec's policy order: each policy once
+    /// (Table I), or GridSearch once and every other policy `repeats` times
+    /// (the physical protocol: GridSearch's grid order leaves nothing to
+    /// repeat, the paper runs it once per start).
+    fn runs(&self) -> Vec<Run> {
+        match self.protocol {
+            Protocol::Table1 => self.policies.iter().map(|&p| (p, None)).collect(),
+            Protocol::Physical { repeats, .. } => self
+                .policies
+                .iter()
+                .flat_map(|&p| {
+                    let n = if p == PolicyKind::Gridsearch { 1 } else { repeats };
+                    (0..n).map(move |r| (p, Some(r)))
+                })
+                .collect(),
+        }
     }
 
     fn object_set(&self, tier: u32) -> Result<ObjectSet> {
@@ -142,7 +178,7 @@ pub fn cell_scene(
 ) -> Result<(Scene, u64)> {
     let seed = derive_seed(spec.seed, &[env as u64, u64::from(tier), index as u64]);
     let cache = Mutex::new(Vec::new());
-    let prepared = job_sim(spec, setup, &Job { env, tier, index, seed }, &cache)?;
+    let prepared = job_sim(spec, setup, &Job { env, tier, index, seed, start: None }, &cache)?;
     Ok((prepared.sim.scene().clone(), prepared.seed))
 }
 
@@ -311,8 +347,10 @@ pub fn run_batch(
         // A torn line would swallow the next row appended after it.
         rewrite_rows(rows_path, &existing)?;
     }
-    let key = |env: &str, tier: u32, index: usize, policy: &str| (env.to_string(), tier, index, policy.to_string());
-    let done: HashSet<_> = existing.iter().map(|r| key(&r.env, r.tier, r.scene_index, &r.policy)).collect();
+    let key = |job: &Job, (policy, repeat): Run| -> RowKey {
+        (job.env.name().to_string(), job.tier, job.index, policy.name().to_string(), job.start, repeat)
+    };
+    let done: HashSet<RowKey> = existing.iter().map(row_key).collect();
     for r in &existing {
         progress.resumed(r);
     }
@@ -326,12 +364,7 @@ pub fn run_batch(
     let targets: TargetCache = Mutex::new(Vec::new());
     let jobs = spec.jobs();
     jobs.par_iter().try_for_each(|job| -> Result<()> {
-        let pending: Vec<PolicyKind> = spec
-            .policies
-            .iter()
-            .copied()
-            .filter(|p| !done.contains(&key(job.env.name(), job.tier, job.index, p.name())))
-            .collect();
+        let pending: Vec<Run> = spec.runs().into_iter().filter(|&run| !done.contains(&key(job, run))).collect();
         if pending.is_empty() {
             return Ok(());
         }
@@ -339,12 +372,16 @@ pub fn run_batch(
             job_sim(spec, setup, job, &targets)?;
         // Drawn once, so every policy starts from the same view.
         let t = Instant::now();
-        let initial = crate::experiment::views::draw_initial_view(&sim, setup, &target, setup.initial_views, seed)?;
+        let start_seed = job.start.map_or(seed, |s| derive_seed(seed, &[0x57a7, s as u64]));
+        let initial =
+            crate::experiment::views::draw_initial_view(&sim, setup, &target, setup.initial_views, start_seed)?;
         // The scene's stages are charged to its first rollout.
         let mut scene_times = Some(StageTimes { initial_view_ms: ms_since(t), ..scene_times });
-        for policy in pending {
+        for (policy, repeat) in pending {
+            // A repeat runs the policy with its own seed (its sampling and the depth noise).
+            let rollout_seed = repeat.map_or(start_seed, |r| derive_seed(start_seed, &[r as u64]));
             let t = Instant::now();
-            let result = run_rollout(&sim, policy, setup, &target, seed, Some(initial.view), false, |_, _| {})?;
+            let result = run_rollout(&sim, policy, setup, &target, rollout_seed, Some(initial.view), false, |_, _| {})?;
             let rollout_ms = ms_since(t);
             let times = &result.times;
             let measured =
@@ -368,6 +405,8 @@ pub fn run_batch(
                 policy: policy.name().to_string(),
                 scene_index: job.index,
                 seed,
+                start: job.start,
+                repeat,
                 success: result.success,
                 steps: result.steps,
                 align_steps: result.align_steps,
@@ -394,10 +433,9 @@ pub fn run_batch(
     let all = read_rows(rows_path)?;
     let mut ordered = Vec::new();
     for job in &jobs {
-        for p in &spec.policies {
-            if let Some(r) = all.iter().find(|r| {
-                key(&r.env, r.tier, r.scene_index, &r.policy) == key(job.env.name(), job.tier, job.index, p.name())
-            }) {
+        for run in spec.runs() {
+            let k = key(job, run);
+            if let Some(r) = all.iter().find(|r| row_key(r) == k) {
                 ordered.push(r.clone());
             }
         }

@@ -443,6 +443,8 @@ mod tests {
             initial_view_deg: [45.0, 0.0],
             occluded_start: true,
             scene_redraws: 0,
+            start: None,
+            repeat: None,
             profile: Default::default(),
             ended: if success { "grasp succeeded".into() } else { "horizon".into() },
         }

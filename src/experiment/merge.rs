@@ -113,7 +113,14 @@ fn outcome(row: &RolloutRow) -> Result<serde_json::Value> {
 }
 
 fn describe(key: &RowKey) -> String {
-    format!("{} tier {} scene {} {}", key.0, key.1, key.2, key.3)
+    let mut s = format!("{} tier {} scene {} {}", key.0, key.1, key.2, key.3);
+    if let Some(start) = key.4 {
+        s.push_str(&format!(" start {start}"));
+    }
+    if let Some(repeat) = key.5 {
+        s.push_str(&format!(" repeat {repeat}"));
+    }
+    s
 }
 
 /// A rollout of the spec that no folder holds.
@@ -152,7 +159,7 @@ impl Merged {
 }
 
 /// Joins the rows of the experiment folders `dirs`. Rows are keyed by
-/// (env, tier, scene index, policy); the same key in two folders must have
+/// (env, tier, scene index, policy, start, repeat); the same key in two folders must have
 /// the same outcome (everything but `planning_ms`), else this is an error,
 /// as it is when two folders' specs differ in anything but the shard and
 /// the cache folder.
@@ -261,7 +268,7 @@ fn order_by_first_seen(mut rows: Vec<RolloutRow>) -> Vec<RolloutRow> {
         }
     }
     let pos = |v: &[String], x: &str| v.iter().position(|e| e == x).unwrap_or(usize::MAX);
-    rows.sort_by_key(|r| (pos(&envs, &r.env), r.tier, r.scene_index, pos(&policies, &r.policy)));
+    rows.sort_by_key(|r| (pos(&envs, &r.env), r.tier, r.scene_index, r.start, pos(&policies, &r.policy), r.repeat));
     rows
 }
 
@@ -292,6 +299,7 @@ mod tests {
             shard,
             occluder_poses: PoseDraw::default(),
             feasible_only: false,
+            protocol: Default::default(),
         }
     }
 
@@ -312,6 +320,8 @@ mod tests {
             initial_view_deg: [45.0, 10.0],
             occluded_start: true,
             scene_redraws: 0,
+            start: None,
+            repeat: None,
             profile: Default::default(),
             ended: "grasp succeeded".into(),
         }

@@ -6,6 +6,7 @@ pub mod bootstrap;
 pub mod crosscheck;
 pub mod figures;
 pub mod merge;
+pub mod physical;
 pub mod profile;
 pub mod report;
 pub mod runner;
@@ -32,8 +33,16 @@ pub struct RolloutRow {
     pub policy: String,
     /// Index of the scene within its cell.
     pub scene_index: usize,
-    /// Seed of the scene and the initial view.
+    /// Seed of the scene (and, without a `start`, of the initial view).
     pub seed: u64,
+    /// The starting view's index within the scene (the physical protocol;
+    /// absent in Table I's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<usize>,
+    /// The repeat of the policy from that start, each with its own seed
+    /// (the physical protocol; absent in Table I's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub repeat: Option<usize>,
     /// Whether a grasp succeeded within the horizon.
     pub success: bool,
     /// Camera moves after the initial view (alignments beyond psi included).

@@ -84,6 +84,7 @@ pub fn run(args: Args) -> Result<()> {
                 shard: (0, 1),
                 occluder_poses: args.occluders,
                 feasible_only: !args.all_scenes,
+                protocol: Default::default(),
             };
             (0..args.count)
                 .map(|k| -> Result<(String, SimScene)> {
