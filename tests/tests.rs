@@ -7,6 +7,7 @@ mod environment;
 mod grasp;
 mod grasp_planners;
 mod meshes;
+mod physical;
 
 #[cfg(feature = "native")]
 mod contour;

@@ -41,11 +41,17 @@ fn method_note(options: &BootstrapOptions) -> String {
     )
 }
 
+/// The note under a table with cells of the physical protocol.
+const PER_START_NOTE: &str = "Cells of the physical protocol (Table II): medians, IQRs and intervals are over one value per starting view, the mean steps (distance) of that start's successful repeats, as the paper averages AVPLUG's 3 runs per start; GridSearch runs once per start. Success counts every rollout. The paper's column there is its Table II.\n";
+
 /// Summarises `rows` and writes the summary files and figures into `dir`.
 pub fn write_report(dir: &Path, rows: &[RolloutRow], options: &BootstrapOptions) -> Result<Report> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let summary = summarize_with(rows, options)?;
-    let markdown = format!("{}\n{}", to_markdown(&summary), method_note(options));
+    let mut markdown = format!("{}\n{}", to_markdown(&summary), method_note(options));
+    if summary.iter().any(|r| r.per_start) {
+        markdown.push_str(PER_START_NOTE);
+    }
     let json = serde_json::to_string_pretty(&SummaryFile { cells: &summary, profile: profile(rows) })
         .map_err(|e| Error::invalid("summary", e.to_string()))?;
     let mut summary_files = Vec::new();

@@ -57,6 +57,16 @@ pub struct SummaryRow {
     pub attempts_mean: f64,
     /// The paper's (median steps, IQR steps, median distance, IQR distance), if it reports this cell.
     pub paper: Option<[f64; 4]>,
+    /// Whether the medians, IQRs and intervals are over one value per
+    /// starting view, the mean of its successful repeats (the physical
+    /// protocol, as the paper averages AVPLUG's three runs per start),
+    /// rather than over the successful rollouts themselves.
+    #[serde(default)]
+    pub per_start: bool,
+    /// Values the medians are over: successful rollouts, or starts with a
+    /// successful repeat when `per_start`.
+    #[serde(default)]
+    pub sample_size: usize,
 }
 
 impl SummaryRow {
@@ -106,6 +116,37 @@ pub fn paper_table_i(env: &str, tier: u32, policy: &str) -> Option<[f64; 4]> {
     rows.iter().find(|r| r.0 == env && r.1 == tier && r.2 == policy).map(|r| r.3)
 }
 
+/// The paper's numbers for a cell: Table II for the `robot` environment
+/// (the physical protocol), Table I otherwise.
+pub fn paper_reference(env: &str, tier: u32, policy: &str) -> Option<[f64; 4]> {
+    if env == crate::scene::EnvironmentKind::Robot.name() {
+        crate::experiment::physical::paper_table_ii(tier, policy)
+    } else {
+        paper_table_i(env, tier, policy)
+    }
+}
+
+/// A cell's (steps, distance) samples over its successful rows: one value
+/// per row, or, when the rows carry a starting view, one per (scene, start)
+/// with a success: the mean over that start's successful repeats.
+fn cell_samples(ok: &[&&RolloutRow]) -> (Vec<f64>, Vec<f64>, bool) {
+    if ok.iter().all(|r| r.start.is_none()) {
+        return (ok.iter().map(|r| r.steps as f64).collect(), ok.iter().map(|r| r.distance_m).collect(), false);
+    }
+    let mut groups: Vec<((usize, Option<usize>), Vec<&RolloutRow>)> = Vec::new();
+    for r in ok {
+        let k = (r.scene_index, r.start);
+        match groups.iter_mut().find(|g| g.0 == k) {
+            Some(g) => g.1.push(r),
+            None => groups.push((k, vec![r])),
+        }
+    }
+    let mean = |g: &[&RolloutRow], f: fn(&RolloutRow) -> f64| g.iter().map(|r| f(r)).sum::<f64>() / g.len() as f64;
+    let steps = groups.iter().map(|g| mean(&g.1, |r| r.steps as f64)).collect();
+    let distances = groups.iter().map(|g| mean(&g.1, |r| r.distance_m)).collect();
+    (steps, distances, true)
+}
+
 /// Groups rows by (env, tier, policy), in first-seen order of env and
 /// policy and increasing tier, with bootstrap intervals of the default
 /// [`BootstrapOptions`] (seed 0).
@@ -143,8 +184,7 @@ fn summarize_rows(rows: &[RolloutRow], options: &BootstrapOptions) -> Vec<Summar
             let cell: Vec<&RolloutRow> =
                 rows.iter().filter(|r| r.env == env && r.tier == tier && r.policy == policy).collect();
             let ok: Vec<&&RolloutRow> = cell.iter().filter(|r| r.success).collect();
-            let steps: Vec<f64> = ok.iter().map(|r| r.steps as f64).collect();
-            let distances: Vec<f64> = ok.iter().map(|r| r.distance_m).collect();
+            let (steps, distances, per_start) = cell_samples(&ok);
             let (steps_median, steps_iqr) = median_iqr(steps.clone());
             let (distance_median, distance_iqr) = median_iqr(distances.clone());
             let ci = |sample: &[f64], metric: &str| {
@@ -158,7 +198,9 @@ fn summarize_rows(rows: &[RolloutRow], options: &BootstrapOptions) -> Vec<Summar
             let mut plan: Vec<f64> = cell.iter().map(|r| r.planning_ms).collect();
             plan.sort_by(f64::total_cmp);
             SummaryRow {
-                paper: paper_table_i(&env, tier, &policy),
+                paper: paper_reference(&env, tier, &policy),
+                per_start,
+                sample_size: steps.len(),
                 rollouts: cell.len(),
                 successes: ok.len(),
                 steps_median,
@@ -231,13 +273,13 @@ pub fn to_markdown(rows: &[SummaryRow]) -> String {
 /// The table as CSV.
 pub fn to_csv(rows: &[SummaryRow]) -> String {
     let mut s = String::from(
-        "env,tier,policy,rollouts,successes,success_rate,steps_median,steps_iqr,distance_median_m,distance_iqr_m,attempts_mean,planning_ms_mean,planning_ms_p95,paper_steps_median,paper_steps_iqr,paper_distance_median_m,paper_distance_iqr_m,steps_median_lo,steps_median_hi,distance_median_lo_m,distance_median_hi_m\n",
+        "env,tier,policy,rollouts,successes,success_rate,steps_median,steps_iqr,distance_median_m,distance_iqr_m,attempts_mean,planning_ms_mean,planning_ms_p95,paper_steps_median,paper_steps_iqr,paper_distance_median_m,paper_distance_iqr_m,steps_median_lo,steps_median_hi,distance_median_lo_m,distance_median_hi_m,per_start,sample_size\n",
     );
     let o = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
     for r in rows {
         let p = |i: usize| r.paper.map_or(String::new(), |p| format!("{}", p[i]));
         s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.env,
             r.tier,
             r.policy,
@@ -258,7 +300,9 @@ pub fn to_csv(rows: &[SummaryRow]) -> String {
             o(r.steps_median_lo),
             o(r.steps_median_hi),
             o(r.distance_median_lo),
-            o(r.distance_median_hi)
+            o(r.distance_median_hi),
+            r.per_start,
+            r.sample_size
         ));
     }
     s

@@ -1,4 +1,5 @@
-//! `avplug experiment`: the paper's Table I from one command.
+//! `avplug experiment`: the paper's Table I (or, with `--protocol physical`,
+//! its Table II's protocol in simulation) from one command.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -7,16 +8,37 @@ use anyhow::{bail, Context, Result};
 use avplug::experiment::batch::{run_batch, BatchSpec, Progress, SceneSource};
 use avplug::experiment::bootstrap::BootstrapOptions;
 use avplug::experiment::merge::{read_spec, write_spec, SpecFile, ROWS_FILE};
+use avplug::experiment::physical::{physical_batch, physical_setup, ProtocolKind, PAPER_REPEATS, PAPER_STARTS};
 use avplug::experiment::report::{write_report, Report};
 use avplug::experiment::runner::PolicyKind;
 use avplug::experiment::RolloutRow;
 use avplug::scene::{EnvironmentKind, PoseDraw};
+use avplug::sensor::color::HsvDetector;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 
 /// Arguments of `avplug experiment`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Environments (comma-separated): tabletop, counter.
+    /// Which of the paper's protocols: `table1` (simulated scenes, each
+    /// policy once per scene) or `physical` (Table II's robot experiment in
+    /// simulation: the `robot` environment, one scene per tier, --starts
+    /// starting views each, GridSearch once and AVPLUG --repeats times per
+    /// start, the robot's depth grasp planner and point-cloud check, depth
+    /// noise and the HSV target detector; --envs, --policies, --rollouts,
+    /// --target-detector do not apply).
+    #[arg(long, value_enum, default_value = "table1")]
+    protocol: ProtocolKind,
+    /// Starting views per scene (physical protocol).
+    #[arg(long, default_value_t = PAPER_STARTS)]
+    starts: usize,
+    /// AVPLUG's runs per start, each with its own seed (physical protocol).
+    #[arg(long, default_value_t = PAPER_REPEATS)]
+    repeats: usize,
+    /// Exact depth instead of the sensor noise model (physical protocol; an
+    /// ablation, not the paper's setting).
+    #[arg(long)]
+    exact_depth: bool,
+    /// Environments (comma-separated): tabletop, counter, robot.
     #[arg(long, value_delimiter = ',', default_value = "tabletop,counter")]
     envs: Vec<EnvironmentKind>,
     /// The paper's tiers (comma-separated).
@@ -102,17 +124,41 @@ pub fn run(args: Args) -> Result<()> {
         Some(path) => SceneSource::Objects(path.clone()),
         None => SceneSource::Tiers(args.tiers.clone()),
     };
-    let spec = BatchSpec {
-        envs: args.envs.clone(),
-        scenes,
-        policies: args.policies.clone(),
-        rollouts: args.rollouts,
-        seed: args.seed,
-        shard: parse_shard(&args.shard)?,
-        occluder_poses: args.occluders,
-        feasible_only: !args.all_scenes,
+    let (spec, setup) = match args.protocol {
+        ProtocolKind::Table1 => {
+            let spec = BatchSpec {
+                envs: args.envs.clone(),
+                scenes,
+                policies: args.policies.clone(),
+                rollouts: args.rollouts,
+                seed: args.seed,
+                shard: parse_shard(&args.shard)?,
+                occluder_poses: args.occluders,
+                feasible_only: !args.all_scenes,
+                protocol: Default::default(),
+            };
+            (spec, args.setup.setup()?)
+        }
+        ProtocolKind::Physical => {
+            if args.objects.is_some() {
+                bail!("--protocol physical runs the paper's tiers; --objects is for --protocol table1");
+            }
+            if args.starts == 0 || args.repeats == 0 {
+                bail!("--starts and --repeats must be at least 1");
+            }
+            let spec = BatchSpec {
+                occluder_poses: args.occluders,
+                feasible_only: !args.all_scenes,
+                ..physical_batch(args.tiers.clone(), args.seed, parse_shard(&args.shard)?, args.starts, args.repeats)
+            };
+            let detector = HsvDetector::with_range(args.setup.target_hsv);
+            let mut setup = physical_setup(args.setup.setup()?, detector);
+            if args.exact_depth {
+                setup.depth_noise = None;
+            }
+            (spec, setup)
+        }
     };
-    let setup = args.setup.setup()?;
     let bootstrap = BootstrapOptions { resamples: args.bootstrap, ..BootstrapOptions::with_seed(args.seed) };
     bootstrap.check()?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;

@@ -12,6 +12,15 @@ use avplug::scene::SimScene;
 
 use crate::setup::{Pair, PairParser};
 
+/// Which grasp pipeline a rollout runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Pipeline {
+    /// The simulation's (Table I).
+    Simulation,
+    /// The physical robot's (Table II's protocol).
+    Robot,
+}
+
 /// Arguments of `avplug rollout`.
 #[derive(clap::Args)]
 pub struct Args {
@@ -39,6 +48,11 @@ pub struct Args {
     export_steps: Vec<usize>,
     #[command(flatten)]
     setup: crate::setup::SetupArgs,
+    /// The world's pipeline: `simulation` (the grasp oracle, as Table I) or
+    /// `robot` (the physical protocol's: the depth grasp planner with the
+    /// point-cloud check, depth noise, the HSV target detector and q > 0.8).
+    #[arg(long, value_enum, default_value = "simulation")]
+    pipeline: Pipeline,
     /// Print the result as JSON instead of the log.
     #[arg(long)]
     json: bool,
@@ -115,7 +129,13 @@ fn describe(r: &StepRecord) -> String {
 
 pub fn run(args: Args) -> Result<()> {
     let kind = args.policy;
-    let setup = args.setup.setup()?;
+    let setup = match args.pipeline {
+        Pipeline::Simulation => args.setup.setup()?,
+        Pipeline::Robot => avplug::experiment::physical::physical_setup(
+            args.setup.setup()?,
+            avplug::sensor::color::HsvDetector::with_range(args.setup.target_hsv),
+        ),
+    };
     let sim = SimScene::load(&args.scene, setup.backends.backends()?.ray_casters)?;
     let target = prepare_target(&sim, &setup)?;
     if let Some(dir) = &args.export_map {
