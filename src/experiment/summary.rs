@@ -126,25 +126,27 @@ pub fn paper_reference(env: &str, tier: u32, policy: &str) -> Option<[f64; 4]> {
     }
 }
 
-/// A cell's (steps, distance) samples over its successful rows: one value
-/// per row, or, when the rows carry a starting view, one per (scene, start)
-/// with a success: the mean over that start's successful repeats.
-fn cell_samples(ok: &[&&RolloutRow]) -> (Vec<f64>, Vec<f64>, bool) {
-    if ok.iter().all(|r| r.start.is_none()) {
-        return (ok.iter().map(|r| r.steps as f64).collect(), ok.iter().map(|r| r.distance_m).collect(), false);
+/// A cell's (steps, distance) samples over its successful rows `ok`: one
+/// value per row, or, `per_start` (the cell's rows carry starting views),
+/// one per (scene, start) with a success: the mean over that start's
+/// successful repeats.
+fn cell_samples(ok: &[&&RolloutRow], per_start: bool) -> (Vec<f64>, Vec<f64>) {
+    if !per_start {
+        return (ok.iter().map(|r| r.steps as f64).collect(), ok.iter().map(|r| r.distance_m).collect());
     }
-    let mut groups: Vec<((usize, Option<usize>), Vec<&RolloutRow>)> = Vec::new();
+    let mut starts: Vec<(usize, Option<usize>)> = Vec::new();
     for r in ok {
-        let k = (r.scene_index, r.start);
-        match groups.iter_mut().find(|g| g.0 == k) {
-            Some(g) => g.1.push(r),
-            None => groups.push((k, vec![r])),
+        if !starts.contains(&(r.scene_index, r.start)) {
+            starts.push((r.scene_index, r.start));
         }
     }
-    let mean = |g: &[&RolloutRow], f: fn(&RolloutRow) -> f64| g.iter().map(|r| f(r)).sum::<f64>() / g.len() as f64;
-    let steps = groups.iter().map(|g| mean(&g.1, |r| r.steps as f64)).collect();
-    let distances = groups.iter().map(|g| mean(&g.1, |r| r.distance_m)).collect();
-    (steps, distances, true)
+    let mean = |k: &(usize, Option<usize>), f: fn(&RolloutRow) -> f64| {
+        let group: Vec<f64> = ok.iter().filter(|r| (r.scene_index, r.start) == *k).map(|r| f(r)).collect();
+        group.iter().sum::<f64>() / group.len() as f64
+    };
+    let steps = starts.iter().map(|k| mean(k, |r| r.steps as f64)).collect();
+    let distances = starts.iter().map(|k| mean(k, |r| r.distance_m)).collect();
+    (steps, distances)
 }
 
 /// Groups rows by (env, tier, policy), in first-seen order of env and
@@ -184,7 +186,8 @@ fn summarize_rows(rows: &[RolloutRow], options: &BootstrapOptions) -> Vec<Summar
             let cell: Vec<&RolloutRow> =
                 rows.iter().filter(|r| r.env == env && r.tier == tier && r.policy == policy).collect();
             let ok: Vec<&&RolloutRow> = cell.iter().filter(|r| r.success).collect();
-            let (steps, distances, per_start) = cell_samples(&ok);
+            let per_start = cell.iter().any(|r| r.start.is_some());
+            let (steps, distances) = cell_samples(&ok, per_start);
             let (steps_median, steps_iqr) = median_iqr(steps.clone());
             let (distance_median, distance_iqr) = median_iqr(distances.clone());
             let ci = |sample: &[f64], metric: &str| {
