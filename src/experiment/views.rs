@@ -42,7 +42,8 @@ pub struct ViewVerdict {
 pub enum InitialViewDraw {
     /// Uniformly from the grid views.
     Uniform,
-    /// Uniformly from the grid views that are not graspable: the target is
+    /// Uniformly from the grid views that are not graspable (judged with the
+    /// rollouts' grasp planner, [`ViewJudge::with_pipeline`]): the target is
     /// occluded (or its visible part ungraspable) when the search starts, the
     /// setting the paper's task describes. When every view is graspable the
     /// draw falls back to uniform.
@@ -64,8 +65,9 @@ pub struct ViewJudge<'a> {
     threshold: f64,
     psi_deg: f64,
     /// The target's good grasps placed in the scene, each with the ground
-    /// truth's verdict once a view has needed it.
-    good: Vec<(SuctionGrasp, Option<bool>)>,
+    /// truth's verdict once a view has needed it; `None` when the grasp
+    /// planner's grasps are not the grasp set's (the robot's depth planner).
+    good: Option<Vec<(SuctionGrasp, Option<bool>)>>,
 }
 
 impl<'a> ViewJudge<'a> {
@@ -75,8 +77,22 @@ impl<'a> ViewJudge<'a> {
     ) -> Result<Self> {
         // The oracle judges by geometry ids: a colour detector would change nothing.
         let world = SimWorld::with_true_mask(sim, obstacles, target, setup)?;
-        let good = world.placed_good_grasps().into_iter().map(|g| (g, None)).collect();
+        let good = Some(world.placed_good_grasps().into_iter().map(|g| (g, None)).collect());
         Ok(ViewJudge { world, threshold: setup.planner.quality_threshold, psi_deg: setup.planner.psi_deg, good })
+    }
+
+    /// A judge that sees what the rollouts' pipeline sees: with the robot's
+    /// grasp planner, its grasps on the detector's mask and noisy depth
+    /// (noise drawn from `seed`); with the oracle, the judge of [`ViewJudge::new`].
+    pub fn with_pipeline(
+        sim: &'a SimScene, obstacles: &'a dyn crate::render::RayCaster, setup: &RolloutSetup, target: &TargetKnowledge,
+        seed: u64,
+    ) -> Result<Self> {
+        if setup.grasp_planner.is_oracle() {
+            return Self::new(sim, obstacles, setup, target);
+        }
+        let world = SimWorld::for_setup(sim, obstacles, target, setup)?.with_noise_seed(seed);
+        Ok(ViewJudge { world, threshold: setup.planner.quality_threshold, psi_deg: setup.planner.psi_deg, good: None })
     }
 
     /// The verdict on `view`.
@@ -122,10 +138,12 @@ impl ViewJudge<'_> {
     /// ground truth finds clear lies within psi of `view`'s axis: only such
     /// a view can be graspable, or give GridSearch a grasp that succeeds.
     /// Nothing is rendered; each grasp is judged by the ground truth once,
-    /// when a view first needs it.
+    /// when a view first needs it. With a grasp planner whose grasps are not
+    /// the grasp set's (the robot's), every view can be.
     pub fn near_clear_grasp(&mut self, view: &View) -> Result<bool> {
-        for k in 0..self.good.len() {
-            let (g, verdict) = self.good[k];
+        let Some(good) = self.good.as_mut() else { return Ok(true) };
+        for k in 0..good.len() {
+            let (g, verdict) = good[k];
             if crate::planner::grasps::axis_angle_deg(view, &g.approach) > self.psi_deg {
                 continue;
             }
@@ -134,7 +152,7 @@ impl ViewJudge<'_> {
                 Some(c) => c,
                 None => {
                     let c = self.world.attempt(&g, view)?.success;
-                    self.good[k].1 = Some(c);
+                    good[k].1 = Some(c);
                     c
                 }
             };
@@ -197,6 +215,10 @@ pub fn feasible_view(
 ) -> Result<Option<View>> {
     let obstacles = sim.obstacle_caster()?;
     let mut judge = ViewJudge::new(sim, obstacles, setup, target)?;
+    if !setup.grasp_planner.is_oracle() {
+        // The robot's grasps are not the grasp set's: no view is ruled out beforehand.
+        judge.good = None;
+    }
     let mut world = SimWorld::for_setup(sim, obstacles, target, setup)?;
     let mut tried = 0;
     for v in reachable_grid_views(sim, setup, initial)? {
@@ -264,7 +286,7 @@ pub fn draw_initial_view(
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x0cc1_0ded);
     views.shuffle(&mut rng);
     let obstacles = sim.obstacle_caster()?;
-    let mut judge = ViewJudge::new(sim, obstacles, setup, target)?;
+    let mut judge = ViewJudge::with_pipeline(sim, obstacles, setup, target, seed)?;
     for v in views {
         if !judge.graspable(&v)? {
             return Ok(InitialView { view: v, occluded: true });
