@@ -399,3 +399,37 @@ fn experiment_profile_sums_the_stages_of_its_rows() {
     let sampled: Vec<f64> = rows.iter().map(|r| r["profile"]["sampling_ms"].as_f64().unwrap()).collect();
     assert!(sampled.iter().filter(|&&ms| ms > 0.0).count() == 1, "{sampled:?}");
 }
+
+/// The shelf runs as an experiment environment: both policies, views from its
+/// bounds only, and the summary says that the paper has no numbers for it.
+#[test]
+#[cfg(feature = "native")]
+fn a_shelf_experiment_runs_from_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let args =
+        ["experiment", "--envs", "shelf", "--tiers", "2", "--rollouts", "1", "--seed", "3", "--quiet", "--out", out];
+    let stdout = ok(&avplug(&args));
+    for policy in ["avplug", "gridsearch"] {
+        let row = stdout.lines().find(|l| l.starts_with(&format!("| shelf | 2 | {policy} |"))).unwrap_or_else(|| {
+            panic!("no shelf row for {policy}: {stdout}");
+        });
+        assert!(row.contains("| – |"), "the paper has no shelf numbers: {row}");
+    }
+    assert!(stdout.contains("The paper reports no numbers for shelf tier 2"), "{stdout}");
+    let rows: Vec<serde_json::Value> = std::fs::read_to_string(dir.path().join("rollouts.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), 2);
+    let bounds = avplug::geometry::ViewBounds::SHELF;
+    for r in &rows {
+        assert_eq!(r["env"], "shelf");
+        let v = &r["initial_view_deg"];
+        let angles = SphericalAngles { polar_deg: v[0].as_f64().unwrap(), azimuth_deg: v[1].as_f64().unwrap() };
+        assert!(bounds.contains(angles), "initial view {v} outside the shelf's bounds");
+    }
+    let csv = std::fs::read_to_string(dir.path().join("summary.csv")).unwrap();
+    assert!(csv.lines().skip(1).all(|l| l.starts_with("shelf,2,") && l.contains(",,,,")), "{csv}");
+}

@@ -1,8 +1,11 @@
-//! The environments: the tabletop and the counter with its cabinet and back wall.
+//! The environments: the tabletop, the counter with its cabinet and back wall,
+//! and the shelf bay with its boards.
 
 use avplug::geometry::{SphericalAngles, ViewBounds, ViewSphere};
+use avplug::grasp::gripper::{GroundTruthChecker, GroundTruthParams, ToolModel};
 use avplug::render::bvh::MeshRayCaster;
 use avplug::render::Ray;
+use avplug::scene::environment::{box_mesh, SHELF_BOARD_CLEARANCE, SHELF_BOARD_THICKNESS, SHELF_CAMERA_CLEARANCE};
 use avplug::scene::{Environment, EnvironmentKind};
 use nalgebra::{Point3, Vector3};
 
@@ -60,4 +63,105 @@ fn counter_cabinet_blocks_exactly_the_views_above_its_bounds() {
     // The back wall stands behind the worksurface (the -x side).
     let hit = caster.intersect_one(&Ray::new(Point3::new(0.0, 0.0, 0.1), -Vector3::x())).unwrap();
     assert!((hit.distance - 0.25).abs() < 1e-9, "wall at x = {}", -hit.distance);
+}
+
+/// Every camera position of the shelf's bounds: the 5 deg grid and a finer
+/// 1 deg one that reaches the bounds' edges and corners.
+fn shelf_camera_positions(env: &Environment) -> Vec<(SphericalAngles, Point3<f64>)> {
+    let sphere = ViewSphere::new(env.sphere_radius).unwrap();
+    let mut angles: Vec<SphericalAngles> = env.view_bounds.grid(5.0).unwrap().into_iter().flatten().collect();
+    angles.extend(env.view_bounds.grid(1.0).unwrap().into_iter().flatten());
+    angles.into_iter().map(|a| (a, sphere.point(a))).collect()
+}
+
+#[test]
+fn shelf_views_are_outside_its_boards_and_the_tool_reaches_into_the_bay() {
+    let env = Environment::new(EnvironmentKind::Shelf);
+    assert_eq!(env.view_bounds, ViewBounds::SHELF);
+    let bay = env.shelf_bay();
+    let caster = env_caster(EnvironmentKind::Shelf);
+    // The grid GridSearch sweeps: 7 polar rows of 17 azimuths.
+    let grid = env.view_bounds.grid(5.0).unwrap();
+    assert_eq!((grid.len(), grid[0].len()), (7, 17));
+    // A tiny stand-in target; the check below is of the environment alone.
+    let target = box_mesh([-0.3, -0.3, 0.6], [-0.29, -0.29, 0.61]);
+    let params = GroundTruthParams { extraction_lift_m: 0.0, shaft_clears_target: false, ..Default::default() };
+    let checker = GroundTruthChecker::new(&caster, &target, ToolModel::default(), params).unwrap();
+    let contacts = [Point3::new(0.0, 0.0, 0.03), Point3::new(0.0, 0.0, 0.11), Point3::new(0.0, 0.0, 0.2)];
+    for (a, p) in shelf_camera_positions(&env) {
+        // In front of the opening, between the floor and the board above.
+        assert!(p.x >= bay.front_x + SHELF_CAMERA_CLEARANCE - 1e-9, "{a:?}: camera at x = {} m", p.x);
+        assert!(
+            p.z >= -1e-9 && p.z <= bay.underside_z - SHELF_BOARD_CLEARANCE + 1e-9,
+            "{a:?}: camera at z = {} m",
+            p.z
+        );
+        // Rays from the camera in every direction do not start inside a
+        // board: a point inside a closed box sees its inside faces.
+        for d in [Vector3::x(), -Vector3::x(), Vector3::y(), -Vector3::y(), Vector3::z(), -Vector3::z()] {
+            if let Some(hit) = caster.intersect_one(&Ray::new(p, d)) {
+                assert!(hit.normal.dot(&d) < 0.0, "{a:?}: camera inside a board (hit along {d:?})");
+            }
+        }
+        // The tool (cup and shaft, 15 mm radius) along the approach from the
+        // camera to the bay's middle clears every board.
+        for c in &contacts {
+            let verdict = checker.check(c, &(c - p)).unwrap();
+            assert_eq!(verdict.approach_blocked, 0, "{a:?}: the tool toward {c:?} meets a board");
+        }
+    }
+}
+
+#[test]
+fn a_ray_through_a_shelf_board_is_blocked() {
+    let env = Environment::new(EnvironmentKind::Shelf);
+    let bay = env.shelf_bay();
+    let caster = env_caster(EnvironmentKind::Shelf);
+    let b = SHELF_BOARD_THICKNESS;
+    let first_hit = |from: Point3<f64>, dir: Vector3<f64>| caster.intersect_one(&Ray::new(from, dir)).unwrap().distance;
+    // From above, the board's top; from inside the bay, each wall's inner face.
+    assert!((first_hit(Point3::new(0.0, 0.0, 1.0), -Vector3::z()) - (1.0 - bay.underside_z - b)).abs() < 1e-9);
+    let inside = Point3::new(0.0, 0.0, 0.1);
+    assert!((first_hit(inside, Vector3::z()) - (bay.underside_z - 0.1)).abs() < 1e-9);
+    assert!((first_hit(inside, Vector3::y()) - bay.side_y).abs() < 1e-9);
+    assert!((first_hit(inside, -Vector3::y()) - bay.side_y).abs() < 1e-9);
+    assert!((first_hit(inside, -Vector3::x()) + bay.back_x).abs() < 1e-9);
+    // Out through the opening nothing is in the way.
+    assert!(caster.intersect_one(&Ray::new(inside, Vector3::x())).is_none());
+    // A view from above the bounds looks at the bay's back through the board above.
+    let back = Point3::new(-0.15, 0.0, 0.1);
+    assert!(caster.occluded_one(&Ray::segment(sphere_point(30.0, 0.0), back)));
+    assert!(!caster.occluded_one(&Ray::segment(sphere_point(60.0, 0.0), back)));
+    // From the widest allowed azimuth the near side wall hides the near back
+    // corner; the far back corner is seen through the opening.
+    let camera = sphere_point(75.0, 40.0);
+    assert!(caster.occluded_one(&Ray::segment(camera, Point3::new(-0.18, 0.18, 0.05))));
+    assert!(!caster.occluded_one(&Ray::segment(camera, Point3::new(-0.18, -0.18, 0.05))));
+    // Beyond the bounds the line of sight to the centre runs into a side wall.
+    let wide = sphere_point(75.0, 60.0);
+    let to_centre = (Point3::new(0.0, 0.0, 0.05) - wide).normalize();
+    let hit = caster.intersect_one(&Ray::new(wide, to_centre)).unwrap();
+    let at = wide + to_centre * hit.distance;
+    assert!((at.y - (bay.side_y + b)).abs() < 1e-9, "hit at {at:?}, not on the +y wall's outer face");
+}
+
+#[test]
+fn shelf_bounds_that_put_the_camera_at_a_board_are_refused() {
+    let with = |polar: [f64; 2], azimuth: [f64; 2]| Environment {
+        view_bounds: ViewBounds { polar_deg: polar, azimuth_deg: azimuth },
+        ..Environment::new(EnvironmentKind::Shelf)
+    };
+    assert!(with([60.0, 90.0], [-40.0, 40.0]).validate().is_ok());
+    let refused = |env: Environment, needle: &str| {
+        let e = env.validate().unwrap_err().to_string();
+        assert!(e.contains(needle), "no {needle:?} in {e}");
+    };
+    refused(with([60.0, 90.0], [-60.0, 60.0]), "side wall");
+    refused(with([60.0, 100.0], [-40.0, 40.0]), "(0, 90]");
+    refused(with([0.0, 90.0], [-40.0, 40.0]), "(0, 90]");
+    refused(with([60.0, 90.0], [-90.0, 0.0]), "(-90, 90)");
+    let small = Environment { sphere_radius: 0.35, ..Environment::new(EnvironmentKind::Shelf) };
+    refused(small, "front face");
+    // The same rules hold for the scene sampler and the render.
+    assert!(with([60.0, 90.0], [-60.0, 60.0]).pieces().is_err());
 }

@@ -170,3 +170,54 @@ fn upright_clutter_stands_and_the_target_keeps_its_stable_pose() {
         }
     }
 }
+
+#[test]
+fn sampled_shelf_scenes_keep_every_object_inside_the_bay() {
+    use avplug::scene::PoseDraw;
+    let env = Environment::new(EnvironmentKind::Shelf);
+    let bay = env.shelf_bay();
+    let headroom = env.headroom().expect("the board above bounds the shelf");
+    assert!(headroom < bay.underside_z);
+    let inside = |scene: &Scene, what: &str| {
+        for o in &scene.objects {
+            let (lo, hi) = o.world_mesh().bounds();
+            assert!(
+                lo.x > bay.back_x && hi.x < bay.front_x && lo.y > -bay.side_y && hi.y < bay.side_y,
+                "{what}: {} reaches past the bay's walls or opening: {lo:?} {hi:?}",
+                o.label
+            );
+            assert!(lo.z > -1e-9 && hi.z <= headroom + 1e-9, "{what}: {} spans z {} to {}", o.label, lo.z, hi.z);
+        }
+    };
+    for tier in 1..=3 {
+        for (seed, poses) in [(0, PoseDraw::Upright), (1, PoseDraw::Stable), (2, PoseDraw::Upright)] {
+            let options = SamplerOptions { occluder_poses: poses, ..SamplerOptions::default() };
+            let file = sample_scene(&env, &ObjectSet::tier(tier).unwrap(), seed, &options).unwrap();
+            let scene = Scene::from_file(file, Path::new(""), Path::new("sampled")).unwrap();
+            assert_eq!(scene.objects.len(), 10);
+            inside(&scene, &format!("tier {tier} seed {seed}"));
+        }
+    }
+    // A post 0.32 m tall stands on the tabletop but must lie down under the
+    // board; a 0.32 m cube fits under it in no pose.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("tall.toml");
+    write(&path, "[[objects]]\nbuiltin = \"lightbulb\"\ntarget = true\n[[objects]]\nbox = [0.06, 0.06, 0.32]\n");
+    let set = ObjectSet::read(&path).unwrap();
+    let options = SamplerOptions { occluder_poses: PoseDraw::Upright, ..SamplerOptions::default() };
+    let top = |env: &Environment| {
+        let file = sample_scene(env, &set, 3, &options).unwrap();
+        let scene = Scene::from_file(file, Path::new(""), Path::new("tall")).unwrap();
+        if env.kind == EnvironmentKind::Shelf {
+            inside(&scene, "the tall post");
+        }
+        scene.objects[1].world_mesh().bounds().1.z
+    };
+    assert!((top(&Environment::new(EnvironmentKind::Tabletop)) - 0.32).abs() < 1e-9);
+    assert!((top(&env) - 0.06).abs() < 1e-9);
+    write(&path, "[[objects]]\nbuiltin = \"lightbulb\"\ntarget = true\n[[objects]]\nbox = [0.32, 0.32, 0.32]\n");
+    let set = ObjectSet::read(&path).unwrap();
+    assert!(sample_scene(&Environment::new(EnvironmentKind::Tabletop), &set, 0, &options).is_ok());
+    let err = sample_scene(&env, &set, 0, &options).unwrap_err().to_string();
+    assert!(err.contains("taller than the shelf allows"), "{err}");
+}

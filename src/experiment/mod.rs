@@ -24,7 +24,7 @@ pub use world::{initial_view, workspace_of, SimWorld};
 /// One finished rollout, as a row of `rollouts.jsonl`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RolloutRow {
-    /// Environment ("tabletop", "counter").
+    /// Environment ("tabletop", "counter", "shelf").
     pub env: String,
     /// Tier (0 for a user object set).
     pub tier: u32,

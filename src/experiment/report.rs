@@ -41,11 +41,28 @@ fn method_note(options: &BootstrapOptions) -> String {
     )
 }
 
+/// The note on cells the paper has no numbers for (the shelf, own object
+/// sets), or nothing when it has them all.
+fn unreported_note(summary: &[SummaryRow]) -> String {
+    let mut cells: Vec<String> = Vec::new();
+    for r in summary.iter().filter(|r| r.paper.is_none()) {
+        let cell = if r.tier == 0 { format!("{}, own objects", r.env) } else { format!("{} tier {}", r.env, r.tier) };
+        if !cells.contains(&cell) {
+            cells.push(cell);
+        }
+    }
+    if cells.is_empty() {
+        String::new()
+    } else {
+        format!("The paper reports no numbers for {}: its column shows – there.\n", cells.join(", "))
+    }
+}
+
 /// Summarises `rows` and writes the summary files and figures into `dir`.
 pub fn write_report(dir: &Path, rows: &[RolloutRow], options: &BootstrapOptions) -> Result<Report> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let summary = summarize_with(rows, options)?;
-    let markdown = format!("{}\n{}", to_markdown(&summary), method_note(options));
+    let markdown = format!("{}\n{}{}", to_markdown(&summary), method_note(options), unreported_note(&summary));
     let json = serde_json::to_string_pretty(&SummaryFile { cells: &summary, profile: profile(rows) })
         .map_err(|e| Error::invalid("summary", e.to_string()))?;
     let mut summary_files = Vec::new();

@@ -91,6 +91,13 @@ impl ViewBounds {
     pub const TABLETOP: ViewBounds = ViewBounds { polar_deg: [0.0, 85.0], azimuth_deg: [-90.0, 90.0] };
     /// The paper's counter under a cabinet: polar [55, 85], azimuth [-90, 90].
     pub const COUNTER: ViewBounds = ViewBounds { polar_deg: [55.0, 85.0], azimuth_deg: [-90.0, 90.0] };
+    /// A shelf bay open toward +x (avplug's, the paper has no shelf): polar
+    /// [60, 90], azimuth [-40, 40]. Camera heights stay between the bay's
+    /// floor and its board above (0.33 m at the 0.6 m sphere); beyond 45 deg
+    /// of azimuth the line of sight to the bay's centre runs into a side
+    /// wall, and 40 deg leaves 28 mm to the wall's front edge
+    /// (`scene::environment`, docs/conventions.md §1).
+    pub const SHELF: ViewBounds = ViewBounds { polar_deg: [60.0, 90.0], azimuth_deg: [-40.0, 40.0] };
     /// The paper's physical robot: polar [45, 75], azimuth [-45, 45].
     pub const ROBOT: ViewBounds = ViewBounds { polar_deg: [45.0, 75.0], azimuth_deg: [-45.0, 45.0] };
 

@@ -12,7 +12,8 @@ use crate::Result;
 
 /// Colour (linear RGB in [0, 1], before shading) of part `part` of the
 /// geometry `id` when the target is `target_id`: the target in reds, the
-/// environment's pieces (top, back wall, cabinet) in wood and wall tones, the
+/// environment's pieces (top or shelf floor, back wall, then cabinet or the
+/// shelf's board above and side walls) in wood and wall tones, the
 /// other objects from an eight-colour palette, parts of one object in darker shades.
 pub fn base_colour(id: u32, target_id: u32, part: usize) -> [f64; 3] {
     const PALETTE: [[f64; 3]; 8] = [
@@ -31,7 +32,8 @@ pub fn base_colour(id: u32, target_id: u32, part: usize) -> [f64; 3] {
         return [0.9 * k, 0.08 * k, 0.08 * k];
     }
     if id == ENVIRONMENT_ID {
-        // Pieces: table or counter top, back wall, cabinet.
+        // Pieces: table, counter top or shelf floor; back wall; cabinet, or the
+        // shelf's board above and side walls.
         const PIECES: [[f64; 3]; 3] = [[0.78, 0.72, 0.62], [0.88, 0.88, 0.86], [0.62, 0.50, 0.40]];
         return PIECES[part.min(2)];
     }

@@ -13,6 +13,19 @@
 //!   every camera position on V with a polar angle below about 54.4 deg is
 //!   inside the cabinet: those views, and approaches from there, are blocked
 //!   by geometry, not only by the bounds. Allowed views see under it.
+//! - **Shelf**: one bay of a shelf unit, open toward +x: the bay's floor
+//!   board is the worksurface (top at z = 0), with a back wall at
+//!   x = -(worksurface/2 + 25 mm), side walls 25 mm beside the worksurface
+//!   and a board above; every board ends at the front face
+//!   x = worksurface/2 + 25 mm. The board above sits 30 mm (more than the
+//!   tool's radius) above the highest camera position the bounds allow, so
+//!   every camera height fits between the floor and that board, and an
+//!   approach from an allowed view, which never rises above the camera,
+//!   passes under it. The bounds (polar 60 to 90 deg, azimuth -40 to 40
+//!   deg) keep every camera position in front of the front face, and the
+//!   line of sight from each to the bay's centre passes the side walls'
+//!   front edges with room for the tool; [`Environment::validate`] refuses
+//!   bounds that do not.
 
 use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
@@ -29,25 +42,30 @@ pub enum EnvironmentKind {
     Tabletop,
     /// A counter with a back wall and a cabinet above: views from polar 55 to 85 deg.
     Counter,
+    /// A shelf bay open toward +x: views from polar 60 to 90 deg, azimuth -40 to 40 deg.
+    Shelf,
 }
 
 impl EnvironmentKind {
-    /// Both environments.
-    pub const ALL: [EnvironmentKind; 2] = [EnvironmentKind::Tabletop, EnvironmentKind::Counter];
+    /// Every environment.
+    pub const ALL: [EnvironmentKind; 3] = [EnvironmentKind::Tabletop, EnvironmentKind::Counter, EnvironmentKind::Shelf];
 
     /// The name scene files and the CLI use.
     pub fn name(self) -> &'static str {
         match self {
             EnvironmentKind::Tabletop => "tabletop",
             EnvironmentKind::Counter => "counter",
+            EnvironmentKind::Shelf => "shelf",
         }
     }
 
-    /// The paper's allowed views in this environment.
+    /// The paper's allowed views in this environment (the shelf's are
+    /// avplug's, see [`ViewBounds::SHELF`]).
     pub fn default_view_bounds(self) -> ViewBounds {
         match self {
             EnvironmentKind::Tabletop => ViewBounds::TABLETOP,
             EnvironmentKind::Counter => ViewBounds::COUNTER,
+            EnvironmentKind::Shelf => ViewBounds::SHELF,
         }
     }
 }
@@ -82,6 +100,36 @@ pub const DEFAULT_SPHERE_RADIUS: f64 = 0.6;
 pub const SLAB_THICKNESS: f64 = 0.04;
 /// Clearance between the highest allowed camera position and the cabinet's underside, metres.
 pub const CABINET_CLEARANCE: f64 = 0.005;
+/// Thickness of the shelf's boards and walls, metres.
+pub const SHELF_BOARD_THICKNESS: f64 = 0.02;
+/// Gap between the worksurface's edges and the shelf's walls and front face, metres.
+pub const SHELF_MARGIN: f64 = 0.025;
+/// Clearance between the highest allowed camera position and the shelf's
+/// board above, metres: more than the tool's radius (15 mm), so the tool
+/// passes under the board on every approach from an allowed view.
+pub const SHELF_BOARD_CLEARANCE: f64 = 0.03;
+/// Least distance of every allowed camera position in front of the shelf's
+/// front face, metres: the camera housing (15 mm radius) with as much again.
+pub const SHELF_CAMERA_CLEARANCE: f64 = 0.03;
+/// Least distance between a side wall's front edge and the line of sight
+/// from an allowed camera position to the bay's centre, metres: the tool's
+/// radius (15 mm) and 5 mm.
+pub const SHELF_SIGHT_CLEARANCE: f64 = 0.02;
+/// Gap objects keep below the board or cabinet above them, metres.
+pub const HEADROOM_GAP: f64 = 0.02;
+
+/// The shelf bay's interior, world frame: the box objects stand in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShelfBay {
+    /// x of the back wall's front face (the bay's back).
+    pub back_x: f64,
+    /// x of the front face, where the boards end (the opening).
+    pub front_x: f64,
+    /// |y| of the side walls' inner faces.
+    pub side_y: f64,
+    /// z of the board above's underside.
+    pub underside_z: f64,
+}
 
 impl Environment {
     /// `kind` with the paper's worksurface, sphere, view bounds and the default camera.
@@ -119,7 +167,85 @@ impl Environment {
         if self.kind == EnvironmentKind::Counter && self.view_bounds.polar_deg[0] <= 0.0 {
             return Err(Error::invalid("view bounds", "a counter's cabinet needs a minimum polar angle above 0 deg"));
         }
+        if self.kind == EnvironmentKind::Shelf {
+            self.validate_shelf_views()?;
+        }
         Ok(())
+    }
+
+    /// A shelf is seen only from in front of its opening and between its
+    /// boards: polar angles in (0, 90] deg, azimuths within (-90, 90) deg,
+    /// every allowed camera position at least [`SHELF_CAMERA_CLEARANCE`] in
+    /// front of the front face, and the line of sight from each to the bay's
+    /// centre at least [`SHELF_SIGHT_CLEARANCE`] inside the side walls'
+    /// front edges.
+    fn validate_shelf_views(&self) -> Result<()> {
+        let [t0, t1] = self.view_bounds.polar_deg;
+        let [f0, f1] = self.view_bounds.azimuth_deg;
+        if t0 <= 0.0 || t1 > 90.0 {
+            return Err(Error::invalid(
+                "view bounds",
+                format!("a shelf's polar range [{t0}, {t1}] must lie in (0, 90] deg: the camera stays between the floor and the board above"),
+            ));
+        }
+        if f0 <= -90.0 || f1 >= 90.0 {
+            return Err(Error::invalid(
+                "view bounds",
+                format!("a shelf's azimuth range [{f0}, {f1}] must lie within (-90, 90) deg: the opening faces +x"),
+            ));
+        }
+        // x = r sin(t) cos(f) is least at the smallest polar angle (t <= 90)
+        // and the largest |azimuth|.
+        let widest = f0.abs().max(f1.abs()).to_radians();
+        let nearest_x = self.sphere_radius * t0.to_radians().sin() * widest.cos();
+        let bay = self.shelf_bay();
+        if nearest_x < bay.front_x + SHELF_CAMERA_CLEARANCE {
+            return Err(Error::invalid(
+                "view bounds",
+                format!(
+                    "the shelf's allowed camera positions come within {:.3} m of its front face (x = {:.3} m), less than {SHELF_CAMERA_CLEARANCE} m: raise the minimum polar angle, narrow the azimuths or enlarge the sphere",
+                    nearest_x - bay.front_x,
+                    bay.front_x
+                ),
+            ));
+        }
+        // Seen from above, the line from a camera at azimuth f to the centre
+        // runs along (cos f, sin f); its distance to the front edge of the
+        // side wall on that side is side_y cos f - front_x sin |f|.
+        let sight = bay.side_y * widest.cos() - bay.front_x * widest.sin();
+        if sight < SHELF_SIGHT_CLEARANCE {
+            return Err(Error::invalid(
+                "view bounds",
+                format!(
+                    "from azimuth {:.1} deg the line of sight to the shelf's centre passes {:.3} m inside a side wall's front edge, less than {SHELF_SIGHT_CLEARANCE} m: narrow the azimuths",
+                    widest.to_degrees(),
+                    sight
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The shelf bay's interior for this worksurface, sphere and bounds
+    /// (whatever the kind; only the shelf builds it).
+    pub fn shelf_bay(&self) -> ShelfBay {
+        let [wx, wy] = self.worksurface;
+        ShelfBay {
+            back_x: -(wx / 2.0 + SHELF_MARGIN),
+            front_x: wx / 2.0 + SHELF_MARGIN,
+            side_y: wy / 2.0 + SHELF_MARGIN,
+            underside_z: self.sphere_radius * self.view_bounds.polar_deg[0].to_radians().cos() + SHELF_BOARD_CLEARANCE,
+        }
+    }
+
+    /// The height objects must stay below: the cabinet's or the board's
+    /// underside less [`HEADROOM_GAP`]; `None` with nothing above.
+    pub fn headroom(&self) -> Option<f64> {
+        match self.kind {
+            EnvironmentKind::Tabletop => None,
+            EnvironmentKind::Counter => Some(self.cabinet_underside() - HEADROOM_GAP),
+            EnvironmentKind::Shelf => Some(self.shelf_bay().underside_z - HEADROOM_GAP),
+        }
     }
 
     /// Height of the counter cabinet's underside: just above the highest
@@ -149,6 +275,18 @@ impl Environment {
                     ("counter", box_mesh([wall_x, -hy, -t], [reach, hy, 0.0])),
                     ("back wall", box_mesh([wall_x - 0.05, -hy, -t], [wall_x, hy, under + 0.4])),
                     ("cabinet", box_mesh([wall_x, -hy, under], [reach, hy, under + 0.3])),
+                ]
+            }
+            EnvironmentKind::Shelf => {
+                let ShelfBay { back_x, front_x, side_y, underside_z } = self.shelf_bay();
+                let b = SHELF_BOARD_THICKNESS;
+                let (outer_y, top) = (side_y + b, underside_z + b);
+                vec![
+                    ("shelf floor", box_mesh([back_x, -outer_y, -b], [front_x, outer_y, 0.0])),
+                    ("back wall", box_mesh([back_x - b, -outer_y, -b], [back_x, outer_y, top])),
+                    ("board above", box_mesh([back_x, -outer_y, underside_z], [front_x, outer_y, top])),
+                    ("side wall -y", box_mesh([back_x, -outer_y, 0.0], [front_x, -side_y, underside_z])),
+                    ("side wall +y", box_mesh([back_x, side_y, 0.0], [front_x, outer_y, underside_z])),
                 ]
             }
         })

@@ -1,7 +1,7 @@
 //! Scene files (TOML): everything needed to rerun a scene exactly.
 //!
 //! ```toml
-//! environment = "tabletop"        # or "counter"
+//! environment = "tabletop"        # or "counter", "shelf"
 //! worksurface = [0.4, 0.4]        # metres, centred on the origin
 //! sphere_radius = 0.6             # view sphere V, metres
 //! view_bounds = { polar_deg = [0.0, 85.0], azimuth_deg = [-90.0, 90.0] }

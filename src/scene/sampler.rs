@@ -1,6 +1,9 @@
 //! The scene sampler (paper §V-B): objects from an object set placed
 //! uniformly on the worksurface, each in a stable pose drawn by probability
 //! with a uniform yaw, none overlapping another and none hanging over the edge.
+//! Under a counter's cabinet or a shelf's board only poses that fit below it
+//! ([`Environment::headroom`]) are drawn; a shelf's walls stand outside the
+//! worksurface, so every object stays inside the bay.
 //!
 //! Non-interpenetration is tested on footprints: convex footprints (convex
 //! hulls projected to the worksurface) disjoint in the plane mean disjoint
@@ -234,17 +237,43 @@ pub fn sample_scene(env: &Environment, set: &ObjectSet, seed: u64, options: &Sam
     };
     let mut order: Vec<usize> = (0..items.len()).collect();
     order.sort_by(|&a, &b| extent(&items[b].1).total_cmp(&extent(&items[a].1)));
+    // Under a board or cabinet only the poses that fit below it are drawn.
+    let headroom = env.headroom();
     let weights: Vec<WeightedIndex<f64>> = items
         .iter()
         .map(|(e, o)| {
+            let fits: Vec<bool> = o.poses.iter().map(|p| headroom.is_none_or(|h| pose_height(o, p) <= h)).collect();
+            if !fits.iter().any(|f| *f) {
+                return Err(Error::invalid(
+                    "object set",
+                    format!(
+                        "{} is taller than the {} allows ({:.3} m under the board above) in every stable pose",
+                        e.label(),
+                        env.kind,
+                        headroom.unwrap_or(f64::INFINITY)
+                    ),
+                ));
+            }
             let upright: Vec<f64> = o
                 .poses
                 .iter()
-                .map(|p| if (p.transform.rotation * nalgebra::Vector3::z()).z > UPRIGHT_COS { 1.0 } else { 0.0 })
+                .zip(&fits)
+                .map(|(p, fits)| {
+                    let up = (p.transform.rotation * nalgebra::Vector3::z()).z > UPRIGHT_COS;
+                    if up && *fits {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                })
                 .collect();
             let use_upright =
                 options.occluder_poses == PoseDraw::Upright && !e.target && upright.iter().any(|w| *w > 0.0);
-            let w: Vec<f64> = if use_upright { upright } else { o.poses.iter().map(|p| p.probability).collect() };
+            let w: Vec<f64> = if use_upright {
+                upright
+            } else {
+                o.poses.iter().zip(&fits).map(|(p, fits)| if *fits { p.probability } else { 0.0 }).collect()
+            };
             WeightedIndex::new(w).map_err(|err| Error::invalid("stable poses", format!("{}: {err}", e.label())))
         })
         .collect::<Result<_>>()?;
@@ -337,6 +366,11 @@ pub fn sample_scene(env: &Environment, set: &ObjectSet, seed: u64, options: &Sam
         })
         .collect();
     Ok(SceneFile::new(env, objects))
+}
+
+/// Height of `object`'s top resting in `pose` on z = 0 (yaw does not change it).
+fn pose_height(object: &PlaceableObject, pose: &crate::scene::StablePose) -> f64 {
+    object.hull_vertices.iter().map(|v| (pose.transform * v).z).fold(f64::NEG_INFINITY, f64::max)
 }
 
 /// Sides of the outer polygons footprints are replaced with (a circle's grows by 0.9%).

@@ -24,7 +24,7 @@ use crate::scene::{
 use crate::sensor::Frame;
 use crate::{Error, Result};
 
-/// Geometry id of the environment (table, counter, wall, cabinet).
+/// Geometry id of the environment (table, counter, wall, cabinet, shelf boards).
 pub const ENVIRONMENT_ID: u32 = 0;
 
 /// A caster over the environment and every object of `scene` but `without`.

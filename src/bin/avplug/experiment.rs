@@ -16,7 +16,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 /// Arguments of `avplug experiment`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Environments (comma-separated): tabletop, counter.
+    /// Environments (comma-separated): tabletop, counter, shelf (not in the default: run it with `--envs shelf`).
     #[arg(long, value_delimiter = ',', default_value = "tabletop,counter")]
     envs: Vec<EnvironmentKind>,
     /// The paper's tiers (comma-separated).

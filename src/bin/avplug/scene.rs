@@ -20,7 +20,7 @@ enum SceneCommand {
 
 #[derive(clap::Args)]
 struct SampleArgs {
-    /// Environment: tabletop or counter.
+    /// Environment: tabletop, counter or shelf.
     #[arg(long, default_value = "tabletop")]
     env: EnvironmentKind,
     /// One of the paper's tiers (1, 2, 3).
