@@ -38,7 +38,8 @@ pub struct Args {
     /// ablation, not the paper's setting).
     #[arg(long)]
     exact_depth: bool,
-    /// Environments (comma-separated): tabletop, counter, robot.
+    /// Environments (comma-separated): tabletop, counter, robot, shelf (the
+    /// default is Table I's; run the shelf with `--envs shelf`).
     #[arg(long, value_delimiter = ',', default_value = "tabletop,counter")]
     envs: Vec<EnvironmentKind>,
     /// The paper's tiers (comma-separated).
