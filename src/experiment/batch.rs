@@ -233,8 +233,7 @@ fn job_sim(spec: &BatchSpec, setup: &RolloutSetup, job: &Job, targets: &TargetCa
         times.sampling_ms += ms_since(t);
         // Drawn once, so every policy starts from the same view.
         let t = Instant::now();
-        let initial =
-            crate::experiment::views::draw_initial_view(&sim, setup, &target, setup.initial_views, seed)?;
+        let initial = crate::experiment::views::draw_initial_view(&sim, setup, &target, setup.initial_views, seed)?;
         times.initial_view_ms += ms_since(t);
         let t = Instant::now();
         let feasible = !spec.feasible_only

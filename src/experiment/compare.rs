@@ -117,7 +117,12 @@ fn side_cells(s: &Option<CellSide>) -> [String; 3] {
             let wrong = if s.attempts == 0 {
                 "0 of 0".to_string()
             } else {
-                format!("{} of {} ({:.0} %)", s.failed_attempts, s.attempts, 100.0 * s.failed_attempts as f64 / s.attempts as f64)
+                format!(
+                    "{} of {} ({:.0} %)",
+                    s.failed_attempts,
+                    s.attempts,
+                    100.0 * s.failed_attempts as f64 / s.attempts as f64
+                )
             };
             [format!("{}/{} ({rate:.0} %)", s.successes, s.rollouts), steps, wrong]
         }

@@ -65,8 +65,7 @@ fn unreported_note(summary: &[SummaryRow]) -> String {
 pub fn write_report(dir: &Path, rows: &[RolloutRow], options: &BootstrapOptions) -> Result<Report> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let summary = summarize_with(rows, options)?;
-    let mut markdown =
-        format!("{}\n{}{}", to_markdown(&summary), method_note(options), unreported_note(&summary));
+    let mut markdown = format!("{}\n{}{}", to_markdown(&summary), method_note(options), unreported_note(&summary));
     if summary.iter().any(|r| r.per_start) {
         markdown.push_str(PER_START_NOTE);
     }

@@ -158,12 +158,9 @@ pub fn make_policy(
     let workspace = workspace_of(sim)?;
     let backends = setup.backends.backends()?;
     Ok(match kind {
-        PolicyKind::Gridsearch => Box::new(GridSearch::new(
-            setup.planner.clone(),
-            workspace,
-            backends.maps.clone(),
-            initial,
-        )?),
+        PolicyKind::Gridsearch => {
+            Box::new(GridSearch::new(setup.planner.clone(), workspace, backends.maps.clone(), initial)?)
+        }
         PolicyKind::Avplug | PolicyKind::Visibility => {
             let scoring = if kind == PolicyKind::Avplug { Scoring::ExpectedQuality } else { Scoring::InformationGain };
             Box::new(Avplug::new(setup.planner.clone(), workspace, target.prior.clone(), backends, scoring, seed)?)

@@ -142,19 +142,14 @@ impl ViewJudge<'_> {
     /// the grasp set's (the robot's), every view can be.
     pub fn near_clear_grasp(&mut self, view: &View) -> Result<bool> {
         let Some(good) = self.good.as_mut() else { return Ok(true) };
-        for k in 0..good.len() {
-            let (g, verdict) = good[k];
+        for (g, verdict) in good.iter_mut() {
             if crate::planner::grasps::axis_angle_deg(view, &g.approach) > self.psi_deg {
                 continue;
             }
             // The ground truth does not depend on the view the attempt starts from.
             let clear = match verdict {
-                Some(c) => c,
-                None => {
-                    let c = self.world.attempt(&g, view)?.success;
-                    good[k].1 = Some(c);
-                    c
-                }
+                Some(c) => *c,
+                None => *verdict.insert(self.world.attempt(g, view)?.success),
             };
             if clear {
                 return Ok(true);

@@ -21,12 +21,12 @@ use crate::map::{Occupancy, OccupancyMap};
 use crate::planner::candidates::{candidate_views, choose, outward_directions, ApproachScorer, CandidateView};
 use crate::planner::grasps::{ClearanceCheck, GraspBook};
 use crate::planner::location::{estimate_location, Footprint};
+use crate::planner::points::ObservedPoints;
 use crate::planner::policy::{Decision, Policy, Reasons, StepPlan, Stopwatch};
 use crate::planner::slice::WorksurfaceSlice;
 use crate::planner::workspace::{insert_observation, Workspace};
 use crate::planner::PlannerConfig;
 use crate::planner::StepInsight;
-use crate::planner::points::ObservedPoints;
 use crate::sensor::Frame;
 use crate::{Error, Result};
 

@@ -310,7 +310,11 @@ impl crate::planner::Policy for GridSearch {
         let decision = match self.sweep.view(&self.workspace.sphere, self.next) {
             Some(v) => {
                 reasons.note = if gave_up_here {
-                    format!("{MAX_FAILED_ATTEMPTS_PER_VIEW} failed attempts here; grid view {} of {}", self.next + 1, self.sweep.len())
+                    format!(
+                        "{MAX_FAILED_ATTEMPTS_PER_VIEW} failed attempts here; grid view {} of {}",
+                        self.next + 1,
+                        self.sweep.len()
+                    )
                 } else {
                     format!("grid view {} of {}", self.next + 1, self.sweep.len())
                 };
