@@ -528,15 +528,6 @@ impl PointCloudChecker {
         points: Vec<Point3<f64>>, is_target: Vec<bool>, tool: ToolModel, params: PointCloudCheckParams,
     ) -> Result<Self> {
         tool.validate()?;
-        if points.len() != is_target.len() {
-            return Err(Error::invalid(
-                "observed points",
-                format!("{} points but {} target flags", points.len(), is_target.len()),
-            ));
-        }
-        if let Some(i) = points.iter().position(|p| !p.coords.iter().all(|v| v.is_finite())) {
-            return Err(Error::invalid("observed points", format!("point {i} is not finite")));
-        }
         for (what, v) in [
             ("clearance", params.clearance_m),
             ("target exclusion", params.target_exclusion_m),
@@ -548,7 +539,9 @@ impl PointCloudChecker {
             }
         }
         ViewSphere::new(params.view_sphere_radius_m)?;
-        Ok(PointCloudChecker { points, is_target, tool, params })
+        let mut checker = PointCloudChecker { points: Vec::new(), is_target: Vec::new(), tool, params };
+        checker.extend(points, is_target)?;
+        Ok(checker)
     }
 
     /// Adds observed points (world frame) with their target flags.
