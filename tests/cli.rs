@@ -192,6 +192,22 @@ fn an_interrupted_experiment_resumes_without_loss_or_duplicates() {
     for f in ["summary.md", "summary.csv", "summary.json"] {
         assert!(dir.path().join(f).exists(), "{f}");
     }
+    // `compare` of the run with itself: every scene shared, none solved by one side only.
+    let md = ok(&avplug(&["compare", out, out, "--labels", "first,again"]));
+    assert!(md.contains("Success (first)") && md.contains("Success (again)"), "{md}");
+    let cells: Vec<serde_json::Value> =
+        serde_json::from_str(&ok(&avplug(&["compare", out, &rows_path.display().to_string(), "--json"]))).unwrap();
+    assert_eq!(cells.len(), 2, "{cells:?}");
+    for c in &cells {
+        assert_eq!(
+            (c["shared_scenes"].as_u64(), c["only_a_solved"].as_u64(), c["only_b_solved"].as_u64()),
+            (Some(2), Some(0), Some(0))
+        );
+        assert_eq!(c["a"], c["b"]);
+    }
+    let missing = dir.path().join("nothing here");
+    assert!(fails(&avplug(&["compare", out, missing.to_str().unwrap()])).contains("no rollouts.jsonl"));
+    assert!(fails(&avplug(&["compare", out, out, "--labels", "one"])).contains("two names"));
 }
 
 #[test]
