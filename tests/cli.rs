@@ -210,6 +210,42 @@ fn an_interrupted_experiment_resumes_without_loss_or_duplicates() {
     assert!(fails(&avplug(&["compare", out, out, "--labels", "one"])).contains("two names"));
 }
 
+/// The batch replaces scenes in which the map check refuses every grasp
+/// the ground truth accepts: a map tool twice the real one's width refuses
+/// more, so more scenes are replaced, and GridSearch still succeeds in
+/// every scene kept.
+#[test]
+#[cfg(feature = "native")]
+fn scenes_whose_clear_grasps_the_map_check_refuses_are_replaced() {
+    let dir = tempfile::tempdir().unwrap();
+    let wide = dir.path().join("wide.toml");
+    std::fs::write(&wide, "tool_radius = 0.03\n").unwrap();
+    let run = |name: &str, config: Option<&std::path::Path>| {
+        let out = dir.path().join(name);
+        let mut args: Vec<String> = "experiment --envs counter --tiers 1 --rollouts 4 --quiet --out"
+            .split(' ')
+            .map(String::from)
+            .chain([out.display().to_string()])
+            .collect();
+        if let Some(c) = config {
+            args.extend(["--config".into(), c.display().to_string()]);
+        }
+        ok(&avplug(&args.iter().map(String::as_str).collect::<Vec<_>>()));
+        let rows: Vec<serde_json::Value> = std::fs::read_to_string(out.join("rollouts.jsonl"))
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(rows.len(), 8);
+        for r in rows.iter().filter(|r| r["policy"] == "gridsearch") {
+            assert_eq!(r["success"], true, "{name}: {r}");
+        }
+        rows.iter().filter(|r| r["policy"] == "avplug").map(|r| r["scene_redraws"].as_u64().unwrap()).sum::<u64>()
+    };
+    let (default, refusing) = (run("default", None), run("wide", Some(&wide)));
+    assert!(refusing > default, "replaced: {refusing} with the wide map tool, {default} by default");
+}
+
 #[test]
 #[cfg(feature = "native")]
 fn rollout_stages_prints_the_median_of_each_stage_per_branch() {
