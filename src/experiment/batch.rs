@@ -3,10 +3,10 @@
 //! rollout appended at once to `rollouts.jsonl` so an interrupted run resumes
 //! where it stopped.
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use crate::experiment::physical::Protocol;
 use crate::experiment::profile::StageTimes;
 use crate::experiment::runner::{prepare_target, run_rollout, PolicyKind, RolloutSetup};
-use crate::experiment::RolloutRow;
+use crate::experiment::{derive_seed, RolloutRow};
 use crate::planner::TargetKnowledge;
 use crate::scene::{sample_scene, Environment, EnvironmentKind, ObjectSet, PoseDraw, SamplerOptions, Scene, SimScene};
 use crate::{Error, Result};
@@ -87,18 +87,6 @@ struct Job {
 
 /// One rollout of a job: the policy and its repeat (`None` in Table I).
 type Run = (PolicyKind, Option<usize>);
-
-/// A seed from the base seed and the job's coordinates (SplitMix64 steps).
-fn derive_seed(base: u64, parts: &[u64]) -> u64 {
-    let mut x = base;
-    for p in parts {
-        x = x.wrapping_add(0x9e37_79b9_7f4a_7c15).wrapping_add(*p);
-        x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        x ^= x >> 31;
-    }
-    x
-}
 
 impl BatchSpec {
     fn jobs(&self) -> Vec<Job> {
@@ -187,6 +175,10 @@ pub fn cell_scene(
 /// The targets prepared so far, by object name (the knowledge depends on the
 /// target only).
 type TargetCache = Mutex<Vec<(String, TargetKnowledge)>>;
+
+/// The physical protocol's scenes, by (env, tier, index), each prepared by
+/// the first of its starts' jobs.
+type SceneCache = Mutex<HashMap<(EnvironmentKind, u32, usize), Arc<Mutex<Option<Arc<PreparedScene>>>>>>;
 
 /// A job's scene, ready to run.
 struct PreparedScene {
@@ -373,14 +365,38 @@ pub fn run_batch(
     let out = Mutex::new(out);
     // The target's knowledge depends on the target only: prepare it once per object set.
     let targets: TargetCache = Mutex::new(Vec::new());
+    let scenes: SceneCache = Mutex::new(HashMap::new());
     let jobs = spec.jobs();
     jobs.par_iter().try_for_each(|job| -> Result<()> {
         let pending: Vec<Run> = spec.runs().into_iter().filter(|&run| !done.contains(&key(job, run))).collect();
         if pending.is_empty() {
             return Ok(());
         }
-        let PreparedScene { sim, target, seed, redraws: scene_redraws, initial, times: scene_times } =
-            job_sim(spec, setup, job, &targets)?;
+        let (prepared, scene_times) = match job.start {
+            None => {
+                let p = job_sim(spec, setup, job, &targets)?;
+                let times = p.times;
+                (Arc::new(p), times)
+            }
+            // A physical job is one start of a scene the other starts share:
+            // the scene is sampled and checked once, its times charged once.
+            Some(_) => {
+                let slot =
+                    scenes.lock().expect("scene cache").entry((job.env, job.tier, job.index)).or_default().clone();
+                let mut slot = slot.lock().expect("scene slot");
+                match slot.as_ref() {
+                    Some(p) => (p.clone(), StageTimes::default()),
+                    None => {
+                        let p = Arc::new(job_sim(spec, setup, job, &targets)?);
+                        *slot = Some(p.clone());
+                        let times = p.times;
+                        (p, times)
+                    }
+                }
+            }
+        };
+        let PreparedScene { sim, target, seed, redraws: scene_redraws, initial, .. } = prepared.as_ref();
+        let (seed, scene_redraws, initial) = (*seed, *scene_redraws, *initial);
         // Every policy of a start starts from the same view: Table I's is the
         // one the feasibility check started from; each of the physical
         // protocol's starts draws its own (its grid, within the horizon from
@@ -392,7 +408,7 @@ pub fn run_batch(
             Some(_) => {
                 let t = Instant::now();
                 let drawn =
-                    crate::experiment::views::draw_initial_view(&sim, setup, &target, setup.initial_views, start_seed)?;
+                    crate::experiment::views::draw_initial_view(sim, setup, target, setup.initial_views, start_seed)?;
                 if let Some(times) = scene_times.as_mut() {
                     times.initial_view_ms += ms_since(t);
                 }
@@ -403,7 +419,7 @@ pub fn run_batch(
             // A repeat runs the policy with its own seed (its sampling and the depth noise).
             let rollout_seed = repeat.map_or(start_seed, |r| derive_seed(start_seed, &[r as u64]));
             let t = Instant::now();
-            let result = run_rollout(&sim, policy, setup, &target, rollout_seed, Some(initial.view), false, |_, _| {})?;
+            let result = run_rollout(sim, policy, setup, target, rollout_seed, Some(initial.view), false, |_, _| {})?;
             let rollout_ms = ms_since(t);
             let times = &result.times;
             let measured =

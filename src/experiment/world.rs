@@ -10,6 +10,7 @@ use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::experiment::derive_seed;
 use crate::experiment::runner::{GraspPlanner, RolloutSetup};
 use crate::geometry::ContourTracer;
 use crate::geometry::SphericalAngles;
@@ -69,6 +70,10 @@ pub struct SimWorld<'a> {
     /// the true target (the ground truth's view of where the cup lands).
     planned: Vec<(SuctionGrasp, bool)>,
 }
+
+/// The noise of observation `k` in a world seeded with `s` is drawn from
+/// `derive_seed(s, [NOISE_STREAM, k])`.
+const NOISE_STREAM: u64 = 0x6e01_5e00;
 
 /// Margin on a policy's grasp angle within which a view still counts as
 /// having grasps, degrees: far beyond any rounding of the angle.
@@ -227,14 +232,6 @@ impl SimWorld<'_> {
     }
 }
 
-/// The seed of observation `k`'s depth noise in a world seeded with `seed`.
-fn noise_seed(seed: u64, k: u64) -> u64 {
-    let mut x = seed ^ 0x6e01_5e00_0000_0000u64.wrapping_add(k);
-    x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    x ^ (x >> 31)
-}
-
 impl SimWorld<'_> {
     /// The robot's G on `observation`: the depth planner's grasps of quality
     /// at least the threshold, best first, that the tool's check against
@@ -291,25 +288,8 @@ impl SimWorld<'_> {
 /// The world points of every `stride`-th pixel of `frame` with a return,
 /// each flagged with the frame's target mask.
 fn observed_points(frame: &Frame, stride: usize) -> Result<(Vec<Point3<f64>>, Vec<bool>)> {
-    if stride == 0 {
-        return Err(Error::invalid("point check stride", "must be at least 1"));
-    }
-    let (w, h) = (frame.intrinsics.width, frame.intrinsics.height);
-    let mut points = Vec::with_capacity(w * h / (stride * stride));
-    let mut is_target = Vec::with_capacity(points.capacity());
-    for v in (0..h).step_by(stride) {
-        for u in (0..w).step_by(stride) {
-            let i = v * w + u;
-            let d = frame.depth.depth[i];
-            if !(d.is_finite() && d > 0.0) {
-                continue;
-            }
-            let p = Point3::from(frame.intrinsics.pixel_ray(u as f64, v as f64) * f64::from(d));
-            points.push(frame.world_from_camera * p);
-            is_target.push(frame.target_mask.get(i).copied().unwrap_or(false));
-        }
-    }
-    Ok((points, is_target))
+    let pixels = frame.depth.deproject_strided_pixels(&frame.intrinsics, &frame.world_from_camera, stride)?;
+    Ok(pixels.into_iter().map(|(i, p)| (p, frame.target_mask.get(i).copied().unwrap_or(false))).unzip())
 }
 
 impl World for SimWorld<'_> {
@@ -362,7 +342,7 @@ impl World for SimWorld<'_> {
             frame.target_mask = detector.detect(&color, morphology.as_ref())?;
         }
         if let Some((noise, seed)) = &self.noise {
-            frame.depth = noise.apply(&frame.depth, noise_seed(*seed, self.observations))?;
+            frame.depth = noise.apply(&frame.depth, derive_seed(*seed, &[NOISE_STREAM, self.observations]))?;
         }
         self.observations += 1;
         self.last_frame = Some(RenderedFrame { depth: frame.depth.clone(), ids });

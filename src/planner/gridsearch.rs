@@ -265,7 +265,10 @@ impl crate::planner::Policy for GridSearch {
                 self.points = None;
             } else {
                 let pad = self.config.resolution;
-                self.pending.push(MapInsert::of(observation, &self.config, &self.workspace, pad)?);
+                // A points-only check reads the map only for inspection.
+                if self.config.grasp_check.uses_map() || self.eager {
+                    self.pending.push(MapInsert::of(observation, &self.config, &self.workspace, pad)?);
+                }
                 if let Some(points) = self.points.as_mut() {
                     points.add(observation, &self.config, &self.workspace, pad)?;
                 }
