@@ -108,6 +108,14 @@ fn render(c: &mut Criterion) {
     eprintln!("object pixels: {objects} of {}", frame.ids.len());
 
     c.bench_function("embree_render_640x480_10_objects", |b| b.iter(|| scene.render(&k, &pose).unwrap()));
+    // What the f64 depths (docs/conventions.md §8) cost: Embree's own f32 depths, same buffers.
+    let (mut depth, mut ids) = (vec![0f32; k.width * k.height], vec![0u32; k.width * k.height]);
+    c.bench_function("embree_render_640x480_10_objects_embree_f32_depth", |b| {
+        b.iter(|| scene.render_embree_depth_into(&k, &pose, &mut depth, &mut ids).unwrap())
+    });
+    c.bench_function("embree_render_640x480_10_objects_into", |b| {
+        b.iter(|| scene.render_into(&k, &pose, &mut depth, &mut ids).unwrap())
+    });
     c.bench_function("embree_render_640x480_via_single_rays", |b| {
         b.iter(|| RenderByRays(&scene).render(&k, &pose).unwrap())
     });

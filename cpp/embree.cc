@@ -103,7 +103,7 @@ void load_ray(const float* r, RTCRay& ray) {
 template <typename Packet, int TW, int TH>
 void render_tiles(RTCScene scene, void (*trace)(const int*, RTCScene, RTCIntersectContext*, Packet*),
                   const PinholeCamera& camera, uint32_t row_begin, uint32_t row_end, rust::Slice<float> depth,
-                  rust::Slice<uint32_t> ids) {
+                  rust::Slice<uint32_t> ids, rust::Slice<uint32_t> primitives) {
   constexpr int N = TW * TH;
   const auto& m = camera.world_from_camera;  // row-major 3x4 [R | t]
   const float ox = static_cast<float>(m[3]), oy = static_cast<float>(m[7]), oz = static_cast<float>(m[11]);
@@ -137,6 +137,7 @@ void render_tiles(RTCScene scene, void (*trace)(const int*, RTCScene, RTCInterse
         packet.ray.id[k] = 0;
         packet.ray.flags[k] = 0;
         packet.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+        packet.hit.primID[k] = RTC_INVALID_GEOMETRY_ID;
         packet.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
       }
       trace(valid, scene, &context, &packet);
@@ -146,6 +147,7 @@ void render_tiles(RTCScene scene, void (*trace)(const int*, RTCScene, RTCInterse
         const bool hit = packet.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
         depth[i] = hit ? packet.ray.tfar[k] : 0.0f;
         ids[i] = packet.hit.geomID[k];
+        primitives[i] = hit ? packet.hit.primID[k] : RTC_INVALID_GEOMETRY_ID;
       }
     }
   }
@@ -311,7 +313,7 @@ void Scene::occluded(rust::Slice<const float> rays, rust::Slice<uint8_t> occlude
 }
 
 void Scene::render_rows(const PinholeCamera& camera, uint32_t row_begin, uint32_t row_end, rust::Slice<float> depth,
-                        rust::Slice<uint32_t> ids) const {
+                        rust::Slice<uint32_t> ids, rust::Slice<uint32_t> primitives) const {
   require_committed("render");
   const double fx = camera.fx, fy = camera.fy, cx = camera.cx, cy = camera.cy;
   if (camera.width == 0 || camera.height == 0) invalid("intrinsics", "image size is empty");
@@ -326,19 +328,20 @@ void Scene::render_rows(const PinholeCamera& camera, uint32_t row_begin, uint32_
   const size_t pixels = (row_end - row_begin) * w;
   require_size("depth buffer", depth.size(), pixels);
   require_size("id buffer", ids.size(), pixels);
+  require_size("primitive id buffer", primitives.size(), pixels);
 
   FastFloatMode mode;
   switch (packet_width_) {
     case 16:
-      render_tiles<RTCRayHit16, 4, 4>(scene_, rtcIntersect16, camera, row_begin, row_end, depth, ids);
+      render_tiles<RTCRayHit16, 4, 4>(scene_, rtcIntersect16, camera, row_begin, row_end, depth, ids, primitives);
       check(device_, "rtcIntersect16");
       break;
     case 8:
-      render_tiles<RTCRayHit8, 4, 2>(scene_, rtcIntersect8, camera, row_begin, row_end, depth, ids);
+      render_tiles<RTCRayHit8, 4, 2>(scene_, rtcIntersect8, camera, row_begin, row_end, depth, ids, primitives);
       check(device_, "rtcIntersect8");
       break;
     default:
-      render_tiles<RTCRayHit4, 2, 2>(scene_, rtcIntersect4, camera, row_begin, row_end, depth, ids);
+      render_tiles<RTCRayHit4, 2, 2>(scene_, rtcIntersect4, camera, row_begin, row_end, depth, ids, primitives);
       check(device_, "rtcIntersect4");
   }
 }

@@ -53,9 +53,10 @@ class Scene {
   // 1 where the segment [tnear, tfar] meets a surface, else 0.
   void occluded(rust::Slice<const float> rays, rust::Slice<uint8_t> occluded) const;
   // Rows [row_begin, row_end) of a pinhole render: planar depth (0 = no
-  // return) and geometry id (RTC_INVALID_GEOMETRY_ID = none), row-major.
+  // return), geometry id and primitive id (RTC_INVALID_GEOMETRY_ID = none),
+  // row-major.
   void render_rows(const PinholeCamera& camera, uint32_t row_begin, uint32_t row_end, rust::Slice<float> depth,
-                   rust::Slice<uint32_t> ids) const;
+                   rust::Slice<uint32_t> ids, rust::Slice<uint32_t> primitives) const;
   // Rays per coherent packet in render_rows.
   uint32_t packet_width() const { return packet_width_; }
 

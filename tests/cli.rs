@@ -135,18 +135,60 @@ fn the_point_check_accepts_the_gap_the_octree_refuses() {
 
 #[test]
 #[cfg(feature = "native")]
-fn rollouts_are_deterministic_and_the_pure_backends_agree() {
+fn the_same_rollout_command_gives_the_same_rollout() {
     let args = [test_scene("hidden"), "--seed".into(), "4".into()];
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    let a = rollout_json(&args);
-    let b = rollout_json(&args);
-    assert_eq!(a["steps"], b["steps"]);
-    assert_eq!(a["distance_m"], b["distance_m"]);
-    let mut pure = args.clone();
-    pure.extend_from_slice(&["--backends", "pure"]);
-    let p = rollout_json(&pure);
-    assert_eq!(a["steps"], p["steps"], "native {a}\npure {p}");
-    assert_eq!(a["success"], p["success"]);
+    let (a, b) = (rollout_json(&args), rollout_json(&args));
+    for field in ["steps", "distance_m", "success", "ended", "approach", "attempts"] {
+        assert_eq!(a[field], b[field], "{field}: {a}\n{b}");
+    }
+}
+
+/// An experiment's rows with `envs` set, without their wall-clock fields,
+/// in key order.
+#[cfg(feature = "native")]
+fn experiment_rows(args: &str, envs: &[(&str, &str)]) -> Vec<serde_json::Value> {
+    let dir = tempfile::tempdir().unwrap();
+    let mut command = crate::support::avplug_command();
+    command.args(args.split(' ')).args(["--quiet", "--out", dir.path().to_str().unwrap()]).envs(envs.iter().copied());
+    ok(&command.output().unwrap());
+    let mut rows: Vec<serde_json::Value> = std::fs::read_to_string(dir.path().join("rollouts.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut row: serde_json::Value = serde_json::from_str(l).unwrap();
+            let fields = row.as_object_mut().unwrap();
+            fields.remove("planning_ms");
+            fields.remove("profile");
+            row
+        })
+        .collect();
+    let key = |r: &serde_json::Value| format!("{} {} {} {:04}", r["env"], r["tier"], r["policy"], r["scene_index"]);
+    rows.sort_by_key(key);
+    rows
+}
+
+/// Rows are the same under every Embree kernel set this CPU runs and on one
+/// thread: Embree only picks the triangle, depths and distances are
+/// computed in f64 from it (docs/conventions.md §8).
+#[test]
+#[cfg(feature = "native")]
+fn rows_are_the_same_under_every_embree_kernel_set_and_thread_count() {
+    let sets = avplug::backends::native::supported_kernel_sets();
+    assert!(sets.contains(&"sse2") && sets.contains(&"sse4.2"), "{sets:?}");
+    let args = "experiment --envs tabletop,counter --tiers 3 --policies avplug,gridsearch --rollouts 2 --seed 3";
+    let reference = experiment_rows(args, &[]);
+    assert_eq!(reference.len(), 8);
+    assert!(reference.iter().any(|r| r["steps"].as_u64().unwrap() > 1), "some rollout moves: {reference:?}");
+    for set in &sets {
+        let config = format!("isa={set}");
+        let rows = experiment_rows(args, &[("AVPLUG_EMBREE_CONFIG", &config)]);
+        for (a, b) in reference.iter().zip(&rows) {
+            assert_eq!(a, b, "rows differ under {config}");
+        }
+    }
+    let rows = experiment_rows(args, &[("RAYON_NUM_THREADS", "1")]);
+    assert_eq!(reference, rows, "rows differ on one thread");
 }
 
 #[test]

@@ -140,3 +140,43 @@ fn cli_quick_crosscheck_passes_and_reports_every_component() {
     let text = crate::support::ok(&table);
     assert!(text.contains("all components agree within tolerance"), "{text}");
 }
+
+/// Native and pure backends make the same decisions where they share them:
+/// over 12 tier-3 scenes of the tabletop and the counter (the counter's
+/// cabinet makes the policy move), at most a quarter of the rollouts
+/// differ in steps, success or views (`Tolerances::rollout_disagreement`,
+/// docs/conventions.md §8), the first move agrees in at least 10 of the
+/// 12, and the success counts are within one of each other.
+#[test]
+#[cfg(feature = "native")]
+fn native_and_pure_rollouts_agree_over_many_scenes() {
+    use avplug::backends::BackendChoice;
+    use avplug::experiment::crosscheck::{compare_rollouts, sample_scenes};
+    use avplug::experiment::runner::{PolicyKind, RolloutSetup};
+    use avplug::scene::EnvironmentKind;
+    let setup = |backends| RolloutSetup {
+        backends,
+        cache_dir: Some(crate::support::test_cache_dir().to_path_buf()),
+        ..RolloutSetup::default()
+    };
+    let (native, pure) = (setup(BackendChoice::Native), setup(BackendChoice::Pure));
+    let seeds: Vec<u64> = (0..6).map(|k| 7100 + k).collect();
+    let mut scenes = sample_scenes(EnvironmentKind::Tabletop, 3, &seeds).unwrap();
+    scenes.extend(sample_scenes(EnvironmentKind::Counter, 3, &seeds).unwrap());
+    let tol = Tolerances::default();
+    let (report, pairs) = compare_rollouts(&scenes, PolicyKind::Avplug, [&native, &pure], &tol).unwrap();
+    assert_eq!(pairs.len(), 12);
+    assert!(report.passed, "{report:?}\n{pairs:?}");
+    assert!(pairs.iter().any(|[a, _]| a.steps > 1), "some rollout moves: {pairs:?}");
+    let same_first_move = pairs
+        .iter()
+        .filter(|[a, b]| match (a.views.get(1), b.views.get(1)) {
+            (Some(u), Some(v)) => (0..3).all(|i| (u[i] - v[i]).abs() <= tol.rollout_view_m),
+            (None, None) => true,
+            _ => false,
+        })
+        .count();
+    assert!(same_first_move >= 10, "{same_first_move} of 12 first moves agree: {pairs:?}");
+    let successes = |k: usize| pairs.iter().filter(|p| p[k].success).count() as i64;
+    assert!((successes(0) - successes(1)).abs() <= 1, "{pairs:?}");
+}

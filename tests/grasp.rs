@@ -848,3 +848,99 @@ fn the_cup_seats_on_its_lip() {
     assert!((seal.apex.z - (lip + h)).abs() < 1e-9);
     assert!(seal.max_strain < 0.01, "{}", seal.max_strain);
 }
+
+// ---------------------------------------------------------------- cache integrity
+
+/// What identifies a built-in object's default grasp set (the one every
+/// experiment caches): its mean quality, an order-weighted mean quality, the
+/// mean contact and approach, and its first grasps.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+struct GraspSetFingerprint {
+    object: String,
+    count: usize,
+    mean_quality: f64,
+    order_weighted_quality: f64,
+    mean_contact: [f64; 3],
+    mean_approach: [f64; 3],
+    /// contact xyz, approach xyz, quality
+    first: Vec<[f64; 7]>,
+}
+
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+struct GraspFingerprints {
+    model_version: u32,
+    sets: Vec<GraspSetFingerprint>,
+}
+
+fn fingerprint(object: &str, set: &GraspSet) -> GraspSetFingerprint {
+    let n = set.grasps.len() as f64;
+    let mean = |f: &dyn Fn(&SuctionGrasp) -> Vector3<f64>| {
+        let m = set.grasps.iter().fold(Vector3::zeros(), |a, g| a + f(g)) / n;
+        [m.x, m.y, m.z]
+    };
+    GraspSetFingerprint {
+        object: object.into(),
+        count: set.grasps.len(),
+        mean_quality: set.mean_quality(),
+        order_weighted_quality: set.grasps.iter().enumerate().map(|(i, g)| (i + 1) as f64 * g.quality).sum::<f64>()
+            / (n * (n + 1.0) / 2.0),
+        mean_contact: mean(&|g| g.contact.coords),
+        mean_approach: mean(&|g| g.approach),
+        first: set
+            .grasps
+            .iter()
+            .take(6)
+            .map(|g| {
+                let (c, a) = (g.contact, g.approach);
+                [c.x, c.y, c.z, a.x, a.y, a.z, g.quality]
+            })
+            .collect(),
+    }
+}
+
+/// The default grasp sets of the built-in objects, computed afresh, match
+/// the fingerprints stored with the code's `MODEL_VERSION`: a change to
+/// sampling or quality that does not bump the version (and so would let
+/// caches of the old code be read as the new one's) fails here.
+#[test]
+fn default_grasp_sets_match_the_stored_fingerprints_of_this_model_version() {
+    use avplug::scene::{BuiltinObject, PlaceableObject};
+    const TOLERANCE: f64 = 1e-9;
+    let path = crate::support::repo("tests/data/grasp_fingerprints.json");
+    let computed = GraspFingerprints {
+        model_version: avplug::grasp::MODEL_VERSION,
+        sets: BuiltinObject::ALL
+            .iter()
+            .map(|&b| {
+                let object = PlaceableObject::builtin(b).unwrap();
+                let model = SuctionModel::new(object.model.rigid_body().unwrap(), SuctionCup::default()).unwrap();
+                fingerprint(b.name(), &GraspSet::compute(&model, &GraspSetParams::default()).unwrap())
+            })
+            .collect(),
+    };
+    let fresh = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("grasp_fingerprints.json");
+    std::fs::write(&fresh, serde_json::to_string_pretty(&computed).unwrap() + "\n").unwrap();
+    let advice = format!(
+        "if sampling or quality changed on purpose, bump avplug::grasp::MODEL_VERSION and copy {} to {}",
+        fresh.display(),
+        path.display()
+    );
+    let stored: GraspFingerprints = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert_eq!(stored.model_version, computed.model_version, "the fingerprints are of another model version: {advice}");
+    assert_eq!(stored.sets.len(), computed.sets.len(), "{advice}");
+    for (s, c) in stored.sets.iter().zip(&computed.sets) {
+        let values = |f: &GraspSetFingerprint| -> Vec<f64> {
+            let mut v = vec![f.mean_quality, f.order_weighted_quality];
+            v.extend(f.mean_contact.iter().chain(&f.mean_approach));
+            v.extend(f.first.iter().flatten());
+            v
+        };
+        let (a, b) = (values(s), values(c));
+        let close = a.len() == b.len() && a.iter().zip(&b).all(|(x, y)| (x - y).abs() <= TOLERANCE);
+        assert!(
+            s.object == c.object && s.count == c.count && close,
+            "the {} grasp set no longer matches its fingerprint:\nstored   {s:?}\ncomputed {c:?}\n{advice}",
+            c.object
+        );
+    }
+}

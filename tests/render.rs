@@ -387,6 +387,70 @@ fn native_render_agrees_with_the_default_render() {
     assert!(counts.iter().all(|&c| c > 1000), "every mesh and the background are seen: {counts:?}");
 }
 
+/// The mixed scene of the render comparisons: a sphere, a block and the table.
+fn mixed_scene_on(device: &EmbreeDevice) -> (EmbreeScene, Intrinsics, Isometry3<f64>) {
+    let sphere = icosphere(Point3::new(0.02, 0.03, 0.1), 0.1, 3);
+    let block = cuboid(Point3::new(-0.2, -0.15, 0.0), Point3::new(-0.1, 0.05, 0.25));
+    let scene = scene_on(device, &[(1, &sphere), (2, &block), (0, &square_at_z(0.0, 0.6))]);
+    let pose = look_at(&Point3::new(0.45, -0.35, 0.55), &Point3::new(0.0, 0.0, 0.05), &Vector3::x()).unwrap();
+    (scene, Intrinsics::default(), pose)
+}
+
+/// Pixels where two renders differ in id or in depth (to the bit).
+fn differing_pixels(a: &RenderedFrame, b: &RenderedFrame) -> usize {
+    (0..a.ids.len())
+        .filter(|&i| a.ids[i] != b.ids[i] || a.depth.depth[i].to_bits() != b.depth.depth[i].to_bits())
+        .count()
+}
+
+/// Every Embree kernel set the CPU runs (each with its own packet width)
+/// renders the same depths and ids: Embree picks the triangle, the depth is
+/// its f64 plane hit. Only a ray within Embree's f32 error of a silhouette
+/// edge could differ, so a handful of pixels are allowed; Embree's own f32
+/// depths are reported beside them.
+#[test]
+fn every_kernel_set_renders_the_same_depths_and_ids() {
+    use avplug::backends::native::supported_kernel_sets;
+    let sets = supported_kernel_sets();
+    assert_eq!(sets[0], "sse2");
+    let renders: Vec<(RenderedFrame, Vec<f32>)> = sets
+        .iter()
+        .map(|set| {
+            let device = EmbreeDevice::with_config(&format!("isa={set}")).unwrap();
+            let (scene, k, pose) = mixed_scene_on(&device);
+            let width = match *set {
+                "sse2" | "sse4.2" => 4,
+                "avx" | "avx2" => 8,
+                _ => 16,
+            };
+            assert_eq!(scene.render_packet_width(), width, "isa={set} runs its own kernels");
+            let (mut raw, mut ids) = (vec![0f32; k.width * k.height], vec![0u32; k.width * k.height]);
+            scene.render_embree_depth_into(&k, &pose, &mut raw, &mut ids).unwrap();
+            (scene.render(&k, &pose).unwrap(), raw)
+        })
+        .collect();
+    let (reference, reference_raw) = &renders[0];
+    for (set, (frame, raw)) in sets.iter().zip(&renders).skip(1) {
+        let differing = differing_pixels(reference, frame);
+        let raw_differing = raw.iter().zip(reference_raw).filter(|(a, b)| a.to_bits() != b.to_bits()).count();
+        eprintln!("isa={set}: {differing} pixels differ from sse2 ({raw_differing} in Embree's own f32 depths)");
+        assert!(differing <= 5, "isa={set}: {differing} pixels differ from sse2");
+    }
+}
+
+/// With the same triangle hit, the pure caster's depth is Embree's to the
+/// bit: both compute it from the triangle with one formula.
+#[test]
+fn the_pure_caster_renders_embrees_depths_to_the_bit() {
+    let (scene, k, pose) = mixed_scene_on(&EmbreeDevice::new().unwrap());
+    let sphere = icosphere(Point3::new(0.02, 0.03, 0.1), 0.1, 3);
+    let block = cuboid(Point3::new(-0.2, -0.15, 0.0), Point3::new(-0.1, 0.05, 0.25));
+    let pure = avplug::render::bvh::MeshRayCaster::new(&[square_at_z(0.0, 0.6), sphere, block]).unwrap();
+    let (native, pure) = (scene.render(&k, &pose).unwrap(), pure.render(&k, &pose).unwrap());
+    let differing = differing_pixels(&native, &pure);
+    assert!(differing * 1000 <= native.ids.len(), "{differing} of {} pixels differ", native.ids.len());
+}
+
 #[test]
 fn committed_scene_is_shared_across_threads() {
     let scene = scene_of(&[(0, &icosphere(Point3::new(0.0, 0.0, 1.0), 0.3, 2))]);

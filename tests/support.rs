@@ -1,6 +1,7 @@
 //! Fixture builders shared by the integration tests (`mod support;` in
 //! tests/tests.rs) and the benches (`#[path = "../tests/support.rs"] mod support;`):
-//! repository paths and views, the binary run as a user would, a synthetic
+//! repository paths and views, the binary run as a user would (with the
+//! test run's own grasp cache), a synthetic
 //! depth frame, the box scene of the occupancy-map tests, binary grids,
 //! polygons and closed meshes, and the map-insert timing loop of the map
 //! benches.
@@ -50,9 +51,28 @@ pub fn view(polar: f64, azimuth: f64) -> View {
 
 // ---------------------------------------------------------------- the binary
 
+/// The grasp cache of this test run: a fresh directory under cargo's
+/// target tmp dir, so no test depends on (or fills) the user's
+/// `~/.cache/avplug`, and every run starts from an empty cache.
+pub fn test_cache_dir() -> &'static Path {
+    static DIR: std::sync::OnceLock<tempfile::TempDir> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        tempfile::Builder::new().prefix("grasp-cache-").tempdir_in(env!("CARGO_TARGET_TMPDIR")).expect("test cache dir")
+    })
+    .path()
+}
+
+/// The built `avplug`, set up as the tests run it: the test run's own grasp
+/// cache, and none of the caller's avplug or Embree settings.
+pub fn avplug_command() -> Command {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_avplug"));
+    command.env("AVPLUG_CACHE", test_cache_dir()).env_remove("AVPLUG_EMBREE_CONFIG").env_remove("RUST_LOG");
+    command
+}
+
 /// Runs the built `avplug` with `args`, as a user would.
 pub fn avplug(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_avplug")).args(args).output().expect("run avplug")
+    avplug_command().args(args).output().expect("run avplug")
 }
 
 /// The standard output of a run that must have succeeded (else a panic showing both streams).
@@ -567,8 +587,7 @@ impl HiddenScene {
         use avplug::experiment::runner::{prepare_target, RolloutSetup};
         let sim =
             avplug::scene::SimScene::load(&repo("scenes/test/hidden.toml"), backends.ray_casters.clone()).unwrap();
-        let cache = std::env::temp_dir().join("avplug-bench-cache");
-        let setup = RolloutSetup { cache_dir: Some(cache), ..RolloutSetup::default() };
+        let setup = RolloutSetup { cache_dir: Some(test_cache_dir().to_path_buf()), ..RolloutSetup::default() };
         let target = prepare_target(&sim, &setup).unwrap();
         let workspace = avplug::experiment::world::workspace_of(&sim).unwrap();
         HiddenScene { sim, setup, target, workspace }

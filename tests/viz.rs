@@ -114,7 +114,7 @@ mod with_rerun {
     #[test]
     fn spawning_without_a_viewer_on_the_path_says_so() {
         let dir = tempfile::tempdir().unwrap();
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_avplug"))
+        let out = crate::support::avplug_command()
             .args(["rollout", &test_scene("hidden"), "--initial", "60,0", "--rerun-spawn"])
             .env("PATH", dir.path())
             .output()

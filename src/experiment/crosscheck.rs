@@ -196,7 +196,7 @@ impl CrosscheckReport {
 pub fn run_crosscheck(options: &CrosscheckOptions) -> Result<CrosscheckReport> {
     let (seed, tol) = (options.seed, &options.tolerances);
     let (scene_count, frames_per_scene, polygon_cases, grid_count, render_views, rollout_scenes) =
-        if options.quick { (1, 2, 12, 40, 2, 2) } else { (3, 4, 60, 330, 6, 10) };
+        if options.quick { (1, 2, 12, 40, 2, 4) } else { (3, 4, 60, 330, 6, 12) };
     let native = RolloutSetup { backends: BackendChoice::Native, ..RolloutSetup::default() };
     let pure = RolloutSetup { backends: BackendChoice::Pure, ..RolloutSetup::default() };
     let casters = native.backends.backends()?.ray_casters;

@@ -54,9 +54,11 @@ pub(crate) mod ffi {
         fn occluded(self: &Scene, rays: &[f32], occluded: &mut [u8]) -> Result<()>;
         /// Rays per coherent packet `render_rows` traces (16, 8 or 4).
         fn packet_width(self: &Scene) -> u32;
-        /// Rows `[row_begin, row_end)` of a planar-depth and id render.
+        /// Rows `[row_begin, row_end)` of a planar-depth, geometry-id and
+        /// primitive-id render.
         fn render_rows(
             self: &Scene, camera: &PinholeCamera, row_begin: u32, row_end: u32, depth: &mut [f32], ids: &mut [u32],
+            primitive_ids: &mut [u32],
         ) -> Result<()>;
     }
 }

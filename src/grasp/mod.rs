@@ -44,7 +44,7 @@ pub use gripper::{
 pub use model::{Gravity, SampleOutcome, Seal, SealFailure, SuctionModel, WrenchCheck};
 pub use oracle::{oracle_grasps, OracleParams, VisibleGrasp};
 pub use quality_map::QualityMap;
-pub use set::{default_cache_dir, CacheOutcome, GraspSet, GraspSetParams};
+pub use set::{default_cache_dir, CacheOutcome, GraspSet, GraspSetParams, MODEL_VERSION};
 pub use suctionnet::{SealScore, SuctionNetModel, SuctionNetParams};
 
 /// An object as the grasp model sees it: geometry in metres (object frame)

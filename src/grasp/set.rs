@@ -2,9 +2,10 @@
 //! robust quality, computed in parallel and cached on disk.
 //!
 //! The cache file is keyed by a SHA-256 of everything the qualities depend
-//! on (mesh vertices and triangles, mass, centre of mass, every cup
-//! parameter, the sample count, jitter, gravity model and seed), so a changed
-//! input never reads a stale set. Format (little-endian): the magic
+//! on (the model code's [`MODEL_VERSION`], mesh vertices and triangles, mass,
+//! centre of mass, every cup parameter, the sample count, jitter, gravity
+//! model and seed), so neither a changed input nor changed code reads a
+//! stale set. Format (little-endian): the magic
 //! `AVPGRASP`, a `u32` format version, the 32-byte key, a `u64` grasp count,
 //! 7 `f64` per grasp (contact xyz, approach xyz, quality) and a SHA-256 of
 //! all preceding bytes. A file that fails any check (size, magic, version,
@@ -28,6 +29,15 @@ use crate::{Error, Result};
 
 const MAGIC: &[u8; 8] = b"AVPGRASP";
 const FORMAT_VERSION: u32 = 1;
+
+/// The version of the code that samples grasps and computes their quality
+/// (this file's sampling, `SuctionModel`'s seal, wrench and perturbation
+/// model). It is part of every cache key: bump it in the same change as
+/// anything that changes a computed set, so that no cached set of the old
+/// code is read again. The grasp-set fingerprint test
+/// (`tests/data/grasp_fingerprints.json`) fails until it is bumped and the
+/// fingerprints are regenerated.
+pub const MODEL_VERSION: u32 = 2;
 const HEADER_LEN: usize = 8 + 4 + 32 + 8;
 const GRASP_LEN: usize = 7 * 8;
 
@@ -110,6 +120,7 @@ impl GraspSet {
         let mut h = Sha256::new();
         h.update(b"avplug grasp set\0");
         h.update(FORMAT_VERSION.to_le_bytes());
+        h.update(MODEL_VERSION.to_le_bytes());
         h.update((obj.mesh.vertices.len() as u64).to_le_bytes());
         for v in &obj.mesh.vertices {
             for c in v.iter() {
@@ -372,16 +383,19 @@ fn decode(bytes: &[u8], key: &[u8; 32], expected_count: usize) -> std::result::R
         .collect()
 }
 
-/// `$AVPLUG_CACHE`, else `$XDG_CACHE_HOME/avplug`, else `~/.cache/avplug`, else `./.avplug-cache`.
+/// `$AVPLUG_CACHE`, else `$XDG_CACHE_HOME/avplug`, else `~/.cache/avplug`, else
+/// `./.avplug-cache`; a variable set to the empty string counts as unset (as
+/// the XDG base directory specification says of its own).
 pub fn default_cache_dir() -> PathBuf {
-    if let Some(d) = std::env::var_os("AVPLUG_CACHE") {
-        return PathBuf::from(d);
+    let var = |name: &str| std::env::var_os(name).filter(|v| !v.is_empty()).map(PathBuf::from);
+    if let Some(d) = var("AVPLUG_CACHE") {
+        return d;
     }
-    if let Some(d) = std::env::var_os("XDG_CACHE_HOME") {
-        return PathBuf::from(d).join("avplug");
+    if let Some(d) = var("XDG_CACHE_HOME") {
+        return d.join("avplug");
     }
-    if let Some(h) = std::env::var_os("HOME") {
-        return PathBuf::from(h).join(".cache").join("avplug");
+    if let Some(h) = var("HOME") {
+        return h.join(".cache").join("avplug");
     }
     PathBuf::from(".avplug-cache")
 }

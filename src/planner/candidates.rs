@@ -90,8 +90,19 @@ pub fn candidate_views(
     Ok(found.into_iter().flatten().collect())
 }
 
-/// The best candidate: highest score, then the tie-break among those within
-/// `tolerance` of it, skipping views within `revisit_deg` of a visited one.
+/// Views within this distance (metres) of the nearest one count as equally
+/// near in the [`TieBreak::Nearest`] order: 1 µm, far below any move the
+/// planner makes and far above the rounding of a view's position.
+pub const NEAREST_TOLERANCE_M: f64 = 1e-6;
+
+/// The best candidate, in an order that does not hinge on rounding
+/// (docs/conventions.md, "Choosing among candidate views"): among the views
+/// not within `revisit_deg` of a visited one, those scoring within
+/// `tolerance` of the best are equal; [`TieBreak::Nearest`] keeps those
+/// within [`NEAREST_TOLERANCE_M`] of the nearest to `current`, and takes the
+/// smallest polar angle, then the smallest azimuth, then the smallest
+/// candidate location (x, then y). [`TieBreak::First`] takes the first in
+/// candidate order (location, then direction).
 pub fn choose<'a>(
     candidates: &'a [CandidateView], current: &View, visited: &[View], tie_break: TieBreak, tolerance: f64,
     revisit_deg: f64,
@@ -102,9 +113,24 @@ pub fn choose<'a>(
         visited.iter().all(|v| p.dot(&v.position.coords.normalize()) < cos_revisit)
     };
     let best = candidates.iter().filter(fresh).map(|c| c.score).fold(f64::NEG_INFINITY, f64::max);
-    let mut top = candidates.iter().filter(fresh).filter(|c| c.score >= best - tolerance);
+    let top: Vec<&CandidateView> = candidates.iter().filter(fresh).filter(|c| c.score >= best - tolerance).collect();
     match tie_break {
-        TieBreak::First => top.next(),
-        TieBreak::Nearest => top.min_by(|a, b| a.view.distance_to(current).total_cmp(&b.view.distance_to(current))),
+        TieBreak::First => top.first().copied(),
+        TieBreak::Nearest => {
+            let distance = |c: &CandidateView| c.view.distance_to(current);
+            let nearest = top.iter().map(|c| distance(c)).fold(f64::INFINITY, f64::min);
+            top.into_iter()
+                .filter(|c| distance(c) <= nearest + NEAREST_TOLERANCE_M)
+                .min_by(|a, b| geometric_order(a).partial_cmp(&geometric_order(b)).unwrap_or(std::cmp::Ordering::Equal))
+        }
     }
+}
+
+/// The key of the last step of [`choose`]: polar and azimuth of the view's
+/// position (degrees), then the candidate location's x and y.
+fn geometric_order(c: &CandidateView) -> [f64; 4] {
+    let p = c.view.position.coords;
+    let polar = (p.z / p.norm()).clamp(-1.0, 1.0).acos().to_degrees();
+    let azimuth = p.y.atan2(p.x).to_degrees();
+    [polar, azimuth, c.location.x, c.location.y]
 }

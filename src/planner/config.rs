@@ -30,7 +30,8 @@ pub enum DirectionSampling {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum TieBreak {
-    /// The one nearest the current camera position (less travel).
+    /// The one nearest the current camera position (less travel); views
+    /// equally near (within 1 µm) by smallest polar angle, then azimuth.
     Nearest,
     /// The first found (location, then direction order).
     First,
@@ -72,7 +73,9 @@ pub struct PlannerConfig {
     pub gridsearch_map: crate::planner::GridSearchMap,
     /// Equal-score ordering of candidate views.
     pub tie_break: TieBreak,
-    /// Scores within this of the best count as equal.
+    /// Scores within this of the best count as equal, and `tie_break`
+    /// orders them (default 1e-6: far above the rounding of a score, far
+    /// below the differences of the quality map's directions).
     pub score_tolerance: f64,
     /// Candidate rays start this high above the worksurface, metres: a ray
     /// that starts on the table runs inside the table's own voxel layer.

@@ -5,7 +5,9 @@
 //! Ids follow the [`RayCaster`] contract: the geometry id is the mesh's index in
 //! the list given to [`MeshRayCaster::new`], the primitive id the triangle's
 //! index within its mesh. The distance is the ray parameter of the hit (in
-//! units of the direction's length), within `[t_near, t_far]` inclusive. The
+//! units of the direction's length), within `[t_near, t_far]` inclusive,
+//! recomputed from the hit triangle by [`super::plane_hit_parameter`] as
+//! every caster's is. The
 //! normal is the unit geometric normal of the triangle's winding
 //! (`(b - a) x (c - a)`), whichever side the ray came from; parry's own normal
 //! faces the ray, so it is not used.
@@ -24,7 +26,7 @@ use parry3d_f64::query::{Ray as ParryRay, RayCast};
 use parry3d_f64::shape::{FeatureId, TriMesh};
 use rayon::prelude::*;
 
-use super::{Ray, RayCaster, RayHit, RenderedFrame};
+use super::{plane_hit_parameter, triangle_normal, Ray, RayCaster, RayHit, RenderedFrame};
 use crate::geometry::mesh::TriangleMesh;
 use crate::sensor::Intrinsics;
 use crate::{Error, Result};
@@ -73,15 +75,10 @@ impl MeshRayCaster {
                     Error::invalid(format!("ray caster mesh {g}"), "the meshes hold 2^32 vertices or more")
                 })?;
             for (p, t) in mesh.triangles.iter().enumerate() {
-                let [a, b, c] = t.map(|i| mesh.vertices[i as usize].coords);
-                let n = (b - a).cross(&(c - a));
-                let len = n.norm();
-                if !(len > 0.0 && len.is_finite()) {
-                    continue;
-                }
+                let Some(normal) = triangle_normal(&t.map(|i| mesh.vertices[i as usize])) else { continue };
                 indices.push(t.map(|i| i + offset));
                 ids.push((g as u32, p as u32));
-                normals.push(n / len);
+                normals.push(normal);
             }
         }
         let mesh = if indices.is_empty() {
@@ -127,7 +124,9 @@ impl MeshRayCaster {
         let FeatureId::Face(face) = hit.feature else { return None };
         let i = face as usize % self.ids.len();
         let (geometry_id, primitive_id) = self.ids[i];
-        let distance = if ray.t_near == 0.0 { hit.time_of_impact } else { ray.t_near + hit.time_of_impact };
+        let t = mesh.triangle(i as u32);
+        let parry_distance = if ray.t_near == 0.0 { hit.time_of_impact } else { ray.t_near + hit.time_of_impact };
+        let distance = plane_hit_parameter(&ray.origin, &ray.direction, &[t.a, t.b, t.c]).unwrap_or(parry_distance);
         Some(RayHit { distance, geometry_id, primitive_id, normal: self.normals[i] })
     }
 

@@ -56,6 +56,40 @@ pub struct RayHit {
     pub normal: Vector3<f64>,
 }
 
+/// The ray parameter at which `origin + t * direction` meets the plane of
+/// the triangle `[a, b, c]`, computed in `f64` from the triangle's vertices:
+/// `((b - a) x (c - a)) . (a - origin) / ((b - a) x (c - a)) . direction`.
+///
+/// Both ray casters report their hit distances and depths through this one
+/// formula, from the triangle their traversal found, so a distance depends
+/// only on which triangle was hit, never on the caster's own arithmetic
+/// (Embree's `f32` kernels differ between CPUs and instruction sets;
+/// docs/conventions.md, "Reproducibility"). `None` for a ray parallel to the
+/// plane or a degenerate triangle.
+pub fn plane_hit_parameter(origin: &Point3<f64>, direction: &Vector3<f64>, triangle: &[Point3<f64>; 3]) -> Option<f64> {
+    let [a, b, c] = triangle;
+    let n = (b - a).cross(&(c - a));
+    let denominator = n.dot(direction);
+    let t = n.dot(&(a - origin)) / denominator;
+    (denominator != 0.0 && t.is_finite()).then_some(t)
+}
+
+/// The unit geometric normal `(b - a) x (c - a)` of a triangle's winding, or
+/// `None` for a degenerate one.
+pub fn triangle_normal(triangle: &[Point3<f64>; 3]) -> Option<Vector3<f64>> {
+    let [a, b, c] = triangle;
+    let n = (b - a).cross(&(c - a));
+    let len = n.norm();
+    (len > 0.0 && len.is_finite()).then(|| n / len)
+}
+
+/// The world-frame direction of the ray through pixel `(u, v)`, scaled so its
+/// camera-frame z is 1 (its ray parameter is the planar depth). Every render
+/// builds its rays here.
+pub fn pixel_direction(intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>, u: usize, v: usize) -> Vector3<f64> {
+    world_from_camera.rotation * intrinsics.pixel_ray(u as f64, v as f64)
+}
+
 /// A rendered depth image with the id of the mesh seen at each pixel.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RenderedFrame {
@@ -90,8 +124,7 @@ pub fn render_by_rays(
     let rays: Vec<Ray> = (0..w * h)
         .into_par_iter()
         .map(|i| {
-            let d_cam = intrinsics.pixel_ray((i % w) as f64, (i / w) as f64);
-            Ray::new(Point3::from(world_from_camera.translation.vector), world_from_camera.rotation * d_cam)
+            Ray::new(Point3::from(world_from_camera.translation.vector), pixel_direction(intrinsics, world_from_camera, i % w, i / w))
         })
         .collect();
     let hits = caster.intersect(&rays)?;

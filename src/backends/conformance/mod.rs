@@ -77,12 +77,14 @@ pub struct Tolerances {
     /// same fixed-point grid as OpenCV.
     pub cell_disagreement: f64,
     /// Largest |Δdepth| · |cos(incidence)| / depth where both renders see
-    /// the same mesh. Embree stores vertices and rays and intersects in f32,
-    /// the pure BVH in f64: the hit point is off by a few f32 ulps of the
-    /// scene's scale, which along a ray meeting the surface at incidence θ
-    /// becomes that divided by |cos θ| (grazing side faces of objects give
-    /// the largest raw |Δdepth|, ~0.1 mm). Scaled back, the error is a
-    /// relative f32 error: bounded at 2e-6 (~16 ulps).
+    /// the same mesh. Both casters compute a depth from the triangle they
+    /// hit, in f64 with one formula, and round it to f32
+    /// (docs/conventions.md §8): on the same triangle the depths are equal
+    /// to the bit, and on the two triangles of a shared edge the planes
+    /// agree there to far below an f32 step. The bound, 2e-6 (~16 f32 ulps
+    /// after the scaling, which turns a hit point's offset along a ray at
+    /// incidence θ back into a relative error), is for a caster with its own
+    /// arithmetic.
     pub depth_error_scaled: f64,
     /// Largest mean |Δdepth| (m) over those pixels: 1e-6 m.
     pub depth_error_mean_m: f64,
@@ -92,14 +94,18 @@ pub struct Tolerances {
     /// about three pixels of a 640 x 480 frame.
     pub depth_id_disagreement: f64,
     /// Fraction of rollouts whose step count, success or chosen views
-    /// differ between the backend sets. Zero: every planning component
-    /// agrees exactly and the planner's sampling is seeded.
+    /// differ between the backend sets: 0.25. The map, contours and
+    /// location cells agree exactly and the depths agree wherever both
+    /// casters hit the same triangle, so a rollout diverges only where a ray
+    /// passing an edge or silhouette within f32 rounding is given to
+    /// another triangle (`depth_id_disagreement`) and that flips a map cell
+    /// or a near-equal choice; the bound keeps a check on a new machine a
+    /// measure of agreement rather than a bet on a tie-free sample.
     pub rollout_disagreement: f64,
     /// Largest distance, metres, between two views that count as the same
-    /// in a rollout comparison. Each set renders the simulated frames with
-    /// its own ray caster, and Embree's `f32` depths differ from the pure
-    /// caster's by about 1e-6 relative (`depth_error_mean_m`); views placed
-    /// from observed points inherit differences of that order.
+    /// in a rollout comparison: 1 µm. Views placed from observed points
+    /// (a visible target's centroid) inherit the depths' differences, which
+    /// are zero where the same triangles are hit.
     #[serde(default = "default_rollout_view_m")]
     pub rollout_view_m: f64,
 }
@@ -122,7 +128,7 @@ impl Default for Tolerances {
             depth_error_scaled: 2e-6,
             depth_error_mean_m: 1e-6,
             depth_id_disagreement: 1e-5,
-            rollout_disagreement: 0.0,
+            rollout_disagreement: 0.25,
             rollout_view_m: default_rollout_view_m(),
         }
     }
@@ -325,7 +331,7 @@ pub fn native_vs_pure(
                 .enumerate()
                 .map(|(k, mesh)| PlacedMesh { id: k as u32, mesh, pose: Isometry3::identity() })
                 .collect();
-            let (a, b) = (EmbreeRayCasters.build(&placed)?, PureRayCasters.build(&placed)?);
+            let (a, b) = (EmbreeRayCasters::from_environment().build(&placed)?, PureRayCasters.build(&placed)?);
             render_reports.push(render::compare_ray_casters(a.as_ref(), b.as_ref(), &s.intrinsics, &s.poses, tol)?);
         }
         components.push(merge("depth render", &render_reports));

@@ -9,13 +9,15 @@
 //! leak through the shared edges of a watertight mesh.
 //!
 //! # Precision
-//! Embree works in `f32`. Vertices, ray origins and directions are rounded to
-//! `f32` (relative error 6e-8) and hit distances come back as `f32`, so for a
-//! scene within a few metres of the origin distances and depths carry a
-//! relative error of about 1e-6 (a few micrometres at 1 m) and hit points land
-//! within about 1e-7 m of the surface, on either side. Inputs whose `f32`
-//! rounding overflows are rejected. Geometric normals are renormalised in
-//! `f64`.
+//! Embree works in `f32`: vertices, ray origins and directions are rounded to
+//! `f32` (relative error 6e-8) and its kernels, chosen per CPU at run time,
+//! round differently from one instruction set to the next. Embree is used
+//! here only to find *which* triangle a ray hits: every distance, depth and
+//! normal is recomputed in `f64` from that triangle's placed vertices
+//! ([`crate::render::plane_hit_parameter`], [`crate::render::triangle_normal`]),
+//! as the pure caster does, so results do not depend on the CPU's kernel set
+//! (docs/conventions.md §8). Inputs whose `f32` rounding overflows are
+//! rejected. A scene keeps an `f64` copy of its placed meshes for this.
 //!
 //! # Threads
 //! [`RayCaster::render`] splits the image rows over rayon's pool and traces
@@ -23,16 +25,20 @@
 //! [`RayCaster::intersect`] and [`RayCaster::occluded`] split large batches
 //! the same way. Committing a scene uses Embree's own (TBB) worker threads.
 
-use std::collections::BTreeSet;
+use std::collections::BTreeMap;
 use std::pin::Pin;
+use std::sync::{Arc, Mutex};
 
 use cxx::UniquePtr;
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Point3, Vector3};
 use rayon::prelude::*;
 
 use crate::ffi::embree::ffi;
 use crate::geometry::TriangleMesh;
-use crate::render::{PlacedMesh, Ray, RayCaster, RayCasterFactory, RayHit, RenderedFrame, NO_HIT};
+use crate::render::{
+    pixel_direction, plane_hit_parameter, triangle_normal, PlacedMesh, Ray, RayCaster, RayCasterFactory, RayHit,
+    RenderedFrame, NO_HIT,
+};
 use crate::sensor::{DepthImage, Intrinsics};
 use crate::{Error, Result};
 
@@ -97,7 +103,7 @@ impl EmbreeDevice {
     /// An empty scene whose acceleration structure is built at `quality`.
     pub fn scene_builder_with_quality(&self, quality: BuildQuality) -> Result<SceneBuilder> {
         let inner = ffi::new_scene(&self.inner, quality as u8).map_err(native)?;
-        Ok(SceneBuilder { inner, ids: BTreeSet::new(), triangles: 0 })
+        Ok(SceneBuilder { inner, meshes: BTreeMap::new(), triangles: 0 })
     }
 }
 
@@ -124,7 +130,8 @@ pub enum BuildQuality {
 /// A scene under construction: add meshes, then [`commit`](Self::commit).
 pub struct SceneBuilder {
     inner: UniquePtr<ffi::Scene>,
-    ids: BTreeSet<u32>,
+    /// Each mesh as placed, in `f64`: hit distances are recomputed from it.
+    meshes: BTreeMap<u32, TriangleMesh>,
     triangles: usize,
 }
 
@@ -135,7 +142,10 @@ unsafe impl Send for SceneBuilder {}
 
 impl std::fmt::Debug for SceneBuilder {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("SceneBuilder").field("geometry_ids", &self.ids).field("triangles", &self.triangles).finish()
+        f.debug_struct("SceneBuilder")
+            .field("geometry_ids", &self.meshes.keys().collect::<Vec<_>>())
+            .field("triangles", &self.triangles)
+            .finish()
     }
 }
 
@@ -167,28 +177,29 @@ impl SceneBuilder {
 
     /// Ids of the meshes added so far, ascending.
     pub fn geometry_ids(&self) -> impl Iterator<Item = u32> + '_ {
-        self.ids.iter().copied()
+        self.meshes.keys().copied()
     }
 
     /// Number of meshes added.
     pub fn len(&self) -> usize {
-        self.ids.len()
+        self.meshes.len()
     }
 
     /// Whether no mesh was added.
     pub fn is_empty(&self) -> bool {
-        self.ids.is_empty()
+        self.meshes.is_empty()
     }
 
     /// Builds the acceleration structure. An empty scene is allowed (every
     /// ray misses).
     pub fn commit(mut self) -> Result<EmbreeScene> {
         self.scene_mut().commit().map_err(native)?;
-        Ok(EmbreeScene { inner: self.inner, ids: self.ids.into_iter().collect(), triangles: self.triangles })
+        let (ids, meshes) = self.meshes.into_iter().unzip();
+        Ok(EmbreeScene { inner: self.inner, ids, meshes, triangles: self.triangles })
     }
 
     fn next_id(&self) -> Result<u32> {
-        match self.ids.last() {
+        match self.meshes.keys().next_back() {
             None => Ok(0),
             Some(&last) if last < MAX_GEOMETRY_ID => Ok(last + 1),
             Some(_) => Err(Error::invalid("geometry id", format!("no id above {MAX_GEOMETRY_ID} is available"))),
@@ -204,23 +215,26 @@ impl SceneBuilder {
         if id > MAX_GEOMETRY_ID {
             return Err(Error::invalid(what, format!("geometry id {id} exceeds {MAX_GEOMETRY_ID}")));
         }
-        if self.ids.contains(&id) {
+        if self.meshes.contains_key(&id) {
             return Err(Error::invalid(what, "geometry id is already in use"));
         }
         if let Some(p) = pose {
             let m = p.to_homogeneous();
             crate::error::ensure_finite(&format!("pose of mesh {id}"), m.as_slice())?;
         }
-        let (vertices, indices) = mesh_buffers(&what, mesh, pose)?;
+        let (placed, vertices, indices) = mesh_buffers(&what, mesh, pose)?;
         self.scene_mut().attach_triangle_mesh(id, &vertices, &indices).map_err(native)?;
-        self.ids.insert(id);
+        self.meshes.insert(id, placed);
         self.triangles += mesh.triangles.len();
         Ok(id)
     }
 }
 
-/// Checks `mesh` and packs it (optionally posed) as `f32` xyz and `u32` indices.
-fn mesh_buffers(what: &str, mesh: &TriangleMesh, pose: Option<&Isometry3<f64>>) -> Result<(Vec<f32>, Vec<u32>)> {
+/// Checks `mesh`, places it (optionally posed) and packs the placed mesh as
+/// `f32` xyz and `u32` indices.
+fn mesh_buffers(
+    what: &str, mesh: &TriangleMesh, pose: Option<&Isometry3<f64>>,
+) -> Result<(TriangleMesh, Vec<f32>, Vec<u32>)> {
     if mesh.vertices.is_empty() || mesh.triangles.is_empty() {
         return Err(Error::invalid(
             what,
@@ -232,6 +246,7 @@ fn mesh_buffers(what: &str, mesh: &TriangleMesh, pose: Option<&Isometry3<f64>>) 
         return Err(Error::invalid(what, format!("{n} vertices exceed the u32 index range")));
     }
     let mut vertices = Vec::with_capacity(3 * n);
+    let mut placed = Vec::with_capacity(n);
     for (i, v) in mesh.vertices.iter().enumerate() {
         if !v.iter().all(|c| c.is_finite()) {
             return Err(Error::invalid(what, format!("vertex {i} is not finite: ({}, {}, {})", v.x, v.y, v.z)));
@@ -242,6 +257,7 @@ fn mesh_buffers(what: &str, mesh: &TriangleMesh, pose: Option<&Isometry3<f64>>) 
             return Err(Error::invalid(what, format!("vertex {i} ({}, {}, {}) overflows f32", p.x, p.y, p.z)));
         }
         vertices.extend_from_slice(&f);
+        placed.push(p);
     }
     let mut indices = Vec::with_capacity(3 * mesh.triangles.len());
     for (i, t) in mesh.triangles.iter().enumerate() {
@@ -250,14 +266,17 @@ fn mesh_buffers(what: &str, mesh: &TriangleMesh, pose: Option<&Isometry3<f64>>) 
         }
         indices.extend_from_slice(t);
     }
-    Ok((vertices, indices))
+    Ok((TriangleMesh { vertices: placed, triangles: mesh.triangles.clone() }, vertices, indices))
 }
 
 /// A committed Embree scene: immutable, queried from any number of threads.
 /// Dropping it releases the native scene (and its hold on the device).
 pub struct EmbreeScene {
     inner: UniquePtr<ffi::Scene>,
+    /// Geometry ids, ascending.
     ids: Vec<u32>,
+    /// The placed `f64` mesh of each id in `ids`.
+    meshes: Vec<TriangleMesh>,
     triangles: usize,
 }
 
@@ -293,6 +312,15 @@ impl EmbreeScene {
         self.inner.packet_width()
     }
 
+    /// The placed `f64` vertices of triangle `primitive_id` of mesh
+    /// `geometry_id`, if the scene has it.
+    fn triangle(&self, geometry_id: u32, primitive_id: u32) -> Option<[Point3<f64>; 3]> {
+        let k = self.ids.binary_search(&geometry_id).ok()?;
+        let mesh = &self.meshes[k];
+        let t = mesh.triangles.get(primitive_id as usize)?;
+        Some(t.map(|i| mesh.vertices[i as usize]))
+    }
+
     /// The first hit of one ray.
     pub fn intersect_one(&self, ray: &Ray) -> Result<Option<RayHit>> {
         Ok(self.intersect(std::slice::from_ref(ray))?.pop().flatten())
@@ -303,9 +331,26 @@ impl EmbreeScene {
     /// and geometry ids ([`NO_HIT`] where nothing is hit). Lets a caller reuse
     /// buffers across frames. Depth is the hit parameter of the ray with
     /// camera-frame direction `(x, y, 1)`, i.e. the camera z of the hit, not
-    /// the ray length.
+    /// the ray length, computed in `f64` on the triangle Embree hit and
+    /// rounded to `f32`.
     pub fn render_into(
         &self, intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>, depth: &mut [f32], ids: &mut [u32],
+    ) -> Result<()> {
+        self.render_with(intrinsics, world_from_camera, depth, ids, true)
+    }
+
+    /// [`render_into`](Self::render_into) with Embree's own `f32` depths,
+    /// which depend on the kernel set the CPU runs: for measuring what the
+    /// `f64` recomputation changes and costs, not for planning.
+    pub fn render_embree_depth_into(
+        &self, intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>, depth: &mut [f32], ids: &mut [u32],
+    ) -> Result<()> {
+        self.render_with(intrinsics, world_from_camera, depth, ids, false)
+    }
+
+    fn render_with(
+        &self, intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>, depth: &mut [f32], ids: &mut [u32],
+        recompute: bool,
     ) -> Result<()> {
         let camera = pinhole(intrinsics, world_from_camera)?;
         let pixels = intrinsics.width * intrinsics.height;
@@ -317,11 +362,30 @@ impl EmbreeScene {
                 ));
             }
         }
-        let band = ROWS_PER_TASK * intrinsics.width;
+        let (w, band) = (intrinsics.width, ROWS_PER_TASK * intrinsics.width);
+        let origin = Point3::from(world_from_camera.translation.vector);
         depth.par_chunks_mut(band).zip(ids.par_chunks_mut(band)).enumerate().try_for_each(|(k, (d, i))| {
-            let first = (k * ROWS_PER_TASK) as u32;
-            let rows = (d.len() / intrinsics.width) as u32;
-            self.inner.render_rows(&camera, first, first + rows, d, i).map_err(native)
+            let first = k * ROWS_PER_TASK;
+            let rows = d.len() / w;
+            let mut primitives = vec![NO_HIT; d.len()];
+            self.inner
+                .render_rows(&camera, first as u32, (first + rows) as u32, d, i, &mut primitives)
+                .map_err(native)?;
+            if !recompute {
+                return Ok(());
+            }
+            // Embree found the triangle; the depth is its f64 plane hit.
+            for (p, (depth, (&id, &primitive))) in d.iter_mut().zip(i.iter().zip(&primitives)).enumerate() {
+                if id == NO_HIT {
+                    continue;
+                }
+                let Some(triangle) = self.triangle(id, primitive) else { continue };
+                let direction = pixel_direction(intrinsics, world_from_camera, p % w, first + p / w);
+                if let Some(t) = plane_hit_parameter(&origin, &direction, &triangle).filter(|t| *t > 0.0) {
+                    *depth = t as f32;
+                }
+            }
+            Ok(())
         })
     }
 
@@ -336,16 +400,21 @@ impl EmbreeScene {
                 if geometry[i] == NO_HIT {
                     return None;
                 }
+                let ray = &rays[i];
+                let triangle = self.triangle(geometry[i], primitive[i]);
+                // The distance and normal of the hit triangle in f64; Embree's
+                // own f32 values only where the f64 ones do not exist.
+                let distance = triangle
+                    .and_then(|t| plane_hit_parameter(&ray.origin, &ray.direction, &t))
+                    .unwrap_or(distance[i] as f64);
                 let ng = Vector3::new(normal[3 * i] as f64, normal[3 * i + 1] as f64, normal[3 * i + 2] as f64);
                 // Embree does not hit zero-area triangles, but the f32 normal of
                 // a sliver can underflow; facing the ray is the only honest choice then.
-                let normal = ng.try_normalize(0.0).unwrap_or_else(|| -rays[i].direction.normalize());
-                Some(RayHit {
-                    distance: distance[i] as f64,
-                    geometry_id: geometry[i],
-                    primitive_id: primitive[i],
-                    normal,
-                })
+                let normal = triangle
+                    .and_then(|t| triangle_normal(&t))
+                    .or_else(|| ng.try_normalize(0.0))
+                    .unwrap_or_else(|| -ray.direction.normalize());
+                Some(RayHit { distance, geometry_id: geometry[i], primitive_id: primitive[i], normal })
             })
             .collect())
     }
@@ -453,17 +522,79 @@ fn pack_rays(rays: &[Ray], first: usize) -> Result<Vec<f32>> {
     Ok(out)
 }
 
-/// Embree scenes as a [`RayCasterFactory`], all on one device made on first
-/// use (a device per scene would cost a thread-pool start each).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct EmbreeRayCasters;
+/// The environment variable whose value configures the Embree device of
+/// [`EmbreeRayCasters::from_environment`], as an `rtcNewDevice` string such
+/// as `isa=sse4.2` (pin the kernel set) or `threads=1`.
+pub const EMBREE_CONFIG_VAR: &str = "AVPLUG_EMBREE_CONFIG";
 
-fn shared_device() -> Result<&'static EmbreeDevice> {
-    static DEVICE: std::sync::OnceLock<std::result::Result<EmbreeDevice, String>> = std::sync::OnceLock::new();
-    DEVICE
-        .get_or_init(|| EmbreeDevice::new().map_err(|e| e.to_string()))
-        .as_ref()
-        .map_err(|m| Error::Native { library: "embree", message: m.clone() })
+/// The Embree kernel sets (`isa=` values of the device configuration) this
+/// CPU can run, oldest first. Embree intersects a requested set with the
+/// CPU's, so asking for a newer one than these runs the newest of them.
+pub fn supported_kernel_sets() -> Vec<&'static str> {
+    let mut sets = vec!["sse2"];
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::is_x86_feature_detected as has;
+        if has!("sse4.2") {
+            sets.push("sse4.2");
+        }
+        if has!("avx") {
+            sets.push("avx");
+        }
+        if has!("avx2") && has!("fma") && has!("bmi1") && has!("bmi2") && has!("lzcnt") {
+            sets.push("avx2");
+        }
+        if has!("avx512f") && has!("avx512cd") && has!("avx512dq") && has!("avx512bw") && has!("avx512vl") {
+            sets.push("avx512");
+        }
+    }
+    sets
+}
+
+/// Embree scenes as a [`RayCasterFactory`], all on one device per
+/// configuration, made on first use (a device per scene would cost a
+/// thread-pool start each).
+///
+/// Results do not depend on the configuration: distances and depths are
+/// recomputed in `f64` from the hit triangle (see [`EmbreeScene`]), so a
+/// pinned kernel set changes only the speed.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct EmbreeRayCasters {
+    config: String,
+}
+
+impl EmbreeRayCasters {
+    /// Scenes on a device with this `rtcNewDevice` configuration (`""`:
+    /// Embree's defaults, the CPU's newest kernel set).
+    pub fn with_config(config: impl Into<String>) -> Self {
+        EmbreeRayCasters { config: config.into() }
+    }
+
+    /// Scenes on a device configured by [`EMBREE_CONFIG_VAR`] (Embree's
+    /// defaults when it is unset).
+    pub fn from_environment() -> Self {
+        Self::with_config(std::env::var(EMBREE_CONFIG_VAR).unwrap_or_default())
+    }
+
+    /// The device configuration string.
+    pub fn config(&self) -> &str {
+        &self.config
+    }
+
+    fn device(&self) -> Result<Arc<EmbreeDevice>> {
+        type Devices = Vec<(String, std::result::Result<Arc<EmbreeDevice>, String>)>;
+        static DEVICES: Mutex<Devices> = Mutex::new(Vec::new());
+        let mut devices = DEVICES.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let made = match devices.iter().find(|(c, _)| *c == self.config) {
+            Some((_, made)) => made.clone(),
+            None => {
+                let made = EmbreeDevice::with_config(&self.config).map(Arc::new).map_err(|e| e.to_string());
+                devices.push((self.config.clone(), made.clone()));
+                made
+            }
+        };
+        made.map_err(|message| Error::Native { library: "embree", message })
+    }
 }
 
 impl RayCasterFactory for EmbreeRayCasters {
@@ -472,7 +603,7 @@ impl RayCasterFactory for EmbreeRayCasters {
     }
 
     fn build(&self, meshes: &[PlacedMesh<'_>]) -> Result<Box<dyn RayCaster>> {
-        let mut builder = shared_device()?.scene_builder()?;
+        let mut builder = self.device()?.scene_builder()?;
         for m in meshes {
             builder.add_posed_mesh_with_id(m.id, m.mesh, &m.pose)?;
         }

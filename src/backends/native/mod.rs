@@ -12,7 +12,9 @@ pub mod selftest;
 use std::sync::Arc;
 
 pub use cgal::CgalMinkowski;
-pub use embree::{BuildQuality, EmbreeDevice, EmbreeRayCasters, EmbreeScene, SceneBuilder};
+pub use embree::{
+    supported_kernel_sets, BuildQuality, EmbreeDevice, EmbreeRayCasters, EmbreeScene, SceneBuilder, EMBREE_CONFIG_VAR,
+};
 pub use octomap::{OcTree, OcTrees};
 pub use opencv::OpenCvContours;
 
@@ -26,7 +28,7 @@ pub(super) fn backends() -> Backends {
         maps: Arc::new(OcTrees),
         contours: Arc::new(OpenCvContours::new()),
         minkowski: Arc::new(CgalMinkowski),
-        ray_casters: Arc::new(EmbreeRayCasters),
+        ray_casters: Arc::new(EmbreeRayCasters::from_environment()),
         location_sums: SumFill::Polygon,
     }
 }
