@@ -63,10 +63,12 @@ pub fn test_cache_dir() -> &'static Path {
 }
 
 /// The built `avplug`, set up as the tests run it: the test run's own grasp
-/// cache, and none of the caller's avplug or Embree settings.
+/// cache and no log filter. `AVPLUG_EMBREE_CONFIG` passes through, so the
+/// whole suite can be run under one Embree kernel set
+/// (`AVPLUG_EMBREE_CONFIG=isa=sse4.2 cargo test`).
 pub fn avplug_command() -> Command {
     let mut command = Command::new(env!("CARGO_BIN_EXE_avplug"));
-    command.env("AVPLUG_CACHE", test_cache_dir()).env_remove("AVPLUG_EMBREE_CONFIG").env_remove("RUST_LOG");
+    command.env("AVPLUG_CACHE", test_cache_dir()).env_remove("RUST_LOG");
     command
 }
 
