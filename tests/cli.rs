@@ -168,9 +168,9 @@ fn experiment_rows(args: &str, envs: &[(&str, &str)]) -> Vec<serde_json::Value> 
     rows
 }
 
-/// Rows are the same under every Embree kernel set this CPU runs and on one
-/// thread: Embree only picks the triangle, depths and distances are
-/// computed in f64 from it (docs/conventions.md §8).
+/// Rows are the same under every Embree kernel set this CPU runs and with
+/// one rayon and one Embree thread: Embree only picks the triangle, depths
+/// and distances are computed in f64 from it (docs/conventions.md §8).
 #[test]
 #[cfg(feature = "native")]
 fn rows_are_the_same_under_every_embree_kernel_set_and_thread_count() {
@@ -187,8 +187,8 @@ fn rows_are_the_same_under_every_embree_kernel_set_and_thread_count() {
             assert_eq!(a, b, "rows differ under {config}");
         }
     }
-    let rows = experiment_rows(args, &[("RAYON_NUM_THREADS", "1")]);
-    assert_eq!(reference, rows, "rows differ on one thread");
+    let rows = experiment_rows(args, &[("RAYON_NUM_THREADS", "1"), ("AVPLUG_EMBREE_CONFIG", "threads=1")]);
+    assert_eq!(reference, rows, "rows differ on one thread (rayon's and Embree's)");
 }
 
 #[test]
