@@ -28,8 +28,10 @@ pub struct SetArgs {
     /// Seed of the sampling and the perturbations.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Cache directory of grasp sets (keyed by mesh and parameters); without
-    /// it the set is computed every time.
+    /// Cache directory of grasp sets (keyed by mesh, parameters and the
+    /// grasp model's version); without it the set is computed every time
+    /// and no cache is read or written (`experiment`, `rollout` and `plan`
+    /// use `$AVPLUG_CACHE`, else `~/.cache/avplug`).
     #[arg(long)]
     cache: Option<PathBuf>,
 }

@@ -63,7 +63,7 @@ pub struct Args {
     /// Scale of a mesh target's vertices (e.g. 0.001 for millimetres).
     #[arg(long, default_value_t = 1.0)]
     scale: f64,
-    /// Environment: tabletop, counter or shelf (worksurface, view sphere, view bounds).
+    /// Environment: tabletop, counter, robot or shelf (worksurface, view sphere, view bounds).
     #[arg(long, default_value = "tabletop")]
     env: EnvironmentKind,
     /// View sphere radius, metres (overrides the environment's).

@@ -20,7 +20,7 @@ enum SceneCommand {
 
 #[derive(clap::Args)]
 struct SampleArgs {
-    /// Environment: tabletop, counter or shelf.
+    /// Environment: tabletop, counter, robot (the counter under the robot's bounds) or shelf.
     #[arg(long, default_value = "tabletop")]
     env: EnvironmentKind,
     /// One of the paper's tiers (1, 2, 3).

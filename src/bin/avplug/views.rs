@@ -15,7 +15,7 @@ use rayon::prelude::*;
 pub struct Args {
     /// A scene file (TOML); without it, scenes of an experiment cell are surveyed.
     scene: Option<PathBuf>,
-    /// The cell's environment (tabletop, counter, shelf), as `avplug experiment` samples it.
+    /// The cell's environment (tabletop, counter, robot, shelf), as `avplug experiment` samples it.
     #[arg(long, default_value = "tabletop", conflicts_with = "scene")]
     env: EnvironmentKind,
     /// The cell's tier.
