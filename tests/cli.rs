@@ -183,6 +183,7 @@ fn rows_are_the_same_under_every_embree_kernel_set_and_thread_count() {
     for set in &sets {
         let config = format!("isa={set}");
         let rows = experiment_rows(args, &[("AVPLUG_EMBREE_CONFIG", &config)]);
+        assert_eq!(rows.len(), reference.len(), "{config}");
         for (a, b) in reference.iter().zip(&rows) {
             assert_eq!(a, b, "rows differ under {config}");
         }

@@ -96,7 +96,7 @@ pub fn candidate_views(
 pub const NEAREST_TOLERANCE_M: f64 = 1e-6;
 
 /// The best candidate, in an order that does not hinge on rounding
-/// (docs/conventions.md, "Choosing among candidate views"): among the views
+/// (docs/conventions.md §8): among the views
 /// not within `revisit_deg` of a visited one, those scoring within
 /// `tolerance` of the best are equal; [`TieBreak::Nearest`] keeps those
 /// within [`NEAREST_TOLERANCE_M`] of the nearest to `current`, and takes the

@@ -74,8 +74,7 @@ pub struct PlannerConfig {
     /// Equal-score ordering of candidate views.
     pub tie_break: TieBreak,
     /// Scores within this of the best count as equal, and `tie_break`
-    /// orders them (default 1e-6: far above the rounding of a score, far
-    /// below the differences of the quality map's directions).
+    /// orders them (default 1e-6, far above the rounding of a score).
     pub score_tolerance: f64,
     /// Candidate rays start this high above the worksurface, metres: a ray
     /// that starts on the table runs inside the table's own voxel layer.

@@ -64,7 +64,7 @@ pub struct RayHit {
 /// formula, from the triangle their traversal found, so a distance depends
 /// only on which triangle was hit, never on the caster's own arithmetic
 /// (Embree's `f32` kernels differ between CPUs and instruction sets;
-/// docs/conventions.md, "Reproducibility"). `None` for a ray parallel to the
+/// docs/conventions.md §8). `None` for a ray parallel to the
 /// plane or a degenerate triangle.
 pub fn plane_hit_parameter(origin: &Point3<f64>, direction: &Vector3<f64>, triangle: &[Point3<f64>; 3]) -> Option<f64> {
     let [a, b, c] = triangle;

@@ -164,7 +164,8 @@ impl SceneBuilder {
     }
 
     /// Adds `mesh` moved by `pose` under the next free id (see
-    /// [`add_mesh`](Self::add_mesh)), without copying the mesh in `f64`.
+    /// [`add_mesh`](Self::add_mesh)); the scene keeps the placed mesh in
+    /// `f64` for its hit distances.
     pub fn add_posed_mesh(&mut self, mesh: &TriangleMesh, pose: &Isometry3<f64>) -> Result<u32> {
         let id = self.next_id()?;
         self.attach(id, mesh, Some(pose))
@@ -381,7 +382,7 @@ impl EmbreeScene {
                 }
                 let Some(triangle) = self.triangle(id, primitive) else { continue };
                 let direction = pixel_direction(intrinsics, world_from_camera, p % w, first + p / w);
-                if let Some(t) = plane_hit_parameter(&origin, &direction, &triangle).filter(|t| *t > 0.0) {
+                if let Some(t) = plane_hit_parameter(&origin, &direction, &triangle) {
                     *depth = t as f32;
                 }
             }
