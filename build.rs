@@ -58,6 +58,15 @@ fn main() {
     }
     println!("cargo:rerun-if-env-changed=CXX");
     println!("cargo:rerun-if-env-changed=CXXFLAGS");
+    // OctoMap's headers carry no version number; its pkg-config file does
+    // (empty when the library was found another way).
+    let octomap_version = pkg_config::Config::new()
+        .cargo_metadata(false)
+        .env_metadata(false)
+        .probe("octomap")
+        .map(|l| l.version)
+        .unwrap_or_default();
+    println!("cargo:rustc-env=AVPLUG_OCTOMAP_VERSION={octomap_version}");
 
     let out_dir = PathBuf::from(env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     let mut probes = Vec::new();

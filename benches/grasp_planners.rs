@@ -14,7 +14,8 @@ use avplug::grasp::{
 use avplug::render::bvh::MeshRayCaster;
 use avplug::render::RayCaster;
 use avplug::scene::BuiltinObject;
-use avplug::sensor::{look_at, Intrinsics};
+use avplug::sensor::Intrinsics;
+use avplug::geometry::look_at;
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 

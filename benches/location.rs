@@ -9,7 +9,7 @@
 mod support;
 
 use avplug::backends::Backends;
-use avplug::experiment::runner::{make_policy, PolicyKind};
+use avplug::sim::setup::{make_policy, PolicyKind};
 use avplug::geometry::SumFill;
 use avplug::planner::estimate_location;
 use criterion::{criterion_group, criterion_main, Criterion};

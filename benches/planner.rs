@@ -12,7 +12,7 @@ mod support;
 use std::time::Duration;
 
 use avplug::backends::Backends;
-use avplug::experiment::runner::{make_policy, PolicyKind};
+use avplug::sim::setup::{make_policy, PolicyKind};
 use criterion::{criterion_group, criterion_main, Criterion};
 use support::HiddenScene;
 

@@ -5,7 +5,8 @@ use std::f64::consts::PI;
 
 use avplug::geometry::TriangleMesh;
 use avplug::render::{Ray, RayCaster, RenderByRays};
-use avplug::sensor::{look_at, Intrinsics};
+use avplug::sensor::Intrinsics;
+use avplug::geometry::look_at;
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};

@@ -34,7 +34,7 @@ struct BbxGuard {
 
 // OctoMap has no version macro; Debian 12 ships 1.9.x, recorded by build.rs's probe.
 rust::String library_version() {
-  return rust::String("octomap (OcTree, " + std::to_string(sizeof(::octomap::OcTreeKey)) + "-byte keys)");
+  return rust::String("OcTree, " + std::to_string(sizeof(::octomap::OcTreeKey)) + "-byte keys");
 }
 
 static double checked_resolution(double resolution) {

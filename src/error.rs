@@ -66,6 +66,14 @@ pub enum Error {
         /// What went wrong.
         message: String,
     },
+    /// An error while working on one item of many (a scene of a survey), named.
+    #[error("{context}: {error}")]
+    In {
+        /// What was being worked on ("surveying tabletop tier 1 scene 0").
+        context: String,
+        /// What went wrong.
+        error: Box<Error>,
+    },
     /// A step was asked of a rollout trace that does not hold it.
     #[error("step {step} is beyond the trace {}: it holds steps 0 to {last}", path.display())]
     StepNotInTrace {
@@ -82,6 +90,11 @@ impl Error {
     /// An [`Error::InvalidInput`].
     pub fn invalid(what: impl Into<String>, problem: impl Into<String>) -> Self {
         Error::InvalidInput { what: what.into(), problem: problem.into() }
+    }
+
+    /// This error, said to have happened while `context`.
+    pub fn context(self, context: impl Into<String>) -> Self {
+        Error::In { context: context.into(), error: Box::new(self) }
     }
 
     /// An [`Error::Io`] for `path`.

@@ -109,6 +109,7 @@ fn comparisons_pass_an_implementation_against_itself_and_catch_a_wrong_one() {
     assert!(!compare_occupancy_maps(fine, coarse, 0.01, &opts, &frames, &bounds, &rays, &tol).unwrap().passed);
 }
 
+#[cfg(feature = "cli")]
 #[test]
 #[cfg(feature = "native")]
 fn cli_quick_crosscheck_passes_and_reports_every_component() {
@@ -152,7 +153,7 @@ fn cli_quick_crosscheck_passes_and_reports_every_component() {
 fn native_and_pure_rollouts_agree_over_many_scenes() {
     use avplug::backends::BackendChoice;
     use avplug::experiment::crosscheck::{compare_rollouts, sample_scenes};
-    use avplug::experiment::runner::{PolicyKind, RolloutSetup};
+    use avplug::sim::setup::{PolicyKind, RolloutSetup};
     use avplug::scene::EnvironmentKind;
     let setup = |backends| RolloutSetup {
         backends,

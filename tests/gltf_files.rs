@@ -309,6 +309,7 @@ fn scenes_without_a_default_are_read_once_each_and_files_without_scenes_read_eve
     assert!(check_closed("open half", &loaded.mesh).is_err());
 }
 
+#[cfg(feature = "cli")]
 #[test]
 fn objects_check_and_stable_poses_take_gltf_and_glb() {
     let dir = tempfile::tempdir().unwrap();
@@ -350,6 +351,7 @@ fn objects_check_and_stable_poses_take_gltf_and_glb() {
     assert!((poses[0]["com_height"].as_f64().unwrap() - 0.02).abs() < 1e-6, "{:?}", poses[0]);
 }
 
+#[cfg(feature = "cli")]
 #[test]
 fn broken_gltf_files_get_clear_errors_naming_the_file() {
     let dir = tempfile::tempdir().unwrap();

@@ -448,6 +448,7 @@ fn a_bar_held_off_its_centre_of_mass_fails_where_m_g_d_passes_the_bending_limit(
     assert!(bar_held_at(cup, 0.8 * m_star, d).0 && !bar_held_at(cup, 1.2 * m_star, d).0);
 }
 
+#[cfg(feature = "cli")]
 #[test]
 fn density_and_mass_options_move_the_grasps_as_the_bending_limit_says() {
     let dir = tempfile::tempdir().unwrap();

@@ -9,7 +9,8 @@ use avplug::grasp::{
 };
 use avplug::render::bvh::MeshRayCaster;
 use avplug::render::{RayCaster, RenderedFrame};
-use avplug::sensor::{look_at, DepthImage, Intrinsics};
+use avplug::sensor::{DepthImage, Intrinsics};
+use avplug::geometry::look_at;
 use nalgebra::{Isometry3, Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -625,6 +626,7 @@ mod octree {
 
 // ---------------------------------------------------------------- CLI
 
+#[cfg(feature = "cli")]
 #[test]
 fn grasps_command_prints_statistics_json_and_a_picture() {
     let dir = tempfile::tempdir().unwrap();
@@ -667,6 +669,7 @@ fn grasps_command_prints_statistics_json_and_a_picture() {
     assert!(fails(&out).contains("no_such_object"));
 }
 
+#[cfg(feature = "cli")]
 #[test]
 fn grasps_command_reads_mesh_files() {
     let dir = tempfile::tempdir().unwrap();
@@ -682,6 +685,7 @@ fn grasps_command_reads_mesh_files() {
     assert!(good >= 30 && bad >= 15, "{good} good, {bad} bad of 100");
 }
 
+#[cfg(feature = "cli")]
 #[test]
 fn quality_map_command_writes_json_and_png() {
     let dir = tempfile::tempdir().unwrap();

@@ -286,6 +286,7 @@ fn a_grasp_set_asked_for_by_many_threads_at_once_is_computed_once() {
     assert_eq!(files.len(), 1, "only the cache file is left: {files:?}");
 }
 
+#[cfg(feature = "cli")]
 #[test]
 fn objects_check_tells_what_each_file_gives() {
     let dir = tempfile::tempdir().unwrap();
@@ -326,6 +327,7 @@ fn objects_check_tells_what_each_file_gives() {
     assert!(fails(&out).contains("feathers"));
 }
 
+#[cfg(feature = "cli")]
 #[test]
 fn grasps_take_a_density_or_a_mass() {
     let dir = tempfile::tempdir().unwrap();
@@ -407,6 +409,7 @@ fn broken_stl_files_get_clear_errors() {
     assert_eq!(load(&path, false).unwrap().mesh.triangles.len(), 1);
 }
 
+#[cfg(feature = "cli")]
 #[test]
 fn inspect_says_which_solid_weighs_and_what_was_repaired() {
     let dir = tempfile::tempdir().unwrap();

@@ -5,11 +5,11 @@
 use std::collections::HashSet;
 use std::path::Path;
 
-use avplug::experiment::batch::row_key;
+use avplug::experiment::batch::{row_key, Protocol, Shard};
 use avplug::experiment::physical::{
-    paper_table_ii, physical_batch, physical_setup, Protocol, PAPER_REPEATS, PAPER_STARTS, ROBOT_QUALITY_THRESHOLD,
+    paper_table_ii, physical_batch, physical_setup, PAPER_REPEATS, PAPER_STARTS, ROBOT_QUALITY_THRESHOLD,
 };
-use avplug::experiment::runner::{GraspPlanner, RolloutSetup};
+use avplug::sim::setup::{GraspPlanner, RolloutSetup};
 use avplug::experiment::summary::summarize;
 use avplug::experiment::RolloutRow;
 use avplug::geometry::{SphericalAngles, ViewBounds, ViewSphere};
@@ -61,7 +61,7 @@ fn the_robot_counter_has_the_robots_bounds_radius_and_cabinet() {
 
 #[test]
 fn the_paper_protocol_has_60_rollouts_keyed_by_tier_start_and_repeat() {
-    let spec = physical_batch(vec![1, 2, 3], 0, (0, 1), PAPER_STARTS, PAPER_REPEATS);
+    let spec = physical_batch(vec![1, 2, 3], 0, Shard::WHOLE, PAPER_STARTS, PAPER_REPEATS);
     assert_eq!(spec.protocol, Protocol::Physical { starts: 5, repeats: 3 });
     let keys = spec.keys();
     assert_eq!(spec.total(), 60);
@@ -72,23 +72,23 @@ fn the_paper_protocol_has_60_rollouts_keyed_by_tier_start_and_repeat() {
         for start in 0..PAPER_STARTS {
             let repeats = |policy: &str| -> Vec<Option<usize>> {
                 keys.iter()
-                    .filter(|(_, k)| k.1 == tier && k.3 == policy && k.4 == Some(start))
-                    .map(|k| k.1 .5)
+                    .filter(|(_, k)| k.tier == tier && k.policy == policy && k.start == Some(start))
+                    .map(|(_, k)| k.repeat)
                     .collect()
             };
             assert_eq!(repeats("gridsearch"), [Some(0)], "tier {tier} start {start}");
             assert_eq!(repeats("avplug"), [Some(0), Some(1), Some(2)], "tier {tier} start {start}");
         }
     }
-    assert!(keys.iter().all(|(_, k)| k.0 == "robot" && k.2 == 0), "one scene per tier, in the robot environment");
+    assert!(keys.iter().all(|(_, k)| k.env == "robot" && k.scene_index == 0), "one scene per tier, in the robot environment");
     // Shards split the 15 (scene, start) jobs and together hold every key once.
     let mut sharded: Vec<_> =
-        (0..4).flat_map(|i| physical_batch(vec![1, 2, 3], 0, (i, 4), 5, 3).keys().into_iter().map(|k| k.1)).collect();
+        (0..4).flat_map(|i| physical_batch(vec![1, 2, 3], 0, Shard::new(i, 4).unwrap(), 5, 3).keys().into_iter().map(|k| k.1)).collect();
     sharded.sort();
     let mut all: Vec<_> = unique.into_iter().collect();
     all.sort();
     assert_eq!(sharded, all);
-    assert!(physical_batch(vec![1, 2, 3], 0, (3, 4), 5, 3).total() > 0, "the fourth shard has work");
+    assert!(physical_batch(vec![1, 2, 3], 0, Shard::new(3, 4).unwrap(), 5, 3).total() > 0, "the fourth shard has work");
 }
 
 #[test]
@@ -120,13 +120,15 @@ fn row(
 #[test]
 fn rows_without_start_and_repeat_parse_and_keep_their_table1_key() {
     let old = row(1, "avplug", None, None, true, 2);
-    assert_eq!(row_key(&old), ("robot".into(), 1, 0, "avplug".into(), None, None));
+    let key = row_key(&old);
+    assert_eq!((key.env.as_str(), key.tier, key.scene_index, key.policy.as_str()), ("robot", 1, 0, "avplug"));
+    assert_eq!((key.start, key.repeat), (None, None));
     let value = serde_json::to_value(&old).unwrap();
     assert!(value.get("start").is_none() && value.get("repeat").is_none(), "{value}");
     let new = row(1, "avplug", Some(4), Some(2), true, 2);
     let back: RolloutRow = serde_json::from_str(&serde_json::to_string(&new).unwrap()).unwrap();
-    assert_eq!(row_key(&back).4, Some(4));
-    assert_eq!(row_key(&back).5, Some(2));
+    assert_eq!(row_key(&back).start, Some(4));
+    assert_eq!(row_key(&back).repeat, Some(2));
 }
 
 #[test]
@@ -159,6 +161,7 @@ fn the_summary_averages_repeats_per_start_and_sets_table_ii_beside() {
     assert_eq!(avplug.steps_median, Some(2.5));
 }
 
+#[cfg(feature = "cli")]
 #[test]
 #[cfg(feature = "native")]
 fn a_physical_run_resumes_where_it_stopped_and_reports_table_ii() {

@@ -173,7 +173,7 @@ fn the_grasp_check_needs_the_map_or_the_points_its_mode_names() {
     // A camera 0.3 m above the worksurface looking down sees a board 0.1 m
     // under it, over the grasp: the points refuse the grasp, the empty map does not.
     let intrinsics = avplug::sensor::Intrinsics { width: 40, height: 30, fx: 30.0, fy: 30.0, cx: 19.5, cy: 14.5 };
-    let pose = avplug::sensor::look_at(
+    let pose = avplug::geometry::look_at(
         &nalgebra::Point3::new(0.0, 0.0, 0.3),
         &nalgebra::Point3::origin(),
         &nalgebra::Vector3::x(),

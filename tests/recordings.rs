@@ -8,7 +8,7 @@ use avplug::map::Occupancy;
 use avplug::planner::{insert_observation, PlannerConfig, Workspace};
 use avplug::render::color::{base_color, color_image, TARGET_RGB};
 use avplug::render::NO_HIT;
-use avplug::scene::world::ENVIRONMENT_ID;
+use avplug::scene::ENVIRONMENT_ID;
 use avplug::scene::{Environment, EnvironmentKind, SimScene};
 use avplug::sensor::color::{rgb_to_hsv, HsvDetector, HsvRange};
 use avplug::sensor::frames::{read_recorded_frame, write_frame, write_png16, DepthFormats, FrameSelection};
@@ -229,10 +229,12 @@ fn rendered_colour_finds_the_target_with_the_detector() {
 
 // ---------------------------------------------------------------- frame folders through `avplug plan`
 
+#[cfg(feature = "cli")]
 fn plan_json(recording: &Path, extra: &[&str]) -> serde_json::Value {
     plan_recording_json(recording, extra)
 }
 
+#[cfg(feature = "cli")]
 #[test]
 fn colour_only_frames_with_nan_holes_plan_like_masked_frames() {
     let dir = tempfile::tempdir().unwrap();
@@ -284,6 +286,7 @@ fn colour_only_frames_with_nan_holes_plan_like_masked_frames() {
     assert!(text.contains("(HSV detector)") && text.contains(&format!("{holes} px without depth")), "{text}");
 }
 
+#[cfg(feature = "cli")]
 #[test]
 fn frames_without_mask_or_colour_and_bad_options_fail_clearly() {
     let dir = tempfile::tempdir().unwrap();
@@ -404,6 +407,7 @@ fn write_tum(dir: &Path, views: &[(f64, f64)]) -> std::path::PathBuf {
     tum
 }
 
+#[cfg(feature = "cli")]
 #[test]
 fn a_tum_sequence_plans_like_its_frame_folders() {
     let dir = tempfile::tempdir().unwrap();
@@ -437,6 +441,7 @@ fn a_tum_sequence_plans_like_its_frame_folders() {
     );
 }
 
+#[cfg(feature = "cli")]
 #[test]
 fn tum_sequences_need_intrinsics_and_well_formed_lists() {
     let dir = tempfile::tempdir().unwrap();
@@ -474,6 +479,7 @@ fn tum_sequences_need_intrinsics_and_well_formed_lists() {
     assert!(e.contains("rgb.txt"), "{e}");
 }
 
+#[cfg(feature = "cli")]
 #[test]
 fn colour_images_of_another_size_than_their_depth_are_refused() {
     let dir = tempfile::tempdir().unwrap();
@@ -485,6 +491,7 @@ fn colour_images_of_another_size_than_their_depth_are_refused() {
     assert!(e.contains(&first) && e.contains("320x240") && e.contains("640x480"), "{e}");
 }
 
+#[cfg(feature = "cli")]
 #[test]
 fn rollouts_can_see_the_target_through_the_detector() {
     let open = test_scene("open");

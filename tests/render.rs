@@ -3,7 +3,8 @@
 use avplug::backends::native::{BuildQuality, EmbreeDevice, EmbreeScene};
 use avplug::geometry::TriangleMesh;
 use avplug::render::{Ray, RayCaster, RayHit, RenderByRays, RenderedFrame, NO_HIT};
-use avplug::sensor::{look_at, DepthImage, Intrinsics};
+use avplug::sensor::{DepthImage, Intrinsics};
+use avplug::geometry::look_at;
 use avplug::Error;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};

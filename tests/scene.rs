@@ -599,6 +599,7 @@ fn user_meshes_become_objects() {
 
 // ---------------------------------------------------------------- CLI
 
+#[cfg(feature = "cli")]
 #[test]
 fn cli_stable_poses_of_a_builtin_and_a_mesh_file() {
     let out = avplug(&["stable-poses", "lightbulb"]);
@@ -629,6 +630,7 @@ fn cli_stable_poses_of_a_builtin_and_a_mesh_file() {
     }
 }
 
+#[cfg(feature = "cli")]
 #[test]
 fn cli_reports_bad_meshes_and_lists_objects() {
     let dir = tempfile::tempdir().unwrap();

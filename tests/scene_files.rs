@@ -72,7 +72,7 @@ fn scene_files_with_defects_get_errors_naming_file_object_and_problem() {
 #[test]
 fn sampled_scene_files_round_trip_exactly() {
     let dir = tempfile::tempdir().unwrap();
-    for kind in EnvironmentKind::ALL {
+    for &kind in EnvironmentKind::ALL {
         let env = Environment::new(kind);
         let file = sample_scene(&env, &ObjectSet::tier(3).unwrap(), 7, &SamplerOptions::default()).unwrap();
         let path = dir.path().join(format!("{kind}.toml"));

@@ -2,7 +2,8 @@
 
 use avplug::sensor::frames::{read_frame, read_npy_f32, read_recorded_frame, write_frame, write_npy_f32, DepthFormats};
 use avplug::sensor::Frame;
-use avplug::sensor::{look_at, DepthImage, DepthNoise, Intrinsics};
+use avplug::sensor::{DepthImage, DepthNoise, Intrinsics};
+use avplug::geometry::look_at;
 use nalgebra::{Point3, Vector3};
 
 use crate::support::view;

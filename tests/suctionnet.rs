@@ -204,6 +204,7 @@ fn spearman_uses_average_ranks_for_ties() {
     assert_eq!((stats.count, stats.mean, stats.share_at_least_075, stats.share_zero), (4, 0.5625, 0.5, 0.25));
 }
 
+#[cfg(feature = "cli")]
 #[test]
 fn the_cli_scores_a_mesh_with_suctionnet_and_compares_the_models() {
     let dir = tempfile::tempdir().unwrap();

@@ -1,10 +1,9 @@
 //! Fixture builders shared by the integration tests (`mod support;` in
 //! tests/tests.rs) and the benches (`#[path = "../tests/support.rs"] mod support;`):
 //! repository paths and views, the binary run as a user would (with the
-//! test run's own grasp cache), a synthetic
-//! depth frame, the box scene of the occupancy-map tests, binary grids,
-//! polygons and closed meshes, and the map-insert timing loop of the map
-//! benches.
+//! test run's own grasp cache), a synthetic depth frame, the `what` of an
+//! invalid-input error, a binary grid of blobs, closed meshes, and the
+//! map-insert timing loop of the map benches.
 //!
 //! Each bench is its own crate and uses only some of these items.
 #![allow(dead_code)]
@@ -15,11 +14,12 @@ use std::process::{Command, Output};
 
 use avplug::geometry::mesh::TriangleMesh;
 use avplug::geometry::View;
-use avplug::geometry::{BinaryGrid, Contour, MinkowskiSum, Polygon, PolygonWithHoles, SphericalAngles, ViewSphere};
-use avplug::map::{Aabb, InsertOptions, Occupancy, OccupancyMap, RayOutcome, UnknownPolicy};
-use avplug::sensor::{look_at, DepthImage, Intrinsics};
+use avplug::geometry::{BinaryGrid, SphericalAngles, ViewSphere};
+use avplug::map::{InsertOptions, OccupancyMap};
+use avplug::sensor::{DepthImage, Intrinsics};
+use avplug::geometry::look_at;
 use avplug::Error;
-use nalgebra::{Point2, Point3, Vector3};
+use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -66,12 +66,14 @@ pub fn test_cache_dir() -> &'static Path {
 /// cache and no log filter. `AVPLUG_EMBREE_CONFIG` passes through, so the
 /// whole suite can be run under one Embree kernel set
 /// (`AVPLUG_EMBREE_CONFIG=isa=sse4.2 cargo test`).
+#[cfg(feature = "cli")]
 pub fn avplug_command() -> Command {
     let mut command = Command::new(env!("CARGO_BIN_EXE_avplug"));
     command.env("AVPLUG_CACHE", test_cache_dir()).env_remove("RUST_LOG");
     command
 }
 
+#[cfg(feature = "cli")]
 /// Runs the built `avplug` with `args`, as a user would.
 pub fn avplug(args: &[&str]) -> Output {
     avplug_command().args(args).output().expect("run avplug")
@@ -97,11 +99,13 @@ pub fn stderr(out: &Output) -> String {
 
 // ---------------------------------------------------------------- planning on recordings
 
+#[cfg(feature = "cli")]
 /// `avplug render SCENE --view POLAR,AZIMUTH --out OUT`: a frame folder.
 pub fn render_frame(scene: &str, view: &str, out: &Path) {
     ok(&avplug(&["render", scene, "--view", view, "--out", out.to_str().unwrap()]));
 }
 
+#[cfg(feature = "cli")]
 /// `avplug plan RECORDING --json --backends pure` with `extra`, parsed.
 pub fn plan_recording_json(recording: &Path, extra: &[&str]) -> serde_json::Value {
     let mut args = vec!["plan", recording.to_str().unwrap(), "--json", "--backends", "pure"];
@@ -199,126 +203,7 @@ pub fn synthetic_frame() -> (Point3<f64>, Vec<Point3<f64>>) {
     (eye, image.deproject(&k, &pose, None).unwrap())
 }
 
-// ---------------------------------------------------------------- occupancy-map box scene
-
-// A sensor at a 2 cm cell centre looks along +x at a box whose near face
-// (x = 1.005 m) lies inside the cell layer [1.00, 1.02]; every coordinate is
-// kept off cell boundaries so no answer depends on rounding.
-
-/// Map resolution of the box scene (m).
-pub const RES: f64 = 0.02;
-/// x of the box's near face (m).
-pub const FACE_X: f64 = 1.005;
-
-/// The sensor of the box scene, at a cell centre.
-pub fn sensor() -> Point3<f64> {
-    Point3::new(0.01, 0.01, 0.01)
-}
-
-/// The box's corner nearest the sensor.
-pub fn box_min() -> Point3<f64> {
-    Point3::new(FACE_X, -0.195, -0.195)
-}
-
-/// The box's far corner.
-pub fn box_max() -> Point3<f64> {
-    Point3::new(1.205, 0.215, 0.215)
-}
-
-/// Points on the faces of the box `[min, max]` that face `origin`, on a grid
-/// of `spacing` (edges included).
-pub fn box_faces_seen_from(
-    origin: &Point3<f64>, min: &Point3<f64>, max: &Point3<f64>, spacing: f64,
-) -> Vec<Point3<f64>> {
-    let mut points = Vec::new();
-    for axis in 0..3 {
-        for (plane, outward) in [(min[axis], -1.0), (max[axis], 1.0)] {
-            if (origin[axis] - plane) * outward <= 0.0 {
-                continue; // back face
-            }
-            let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
-            let nu = ((max[u] - min[u]) / spacing).round() as usize;
-            let nv = ((max[v] - min[v]) / spacing).round() as usize;
-            for i in 0..=nu {
-                for j in 0..=nv {
-                    let mut p = Point3::origin();
-                    p[axis] = plane;
-                    p[u] = min[u] + (max[u] - min[u]) * i as f64 / nu as f64;
-                    p[v] = min[v] + (max[v] - min[v]) * j as f64 / nv as f64;
-                    points.push(p);
-                }
-            }
-        }
-    }
-    points
-}
-
-/// The box cloud with a lone point beside the box, and the workspace box
-/// that excludes that point (in y): `(workspace, lone point, cloud)`.
-pub fn box_cloud_with_outlier() -> (Aabb, Point3<f64>, Vec<Point3<f64>>) {
-    let workspace = Aabb::new(Point3::new(0.5, -0.3, -0.3), Point3::new(1.3, 0.3, 0.3)).unwrap();
-    let lone = Point3::new(FACE_X, 0.605, 0.01);
-    let mut cloud = box_cloud();
-    cloud.push(lone);
-    (workspace, lone, cloud)
-}
-
-/// What a box-cloud insert limited to `workspace` must give (see
-/// [`box_cloud_with_outlier`]): cells before the workspace and the lone point
-/// stay unknown, those inside are carved and hit as usual, and no known cell
-/// lies outside the workspace rounded out to cells.
-pub fn assert_insert_kept_to(bounded: &dyn OccupancyMap, workspace: &Aabb, lone: Point3<f64>) {
-    assert_eq!(bounded.classify(on_axis(0.21)).unwrap(), Occupancy::Unknown);
-    assert_eq!(bounded.classify(lone).unwrap(), Occupancy::Unknown);
-    for x in [0.51, 0.71, 0.93] {
-        assert_eq!(bounded.classify(on_axis(x)).unwrap(), Occupancy::Free, "x = {x}");
-    }
-    assert_eq!(bounded.classify(on_axis(1.01)).unwrap(), Occupancy::Occupied);
-    let everything = Aabb::new(Point3::new(-2.0, -2.0, -2.0), Point3::new(2.0, 2.0, 2.0)).unwrap();
-    let inside = |c: &Point3<f64>| (0..3).all(|i| c[i] >= workspace.min[i] - RES && c[i] <= workspace.max[i] + RES);
-    let leaves = bounded.leaves_in_box(&everything).unwrap();
-    assert!(!leaves.is_empty());
-    assert!(leaves.iter().all(|l| inside(&l.center)));
-}
-
-/// The box faces the sensor sees (only the near face), on a 5 mm grid.
-pub fn box_cloud() -> Vec<Point3<f64>> {
-    box_faces_seen_from(&sensor(), &box_min(), &box_max(), 0.005)
-}
-
-/// `map`, fresh, with the box cloud inserted from the sensor with `options`.
-pub fn with_box_scene<M: OccupancyMap>(mut map: M, options: &InsertOptions) -> M {
-    map.insert_point_cloud(&box_cloud(), sensor(), options).unwrap();
-    map
-}
-
-/// A box-scene map seen from the sensor sideways (+y): the neighbouring cell
-/// was never crossed, so it blocks as unknown one cell away, and passing
-/// through unknown space the ray is clear.
-pub fn assert_sideways_unknown(map: &impl OccupancyMap) {
-    match map.cast_ray(sensor(), Vector3::y(), 1.0, UnknownPolicy::Block).unwrap() {
-        RayOutcome::Unknown { point, distance } => {
-            assert!((distance - RES).abs() < 1e-6, "{distance}");
-            assert!((point - Point3::new(0.01, 0.03, 0.01)).norm() < 1e-6, "{point:?}");
-        }
-        other => panic!("expected unknown, got {other:?}"),
-    }
-    assert_eq!(map.cast_ray(sensor(), Vector3::y(), 1.0, UnknownPolicy::PassThrough).unwrap(), RayOutcome::Clear);
-}
-
-/// An empty map is unknown everywhere: only a ray passing through unknown space is clear.
-pub fn assert_empty_is_unknown(empty: &impl OccupancyMap) {
-    assert_eq!(empty.cast_ray(sensor(), Vector3::z(), 1.0, UnknownPolicy::PassThrough).unwrap(), RayOutcome::Clear);
-    assert!(matches!(
-        empty.cast_ray(sensor(), Vector3::z(), 1.0, UnknownPolicy::Block).unwrap(),
-        RayOutcome::Unknown { .. }
-    ));
-}
-
-/// The point at `x` on the sensor's +x axis.
-pub fn on_axis(x: f64) -> Point3<f64> {
-    Point3::new(x, sensor().y, sensor().z)
-}
+// ---------------------------------------------------------------- errors
 
 /// The `what` of an `InvalidInput` error; panics on anything else.
 pub fn invalid_what(result: Result<impl std::fmt::Debug, Error>) -> String {
@@ -329,51 +214,6 @@ pub fn invalid_what(result: Result<impl std::fmt::Debug, Error>) -> String {
 }
 
 // ---------------------------------------------------------------- binary grids
-
-/// A grid with the cells of the given half-open rectangles `(x0, y0, x1, y1)` set.
-pub fn grid_with(width: usize, height: usize, rects: &[(usize, usize, usize, usize)]) -> BinaryGrid {
-    let mut g = BinaryGrid::new(width, height);
-    for &(x0, y0, x1, y1) in rects {
-        for y in y0..y1 {
-            for x in x0..x1 {
-                g.set(x, y, true);
-            }
-        }
-    }
-    g
-}
-
-/// A 7x7 block at (2, 2) of a 12x12 grid with its 3x3 centre cleared.
-pub fn ring() -> BinaryGrid {
-    let mut g = grid_with(12, 12, &[(2, 2, 9, 9)]);
-    for y in 4..7 {
-        for x in 4..7 {
-            g.set(x, y, false);
-        }
-    }
-    g
-}
-
-/// A 15x15 grid: a 13x13 block with a 9x9 hole holding a 3x3 island.
-pub fn island_in_a_hole() -> BinaryGrid {
-    let mut g = grid_with(15, 15, &[(1, 1, 14, 14)]);
-    for y in 3..12 {
-        for x in 3..12 {
-            g.set(x, y, false);
-        }
-    }
-    for y in 6..9 {
-        for x in 6..9 {
-            g.set(x, y, true);
-        }
-    }
-    g
-}
-
-/// The coordinates of the set cells in raster order.
-pub fn set_cells(g: &BinaryGrid) -> Vec<(usize, usize)> {
-    (0..g.height).flat_map(|y| (0..g.width).map(move |x| (x, y))).filter(|&(x, y)| g.get(x, y)).collect()
-}
 
 /// 20 seeded blobs on a 400x400 grid: discs and rectangles, some with holes.
 pub fn blobs() -> BinaryGrid {
@@ -394,78 +234,6 @@ pub fn blobs() -> BinaryGrid {
         }
     }
     g
-}
-
-// ---------------------------------------------------------------- polygons
-
-/// The polygon through a contour's pixel coordinates.
-pub fn pixel_polygon(c: &Contour) -> Polygon {
-    Polygon { vertices: c.points.iter().map(|&(x, y)| Point2::new(f64::from(x), f64::from(y))).collect() }
-}
-
-/// The axis-aligned square with lower-left corner `(x0, y0)`, counter-clockwise.
-pub fn square(x0: f64, y0: f64, side: f64) -> Polygon {
-    Polygon::from_xy(&[(x0, y0), (x0 + side, y0), (x0 + side, y0 + side), (x0, y0 + side)])
-}
-
-/// The axis-aligned square of side `side` centred at the origin.
-pub fn centred_square(side: f64) -> Polygon {
-    square(-side / 2.0, -side / 2.0, side)
-}
-
-/// A polygon with holes from its parts.
-pub fn region(outer: Polygon, holes: Vec<Polygon>) -> PolygonWithHoles {
-    PolygonWithHoles { outer, holes }
-}
-
-/// A 10x10 plate with a 4x4 cavity at [3,7]^2 that opens to the top edge
-/// through a slot 1 wide (x in [4.5, 5.5]).
-pub fn slot_plate() -> Polygon {
-    Polygon::from_xy(&[
-        (0.0, 0.0),
-        (10.0, 0.0),
-        (10.0, 10.0),
-        (5.5, 10.0),
-        (5.5, 7.0),
-        (7.0, 7.0),
-        (7.0, 3.0),
-        (3.0, 3.0),
-        (3.0, 7.0),
-        (4.5, 7.0),
-        (4.5, 10.0),
-        (0.0, 10.0),
-    ])
-}
-
-/// `ring` has exactly the vertices `expected`, each coordinate within `tol`,
-/// in the same cyclic order from any start.
-pub fn assert_same_ring_within(ring: &Polygon, expected: &[(f64, f64)], tol: f64) {
-    let n = expected.len();
-    assert_eq!(ring.vertices.len(), n, "vertex count of {:?}", ring.vertices);
-    let close = |p: &Point2<f64>, q: (f64, f64)| (p.x - q.0).abs() < tol && (p.y - q.1).abs() < tol;
-    assert!(
-        (0..n).any(|s| (0..n).all(|i| close(&ring.vertices[(s + i) % n], expected[i]))),
-        "{:?} is not the ring {expected:?}",
-        ring.vertices
-    );
-}
-
-/// The one polygon with holes that `backend` sums `region` and `convex` to.
-pub fn single_sum(backend: &dyn MinkowskiSum, region: &PolygonWithHoles, convex: &Polygon) -> PolygonWithHoles {
-    let mut out = backend.minkowski_sum(region, convex).expect("valid input");
-    assert_eq!(out.len(), 1, "a polygon with holes sums to one polygon with holes: {out:?}");
-    out.pop().unwrap()
-}
-
-/// The problem of an `InvalidInput` about `expected_what`; panics on anything else.
-pub fn expect_invalid(result: avplug::Result<Vec<PolygonWithHoles>>, expected_what: &str) -> String {
-    match result {
-        Err(Error::InvalidInput { what, problem }) => {
-            assert_eq!(what, expected_what, "problem was: {problem}");
-            problem
-        }
-        other => panic!("expected InvalidInput about {expected_what}, got {other:?}"),
-    }
 }
 
 // ---------------------------------------------------------------- meshes
@@ -578,7 +346,7 @@ pub fn bench_insert<M: OccupancyMap>(
 /// its workspace.
 pub struct HiddenScene {
     pub sim: avplug::scene::SimScene,
-    pub setup: avplug::experiment::runner::RolloutSetup,
+    pub setup: avplug::sim::setup::RolloutSetup,
     pub target: avplug::planner::TargetKnowledge,
     pub workspace: avplug::planner::Workspace,
 }
@@ -586,12 +354,12 @@ pub struct HiddenScene {
 impl HiddenScene {
     /// The scene, rendered with `backends`' ray casters.
     pub fn load(backends: &avplug::backends::Backends) -> Self {
-        use avplug::experiment::runner::{prepare_target, RolloutSetup};
+        use avplug::sim::setup::{prepare_target, RolloutSetup};
         let sim =
             avplug::scene::SimScene::load(&repo("scenes/test/hidden.toml"), backends.ray_casters.clone()).unwrap();
         let setup = RolloutSetup { cache_dir: Some(test_cache_dir().to_path_buf()), ..RolloutSetup::default() };
         let target = prepare_target(&sim, &setup).unwrap();
-        let workspace = avplug::experiment::world::workspace_of(&sim).unwrap();
+        let workspace = avplug::sim::world::workspace_of(&sim).unwrap();
         HiddenScene { sim, setup, target, workspace }
     }
 
@@ -606,7 +374,7 @@ impl HiddenScene {
         );
         let obstacles = self.sim.obstacle_caster().unwrap();
         let (oracle, tool) = (self.setup.oracle, self.setup.tool);
-        let mut world = avplug::experiment::world::SimWorld::new(
+        let mut world = avplug::sim::world::SimWorld::new(
             &self.sim,
             obstacles,
             self.target.grasps.clone(),

@@ -1,8 +1,12 @@
 //! The one integration-test binary (every extra binary relinks the native libraries).
 
-mod backends;
+// Runs the `avplug` binary.
+#[cfg(feature = "cli")]
 mod cli;
 mod crosscheck;
+// Runs the `avplug` binary.
+#[cfg(feature = "cli")]
+mod docs;
 mod environment;
 mod gltf_files;
 mod grasp;
@@ -10,28 +14,37 @@ mod grasp_planners;
 mod meshes;
 mod physical;
 
-#[cfg(feature = "native")]
+// Known-answer cases run against the pure backends in every build and
+// against the native ones with the `native` feature (see their modules).
 mod contour;
 #[cfg(feature = "native")]
 mod location;
-#[cfg(feature = "native")]
 mod map;
-#[cfg(feature = "native")]
 mod minkowski;
+// Runs the `avplug` binary.
+#[cfg(feature = "cli")]
 mod plan;
 mod planner;
 mod recordings;
 #[cfg(feature = "native")]
 mod render;
+// Runs the `avplug` binary.
+#[cfg(feature = "cli")]
 mod report;
+// Runs the `avplug` binary.
+#[cfg(feature = "cli")]
 mod rosbag;
 mod sampler;
 mod scene;
 mod scene_files;
 mod sensor;
+// Runs the `avplug` binary.
+#[cfg(feature = "cli")]
 mod show;
 mod sim_render;
 mod suctionnet;
 mod support;
 mod views;
+// Runs the `avplug` binary.
+#[cfg(feature = "cli")]
 mod viz;

@@ -1,12 +1,12 @@
 //! Which grid views give a grasp at once, and the occluded-start initial view.
 
 use avplug::backends::Backends;
-use avplug::experiment::runner::{prepare_target, RolloutSetup};
-use avplug::experiment::views::{
+use avplug::sim::setup::{prepare_target, RolloutSetup};
+use avplug::sim::views::{
     draw_initial_view, feasible_view, graspable_grid_view, reachable_grid_views, survey_views, InitialViewDraw,
     ViewJudge,
 };
-use avplug::experiment::{initial_view, workspace_of};
+use avplug::sim::{initial_view, workspace_of};
 use avplug::geometry::View;
 use avplug::geometry::{SphericalAngles, ViewSphere};
 use avplug::planner::TargetKnowledge;
@@ -96,7 +96,7 @@ fn a_scene_whose_clear_grasps_the_map_check_refuses_is_infeasible() {
 #[test]
 #[cfg(feature = "native")]
 fn gridsearch_succeeds_from_every_start_the_feasibility_rule_accepts() {
-    use avplug::experiment::runner::{run_rollout, PolicyKind};
+    use avplug::sim::{run_rollout, PolicyKind};
     let sim = scene("gap");
     let setup = setup();
     let target = prepare_target(&sim, &setup).unwrap();
@@ -149,6 +149,7 @@ fn occluded_draws_check(sim: &SimScene, setup: &RolloutSetup, judge: &mut ViewJu
     assert!(distinct.len() > 1, "the draw ignores the seed");
 }
 
+#[cfg(feature = "cli")]
 #[test]
 #[cfg(feature = "native")]
 fn the_views_command_maps_the_grid_and_rollouts_start_occluded() {
@@ -182,7 +183,7 @@ fn the_views_command_maps_the_grid_and_rollouts_start_occluded() {
 /// only the pixels and grasps it uses; inspected, it updates at once from
 /// whole frames. The decisions are the same.
 fn gridsearch_decides_the_same_deferred_from_partial_frames_or_eager_from_whole_ones() {
-    use avplug::experiment::runner::{run_rollout, PolicyKind};
+    use avplug::sim::{run_rollout, PolicyKind};
     use avplug::planner::GridSearchMap;
     let sim = scene("hidden");
     let start = view(&sim, 60.0, 0.0);
@@ -211,7 +212,7 @@ fn gridsearch_decides_the_same_deferred_from_partial_frames_or_eager_from_whole_
 fn the_partial_graspable_test_agrees_with_the_whole_frame_verdict() {
     let sim = scene("gap");
     let setup = setup();
-    let views = avplug::experiment::views::grid_views(&sim, setup.planner.grid_step_deg).unwrap();
+    let views = avplug::sim::views::grid_views(&sim, setup.planner.grid_step_deg).unwrap();
     let (mut graspable, mut agree) = (0, 0);
     with_judge(&sim, &setup, |judge, _| {
         for v in views.iter().step_by(3) {

@@ -25,16 +25,19 @@ use crate::map::{MapFactory, VoxelMaps};
 use crate::render::{PureRayCasters, RayCasterFactory};
 use crate::Result;
 
-/// Which backends a run uses: the value of `--backends`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum BackendChoice {
-    /// OctoMap, OpenCV, CGAL and Embree (the default of a `native` build).
-    #[cfg_attr(feature = "native", default)]
-    Native,
-    /// The pure-Rust twins of each (the default without `native`).
-    #[cfg_attr(not(feature = "native"), default)]
-    Pure,
+crate::named::named_enum! {
+    "backend choice";
+    /// Which backends a run uses: the value of `--backends`.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+    #[serde(rename_all = "lowercase")]
+    pub enum BackendChoice {
+        /// OctoMap, OpenCV, CGAL and Embree (the default of a `native` build).
+        #[cfg_attr(feature = "native", default)]
+        Native = "native",
+        /// The pure-Rust twins of each (the default without `native`).
+        #[cfg_attr(not(feature = "native"), default)]
+        Pure = "pure",
+    }
 }
 
 impl BackendChoice {

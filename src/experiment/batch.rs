@@ -12,13 +12,38 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::experiment::physical::Protocol;
 use crate::experiment::profile::StageTimes;
-use crate::experiment::runner::{prepare_target, run_rollout, PolicyKind, RolloutSetup};
-use crate::experiment::{derive_seed, RolloutRow};
+use crate::sim::{prepare_target, run_rollout, PolicyKind, RolloutSetup};
+use crate::experiment::RolloutRow;
+use crate::sim::derive_seed;
 use crate::planner::TargetKnowledge;
 use crate::scene::{sample_scene, Environment, EnvironmentKind, ObjectSet, PoseDraw, SamplerOptions, Scene, SimScene};
 use crate::{Error, Result};
+
+/// How each scene of a batch is run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum Protocol {
+    /// Table I (§V-D): every policy once per scene, from one initial view.
+    #[default]
+    Table1,
+    /// Table II (§V-E): `starts` initial views per scene; from each,
+    /// GridSearch once and every other policy `repeats` times, each repeat
+    /// with its own seed.
+    Physical {
+        /// Starting views per scene.
+        starts: usize,
+        /// Runs of each stochastic policy per start.
+        repeats: usize,
+    },
+}
+
+impl Protocol {
+    /// Whether this is Table I's protocol.
+    pub fn is_table1(&self) -> bool {
+        matches!(self, Protocol::Table1)
+    }
+}
 
 /// Where a batch's scenes come from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -42,12 +67,12 @@ pub struct BatchSpec {
     pub rollouts: usize,
     /// Base seed: scene `k` of a cell uses a seed derived from it, the cell and `k`.
     pub seed: u64,
-    /// Run only the jobs with `index % shard.1 == shard.0`.
-    pub shard: (usize, usize),
+    /// The part of the batch to run.
+    pub shard: Shard,
     /// How the clutter's poses are drawn.
     pub occluder_poses: PoseDraw,
     /// Keep only scenes that are feasible from their initial view
-    /// ([`crate::experiment::views::feasible_view`]: GridSearch reaches,
+    /// ([`crate::sim::views::feasible_view`]: GridSearch reaches,
     /// within the horizon, a grid view from which its own pipeline plans a
     /// grasp that the ground truth finds clear — the paper's premise for H,
     /// §V-D): an infeasible scene is replaced by the next one its seed
@@ -63,13 +88,112 @@ pub struct BatchSpec {
 /// Infeasible scenes replaced for one scene index before the batch gives up.
 const MAX_FEASIBILITY_REDRAWS: u64 = 32;
 
-/// The key rollout rows are recorded under: (env, tier, scene index,
-/// policy, start, repeat); the last two are `None` in Table I's protocol.
-pub type RowKey = (String, u32, usize, String, Option<usize>, Option<usize>);
+/// The key rollout rows are recorded under: one rollout of a batch.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct RowKey {
+    /// Environment name.
+    pub env: String,
+    /// Tier (0 for a user object set).
+    pub tier: u32,
+    /// The scene's index within its cell.
+    pub scene_index: usize,
+    /// Policy name.
+    pub policy: String,
+    /// The starting view's index (the physical protocol; `None` in Table I's).
+    pub start: Option<usize>,
+    /// The repeat from that start (the physical protocol; `None` in Table I's).
+    pub repeat: Option<usize>,
+}
+
+impl std::fmt::Display for RowKey {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} tier {} scene {} {}", self.env, self.tier, self.scene_index, self.policy)?;
+        if let Some(start) = self.start {
+            write!(f, " start {start}")?;
+        }
+        if let Some(repeat) = self.repeat {
+            write!(f, " repeat {repeat}")?;
+        }
+        Ok(())
+    }
+}
 
 /// The key of `row`.
 pub fn row_key(row: &RolloutRow) -> RowKey {
-    (row.env.clone(), row.tier, row.scene_index, row.policy.clone(), row.start, row.repeat)
+    RowKey {
+        env: row.env.clone(),
+        tier: row.tier,
+        scene_index: row.scene_index,
+        policy: row.policy.clone(),
+        start: row.start,
+        repeat: row.repeat,
+    }
+}
+
+/// A part of a batch run alone, `index` of `count` (`I/N`): it runs the
+/// jobs whose index modulo `count` is `index`. Written as `[I, N]` in
+/// `spec.json`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(try_from = "(usize, usize)", into = "(usize, usize)")]
+pub struct Shard {
+    index: usize,
+    count: usize,
+}
+
+impl Shard {
+    /// The whole batch (`0/1`).
+    pub const WHOLE: Shard = Shard { index: 0, count: 1 };
+
+    /// Shard `index` of `count`; an error unless `index < count`.
+    pub fn new(index: usize, count: usize) -> Result<Self> {
+        if index >= count {
+            return Err(Error::invalid("shard", format!("{index}/{count} (need I/N with I < N)")));
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// Which shard this is, from 0.
+    pub fn index(self) -> usize {
+        self.index
+    }
+
+    /// How many shards the batch is split into.
+    pub fn count(self) -> usize {
+        self.count
+    }
+
+    /// Whether the job with index `job` is this shard's.
+    pub fn contains(self, job: usize) -> bool {
+        job % self.count == self.index
+    }
+}
+
+impl TryFrom<(usize, usize)> for Shard {
+    type Error = Error;
+    fn try_from((index, count): (usize, usize)) -> Result<Self> {
+        Shard::new(index, count)
+    }
+}
+
+impl From<Shard> for (usize, usize) {
+    fn from(s: Shard) -> Self {
+        (s.index, s.count)
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        let bad = || Error::invalid("shard", format!("'{s}' (need I/N, e.g. 0/4)"));
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        Shard::new(i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?)
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
 }
 
 /// One scene of the batch (from one start, in the physical protocol), run
@@ -87,6 +211,20 @@ struct Job {
 
 /// One rollout of a job: the policy and its repeat (`None` in Table I).
 type Run = (PolicyKind, Option<usize>);
+
+impl Job {
+    /// The row key of `run` of this job.
+    fn key(&self, (policy, repeat): Run) -> RowKey {
+        RowKey {
+            env: self.env.name().to_string(),
+            tier: self.tier,
+            scene_index: self.index,
+            policy: policy.name().to_string(),
+            start: self.start,
+            repeat,
+        }
+    }
+}
 
 impl BatchSpec {
     fn jobs(&self) -> Vec<Job> {
@@ -108,23 +246,21 @@ impl BatchSpec {
                 }
             }
         }
-        jobs.into_iter().enumerate().filter(|(i, _)| i % self.shard.1 == self.shard.0).map(|(_, j)| j).collect()
+        jobs.into_iter().enumerate().filter(|(i, _)| self.shard.contains(*i)).map(|(_, j)| j).collect()
     }
 
     /// The keys of this shard's rollouts, in job order (a scene's policies
     /// in the spec's order), each with the index of its scene in the whole
     /// batch (the shard `I/N` runs the scenes with index % N == I).
     pub fn keys(&self) -> Vec<(usize, RowKey)> {
-        let whole = BatchSpec { shard: (0, 1), ..self.clone() };
+        let whole = BatchSpec { shard: Shard::WHOLE, ..self.clone() };
         whole
             .jobs()
             .into_iter()
             .enumerate()
-            .filter(|(i, _)| self.shard.1 == 0 || i % self.shard.1 == self.shard.0)
+            .filter(|(i, _)| self.shard.contains(*i))
             .flat_map(|(i, job)| {
-                self.runs().into_iter().map(move |(p, repeat)| {
-                    (i, (job.env.name().to_string(), job.tier, job.index, p.name().to_string(), job.start, repeat))
-                })
+                self.runs().into_iter().map(move |run| (i, job.key(run)))
             })
             .collect()
     }
@@ -190,7 +326,7 @@ struct PreparedScene {
     /// Infeasible scenes it replaced.
     redraws: usize,
     /// The initial view every policy starts from.
-    initial: crate::experiment::views::InitialView,
+    initial: crate::sim::views::InitialView,
     /// Time spent sampling, drawing the initial view and checking
     /// feasibility (`sampling_ms`, `initial_view_ms`, `feasibility_ms`).
     times: StageTimes,
@@ -225,11 +361,11 @@ fn job_sim(spec: &BatchSpec, setup: &RolloutSetup, job: &Job, targets: &TargetCa
         times.sampling_ms += ms_since(t);
         // Drawn once, so every policy starts from the same view.
         let t = Instant::now();
-        let initial = crate::experiment::views::draw_initial_view(&sim, setup, &target, setup.initial_views, seed)?;
+        let initial = crate::sim::views::draw_initial_view(&sim, setup, &target, setup.initial_views, seed)?;
         times.initial_view_ms += ms_since(t);
         let t = Instant::now();
         let feasible = !spec.feasible_only
-            || crate::experiment::views::feasible_view(&sim, setup, &target, &initial.view)?.is_some();
+            || crate::sim::views::feasible_view(&sim, setup, &target, &initial.view)?.is_some();
         times.feasibility_ms += ms_since(t);
         if feasible {
             return Ok(PreparedScene { sim, target, seed, redraws: redraw as usize, initial, times });
@@ -339,20 +475,20 @@ pub trait Progress: Sync {
 pub fn run_batch(
     spec: &BatchSpec, setup: &RolloutSetup, rows_path: &Path, progress: &dyn Progress,
 ) -> Result<Vec<RolloutRow>> {
-    if spec.shard.1 == 0 || spec.shard.0 >= spec.shard.1 {
-        return Err(Error::invalid("shard", format!("{}/{} (need I/N with I < N)", spec.shard.0, spec.shard.1)));
-    }
     if spec.rollouts == 0 || spec.policies.is_empty() || spec.envs.is_empty() {
         return Err(Error::invalid("experiment", "needs at least one environment, policy and rollout"));
+    }
+    if let Protocol::Physical { starts, repeats } = spec.protocol {
+        if starts == 0 || repeats == 0 {
+            return Err(Error::invalid("physical protocol", "needs at least one start and one repeat"));
+        }
     }
     let (existing, foreign) = read_rows_checked(rows_path)?;
     if foreign {
         // A torn line would swallow the next row appended after it.
         rewrite_rows(rows_path, &existing)?;
     }
-    let key = |job: &Job, (policy, repeat): Run| -> RowKey {
-        (job.env.name().to_string(), job.tier, job.index, policy.name().to_string(), job.start, repeat)
-    };
+    let key = |job: &Job, run: Run| job.key(run);
     let done: HashSet<RowKey> = existing.iter().map(row_key).collect();
     for r in &existing {
         progress.resumed(r);
@@ -408,7 +544,7 @@ pub fn run_batch(
             Some(_) => {
                 let t = Instant::now();
                 let drawn =
-                    crate::experiment::views::draw_initial_view(sim, setup, target, setup.initial_views, start_seed)?;
+                    crate::sim::views::draw_initial_view(sim, setup, target, setup.initial_views, start_seed)?;
                 if let Some(times) = scene_times.as_mut() {
                     times.initial_view_ms += ms_since(t);
                 }

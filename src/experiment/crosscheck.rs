@@ -11,8 +11,8 @@ use crate::backends::conformance::{
     native_vs_pure, Bound, CaseCounts, ComponentReport, Metric, ScanFrame, SceneInputs, Tolerances,
 };
 use crate::backends::BackendChoice;
-use crate::experiment::runner::{prepare_target, run_rollout, PolicyKind, RolloutSetup};
-use crate::experiment::world::{initial_view, workspace_of};
+use crate::sim::{prepare_target, run_rollout, PolicyKind, RolloutSetup};
+use crate::sim::world::{initial_view, workspace_of};
 use crate::map::Aabb;
 use crate::scene::{sample_scene, Environment, EnvironmentKind, ObjectSet, SamplerOptions, Scene, SimScene};
 use crate::{Error, Result};

@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::experiment::batch::{read_rows, rewrite_rows, row_key, BatchSpec, RowKey};
-use crate::experiment::runner::RolloutSetup;
+use crate::experiment::batch::{read_rows, rewrite_rows, row_key, BatchSpec, RowKey, Shard};
+use crate::sim::setup::RolloutSetup;
 use crate::experiment::RolloutRow;
 use crate::{Error, Result};
 
@@ -62,6 +62,23 @@ pub fn write_spec(dir: &Path, spec: &SpecFile) -> Result<PathBuf> {
     Ok(path)
 }
 
+/// Prepares the experiment folder `dir` for `batch` run with `setup`:
+/// creates it and writes its `spec.json`. Returns the first difference (a
+/// dotted field, its value before and now) from the spec an earlier run
+/// left there, whose rows are then reused as they are.
+pub fn prepare_folder(
+    dir: &Path, batch: &BatchSpec, setup: &RolloutSetup,
+) -> Result<Option<(String, String, String)>> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let spec = SpecFile::new(batch, setup)?;
+    let difference = match read_spec(dir)? {
+        Some(earlier) => earlier.difference(&spec)?,
+        None => None,
+    };
+    write_spec(dir, &spec)?;
+    Ok(difference)
+}
+
 /// `dir/spec.json`, or `None` when the folder has none (written before
 /// specs were recorded, or rows joined by hand).
 pub fn read_spec(dir: &Path) -> Result<Option<SpecFile>> {
@@ -112,17 +129,6 @@ fn outcome(row: &RolloutRow) -> Result<serde_json::Value> {
     Ok(v)
 }
 
-fn describe(key: &RowKey) -> String {
-    let mut s = format!("{} tier {} scene {} {}", key.0, key.1, key.2, key.3);
-    if let Some(start) = key.4 {
-        s.push_str(&format!(" start {start}"));
-    }
-    if let Some(repeat) = key.5 {
-        s.push_str(&format!(" repeat {repeat}"));
-    }
-    s
-}
-
 /// A rollout of the spec that no folder holds.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct MissingRow {
@@ -140,7 +146,7 @@ pub struct Merged {
     /// The whole experiment's spec (shard 0/1), when some folder recorded one.
     pub spec: Option<SpecFile>,
     /// The shard each folder ran, as its spec says (`None`: no spec).
-    pub shards: Vec<(PathBuf, Option<(usize, usize)>)>,
+    pub shards: Vec<(PathBuf, Option<Shard>)>,
     /// Rows found more than once (the same rollout in two folders; kept once).
     pub duplicates: usize,
     /// Rows outside the spec (another tier, policy or more scenes), left out.
@@ -152,7 +158,7 @@ pub struct Merged {
 impl Merged {
     /// The number of shards the folders were run as, if they all agree on it.
     pub fn shard_count(&self) -> Option<usize> {
-        let mut counts = self.shards.iter().filter_map(|s| s.1.map(|(_, n)| n));
+        let mut counts = self.shards.iter().filter_map(|s| s.1.map(Shard::count));
         let first = counts.next()?;
         counts.all(|n| n == first).then_some(first)
     }
@@ -213,7 +219,7 @@ pub fn merge_dirs(dirs: &[PathBuf]) -> Result<Merged> {
                                 "{} and {} disagree on the rollout {}: {field} is {a} in one and {b} in the other",
                                 dirs[*first].join(ROWS_FILE).display(),
                                 path.display(),
-                                describe(&key)
+                                key
                             ),
                         ));
                     }
@@ -227,7 +233,7 @@ pub fn merge_dirs(dirs: &[PathBuf]) -> Result<Merged> {
         }
     }
     let spec = reference.map(|(_, mut spec, _)| {
-        spec.batch.shard = (0, 1);
+        spec.batch.shard = Shard::WHOLE;
         spec
     });
     let (rows, ignored, missing) = match &spec {
@@ -286,7 +292,7 @@ pub fn write_merged(dir: &Path, merged: &Merged) -> Result<()> {
 mod tests {
     use super::*;
     use crate::experiment::batch::SceneSource;
-    use crate::experiment::runner::PolicyKind;
+    use crate::sim::setup::PolicyKind;
     use crate::scene::{EnvironmentKind, PoseDraw};
 
     fn batch(shard: (usize, usize)) -> BatchSpec {
@@ -296,7 +302,7 @@ mod tests {
             policies: vec![PolicyKind::Avplug, PolicyKind::Gridsearch],
             rollouts: 3,
             seed: 5,
-            shard,
+            shard: Shard::try_from(shard).unwrap(),
             occluder_poses: PoseDraw::default(),
             feasible_only: false,
             protocol: Default::default(),
@@ -354,10 +360,10 @@ mod tests {
         );
         assert_eq!(m.rows[0].planning_ms, 1.0, "the first folder's copy is kept");
         assert_eq!(m.duplicates, 1);
-        let missing: Vec<(usize, String)> = m.missing.iter().map(|x| (x.scene, x.key.3.clone())).collect();
+        let missing: Vec<(usize, String)> = m.missing.iter().map(|x| (x.scene, x.key.policy.clone())).collect();
         assert_eq!(missing, vec![(1, "avplug".into()), (2, "gridsearch".into())]);
         assert_eq!(m.shard_count(), Some(2));
-        assert_eq!(m.spec.unwrap().batch.shard, (0, 1));
+        assert_eq!(m.spec.unwrap().batch.shard, Shard::WHOLE);
     }
 
     #[test]

@@ -5,37 +5,18 @@ pub mod batch;
 pub mod bootstrap;
 pub mod compare;
 pub mod crosscheck;
-pub mod figures;
 pub mod merge;
 pub mod physical;
 pub mod profile;
 pub mod report;
-pub mod runner;
 pub mod summary;
 pub mod trace;
-pub mod views;
-pub mod world;
 
 use serde::{Deserialize, Serialize};
 
 pub use batch::{run_batch, BatchSpec, Progress, SceneSource};
-pub use runner::{run_rollout, PolicyKind, RolloutSetup};
 pub use summary::{summarize, SummaryRow};
-pub use world::{initial_view, workspace_of, SimWorld};
 
-/// A seed from `base` and `parts` (SplitMix64 steps): every derived random
-/// stream of an experiment (a job's scene, its redraws, starts, repeats, a
-/// world's depth noise) comes from here.
-pub(crate) fn derive_seed(base: u64, parts: &[u64]) -> u64 {
-    let mut x = base;
-    for p in parts {
-        x = x.wrapping_add(0x9e37_79b9_7f4a_7c15).wrapping_add(*p);
-        x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        x ^= x >> 31;
-    }
-    x
-}
 
 /// One finished rollout, as a row of `rollouts.jsonl`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

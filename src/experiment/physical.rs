@@ -8,49 +8,25 @@
 //! mask from the HSV detector on the rendered colour image. Attempts are
 //! still judged against the true meshes.
 
-use serde::{Deserialize, Serialize};
-
-use crate::experiment::batch::{BatchSpec, SceneSource};
-use crate::experiment::runner::{GraspPlanner, PolicyKind, RolloutSetup};
+use crate::experiment::batch::{BatchSpec, Protocol, SceneSource, Shard};
+use crate::sim::setup::{GraspPlanner, PolicyKind, RolloutSetup};
 use crate::planner::{GraspCheck, PlannerConfig};
 use crate::scene::{EnvironmentKind, PoseDraw};
 use crate::sensor::color::HsvDetector;
 use crate::sensor::DepthNoise;
 
-/// How each scene of a batch is run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case", tag = "kind")]
-pub enum Protocol {
-    /// Table I (§V-D): every policy once per scene, from one initial view.
-    #[default]
-    Table1,
-    /// Table II (§V-E): `starts` initial views per scene; from each,
-    /// GridSearch once and every other policy `repeats` times, each repeat
-    /// with its own seed.
-    Physical {
-        /// Starting views per scene.
-        starts: usize,
-        /// Runs of each stochastic policy per start.
-        repeats: usize,
-    },
-}
-
-impl Protocol {
-    /// Whether this is Table I's protocol.
-    pub fn is_table1(&self) -> bool {
-        matches!(self, Protocol::Table1)
+crate::named::named_enum! {
+    "protocol";
+    /// The protocols `avplug experiment --protocol` offers.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+    pub enum ProtocolKind {
+        /// Table I: simulated tabletop and counter scenes, each policy once per scene.
+        #[default]
+        Table1 = "table1",
+        /// Table II's protocol in simulation: the robot's counter, bounds and
+        /// grasp pipeline, 5 starts per scene, AVPLUG 3 times per start.
+        Physical = "physical",
     }
-}
-
-/// The protocols `avplug experiment --protocol` offers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
-pub enum ProtocolKind {
-    /// Table I: simulated tabletop and counter scenes, each policy once per scene.
-    #[default]
-    Table1,
-    /// Table II's protocol in simulation: the robot's counter, bounds and
-    /// grasp pipeline, 5 starts per scene, AVPLUG 3 times per start.
-    Physical,
 }
 
 /// Starting views per scene in the paper's physical experiment.
@@ -63,7 +39,7 @@ pub const ROBOT_QUALITY_THRESHOLD: f64 = 0.8;
 /// The physical protocol's batch: the `robot` environment, one scene of
 /// each of `tiers`, `starts` starting views and `repeats` AVPLUG runs per
 /// start, AVPLUG and GridSearch.
-pub fn physical_batch(tiers: Vec<u32>, seed: u64, shard: (usize, usize), starts: usize, repeats: usize) -> BatchSpec {
+pub fn physical_batch(tiers: Vec<u32>, seed: u64, shard: Shard, starts: usize, repeats: usize) -> BatchSpec {
     BatchSpec {
         envs: vec![EnvironmentKind::Robot],
         scenes: SceneSource::Tiers(tiers),

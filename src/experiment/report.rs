@@ -1,11 +1,10 @@
-//! An experiment folder's reports: `summary.md`, `summary.csv`,
-//! `summary.json` and the figures, written the same way by `avplug
-//! experiment` and by `avplug merge`.
+//! An experiment folder's reports: `summary.md`, `summary.csv` and
+//! `summary.json`, written the same way by `avplug experiment` and by
+//! `avplug merge` (which add the figures, `plot::results::write_report`).
 
 use std::path::{Path, PathBuf};
 
 use crate::experiment::bootstrap::BootstrapOptions;
-use crate::experiment::figures::write_figures;
 use crate::experiment::profile::{profile, Profile};
 use crate::experiment::summary::{summarize_with, to_csv, to_markdown, SummaryRow};
 use crate::experiment::RolloutRow;
@@ -27,7 +26,7 @@ pub struct Report {
     pub markdown: String,
     /// The summary files.
     pub summary_files: Vec<PathBuf>,
-    /// The figure files.
+    /// The figure files (none: the figures are `plot::results`').
     pub figures: Vec<PathBuf>,
 }
 
@@ -61,7 +60,7 @@ fn unreported_note(summary: &[SummaryRow]) -> String {
     }
 }
 
-/// Summarises `rows` and writes the summary files and figures into `dir`.
+/// Summarises `rows` and writes the summary files into `dir`.
 pub fn write_report(dir: &Path, rows: &[RolloutRow], options: &BootstrapOptions) -> Result<Report> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let summary = summarize_with(rows, options)?;
@@ -79,6 +78,5 @@ pub fn write_report(dir: &Path, rows: &[RolloutRow], options: &BootstrapOptions)
         std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
         summary_files.push(path);
     }
-    let figures = write_figures(dir, rows)?;
-    Ok(Report { summary, markdown, summary_files, figures })
+    Ok(Report { summary, markdown, summary_files, figures: Vec::new() })
 }

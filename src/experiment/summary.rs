@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::experiment::bootstrap::{cell_seed, median_ci, BootstrapOptions};
+use crate::stats::quantile;
 use crate::experiment::RolloutRow;
 use crate::Result;
 
@@ -88,16 +89,6 @@ impl SummaryRow {
             self.successes as f64 / self.rollouts as f64
         }
     }
-}
-
-/// The `q`-quantile (linear interpolation between order statistics, as numpy's default).
-pub fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
-    if sorted.is_empty() {
-        return None;
-    }
-    let pos = q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
-    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
-    Some(sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64))
 }
 
 fn median_iqr(mut v: Vec<f64>) -> (Option<f64>, Option<f64>) {

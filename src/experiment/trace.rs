@@ -16,15 +16,16 @@ use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use crate::experiment::runner::{make_policy, prepare_target, PolicyKind, RolloutSetup};
-use crate::experiment::world::{workspace_of, SimWorld};
-use crate::geometry::View;
+use crate::sim::session::{RolloutObserver, RolloutSession};
+use crate::sim::{prepare_target, workspace_of, PolicyKind, RolloutSetup, SimWorld};
+use crate::geometry::{TriangleMesh, View, ViewBounds};
+use crate::grasp::QualityMap;
 use crate::grasp::SuctionGrasp;
 use crate::map::Occupancy;
 use crate::planner::{
-    rollout, AttemptOutcome, Decision, ObservationUse, RolloutResult, RolloutRules, StepInsight, StepRecord, World,
+    rollout, AttemptOutcome, Decision, ObservationUse, RecordContext, RolloutResult, RolloutRules, StepInsight, StepRecord,
+    World,
 };
-use crate::plot::step::StepFigure;
 use crate::scene::SimScene;
 use crate::sensor::Frame;
 use crate::{Error, Result};
@@ -34,6 +35,39 @@ pub const TRACE_VERSION: u32 = 1;
 
 /// Replayed and recorded views closer than this are the same, metres.
 pub const VIEW_TOLERANCE_M: f64 = 1e-6;
+
+/// Everything the pictures of one step show.
+#[derive(Debug, Clone)]
+pub struct StepFigure {
+    /// Steps taken before this one (0 = the initial view).
+    pub step: usize,
+    /// Policy name.
+    pub policy: String,
+    /// The branch the policy took ("grasp", "visible-target", "hidden-target", "sweep").
+    pub branch: String,
+    /// The view observed from.
+    pub view: View,
+    /// What was observed from it.
+    pub observation: Frame,
+    /// What the policy decided.
+    pub decision: Decision,
+    /// The policy's internals, when it keeps any (AVPLUG does; GridSearch does not).
+    pub insight: Option<StepInsight>,
+    /// The expected grasp quality map the policy scores with.
+    pub quality_map: Option<QualityMap>,
+    /// Allowed views.
+    pub view_bounds: ViewBounds,
+    /// Radius of the view sphere, metres.
+    pub sphere_radius: f64,
+    /// Half extents of the worksurface (x, y), metres.
+    pub worksurface_half: [f64; 2],
+    /// The scene's objects (world frame) and whether each is the target.
+    pub objects: Vec<(TriangleMesh, bool)>,
+    /// Camera positions from the initial view up to this step.
+    pub camera_path: Vec<Point3<f64>>,
+    /// Centres of the map's occupied voxels after this step's update.
+    pub occupied: Vec<Point3<f64>>,
+}
 
 /// The first line of a trace: what replays the rollout deterministically.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -99,7 +133,7 @@ impl TraceWriter {
     }
 
     /// Appends the rollout's result (without its records) and flushes the file.
-    pub fn finish(mut self, result: &RolloutResult) -> Result<()> {
+    pub fn finish(&mut self, result: &RolloutResult) -> Result<()> {
         let summary = RolloutResult { records: Vec::new(), ..result.clone() };
         self.line(&summary)?;
         self.out.flush().map_err(|e| Error::io(&self.path, e))
@@ -108,6 +142,16 @@ impl TraceWriter {
     fn line(&mut self, value: &impl Serialize) -> Result<()> {
         serde_json::to_writer(&mut self.out, value).map_err(|e| Error::io(&self.path, e.into()))?;
         writeln!(self.out).map_err(|e| Error::io(&self.path, e))
+    }
+}
+
+impl RolloutObserver for TraceWriter {
+    fn record(&mut self, record: &StepRecord, _context: &RecordContext) -> Result<()> {
+        TraceWriter::record(self, record)
+    }
+
+    fn finish(&mut self, result: &RolloutResult) -> Result<()> {
+        TraceWriter::finish(self, result)
     }
 }
 
@@ -215,7 +259,7 @@ impl Trace {
 pub struct ReplayedStep {
     /// The replayed step record (equal to the traced one up to timings).
     pub record: StepRecord,
-    /// What the step pictures show ([`crate::plot::step::write_step_figures`]).
+    /// What the step pictures show (drawn by `plot::step::write_step_figures`).
     pub figure: StepFigure,
 }
 
@@ -312,11 +356,12 @@ pub fn replay_step(trace: &Trace, step: usize) -> Result<ReplayedStep> {
     let sim = SimScene::load(&header.scene, header.setup.backends.backends()?.ray_casters)?;
     let target = prepare_target(&sim, setup)?;
     let workspace = workspace_of(&sim)?;
-    let mut policy = make_policy(kind, setup, &sim, &target, &header.initial, header.seed)?;
+    let session = RolloutSession::new(&sim, kind, setup, &target, header.seed, Some(header.initial))?;
+    let mut policy = session.policy()?;
     policy.set_inspection(true);
     let obstacles = sim.obstacle_caster()?;
     let stop = Cell::new(false);
-    let inner = SimWorld::for_setup(&sim, obstacles, &target, setup)?;
+    let inner = session.world(obstacles)?;
     let mut world = ReplayWorld { inner, observed: 0, step, observation: None, stop: &stop };
 
     // Of the record of `step`: the record, the policy's insight, the occupied voxels.
@@ -324,7 +369,7 @@ pub fn replay_step(trace: &Trace, step: usize) -> Result<ReplayedStep> {
     let mut mismatch: Option<String> = None;
     let mut replayed = 0usize;
     let mut capture_failure: Option<Error> = None;
-    let map_box = crate::viz::shown_map_bounds(&workspace, &setup.planner)?;
+    let map_box = workspace.shown_map_bounds(&setup.planner)?;
     let outcome =
         rollout(&mut world, policy.as_mut(), header.initial, RolloutRules::of(&setup.planner), |record, context| {
             if mismatch.is_some() || stop.get() {

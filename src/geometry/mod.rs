@@ -21,6 +21,7 @@ pub use mesh::TriangleMesh;
 pub use minkowski::check_minkowski_operands;
 pub use minkowski_rs::PureMinkowski;
 pub use polygon::{convex_hull, PointLocation};
+pub use pose::look_at;
 pub use sphere::{SphericalAngles, ViewBounds, ViewSphere};
 pub use view::View;
 

@@ -1,7 +1,34 @@
-//! Rigid transforms as row-major 4x4 rows, the form scene files and
-//! `camera.json` store them in.
+//! Rigid transforms: camera poses looking at a point, and row-major 4x4
+//! rows, the form scene files and `camera.json` store them in.
+
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use crate::{Error, Result};
+
+/// The camera pose looking from `eye` at `target` with no roll: image "up"
+/// (-y) is world +z projected into the image. When the view is vertical,
+/// `up_hint` (a horizontal direction) stands in for +z.
+pub fn look_at(eye: &Point3<f64>, target: &Point3<f64>, up_hint: &Vector3<f64>) -> Result<Isometry3<f64>> {
+    crate::error::ensure_finite("camera eye", eye.coords.as_slice())?;
+    crate::error::ensure_finite("camera target", target.coords.as_slice())?;
+    let forward = target - eye;
+    let len = forward.norm();
+    if len < 1e-9 {
+        return Err(Error::invalid("camera pose", "eye and target coincide"));
+    }
+    let z = forward / len;
+    let mut x = z.cross(&Vector3::z());
+    if x.norm() < 1e-9 {
+        x = z.cross(up_hint);
+        if x.norm() < 1e-9 {
+            return Err(Error::invalid("camera pose", "view is vertical and the up hint is parallel to it"));
+        }
+    }
+    let x = x.normalize();
+    let y = z.cross(&x);
+    let rot = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+    Ok(Isometry3::from_parts(Translation3::from(eye.coords), UnitQuaternion::from_rotation_matrix(&rot)))
+}
 
 /// Checks that a row-major 4x4 is a finite rigid transform.
 pub fn check_rigid(m: &[[f64; 4]; 4]) -> Result<()> {

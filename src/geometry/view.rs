@@ -52,7 +52,7 @@ impl View {
     pub fn pose(&self) -> Result<Isometry3<f64>> {
         let az = self.position.y.atan2(self.position.x);
         let hint = Vector3::new(az.cos(), az.sin(), 0.0);
-        crate::sensor::look_at(&self.position, &self.focal_point, &hint)
+        crate::geometry::look_at(&self.position, &self.focal_point, &hint)
     }
 
     /// Straight-line camera displacement to `other`, metres.

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::grasp::{GraspSet, RigidBody, SealScore, SuctionGrasp, SuctionModel, SuctionNetModel, SuctionNetParams};
 use crate::{Error, Result};
 
 /// Summary statistics of scores in [0, 1].
@@ -91,4 +92,77 @@ pub fn spearman_rho(a: &[f64], b: &[f64]) -> Result<Option<f64>> {
         return Ok(None);
     }
     Ok(Some((sab / (saa * sbb).sqrt()).clamp(-1.0, 1.0)))
+}
+
+/// A grasp with its SuctionNet seal score.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ScoredGrasp {
+    /// The grasp, its quality the seal score.
+    #[serde(flatten)]
+    pub grasp: SuctionGrasp,
+    /// The seal score's parts.
+    pub seal: SealScore,
+}
+
+/// The grasps of `set` on `body` scored by SuctionNet-1Billion's seal
+/// score (each grasp's quality replaced by the score).
+pub fn suctionnet_scored(body: &RigidBody, set: &GraspSet) -> Result<Vec<ScoredGrasp>> {
+    let model = SuctionNetModel::new(&body.mesh, SuctionNetParams::default())?;
+    let seals = model.score_grasps(&set.grasps)?;
+    Ok(set
+        .grasps
+        .iter()
+        .zip(seals)
+        .map(|(g, seal)| ScoredGrasp { grasp: SuctionGrasp { quality: seal.score, ..*g }, seal })
+        .collect())
+}
+
+/// Dex-Net's and SuctionNet's scores of one grasp set, compared.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModelComparison {
+    /// The object's name.
+    pub object: String,
+    /// Grasps compared.
+    pub grasps: usize,
+    /// The grasp set's seed.
+    pub seed: u64,
+    /// Spearman's rho between the two models' scores (null when undefined:
+    /// a model scored every grasp alike).
+    pub spearman_rho: Option<f64>,
+    /// Spearman's rho between SuctionNet's score and Dex-Net's seal rate
+    /// (the robust quality without the wrench test), seal against seal.
+    pub spearman_rho_seal: Option<f64>,
+    /// Dex-Net's robust quality.
+    pub dexnet: ScoreStats,
+    /// Dex-Net's seal rate.
+    pub dexnet_seal_rate: ScoreStats,
+    /// SuctionNet's seal score.
+    pub suctionnet: ScoreStats,
+    /// Share of grasps SuctionNet flags as colliding.
+    pub suctionnet_collision_share: f64,
+}
+
+/// Compares Dex-Net's scores of `set` (computed with `dexnet`) with
+/// SuctionNet's on the object `name`, `body`.
+pub fn compare_models(name: &str, body: &RigidBody, dexnet: &SuctionModel, set: &GraspSet) -> Result<ModelComparison> {
+    let scored = suctionnet_scored(body, set)?;
+    let quality: Vec<f64> = set.grasps.iter().map(|g| g.quality).collect();
+    let suctionnet: Vec<f64> = scored.iter().map(|s| s.seal.score).collect();
+    let seal_rates = set.seal_rates(dexnet)?;
+    Ok(ModelComparison {
+        object: name.to_string(),
+        grasps: set.grasps.len(),
+        seed: set.params.seed,
+        spearman_rho: spearman_rho(&quality, &suctionnet)?,
+        spearman_rho_seal: spearman_rho(&seal_rates, &suctionnet)?,
+        dexnet: ScoreStats::of(&quality),
+        dexnet_seal_rate: ScoreStats::of(&seal_rates),
+        suctionnet: ScoreStats::of(&suctionnet),
+        suctionnet_collision_share: share(scored.iter().filter(|s| s.seal.collision).count(), scored.len()),
+    })
+}
+
+/// `count` of `of` as a fraction (0 for none).
+pub fn share(count: usize, of: usize) -> f64 {
+    count as f64 / of.max(1) as f64
 }

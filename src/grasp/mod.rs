@@ -34,7 +34,7 @@ use crate::error::ensure_finite;
 use crate::geometry::mesh::TriangleMesh;
 use crate::{Error, Result};
 
-pub use compare::{spearman_rho, ScoreStats};
+pub use compare::{compare_models, spearman_rho, suctionnet_scored, ModelComparison, ScoreStats, ScoredGrasp};
 pub use cup::SuctionCup;
 pub use depth_planner::{plan_depth_grasps, DepthGrasp, DepthPlannerParams};
 pub use gripper::{

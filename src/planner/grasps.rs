@@ -28,18 +28,21 @@ pub fn within_psi(grasps: &[SuctionGrasp], view: &View, psi_deg: f64) -> Vec<Suc
     grasps.iter().copied().filter(|g| axis_angle_deg(view, &g.approach) <= psi_deg).collect()
 }
 
-/// How a planner checks a grasp's approach before attempting it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
-pub enum GraspCheck {
-    /// Rays through the occupancy map (the paper's check, §IV-E).
-    #[default]
-    Octree,
-    /// The tool's real profile swept through the observed points, approach
-    /// and extraction ([`PointCloudChecker`]): no voxel overhangs a surface.
-    Points,
-    /// Both must find the grasp clear.
-    Both,
+crate::named::named_enum! {
+    "grasp check";
+    /// How a planner checks a grasp's approach before attempting it.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+    #[serde(rename_all = "kebab-case")]
+    pub enum GraspCheck {
+        /// Rays through the occupancy map (the paper's check, §IV-E).
+        #[default]
+        Octree = "octree",
+        /// The tool's real profile swept through the observed points, approach
+        /// and extraction ([`PointCloudChecker`]): no voxel overhangs a surface.
+        Points = "points",
+        /// Both must find the grasp clear.
+        Both = "both",
+    }
 }
 
 impl GraspCheck {

@@ -123,17 +123,20 @@ impl GridSweep {
     }
 }
 
-/// Which map GridSearch checks a view's grasps in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
-pub enum GridSearchMap {
-    /// A map of the current view's observation alone: the verdict on a view
-    /// depends on the view only (the paper's "a view from which it can plan
-    /// a grasp", §V-C).
-    #[default]
-    View,
-    /// A map of every observation of the sweep so far.
-    Accumulated,
+crate::named::named_enum! {
+    "GridSearch map";
+    /// Which map GridSearch checks a view's grasps in.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+    #[serde(rename_all = "kebab-case")]
+    pub enum GridSearchMap {
+        /// A map of the current view's observation alone: the verdict on a view
+        /// depends on the view only (the paper's "a view from which it can plan
+        /// a grasp", §V-C).
+        #[default]
+        View = "view",
+        /// A map of every observation of the sweep so far.
+        Accumulated = "accumulated",
+    }
 }
 
 /// The GridSearch policy: the sweep, with the same map-checked grasp

@@ -15,6 +15,7 @@ pub mod recorded;
 pub mod rollout;
 pub mod slice;
 pub mod target;
+pub mod watch;
 pub mod workspace;
 
 pub use avplug::{Avplug, Scoring, TargetPrior};
@@ -27,9 +28,11 @@ pub use location::{estimate_location, Footprint, LocationDistribution};
 pub use points::ObservedPoints;
 pub use policy::{Decision, Policy, Reasons, StageTime, StepPlan, Stopwatch};
 pub use rollout::{
-    rollout, AttemptOutcome, ObservationUse, PixelUse, RecordContext, RolloutResult, RolloutRules, RolloutTimes,
+    rollout, stage_medians, AttemptOutcome, BranchStages, ObservationUse, PixelUse, RecordContext, RolloutResult,
+    RolloutRules, RolloutTimes,
     StepRecord, World,
 };
 pub use slice::{SliceGrid, WorksurfaceSlice};
 pub use target::TargetKnowledge;
+pub use watch::{PlanningCall, StepSink};
 pub use workspace::{insert_observation, MapInsert, Workspace};

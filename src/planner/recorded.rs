@@ -24,10 +24,12 @@ use crate::scene::file::ObjectSource;
 use crate::scene::PlaceableObject;
 use crate::sensor::color::HsvDetector;
 use crate::sensor::frames::{read_recorded_frame, FrameSelection, MaskSource, RecordedFrame};
-use crate::sensor::rosbag::{is_ros_bag, open_bag, BagOptions, BagTopics, RosBag};
+#[cfg(feature = "rosbag")]
+use crate::sensor::rosbag::{open_bag, BagOptions, RosBag};
+use crate::sensor::{is_ros_bag, BagTopics};
 use crate::sensor::tum::{is_tum_sequence, open_tum, PinholeParams, TumAssociation, TumOptions, TumSequence};
 use crate::sensor::Frame;
-use crate::viz::{PlanningCall, StepSink};
+use crate::planner::{PlanningCall, StepSink};
 use crate::{Error, Result};
 
 /// How frames are planned on, besides the target and the workspace.
@@ -182,7 +184,8 @@ pub enum Recording {
     Folders(Vec<PathBuf>),
     /// A TUM RGB-D sequence.
     Tum(TumSequence),
-    /// A ROS 2 bag.
+    /// A ROS 2 bag (the `rosbag` feature).
+    #[cfg(feature = "rosbag")]
     Bag(RosBag),
 }
 
@@ -208,6 +211,11 @@ impl Recording {
     /// with `metadata.yaml`), a TUM sequence (a folder with `depth.txt`), or
     /// a folder of frame folders.
     pub fn open(path: &Path, options: &RecordingOptions) -> Result<Self> {
+        #[cfg(not(feature = "rosbag"))]
+        if is_ros_bag(path) {
+            return Err(Error::bad_file(path, "is a ROS 2 bag, and this avplug was built without the `rosbag` feature"));
+        }
+        #[cfg(feature = "rosbag")]
         if is_ros_bag(path) {
             let bag = BagOptions {
                 depth_topic: options.depth_topic.clone(),
@@ -234,6 +242,7 @@ impl Recording {
         match self {
             Recording::Folders(_) => "frames",
             Recording::Tum(_) => "tum",
+            #[cfg(feature = "rosbag")]
             Recording::Bag(_) => "rosbag",
         }
     }
@@ -243,6 +252,7 @@ impl Recording {
         match self {
             Recording::Folders(f) => f.len(),
             Recording::Tum(t) => t.frames.len(),
+            #[cfg(feature = "rosbag")]
             Recording::Bag(b) => b.frames.len(),
         }
     }
@@ -257,6 +267,7 @@ impl Recording {
         match self {
             Recording::Folders(f) => read_recorded_frame(&f[k]),
             Recording::Tum(t) => t.read(&t.frames[k]),
+            #[cfg(feature = "rosbag")]
             Recording::Bag(b) => b.read(&b.frames[k]),
         }
     }
@@ -351,7 +362,8 @@ pub fn plan_recording(
         Recording::Tum(t) => Some(t.association),
         _ => None,
     };
-    let topics = match recording {
+    let topics: Option<BagTopics> = match recording {
+        #[cfg(feature = "rosbag")]
         Recording::Bag(b) => Some(b.topics.clone()),
         _ => None,
     };

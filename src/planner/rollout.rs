@@ -299,3 +299,55 @@ pub fn rollout(
     result.planning_ms_mean = if planning_calls > 0 { planning_total / planning_calls as f64 } else { 0.0 };
     Ok(result)
 }
+
+/// The median planning times of one branch's steps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BranchStages {
+    /// The branch ("hidden-target", "visible-target", "grasp", "sweep").
+    pub branch: String,
+    /// Steps that took it.
+    pub steps: usize,
+    /// Median milliseconds of the whole planning call.
+    pub step_ms: f64,
+    /// Median milliseconds of each stage, in the order stages first ran (a
+    /// step without a stage counts 0 for it).
+    pub stages: Vec<(String, f64)>,
+}
+
+/// The median planning time of each stage over each branch's steps, in
+/// the order branches first ran.
+pub fn stage_medians(records: &[StepRecord]) -> Vec<BranchStages> {
+    let mut branches: Vec<&str> = Vec::new();
+    for r in records {
+        if !branches.contains(&r.reasons.branch.as_str()) {
+            branches.push(&r.reasons.branch);
+        }
+    }
+    branches
+        .into_iter()
+        .map(|branch| {
+            let steps: Vec<&StepRecord> = records.iter().filter(|r| r.reasons.branch == branch).collect();
+            let mut names: Vec<&str> = Vec::new();
+            for s in steps.iter().flat_map(|r| &r.stages) {
+                if !names.contains(&s.stage.as_str()) {
+                    names.push(&s.stage);
+                }
+            }
+            let median = |v: Vec<f64>| crate::stats::median(v).unwrap_or(f64::NAN);
+            let stages = names
+                .iter()
+                .map(|name| {
+                    let times =
+                        steps.iter().map(|r| r.stages.iter().filter(|s| s.stage == *name).map(|s| s.ms).sum()).collect();
+                    (name.to_string(), median(times))
+                })
+                .collect();
+            BranchStages {
+                branch: branch.to_string(),
+                steps: steps.len(),
+                step_ms: median(steps.iter().map(|r| r.planning_ms).collect()),
+                stages,
+            }
+        })
+        .collect()
+}

@@ -30,6 +30,14 @@ impl Workspace {
             Point3::new(self.half_size[0] + pad, self.half_size[1] + pad, height),
         )
     }
+
+    /// The box whose map leaves pictures and recordings show: the map's box
+    /// with 20 cm (and four cells) around the worksurface, so occluders at
+    /// its edge are in view.
+    pub fn shown_map_bounds(&self, config: &PlannerConfig) -> Result<Aabb> {
+        let pad = config.resolution * 4.0 + 0.2;
+        self.map_bounds(config.workspace_height, pad, config.resolution)
+    }
 }
 
 impl Workspace {

@@ -9,7 +9,8 @@ use crate::grasp::SuctionGrasp;
 use crate::render::bvh::MeshRayCaster;
 use crate::render::{Ray, RayCaster};
 use crate::scene::ObjectModel;
-use crate::sensor::{look_at, Intrinsics};
+use crate::sensor::Intrinsics;
+use crate::geometry::look_at;
 use crate::Result;
 
 /// Side of each of the two square panels, pixels.

@@ -1,4 +1,5 @@
-//! Figures for reports and step pictures, drawn with plotters as PNG and SVG,
+//! Figures for reports and step pictures, drawn with plotters as PNG and SVG
+//! (the `figures` feature),
 //! and two ray-cast pictures: a grasp set on its object ([`grasps`]) and the
 //! colour preview of a simulated frame ([`preview`]).
 //!
@@ -7,23 +8,30 @@
 //! every machine and need no system font library.
 
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
 
+#[cfg(feature = "figures")]
 use crate::{Error, Result};
 
 pub mod grasps;
 pub mod preview;
+#[cfg(feature = "figures")]
+pub mod results;
+#[cfg(feature = "figures")]
 pub mod step;
 
 /// DejaVu Sans, under the Bitstream Vera licence (`assets/fonts/DejaVuSans-LICENSE.txt`).
+#[cfg(feature = "figures")]
 static DEJAVU_SANS: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 /// The font family name figures must use.
+#[cfg(feature = "figures")]
 pub const FONT: &str = "sans-serif";
 
 /// Registers the bundled font with plotters (idempotent). Every drawing
 /// function calls it before it draws text.
+#[cfg(feature = "figures")]
 pub fn ensure_fonts() -> Result<()> {
+    use std::sync::OnceLock;
     static REGISTERED: OnceLock<std::result::Result<(), String>> = OnceLock::new();
     REGISTERED
         .get_or_init(|| {
@@ -63,11 +71,12 @@ pub fn path_for(stem: &Path, format: Format) -> PathBuf {
 
 /// Wraps a plotters drawing error as [`Error::Figure`] naming the figure file:
 /// `chart.draw().map_err(plot::draw_error(&path))?`.
+#[cfg(feature = "figures")]
 pub fn draw_error<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> Error + '_ {
     move |e| Error::Figure { path: path.to_path_buf(), message: e.to_string() }
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "figures"))]
 mod tests {
     use super::*;
     use plotters::prelude::*;

@@ -78,3 +78,49 @@ pub fn scene_preview(sim: &SimScene, intrinsics: &Intrinsics, world_from_camera:
     }
     Ok(preview)
 }
+
+/// What [`write_rendered_frame`] wrote.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RenderedFiles {
+    /// The folder.
+    pub dir: std::path::PathBuf,
+    /// The files, by name.
+    pub files: Vec<&'static str>,
+    /// Target pixels in the frame.
+    pub target_pixels: usize,
+}
+
+/// Renders `sim` from `view` into the recorded-frame folder `dir`
+/// (`depth.png`, `depth.npy`, `mask.png`, `color.png`, `camera.json`, as
+/// `avplug plan` reads them) with `ids.png` (16-bit geometry ids, 65535 for
+/// no hit) and `preview.png`. With `noise_seed`, the depth carries the
+/// structured-light noise model; the colour is shaded by the true surface.
+pub fn write_rendered_frame(
+    sim: &SimScene, view: &crate::geometry::View, dir: &std::path::Path, noise_seed: Option<u64>,
+) -> Result<RenderedFiles> {
+    use crate::sensor::frames::{write_frame, write_png16, DepthFormats};
+    let mut obs = sim.render(view)?;
+    let color = crate::render::color::color_image(&obs.frame, &obs.ids, sim.target_id())?;
+    if let Some(seed) = noise_seed {
+        obs.frame.depth = crate::sensor::DepthNoise::default().apply(&obs.frame.depth, seed)?;
+    }
+    write_frame(dir, &obs.frame, DepthFormats::default())?;
+    let save = |image: &RgbImage, name: &str| -> Result<()> {
+        let path = dir.join(name);
+        image.save(&path).map_err(|e| crate::Error::bad_file(&path, format!("cannot write: {e}")))
+    };
+    save(&color, "color.png")?;
+    let intr = obs.frame.intrinsics;
+    let ids: Vec<u16> = obs
+        .ids
+        .iter()
+        .map(|&id| if id == crate::render::NO_HIT { u16::MAX } else { id.min(65534) as u16 })
+        .collect();
+    write_png16(&dir.join("ids.png"), intr.width as u32, intr.height as u32, ids)?;
+    save(&scene_preview(sim, &intr, &obs.frame.world_from_camera)?, "preview.png")?;
+    Ok(RenderedFiles {
+        dir: dir.to_path_buf(),
+        files: vec!["depth.png", "depth.npy", "mask.png", "color.png", "camera.json", "ids.png", "preview.png"],
+        target_pixels: obs.frame.target_pixels(),
+    })
+}

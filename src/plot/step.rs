@@ -15,48 +15,14 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use crate::geometry::View;
-use crate::geometry::{SphericalAngles, TriangleMesh, ViewBounds};
-use crate::grasp::{QualityMap, SuctionGrasp};
+use crate::experiment::trace::StepFigure;
+use crate::geometry::SphericalAngles;
+use crate::grasp::SuctionGrasp;
 use crate::map::Occupancy;
-use crate::planner::{Decision, StepInsight};
+use crate::planner::Decision;
 use crate::plot::{draw_error, ensure_fonts, path_for, Format, FONT};
-use crate::sensor::Frame;
 use crate::sensor::{DepthImage, Intrinsics};
 use crate::{Error, Result};
-
-/// Everything the pictures of one step show.
-#[derive(Debug, Clone)]
-pub struct StepFigure {
-    /// Steps taken before this one (0 = the initial view).
-    pub step: usize,
-    /// Policy name.
-    pub policy: String,
-    /// The branch the policy took ("grasp", "visible-target", "hidden-target", "sweep").
-    pub branch: String,
-    /// The view observed from.
-    pub view: View,
-    /// What was observed from it.
-    pub observation: Frame,
-    /// What the policy decided.
-    pub decision: Decision,
-    /// The policy's internals, when it keeps any (AVPLUG does; GridSearch does not).
-    pub insight: Option<StepInsight>,
-    /// The expected grasp quality map the policy scores with.
-    pub quality_map: Option<QualityMap>,
-    /// Allowed views.
-    pub view_bounds: ViewBounds,
-    /// Radius of the view sphere, metres.
-    pub sphere_radius: f64,
-    /// Half extents of the worksurface (x, y), metres.
-    pub worksurface_half: [f64; 2],
-    /// The scene's objects (world frame) and whether each is the target.
-    pub objects: Vec<(TriangleMesh, bool)>,
-    /// Camera positions from the initial view up to this step.
-    pub camera_path: Vec<Point3<f64>>,
-    /// Centres of the map's occupied voxels after this step's update.
-    pub occupied: Vec<Point3<f64>>,
-}
 
 /// One picture of a step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -6,7 +6,7 @@ use image::{Rgb, RgbImage};
 use nalgebra::Vector3;
 
 use super::NO_HIT;
-use crate::scene::world::ENVIRONMENT_ID;
+use crate::render::ENVIRONMENT_ID;
 use crate::sensor::color::hsv_to_rgb;
 use crate::sensor::{DepthImage, Frame};
 use crate::{Error, Result};

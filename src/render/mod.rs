@@ -15,6 +15,15 @@ use crate::geometry::TriangleMesh;
 use crate::sensor::{DepthImage, Intrinsics};
 use crate::Result;
 
+/// Geometry id of the environment (table, counter, wall, cabinet, shelf
+/// boards) in a scene's renders.
+pub const ENVIRONMENT_ID: u32 = 0;
+
+/// Geometry id of object `index` of a scene in its renders.
+pub fn object_id(index: usize) -> u32 {
+    index as u32 + 1
+}
+
 /// Geometry id of a pixel or ray that hit nothing.
 pub const NO_HIT: u32 = u32::MAX;
 

@@ -37,36 +37,25 @@ use crate::geometry::{TriangleMesh, ViewBounds};
 use crate::sensor::Intrinsics;
 use crate::{Error, Result};
 
-/// Which environment a scene is set in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "snake_case")]
-pub enum EnvironmentKind {
-    /// A table: views from polar 0 to 85 deg.
-    Tabletop,
-    /// A counter with a back wall and a cabinet above: views from polar 55 to 85 deg.
-    Counter,
-    /// The counter with the physical robot's bounds (§V-E): polar 45 to 75
-    /// deg, azimuth -45 to 45 deg, view sphere radius 0.5 m.
-    Robot,
-    /// A shelf bay open toward +x: views from polar 60 to 90 deg, azimuth -40 to 40 deg.
-    Shelf,
+crate::named::named_enum! {
+    "environment";
+    /// Which environment a scene is set in.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+    #[serde(rename_all = "snake_case")]
+    pub enum EnvironmentKind {
+        /// A table: views from polar 0 to 85 deg.
+        Tabletop = "tabletop",
+        /// A counter with a back wall and a cabinet above: views from polar 55 to 85 deg.
+        Counter = "counter",
+        /// The counter with the physical robot's bounds (§V-E): polar 45 to 75
+        /// deg, azimuth -45 to 45 deg, view sphere radius 0.5 m.
+        Robot = "robot",
+        /// A shelf bay open toward +x: views from polar 60 to 90 deg, azimuth -40 to 40 deg.
+        Shelf = "shelf",
+    }
 }
 
 impl EnvironmentKind {
-    /// Every environment.
-    pub const ALL: [EnvironmentKind; 4] =
-        [EnvironmentKind::Tabletop, EnvironmentKind::Counter, EnvironmentKind::Robot, EnvironmentKind::Shelf];
-
-    /// The name scene files and the CLI use.
-    pub fn name(self) -> &'static str {
-        match self {
-            EnvironmentKind::Tabletop => "tabletop",
-            EnvironmentKind::Counter => "counter",
-            EnvironmentKind::Robot => "robot",
-            EnvironmentKind::Shelf => "shelf",
-        }
-    }
-
     /// The paper's allowed views in this environment (the shelf's are
     /// avplug's, see [`ViewBounds::SHELF`]).
     pub fn default_view_bounds(self) -> ViewBounds {
@@ -89,12 +78,6 @@ impl EnvironmentKind {
     /// Whether the environment is the counter with its back wall and cabinet.
     pub fn has_cabinet(self) -> bool {
         matches!(self, EnvironmentKind::Counter | EnvironmentKind::Robot)
-    }
-}
-
-impl std::fmt::Display for EnvironmentKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
     }
 }
 

@@ -149,6 +149,27 @@ pub enum ObjectSource {
     },
 }
 
+impl ObjectSource {
+    /// `spec` as a mesh file (scaled by `scale`, default density) if it
+    /// exists, else as a built-in object's name.
+    pub fn named(spec: &str, scale: f64) -> Result<Self> {
+        let path = std::path::Path::new(spec);
+        if path.exists() {
+            return Ok(ObjectSource::Mesh {
+                path: path.to_path_buf(),
+                scale,
+                density: DEFAULT_DENSITY,
+                mass: None,
+                strict: false,
+            });
+        }
+        let object = crate::scene::BuiltinObject::from_name(spec).map_err(|_| {
+            Error::invalid("target", format!("{spec} is neither an existing mesh file nor a built-in object"))
+        })?;
+        Ok(ObjectSource::Builtin(object))
+    }
+}
+
 /// A checked pose.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PoseSpec {

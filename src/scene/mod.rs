@@ -10,6 +10,7 @@
 //! # Ok::<(), avplug::Error>(())
 //! ```
 
+pub mod check;
 pub mod environment;
 pub mod file;
 pub mod hull;
@@ -32,4 +33,5 @@ pub use mesh_io::{
 pub use objects::{BuiltinObject, ObjectModel, ObjectPart, PreparedObject, DEFAULT_SEGMENTS};
 pub use sampler::{sample_scene, ObjectSet, PoseDraw, SamplerOptions};
 pub use stable_poses::{merge_similar_poses, prune_poses, stable_poses, stable_poses_of_points, StablePose};
-pub use world::{object_id, PlaceableObject, Scene, SceneObject, SimFrame, SimScene, TargetVisibility, ENVIRONMENT_ID};
+pub use crate::render::{object_id, ENVIRONMENT_ID};
+pub use world::{PlaceableObject, Scene, SceneObject, SimFrame, SimScene, TargetVisibility};

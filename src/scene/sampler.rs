@@ -194,16 +194,19 @@ pub struct SamplerOptions {
     pub occluder_poses: PoseDraw,
 }
 
-/// How objects' resting poses are drawn.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
-pub enum PoseDraw {
-    /// A stable pose drawn by its quasi-static probability (most objects lie down).
-    #[default]
-    Stable,
-    /// Standing as modelled (object z up), as clutter stands on a counter or
-    /// shelf; objects without such a stable pose fall back to `Stable`.
-    Upright,
+crate::named::named_enum! {
+    "pose draw";
+    /// How objects' resting poses are drawn.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+    #[serde(rename_all = "kebab-case")]
+    pub enum PoseDraw {
+        /// A stable pose drawn by its quasi-static probability (most objects lie down).
+        #[default]
+        Stable = "stable",
+        /// Standing as modelled (object z up), as clutter stands on a counter or
+        /// shelf; objects without such a stable pose fall back to `Stable`.
+        Upright = "upright",
+    }
 }
 
 impl Default for SamplerOptions {

@@ -21,11 +21,10 @@ use crate::scene::{
     convex_hull_3d, footprint, merge_similar_poses, prune_poses, BuiltinObject, MeshLoadOptions, ObjectModel,
     StablePose,
 };
+use crate::render::{object_id, ENVIRONMENT_ID};
 use crate::sensor::Frame;
 use crate::{Error, Result};
 
-/// Geometry id of the environment (table, counter, wall, cabinet, shelf boards).
-pub const ENVIRONMENT_ID: u32 = 0;
 
 /// A caster over the environment and every object of `scene` but `without`.
 fn scene_caster(scene: &Scene, casters: &dyn RayCasterFactory, without: Option<usize>) -> Result<Box<dyn RayCaster>> {
@@ -39,10 +38,6 @@ fn scene_caster(scene: &Scene, casters: &dyn RayCasterFactory, without: Option<u
     casters.build(&placed)
 }
 
-/// Geometry id of object `index` of a scene.
-pub fn object_id(index: usize) -> u32 {
-    index as u32 + 1
-}
 
 /// An object ready to be placed: its model, convex hull vertices and the
 /// stable poses scenes index and sample (merged up to yaw with
@@ -152,6 +147,19 @@ pub struct SceneObject {
 }
 
 impl SceneObject {
+    /// The stable pose the object rests in and its yaw about z, degrees
+    /// (pose = T(x, y) Rz(yaw) T_stable), or `None` when it rests otherwise.
+    pub fn resting_pose(&self) -> Option<(usize, f64)> {
+        self.object.poses.iter().enumerate().find_map(|(i, p)| {
+            let down = self.pose.rotation * p.normal;
+            (down.z < -1.0 + 1e-9).then(|| {
+                let turn = self.pose.rotation * p.transform.rotation.inverse();
+                let (_, _, yaw) = turn.euler_angles();
+                (i, yaw.to_degrees())
+            })
+        })
+    }
+
     /// Its mesh in the world frame.
     pub fn world_mesh(&self) -> TriangleMesh {
         self.object.model.mesh.transformed(&self.pose)

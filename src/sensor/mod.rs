@@ -4,7 +4,7 @@
 //! Camera frames use OpenCV axes: x right, y down, z forward (the optical axis).
 //! A camera pose is `T_world_camera`, mapping camera coordinates to world.
 
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::{Error, Result};
@@ -13,6 +13,7 @@ pub mod color;
 pub mod frame;
 pub mod frames;
 pub mod noise;
+#[cfg(feature = "rosbag")]
 pub mod rosbag;
 pub mod tum;
 
@@ -202,27 +203,22 @@ impl DepthImage {
     }
 }
 
-/// The camera pose looking from `eye` at `target` with no roll: image "up"
-/// (-y) is world +z projected into the image. When the view is vertical,
-/// `up_hint` (a horizontal direction) stands in for +z.
-pub fn look_at(eye: &Point3<f64>, target: &Point3<f64>, up_hint: &Vector3<f64>) -> Result<Isometry3<f64>> {
-    crate::error::ensure_finite("camera eye", eye.coords.as_slice())?;
-    crate::error::ensure_finite("camera target", target.coords.as_slice())?;
-    let forward = target - eye;
-    let len = forward.norm();
-    if len < 1e-9 {
-        return Err(Error::invalid("camera pose", "eye and target coincide"));
-    }
-    let z = forward / len;
-    let mut x = z.cross(&Vector3::z());
-    if x.norm() < 1e-9 {
-        x = z.cross(up_hint);
-        if x.norm() < 1e-9 {
-            return Err(Error::invalid("camera pose", "view is vertical and the up hint is parallel to it"));
-        }
-    }
-    let x = x.normalize();
-    let y = z.cross(&x);
-    let rot = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
-    Ok(Isometry3::from_parts(Translation3::from(eye.coords), UnitQuaternion::from_rotation_matrix(&rot)))
+/// The topics a bag was read from.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct BagTopics {
+    /// Depth images.
+    pub depth: String,
+    /// Camera info.
+    pub info: String,
+    /// Colour images, if any.
+    pub color: Option<String>,
+    /// The world frame poses are composed from.
+    pub world_frame: String,
+}
+
+/// Whether `path` is a ROS 2 bag: an `.mcap` file or a folder with
+/// `metadata.yaml`.
+pub fn is_ros_bag(path: &std::path::Path) -> bool {
+    (path.is_file() && path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap")))
+        || (path.is_dir() && path.join("metadata.yaml").is_file())
 }

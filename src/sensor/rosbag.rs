@@ -20,11 +20,12 @@ use std::path::{Path, PathBuf};
 
 use image::RgbImage;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
-use serde::{Deserialize, Serialize};
+use serde::Deserialize;
 
 use super::frames::{FrameSelection, RecordedFrame};
 use super::tum::{associate, interpolate_pose, TUM_MAX_DIFFERENCE};
 use super::{DepthImage, Intrinsics};
+use super::BagTopics;
 use crate::{Error, Result};
 
 /// The ROS 2 messages read from bags, field for field in CDR order.
@@ -200,19 +201,6 @@ pub struct BagOptions {
     pub selection: FrameSelection,
 }
 
-/// The topics a bag was read from.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct BagTopics {
-    /// Depth images.
-    pub depth: String,
-    /// Camera info.
-    pub info: String,
-    /// Colour images, if any.
-    pub color: Option<String>,
-    /// The world frame poses are composed from.
-    pub world_frame: String,
-}
-
 /// A bag's frames, indexed (messages kept raw until read).
 #[derive(Debug, Clone)]
 pub struct RosBag {
@@ -237,12 +225,6 @@ pub struct BagFrame {
     world_from_camera: Isometry3<f64>,
 }
 
-/// Whether `path` is a ROS 2 bag: an `.mcap` file or a folder with
-/// `metadata.yaml`.
-pub fn is_ros_bag(path: &Path) -> bool {
-    (path.is_file() && path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap")))
-        || (path.is_dir() && path.join("metadata.yaml").is_file())
-}
 
 /// The `.mcap` files of a bag: the file itself, or a rosbag2 folder's
 /// `.mcap` files in split order (`name_0.mcap`, `name_1.mcap`, ...).

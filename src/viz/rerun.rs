@@ -23,7 +23,8 @@ use std::path::{Path, PathBuf};
 use ::rerun as rr;
 use nalgebra::{Point3, UnitQuaternion};
 
-use super::{PlanningCall, RerunTarget, StepSink};
+use super::RerunTarget;
+use crate::planner::{PlanningCall, StepSink};
 use crate::grasp::quality_map::quality_colour;
 use crate::map::{Aabb, Occupancy};
 use crate::planner::Decision;

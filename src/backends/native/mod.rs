@@ -33,10 +33,20 @@ pub(super) fn backends() -> Backends {
     }
 }
 
+/// OctoMap's version (from its pkg-config file at build time, when it had
+/// one) and the shim's description of the tree.
+fn octomap_version() -> String {
+    let tree = ffi::octomap::ffi::library_version();
+    match env!("AVPLUG_OCTOMAP_VERSION") {
+        "" => format!("OctoMap, version unknown: found without pkg-config ({tree})"),
+        version => format!("OctoMap {version} ({tree})"),
+    }
+}
+
 /// Versions of the linked native libraries.
 pub(super) fn versions() -> Vec<(&'static str, String)> {
     vec![
-        ("octomap", ffi::octomap::ffi::library_version()),
+        ("octomap", octomap_version()),
         ("cgal", ffi::cgal::ffi::library_version()),
         ("opencv", ffi::opencv::ffi::library_version()),
         ("embree", ffi::embree::ffi::library_version()),

@@ -4,13 +4,14 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{bail, Context, Result};
-use avplug::experiment::batch::{run_batch, BatchSpec, Progress, SceneSource};
+use anyhow::{bail, Result};
+use avplug::experiment::batch::{run_batch, BatchSpec, Progress, SceneSource, Shard};
 use avplug::experiment::bootstrap::BootstrapOptions;
-use avplug::experiment::merge::{read_spec, write_spec, SpecFile, ROWS_FILE};
+use avplug::experiment::merge::{prepare_folder, ROWS_FILE};
 use avplug::experiment::physical::{physical_batch, physical_setup, ProtocolKind, PAPER_REPEATS, PAPER_STARTS};
-use avplug::experiment::report::{write_report, Report};
-use avplug::experiment::runner::PolicyKind;
+use avplug::experiment::report::Report;
+use avplug::plot::results::write_report;
+use avplug::sim::setup::PolicyKind;
 use avplug::experiment::RolloutRow;
 use avplug::scene::{EnvironmentKind, PoseDraw};
 use avplug::sensor::color::HsvDetector;
@@ -26,7 +27,7 @@ pub struct Args {
     /// start, the robot's depth grasp planner and point-cloud check, depth
     /// noise and the HSV target detector; --envs, --policies, --rollouts,
     /// --target-detector do not apply).
-    #[arg(long, value_enum, default_value = "table1")]
+    #[arg(long, default_value = "table1", value_parser = crate::named::<ProtocolKind>())]
     protocol: ProtocolKind,
     /// Starting views per scene (physical protocol).
     #[arg(long, default_value_t = PAPER_STARTS)]
@@ -40,7 +41,7 @@ pub struct Args {
     exact_depth: bool,
     /// Environments (comma-separated): tabletop, counter, robot, shelf (the
     /// default is Table I's; run the shelf with `--envs shelf`).
-    #[arg(long, value_delimiter = ',', default_value = "tabletop,counter")]
+    #[arg(long, value_delimiter = ',', default_value = "tabletop,counter", value_parser = crate::named::<EnvironmentKind>())]
     envs: Vec<EnvironmentKind>,
     /// The paper's tiers (comma-separated).
     #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
@@ -49,7 +50,7 @@ pub struct Args {
     #[arg(long)]
     objects: Option<PathBuf>,
     /// Policies (comma-separated): avplug, gridsearch, visibility.
-    #[arg(long, value_delimiter = ',', default_value = "avplug,gridsearch")]
+    #[arg(long, value_delimiter = ',', default_value = "avplug,gridsearch", value_parser = crate::named::<PolicyKind>())]
     policies: Vec<PolicyKind>,
     /// Scenes per environment and tier (each run by every policy).
     #[arg(long, default_value_t = 100)]
@@ -62,10 +63,10 @@ pub struct Args {
     out: PathBuf,
     /// Run a deterministic slice I/N of the scenes (for batch queues); join with `avplug merge`.
     #[arg(long, default_value = "0/1")]
-    shard: String,
+    shard: Shard,
     /// Poses of the clutter: `upright` (standing, as on a counter; the
     /// default) or `stable` (drawn by quasi-static probability: most lie down).
-    #[arg(long, default_value = "upright")]
+    #[arg(long, default_value = "upright", value_parser = crate::named::<PoseDraw>())]
     occluders: PoseDraw,
     /// Keep every sampled scene. By default a scene is replaced by the next
     /// one its seed derives unless GridSearch, from the initial view, reaches
@@ -112,15 +113,6 @@ impl Progress for Bars {
     }
 }
 
-fn parse_shard(s: &str) -> Result<(usize, usize)> {
-    let (i, n) = s.split_once('/').context("--shard must be I/N, e.g. 0/4")?;
-    let (i, n): (usize, usize) = (i.parse()?, n.parse()?);
-    if n == 0 || i >= n {
-        bail!("--shard {s}: need 0 <= I < N");
-    }
-    Ok((i, n))
-}
-
 pub fn run(args: Args) -> Result<()> {
     let scenes = match &args.objects {
         Some(path) => SceneSource::Objects(path.clone()),
@@ -134,7 +126,7 @@ pub fn run(args: Args) -> Result<()> {
                 policies: args.policies.clone(),
                 rollouts: args.rollouts,
                 seed: args.seed,
-                shard: parse_shard(&args.shard)?,
+                shard: args.shard,
                 occluder_poses: args.occluders,
                 feasible_only: !args.all_scenes,
                 protocol: Default::default(),
@@ -145,13 +137,10 @@ pub fn run(args: Args) -> Result<()> {
             if args.objects.is_some() {
                 bail!("--protocol physical runs the paper's tiers; --objects is for --protocol table1");
             }
-            if args.starts == 0 || args.repeats == 0 {
-                bail!("--starts and --repeats must be at least 1");
-            }
             let spec = BatchSpec {
                 occluder_poses: args.occluders,
                 feasible_only: !args.all_scenes,
-                ..physical_batch(args.tiers.clone(), args.seed, parse_shard(&args.shard)?, args.starts, args.repeats)
+                ..physical_batch(args.tiers.clone(), args.seed, args.shard, args.starts, args.repeats)
             };
             let detector = HsvDetector::with_range(args.setup.target_hsv);
             let mut setup = physical_setup(args.setup.setup()?, detector);
@@ -163,17 +152,12 @@ pub fn run(args: Args) -> Result<()> {
     };
     let bootstrap = BootstrapOptions { resamples: args.bootstrap, ..BootstrapOptions::with_seed(args.seed) };
     bootstrap.check()?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
-    let spec_file = SpecFile::new(&spec, &setup)?;
-    if let Some(earlier) = read_spec(&args.out)? {
-        if let Some((field, was, now)) = earlier.difference(&spec_file)? {
-            eprintln!(
-                "warning: {} holds rows of another experiment ({field} was {was}, now {now}); rows already there are reused as they are",
-                args.out.display()
-            );
-        }
+    if let Some((field, was, now)) = prepare_folder(&args.out, &spec, &setup)? {
+        eprintln!(
+            "warning: {} holds rows of another experiment ({field} was {was}, now {now}); rows already there are reused as they are",
+            args.out.display()
+        );
     }
-    write_spec(&args.out, &spec_file)?;
     let multi = MultiProgress::new();
     let overall = multi.add(ProgressBar::new(spec.total() as u64));
     overall.set_style(

@@ -4,9 +4,10 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
+use avplug::grasp::compare::share;
 use avplug::grasp::{
-    spearman_rho, GraspSet, GraspSetParams, QualityMap, ScoreStats, SealScore, SuctionCup, SuctionGrasp, SuctionModel,
-    SuctionNetModel, SuctionNetParams, WeightedPose,
+    compare_models, suctionnet_scored, GraspSet, GraspSetParams, QualityMap, ScoreStats, SuctionCup, SuctionGrasp,
+    SuctionModel, WeightedPose,
 };
 use avplug::plot::grasps::grasp_set_picture;
 use avplug::scene::ObjectModel;
@@ -102,58 +103,10 @@ fn grasp_set(args: &SetArgs) -> Result<(ObjectModel, SuctionModel, GraspSet)> {
     Ok((object, model, set))
 }
 
-/// A grasp with its SuctionNet seal score (the JSON of `--model suctionnet`).
-#[derive(serde::Serialize)]
-struct ScoredGrasp<'a> {
-    #[serde(flatten)]
-    grasp: &'a SuctionGrasp,
-    seal: &'a SealScore,
-}
-
-/// The JSON of `--compare-models`.
-#[derive(serde::Serialize)]
-struct Comparison<'a> {
-    object: &'a str,
-    grasps: usize,
-    seed: u64,
-    /// Spearman's rho between the two models' scores (null when undefined:
-    /// a model scored every grasp alike).
-    spearman_rho: Option<f64>,
-    /// Spearman's rho between SuctionNet's score and Dex-Net's seal rate
-    /// (the robust quality without the wrench test), seal against seal.
-    spearman_rho_seal: Option<f64>,
-    dexnet: ScoreStats,
-    dexnet_seal_rate: ScoreStats,
-    suctionnet: ScoreStats,
-    /// Share of grasps SuctionNet flags as colliding.
-    suctionnet_collision_share: f64,
-}
-
 pub fn run_grasps(args: GraspsArgs) -> Result<()> {
     let (object, dexnet_model, set) = grasp_set(&args.set)?;
-    let seals = match (args.model, args.compare_models) {
-        (QualityModel::Dexnet, false) => None,
-        _ => {
-            let model = SuctionNetModel::new(&object.rigid_body()?.mesh, SuctionNetParams::default())?;
-            Some(model.score_grasps(&set.grasps)?)
-        }
-    };
     if args.compare_models {
-        let seals = seals.as_deref().unwrap_or_default();
-        let dexnet: Vec<f64> = set.grasps.iter().map(|g| g.quality).collect();
-        let suctionnet: Vec<f64> = seals.iter().map(|s| s.score).collect();
-        let seal_rates = set.seal_rates(&dexnet_model)?;
-        let comparison = Comparison {
-            object: &object.name,
-            grasps: set.grasps.len(),
-            seed: args.set.seed,
-            spearman_rho: spearman_rho(&dexnet, &suctionnet)?,
-            spearman_rho_seal: spearman_rho(&seal_rates, &suctionnet)?,
-            dexnet: ScoreStats::of(&dexnet),
-            dexnet_seal_rate: ScoreStats::of(&seal_rates),
-            suctionnet: ScoreStats::of(&suctionnet),
-            suctionnet_collision_share: share(seals.iter().filter(|s| s.collision).count(), seals.len()),
-        };
+        let comparison = compare_models(&object.name, &object.rigid_body()?, &dexnet_model, &set)?;
         if args.json {
             println!("{}", serde_json::to_string_pretty(&comparison)?);
         } else {
@@ -184,9 +137,13 @@ pub fn run_grasps(args: GraspsArgs) -> Result<()> {
         return Ok(());
     }
     // The grasps as the chosen model scores them.
-    let grasps: Vec<SuctionGrasp> = match &seals {
+    let scored = match args.model {
+        QualityModel::Dexnet => None,
+        QualityModel::Suctionnet => Some(suctionnet_scored(&object.rigid_body()?, &set)?),
+    };
+    let grasps: Vec<SuctionGrasp> = match &scored {
         None => set.grasps.clone(),
-        Some(seals) => set.grasps.iter().zip(seals).map(|(g, s)| SuctionGrasp { quality: s.score, ..*g }).collect(),
+        Some(scored) => scored.iter().map(|s| s.grasp).collect(),
     };
     if let Some(path) = &args.png {
         grasp_set_picture(&object, &grasps)?
@@ -194,13 +151,9 @@ pub fn run_grasps(args: GraspsArgs) -> Result<()> {
             .with_context(|| format!("writing {}", path.display()))?;
     }
     if args.json {
-        match &seals {
+        match &scored {
             None => println!("{}", serde_json::to_string_pretty(&grasps)?),
-            Some(seals) => {
-                let scored: Vec<ScoredGrasp> =
-                    grasps.iter().zip(seals).map(|(grasp, seal)| ScoredGrasp { grasp, seal }).collect();
-                println!("{}", serde_json::to_string_pretty(&scored)?);
-            }
+            Some(scored) => println!("{}", serde_json::to_string_pretty(scored)?),
         }
         return Ok(());
     }
@@ -219,11 +172,11 @@ pub fn run_grasps(args: GraspsArgs) -> Result<()> {
     println!("q >= 0.75   {:.1} %", 100.0 * stats.share_at_least_075);
     println!("q >= 0.8    {:.1} %", 100.0 * stats.share_at_least_08);
     println!("q = 0       {:.1} %", 100.0 * stats.share_zero);
-    if let Some(seals) = &seals {
-        let empty = seals.iter().filter(|s| s.empty_bin.is_some()).count();
-        println!("empty bin   {:.1} % (ring off the surface)", 100.0 * share(empty, seals.len()));
-        let collisions = seals.iter().filter(|s| s.collision).count();
-        println!("collision   {:.1} % (not in the score)", 100.0 * share(collisions, seals.len()));
+    if let Some(scored) = &scored {
+        let empty = scored.iter().filter(|s| s.seal.empty_bin.is_some()).count();
+        println!("empty bin   {:.1} % (ring off the surface)", 100.0 * share(empty, scored.len()));
+        let collisions = scored.iter().filter(|s| s.seal.collision).count();
+        println!("collision   {:.1} % (not in the score)", 100.0 * share(collisions, scored.len()));
     }
     println!("quality histogram:");
     let hist = GraspSet { grasps, ..set }.quality_histogram(10);
@@ -258,10 +211,6 @@ fn print_object(object: &ObjectModel) {
         object.density(),
         object.bodies
     );
-}
-
-fn share(count: usize, of: usize) -> f64 {
-    count as f64 / of.max(1) as f64
 }
 
 pub fn run_quality_map(args: QualityMapArgs) -> Result<()> {

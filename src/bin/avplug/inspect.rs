@@ -45,15 +45,7 @@ pub fn run(args: Args) -> Result<()> {
         let (lo, hi) = mesh.bounds();
         let s = (hi - lo) * 1e3;
         let c = o.world_center_of_mass() * 1e3;
-        // Which stable pose the object rests in, and its yaw: pose = T(x, y) Rz(yaw) T_stable.
-        let rest = o.object.poses.iter().enumerate().find_map(|(i, p)| {
-            let down = o.pose.rotation * p.normal;
-            (down.z < -1.0 + 1e-9).then(|| {
-                let turn = o.pose.rotation * p.transform.rotation.inverse();
-                let (_, _, yaw) = turn.euler_angles();
-                format!("{i}@{:.0}", yaw.to_degrees())
-            })
-        });
+        let rest = o.resting_pose().map(|(i, yaw)| format!("{i}@{yaw:.0}"));
         println!(
             "{:>3} {:>3} {:<20} {:>22} {:>24} {:>8} {:>7.0}{}",
             k,

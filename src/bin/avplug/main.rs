@@ -18,7 +18,17 @@ mod stable_poses;
 mod views;
 
 use anyhow::Result;
+use avplug::named::Named;
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Parser, Subcommand};
+
+/// The value parser of a library option set: its names as clap's possible
+/// values, each with its doc comment's summary as help.
+pub fn named<T: Named + std::str::FromStr<Err = avplug::Error> + Clone + Send + Sync>(
+) -> impl TypedValueParser<Value = T> {
+    PossibleValuesParser::new(T::ALL.iter().map(|o| PossibleValue::new(o.name()).help(o.summary())))
+        .try_map(|name| name.parse::<T>())
+}
 
 /// Approach Vector PLanning for Unicontact Grasping amid clutter.
 #[derive(Parser)]

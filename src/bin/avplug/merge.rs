@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use avplug::experiment::bootstrap::BootstrapOptions;
 use avplug::experiment::merge::{merge_dirs, write_merged, ROWS_FILE};
-use avplug::experiment::report::write_report;
+use avplug::plot::results::write_report;
 
 use crate::experiment::print_report;
 
@@ -68,7 +68,7 @@ pub fn run(args: Args) -> Result<()> {
         let count = merged.shard_count();
         for m in merged.missing.iter().take(MISSING_SHOWN) {
             let shard = count.map_or(String::new(), |n| format!(" (shard {}/{n})", m.scene % n));
-            eprintln!("  {} tier {} scene {} {}{shard}", m.key.0, m.key.1, m.key.2, m.key.3);
+            eprintln!("  {} tier {} scene {} {}{shard}", m.key.env, m.key.tier, m.key.scene_index, m.key.policy);
         }
         if merged.missing.len() > MISSING_SHOWN {
             eprintln!("  ... and {} more", merged.missing.len() - MISSING_SHOWN);

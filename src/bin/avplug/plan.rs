@@ -1,7 +1,7 @@
 //! `avplug plan RECORDING`: what AVPLUG would do next after the recorded
 //! frames (a folder of frame folders or a TUM RGB-D sequence).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use avplug::backends::BackendChoice;
@@ -10,8 +10,8 @@ use avplug::planner::recorded::{
     plan_from_recording, prepare_target_source, FramePlanSetup, FrameRecord, RecordingOptions,
 };
 use avplug::planner::{Decision, PlannerConfig, Workspace};
-use avplug::scene::file::{ObjectSource, DEFAULT_DENSITY};
-use avplug::scene::{BuiltinObject, Environment, EnvironmentKind};
+use avplug::scene::file::ObjectSource;
+use avplug::scene::{Environment, EnvironmentKind};
 use avplug::sensor::color::{HsvDetector, HsvRange};
 use avplug::sensor::frames::{FrameSelection, MaskSource};
 
@@ -64,7 +64,7 @@ pub struct Args {
     #[arg(long, default_value_t = 1.0)]
     scale: f64,
     /// Environment: tabletop, counter, robot or shelf (worksurface, view sphere, view bounds).
-    #[arg(long, default_value = "tabletop")]
+    #[arg(long, default_value = "tabletop", value_parser = crate::named::<EnvironmentKind>())]
     env: EnvironmentKind,
     /// View sphere radius, metres (overrides the environment's).
     #[arg(long)]
@@ -81,11 +81,11 @@ pub struct Args {
     /// How a grasp's approach is checked: `octree` (the map's rays),
     /// `points` (the tool swept through the observed points) or `both`;
     /// default: the configuration's.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = crate::named::<avplug::planner::GraspCheck>())]
     grasp_check: Option<avplug::planner::GraspCheck>,
     /// Backends of every component: native (OctoMap, OpenCV, CGAL, Embree)
     /// or pure (their pure-Rust twins); default: native when built with it.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = crate::named::<BackendChoice>())]
     backends: Option<BackendChoice>,
     /// Seed of the policy's sampling.
     #[arg(long, default_value_t = 0)]
@@ -106,22 +106,6 @@ fn pinhole(text: &str) -> std::result::Result<[f64; 4], String> {
         .ok_or_else(|| format!("{text:?} has a value that is not a finite number (expected FX,FY,CX,CY in pixels)"))?;
     <[f64; 4]>::try_from(values)
         .map_err(|v| format!("{text:?} has {} values where FX,FY,CX,CY needs 4 (pixels)", v.len()))
-}
-
-fn target_source(spec: &str, scale: f64) -> Result<ObjectSource> {
-    let path = Path::new(spec);
-    if path.exists() {
-        return Ok(ObjectSource::Mesh {
-            path: path.to_path_buf(),
-            scale,
-            density: DEFAULT_DENSITY,
-            mass: None,
-            strict: false,
-        });
-    }
-    let object = BuiltinObject::from_name(spec)
-        .with_context(|| format!("--target {spec} is neither an existing mesh file nor a built-in object"))?;
-    Ok(ObjectSource::Builtin(object))
 }
 
 fn angles(view: &View) -> String {
@@ -205,7 +189,7 @@ pub fn run(args: Args) -> Result<()> {
     let polar = args.polar.map(|Pair(a, b)| [a, b]);
     let azimuth = args.azimuth.map(|Pair(a, b)| [a, b]);
     let workspace = Workspace::of_environment(&env, args.radius, polar, azimuth)?;
-    let target = prepare_target_source(&target_source(&args.target, args.scale)?, &setup)?;
+    let target = prepare_target_source(&ObjectSource::named(&args.target, args.scale).context("--target")?, &setup)?;
     let mut sink = args.rerun.sink("avplug plan", &workspace, &setup.planner)?;
     let plan = plan_from_recording(
         &args.recording,
@@ -213,7 +197,7 @@ pub fn run(args: Args) -> Result<()> {
         &target,
         workspace,
         &setup,
-        sink.as_deref_mut().map(|s| s as &mut dyn avplug::viz::StepSink),
+        sink.as_deref_mut().map(|s| s as &mut dyn avplug::planner::StepSink),
     )?;
     if let Some(sink) = sink.as_mut() {
         sink.finish()?;

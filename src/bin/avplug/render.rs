@@ -4,16 +4,12 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use avplug::backends::Backends;
 use avplug::geometry::View;
 use avplug::geometry::{SphericalAngles, ViewSphere};
-use avplug::plot::preview::scene_preview;
-use avplug::render::color::color_image;
-use avplug::render::NO_HIT;
+use avplug::plot::preview::write_rendered_frame;
 use avplug::scene::SimScene;
-use avplug::sensor::frames::{write_frame, write_png16, DepthFormats};
-use avplug::sensor::DepthNoise;
 use nalgebra::Point3;
 
 use crate::setup::{Pair, PairParser};
@@ -65,26 +61,12 @@ impl ViewArgs {
 pub fn run(args: Args) -> Result<()> {
     let sim = SimScene::load(&args.scene, Backends::default().ray_casters)?;
     let view = args.view.resolve(&sim)?;
-    let mut obs = sim.render(&view)?;
-    // Shaded by the true surface, before any depth noise.
-    let color = color_image(&obs.frame, &obs.ids, sim.target_id())?;
-    if let Some(seed) = args.noise_seed {
-        obs.frame.depth = DepthNoise::default().apply(&obs.frame.depth, seed)?;
-    }
-    write_frame(&args.out, &obs.frame, DepthFormats::default())?;
-    let path = args.out.join("color.png");
-    color.save(&path).with_context(|| format!("writing {}", path.display()))?;
-    let intr = obs.frame.intrinsics;
-    let (w, h) = (intr.width as u32, intr.height as u32);
-    let ids: Vec<u16> = obs.ids.iter().map(|&id| if id == NO_HIT { u16::MAX } else { id.min(65534) as u16 }).collect();
-    write_png16(&args.out.join("ids.png"), w, h, ids)?;
-    let preview = scene_preview(&sim, &intr, &obs.frame.world_from_camera)?;
-    let path = args.out.join("preview.png");
-    preview.save(&path).with_context(|| format!("writing {}", path.display()))?;
+    let written = write_rendered_frame(&sim, &view, &args.out, args.noise_seed)?;
     println!(
-        "wrote {}: depth.png, depth.npy, mask.png, color.png, camera.json, ids.png, preview.png ({} target pixels)",
-        args.out.display(),
-        obs.frame.target_pixels()
+        "wrote {}: {} ({} target pixels)",
+        written.dir.display(),
+        written.files.join(", "),
+        written.target_pixels
     );
     Ok(())
 }

@@ -3,13 +3,12 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use avplug::experiment::runner::{prepare_target, run_rollout, PolicyKind};
-use avplug::experiment::summary::quantile;
 use avplug::experiment::trace::{TraceHeader, TraceWriter};
 use avplug::geometry::SphericalAngles;
-use avplug::planner::{Decision, StageTime, StepRecord};
+use avplug::planner::{stage_medians, Decision, RecordContext, RolloutResult, StepRecord};
 use avplug::scene::SimScene;
-use avplug::viz::PlanningCall;
+use avplug::sim::session::{MapExport, RolloutObserver, RolloutSession, SinkObserver};
+use avplug::sim::{prepare_target, workspace_of, PolicyKind};
 
 use crate::setup::{Pair, PairParser};
 
@@ -28,7 +27,7 @@ pub struct Args {
     /// Scene file (TOML).
     scene: PathBuf,
     /// Policy: avplug, gridsearch or visibility.
-    #[arg(long, default_value = "avplug")]
+    #[arg(long, default_value = "avplug", value_parser = crate::named::<PolicyKind>())]
     policy: PolicyKind,
     /// Seed of the initial view and the policy's sampling.
     #[arg(long, default_value_t = 0)]
@@ -65,43 +64,6 @@ pub struct Args {
     stages: bool,
 }
 
-/// Median milliseconds per stage (in the order stages first ran) and of the
-/// whole step, for each branch's steps, in the order branches first ran.
-fn stage_medians(records: &[(String, Vec<StageTime>, f64)]) -> Vec<String> {
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        quantile(&v, 0.5).unwrap_or(f64::NAN)
-    };
-    let mut branches: Vec<&str> = Vec::new();
-    for (b, _, _) in records {
-        if !branches.contains(&b.as_str()) {
-            branches.push(b);
-        }
-    }
-    branches
-        .into_iter()
-        .map(|branch| {
-            let steps: Vec<&(String, Vec<StageTime>, f64)> = records.iter().filter(|r| r.0 == branch).collect();
-            let mut names: Vec<&str> = Vec::new();
-            for s in steps.iter().flat_map(|r| &r.1) {
-                if !names.contains(&s.stage.as_str()) {
-                    names.push(&s.stage);
-                }
-            }
-            let per_stage: Vec<String> = names
-                .iter()
-                .map(|name| {
-                    let times =
-                        steps.iter().map(|r| r.1.iter().filter(|s| s.stage == *name).map(|s| s.ms).sum()).collect();
-                    format!("{name} {:.1}", median(times))
-                })
-                .collect();
-            let total = median(steps.iter().map(|r| r.2).collect());
-            format!("  {branch:14} {:3} steps | step {total:.1} ms [{}]", steps.len(), per_stage.join(", "))
-        })
-        .collect()
-}
-
 fn describe(r: &StepRecord) -> String {
     let angles = SphericalAngles::of(&r.view.position.coords)
         .map_or(String::new(), |a| format!("view ({:5.1}, {:6.1}) deg", a.polar_deg, a.azimuth_deg));
@@ -130,6 +92,16 @@ fn describe(r: &StepRecord) -> String {
     )
 }
 
+/// Prints each step's log line as the rollout runs.
+struct StepLog;
+
+impl RolloutObserver for StepLog {
+    fn record(&mut self, record: &StepRecord, _context: &RecordContext) -> avplug::Result<()> {
+        println!("{}", describe(record));
+        Ok(())
+    }
+}
+
 pub fn run(args: Args) -> Result<()> {
     let kind = args.policy;
     let setup = match args.pipeline {
@@ -141,98 +113,31 @@ pub fn run(args: Args) -> Result<()> {
     };
     let sim = SimScene::load(&args.scene, setup.backends.backends()?.ray_casters)?;
     let target = prepare_target(&sim, &setup)?;
-    if let Some(dir) = &args.export_map {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    }
-    let mut failure: Option<anyhow::Error> = None;
     let initial = match args.initial {
-        Some(Pair(polar, azimuth)) => {
-            let env = &sim.scene().environment;
-            let sphere = avplug::geometry::ViewSphere::new(env.sphere_radius)?;
-            let angles = SphericalAngles { polar_deg: polar, azimuth_deg: azimuth };
-            if !env.view_bounds.contains(angles) {
-                anyhow::bail!("--initial {polar},{azimuth} lies outside the scene's view bounds {:?}", env.view_bounds);
-            }
-            Some(avplug::geometry::View::on_sphere(&sphere, angles, nalgebra::Point3::origin()))
+        Some(Pair(polar_deg, azimuth_deg)) => {
+            Some(RolloutSession::view_at(&sim, SphericalAngles { polar_deg, azimuth_deg }).context("--initial")?)
         }
         None => None,
     };
-    // Resolved here (as `run_rollout` would) so the trace header records it.
-    let initial = match initial {
-        Some(v) => v,
-        None => {
-            avplug::experiment::views::draw_initial_view(&sim, &setup, &target, setup.initial_views, args.seed)?.view
-        }
-    };
-    let mut trace = match &args.trace {
-        Some(path) => {
-            Some(TraceWriter::create(path, &TraceHeader::new(&args.scene, kind, args.seed, initial, setup.clone())?)?)
-        }
-        None => None,
-    };
-    let workspace = avplug::experiment::world::workspace_of(&sim)?;
-    let mut sink = args.rerun.sink("avplug rollout", &workspace, &setup.planner)?;
-    let mut calls = 0usize;
-    let mut timings: Vec<(String, Vec<StageTime>, f64)> = Vec::new();
-    let result = run_rollout(
-        &sim,
-        kind,
-        &setup,
-        &target,
-        args.seed,
-        Some(initial),
-        args.export_map.is_some() || sink.is_some(),
-        |record, context| {
-            let policy = context.policy;
-            if let Some(sink) = sink.as_mut() {
-                let call = PlanningCall {
-                    call: calls,
-                    step: record.step,
-                    view: &record.view,
-                    observation: context.observation,
-                    color: None,
-                    grasps: context.grasps,
-                    decision: &record.decision,
-                    reasons: &record.reasons,
-                    planning_ms: record.planning_ms,
-                    policy,
-                };
-                calls += 1;
-                if let Err(e) = sink.record(&call) {
-                    failure.get_or_insert(e.into());
-                }
-            }
-            timings.push((record.reasons.branch.clone(), record.stages.clone(), record.planning_ms));
-            if !args.json {
-                println!("{}", describe(record));
-            }
-            if let Some(t) = trace.as_mut() {
-                if let Err(e) = t.record(record) {
-                    failure.get_or_insert(e.into());
-                }
-            }
-            if let (Some(dir), Some(map)) = (&args.export_map, policy.map()) {
-                if args.export_steps.is_empty() || args.export_steps.contains(&record.step) {
-                    let path = dir.join(format!("step{:03}.bt", record.step));
-                    if let Err(e) = map.write_bt_file(&path) {
-                        failure.get_or_insert(e.into());
-                    }
-                }
-            }
-        },
-    )?;
-    if let Some(e) = failure {
-        return Err(e);
+    let session = RolloutSession::new(&sim, kind, &setup, &target, args.seed, initial)?;
+    let mut observers: Vec<Box<dyn RolloutObserver>> = Vec::new();
+    if !args.json {
+        observers.push(Box::new(StepLog));
     }
-    if let Some(t) = trace {
-        t.finish(&result)?;
+    if let Some(path) = &args.trace {
+        let header = TraceHeader::new(&args.scene, kind, args.seed, session.initial, setup.clone())?;
+        observers.push(Box::new(TraceWriter::create(path, &header)?));
     }
-    if let Some(mut sink) = sink {
-        sink.finish()?;
+    if let Some(sink) = args.rerun.sink("avplug rollout", &workspace_of(&sim)?, &setup.planner)? {
+        observers.push(Box::new(SinkObserver::new(sink)));
     }
+    if let Some(dir) = &args.export_map {
+        observers.push(Box::new(MapExport::new(dir, args.export_steps.clone())?));
+    }
+    let mut watching: Vec<&mut dyn RolloutObserver> = observers.iter_mut().map(|o| o.as_mut() as _).collect();
+    let result = session.run_observed(&mut watching)?;
     if args.json {
-        let mut summary = result.clone();
-        summary.records.clear();
+        let summary = RolloutResult { records: Vec::new(), ..result.clone() };
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
         println!(
@@ -246,12 +151,12 @@ pub fn run(args: Args) -> Result<()> {
             result.ended
         );
     }
-    if args.stages && !timings.is_empty() {
-        let out = stage_medians(&timings);
+    if args.stages && !result.records.is_empty() {
         let say = |line: &str| if args.json { eprintln!("{line}") } else { println!("{line}") };
-        say(&format!("median planning time per stage over {} steps, by branch:", timings.len()));
-        for line in out {
-            say(&line);
+        say(&format!("median planning time per stage over {} steps, by branch:", result.records.len()));
+        for b in stage_medians(&result.records) {
+            let stages: Vec<String> = b.stages.iter().map(|(name, ms)| format!("{name} {ms:.1}")).collect();
+            say(&format!("  {:14} {:3} steps | step {:.1} ms [{}]", b.branch, b.steps, b.step_ms, stages.join(", ")));
         }
     }
     Ok(())

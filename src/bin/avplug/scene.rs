@@ -21,7 +21,7 @@ enum SceneCommand {
 #[derive(clap::Args)]
 struct SampleArgs {
     /// Environment: tabletop, counter, robot (the counter under the robot's bounds) or shelf.
-    #[arg(long, default_value = "tabletop")]
+    #[arg(long, default_value = "tabletop", value_parser = crate::named::<EnvironmentKind>())]
     env: EnvironmentKind,
     /// One of the paper's tiers (1, 2, 3).
     #[arg(long, conflicts_with = "objects")]
@@ -37,7 +37,7 @@ struct SampleArgs {
     out: PathBuf,
     /// Poses of the non-target objects: `stable` (drawn by quasi-static
     /// probability: most lie down) or `upright` (standing as modelled).
-    #[arg(long, default_value = "stable")]
+    #[arg(long, default_value = "stable", value_parser = crate::named::<PoseDraw>())]
     occluders: PoseDraw,
 }
 

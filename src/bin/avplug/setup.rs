@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use avplug::backends::BackendChoice;
-use avplug::experiment::runner::RolloutSetup;
-use avplug::experiment::views::InitialViewDraw;
+use avplug::sim::setup::RolloutSetup;
+use avplug::sim::views::InitialViewDraw;
 use avplug::planner::{GraspCheck, PlannerConfig};
 use avplug::sensor::color::{HsvDetector, HsvRange};
 
@@ -27,7 +27,7 @@ pub struct ModelArgs {
     /// How the planners check a grasp's approach before attempting it:
     /// `octree` (the map's rays, the paper's check), `points` (the tool swept
     /// through the observed points) or `both`; default: the configuration's.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = crate::named::<GraspCheck>())]
     pub grasp_check: Option<GraspCheck>,
 }
 
@@ -60,12 +60,12 @@ pub struct SetupArgs {
     pub model: ModelArgs,
     /// Backends of every component: native (OctoMap, OpenCV, CGAL, Embree)
     /// or pure (their pure-Rust twins); default: native when built with it.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = crate::named::<BackendChoice>())]
     pub backends: Option<BackendChoice>,
     /// How the initial view is drawn from the seed: `occluded` (uniformly from
     /// the grid views from which the target cannot be grasped at once: the
     /// search starts with the target occluded) or `uniform` (from all grid views).
-    #[arg(long, default_value = "occluded")]
+    #[arg(long, default_value = "occluded", value_parser = crate::named::<InitialViewDraw>())]
     pub initial_views: InitialViewDraw,
     /// The policies' target mask: `truth` (the simulator's) or `hsv` (the
     /// robot's HSV detector on the rendered colour image, with --target-hsv).
@@ -190,12 +190,12 @@ impl RerunArgs {
     /// The sink for the recording of `application`, if one was asked for.
     pub fn sink(
         &self, application: &'static str, workspace: &avplug::planner::Workspace, config: &PlannerConfig,
-    ) -> Result<Option<Box<dyn avplug::viz::StepSink>>> {
+    ) -> Result<Option<Box<dyn avplug::planner::StepSink>>> {
         match self.target() {
             Some(target) => Ok(Some(avplug::viz::rerun_sink(
                 &target,
                 application,
-                avplug::viz::shown_map_bounds(workspace, config)?,
+                workspace.shown_map_bounds(config)?,
             )?)),
             None => Ok(None),
         }

@@ -1,10 +1,10 @@
 //! `avplug stable-poses MESH` and `avplug objects`: the object world from the command line.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use avplug::scene::{self, BuiltinObject, ObjectModel, StablePose};
-use serde::Serialize;
+use avplug::scene::check::{builtin_summaries, pose_rows, BuiltinSummary, ObjectLoad};
+use avplug::scene::{self, ObjectModel};
 
 /// Arguments of `avplug stable-poses`.
 #[derive(clap::Args)]
@@ -21,17 +21,6 @@ pub struct Args {
     /// height and footprint within this relative tolerance, e.g. 0.02).
     #[arg(long)]
     merge_similar: Option<f64>,
-}
-
-#[derive(Serialize)]
-struct PoseJson {
-    probability: f64,
-    /// 4x4 row-major matrix setting the mesh as given on z = 0.
-    transform: [[f64; 4]; 4],
-    /// Outward normal of the resting face, mesh frame.
-    normal: [f64; 3],
-    /// Height of the centre of mass above the table, m.
-    com_height: f64,
 }
 
 /// How a mesh file becomes an object (shared by the commands that read one).
@@ -59,55 +48,35 @@ impl Default for MeshObjectArgs {
     }
 }
 
-/// Loads the mesh file `path` as an object with `args` (repairs reported on stderr).
-pub fn load_object_file(path: &Path, args: &MeshObjectArgs) -> Result<ObjectModel> {
-    let density = scene::file::parse_density(&args.density)?;
-    let options = scene::MeshLoadOptions { scale: args.scale, strict: args.strict_meshes };
-    let object = ObjectModel::from_file(path, &options, density)?;
-    Ok(match args.mass {
-        Some(kg) => object.with_mass(kg)?,
-        None => object,
-    })
+impl MeshObjectArgs {
+    /// The library's loading options these arguments give.
+    pub fn load(&self) -> Result<ObjectLoad> {
+        Ok(ObjectLoad {
+            mesh: scene::MeshLoadOptions { scale: self.scale, strict: self.strict_meshes },
+            density: scene::file::parse_density(&self.density)?,
+            mass: self.mass,
+        })
+    }
 }
 
-/// Loads `spec` as a mesh file if it exists, else as a built-in object.
+/// Loads `spec` as a mesh file if it exists, else as a built-in object,
+/// saying on stderr what a mesh file needed.
 pub fn load_object(spec: &str, args: &MeshObjectArgs) -> Result<ObjectModel> {
-    let path = Path::new(spec);
-    if path.exists() {
-        let object = load_object_file(path, args)?;
+    let object = args.load()?.load(spec)?;
+    if std::path::Path::new(spec).exists() {
         if !object.repairs.is_empty() {
             eprintln!("{}: repaired: {}", object.name, object.repairs);
         }
         if object.solid != scene::MassSolid::ClosedMesh {
             eprintln!("{}: not closed; mass and centre of mass are of its {}", object.name, object.solid.describe());
         }
-        return Ok(object);
     }
-    let object = BuiltinObject::from_name(spec)
-        .with_context(|| format!("{spec} is neither an existing mesh file nor a built-in object"))?
-        .model()?;
-    Ok(match args.mass {
-        Some(kg) => object.with_mass(kg)?,
-        None => object,
-    })
+    Ok(object)
 }
 
 pub fn run(args: Args) -> Result<()> {
     let object = load_object(&args.mesh, &args.object)?;
-    let mut poses = object.stable_poses()?;
-    if let Some(tolerance) = args.merge_similar {
-        poses = scene::merge_similar_poses(&poses, &object.mesh.vertices, tolerance)?;
-    }
-    let poses = scene::prune_poses(&poses, args.min_probability);
-    let out: Vec<PoseJson> = poses
-        .iter()
-        .map(|p: &StablePose| PoseJson {
-            probability: p.probability,
-            transform: p.matrix_rows(),
-            normal: [p.normal.x, p.normal.y, p.normal.z],
-            com_height: p.com_height,
-        })
-        .collect();
+    let out = pose_rows(&object, args.merge_similar, args.min_probability)?;
     println!("{}", serde_json::to_string_pretty(&out)?);
     Ok(())
 }
@@ -129,21 +98,6 @@ pub struct ObjectsArgs {
     json: bool,
 }
 
-#[derive(Serialize)]
-struct ObjectJson {
-    name: &'static str,
-    size_m: [f64; 3],
-    triangles: usize,
-    mass_kg: f64,
-    center_of_mass: [f64; 3],
-    stable_poses: usize,
-    /// Poses left after merging those equal up to yaw (2 % tolerance).
-    distinct_poses: usize,
-    most_likely_pose: f64,
-    /// Probability of the most likely pose after merging.
-    most_likely_distinct_pose: f64,
-}
-
 #[derive(clap::Subcommand)]
 enum ObjectsCommand {
     /// Check mesh files before building an object set: loading, repairs,
@@ -155,29 +109,14 @@ pub fn run_objects(args: ObjectsArgs) -> Result<()> {
     if let Some(ObjectsCommand::Check(check)) = args.check {
         return crate::objects_check::run(check);
     }
-    let mut rows = Vec::new();
-    for builtin in BuiltinObject::ALL {
-        let object = builtin.model_with_segments(args.segments)?;
-        if let Some(dir) = &args.write_obj {
-            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-            scene::write_obj(dir.join(format!("{}.obj", builtin.name())), &object.mesh)?;
+    let objects = builtin_summaries(args.segments)?;
+    if let Some(dir) = &args.write_obj {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        for (object, summary) in &objects {
+            scene::write_obj(dir.join(format!("{}.obj", summary.name)), &object.mesh)?;
         }
-        let poses = object.stable_poses()?;
-        let distinct = scene::merge_similar_poses(&poses, &object.mesh.vertices, 0.02)?;
-        let size = object.size();
-        let c = object.mass.center_of_mass;
-        rows.push(ObjectJson {
-            name: builtin.name(),
-            size_m: [size.x, size.y, size.z],
-            triangles: object.mesh.triangles.len(),
-            mass_kg: object.mass.mass,
-            center_of_mass: [c.x, c.y, c.z],
-            stable_poses: poses.len(),
-            most_likely_pose: poses[0].probability,
-            distinct_poses: distinct.len(),
-            most_likely_distinct_pose: distinct[0].probability,
-        });
     }
+    let rows: Vec<BuiltinSummary> = objects.into_iter().map(|(_, summary)| summary).collect();
     if args.json {
         println!("{}", serde_json::to_string_pretty(&rows)?);
         return Ok(());

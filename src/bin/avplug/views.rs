@@ -3,12 +3,11 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use avplug::experiment::batch::{cell_scene, BatchSpec, SceneSource};
-use avplug::experiment::runner::{prepare_target, PolicyKind};
-use avplug::experiment::views::{survey_views, ViewVerdict};
 use avplug::scene::{EnvironmentKind, PoseDraw, SimScene};
-use rayon::prelude::*;
+use avplug::sim::setup::PolicyKind;
+use avplug::sim::views::{survey_scenes, ViewVerdict};
 
 /// Arguments of `avplug views`.
 #[derive(clap::Args)]
@@ -16,7 +15,7 @@ pub struct Args {
     /// A scene file (TOML); without it, scenes of an experiment cell are surveyed.
     scene: Option<PathBuf>,
     /// The cell's environment (tabletop, counter, robot, shelf), as `avplug experiment` samples it.
-    #[arg(long, default_value = "tabletop", conflicts_with = "scene")]
+    #[arg(long, default_value = "tabletop", conflicts_with = "scene", value_parser = crate::named::<EnvironmentKind>())]
     env: EnvironmentKind,
     /// The cell's tier.
     #[arg(long, default_value_t = 1, conflicts_with = "scene")]
@@ -28,7 +27,7 @@ pub struct Args {
     #[arg(long, default_value_t = 0, conflicts_with = "scene")]
     seed: u64,
     /// Poses of the clutter: upright or stable (as `avplug experiment --occluders`).
-    #[arg(long, default_value = "upright", conflicts_with = "scene")]
+    #[arg(long, default_value = "upright", conflicts_with = "scene", value_parser = crate::named::<PoseDraw>())]
     occluders: PoseDraw,
     /// Survey the cell's scenes as sampled, also those in which no grid view
     /// gives a grasp (as `avplug experiment --all-scenes`).
@@ -65,10 +64,6 @@ fn grid_picture(verdicts: &[ViewVerdict]) -> String {
     out
 }
 
-fn fraction(verdicts: &[ViewVerdict]) -> f64 {
-    verdicts.iter().filter(|v| v.graspable).count() as f64 / verdicts.len().max(1) as f64
-}
-
 pub fn run(args: Args) -> Result<()> {
     let setup = args.model.setup()?;
     let scenes: Vec<(String, SimScene)> = match &args.scene {
@@ -81,7 +76,7 @@ pub fn run(args: Args) -> Result<()> {
                 policies: vec![PolicyKind::Gridsearch],
                 rollouts: args.count,
                 seed: args.seed,
-                shard: (0, 1),
+                shard: avplug::experiment::batch::Shard::WHOLE,
                 occluder_poses: args.occluders,
                 feasible_only: !args.all_scenes,
                 protocol: Default::default(),
@@ -97,30 +92,20 @@ pub fn run(args: Args) -> Result<()> {
                 .collect::<Result<_>>()?
         }
     };
-    // Scenes are independent: survey them on all cores, report in order.
-    let surveys: Vec<Vec<ViewVerdict>> = scenes
-        .par_iter()
-        .map(|(name, sim)| -> Result<Vec<ViewVerdict>> {
-            let target = prepare_target(sim, &setup)?;
-            survey_views(sim, &setup, &target).with_context(|| format!("surveying {name}"))
-        })
-        .collect::<Result<_>>()?;
-    let mut all = Vec::new();
-    let mut fractions = Vec::new();
-    for ((name, _), verdicts) in scenes.iter().zip(surveys) {
-        let f = fraction(&verdicts);
-        fractions.push(f);
+    let surveys = survey_scenes(&scenes, &setup)?;
+    for survey in &surveys {
         if !args.json {
-            println!("{name}: {:.1} % of {} grid views graspable", 100.0 * f, verdicts.len());
-            if scenes.len() == 1 {
-                print!("{}", grid_picture(&verdicts));
+            let f = survey.graspable_fraction;
+            println!("{}: {:.1} % of {} grid views graspable", survey.scene, 100.0 * f, survey.views.len());
+            if surveys.len() == 1 {
+                print!("{}", grid_picture(&survey.views));
                 println!("  (# graspable, + good grasps seen but none clear, . target seen, blank: hidden)");
             }
         }
-        all.push(serde_json::json!({ "scene": name, "graspable_fraction": f, "views": verdicts }));
     }
+    let fractions: Vec<f64> = surveys.iter().map(|s| s.graspable_fraction).collect();
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&all)?);
+        println!("{}", serde_json::to_string_pretty(&surveys)?);
     } else if fractions.len() > 1 {
         let mut sorted = fractions.clone();
         sorted.sort_by(f64::total_cmp);

@@ -1,19 +1,18 @@
-//! One rollout of a policy in a simulated scene, and what it needs.
+//! What a simulated rollout is configured by: the policies, the grasp
+//! planner G, the setup, and the target and policy they make.
 
 use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
 use crate::backends::BackendChoice;
-use crate::experiment::views::{draw_initial_view, InitialViewDraw};
-use crate::experiment::world::{workspace_of, SimWorld};
+use crate::sim::views::InitialViewDraw;
+use crate::sim::world::workspace_of;
 use crate::geometry::View;
 use crate::grasp::gripper::ToolModel;
 use crate::grasp::oracle::OracleParams;
 use crate::grasp::{default_cache_dir, DepthPlannerParams, GraspSetParams, PointCloudCheckParams, SuctionCup};
-use crate::planner::{
-    rollout, Avplug, GridSearch, PlannerConfig, Policy, RolloutResult, Scoring, StepRecord, TargetKnowledge,
-};
+use crate::planner::{Avplug, GridSearch, PlannerConfig, Policy, Scoring, TargetKnowledge};
 use crate::scene::SimScene;
 use crate::sensor::color::HsvDetector;
 use crate::sensor::DepthNoise;
@@ -61,29 +60,18 @@ impl GraspPlanner {
     }
 }
 
-/// The policies of the paper.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum PolicyKind {
-    /// AVPLUG (§IV).
-    Avplug,
-    /// The GridSearch baseline (§V-C).
-    Gridsearch,
-    /// AVPLUG scoring views by information gain (§V-F).
-    Visibility,
-}
-
-impl PolicyKind {
-    /// Every policy.
-    pub const ALL: [PolicyKind; 3] = [PolicyKind::Avplug, PolicyKind::Gridsearch, PolicyKind::Visibility];
-
-    /// The policy's name.
-    pub fn name(self) -> &'static str {
-        match self {
-            PolicyKind::Avplug => "avplug",
-            PolicyKind::Gridsearch => "gridsearch",
-            PolicyKind::Visibility => "visibility",
-        }
+crate::named::named_enum! {
+    "policy";
+    /// The policies of the paper.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+    #[serde(rename_all = "lowercase")]
+    pub enum PolicyKind {
+        /// AVPLUG (§IV).
+        Avplug = "avplug",
+        /// The GridSearch baseline (§V-C).
+        Gridsearch = "gridsearch",
+        /// AVPLUG scoring views by information gain (§V-F).
+        Visibility = "visibility",
     }
 }
 
@@ -166,31 +154,4 @@ pub fn make_policy(
             Box::new(Avplug::new(setup.planner.clone(), workspace, target.prior.clone(), backends, scoring, seed)?)
         }
     })
-}
-
-/// Runs one rollout of `kind` in `sim` from `initial`, or from the initial
-/// view drawn with `seed` as `setup.initial_views` asks. With `inspect`, the
-/// policy's inspection is on ([`Policy::set_inspection`]): `on_record` then
-/// sees a map that holds every observation so far (for exports), and
-/// AVPLUG's step internals; the decisions are the same either way.
-#[allow(clippy::too_many_arguments)]
-pub fn run_rollout(
-    sim: &SimScene, kind: PolicyKind, setup: &RolloutSetup, target: &TargetKnowledge, seed: u64, initial: Option<View>,
-    inspect: bool, on_record: impl FnMut(&StepRecord, &crate::planner::RecordContext),
-) -> Result<RolloutResult> {
-    let initial = match initial {
-        Some(v) => v,
-        None => draw_initial_view(sim, setup, target, setup.initial_views, seed)?.view,
-    };
-    let mut policy = make_policy(kind, setup, sim, target, &initial, seed)?;
-    policy.set_inspection(inspect);
-    let obstacles = sim.obstacle_caster()?;
-    let mut world = SimWorld::for_setup(sim, obstacles, target, setup)?.with_noise_seed(seed);
-    let mut result =
-        rollout(&mut world, policy.as_mut(), initial, crate::planner::RolloutRules::of(&setup.planner), on_record)?;
-    result.times.partial_observations = world.renders()[1];
-    let mut names = setup.backends.backends()?.names(setup.planner.location_sums);
-    names.ray_caster = Some(sim.ray_casters().name().into());
-    result.backends = Some(names);
-    Ok(result)
 }

@@ -13,8 +13,10 @@ use std::path::{Path, PathBuf};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use crate::experiment::summary::quantile;
+use crate::stats::quantile;
 use crate::experiment::RolloutRow;
+use crate::experiment::bootstrap::BootstrapOptions;
+use crate::experiment::report::Report;
 use crate::plot::{self, Format, FONT};
 use crate::{Error, Result};
 
@@ -523,4 +525,12 @@ mod tests {
         assert!(text > 200, "the empty panel has no text");
         assert!(write_figures(dir.path(), &[]).is_err());
     }
+}
+
+/// [`crate::experiment::report::write_report`] and the figures: the summary
+/// files and `fig5_steps`, `distance` and `success` (PNG and SVG) in `dir`.
+pub fn write_report(dir: &Path, rows: &[RolloutRow], options: &BootstrapOptions) -> Result<Report> {
+    let mut report = crate::experiment::report::write_report(dir, rows, options)?;
+    report.figures = write_figures(dir, rows)?;
+    Ok(report)
 }

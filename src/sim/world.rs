@@ -10,8 +10,8 @@ use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::experiment::derive_seed;
-use crate::experiment::runner::{GraspPlanner, RolloutSetup};
+use crate::sim::derive_seed;
+use crate::sim::setup::{GraspPlanner, RolloutSetup};
 use crate::geometry::ContourTracer;
 use crate::geometry::SphericalAngles;
 use crate::geometry::View;

@@ -14,8 +14,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::experiment::runner::RolloutSetup;
-use crate::experiment::world::{workspace_of, SimWorld};
+use crate::sim::setup::RolloutSetup;
+use crate::sim::world::{workspace_of, SimWorld};
 use crate::geometry::SphericalAngles;
 use crate::geometry::View;
 use crate::grasp::SuctionGrasp;
@@ -36,28 +36,24 @@ pub struct ViewVerdict {
     pub graspable: bool,
 }
 
-/// How the initial view of a rollout is drawn.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum InitialViewDraw {
-    /// Uniformly from the grid views.
-    Uniform,
-    /// Uniformly from the grid views that are not graspable (judged with the
-    /// rollouts' grasp planner, [`ViewJudge::with_pipeline`]): the target is
-    /// occluded (or its visible part ungraspable) when the search starts, the
-    /// setting the paper's task describes. When every view is graspable the
-    /// draw falls back to uniform.
-    #[default]
-    Occluded,
-}
-
-impl std::str::FromStr for InitialViewDraw {
-    type Err = crate::Error;
-    fn from_str(s: &str) -> Result<Self> {
-        <Self as clap::ValueEnum>::from_str(s, false)
-            .map_err(|_| crate::Error::invalid("initial view draw", format!("'{s}' (expected uniform or occluded)")))
+crate::named::named_enum! {
+    "initial view draw";
+    /// How the initial view of a rollout is drawn.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+    #[serde(rename_all = "lowercase")]
+    pub enum InitialViewDraw {
+        /// Uniformly from the grid views.
+        Uniform = "uniform",
+        /// Uniformly from the grid views that are not graspable (judged with the
+        /// rollouts' grasp planner, [`ViewJudge::with_pipeline`]): the target is
+        /// occluded (or its visible part ungraspable) when the search starts, the
+        /// setting the paper's task describes. When every view is graspable the
+        /// draw falls back to uniform.
+        #[default]
+        Occluded = "occluded",
     }
 }
+
 
 /// Judges single views of one scene.
 pub struct ViewJudge<'a> {
@@ -271,7 +267,7 @@ pub fn draw_initial_view(
 ) -> Result<InitialView> {
     let workspace = workspace_of(sim)?;
     let uniform = InitialView {
-        view: crate::experiment::world::initial_view(&workspace, setup.planner.grid_step_deg, seed)?,
+        view: crate::sim::world::initial_view(&workspace, setup.planner.grid_step_deg, seed)?,
         occluded: false,
     };
     if draw == InitialViewDraw::Uniform {
@@ -289,4 +285,30 @@ pub fn draw_initial_view(
     }
     tracing::warn!("every grid view of the scene gives a clear grasp; drawing the initial view uniformly");
     Ok(uniform)
+}
+
+/// The verdicts on every grid view of one scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneSurvey {
+    /// The scene's name in reports.
+    pub scene: String,
+    /// Share of the grid views that are graspable.
+    pub graspable_fraction: f64,
+    /// Every grid view's verdict, row by row.
+    pub views: Vec<ViewVerdict>,
+}
+
+/// Surveys the grid views of every named scene under `setup`, the scenes
+/// in parallel, reported in order.
+pub fn survey_scenes(scenes: &[(String, SimScene)], setup: &RolloutSetup) -> Result<Vec<SceneSurvey>> {
+    use rayon::prelude::*;
+    scenes
+        .par_iter()
+        .map(|(name, sim)| {
+            let target = crate::sim::prepare_target(sim, setup)?;
+            let views = survey_views(sim, setup, &target).map_err(|e| e.context(format!("surveying {name}")))?;
+            let graspable_fraction = views.iter().filter(|v| v.graspable).count() as f64 / views.len().max(1) as f64;
+            Ok(SceneSurvey { scene: name.clone(), graspable_fraction, views })
+        })
+        .collect()
 }
