@@ -12,9 +12,15 @@ use avplug::map::{InsertOptions, OccupancyMap, RayBatches, UnknownPolicy, VoxelM
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Point2;
 
+// The tests' fixtures; a bench uses a few of them.
 #[path = "../tests/support.rs"]
+#[allow(dead_code)]
 mod support;
-use support::{bench_insert, blobs, synthetic_frame, VIEW_RADIUS};
+// Fixtures only the benches use.
+#[allow(dead_code)]
+mod fixtures;
+use fixtures::{bench_insert, blobs};
+use support::{synthetic_frame, VIEW_RADIUS};
 
 const RESOLUTION: f64 = 0.01;
 
@@ -39,7 +45,7 @@ fn occupancy(c: &mut Criterion) {
     let mut pure = VoxelMap::new(RESOLUTION).unwrap();
     native.insert_point_cloud(&points, eye, &InsertOptions::default()).unwrap();
     pure.insert_point_cloud(&points, eye, &InsertOptions::default()).unwrap();
-    let rays = support::planner_like_rays(7, 10_000);
+    let rays = fixtures::planner_like_rays(7, 10_000);
     assert_eq!(
         native.cast_rays(&rays, VIEW_RADIUS, UnknownPolicy::PassThrough).unwrap(),
         pure.cast_rays(&rays, VIEW_RADIUS, UnknownPolicy::PassThrough).unwrap()

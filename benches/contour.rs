@@ -5,9 +5,14 @@ use avplug::geometry::{ChainApproximation, ContourTracer, Kernel};
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 
+// The tests' fixtures; a bench uses a few of them.
 #[path = "../tests/support.rs"]
+#[allow(dead_code)]
 mod support;
-use support::blobs;
+// Fixtures only the benches use.
+#[allow(dead_code)]
+mod fixtures;
+use fixtures::blobs;
 
 fn contour(c: &mut Criterion) {
     let grid = blobs();

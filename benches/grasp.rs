@@ -12,7 +12,9 @@ use avplug::render::{Ray, RayCaster};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Point3, Vector3};
 
+// The tests' fixtures; a bench uses a few of them.
 #[path = "../tests/support.rs"]
+#[allow(dead_code)]
 mod support;
 use support::revolution;
 

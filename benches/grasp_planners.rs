@@ -6,6 +6,7 @@
 use std::hint::black_box;
 use std::time::Duration;
 
+use avplug::geometry::look_at;
 use avplug::geometry::mesh::TriangleMesh;
 use avplug::grasp::{
     oracle_grasps, plan_depth_grasps, DepthPlannerParams, GraspSet, GraspSetParams, GroundTruthChecker,
@@ -15,7 +16,6 @@ use avplug::render::bvh::MeshRayCaster;
 use avplug::render::RayCaster;
 use avplug::scene::BuiltinObject;
 use avplug::sensor::Intrinsics;
-use avplug::geometry::look_at;
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 

@@ -5,15 +5,20 @@
 //!
 //! `location_<view>/cgal` is the stage as `avplug rollout --stages` reports it
 //! for that view (the slice is taken from the policy's own step).
+// The tests' fixtures; a bench uses a few of them.
 #[path = "../tests/support.rs"]
+#[allow(dead_code)]
 mod support;
+// Fixtures only the benches use.
+#[allow(dead_code)]
+mod fixtures;
 
 use avplug::backends::Backends;
-use avplug::sim::setup::{make_policy, PolicyKind};
 use avplug::geometry::SumFill;
 use avplug::planner::estimate_location;
+use avplug::sim::{make_policy, PolicyKind};
 use criterion::{criterion_group, criterion_main, Criterion};
-use support::HiddenScene;
+use fixtures::HiddenScene;
 
 fn location(c: &mut Criterion) {
     let backends = Backends::default();

@@ -12,9 +12,15 @@ use avplug::map::{Aabb, InsertOptions, OccupancyMap, RayBatches, UnknownPolicy};
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Point3;
 
+// The tests' fixtures; a bench uses a few of them.
 #[path = "../tests/support.rs"]
+#[allow(dead_code)]
 mod support;
-use support::{bench_insert, synthetic_frame, VIEW_RADIUS};
+// Fixtures only the benches use.
+#[allow(dead_code)]
+mod fixtures;
+use fixtures::bench_insert;
+use support::{synthetic_frame, VIEW_RADIUS};
 
 const RESOLUTION: f64 = 0.01;
 
@@ -40,7 +46,7 @@ fn ray_casts(c: &mut Criterion) {
     map.insert_point_cloud(&points, eye, &InsertOptions::default()).unwrap();
     // Planner-like queries: from just above the worksurface outward over the
     // upper hemisphere, unknown cells passable, up to the view sphere.
-    let rays = support::planner_like_rays(7, 10_000);
+    let rays = fixtures::planner_like_rays(7, 10_000);
     let mut group = c.benchmark_group("octomap_cast_10k_rays");
     group.sample_size(20);
     group.bench_function("serial", |b| {

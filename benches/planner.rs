@@ -6,15 +6,20 @@
 //! `*_step_*` times the whole `Policy::plan` call; `avplug_stages_*/<stage>`
 //! reports the time the policy's own stopwatch records for one stage of
 //! that call (each sample runs fresh policies and sums only that stage).
+// The tests' fixtures; a bench uses a few of them.
 #[path = "../tests/support.rs"]
+#[allow(dead_code)]
 mod support;
+// Fixtures only the benches use.
+#[allow(dead_code)]
+mod fixtures;
 
 use std::time::Duration;
 
 use avplug::backends::Backends;
-use avplug::sim::setup::{make_policy, PolicyKind};
+use avplug::sim::{make_policy, PolicyKind};
 use criterion::{criterion_group, criterion_main, Criterion};
-use support::HiddenScene;
+use fixtures::HiddenScene;
 
 fn step(c: &mut Criterion) {
     let scene = HiddenScene::load(&Backends::default());

@@ -3,10 +3,10 @@
 use avplug::backends::native::{BuildQuality, EmbreeDevice, EmbreeScene};
 use std::f64::consts::PI;
 
+use avplug::geometry::look_at;
 use avplug::geometry::TriangleMesh;
 use avplug::render::{Ray, RayCaster, RenderByRays};
 use avplug::sensor::Intrinsics;
-use avplug::geometry::look_at;
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};

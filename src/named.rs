@@ -20,11 +20,11 @@ pub trait Named: Sized + Copy + Eq + 'static {
     fn doc(self) -> &'static str;
 
     /// The first paragraph of [`Named::doc`] on one line, without its final
-    /// full stop: a one-line help text.
+    /// full stop or rustdoc's link brackets: a one-line help text.
     fn summary(self) -> String {
         let paragraph: Vec<&str> =
             self.doc().lines().map(str::trim).skip_while(|l| l.is_empty()).take_while(|l| !l.is_empty()).collect();
-        let line = paragraph.join(" ");
+        let line = paragraph.join(" ").replace("[`", "`").replace("`]", "`");
         line.strip_suffix('.').map(str::to_string).unwrap_or(line)
     }
 
@@ -43,13 +43,14 @@ pub trait Named: Sized + Copy + Eq + 'static {
 }
 
 /// Defines an enum of named options and implements [`Named`],
-/// [`FromStr`](std::str::FromStr) and [`Display`](std::fmt::Display) for it:
+/// [`FromStr`](std::str::FromStr), [`Display`](std::fmt::Display) and serde
+/// (by the same names) for it, with `Debug`, `Clone`, `Copy`, `PartialEq`,
+/// `Eq` and `Hash`:
 ///
 /// ```ignore
 /// named_enum! {
 ///     "policy";
 ///     /// The policies of the paper.
-///     #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 ///     pub enum PolicyKind {
 ///         /// AVPLUG (§IV).
 ///         Avplug = "avplug",
@@ -70,8 +71,9 @@ macro_rules! named_enum {
         }
     ) => {
         $(#[$meta])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
         $vis enum $name {
-            $( $(#[$($vattr)*])* $variant ),+
+            $( $(#[$($vattr)*])* #[serde(rename = $label)] $variant ),+
         }
 
         impl $name {
@@ -132,10 +134,10 @@ mod tests {
     named_enum! {
         "colour";
         /// Colours.
-        #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+        #[derive(Default)]
         enum Colour {
             /// Red, the
-            /// first.
+            /// first ([`Colour::LightBlue`] is second).
             ///
             /// More about red.
             #[default]
@@ -149,9 +151,11 @@ mod tests {
         assert_eq!(Colour::ALL, &[Colour::Red, Colour::LightBlue]);
         assert_eq!("light-blue".parse::<Colour>().unwrap(), Colour::LightBlue);
         assert_eq!(Colour::LightBlue.to_string(), "light-blue");
-        assert_eq!(Colour::Red.summary(), "Red, the first");
+        assert_eq!(Colour::Red.summary(), "Red, the first (`Colour::LightBlue` is second)");
         assert_eq!(Colour::LightBlue.summary(), "");
         assert_eq!(Colour::default(), Colour::Red);
+        assert_eq!(serde_json::to_string(&Colour::LightBlue).unwrap(), "\"light-blue\"");
+        assert_eq!(serde_json::from_str::<Colour>("\"red\"").unwrap(), Colour::Red);
         let e = "green".parse::<Colour>().unwrap_err().to_string();
         assert!(e.contains("colour") && e.contains("'green' is not red or light-blue"), "{e}");
     }

@@ -153,8 +153,8 @@ fn cli_quick_crosscheck_passes_and_reports_every_component() {
 fn native_and_pure_rollouts_agree_over_many_scenes() {
     use avplug::backends::BackendChoice;
     use avplug::experiment::crosscheck::{compare_rollouts, sample_scenes};
-    use avplug::sim::setup::{PolicyKind, RolloutSetup};
     use avplug::scene::EnvironmentKind;
+    use avplug::sim::setup::{PolicyKind, RolloutSetup};
     let setup = |backends| RolloutSetup {
         backends,
         cache_dir: Some(crate::support::test_cache_dir().to_path_buf()),

@@ -59,6 +59,31 @@ fn blocks<'a>(text: &'a str, lang: &str) -> Vec<Vec<&'a str>> {
     out
 }
 
+/// `text` with an empty line after each command's output in ```console
+/// blocks: trycmd drops the last newline of an expected output (so that an
+/// output without one can be written), while the docs show what a terminal
+/// shows, every line ended.
+fn with_final_newlines(text: &str) -> String {
+    let mut out = String::new();
+    let mut in_console = false;
+    let mut after_command = false;
+    for line in text.lines() {
+        let fence = line.trim_start().starts_with("```");
+        if in_console && (fence || line.starts_with("$ ")) && after_command {
+            out.push('\n');
+        }
+        if fence {
+            in_console = !in_console && line.trim_start().trim_start_matches('`') == "console";
+            after_command = false;
+        } else if in_console && line.starts_with("$ ") {
+            after_command = true;
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    out
+}
+
 #[test]
 fn console_examples_print_what_the_docs_show() {
     let root = tempfile::Builder::new().prefix("docs-").tempdir_in(env!("CARGO_TARGET_TMPDIR")).unwrap();
@@ -70,7 +95,7 @@ fn console_examples_print_what_the_docs_show() {
         }
         let name = doc.file_name().unwrap().to_string_lossy().to_string();
         let case = root.path().join(&name);
-        std::fs::write(&case, &text).unwrap();
+        std::fs::write(&case, with_final_newlines(&text)).unwrap();
         // trycmd runs a case in a copy of `<case>.in/` when `<case>.out/`
         // exists (and compares the files it names: none).
         let template = case.with_extension("in");
@@ -85,6 +110,9 @@ fn console_examples_print_what_the_docs_show() {
         .register_bin("avplug", Path::new(env!("CARGO_BIN_EXE_avplug")))
         .env("AVPLUG_CACHE", test_cache_dir().display().to_string())
         .env("RUST_LOG", "off")
+        // Errors as a user sees them, without anyhow's backtrace.
+        .env("RUST_BACKTRACE", "0")
+        .env("RUST_LIB_BACKTRACE", "0")
         .env("NO_COLOR", "1")
         .case(root.path().join("*.md"))
         .run();
@@ -98,13 +126,14 @@ fn long_command_examples_parse() {
         for block in blocks(&text, "sh") {
             for line in block {
                 let line = line.trim();
-                let Some(args) = line.strip_prefix("avplug ").or_else(|| {
-                    line.split_once("cargo run --release -- ").map(|(_, rest)| rest)
-                }) else {
+                let Some(args) = line
+                    .strip_prefix("avplug ")
+                    .or_else(|| line.split_once("cargo run --release -- ").map(|(_, rest)| rest))
+                else {
                     continue;
                 };
-                let words = shlex::split(args)
-                    .unwrap_or_else(|| panic!("{}: unbalanced quotes in `{line}`", doc.display()));
+                let words =
+                    shlex::split(args).unwrap_or_else(|| panic!("{}: unbalanced quotes in `{line}`", doc.display()));
                 // The command, without the redirections and commands a shell line adds.
                 let args: Vec<String> = words
                     .into_iter()

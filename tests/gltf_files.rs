@@ -7,9 +7,10 @@ use std::path::Path;
 use avplug::geometry::mesh::TriangleMesh;
 use avplug::scene::{check_closed, load_mesh_with, LoadedMesh, MeshLoadOptions};
 use base64::Engine;
-use nalgebra::{Point3, Vector3};
+use nalgebra::Point3;
 use serde_json::{json, Value};
 
+#[cfg(feature = "cli")]
 use crate::support::{avplug, fails, ok};
 
 const FLOAT: u32 = 5126;
@@ -336,7 +337,7 @@ fn objects_check_and_stable_poses_take_gltf_and_glb() {
     }
     assert_eq!(row("strips.glb")["repairs"]["skipped_primitives"], 2);
     let size = row("strips.glb")["size_m"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect::<Vec<_>>();
-    assert!((Vector3::from_vec(size) - Vector3::new(0.06, 0.04, 0.1)).norm() < 1e-6);
+    assert!((nalgebra::Vector3::from_vec(size) - nalgebra::Vector3::new(0.06, 0.04, 0.1)).norm() < 1e-6);
     let broken = row("broken.glb");
     assert_eq!(broken["loads"], false);
     assert!(broken["error"].as_str().unwrap().contains("not a glTF 2.0 file"), "{broken}");

@@ -2,6 +2,7 @@
 //! model and its ground-truth and predicted collision checks, and the
 //! `grasps` / `quality-map` commands.
 
+use avplug::geometry::look_at;
 use avplug::geometry::mesh::TriangleMesh;
 use avplug::grasp::{
     oracle_grasps, plan_depth_grasps, CheckTally, DepthPlannerParams, GroundTruthChecker, GroundTruthParams,
@@ -10,12 +11,13 @@ use avplug::grasp::{
 use avplug::render::bvh::MeshRayCaster;
 use avplug::render::{RayCaster, RenderedFrame};
 use avplug::sensor::{DepthImage, Intrinsics};
-use avplug::geometry::look_at;
 use nalgebra::{Isometry3, Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::support::{avplug, block, fails, ok};
+use crate::support::block;
+#[cfg(feature = "cli")]
+use crate::support::{avplug, fails, ok};
 
 // ---------------------------------------------------------------- shapes
 

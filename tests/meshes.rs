@@ -14,7 +14,9 @@ use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::support::{avplug, block, fails, ok, revolution, write};
+#[cfg(feature = "cli")]
+use crate::support::{avplug, fails, ok};
+use crate::support::{block, revolution, write};
 
 /// OBJ text of `mesh` (1-based faces).
 fn obj_text(mesh: &TriangleMesh) -> String {

@@ -9,7 +9,6 @@ use avplug::experiment::batch::{row_key, Protocol, Shard};
 use avplug::experiment::physical::{
     paper_table_ii, physical_batch, physical_setup, PAPER_REPEATS, PAPER_STARTS, ROBOT_QUALITY_THRESHOLD,
 };
-use avplug::sim::setup::{GraspPlanner, RolloutSetup};
 use avplug::experiment::summary::summarize;
 use avplug::experiment::RolloutRow;
 use avplug::geometry::{SphericalAngles, ViewBounds, ViewSphere};
@@ -17,9 +16,11 @@ use avplug::render::bvh::MeshRayCaster;
 use avplug::render::Ray;
 use avplug::scene::{Environment, EnvironmentKind, SceneFile};
 use avplug::sensor::color::HsvDetector;
+use avplug::sim::setup::{GraspPlanner, RolloutSetup};
 use nalgebra::Point3;
 
 use crate::scene_files::GOOD_OBJECT;
+#[cfg(feature = "cli")]
 use crate::support::{avplug, ok};
 
 #[test]
@@ -80,10 +81,14 @@ fn the_paper_protocol_has_60_rollouts_keyed_by_tier_start_and_repeat() {
             assert_eq!(repeats("avplug"), [Some(0), Some(1), Some(2)], "tier {tier} start {start}");
         }
     }
-    assert!(keys.iter().all(|(_, k)| k.env == "robot" && k.scene_index == 0), "one scene per tier, in the robot environment");
+    assert!(
+        keys.iter().all(|(_, k)| k.env == "robot" && k.scene_index == 0),
+        "one scene per tier, in the robot environment"
+    );
     // Shards split the 15 (scene, start) jobs and together hold every key once.
-    let mut sharded: Vec<_> =
-        (0..4).flat_map(|i| physical_batch(vec![1, 2, 3], 0, Shard::new(i, 4).unwrap(), 5, 3).keys().into_iter().map(|k| k.1)).collect();
+    let mut sharded: Vec<_> = (0..4)
+        .flat_map(|i| physical_batch(vec![1, 2, 3], 0, Shard::new(i, 4).unwrap(), 5, 3).keys().into_iter().map(|k| k.1))
+        .collect();
     sharded.sort();
     let mut all: Vec<_> = unique.into_iter().collect();
     all.sort();

@@ -17,9 +17,9 @@ use avplug::sensor::{DepthImage, Frame, Intrinsics};
 use image::{Rgb, RgbImage};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
-use crate::support::{
-    assert_json_close, avplug, fails, frame_outcomes, ok, plan_recording_json, render_frame, test_scene, view,
-};
+#[cfg(feature = "cli")]
+use crate::support::{assert_json_close, avplug, fails, frame_outcomes, ok, plan_recording_json, render_frame};
+use crate::support::{test_scene, view};
 
 /// The backend sets this build has.
 fn choices() -> Vec<BackendChoice> {
@@ -356,12 +356,14 @@ fn tum_poses_are_interpolated_with_slerp_only_between_close_samples() {
 }
 
 /// `q` as TUM's `qx qy qz qw`.
+#[cfg(feature = "cli")]
 fn tum_quaternion(q: &UnitQuaternion<f64>) -> String {
     format!("{} {} {} {}", q.i, q.j, q.k, q.w)
 }
 
 /// A TUM sequence of the open scene's frames from `views`, plus the same
 /// frames as frame folders (depth in 5000 units per metre, colour, no mask).
+#[cfg(feature = "cli")]
 fn write_tum(dir: &Path, views: &[(f64, f64)]) -> std::path::PathBuf {
     let sim = SimScene::load(test_scene("open"), Backends::default().ray_casters).unwrap();
     let folders = dir.join("folders");

@@ -1,10 +1,10 @@
 //! Known-answer tests of the Embree ray caster.
 
 use avplug::backends::native::{BuildQuality, EmbreeDevice, EmbreeScene};
+use avplug::geometry::look_at;
 use avplug::geometry::TriangleMesh;
 use avplug::render::{Ray, RayCaster, RayHit, RenderByRays, RenderedFrame, NO_HIT};
 use avplug::sensor::{DepthImage, Intrinsics};
-use avplug::geometry::look_at;
 use avplug::Error;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};

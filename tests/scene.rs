@@ -15,7 +15,9 @@ use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::support::{avplug, fails, ok, repo, write};
+#[cfg(feature = "cli")]
+use crate::support::{avplug, fails, ok};
+use crate::support::{repo, write};
 
 fn unit_box(x: f64, y: f64, z: f64) -> TriangleMesh {
     cuboid(Point3::new(-x / 2.0, -y / 2.0, -z / 2.0), Point3::new(x / 2.0, y / 2.0, z / 2.0)).unwrap()

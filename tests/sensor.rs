@@ -1,9 +1,9 @@
 //! The camera model and depth images, depth noise, and recorded frames on disk.
 
+use avplug::geometry::look_at;
 use avplug::sensor::frames::{read_frame, read_npy_f32, read_recorded_frame, write_frame, write_npy_f32, DepthFormats};
 use avplug::sensor::Frame;
 use avplug::sensor::{DepthImage, DepthNoise, Intrinsics};
-use avplug::geometry::look_at;
 use nalgebra::{Point3, Vector3};
 
 use crate::support::view;

@@ -1,5 +1,6 @@
 //! `avplug show TRACE --step K`: the step pictures of a traced rollout, through the real binary.
 
+#[cfg(feature = "cli")]
 use crate::support::{avplug, fails};
 
 #[test]

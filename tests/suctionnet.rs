@@ -15,7 +15,9 @@ use avplug::scene::shapes::{revolve, uv_sphere};
 use avplug::Error;
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 
-use crate::support::{avplug, block, fails, ok};
+use crate::support::block;
+#[cfg(feature = "cli")]
+use crate::support::{avplug, fails, ok};
 
 fn net(mesh: &TriangleMesh) -> SuctionNetModel {
     SuctionNetModel::new(mesh, SuctionNetParams::default()).unwrap()

@@ -5,23 +5,21 @@
 //! invalid-input error, a binary grid of blobs, closed meshes, and the
 //! map-insert timing loop of the map benches.
 //!
-//! Each bench is its own crate and uses only some of these items.
-#![allow(dead_code)]
+//! Each bench is its own crate and uses only some of these items (its
+//! `mod support;` allows the rest to be unused).
 
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
+#[cfg(feature = "cli")]
 use std::process::{Command, Output};
 
+use avplug::geometry::look_at;
 use avplug::geometry::mesh::TriangleMesh;
 use avplug::geometry::View;
-use avplug::geometry::{BinaryGrid, SphericalAngles, ViewSphere};
-use avplug::map::{InsertOptions, OccupancyMap};
+use avplug::geometry::{SphericalAngles, ViewSphere};
 use avplug::sensor::{DepthImage, Intrinsics};
-use avplug::geometry::look_at;
 use avplug::Error;
 use nalgebra::{Point3, Vector3};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 
 // ---------------------------------------------------------------- files and views
 
@@ -54,6 +52,7 @@ pub fn view(polar: f64, azimuth: f64) -> View {
 /// The grasp cache of this test run: a fresh directory under cargo's
 /// target tmp dir, so no test depends on (or fills) the user's
 /// `~/.cache/avplug`, and every run starts from an empty cache.
+#[cfg(any(feature = "cli", feature = "native"))]
 pub fn test_cache_dir() -> &'static Path {
     static DIR: std::sync::OnceLock<tempfile::TempDir> = std::sync::OnceLock::new();
     DIR.get_or_init(|| {
@@ -73,13 +72,14 @@ pub fn avplug_command() -> Command {
     command
 }
 
-#[cfg(feature = "cli")]
 /// Runs the built `avplug` with `args`, as a user would.
+#[cfg(feature = "cli")]
 pub fn avplug(args: &[&str]) -> Output {
     avplug_command().args(args).output().expect("run avplug")
 }
 
 /// The standard output of a run that must have succeeded (else a panic showing both streams).
+#[cfg(feature = "cli")]
 pub fn ok(out: &Output) -> String {
     let stdout = String::from_utf8_lossy(&out.stdout).to_string();
     assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
@@ -87,26 +87,28 @@ pub fn ok(out: &Output) -> String {
 }
 
 /// The standard error of a run that must have failed (else a panic showing its output).
+#[cfg(feature = "cli")]
 pub fn fails(out: &Output) -> String {
     assert!(!out.status.success(), "avplug succeeded where it should fail:\n{}", String::from_utf8_lossy(&out.stdout));
     stderr(out)
 }
 
 /// The standard error of a run, as text.
+#[cfg(feature = "cli")]
 pub fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).to_string()
 }
 
 // ---------------------------------------------------------------- planning on recordings
 
-#[cfg(feature = "cli")]
 /// `avplug render SCENE --view POLAR,AZIMUTH --out OUT`: a frame folder.
+#[cfg(feature = "cli")]
 pub fn render_frame(scene: &str, view: &str, out: &Path) {
     ok(&avplug(&["render", scene, "--view", view, "--out", out.to_str().unwrap()]));
 }
 
-#[cfg(feature = "cli")]
 /// `avplug plan RECORDING --json --backends pure` with `extra`, parsed.
+#[cfg(feature = "cli")]
 pub fn plan_recording_json(recording: &Path, extra: &[&str]) -> serde_json::Value {
     let mut args = vec!["plan", recording.to_str().unwrap(), "--json", "--backends", "pure"];
     args.extend_from_slice(extra);
@@ -114,6 +116,7 @@ pub fn plan_recording_json(recording: &Path, extra: &[&str]) -> serde_json::Valu
 }
 
 /// Per frame of a plan: target pixels, pixels without depth, the branch.
+#[cfg(feature = "cli")]
 pub fn frame_outcomes(plan: &serde_json::Value) -> Vec<(u64, u64, String)> {
     plan["records"]
         .as_array()
@@ -131,6 +134,7 @@ pub fn frame_outcomes(plan: &serde_json::Value) -> Vec<(u64, u64, String)> {
 
 /// Asserts that two JSON values agree, numbers to the relative `tol` (the
 /// same pose read along different routes differs in the last bits).
+#[cfg(feature = "cli")]
 pub fn assert_json_close(a: &serde_json::Value, b: &serde_json::Value, tol: f64, at: &str) {
     use serde_json::Value;
     match (a, b) {
@@ -156,10 +160,12 @@ pub fn assert_json_close(a: &serde_json::Value, b: &serde_json::Value, tol: f64,
 // ---------------------------------------------------------------- depth frame
 
 /// Radius of the view sphere the synthetic frame is taken from (m).
+#[cfg(feature = "native")]
 pub const VIEW_RADIUS: f64 = 0.6;
 
 /// Ray parameter of the first hit of `origin + t dir` with the box `[min, max]`, if any.
-pub fn ray_box(origin: &Point3<f64>, dir: &Vector3<f64>, min: &Point3<f64>, max: &Point3<f64>) -> Option<f64> {
+#[cfg(feature = "native")]
+fn ray_box(origin: &Point3<f64>, dir: &Vector3<f64>, min: &Point3<f64>, max: &Point3<f64>) -> Option<f64> {
     let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
     for i in 0..3 {
         let inv = 1.0 / dir[i];
@@ -174,6 +180,7 @@ pub fn ray_box(origin: &Point3<f64>, dir: &Vector3<f64>, min: &Point3<f64>, max:
 /// 35 deg) looks at the origin of a 1.2 m x 1.2 m table (z = 0) with three
 /// boxes on it; each pixel's depth is the nearest ray hit. Returns the camera
 /// position and the frame's world points.
+#[cfg(feature = "native")]
 pub fn synthetic_frame() -> (Point3<f64>, Vec<Point3<f64>>) {
     let k = Intrinsics::default();
     let polar = 35f64.to_radians();
@@ -214,27 +221,6 @@ pub fn invalid_what(result: Result<impl std::fmt::Debug, Error>) -> String {
 }
 
 // ---------------------------------------------------------------- binary grids
-
-/// 20 seeded blobs on a 400x400 grid: discs and rectangles, some with holes.
-pub fn blobs() -> BinaryGrid {
-    let mut rng = ChaCha8Rng::seed_from_u64(20);
-    let mut g = BinaryGrid::new(400, 400);
-    for i in 0..20 {
-        let (cx, cy) = (rng.random_range(30..370) as i64, rng.random_range(30..370) as i64);
-        let r = rng.random_range(8..28) as i64;
-        for y in (cy - r).max(0)..(cy + r).min(400) {
-            for x in (cx - r).max(0)..(cx + r).min(400) {
-                let d2 = (x - cx).pow(2) + (y - cy).pow(2);
-                let inside = if i % 2 == 0 { d2 <= r * r } else { true };
-                let hole = i % 5 == 0 && d2 <= (r / 3).pow(2);
-                if inside && !hole {
-                    g.set(x as usize, y as usize, true);
-                }
-            }
-        }
-    }
-    g
-}
 
 // ---------------------------------------------------------------- meshes
 
@@ -305,86 +291,4 @@ pub fn revolution(profile: &[(f64, f64)], segments: usize) -> TriangleMesh {
         triangles.push([top, idx(rings.len() - 1, j), idx(rings.len() - 1, j + 1)]);
     }
     TriangleMesh::new("revolution", vertices, triangles).unwrap()
-}
-
-// ---------------------------------------------------------------- bench helpers
-
-/// Planner-like ray queries over the synthetic frame's table: from just
-/// above the worksurface outward over the upper hemisphere (seeded).
-pub fn planner_like_rays(seed: u64, count: usize) -> Vec<(Point3<f64>, Vector3<f64>)> {
-    use rand::{Rng, SeedableRng};
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    (0..count)
-        .map(|_| {
-            let origin = Point3::new(rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2), 0.015);
-            let (polar, azimuth) = (rng.random_range(0.0..85f64.to_radians()), rng.random_range(-1.6..1.6));
-            (origin, Vector3::new(polar.sin() * f64::cos(azimuth), polar.sin() * f64::sin(azimuth), polar.cos()))
-        })
-        .collect()
-}
-
-/// Times inserting `points` seen from `eye` into a fresh map from `new_map`,
-/// one map per iteration made outside the timed part.
-pub fn bench_insert<M: OccupancyMap>(
-    b: &mut criterion::Bencher, new_map: impl Fn() -> M, points: &[Point3<f64>], eye: Point3<f64>,
-    options: &InsertOptions,
-) {
-    b.iter_batched(
-        new_map,
-        |mut map| {
-            map.insert_point_cloud(std::hint::black_box(points), eye, options).unwrap();
-            map
-        },
-        criterion::BatchSize::PerIteration,
-    )
-}
-
-// ---------------------------------------------------------------- the planner benches' scene
-
-/// `scenes/test/hidden.toml` as the planner benches use it: the scene, the
-/// default rollout setup (grasp sets cached in the temp dir), the target and
-/// its workspace.
-pub struct HiddenScene {
-    pub sim: avplug::scene::SimScene,
-    pub setup: avplug::sim::setup::RolloutSetup,
-    pub target: avplug::planner::TargetKnowledge,
-    pub workspace: avplug::planner::Workspace,
-}
-
-impl HiddenScene {
-    /// The scene, rendered with `backends`' ray casters.
-    pub fn load(backends: &avplug::backends::Backends) -> Self {
-        use avplug::sim::setup::{prepare_target, RolloutSetup};
-        let sim =
-            avplug::scene::SimScene::load(&repo("scenes/test/hidden.toml"), backends.ray_casters.clone()).unwrap();
-        let setup = RolloutSetup { cache_dir: Some(test_cache_dir().to_path_buf()), ..RolloutSetup::default() };
-        let target = prepare_target(&sim, &setup).unwrap();
-        let workspace = avplug::sim::world::workspace_of(&sim).unwrap();
-        HiddenScene { sim, setup, target, workspace }
-    }
-
-    /// The view from `(polar, azimuth)` at the worksurface centre, its whole
-    /// observation and the oracle's grasps on it.
-    pub fn observe(&self, polar: f64, azimuth: f64) -> (View, avplug::sensor::Frame, Vec<avplug::grasp::SuctionGrasp>) {
-        use avplug::planner::{ObservationUse, World};
-        let view = View::on_sphere(
-            &self.workspace.sphere,
-            SphericalAngles { polar_deg: polar, azimuth_deg: azimuth },
-            Point3::origin(),
-        );
-        let obstacles = self.sim.obstacle_caster().unwrap();
-        let (oracle, tool) = (self.setup.oracle, self.setup.tool);
-        let mut world = avplug::sim::world::SimWorld::new(
-            &self.sim,
-            obstacles,
-            self.target.grasps.clone(),
-            oracle,
-            tool,
-            0.75,
-        )
-        .unwrap();
-        let observation = world.observe(&view, &ObservationUse::EVERYTHING).unwrap();
-        let grasps = world.plan_grasps(&view, &observation).unwrap();
-        (view, observation, grasps)
-    }
 }

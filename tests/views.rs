@@ -1,16 +1,15 @@
 //! Which grid views give a grasp at once, and the occluded-start initial view.
 
 use avplug::backends::Backends;
-use avplug::sim::setup::{prepare_target, RolloutSetup};
-use avplug::sim::views::{
-    draw_initial_view, feasible_view, graspable_grid_view, reachable_grid_views, survey_views, InitialViewDraw,
-    ViewJudge,
-};
-use avplug::sim::{initial_view, workspace_of};
 use avplug::geometry::View;
 use avplug::geometry::{SphericalAngles, ViewSphere};
 use avplug::planner::TargetKnowledge;
 use avplug::scene::SimScene;
+use avplug::sim::setup::{prepare_target, InitialViewDraw, RolloutSetup};
+#[cfg(feature = "native")]
+use avplug::sim::views::reachable_grid_views;
+use avplug::sim::views::{draw_initial_view, feasible_view, graspable_grid_view, survey_views, ViewJudge};
+use avplug::sim::{initial_view, workspace_of};
 use nalgebra::Point3;
 
 use crate::support::test_scene;
@@ -183,8 +182,8 @@ fn the_views_command_maps_the_grid_and_rollouts_start_occluded() {
 /// only the pixels and grasps it uses; inspected, it updates at once from
 /// whole frames. The decisions are the same.
 fn gridsearch_decides_the_same_deferred_from_partial_frames_or_eager_from_whole_ones() {
-    use avplug::sim::{run_rollout, PolicyKind};
     use avplug::planner::GridSearchMap;
+    use avplug::sim::{run_rollout, PolicyKind};
     let sim = scene("hidden");
     let start = view(&sim, 60.0, 0.0);
     for map in [GridSearchMap::View, GridSearchMap::Accumulated] {

@@ -28,8 +28,7 @@ use crate::Result;
 crate::named::named_enum! {
     "backend choice";
     /// Which backends a run uses: the value of `--backends`.
-    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-    #[serde(rename_all = "lowercase")]
+    #[derive(Default)]
     pub enum BackendChoice {
         /// OctoMap, OpenCV, CGAL and Embree (the default of a `native` build).
         #[cfg_attr(feature = "native", default)]

@@ -13,11 +13,11 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::experiment::profile::StageTimes;
-use crate::sim::{prepare_target, run_rollout, PolicyKind, RolloutSetup};
 use crate::experiment::RolloutRow;
-use crate::sim::derive_seed;
 use crate::planner::TargetKnowledge;
 use crate::scene::{sample_scene, Environment, EnvironmentKind, ObjectSet, PoseDraw, SamplerOptions, Scene, SimScene};
+use crate::sim::derive_seed;
+use crate::sim::{prepare_target, run_rollout, PolicyKind, RolloutSetup};
 use crate::{Error, Result};
 
 /// How each scene of a batch is run.
@@ -259,9 +259,7 @@ impl BatchSpec {
             .into_iter()
             .enumerate()
             .filter(|(i, _)| self.shard.contains(*i))
-            .flat_map(|(i, job)| {
-                self.runs().into_iter().map(move |run| (i, job.key(run)))
-            })
+            .flat_map(|(i, job)| self.runs().into_iter().map(move |run| (i, job.key(run))))
             .collect()
     }
 
@@ -364,8 +362,8 @@ fn job_sim(spec: &BatchSpec, setup: &RolloutSetup, job: &Job, targets: &TargetCa
         let initial = crate::sim::views::draw_initial_view(&sim, setup, &target, setup.initial_views, seed)?;
         times.initial_view_ms += ms_since(t);
         let t = Instant::now();
-        let feasible = !spec.feasible_only
-            || crate::sim::views::feasible_view(&sim, setup, &target, &initial.view)?.is_some();
+        let feasible =
+            !spec.feasible_only || crate::sim::views::feasible_view(&sim, setup, &target, &initial.view)?.is_some();
         times.feasibility_ms += ms_since(t);
         if feasible {
             return Ok(PreparedScene { sim, target, seed, redraws: redraw as usize, initial, times });
@@ -543,8 +541,7 @@ pub fn run_batch(
             None => initial,
             Some(_) => {
                 let t = Instant::now();
-                let drawn =
-                    crate::sim::views::draw_initial_view(sim, setup, target, setup.initial_views, start_seed)?;
+                let drawn = crate::sim::views::draw_initial_view(sim, setup, target, setup.initial_views, start_seed)?;
                 if let Some(times) = scene_times.as_mut() {
                     times.initial_view_ms += ms_since(t);
                 }

@@ -8,7 +8,6 @@ use serde::{Deserialize, Serialize};
 use crate::stats::quantile;
 use crate::{Error, Result};
 
-
 /// How the intervals are computed.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct BootstrapOptions {

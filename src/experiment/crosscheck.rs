@@ -11,10 +11,10 @@ use crate::backends::conformance::{
     native_vs_pure, Bound, CaseCounts, ComponentReport, Metric, ScanFrame, SceneInputs, Tolerances,
 };
 use crate::backends::BackendChoice;
-use crate::sim::{prepare_target, run_rollout, PolicyKind, RolloutSetup};
-use crate::sim::world::{initial_view, workspace_of};
 use crate::map::Aabb;
 use crate::scene::{sample_scene, Environment, EnvironmentKind, ObjectSet, SamplerOptions, Scene, SimScene};
+use crate::sim::world::{initial_view, workspace_of};
+use crate::sim::{prepare_target, run_rollout, PolicyKind, RolloutSetup};
 use crate::{Error, Result};
 
 /// The outcome of one rollout, as compared across backend sets.

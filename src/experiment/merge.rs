@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::experiment::batch::{read_rows, rewrite_rows, row_key, BatchSpec, RowKey, Shard};
-use crate::sim::setup::RolloutSetup;
 use crate::experiment::RolloutRow;
+use crate::sim::setup::RolloutSetup;
 use crate::{Error, Result};
 
 /// The row file of an experiment folder.
@@ -66,9 +66,7 @@ pub fn write_spec(dir: &Path, spec: &SpecFile) -> Result<PathBuf> {
 /// creates it and writes its `spec.json`. Returns the first difference (a
 /// dotted field, its value before and now) from the spec an earlier run
 /// left there, whose rows are then reused as they are.
-pub fn prepare_folder(
-    dir: &Path, batch: &BatchSpec, setup: &RolloutSetup,
-) -> Result<Option<(String, String, String)>> {
+pub fn prepare_folder(dir: &Path, batch: &BatchSpec, setup: &RolloutSetup) -> Result<Option<(String, String, String)>> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let spec = SpecFile::new(batch, setup)?;
     let difference = match read_spec(dir)? {
@@ -292,8 +290,8 @@ pub fn write_merged(dir: &Path, merged: &Merged) -> Result<()> {
 mod tests {
     use super::*;
     use crate::experiment::batch::SceneSource;
-    use crate::sim::setup::PolicyKind;
     use crate::scene::{EnvironmentKind, PoseDraw};
+    use crate::sim::setup::PolicyKind;
 
     fn batch(shard: (usize, usize)) -> BatchSpec {
         BatchSpec {

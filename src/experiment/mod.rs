@@ -17,7 +17,6 @@ use serde::{Deserialize, Serialize};
 pub use batch::{run_batch, BatchSpec, Progress, SceneSource};
 pub use summary::{summarize, SummaryRow};
 
-
 /// One finished rollout, as a row of `rollouts.jsonl`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RolloutRow {
@@ -57,7 +56,7 @@ pub struct RolloutRow {
     /// Initial view (polar, azimuth) in degrees.
     pub initial_view_deg: [f64; 2],
     /// Whether the initial view was checked to give no grasp at once (see
-    /// [`views::InitialViewDraw`]); false for uniform draws and for scenes
+    /// [`crate::sim::InitialViewDraw`]); false for uniform draws and for scenes
     /// where every grid view gives one.
     #[serde(default)]
     pub occluded_start: bool,

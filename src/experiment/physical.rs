@@ -9,16 +9,16 @@
 //! still judged against the true meshes.
 
 use crate::experiment::batch::{BatchSpec, Protocol, SceneSource, Shard};
-use crate::sim::setup::{GraspPlanner, PolicyKind, RolloutSetup};
 use crate::planner::{GraspCheck, PlannerConfig};
 use crate::scene::{EnvironmentKind, PoseDraw};
 use crate::sensor::color::HsvDetector;
 use crate::sensor::DepthNoise;
+use crate::sim::setup::{GraspPlanner, PolicyKind, RolloutSetup};
 
 crate::named::named_enum! {
     "protocol";
     /// The protocols `avplug experiment --protocol` offers.
-    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+    #[derive(Default)]
     pub enum ProtocolKind {
         /// Table I: simulated tabletop and counter scenes, each policy once per scene.
         #[default]

@@ -6,8 +6,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::experiment::bootstrap::{cell_seed, median_ci, BootstrapOptions};
-use crate::stats::quantile;
 use crate::experiment::RolloutRow;
+use crate::stats::quantile;
 use crate::Result;
 
 /// One cell of the table.

@@ -16,18 +16,18 @@ use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use crate::sim::session::{RolloutObserver, RolloutSession};
-use crate::sim::{prepare_target, workspace_of, PolicyKind, RolloutSetup, SimWorld};
 use crate::geometry::{TriangleMesh, View, ViewBounds};
 use crate::grasp::QualityMap;
 use crate::grasp::SuctionGrasp;
 use crate::map::Occupancy;
 use crate::planner::{
-    rollout, AttemptOutcome, Decision, ObservationUse, RecordContext, RolloutResult, RolloutRules, StepInsight, StepRecord,
-    World,
+    rollout, AttemptOutcome, Decision, ObservationUse, RecordContext, RolloutResult, RolloutRules, StepInsight,
+    StepRecord, World,
 };
 use crate::scene::SimScene;
 use crate::sensor::Frame;
+use crate::sim::session::{RolloutObserver, RolloutSession};
+use crate::sim::{prepare_target, workspace_of, PolicyKind, RolloutSetup, SimWorld};
 use crate::{Error, Result};
 
 /// The trace format version the header carries.

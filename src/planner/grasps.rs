@@ -31,8 +31,7 @@ pub fn within_psi(grasps: &[SuctionGrasp], view: &View, psi_deg: f64) -> Vec<Suc
 crate::named::named_enum! {
     "grasp check";
     /// How a planner checks a grasp's approach before attempting it.
-    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-    #[serde(rename_all = "kebab-case")]
+    #[derive(Default)]
     pub enum GraspCheck {
         /// Rays through the occupancy map (the paper's check, §IV-E).
         #[default]

@@ -20,7 +20,6 @@
 use std::sync::Arc;
 
 use nalgebra::Point3;
-use serde::{Deserialize, Serialize};
 
 use crate::geometry::View;
 use crate::geometry::{SphericalAngles, ViewBounds, ViewSphere};
@@ -126,8 +125,7 @@ impl GridSweep {
 crate::named::named_enum! {
     "GridSearch map";
     /// Which map GridSearch checks a view's grasps in.
-    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-    #[serde(rename_all = "kebab-case")]
+    #[derive(Default)]
     pub enum GridSearchMap {
         /// A map of the current view's observation alone: the verdict on a view
         /// depends on the view only (the paper's "a view from which it can plan

@@ -29,8 +29,7 @@ pub use points::ObservedPoints;
 pub use policy::{Decision, Policy, Reasons, StageTime, StepPlan, Stopwatch};
 pub use rollout::{
     rollout, stage_medians, AttemptOutcome, BranchStages, ObservationUse, PixelUse, RecordContext, RolloutResult,
-    RolloutRules, RolloutTimes,
-    StepRecord, World,
+    RolloutRules, RolloutTimes, StepRecord, World,
 };
 pub use slice::{SliceGrid, WorksurfaceSlice};
 pub use target::TargetKnowledge;

@@ -20,16 +20,16 @@ use crate::grasp::{
     default_cache_dir, plan_depth_grasps, DepthPlannerParams, GraspSetParams, SuctionCup, SuctionGrasp,
 };
 use crate::planner::{Avplug, Decision, PlannerConfig, Policy, Scoring, StepPlan, TargetKnowledge, Workspace};
+use crate::planner::{PlanningCall, StepSink};
 use crate::scene::file::ObjectSource;
 use crate::scene::PlaceableObject;
 use crate::sensor::color::HsvDetector;
 use crate::sensor::frames::{read_recorded_frame, FrameSelection, MaskSource, RecordedFrame};
 #[cfg(feature = "rosbag")]
 use crate::sensor::rosbag::{open_bag, BagOptions, RosBag};
-use crate::sensor::{is_ros_bag, BagTopics};
 use crate::sensor::tum::{is_tum_sequence, open_tum, PinholeParams, TumAssociation, TumOptions, TumSequence};
 use crate::sensor::Frame;
-use crate::planner::{PlanningCall, StepSink};
+use crate::sensor::{is_ros_bag, BagTopics};
 use crate::{Error, Result};
 
 /// How frames are planned on, besides the target and the workspace.
@@ -213,7 +213,10 @@ impl Recording {
     pub fn open(path: &Path, options: &RecordingOptions) -> Result<Self> {
         #[cfg(not(feature = "rosbag"))]
         if is_ros_bag(path) {
-            return Err(Error::bad_file(path, "is a ROS 2 bag, and this avplug was built without the `rosbag` feature"));
+            return Err(Error::bad_file(
+                path,
+                "is a ROS 2 bag, and this avplug was built without the `rosbag` feature",
+            ));
         }
         #[cfg(feature = "rosbag")]
         if is_ros_bag(path) {

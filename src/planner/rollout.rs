@@ -337,8 +337,10 @@ pub fn stage_medians(records: &[StepRecord]) -> Vec<BranchStages> {
             let stages = names
                 .iter()
                 .map(|name| {
-                    let times =
-                        steps.iter().map(|r| r.stages.iter().filter(|s| s.stage == *name).map(|s| s.ms).sum()).collect();
+                    let times = steps
+                        .iter()
+                        .map(|r| r.stages.iter().filter(|s| s.stage == *name).map(|s| s.ms).sum())
+                        .collect();
                     (name.to_string(), median(times))
                 })
                 .collect();

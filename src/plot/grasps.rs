@@ -4,13 +4,13 @@
 use image::{Rgb, RgbImage};
 use nalgebra::{Point3, Vector3};
 
+use crate::geometry::look_at;
 use crate::grasp::quality_map::quality_colour;
 use crate::grasp::SuctionGrasp;
 use crate::render::bvh::MeshRayCaster;
 use crate::render::{Ray, RayCaster};
 use crate::scene::ObjectModel;
 use crate::sensor::Intrinsics;
-use crate::geometry::look_at;
 use crate::Result;
 
 /// Side of each of the two square panels, pixels.

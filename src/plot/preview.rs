@@ -111,11 +111,8 @@ pub fn write_rendered_frame(
     };
     save(&color, "color.png")?;
     let intr = obs.frame.intrinsics;
-    let ids: Vec<u16> = obs
-        .ids
-        .iter()
-        .map(|&id| if id == crate::render::NO_HIT { u16::MAX } else { id.min(65534) as u16 })
-        .collect();
+    let ids: Vec<u16> =
+        obs.ids.iter().map(|&id| if id == crate::render::NO_HIT { u16::MAX } else { id.min(65534) as u16 }).collect();
     write_png16(&dir.join("ids.png"), intr.width as u32, intr.height as u32, ids)?;
     save(&scene_preview(sim, &intr, &obs.frame.world_from_camera)?, "preview.png")?;
     Ok(RenderedFiles {

@@ -13,11 +13,11 @@ use std::path::{Path, PathBuf};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use crate::stats::quantile;
-use crate::experiment::RolloutRow;
 use crate::experiment::bootstrap::BootstrapOptions;
 use crate::experiment::report::Report;
+use crate::experiment::RolloutRow;
 use crate::plot::{self, Format, FONT};
+use crate::stats::quantile;
 use crate::{Error, Result};
 
 /// File stem of the steps-to-success figure.

@@ -95,7 +95,9 @@ pub fn triangle_normal(triangle: &[Point3<f64>; 3]) -> Option<Vector3<f64>> {
 /// The world-frame direction of the ray through pixel `(u, v)`, scaled so its
 /// camera-frame z is 1 (its ray parameter is the planar depth). Every render
 /// builds its rays here.
-pub fn pixel_direction(intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>, u: usize, v: usize) -> Vector3<f64> {
+pub fn pixel_direction(
+    intrinsics: &Intrinsics, world_from_camera: &Isometry3<f64>, u: usize, v: usize,
+) -> Vector3<f64> {
     world_from_camera.rotation * intrinsics.pixel_ray(u as f64, v as f64)
 }
 
@@ -133,7 +135,10 @@ pub fn render_by_rays(
     let rays: Vec<Ray> = (0..w * h)
         .into_par_iter()
         .map(|i| {
-            Ray::new(Point3::from(world_from_camera.translation.vector), pixel_direction(intrinsics, world_from_camera, i % w, i / w))
+            Ray::new(
+                Point3::from(world_from_camera.translation.vector),
+                pixel_direction(intrinsics, world_from_camera, i % w, i / w),
+            )
         })
         .collect();
     let hits = caster.intersect(&rays)?;

@@ -40,8 +40,6 @@ use crate::{Error, Result};
 crate::named::named_enum! {
     "environment";
     /// Which environment a scene is set in.
-    #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-    #[serde(rename_all = "snake_case")]
     pub enum EnvironmentKind {
         /// A table: views from polar 0 to 85 deg.
         Tabletop = "tabletop",

@@ -22,6 +22,7 @@ pub mod shapes;
 pub mod stable_poses;
 pub mod world;
 
+pub use crate::render::{object_id, ENVIRONMENT_ID};
 pub use environment::{Environment, EnvironmentKind};
 pub use file::{ObjectEntry, PoseEntry, SceneFile};
 pub use hull::{convex_hull_3d, footprint, ConvexHull3};
@@ -33,5 +34,4 @@ pub use mesh_io::{
 pub use objects::{BuiltinObject, ObjectModel, ObjectPart, PreparedObject, DEFAULT_SEGMENTS};
 pub use sampler::{sample_scene, ObjectSet, PoseDraw, SamplerOptions};
 pub use stable_poses::{merge_similar_poses, prune_poses, stable_poses, stable_poses_of_points, StablePose};
-pub use crate::render::{object_id, ENVIRONMENT_ID};
 pub use world::{PlaceableObject, Scene, SceneObject, SimFrame, SimScene, TargetVisibility};

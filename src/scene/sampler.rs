@@ -197,8 +197,7 @@ pub struct SamplerOptions {
 crate::named::named_enum! {
     "pose draw";
     /// How objects' resting poses are drawn.
-    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-    #[serde(rename_all = "kebab-case")]
+    #[derive(Default)]
     pub enum PoseDraw {
         /// A stable pose drawn by its quasi-static probability (most objects lie down).
         #[default]

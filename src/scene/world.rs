@@ -14,6 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::geometry::pose::isometry_of_rows;
 use crate::geometry::View;
 use crate::geometry::{Polygon, TriangleMesh};
+use crate::render::{object_id, ENVIRONMENT_ID};
 use crate::render::{PlacedMesh, Ray, RayCaster, RayCasterFactory};
 use crate::scene::environment::{box_mesh, Environment};
 use crate::scene::file::{ObjectSource, PoseSpec, SceneFile, POSE_MERGE_TOLERANCE, POSE_MIN_PROBABILITY};
@@ -21,10 +22,8 @@ use crate::scene::{
     convex_hull_3d, footprint, merge_similar_poses, prune_poses, BuiltinObject, MeshLoadOptions, ObjectModel,
     StablePose,
 };
-use crate::render::{object_id, ENVIRONMENT_ID};
 use crate::sensor::Frame;
 use crate::{Error, Result};
-
 
 /// A caster over the environment and every object of `scene` but `without`.
 fn scene_caster(scene: &Scene, casters: &dyn RayCasterFactory, without: Option<usize>) -> Result<Box<dyn RayCaster>> {
@@ -37,7 +36,6 @@ fn scene_caster(scene: &Scene, casters: &dyn RayCasterFactory, without: Option<u
     }));
     casters.build(&placed)
 }
-
 
 /// An object ready to be placed: its model, convex hull vertices and the
 /// stable poses scenes index and sample (merged up to yaw with

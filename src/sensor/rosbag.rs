@@ -24,8 +24,8 @@ use serde::Deserialize;
 
 use super::frames::{FrameSelection, RecordedFrame};
 use super::tum::{associate, interpolate_pose, TUM_MAX_DIFFERENCE};
-use super::{DepthImage, Intrinsics};
 use super::BagTopics;
+use super::{DepthImage, Intrinsics};
 use crate::{Error, Result};
 
 /// The ROS 2 messages read from bags, field for field in CDR order.
@@ -224,7 +224,6 @@ pub struct BagFrame {
     intrinsics: Intrinsics,
     world_from_camera: Isometry3<f64>,
 }
-
 
 /// The `.mcap` files of a bag: the file itself, or a rosbag2 folder's
 /// `.mcap` files in split order (`name_0.mcap`, `name_1.mcap`, ...).

@@ -9,9 +9,9 @@ pub mod setup;
 pub mod views;
 pub mod world;
 
-pub use session::run_rollout;
-pub use setup::{make_policy, prepare_target, GraspPlanner, PolicyKind, RolloutSetup};
-pub use views::{draw_initial_view, InitialViewDraw, ViewJudge};
+pub use session::{make_policy, run_rollout, RolloutSession};
+pub use setup::{prepare_target, GraspPlanner, InitialViewDraw, PolicyKind, RolloutSetup};
+pub use views::{draw_initial_view, ViewJudge};
 pub use world::{initial_view, workspace_of, SimWorld};
 
 /// A seed from `base` and `parts` (SplitMix64 steps): every derived random

@@ -8,12 +8,13 @@ use std::path::PathBuf;
 
 use crate::geometry::{SphericalAngles, View, ViewSphere};
 use crate::planner::{
-    rollout, PlanningCall, Policy, RecordContext, RolloutResult, RolloutRules, StepRecord, StepSink, TargetKnowledge,
+    rollout, Avplug, GridSearch, PlanningCall, Policy, RecordContext, RolloutResult, RolloutRules, Scoring, StepRecord,
+    StepSink, TargetKnowledge,
 };
 use crate::scene::SimScene;
-use crate::sim::setup::{make_policy, PolicyKind, RolloutSetup};
+use crate::sim::setup::{PolicyKind, RolloutSetup};
 use crate::sim::views::draw_initial_view;
-use crate::sim::world::SimWorld;
+use crate::sim::world::{workspace_of, SimWorld};
 use crate::{Error, Result};
 
 /// Watches a rollout: called after every record, then once with the result.
@@ -93,9 +94,7 @@ impl<'a> RolloutSession<'a> {
     /// `inspect`, the policy's inspection is on: `on_record` then sees a map
     /// that holds every observation so far (for exports), and AVPLUG's step
     /// internals; the decisions are the same either way.
-    pub fn run(
-        &self, inspect: bool, on_record: impl FnMut(&StepRecord, &RecordContext),
-    ) -> Result<RolloutResult> {
+    pub fn run(&self, inspect: bool, on_record: impl FnMut(&StepRecord, &RecordContext)) -> Result<RolloutResult> {
         let mut policy = self.policy()?;
         policy.set_inspection(inspect);
         let obstacles = self.sim.obstacle_caster()?;
@@ -129,6 +128,23 @@ impl<'a> RolloutSession<'a> {
         }
         Ok(result)
     }
+}
+
+/// A fresh policy of `kind` for a scene.
+pub fn make_policy(
+    kind: PolicyKind, setup: &RolloutSetup, sim: &SimScene, target: &TargetKnowledge, initial: &View, seed: u64,
+) -> Result<Box<dyn Policy>> {
+    let workspace = workspace_of(sim)?;
+    let backends = setup.backends.backends()?;
+    Ok(match kind {
+        PolicyKind::Gridsearch => {
+            Box::new(GridSearch::new(setup.planner.clone(), workspace, backends.maps.clone(), initial)?)
+        }
+        PolicyKind::Avplug | PolicyKind::Visibility => {
+            let scoring = if kind == PolicyKind::Avplug { Scoring::ExpectedQuality } else { Scoring::InformationGain };
+            Box::new(Avplug::new(setup.planner.clone(), workspace, target.prior.clone(), backends, scoring, seed)?)
+        }
+    })
 }
 
 /// Runs one rollout of `kind` in `sim` from `initial`, or from the initial

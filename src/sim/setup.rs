@@ -6,13 +6,10 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use crate::backends::BackendChoice;
-use crate::sim::views::InitialViewDraw;
-use crate::sim::world::workspace_of;
-use crate::geometry::View;
 use crate::grasp::gripper::ToolModel;
 use crate::grasp::oracle::OracleParams;
 use crate::grasp::{default_cache_dir, DepthPlannerParams, GraspSetParams, PointCloudCheckParams, SuctionCup};
-use crate::planner::{Avplug, GridSearch, PlannerConfig, Policy, Scoring, TargetKnowledge};
+use crate::planner::{PlannerConfig, TargetKnowledge};
 use crate::scene::SimScene;
 use crate::sensor::color::HsvDetector;
 use crate::sensor::DepthNoise;
@@ -63,8 +60,6 @@ impl GraspPlanner {
 crate::named::named_enum! {
     "policy";
     /// The policies of the paper.
-    #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-    #[serde(rename_all = "lowercase")]
     pub enum PolicyKind {
         /// AVPLUG (§IV).
         Avplug = "avplug",
@@ -139,19 +134,19 @@ pub fn prepare_target(sim: &SimScene, setup: &RolloutSetup) -> Result<TargetKnow
     TargetKnowledge::of_object(t, setup.cup, &setup.grasp_set, setup.cache_dir.as_deref(), &setup.planner)
 }
 
-/// A fresh policy of `kind` for a scene.
-pub fn make_policy(
-    kind: PolicyKind, setup: &RolloutSetup, sim: &SimScene, target: &TargetKnowledge, initial: &View, seed: u64,
-) -> Result<Box<dyn Policy>> {
-    let workspace = workspace_of(sim)?;
-    let backends = setup.backends.backends()?;
-    Ok(match kind {
-        PolicyKind::Gridsearch => {
-            Box::new(GridSearch::new(setup.planner.clone(), workspace, backends.maps.clone(), initial)?)
-        }
-        PolicyKind::Avplug | PolicyKind::Visibility => {
-            let scoring = if kind == PolicyKind::Avplug { Scoring::ExpectedQuality } else { Scoring::InformationGain };
-            Box::new(Avplug::new(setup.planner.clone(), workspace, target.prior.clone(), backends, scoring, seed)?)
-        }
-    })
+crate::named::named_enum! {
+    "initial view draw";
+    /// How the initial view of a rollout is drawn.
+    #[derive(Default)]
+    pub enum InitialViewDraw {
+        /// Uniformly from the grid views.
+        Uniform = "uniform",
+        /// Uniformly from the grid views that are not graspable (judged with the
+        /// rollouts' grasp planner, [`ViewJudge::with_pipeline`]): the target is
+        /// occluded (or its visible part ungraspable) when the search starts, the
+        /// setting the paper's task describes. When every view is graspable the
+        /// draw falls back to uniform.
+        #[default]
+        Occluded = "occluded",
+    }
 }

@@ -14,13 +14,13 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::sim::setup::RolloutSetup;
-use crate::sim::world::{workspace_of, SimWorld};
 use crate::geometry::SphericalAngles;
 use crate::geometry::View;
 use crate::grasp::SuctionGrasp;
 use crate::planner::{rollout, GridSearch, GridSweep, ObservationUse, PixelUse, RolloutRules, TargetKnowledge, World};
 use crate::scene::SimScene;
+use crate::sim::setup::{InitialViewDraw, RolloutSetup};
+use crate::sim::world::{workspace_of, SimWorld};
 use crate::Result;
 
 /// What the oracle and the ground truth say of one view.
@@ -35,25 +35,6 @@ pub struct ViewVerdict {
     /// Whether one of them is clear of collisions (ground truth).
     pub graspable: bool,
 }
-
-crate::named::named_enum! {
-    "initial view draw";
-    /// How the initial view of a rollout is drawn.
-    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-    #[serde(rename_all = "lowercase")]
-    pub enum InitialViewDraw {
-        /// Uniformly from the grid views.
-        Uniform = "uniform",
-        /// Uniformly from the grid views that are not graspable (judged with the
-        /// rollouts' grasp planner, [`ViewJudge::with_pipeline`]): the target is
-        /// occluded (or its visible part ungraspable) when the search starts, the
-        /// setting the paper's task describes. When every view is graspable the
-        /// draw falls back to uniform.
-        #[default]
-        Occluded = "occluded",
-    }
-}
-
 
 /// Judges single views of one scene.
 pub struct ViewJudge<'a> {

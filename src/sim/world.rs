@@ -10,8 +10,6 @@ use nalgebra::Point3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::sim::derive_seed;
-use crate::sim::setup::{GraspPlanner, RolloutSetup};
 use crate::geometry::ContourTracer;
 use crate::geometry::SphericalAngles;
 use crate::geometry::View;
@@ -24,6 +22,8 @@ use crate::render::{RayCaster, RenderedFrame};
 use crate::scene::world::{SimFrame, SimScene};
 use crate::sensor::color::HsvDetector;
 use crate::sensor::{DepthNoise, Frame};
+use crate::sim::derive_seed;
+use crate::sim::setup::{GraspPlanner, RolloutSetup};
 use crate::{Error, Result};
 
 /// The planner's view of a scene's environment.

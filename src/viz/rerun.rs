@@ -24,10 +24,10 @@ use ::rerun as rr;
 use nalgebra::{Point3, UnitQuaternion};
 
 use super::RerunTarget;
-use crate::planner::{PlanningCall, StepSink};
 use crate::grasp::quality_map::quality_colour;
 use crate::map::{Aabb, Occupancy};
 use crate::planner::Decision;
+use crate::planner::{PlanningCall, StepSink};
 use crate::{Error, Result};
 
 /// At most this many points of an observation are logged (the depth image

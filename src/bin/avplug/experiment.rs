@@ -10,11 +10,11 @@ use avplug::experiment::bootstrap::BootstrapOptions;
 use avplug::experiment::merge::{prepare_folder, ROWS_FILE};
 use avplug::experiment::physical::{physical_batch, physical_setup, ProtocolKind, PAPER_REPEATS, PAPER_STARTS};
 use avplug::experiment::report::Report;
-use avplug::plot::results::write_report;
-use avplug::sim::setup::PolicyKind;
 use avplug::experiment::RolloutRow;
+use avplug::plot::results::write_report;
 use avplug::scene::{EnvironmentKind, PoseDraw};
 use avplug::sensor::color::HsvDetector;
+use avplug::sim::setup::PolicyKind;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 
 /// Arguments of `avplug experiment`.

@@ -30,9 +30,9 @@ pub struct SetArgs {
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Cache directory of grasp sets (keyed by mesh, parameters and the
-    /// grasp model's version); without it the set is computed every time
-    /// and no cache is read or written (`experiment`, `rollout` and `plan`
-    /// use `$AVPLUG_CACHE`, else `~/.cache/avplug`).
+    /// grasp model's version); without it this command computes the set and
+    /// reads or writes no cache (the commands that run the planner use
+    /// `$AVPLUG_CACHE`, else `$XDG_CACHE_HOME/avplug`, else `~/.cache/avplug`).
     #[arg(long)]
     cache: Option<PathBuf>,
 }

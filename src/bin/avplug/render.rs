@@ -62,11 +62,6 @@ pub fn run(args: Args) -> Result<()> {
     let sim = SimScene::load(&args.scene, Backends::default().ray_casters)?;
     let view = args.view.resolve(&sim)?;
     let written = write_rendered_frame(&sim, &view, &args.out, args.noise_seed)?;
-    println!(
-        "wrote {}: {} ({} target pixels)",
-        written.dir.display(),
-        written.files.join(", "),
-        written.target_pixels
-    );
+    println!("wrote {}: {} ({} target pixels)", written.dir.display(), written.files.join(", "), written.target_pixels);
     Ok(())
 }

@@ -4,10 +4,10 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use avplug::backends::BackendChoice;
-use avplug::sim::setup::RolloutSetup;
-use avplug::sim::views::InitialViewDraw;
 use avplug::planner::{GraspCheck, PlannerConfig};
 use avplug::sensor::color::{HsvDetector, HsvRange};
+use avplug::sim::setup::InitialViewDraw;
+use avplug::sim::setup::RolloutSetup;
 
 /// `--config`, `--grasp-count`, `--oracle-cone`: what the planner and the
 /// simulated grasp oracle are (shared with `avplug views`).
@@ -192,11 +192,9 @@ impl RerunArgs {
         &self, application: &'static str, workspace: &avplug::planner::Workspace, config: &PlannerConfig,
     ) -> Result<Option<Box<dyn avplug::planner::StepSink>>> {
         match self.target() {
-            Some(target) => Ok(Some(avplug::viz::rerun_sink(
-                &target,
-                application,
-                workspace.shown_map_bounds(config)?,
-            )?)),
+            Some(target) => {
+                Ok(Some(avplug::viz::rerun_sink(&target, application, workspace.shown_map_bounds(config)?)?))
+            }
             None => Ok(None),
         }
     }

@@ -107,14 +107,14 @@ pub fn run(args: Args) -> Result<()> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&surveys)?);
     } else if fractions.len() > 1 {
-        let mut sorted = fractions.clone();
-        sorted.sort_by(f64::total_cmp);
+        let (lo, hi) = fractions.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &f| (lo.min(f), hi.max(f)));
+        let median = avplug::stats::median(fractions.clone()).unwrap_or(f64::NAN);
         println!(
             "graspable views over {} scenes: median {:.1} %, min {:.1} %, max {:.1} %",
-            sorted.len(),
-            100.0 * sorted[sorted.len() / 2],
-            100.0 * sorted[0],
-            100.0 * sorted[sorted.len() - 1]
+            fractions.len(),
+            100.0 * median,
+            100.0 * lo,
+            100.0 * hi
         );
     }
     Ok(())
