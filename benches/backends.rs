@@ -12,15 +12,11 @@ use avplug::map::{InsertOptions, OccupancyMap, RayBatches, UnknownPolicy, VoxelM
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Point2;
 
-// The tests' fixtures; a bench uses a few of them.
-#[path = "../tests/support.rs"]
-#[allow(dead_code)]
-mod support;
-// Fixtures only the benches use.
+// The benches' fixtures and the tests' (`fixtures::support`); a bench uses a few.
 #[allow(dead_code)]
 mod fixtures;
+use fixtures::support::{synthetic_frame, VIEW_RADIUS};
 use fixtures::{bench_insert, blobs};
-use support::{synthetic_frame, VIEW_RADIUS};
 
 const RESOLUTION: f64 = 0.01;
 

@@ -5,11 +5,7 @@ use avplug::geometry::{ChainApproximation, ContourTracer, Kernel};
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 
-// The tests' fixtures; a bench uses a few of them.
-#[path = "../tests/support.rs"]
-#[allow(dead_code)]
-mod support;
-// Fixtures only the benches use.
+// The benches' fixtures and the tests' (`fixtures::support`); a bench uses a few.
 #[allow(dead_code)]
 mod fixtures;
 use fixtures::blobs;

@@ -1,5 +1,5 @@
-//! Fixtures only the benches use (the tests' own are `tests/support.rs`,
-//! which every bench also includes): a grid of blobs, planner-like rays,
+//! Fixtures only the benches use, and the tests' own (`tests/support.rs`,
+//! as [`support`]): a grid of blobs, planner-like rays,
 //! the map-insert timing loop and the planner benches' hidden scene.
 
 use avplug::geometry::{BinaryGrid, SphericalAngles, View};
@@ -8,7 +8,11 @@ use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::support::{repo, test_cache_dir};
+use support::{repo, test_cache_dir};
+
+/// The tests' fixtures.
+#[path = "../tests/support.rs"]
+pub mod support;
 
 /// 20 seeded blobs on a 400x400 grid: discs and rectangles, some with holes.
 pub fn blobs() -> BinaryGrid {

@@ -5,11 +5,7 @@
 //!
 //! `location_<view>/cgal` is the stage as `avplug rollout --stages` reports it
 //! for that view (the slice is taken from the policy's own step).
-// The tests' fixtures; a bench uses a few of them.
-#[path = "../tests/support.rs"]
-#[allow(dead_code)]
-mod support;
-// Fixtures only the benches use.
+// The benches' fixtures and the tests' (`fixtures::support`); a bench uses a few.
 #[allow(dead_code)]
 mod fixtures;
 

@@ -6,11 +6,7 @@
 //! `*_step_*` times the whole `Policy::plan` call; `avplug_stages_*/<stage>`
 //! reports the time the policy's own stopwatch records for one stage of
 //! that call (each sample runs fresh policies and sums only that stage).
-// The tests' fixtures; a bench uses a few of them.
-#[path = "../tests/support.rs"]
-#[allow(dead_code)]
-mod support;
-// Fixtures only the benches use.
+// The benches' fixtures and the tests' (`fixtures::support`); a bench uses a few.
 #[allow(dead_code)]
 mod fixtures;
 

@@ -697,31 +697,38 @@ macro_rules! known_answer_tests {
 
 // ---------------------------------------------------------------- the backends
 
+/// [`TracerBackend`] for a tracer type whose inherent constructors and
+/// methods have the trait's names.
+macro_rules! tracer_backend {
+    ($tracer:ident, hull_in_single_precision: $single:expr) => {
+        impl super::TracerBackend for $tracer {
+            const HULL_IN_SINGLE_PRECISION: bool = $single;
+
+            fn new() -> Self {
+                $tracer::new()
+            }
+
+            fn with_approximation(approximation: avplug::geometry::ChainApproximation) -> Self {
+                $tracer::with_approximation(approximation)
+            }
+
+            fn fill_polygons(
+                &self, width: usize, height: usize, polygons: &[avplug::geometry::Polygon],
+            ) -> avplug::Result<avplug::geometry::BinaryGrid> {
+                $tracer::fill_polygons(self, width, height, polygons)
+            }
+
+            fn convex_hull(&self, points: &[nalgebra::Point2<f64>]) -> avplug::Result<avplug::geometry::Polygon> {
+                $tracer::convex_hull(self, points)
+            }
+        }
+    };
+}
+
 mod pure {
-    use avplug::geometry::{BinaryGrid, ChainApproximation, Polygon, PureContours};
-    use nalgebra::Point2;
+    use avplug::geometry::PureContours;
 
-    use super::TracerBackend;
-
-    impl TracerBackend for PureContours {
-        const HULL_IN_SINGLE_PRECISION: bool = false;
-
-        fn new() -> Self {
-            PureContours::new()
-        }
-
-        fn with_approximation(approximation: ChainApproximation) -> Self {
-            PureContours::with_approximation(approximation)
-        }
-
-        fn fill_polygons(&self, width: usize, height: usize, polygons: &[Polygon]) -> avplug::Result<BinaryGrid> {
-            PureContours::fill_polygons(self, width, height, polygons)
-        }
-
-        fn convex_hull(&self, points: &[Point2<f64>]) -> avplug::Result<Polygon> {
-            PureContours::convex_hull(self, points)
-        }
-    }
+    tracer_backend!(PureContours, hull_in_single_precision: false);
 
     known_answer_tests!(PureContours);
 }
@@ -729,30 +736,8 @@ mod pure {
 #[cfg(feature = "native")]
 mod native {
     use avplug::backends::native::OpenCvContours;
-    use avplug::geometry::{BinaryGrid, ChainApproximation, Polygon};
-    use nalgebra::Point2;
 
-    use super::TracerBackend;
-
-    impl TracerBackend for OpenCvContours {
-        const HULL_IN_SINGLE_PRECISION: bool = true;
-
-        fn new() -> Self {
-            OpenCvContours::new()
-        }
-
-        fn with_approximation(approximation: ChainApproximation) -> Self {
-            OpenCvContours::with_approximation(approximation)
-        }
-
-        fn fill_polygons(&self, width: usize, height: usize, polygons: &[Polygon]) -> avplug::Result<BinaryGrid> {
-            OpenCvContours::fill_polygons(self, width, height, polygons)
-        }
-
-        fn convex_hull(&self, points: &[Point2<f64>]) -> avplug::Result<Polygon> {
-            OpenCvContours::convex_hull(self, points)
-        }
-    }
+    tracer_backend!(OpenCvContours, hull_in_single_precision: true);
 
     known_answer_tests!(OpenCvContours);
 }

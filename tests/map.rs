@@ -517,33 +517,42 @@ macro_rules! known_answer_tests {
 
 // ---------------------------------------------------------------- the backends
 
+/// [`MapBackend`] for a map type whose inherent constructors have the
+/// trait's names, with whether it prunes and how it counts its known cells.
+macro_rules! map_backend {
+    ($map:ident, prunes: $prunes:expr, known_cells: $known:expr) => {
+        impl super::MapBackend for $map {
+            const PRUNES: bool = $prunes;
+
+            fn new(resolution: f64) -> avplug::Result<Self> {
+                $map::new(resolution)
+            }
+
+            fn with_sensor_model(self, model: avplug::map::SensorModel) -> avplug::Result<Self> {
+                $map::with_sensor_model(self, model)
+            }
+
+            fn sensor_model(&self) -> avplug::map::SensorModel {
+                $map::sensor_model(self)
+            }
+
+            fn known_cells(&self) -> usize {
+                let count: fn(&$map) -> usize = $known;
+                count(self)
+            }
+        }
+    };
+}
+
 mod pure {
     //! The pure-Rust voxel map: the cases, and its log-odds (which OctoMap's
     //! bridge does not expose).
-    use avplug::map::{InsertOptions, OccupancyMap, SensorModel, VoxelMap};
+    use avplug::map::{InsertOptions, OccupancyMap, VoxelMap};
     use nalgebra::Point3;
 
-    use super::{box_cloud, face_quads, on_axis, sensor, MapBackend, RES};
+    use super::{box_cloud, face_quads, on_axis, sensor, RES};
 
-    impl MapBackend for VoxelMap {
-        const PRUNES: bool = false;
-
-        fn new(resolution: f64) -> avplug::Result<Self> {
-            VoxelMap::new(resolution)
-        }
-
-        fn with_sensor_model(self, model: SensorModel) -> avplug::Result<Self> {
-            VoxelMap::with_sensor_model(self, model)
-        }
-
-        fn sensor_model(&self) -> SensorModel {
-            VoxelMap::sensor_model(self)
-        }
-
-        fn known_cells(&self) -> usize {
-            self.len()
-        }
-    }
+    map_backend!(VoxelMap, prunes: false, known_cells: |map: &VoxelMap| map.len());
 
     known_answer_tests!(VoxelMap);
 
@@ -574,34 +583,19 @@ mod native {
     //! OctoMap: the cases, and what only its bridge has (tree statistics,
     //! reading `.bt` files).
     use avplug::backends::native::OcTree;
-    use avplug::map::{Aabb, InsertOptions, Occupancy, OccupancyMap, SensorModel, UnknownPolicy};
+    use avplug::map::{Aabb, InsertOptions, Occupancy, OccupancyMap, UnknownPolicy};
     use avplug::Error;
     use nalgebra::{Point3, Vector3};
 
-    use super::{box_map, sensor, MapBackend, RES};
+    use super::{box_map, sensor, RES};
 
-    impl MapBackend for OcTree {
-        const PRUNES: bool = true;
-
-        fn new(resolution: f64) -> avplug::Result<Self> {
-            OcTree::new(resolution)
-        }
-
-        fn with_sensor_model(self, model: SensorModel) -> avplug::Result<Self> {
-            OcTree::with_sensor_model(self, model)
-        }
-
-        fn sensor_model(&self) -> SensorModel {
-            OcTree::sensor_model(self)
-        }
-
-        fn known_cells(&self) -> usize {
-            let (res, reach) = (self.resolution(), self.coordinate_limit() - self.resolution());
-            let all = Aabb::new(Point3::new(-reach, -reach, -reach), Point3::new(reach, reach, reach)).unwrap();
-            let cells: f64 = self.leaves_in_box(&all).unwrap().iter().map(|l| (l.size / res).powi(3)).sum();
-            cells.round() as usize
-        }
-    }
+    // OctoMap prunes: a leaf of edge `size` holds `(size / res)^3` cells.
+    map_backend!(OcTree, prunes: true, known_cells: |map: &OcTree| {
+        let (res, reach) = (map.resolution(), map.coordinate_limit() - map.resolution());
+        let all = Aabb::new(Point3::new(-reach, -reach, -reach), Point3::new(reach, reach, reach)).unwrap();
+        let cells: f64 = map.leaves_in_box(&all).unwrap().iter().map(|l| (l.size / res).powi(3)).sum();
+        cells.round() as usize
+    });
 
     known_answer_tests!(OcTree);
 

@@ -160,6 +160,37 @@ impl Merged {
         let first = counts.next()?;
         counts.all(|n| n == first).then_some(first)
     }
+
+    /// The shards that miss rows, when the folders agree on their count.
+    pub fn shards_missing_rows(&self) -> Option<Vec<Shard>> {
+        let n = self.shard_count()?;
+        let mut absent: Vec<usize> = self.missing.iter().map(|m| m.scene % n).collect();
+        absent.sort_unstable();
+        absent.dedup();
+        absent.into_iter().map(|i| Shard::new(i, n)).collect::<Result<_>>().ok()
+    }
+}
+
+/// The folders a merge into `out` reads: `dirs` without repeats (the same
+/// folder by any path), then `out` itself when it already holds rows,
+/// since rows there are joined, never overwritten. The flag says whether
+/// `out` was added.
+pub fn merge_inputs(dirs: &[PathBuf], out: &Path) -> (Vec<PathBuf>, bool) {
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => a == b,
+    };
+    let mut inputs: Vec<PathBuf> = Vec::new();
+    for d in dirs {
+        if !inputs.iter().any(|x| same(x, d)) {
+            inputs.push(d.clone());
+        }
+    }
+    let add_out = out.join(ROWS_FILE).exists() && !inputs.iter().any(|d| same(d, out));
+    if add_out {
+        inputs.push(out.to_path_buf());
+    }
+    (inputs, add_out)
 }
 
 /// Joins the rows of the experiment folders `dirs`. Rows are keyed by

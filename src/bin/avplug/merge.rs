@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use avplug::experiment::bootstrap::BootstrapOptions;
-use avplug::experiment::merge::{merge_dirs, write_merged, ROWS_FILE};
+use avplug::experiment::merge::{merge_dirs, merge_inputs, write_merged, ROWS_FILE};
 use avplug::plot::results::write_report;
 
 use crate::experiment::print_report;
@@ -35,20 +35,9 @@ pub struct Args {
 const MISSING_SHOWN: usize = 20;
 
 pub fn run(args: Args) -> Result<()> {
-    let mut dirs: Vec<PathBuf> = Vec::new();
-    let same = |a: &PathBuf, b: &PathBuf| match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => a == b,
-    };
-    for d in &args.dirs {
-        if !dirs.iter().any(|x| same(x, d)) {
-            dirs.push(d.clone());
-        }
-    }
-    // Rows already in the output folder are joined, never overwritten.
-    if args.out.join(ROWS_FILE).exists() && !dirs.iter().any(|d| same(d, &args.out)) {
+    let (dirs, joined_out) = merge_inputs(&args.dirs, &args.out);
+    if joined_out {
         eprintln!("{} already has {ROWS_FILE}: its rows are joined too", args.out.display());
-        dirs.push(args.out.clone());
     }
     let merged = merge_dirs(&dirs)?;
     if merged.rows.is_empty() {
@@ -73,11 +62,8 @@ pub fn run(args: Args) -> Result<()> {
         if merged.missing.len() > MISSING_SHOWN {
             eprintln!("  ... and {} more", merged.missing.len() - MISSING_SHOWN);
         }
-        if let Some(n) = count {
-            let mut absent: Vec<usize> = merged.missing.iter().map(|m| m.scene % n).collect();
-            absent.sort_unstable();
-            absent.dedup();
-            let list = absent.iter().map(|i| format!("{i}/{n}")).collect::<Vec<_>>().join(", ");
+        if let Some(absent) = merged.shards_missing_rows() {
+            let list = absent.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ");
             eprintln!("rows are missing from shard(s) {list}: run them and merge again, or rerun `avplug experiment` with the same arguments and --out {} to fill the gaps there", args.out.display());
         }
         if args.strict {
