@@ -14,8 +14,9 @@ use nalgebra::Point3;
 
 use crate::setup::{Pair, PairParser};
 
-/// Arguments of `avplug render`.
+/// Arguments of `avplug render` (a render needs `--view`; `inspect` takes it optionally).
 #[derive(clap::Args)]
+#[command(mut_arg("view", |a| a.required(true)))]
 pub struct Args {
     /// The scene file.
     scene: PathBuf,
