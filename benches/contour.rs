@@ -6,7 +6,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 
 // The benches' fixtures and the tests' (`fixtures::support`); a bench uses a few.
-#[allow(dead_code)]
+#[allow(unused)]
 mod fixtures;
 use fixtures::blobs;
 

@@ -14,7 +14,7 @@ use nalgebra::{Point3, Vector3};
 
 // The tests' fixtures; a bench uses a few of them.
 #[path = "../tests/support.rs"]
-#[allow(dead_code)]
+#[allow(unused)]
 mod support;
 use support::revolution;
 

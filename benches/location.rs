@@ -6,7 +6,7 @@
 //! `location_<view>/cgal` is the stage as `avplug rollout --stages` reports it
 //! for that view (the slice is taken from the policy's own step).
 // The benches' fixtures and the tests' (`fixtures::support`); a bench uses a few.
-#[allow(dead_code)]
+#[allow(unused)]
 mod fixtures;
 
 use avplug::backends::Backends;

@@ -13,7 +13,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Point3;
 
 // The benches' fixtures and the tests' (`fixtures::support`); a bench uses a few.
-#[allow(dead_code)]
+#[allow(unused)]
 mod fixtures;
 use fixtures::bench_insert;
 use fixtures::support::{synthetic_frame, VIEW_RADIUS};

@@ -7,7 +7,7 @@
 //! reports the time the policy's own stopwatch records for one stage of
 //! that call (each sample runs fresh policies and sums only that stage).
 // The benches' fixtures and the tests' (`fixtures::support`); a bench uses a few.
-#[allow(dead_code)]
+#[allow(unused)]
 mod fixtures;
 
 use std::time::Duration;

@@ -45,51 +45,40 @@ trait TracerBackend: ContourTracer + Sized {
 /// A grid with the cells of the given half-open rectangles `(x0, y0, x1, y1)` set.
 fn grid_with(width: usize, height: usize, rects: &[(usize, usize, usize, usize)]) -> BinaryGrid {
     let mut g = BinaryGrid::new(width, height);
-    for &(x0, y0, x1, y1) in rects {
-        for y in y0..y1 {
-            for x in x0..x1 {
-                g.set(x, y, true);
-            }
-        }
+    for &rect in rects {
+        set_rect(&mut g, rect, true);
     }
     g
+}
+
+/// Sets the cells of the half-open rectangle `(x0, y0, x1, y1)` of `g` to `value`.
+fn set_rect(g: &mut BinaryGrid, (x0, y0, x1, y1): (usize, usize, usize, usize), value: bool) {
+    for y in y0..y1 {
+        for x in x0..x1 {
+            g.set(x, y, value);
+        }
+    }
 }
 
 /// A 7x7 block at (2, 2) of a 12x12 grid with its 3x3 centre cleared.
 fn ring() -> BinaryGrid {
     let mut g = grid_with(12, 12, &[(2, 2, 9, 9)]);
-    for y in 4..7 {
-        for x in 4..7 {
-            g.set(x, y, false);
-        }
-    }
+    set_rect(&mut g, (4, 4, 7, 7), false);
     g
 }
 
 /// A 15x15 grid: a 13x13 block with a 9x9 hole holding a 3x3 island.
 fn island_in_a_hole() -> BinaryGrid {
     let mut g = grid_with(15, 15, &[(1, 1, 14, 14)]);
-    for y in 3..12 {
-        for x in 3..12 {
-            g.set(x, y, false);
-        }
-    }
-    for y in 6..9 {
-        for x in 6..9 {
-            g.set(x, y, true);
-        }
-    }
+    set_rect(&mut g, (3, 3, 12, 12), false);
+    set_rect(&mut g, (6, 6, 9, 9), true);
     g
 }
 
 /// A ring one cell thick: its outer boundary and hole coincide.
 fn thin_ring() -> BinaryGrid {
     let mut thin = grid_with(10, 10, &[(2, 2, 8, 8)]);
-    for y in 3..7 {
-        for x in 3..7 {
-            thin.set(x, y, false);
-        }
-    }
+    set_rect(&mut thin, (3, 3, 7, 7), false);
     thin
 }
 
@@ -521,11 +510,7 @@ fn filling_simple_traced_contours_round_trips<T: TracerBackend>(
 ) -> Result<(), proptest::test_runner::TestCaseError> {
     let mut g = BinaryGrid::new(20, 20);
     for (x0, y0, w, h, set) in rects {
-        for y in y0..(y0 + h).min(20) {
-            for x in x0..(x0 + w).min(20) {
-                g.set(x, y, set);
-            }
-        }
+        set_rect(&mut g, (x0, y0, (x0 + w).min(20), (y0 + h).min(20)), set);
     }
     let t = T::new();
     let contours = t.contours(&g).unwrap();
@@ -644,17 +629,9 @@ fn zero_kernels_and_bad_polygons_are_errors<T: TracerBackend>() {
 /// One `#[test]` per case above (and the round-trip property), for the
 /// tracer type `$tracer`.
 macro_rules! known_answer_tests {
-    (@cases $tracer:ty: $($case:ident),+ $(,)?) => {
-        $(
-            #[test]
-            fn $case() {
-                super::$case::<$tracer>();
-            }
-        )+
-    };
     ($tracer:ty) => {
-        known_answer_tests!(
-            @cases $tracer: a_ring_gives_one_outer_and_one_hole_whose_parent_is_the_outer,
+        crate::support::tests_for_backend!(
+            $tracer: a_ring_gives_one_outer_and_one_hole_whose_parent_is_the_outer,
             two_separate_blobs_give_two_outers_and_no_holes,
             diagonal_neighbours_are_one_component,
             an_island_inside_a_hole_is_an_outer_without_parent,

@@ -486,17 +486,9 @@ fn bad_inputs_are_errors_naming_the_input<M: MapBackend>() {
 
 /// One `#[test]` per case above, for the map type `$map`.
 macro_rules! known_answer_tests {
-    (@cases $map:ty: $($case:ident),+ $(,)?) => {
-        $(
-            #[test]
-            fn $case() {
-                super::$case::<$map>();
-            }
-        )+
-    };
     ($map:ty) => {
-        known_answer_tests!(
-            @cases $map: ray_into_box_hits_its_face_cell,
+        crate::support::tests_for_backend!(
+            $map: ray_into_box_hits_its_face_cell,
             free_before_the_box_unknown_behind_it,
             face_layer_leaves_are_the_seen_cells,
             unknown_policy_block_stops_at_unknown_pass_through_reaches_the_box,

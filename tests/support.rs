@@ -292,3 +292,17 @@ pub fn revolution(profile: &[(f64, f64)], segments: usize) -> TriangleMesh {
     }
     TriangleMesh::new("revolution", vertices, triangles).unwrap()
 }
+
+/// One `#[test]` per generic case: `fn case()` calling `super::case::<$backend>()`
+/// (the known-answer modules instantiate their cases once per backend).
+macro_rules! tests_for_backend {
+    ($backend:ty: $($case:ident),+ $(,)?) => {
+        $(
+            #[test]
+            fn $case() {
+                super::$case::<$backend>();
+            }
+        )+
+    };
+}
+pub(crate) use tests_for_backend;
