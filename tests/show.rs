@@ -1,6 +1,5 @@
 //! `avplug show TRACE --step K`: the step pictures of a traced rollout, through the real binary.
 
-#[cfg(feature = "cli")]
 use crate::support::{avplug, fails};
 
 #[test]
@@ -44,6 +43,28 @@ mod replay {
         ]);
         ok(&out);
         trace
+    }
+
+    /// The robot's pipeline draws depth noise from the rollout's seed; the
+    /// replay must draw the same noise to make the same decisions.
+    #[test]
+    fn a_noisy_robot_pipeline_rollout_replays_to_its_last_step() {
+        let dir = tempfile::tempdir().unwrap();
+        let scene = dir.path().join("hidden.toml");
+        std::fs::copy(test_scene("hidden"), &scene).unwrap();
+        let trace = dir.path().join("robot.jsonl");
+        let (scene, trace_arg) = (scene.to_str().unwrap(), trace.to_str().unwrap());
+        let args = ["rollout", scene, "--pipeline", "robot", "--seed", "3", "--initial", "60,0", "--trace", trace_arg];
+        ok(&avplug(&args));
+        // Header, one record per planning call, result: the last record's step.
+        let text = std::fs::read_to_string(&trace).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let record: serde_json::Value = serde_json::from_str(lines[lines.len() - 2]).unwrap();
+        let last = record["step"].as_u64().unwrap();
+        assert!(last >= 1, "the rollout should move at least once");
+        let last = last.to_string();
+        let shown = ok(&show(&trace, &last, &dir.path().join("shown")));
+        assert!(shown.contains(&format!("step {last} of")), "{shown}");
     }
 
     fn show(trace: &Path, step: &str, out: &Path) -> std::process::Output {
