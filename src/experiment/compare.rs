@@ -9,39 +9,6 @@ use serde::{Deserialize, Serialize};
 use crate::experiment::summary::{summarize, SummaryRow};
 use crate::experiment::RolloutRow;
 
-/// One run's numbers for a cell.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CellSide {
-    /// Rollouts run.
-    pub rollouts: usize,
-    /// Rollouts that succeeded.
-    pub successes: usize,
-    /// Median steps over successful rollouts.
-    pub steps_median: Option<f64>,
-    /// Interquartile range of those steps.
-    pub steps_iqr: Option<f64>,
-    /// Grasp attempts.
-    pub attempts: usize,
-    /// Attempts that failed: the check accepted a grasp the ground truth found colliding.
-    pub failed_attempts: usize,
-    /// Infeasible scenes replaced.
-    pub scenes_replaced: usize,
-}
-
-impl From<&SummaryRow> for CellSide {
-    fn from(r: &SummaryRow) -> Self {
-        CellSide {
-            rollouts: r.rollouts,
-            successes: r.successes,
-            steps_median: r.steps_median,
-            steps_iqr: r.steps_iqr,
-            attempts: r.attempts,
-            failed_attempts: r.failed_attempts,
-            scenes_replaced: r.scenes_replaced,
-        }
-    }
-}
-
 /// A cell of both runs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CellComparison {
@@ -51,10 +18,10 @@ pub struct CellComparison {
     pub tier: u32,
     /// Policy.
     pub policy: String,
-    /// The first run's numbers (`None`: it has no such cell).
-    pub a: Option<CellSide>,
+    /// The first run's summary of the cell (`None`: it has no such cell).
+    pub a: Option<SummaryRow>,
     /// The second run's.
-    pub b: Option<CellSide>,
+    pub b: Option<SummaryRow>,
     /// Scenes both runs ran (same index and seed).
     pub shared_scenes: usize,
     /// Of those, scenes only the first run solved.
@@ -77,9 +44,8 @@ pub fn compare(a: &[RolloutRow], b: &[RolloutRow]) -> Vec<CellComparison> {
     }
     keys.into_iter()
         .map(|(env, tier, policy)| {
-            let side = |s: &[SummaryRow]| {
-                s.iter().find(|r| r.env == env && r.tier == tier && r.policy == policy).map(CellSide::from)
-            };
+            let side =
+                |s: &[SummaryRow]| s.iter().find(|r| r.env == env && r.tier == tier && r.policy == policy).cloned();
             let in_cell = |r: &&RolloutRow| r.env == env && r.tier == tier && r.policy == policy;
             let (mut shared, mut only_a, mut only_b) = (0, 0, 0);
             for ra in a.iter().filter(in_cell) {
@@ -105,7 +71,7 @@ pub fn compare(a: &[RolloutRow], b: &[RolloutRow]) -> Vec<CellComparison> {
         .collect()
 }
 
-fn side_cells(s: &Option<CellSide>) -> [String; 3] {
+fn side_cells(s: &Option<SummaryRow>) -> [String; 3] {
     match s {
         None => ["–".into(), "–".into(), "–".into()],
         Some(s) => {
@@ -139,7 +105,7 @@ pub fn to_markdown(cells: &[CellComparison], labels: [&str; 2]) -> String {
     for c in cells {
         let [sa, ta, wa] = side_cells(&c.a);
         let [sb, tb, wb] = side_cells(&c.b);
-        let replaced = |s: &Option<CellSide>| s.as_ref().map_or("–".to_string(), |s| s.scenes_replaced.to_string());
+        let replaced = |s: &Option<SummaryRow>| s.as_ref().map_or("–".to_string(), |s| s.scenes_replaced.to_string());
         s.push_str(&format!(
             "| {} | {} | {} | {sa} | {sb} | {ta} | {tb} | {wa} | {wb} | {}, {} | {}: {} / {} |\n",
             c.env,

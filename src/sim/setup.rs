@@ -142,10 +142,11 @@ crate::named::named_enum! {
         /// Uniformly from the grid views.
         Uniform = "uniform",
         /// Uniformly from the grid views that are not graspable (judged with the
-        /// rollouts' grasp planner, [`ViewJudge::with_pipeline`]): the target is
-        /// occluded (or its visible part ungraspable) when the search starts, the
-        /// setting the paper's task describes. When every view is graspable the
-        /// draw falls back to uniform.
+        /// rollouts' grasp planner): the target is occluded (or its visible part
+        /// ungraspable) when the search starts, the setting the paper's task
+        /// describes. When every view is graspable the draw falls back to uniform.
+        ///
+        /// The judge is `sim::ViewJudge::with_pipeline`.
         #[default]
         Occluded = "occluded",
     }

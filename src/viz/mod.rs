@@ -2,8 +2,8 @@
 //! planning call ([`crate::planner::PlanningCall`]) of `avplug plan` and
 //! `avplug rollout` saw and decided.
 //!
-//! The sink the CLI offers is a rerun recording ([`rerun`], cargo feature
-//! `rerun`): one time step per planning call with the depth image and its
+//! The sink the CLI offers is a rerun recording (the `rerun` module, cargo
+//! feature `rerun`): one time step per planning call with the depth image and its
 //! point cloud, the camera (pinhole and pose) and its path, the map's occupied
 //! voxels, the worksurface slice and location distribution, the candidate
 //! locations and clear candidate views coloured by score, the chosen view and
