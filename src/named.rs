@@ -57,8 +57,6 @@ pub trait Named: Sized + Copy + Eq + 'static {
 ///     }
 /// }
 /// ```
-///
-/// Each variant's doc comment must come before its other attributes.
 macro_rules! named_enum {
     (
         $what:literal;

@@ -1,7 +1,7 @@
 //! `--rerun FILE.rrd` on `plan` and `rollout`: the recording read back with
 //! rerun's own decoder (with the `rerun` feature), or a clear error (without).
 
-use crate::support::{avplug, fails, ok, render_frame, test_scene};
+use crate::support::{avplug, fails, render_frame, test_scene};
 
 #[test]
 fn rerun_and_rerun_spawn_exclude_each_other() {
@@ -27,6 +27,7 @@ fn without_the_feature_rerun_is_a_clear_error() {
 #[cfg(feature = "rerun")]
 mod with_rerun {
     use super::*;
+    use crate::support::ok;
     use crate::support::plan_recording_json as plan;
     use avplug::viz::rerun::read_recording;
 

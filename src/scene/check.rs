@@ -249,15 +249,7 @@ pub fn check_object_file(path: &Path, load: &ObjectLoad, grasps: usize, seed: u6
     let file = path.display().to_string();
     match build() {
         Ok(object) => ObjectCheck { file, loads: true, error: None, object: Some(object) },
-        Err(e) => {
-            // The whole chain, as error reports print it: "outer: inner".
-            let mut text = e.to_string();
-            let mut source = std::error::Error::source(&e);
-            while let Some(cause) = source {
-                text.push_str(&format!(": {cause}"));
-                source = cause.source();
-            }
-            ObjectCheck { file, loads: false, error: Some(text), object: None }
-        }
+        // The library's messages already carry their causes.
+        Err(e) => ObjectCheck { file, loads: false, error: Some(e.to_string()), object: None },
     }
 }

@@ -108,8 +108,9 @@ impl<'a> RolloutSession<'a> {
         Ok(result)
     }
 
-    /// Runs the rollout with `observers`; the first observer error ends it
-    /// (after the rollout, which cannot be interrupted mid-step).
+    /// Runs the rollout with `observers`. The rollout runs to its end even
+    /// when an observer fails; the first observer error is then returned
+    /// instead of the result, and no observer is finished.
     pub fn run_observed(&self, observers: &mut [&mut dyn RolloutObserver]) -> Result<RolloutResult> {
         let inspect = observers.iter().any(|o| o.needs_inspection());
         let mut failure: Option<Error> = None;

@@ -57,7 +57,7 @@ pub fn run(args: Args) -> Result<()> {
         let count = merged.shard_count();
         for m in merged.missing.iter().take(MISSING_SHOWN) {
             let shard = count.map_or(String::new(), |n| format!(" (shard {}/{n})", m.scene % n));
-            eprintln!("  {} tier {} scene {} {}{shard}", m.key.env, m.key.tier, m.key.scene_index, m.key.policy);
+            eprintln!("  {}{shard}", m.key);
         }
         if merged.missing.len() > MISSING_SHOWN {
             eprintln!("  ... and {} more", merged.missing.len() - MISSING_SHOWN);
