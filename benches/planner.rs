@@ -55,5 +55,47 @@ fn step(c: &mut Criterion) {
     }
 }
 
-criterion_group! { name = benches; config = Criterion::default().sample_size(20); targets = step }
+/// `FramePlanner::observe` on 640x480 frames of a tier-2 scene, each
+/// observed again by a planner that has taken it in once: the call
+/// `python/bench/observe.py` times through the Python package.
+fn frame_planner(c: &mut Criterion) {
+    use avplug::planner::recorded::{prepare_target_source, FramePlanSetup, FramePlanner};
+    use avplug::planner::Workspace;
+    use avplug::scene::file::ObjectSource;
+    use avplug::scene::SimScene;
+    use avplug::sensor::frames::RecordedFrame;
+
+    let sim = SimScene::load("scenes/tabletop_tier2.toml", Backends::default().ray_casters).unwrap();
+    let setup = FramePlanSetup::default();
+    let target_name = sim.scene().target().object.model.name.clone();
+    let target = prepare_target_source(&ObjectSource::named(&target_name, 1.0).unwrap(), &setup).unwrap();
+    let workspace = Workspace::of_environment(&sim.scene().environment, None, None, None).unwrap();
+    let mut group = c.benchmark_group("frame_planner");
+    for (polar, azimuth) in [(60.0, 0.0), (45.0, 40.0), (70.0, -30.0)] {
+        let view = avplug::sim::RolloutSession::view_at(
+            &sim,
+            avplug::geometry::SphericalAngles { polar_deg: polar, azimuth_deg: azimuth },
+        )
+        .unwrap();
+        let frame = sim.render(&view).unwrap().frame;
+        let recorded = RecordedFrame {
+            source: format!("view {polar},{azimuth}"),
+            stamp: None,
+            intrinsics: frame.intrinsics,
+            world_from_camera: frame.world_from_camera,
+            invalid_depth_pixels: frame.depth.no_return_pixels(),
+            depth: frame.depth,
+            mask: Some(frame.target_mask),
+            color: None,
+        };
+        let mut planner = FramePlanner::new(&target, workspace.clone(), &setup).unwrap();
+        planner.observe(recorded.clone(), None).unwrap();
+        group.bench_function(format!("observe_{polar}_{azimuth}"), |b| {
+            b.iter(|| planner.observe(recorded.clone(), None).unwrap())
+        });
+    }
+    group.finish();
+}
+
+criterion_group! { name = benches; config = Criterion::default().sample_size(20); targets = step, frame_planner }
 criterion_main!(benches);

@@ -8,6 +8,7 @@ PACKAGES=(
   libcgal-dev libgmp-dev libmpfr-dev libboost-dev   # exact Minkowski sums
   libopencv-imgproc-dev   # contours, morphology (core + imgproc only)
   libembree-dev           # ray queries and depth rendering
+  python3 python3-venv    # the Python package's virtual environment (scripts/test-python.sh)
 )
 
 missing=()

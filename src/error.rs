@@ -122,7 +122,7 @@ impl Error {
 }
 
 /// Checks that every value is finite, naming the input otherwise.
-pub(crate) fn ensure_finite(what: &str, values: &[f64]) -> Result<()> {
+pub fn ensure_finite(what: &str, values: &[f64]) -> Result<()> {
     match values.iter().position(|v| !v.is_finite()) {
         None => Ok(()),
         Some(i) => Err(Error::invalid(what, format!("component {i} is {} (must be finite)", values[i]))),

@@ -300,15 +300,39 @@ impl BatchSpec {
 pub fn cell_scene(
     spec: &BatchSpec, setup: &RolloutSetup, env: EnvironmentKind, tier: u32, index: usize,
 ) -> Result<(Scene, u64)> {
-    let seed = derive_seed(spec.seed, &[env as u64, u64::from(tier), index as u64]);
-    let cache = Mutex::new(Vec::new());
-    let prepared = job_sim(spec, setup, &Job { env, tier, index, seed, start: None }, &cache)?;
-    Ok((prepared.sim.scene().clone(), prepared.seed))
+    let start = cell_start(spec, setup, env, tier, index, &TargetCache::default())?;
+    Ok((start.sim.scene().clone(), start.seed))
 }
 
-/// The targets prepared so far, by object name (the knowledge depends on the
-/// target only).
-type TargetCache = Mutex<Vec<(String, TargetKnowledge)>>;
+/// Scene `index` of the (`env`, `tier`) cell of `spec`, ready to run as the
+/// batch runs it under `setup` (Table I's protocol), its target's knowledge
+/// taken from `targets` or prepared into it.
+pub fn cell_start(
+    spec: &BatchSpec, setup: &RolloutSetup, env: EnvironmentKind, tier: u32, index: usize, targets: &TargetCache,
+) -> Result<CellStart> {
+    let seed = derive_seed(spec.seed, &[env as u64, u64::from(tier), index as u64]);
+    let p = job_sim(spec, setup, &Job { env, tier, index, seed, start: None }, targets)?;
+    Ok(CellStart { sim: p.sim, target: p.target, seed: p.seed, redraws: p.redraws, initial: p.initial })
+}
+
+/// A scene of a batch, ready to run.
+pub struct CellStart {
+    /// The simulated scene.
+    pub sim: SimScene,
+    /// Its target's knowledge.
+    pub target: TargetKnowledge,
+    /// The seed it was sampled with, which its rollouts use.
+    pub seed: u64,
+    /// Infeasible scenes it replaced.
+    pub redraws: usize,
+    /// The initial view every policy starts from.
+    pub initial: crate::sim::views::InitialView,
+}
+
+/// Targets' knowledge prepared so far, by object name (the knowledge
+/// depends on the target only).
+#[derive(Default)]
+pub struct TargetCache(Mutex<Vec<(String, TargetKnowledge)>>);
 
 /// The physical protocol's scenes, by (env, tier, index), each prepared by
 /// the first of its starts' jobs.
@@ -347,12 +371,12 @@ fn job_sim(spec: &BatchSpec, setup: &RolloutSetup, job: &Job, targets: &TargetCa
         let (scene, seed) = job_scene(spec, &attempt)?;
         let target_name = scene.target().object.model.name.clone();
         let sim = SimScene::new(scene, setup.backends.backends()?.ray_casters)?;
-        let cached = targets.lock().expect("target cache").iter().find(|t| t.0 == target_name).map(|t| t.1.clone());
+        let cached = targets.0.lock().expect("target cache").iter().find(|t| t.0 == target_name).map(|t| t.1.clone());
         let target = match cached {
             Some(t) => t,
             None => {
                 let t = prepare_target(&sim, setup)?;
-                targets.lock().expect("target cache").push((target_name, t.clone()));
+                targets.0.lock().expect("target cache").push((target_name, t.clone()));
                 t
             }
         };
@@ -498,7 +522,7 @@ pub fn run_batch(
         std::fs::OpenOptions::new().create(true).append(true).open(rows_path).map_err(|e| Error::io(rows_path, e))?;
     let out = Mutex::new(out);
     // The target's knowledge depends on the target only: prepare it once per object set.
-    let targets: TargetCache = Mutex::new(Vec::new());
+    let targets = TargetCache::default();
     let scenes: SceneCache = Mutex::new(HashMap::new());
     let jobs = spec.jobs();
     jobs.par_iter().try_for_each(|job| -> Result<()> {

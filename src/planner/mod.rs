@@ -28,8 +28,8 @@ pub use location::{estimate_location, Footprint, LocationDistribution};
 pub use points::ObservedPoints;
 pub use policy::{Decision, Policy, Reasons, StageTime, StepPlan, Stopwatch};
 pub use rollout::{
-    rollout, stage_medians, AttemptOutcome, BranchStages, ObservationUse, PixelUse, RecordContext, RolloutResult,
-    RolloutRules, RolloutTimes, StepRecord, World,
+    rollout, stage_medians, AttemptOutcome, BranchStages, NextStep, ObservationUse, PixelUse, Planned, RecordContext,
+    RolloutResult, RolloutRules, RolloutRun, RolloutTimes, StepRecord, World,
 };
 pub use slice::{SliceGrid, WorksurfaceSlice};
 pub use target::TargetKnowledge;

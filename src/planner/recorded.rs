@@ -291,48 +291,83 @@ pub fn plan_frames(
     plan_recording(&Recording::Folders(frames.to_vec()), target, workspace, setup, None)
 }
 
-/// Plans on every frame of `recording` in order with a fresh AVPLUG policy
-/// for `target` in `workspace`, handing each planning call to `sink` (with
-/// the policy's inspection on) when there is one. Errors name the frame or
-/// file at fault.
-pub fn plan_recording(
-    recording: &Recording, target: &TargetKnowledge, workspace: Workspace, setup: &FramePlanSetup,
-    mut sink: Option<&mut dyn StepSink>,
-) -> Result<FramesPlan> {
-    if recording.is_empty() {
-        return Err(Error::invalid("frames", "no frames to plan on"));
+/// An AVPLUG policy that takes frames one at a time, as a robot's camera
+/// gives them, keeping its map between calls: what [`plan_recording`] runs
+/// over a recording, and what a robot loop runs in-process.
+pub struct FramePlanner {
+    policy: Avplug,
+    setup: FramePlanSetup,
+    names: BackendNames,
+    morphology: std::sync::Arc<dyn crate::geometry::ContourTracer>,
+    max_range_m: f64,
+    frames: usize,
+}
+
+impl FramePlanner {
+    /// A fresh planner for `target` in `workspace`.
+    pub fn new(target: &TargetKnowledge, workspace: Workspace, setup: &FramePlanSetup) -> Result<Self> {
+        let backends = setup.backends.backends()?;
+        // Recorded frames need no rendering: no ray caster runs.
+        let names = BackendNames { ray_caster: None, ..backends.names(setup.planner.location_sums) };
+        let morphology = backends.contours.clone();
+        let max_range_m = max_range(setup, &workspace);
+        let planner = PlannerConfig { max_range: Some(max_range_m), ..setup.planner.clone() };
+        planner.validate()?;
+        let policy =
+            Avplug::new(planner, workspace, target.prior.clone(), backends, Scoring::ExpectedQuality, setup.seed)?;
+        Ok(FramePlanner { policy, setup: setup.clone(), names, morphology, max_range_m, frames: 0 })
     }
-    let backends = setup.backends.backends()?;
-    // Recorded frames need no rendering: no ray caster runs.
-    let names = BackendNames { ray_caster: None, ..backends.names(setup.planner.location_sums) };
-    let morphology = backends.contours.clone();
-    let max_range_m = max_range(setup, &workspace);
-    let planner = PlannerConfig { max_range: Some(max_range_m), ..setup.planner.clone() };
-    planner.validate()?;
-    let mut policy =
-        Avplug::new(planner, workspace, target.prior.clone(), backends, Scoring::ExpectedQuality, setup.seed)?;
-    policy.set_inspection(sink.is_some());
-    let in_frame = |source: &str, e: Error| match e {
-        e @ (Error::BadFile { .. } | Error::Io { .. }) => e,
-        other => Error::bad_file(source, other.to_string()),
-    };
-    let mut records = Vec::with_capacity(recording.len());
-    for k in 0..recording.len() {
-        let recorded = recording.read(k)?;
+
+    /// Which implementation runs each component.
+    pub fn backends(&self) -> &BackendNames {
+        &self.names
+    }
+
+    /// The map's max range, metres.
+    pub fn max_range_m(&self) -> f64 {
+        self.max_range_m
+    }
+
+    /// Frames taken in so far.
+    pub fn frames(&self) -> usize {
+        self.frames
+    }
+
+    /// The policy (its map, its inspection).
+    pub fn policy(&self) -> &Avplug {
+        &self.policy
+    }
+
+    /// Turns the policy's inspection on or off ([`Policy::set_inspection`]).
+    pub fn set_inspection(&mut self, on: bool) {
+        self.policy.set_inspection(on);
+    }
+
+    /// Takes in `recorded`: settles its target mask (recorded, else the
+    /// detector's), plans the depth planner's grasps on it and lets the
+    /// policy decide; hands the call to `sink` when there is one. Errors
+    /// name the frame's source.
+    pub fn observe(&mut self, recorded: RecordedFrame, sink: Option<&mut dyn StepSink>) -> Result<FrameRecord> {
+        let in_frame = |source: &str, e: Error| match e {
+            e @ (Error::BadFile { .. } | Error::Io { .. }) => e,
+            other => Error::bad_file(source, other.to_string()),
+        };
         let (source, stamp, invalid_depth_pixels) =
             (recorded.source.clone(), recorded.stamp, recorded.invalid_depth_pixels);
         let color = recorded.color.clone();
-        let (observation, mask_source) = recorded.into_frame(&setup.detector, morphology.as_ref())?;
+        let (observation, mask_source) = recorded.into_frame(&self.setup.detector, self.morphology.as_ref())?;
         let position = Point3::from(observation.world_from_camera.translation.vector);
         let axis = observation.world_from_camera.rotation * Vector3::z();
         let view = view_of_camera(position, axis).map_err(|e| in_frame(&source, e))?;
         let t = Instant::now();
-        let grasps = depth_grasps(&observation, setup).map_err(|e| in_frame(&source, e))?;
+        let grasps = depth_grasps(&observation, &self.setup).map_err(|e| in_frame(&source, e))?;
         let grasp_planner_ms = t.elapsed().as_secs_f64() * 1e3;
         let t = Instant::now();
-        let plan = policy.plan(&view, &observation, &grasps, true).map_err(|e| in_frame(&source, e))?;
+        let plan = self.policy.plan(&view, &observation, &grasps, true).map_err(|e| in_frame(&source, e))?;
         let planning_ms = t.elapsed().as_secs_f64() * 1e3;
-        if let Some(sink) = sink.as_deref_mut() {
+        let k = self.frames;
+        self.frames += 1;
+        if let Some(sink) = sink {
             sink.record(&PlanningCall {
                 call: k,
                 step: k,
@@ -343,10 +378,10 @@ pub fn plan_recording(
                 decision: &plan.decision,
                 reasons: &plan.reasons,
                 planning_ms,
-                policy: &policy,
+                policy: &self.policy,
             })?;
         }
-        records.push(FrameRecord {
+        Ok(FrameRecord {
             frame: source,
             stamp,
             view,
@@ -358,7 +393,40 @@ pub fn plan_recording(
             grasp_planner_ms,
             planning_ms,
             plan,
-        });
+        })
+    }
+
+    /// The grasp the last decision proposed failed when attempted: it is
+    /// not proposed again.
+    pub fn grasp_failed(&mut self, grasp: &SuctionGrasp) {
+        self.policy.grasp_failed(grasp);
+    }
+
+    /// Writes the map as an OctoMap `.bt` file.
+    pub fn export_map(&self, path: &Path) -> Result<()> {
+        match self.policy.map() {
+            Some(map) => map.write_bt_file(path),
+            None => Err(Error::invalid("map export", "the policy keeps no map")),
+        }
+    }
+}
+
+/// Plans on every frame of `recording` in order with a fresh AVPLUG policy
+/// for `target` in `workspace` ([`FramePlanner`]), handing each planning
+/// call to `sink` (with the policy's inspection on) when there is one.
+/// Errors name the frame or file at fault.
+pub fn plan_recording(
+    recording: &Recording, target: &TargetKnowledge, workspace: Workspace, setup: &FramePlanSetup,
+    mut sink: Option<&mut dyn StepSink>,
+) -> Result<FramesPlan> {
+    if recording.is_empty() {
+        return Err(Error::invalid("frames", "no frames to plan on"));
+    }
+    let mut planner = FramePlanner::new(target, workspace, setup)?;
+    planner.set_inspection(sink.is_some());
+    let mut records = Vec::with_capacity(recording.len());
+    for k in 0..recording.len() {
+        records.push(planner.observe(recording.read(k)?, sink.as_deref_mut().map(|s| s as &mut dyn StepSink))?);
     }
     let decision = records.last().map(|r| r.plan.decision).unwrap_or(Decision::Fail);
     let association = match recording {
@@ -371,9 +439,9 @@ pub fn plan_recording(
         _ => None,
     };
     Ok(FramesPlan {
-        backends: names,
+        backends: planner.backends().clone(),
         recording: recording.kind().to_string(),
-        max_range_m,
+        max_range_m: planner.max_range_m(),
         association,
         topics,
         records,

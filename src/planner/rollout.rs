@@ -189,33 +189,96 @@ pub struct RecordContext<'a> {
     pub grasps: &'a [SuctionGrasp],
 }
 
-/// Runs `policy` in `world` from `initial` under `rules`, calling
-/// `on_record` after every record (with the policy, to inspect its state,
-/// and the observation and grasps it planned on).
-pub fn rollout(
-    world: &mut dyn World, policy: &mut dyn Policy, initial: View, rules: RolloutRules,
-    mut on_record: impl FnMut(&StepRecord, &RecordContext),
-) -> Result<RolloutResult> {
-    let horizon = rules.horizon;
-    let mut view = initial;
-    let mut result = RolloutResult {
-        policy: policy.name().to_string(),
-        success: false,
-        steps: 0,
-        distance_m: 0.0,
-        align_distance_m: 0.0,
-        align_steps: 0,
-        attempts: 0,
-        approach: None,
-        planning_ms_mean: 0.0,
-        ended: String::new(),
-        times: RolloutTimes::default(),
-        backends: None,
-        records: Vec::new(),
-    };
-    let mut planning_total = 0.0;
-    let mut planning_calls = 0usize;
-    'outer: loop {
+/// What a policy asked for after planning on a view's observation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NextStep {
+    /// To move the camera to this view.
+    Move(View),
+    /// Nothing: no candidate remains.
+    GiveUp,
+    /// The rollout ended: a grasp succeeded, or too many attempts failed from one view.
+    Done,
+}
+
+/// What one [`RolloutRun::observe_and_plan`] call saw and what the policy asked for.
+pub struct Planned {
+    /// The policy's request.
+    pub next: NextStep,
+    /// The observation it planned on.
+    pub observation: Frame,
+    /// The grasps G found in it.
+    pub grasps: Vec<SuctionGrasp>,
+}
+
+/// A rollout taken one view at a time: [`RolloutRun::observe_and_plan`]
+/// observes from the current view and lets the policy decide (attempting
+/// the grasps it chooses), [`RolloutRun::move_to`] takes the move. The
+/// [`rollout`] loop moves where the policy asks; a learning agent can move
+/// elsewhere. The world and the policy are handed to each call, so the run
+/// borrows neither.
+#[derive(Debug, Clone)]
+pub struct RolloutRun {
+    rules: RolloutRules,
+    view: View,
+    result: RolloutResult,
+    planning_total: f64,
+    planning_calls: usize,
+}
+
+impl RolloutRun {
+    /// A run of the policy named `policy` from `initial` under `rules`.
+    pub fn new(policy: &str, initial: View, rules: RolloutRules) -> Self {
+        RolloutRun {
+            rules,
+            view: initial,
+            result: RolloutResult {
+                policy: policy.to_string(),
+                success: false,
+                steps: 0,
+                distance_m: 0.0,
+                align_distance_m: 0.0,
+                align_steps: 0,
+                attempts: 0,
+                approach: None,
+                planning_ms_mean: 0.0,
+                ended: String::new(),
+                times: RolloutTimes::default(),
+                backends: None,
+                records: Vec::new(),
+            },
+            planning_total: 0.0,
+            planning_calls: 0,
+        }
+    }
+
+    /// The camera's current view.
+    pub fn view(&self) -> View {
+        self.view
+    }
+
+    /// The result so far (its `planning_ms_mean` is set by [`RolloutRun::finish`]).
+    pub fn result(&self) -> &RolloutResult {
+        &self.result
+    }
+
+    /// Whether the rollout has ended (`result().ended` says why).
+    pub fn is_ended(&self) -> bool {
+        !self.result.ended.is_empty()
+    }
+
+    /// Observes from the current view, lets `policy` plan, and attempts the
+    /// grasps it decides on (re-planning on the same observation after each
+    /// failure) until it asks to move, gives up, or the rollout ends.
+    /// `on_record` gets every record.
+    pub fn observe_and_plan(
+        &mut self, world: &mut dyn World, policy: &mut dyn Policy,
+        on_record: &mut dyn FnMut(&StepRecord, &RecordContext),
+    ) -> Result<Planned> {
+        if self.is_ended() {
+            return Err(crate::Error::invalid("rollout", format!("has ended ({})", self.result.ended)));
+        }
+        let result = &mut self.result;
+        let view = self.view;
         let t = Instant::now();
         let observation = world.observe(&view, &policy.observation_use())?;
         result.times.observe_ms += ms_since(t);
@@ -224,13 +287,14 @@ pub fn rollout(
         let grasps = world.plan_grasps(&view, &observation)?;
         let grasp_planner_ms = ms_since(t);
         result.times.grasp_planner_ms += grasp_planner_ms;
-        let mut fed: &[SuctionGrasp] = &grasps;
-        for attempt in 0..MAX_ATTEMPTS_PER_VIEW {
+        let mut fresh = true;
+        for _ in 0..MAX_ATTEMPTS_PER_VIEW {
+            let fed: &[SuctionGrasp] = if fresh { &grasps } else { &[] };
             let t = Instant::now();
-            let plan = policy.plan(&view, &observation, fed, attempt == 0)?;
+            let plan = policy.plan(&view, &observation, fed, fresh)?;
             let planning_ms = ms_since(t);
-            planning_total += planning_ms;
-            planning_calls += 1;
+            self.planning_total += planning_ms;
+            self.planning_calls += 1;
             let map_update_ms: f64 = plan.stages.iter().filter(|s| s.stage == "map_update").map(|s| s.ms).sum();
             result.times.map_update_ms += map_update_ms;
             result.times.planning_ms += (planning_ms - map_update_ms).max(0.0);
@@ -245,10 +309,10 @@ pub fn rollout(
                 reasons: plan.reasons,
                 attempt: None,
             };
-            match plan.decision {
+            let next = match plan.decision {
                 Decision::Grasp { grasp, view: aligned } => {
                     result.attempts += 1;
-                    if crate::planner::grasps::axis_angle_deg(&view, &grasp.approach) > rules.psi_deg {
+                    if crate::planner::grasps::axis_angle_deg(&view, &grasp.approach) > self.rules.psi_deg {
                         result.steps += 1;
                         result.align_steps += 1;
                         result.distance_m += view.distance_to(&aligned);
@@ -265,39 +329,92 @@ pub fn rollout(
                         result.align_distance_m = view.distance_to(&aligned);
                         result.approach = Some(grasp.approach.normalize());
                         result.ended = "grasp succeeded".into();
-                        break 'outer;
+                        NextStep::Done
+                    } else {
+                        policy.grasp_failed(&grasp);
+                        // Re-plan on the same observation; its grasps are in the book already.
+                        fresh = false;
+                        continue;
                     }
-                    policy.grasp_failed(&grasp);
-                    // Re-plan on the same observation; its grasps are in the book already.
-                    fed = &[];
                 }
                 Decision::Move { view: next } => {
                     on_record(&record, &RecordContext { policy: &*policy, observation: &observation, grasps: &grasps });
                     result.records.push(record);
-                    if result.steps >= horizon {
-                        result.ended = format!("horizon of {horizon} steps reached");
-                        break 'outer;
-                    }
-                    result.steps += 1;
-                    result.distance_m += view.distance_to(&next);
-                    view = next;
-                    continue 'outer;
+                    NextStep::Move(next)
                 }
                 Decision::Fail => {
-                    result.ended = format!("policy found no candidate: {}", record.reasons.note);
                     on_record(&record, &RecordContext { policy: &*policy, observation: &observation, grasps: &grasps });
                     result.records.push(record);
-                    break 'outer;
+                    NextStep::GiveUp
                 }
+            };
+            return Ok(Planned { next, observation, grasps });
+        }
+        result.ended = format!("{MAX_ATTEMPTS_PER_VIEW} failed attempts from one view");
+        Ok(Planned { next: NextStep::Done, observation, grasps })
+    }
+
+    /// Ends the rollout because the policy found no candidate (the last
+    /// record's note says why).
+    pub fn give_up(&mut self) {
+        let note = self.result.records.last().map_or("", |r| r.reasons.note.as_str());
+        self.result.ended = format!("policy found no candidate: {note}");
+    }
+
+    /// Moves the camera to `next`, a step; the last record's decision
+    /// becomes that move. At the horizon the move is not taken: the rollout
+    /// ends and this returns false.
+    pub fn move_to(&mut self, next: View) -> Result<bool> {
+        if self.is_ended() {
+            return Err(crate::Error::invalid("rollout", format!("has ended ({})", self.result.ended)));
+        }
+        let result = &mut self.result;
+        if let Some(last) = result.records.last_mut() {
+            if matches!(last.decision, Decision::Move { .. } | Decision::Fail) {
+                last.decision = Decision::Move { view: next };
             }
         }
-        if !result.success && result.ended.is_empty() {
-            result.ended = format!("{MAX_ATTEMPTS_PER_VIEW} failed attempts from one view");
+        if result.steps >= self.rules.horizon {
+            result.ended = format!("horizon of {} steps reached", self.rules.horizon);
+            return Ok(false);
         }
-        break;
+        result.steps += 1;
+        result.distance_m += self.view.distance_to(&next);
+        self.view = next;
+        Ok(true)
     }
-    result.planning_ms_mean = if planning_calls > 0 { planning_total / planning_calls as f64 } else { 0.0 };
-    Ok(result)
+
+    /// The rollout's result.
+    pub fn finish(mut self) -> RolloutResult {
+        self.result.planning_ms_mean =
+            if self.planning_calls > 0 { self.planning_total / self.planning_calls as f64 } else { 0.0 };
+        self.result
+    }
+}
+
+/// Runs `policy` in `world` from `initial` under `rules`, calling
+/// `on_record` after every record (with the policy, to inspect its state,
+/// and the observation and grasps it planned on).
+pub fn rollout(
+    world: &mut dyn World, policy: &mut dyn Policy, initial: View, rules: RolloutRules,
+    mut on_record: impl FnMut(&StepRecord, &RecordContext),
+) -> Result<RolloutResult> {
+    let mut run = RolloutRun::new(policy.name(), initial, rules);
+    loop {
+        match run.observe_and_plan(world, policy, &mut on_record)?.next {
+            NextStep::Move(next) => {
+                if !run.move_to(next)? {
+                    break;
+                }
+            }
+            NextStep::GiveUp => {
+                run.give_up();
+                break;
+            }
+            NextStep::Done => break,
+        }
+    }
+    Ok(run.finish())
 }
 
 /// The median planning times of one branch's steps.

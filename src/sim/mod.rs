@@ -4,11 +4,13 @@
 //! and single-view judgements, and one rollout ([`run_rollout`]). The
 //! experiments ([`crate::experiment`]) run batches of these.
 
+pub mod episode;
 pub mod session;
 pub mod setup;
 pub mod views;
 pub mod world;
 
+pub use episode::{Action, ActionSpace, Episode, EpisodeStatus, StepOutcome};
 pub use session::{make_policy, run_rollout, RolloutSession};
 pub use setup::{prepare_target, GraspPlanner, InitialViewDraw, PolicyKind, RolloutSetup};
 pub use views::{draw_initial_view, ViewJudge};
