@@ -1,6 +1,8 @@
 """Steps per second of avplug/ApproachSearch-v0 under a random policy (grid
-actions), one environment and a vector of 2 (AsyncVectorEnv, spawn), at
-full resolution and downscaled. Resets are not timed."""
+actions), one environment and a vector of 2 (AsyncVectorEnv, spawn, whose
+steps include the autoresets), at full resolution and downscaled. A reset
+samples a scene and checks it as `avplug experiment` does, which costs far
+more than a step."""
 
 import argparse
 import time
@@ -17,7 +19,7 @@ def single(downscale, steps, controller):
     env = gym.make(ENV_ID, tier=2, downscale=downscale, controller=controller)
     env.action_space.seed(0)
     obs, info = env.reset(seed=0)
-    done_steps, elapsed, episodes = 0, 0.0, 0
+    done_steps, elapsed, episodes, reset_time = 0, 0.0, 0, 0.0
     while done_steps < steps:
         t = time.perf_counter()
         obs, r, term, trunc, info = env.step(env.action_space.sample())
@@ -25,8 +27,10 @@ def single(downscale, steps, controller):
         done_steps += 1
         if term or trunc:
             episodes += 1
+            t = time.perf_counter()
             obs, info = env.reset(seed=episodes)
-    return done_steps / elapsed
+            reset_time += time.perf_counter() - t
+    return done_steps / elapsed, done_steps / (elapsed + reset_time)
 
 
 def vector(downscale, steps, controller):
@@ -54,10 +58,13 @@ def main():
     args = parser.parse_args()
     print(f"{ENV_ID}, tier 2 tabletop, random grid actions, controller {args.controller}")
     for downscale in (1, 4):
-        s = single(downscale, args.steps, args.controller)
+        s, with_resets = single(downscale, args.steps, args.controller)
         v = vector(downscale, args.steps, args.controller)
         h, w = -(-480 // downscale), -(-640 // downscale)
-        print(f"{w}x{h}: {s:6.1f} steps/s (1 env), {v:6.1f} steps/s (vector of 2)")
+        print(
+            f"{w}x{h}: {s:6.1f} steps/s (1 env, steps alone), {with_resets:6.1f} steps/s (1 env, with its resets), "
+            f"{v:6.1f} steps/s (vector of 2, with resets)"
+        )
 
 
 if __name__ == "__main__":

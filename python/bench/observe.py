@@ -30,15 +30,18 @@ def main():
         planner = avplug.Planner(target=scene.target, env="tabletop", backends=args.backends)
         kwargs = dict(mask=frame.mask)
         planner.observe(frame.depth, frame.K, frame.T_world_camera, **kwargs)
-        times = []
+        times, inner = [], []
         for _ in range(args.repeats):
             t = time.perf_counter()
             d = planner.observe(frame.depth, frame.K, frame.T_world_camera, **kwargs)
             times.append((time.perf_counter() - t) * 1e3)
-        inner = d.record["grasp_planner_ms"] + d.planning_ms
+            inner.append(d.record["grasp_planner_ms"] + d.planning_ms)
+        overhead = [a - b for a, b in zip(times, inner)]
         print(
-            f"view {view[0]:.0f},{view[1]:.0f}: {statistics.median(times):8.2f} ms per call "
-            f"({d.kind}; last call: {inner:.2f} ms in the library's planner and depth grasp planner)"
+            f"view {view[0]:.0f},{view[1]:.0f}: {statistics.median(times):7.2f} ms per call, "
+            f"{statistics.median(inner):7.2f} ms of it in the library's depth grasp planner and policy; "
+            f"the rest (arrays in, the decision out) {statistics.median(overhead):5.2f} ms "
+            f"({100 * statistics.median(overhead) / statistics.median(times):.1f} %); {d.kind}"
         )
 
 
