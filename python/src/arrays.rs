@@ -205,6 +205,3 @@ pub fn subsample<T: Copy>(width: usize, height: usize, values: &[T], factor: usi
     }
     (w, h, out)
 }
-
-#[allow(unused_imports)]
-pub(crate) use numpy::PyArray1;

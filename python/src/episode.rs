@@ -257,13 +257,25 @@ impl PyEpisode {
         Ok(status_name(self.lock()?.status()))
     }
 
-    /// The rollout so far, as a rollout's JSON (success, steps, distance_m,
-    /// attempts, records, ...).
+    /// The rollout so far, as a rollout's JSON without its per-step records
+    /// (success, steps, distance_m, attempts, ended, times, ...).
     fn result<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let episode = self.lock()?;
-        let mut result = episode.result().clone();
-        result.records.clear();
-        to_python(py, &result)
+        let r = episode.result();
+        // Built every step for `info`: the records (one per step) stay out.
+        let summary = serde_json::json!({
+            "policy": r.policy,
+            "success": r.success,
+            "steps": r.steps,
+            "distance_m": r.distance_m,
+            "align_distance_m": r.align_distance_m,
+            "align_steps": r.align_steps,
+            "attempts": r.attempts,
+            "approach": r.approach,
+            "ended": r.ended,
+            "times": r.times,
+        });
+        to_python(py, &summary)
     }
 
     /// The grid views' angles, [(polar, azimuth), ...], in grid action order.

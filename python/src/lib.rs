@@ -46,7 +46,7 @@ pub(crate) fn from_python<T: serde::de::DeserializeOwned>(value: &Bound<'_, PyAn
 pub(crate) fn backend_choice(name: Option<&str>) -> PyResult<avplug::backends::BackendChoice> {
     match name {
         None => Ok(avplug::backends::BackendChoice::default()),
-        Some(n) => n.parse().map_err(|e: avplug::Error| to_py(e)),
+        Some(n) => named(n),
     }
 }
 

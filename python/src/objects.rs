@@ -171,7 +171,10 @@ fn experiment<'py>(
                     run_batch(&spec, &setup, &dir.join(ROWS_FILE), &Quiet)
                 }
                 None => {
-                    let dir = std::env::temp_dir().join(format!("avplug-experiment-{}-{seed}", std::process::id()));
+                    // One folder per call, so concurrent calls of one process do not share a row file.
+                    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+                    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let dir = std::env::temp_dir().join(format!("avplug-experiment-{}-{call}", std::process::id()));
                     let _ = std::fs::remove_dir_all(&dir);
                     std::fs::create_dir_all(&dir).map_err(|e| avplug::Error::io(&dir, e))?;
                     let rows = run_batch(&spec, &setup, &dir.join(ROWS_FILE), &Quiet);

@@ -118,10 +118,16 @@ def test_the_horizon_truncates():
 
 def test_experts_besides_the_controller():
     env = ApproachSearchEnv(tier=2, experts=["gridsearch"], action="view", downscale=8)
-    env.reset(seed=1)
+    next(s for s in range(20) if env.reset(seed=s)[1]["status"] == "running")
     assert env._episode.experts() == ["avplug", "gridsearch"]
-    if env._episode.status == "running":
-        assert env.expert_action("gridsearch") is not None
+    gridsearch = env.expert_action("gridsearch")
+    assert gridsearch is not None and env.action_space.contains(gridsearch)
+    # Stepping with the second expert's action moves to its view, not the controller's.
+    position, focal = env._episode.expert_view("gridsearch")
+    env.step(gridsearch)
+    camera, looking_at = env._episode.view()
+    np.testing.assert_array_equal(camera, position)
+    np.testing.assert_array_equal(looking_at, focal)
     with pytest.raises(avplug.Error, match="not one of this episode's experts"):
         env.expert_action("visibility")
 

@@ -51,17 +51,6 @@ pub enum Action {
     View([f64; 4]),
 }
 
-impl Action {
-    /// The space the action belongs to.
-    pub fn space(&self) -> ActionSpace {
-        match self {
-            Action::Grid(_) => ActionSpace::Grid,
-            Action::Sphere(_) => ActionSpace::Sphere,
-            Action::View(_) => ActionSpace::View,
-        }
-    }
-}
-
 /// Where an episode stands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum EpisodeStatus {
@@ -265,12 +254,12 @@ impl Episode {
                 Error::invalid("grid action", format!("{i} is not a grid view (there are {})", self.grid.len()))
             }),
             Action::Sphere([polar_deg, azimuth_deg]) => {
-                RolloutSession::view_at(self.cell.borrow_owner().sim(), SphericalAngles { polar_deg, azimuth_deg })
+                RolloutSession::view_at(&self.cell.borrow_owner().sim, SphericalAngles { polar_deg, azimuth_deg })
             }
             Action::View([polar_deg, azimuth_deg, x, y]) => {
                 crate::error::ensure_finite("view action", &[polar_deg, azimuth_deg, x, y])?;
                 let angles = SphericalAngles { polar_deg, azimuth_deg };
-                let on_sphere = RolloutSession::view_at(self.cell.borrow_owner().sim(), angles)?;
+                let on_sphere = RolloutSession::view_at(&self.cell.borrow_owner().sim, angles)?;
                 Ok(View { position: on_sphere.position, focal_point: Point3::new(x, y, 0.0) })
             }
         }
@@ -385,17 +374,11 @@ impl Episode {
 
     /// The simulated scene.
     pub fn sim(&self) -> &SimScene {
-        self.cell.borrow_owner().sim()
+        &self.cell.borrow_owner().sim
     }
 
     /// The target's knowledge.
     pub fn target(&self) -> &TargetKnowledge {
         &self.cell.borrow_owner().target
-    }
-}
-
-impl EpisodeOwner {
-    fn sim(&self) -> &SimScene {
-        &self.sim
     }
 }
