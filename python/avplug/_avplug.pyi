@@ -335,7 +335,7 @@ class Episode:
     def status(self) -> Literal["running", "succeeded", "failed", "truncated"]:
         """"running", "succeeded", "failed" or "truncated"."""
     def result(self) -> dict[str, Any]:
-        """The rollout so far, as a rollout's JSON (success, steps, distance_m, attempts, records, ...)."""
+        """The rollout so far, as a rollout's JSON without its per-step records (success, steps, distance_m, attempts, ended, times, ...)."""
     def grid_angles(self) -> list[list[float]]:
         """The grid views' angles, [(polar, azimuth), ...], in grid action order."""
     def bounds(self) -> tuple[list[float], list[float], float]:
