@@ -13,7 +13,7 @@ use avplug::scene::{Environment, EnvironmentKind, SimScene};
 use avplug::sensor::color::{rgb_to_hsv, HsvDetector, HsvRange};
 use avplug::sensor::frames::{read_recorded_frame, write_frame, write_png16, DepthFormats, FrameSelection};
 use avplug::sensor::tum::{associate, interpolate_pose};
-use avplug::sensor::{DepthImage, Frame, Intrinsics};
+use avplug::sensor::{DepthImage, Frame, Intrinsics, DEFAULT_NO_RETURN_UNITS};
 use image::{Rgb, RgbImage};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
@@ -40,10 +40,15 @@ fn invalid_sensor_depths_are_no_returns_and_counted() {
     assert_eq!(invalid, 5);
     assert_eq!(depth.no_return_pixels(), 5);
     depth.validate("depth").unwrap();
-    let (depth, invalid) = DepthImage::from_sensor_units(3, 1, &[5000, 0, 65535], 5000.0).unwrap();
+    let (depth, invalid) = DepthImage::from_sensor_units(3, 1, &[5000, 0, 65535], 5000.0, &[]).unwrap();
     assert_eq!(depth.depth, [1.0, 0.0, 13.107]);
     assert_eq!(invalid, 1);
-    let e = DepthImage::from_sensor_units(3, 1, &[1, 2, 3], 0.0).unwrap_err().to_string();
+    // 65535 is the drivers' "too far / invalid" sentinel: no return by default.
+    let (depth, invalid) =
+        DepthImage::from_sensor_units(3, 1, &[5000, 0, 65535], 5000.0, &DEFAULT_NO_RETURN_UNITS).unwrap();
+    assert_eq!(depth.depth, [1.0, 0.0, 0.0]);
+    assert_eq!(invalid, 2);
+    let e = DepthImage::from_sensor_units(3, 1, &[1, 2, 3], 0.0, &[]).unwrap_err().to_string();
     assert!(e.contains("depth scale"), "{e}");
     let e = DepthImage::from_sensor_metres(3, 2, vec![1.0; 5]).unwrap_err().to_string();
     assert!(e.contains("5 values") && e.contains("3x2"), "{e}");
@@ -301,7 +306,7 @@ fn frames_without_mask_or_colour_and_bad_options_fail_clearly() {
     assert!(e.contains("color.png") && e.contains("5x3") && e.contains("4x3"), "{e}");
     image::GrayImage::new(4, 3).save(frame.join("color.png")).unwrap();
     let e = fails(&avplug(&["plan", d, "--backends", "pure"]));
-    assert!(e.contains("color.png") && e.contains("8-bit RGB"), "{e}");
+    assert!(e.contains("color.png") && e.contains("needs colour"), "{e}");
     let e = fails(&avplug(&["plan", d, "--target-hsv", "200,10,100,50"]));
     assert!(e.contains("--target-hsv") && e.contains("H_MIN 200"), "{e}");
     let e = fails(&avplug(&["plan", d, "--max-range=-1"]));
@@ -483,14 +488,28 @@ fn tum_sequences_need_intrinsics_and_well_formed_lists() {
 
 #[cfg(feature = "cli")]
 #[test]
-fn colour_images_of_another_size_than_their_depth_are_refused() {
+fn colour_images_at_a_multiple_of_their_depth_are_resampled_and_others_refused() {
     let dir = tempfile::tempdir().unwrap();
     let tum = write_tum(dir.path(), &[(60.0, 0.0)]);
     let rgb = std::fs::read_to_string(tum.join("rgb.txt")).unwrap();
     let first = rgb.lines().nth(1).unwrap().split_whitespace().nth(1).unwrap().to_string();
+    let original = plan_json(&tum, &[]);
+    // Twice the depth's resolution (each pixel a 2x2 block): averaged back.
+    let color = image::open(tum.join(&first)).unwrap().to_rgb8();
+    let doubled = RgbImage::from_fn(1280, 960, |x, y| *color.get_pixel(x / 2, y / 2));
+    doubled.save(tum.join(&first)).unwrap();
+    let plan = plan_json(&tum, &[]);
+    let record = &plan["records"][0];
+    assert_eq!(record["target_pixels"], original["records"][0]["target_pixels"]);
+    let adjustments = record["adjustments"].to_string();
+    assert!(adjustments.contains("1280x960 averaged 2x2 to the depth's 640x480"), "{adjustments}");
     RgbImage::new(320, 240).save(tum.join(&first)).unwrap();
+    let plan = plan_json(&tum, &[]);
+    assert!(plan["records"][0]["adjustments"].to_string().contains("repeated 2x2"), "{}", plan["records"][0]);
+    // Another aspect is another field of view: refused with the reason.
+    RgbImage::new(320, 200).save(tum.join(&first)).unwrap();
     let e = fails(&avplug(&["plan", tum.to_str().unwrap(), "--backends", "pure"]));
-    assert!(e.contains(&first) && e.contains("320x240") && e.contains("640x480"), "{e}");
+    assert!(e.contains(&first) && e.contains("320x200") && e.contains("640x480") && e.contains("register"), "{e}");
 }
 
 #[cfg(feature = "cli")]

@@ -25,6 +25,7 @@ mod minkowski;
 #[cfg(feature = "cli")]
 mod plan;
 mod planner;
+mod real_recordings;
 mod recordings;
 #[cfg(feature = "native")]
 mod render;

@@ -75,6 +75,15 @@ class Decision:
     def grasp_planner_ms(self) -> float:
         """Time in the depth grasp planner, milliseconds."""
     @property
+    def warnings(self) -> list[dict[str, str]]:
+        """Signs of a misconfiguration: dicts of code, message and the fix."""
+    @property
+    def diagnostics(self) -> dict[str, Any]:
+        """What the frame holds against the workspace: returns, beyond range, in the worksurface box, the camera's distance from the sphere's centre."""
+    @property
+    def adjustments(self) -> list[str]:
+        """What reading the frame adjusted (a re-orthonormalised rotation)."""
+    @property
     def record(self) -> dict[str, Any]:
         """The frame's whole record, as one element of `avplug plan --json`'s `records`."""
 
@@ -98,6 +107,7 @@ class Planner:
         target_hsv: Optional[Sequence[int]] = None,
         grasp_check: Optional[str] = None,
         cache_dir: _CacheDir = None,
+        worksurface: Literal["given", "fit"] = "given",
     ) -> Planner: ...
     def observe(
         self,
@@ -122,6 +132,12 @@ class Planner:
     @property
     def max_range(self) -> float:
         """The map's max range, metres: farther returns carve free space only."""
+    @property
+    def worksurface(self) -> dict[str, Any]:
+        """Where the worksurface lies: placement, sphere radius, and with worksurface="fit" the fit of the first frame's support plane."""
+    @property
+    def T_recording_world(self) -> Optional[npt.NDArray[np.float64]]:
+        """With worksurface="fit", once a frame was observed: the planner's world in the frames' world, 4x4 (decisions are in the planner's world; this maps them back). None otherwise."""
 
 # recording.rs
 

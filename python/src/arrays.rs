@@ -2,8 +2,8 @@
 //! intrinsics, poses, masks and colour images, checked with the library's
 //! messages; and the library's images as numpy arrays.
 
-use avplug::geometry::pose::{check_rigid, isometry_of_rows, rows_of_isometry};
-use avplug::sensor::{DepthImage, Intrinsics};
+use avplug::geometry::pose::{check_rigid, isometry_of_rows, reorthonormalised, rows_of_isometry};
+use avplug::sensor::{DepthImage, Intrinsics, DEFAULT_NO_RETURN_UNITS};
 use nalgebra::Isometry3;
 use numpy::ndarray::{Array2, ArrayView2, ArrayView3};
 use numpy::{IntoPyArray, PyArray2, PyArray3, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
@@ -41,13 +41,10 @@ pub fn depth_image(obj: &Bound<'_, PyAny>, depth_scale: Option<f64>) -> PyResult
             ));
         };
         let (h, w, values) = row_major(&a);
-        return DepthImage::from_sensor_units(w, h, &values, scale).map_err(to_py);
+        return DepthImage::from_sensor_units(w, h, &values, scale, &DEFAULT_NO_RETURN_UNITS).map_err(to_py);
     }
     if depth_scale.is_some() {
-        return Err(error(format!(
-            "invalid depth_scale: it applies to uint16 depth; this depth is {}",
-            describe(obj)
-        )));
+        return Err(error(format!("invalid depth_scale: it applies to uint16 depth; this depth is {}", describe(obj))));
     }
     let (h, w, values) = if let Ok(a) = obj.extract::<PyReadonlyArray2<'_, f32>>() {
         row_major(&a)
@@ -66,8 +63,7 @@ pub fn depth_image(obj: &Bound<'_, PyAny>, depth_scale: Option<f64>) -> PyResult
 /// An array of float64 (any numeric input, converted by numpy).
 fn float_array<'py>(obj: &Bound<'py, PyAny>, what: &str) -> PyResult<Bound<'py, PyAny>> {
     let np = obj.py().import("numpy")?;
-    np.call_method1("asarray", (obj, "float64"))
-        .map_err(|e| error(format!("invalid {what}: not numbers ({e})")))
+    np.call_method1("asarray", (obj, "float64")).map_err(|e| error(format!("invalid {what}: not numbers ({e})")))
 }
 
 /// Intrinsics of a `width` x `height` image from a 3x3 K or `(fx, fy, cx, cy)`.
@@ -96,14 +92,20 @@ pub fn intrinsics(obj: &Bound<'_, PyAny>, width: usize, height: usize) -> PyResu
 
 /// A rigid 4x4 pose.
 pub fn pose(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Isometry3<f64>> {
+    pose_with_repair(obj, what).map(|(pose, _)| pose)
+}
+
+/// A rigid 4x4 pose, with the sentence reporting its re-orthonormalisation
+/// when its rotation was more than rounding off.
+pub fn pose_with_repair(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Isometry3<f64>, Option<String>)> {
     let a = float_array(obj, what)?;
     let shape: Vec<usize> = a.getattr("shape")?.extract()?;
     if shape != [4, 4] {
         return Err(error(format!("invalid {what}: expected a 4x4 matrix, got shape {shape:?}")));
     }
     let rows: [[f64; 4]; 4] = a.call_method0("tolist")?.extract()?;
-    check_rigid(&rows).map_err(|e| error(format!("invalid {what}: {e}")))?;
-    Ok(isometry_of_rows(&rows))
+    let err = check_rigid(&rows).map_err(|e| error(format!("invalid {what}: {e}")))?;
+    Ok((isometry_of_rows(&rows), reorthonormalised(what, err)))
 }
 
 /// A target mask of `width` x `height` (bool or any integer/float: non-zero = target).
@@ -174,9 +176,7 @@ pub fn color_array<'py>(py: Python<'py>, image: &image::RgbImage) -> Bound<'py, 
 
 /// The 3x3 camera matrix K.
 pub fn k_array<'py>(py: Python<'py>, k: &Intrinsics) -> Bound<'py, PyArray2<f64>> {
-    Array2::from_shape_vec((3, 3), vec![k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0])
-        .expect("3x3")
-        .into_pyarray(py)
+    Array2::from_shape_vec((3, 3), vec![k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0]).expect("3x3").into_pyarray(py)
 }
 
 /// A pose as a 4x4 float64 array.

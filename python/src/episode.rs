@@ -36,8 +36,8 @@ impl EpisodeMaker {
         controller="avplug", experts=vec![], config=None, backends=None, cache_dir=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        env: &str, tier: u32, objects: Option<PathBuf>, seed: u64, all_scenes: bool, occluders: &str,
-        controller: &str, experts: Vec<String>, config: Option<&Bound<'_, PyAny>>, backends: Option<&str>,
+        env: &str, tier: u32, objects: Option<PathBuf>, seed: u64, all_scenes: bool, occluders: &str, controller: &str,
+        experts: Vec<String>, config: Option<&Bound<'_, PyAny>>, backends: Option<&str>,
         cache_dir: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let env = named::<EnvironmentKind>(env)?;
@@ -96,8 +96,7 @@ impl EpisodeMaker {
     #[allow(clippy::type_complexity)]
     fn layout(&self) -> PyResult<(usize, usize, [f64; 2], [f64; 2], f64, Vec<[f64; 2]>)> {
         let environment = avplug::scene::Environment::new(self.env);
-        let workspace =
-            avplug::planner::Workspace::of_environment(&environment, None, None, None).map_err(to_py)?;
+        let workspace = avplug::planner::Workspace::of_environment(&environment, None, None, None).map_err(to_py)?;
         let grid = workspace.bounds.grid(self.setup.planner.grid_step_deg).map_err(to_py)?;
         let k = environment.intrinsics;
         Ok((
@@ -148,7 +147,8 @@ fn action(space: ActionSpace, value: &Bound<'_, PyAny>) -> PyResult<Action> {
     };
     Ok(match space {
         ActionSpace::Grid => {
-            let i: i64 = value.extract().map_err(|_| error(format!("invalid grid action: {value} is not an integer")))?;
+            let i: i64 =
+                value.extract().map_err(|_| error(format!("invalid grid action: {value} is not an integer")))?;
             Action::Grid(usize::try_from(i).map_err(|_| error(format!("invalid grid action: {i} is negative")))?)
         }
         ActionSpace::Sphere => {
@@ -281,11 +281,7 @@ impl PyEpisode {
     /// The grid views' angles, [(polar, azimuth), ...], in grid action order.
     fn grid_angles(&self) -> PyResult<Vec<[f64; 2]>> {
         let episode = self.lock()?;
-        episode
-            .grid_views()
-            .iter()
-            .map(|v| v.angles().map(|a| [a.polar_deg, a.azimuth_deg]).map_err(to_py))
-            .collect()
+        episode.grid_views().iter().map(|v| v.angles().map(|a| [a.polar_deg, a.azimuth_deg]).map_err(to_py)).collect()
     }
 
     /// ((polar min, max), (azimuth min, max)) in degrees, and the sphere radius.

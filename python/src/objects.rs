@@ -62,7 +62,8 @@ fn grasps<'py>(
         other => return Err(error(format!("invalid grasp model: '{other}' is not dexnet or suctionnet"))),
     };
     let cache = self::cache_dir(cache_dir)?;
-    let params = GraspSetParams { count: count.unwrap_or(GraspSetParams::default().count), seed, ..GraspSetParams::default() };
+    let params =
+        GraspSetParams { count: count.unwrap_or(GraspSetParams::default().count), seed, ..GraspSetParams::default() };
     let found = py
         .detach(|| -> avplug::Result<Vec<SuctionGrasp>> {
             let object = load_object(mesh, scale, density, mass)?;

@@ -66,6 +66,13 @@ pub struct Decision {
     planning_ms: f64,
     /// Time in the depth grasp planner, milliseconds.
     grasp_planner_ms: f64,
+    /// Signs of a misconfiguration: dicts of code, message and the fix.
+    warnings: Py<PyAny>,
+    /// What the frame holds against the workspace: returns, beyond range,
+    /// in the worksurface box, the camera's distance from the sphere's centre.
+    diagnostics: Py<PyAny>,
+    /// What reading the frame adjusted (a re-orthonormalised rotation).
+    adjustments: Vec<String>,
     /// The frame's whole record, as one element of `avplug plan --json`'s `records`.
     record: Py<PyAny>,
 }
@@ -104,6 +111,9 @@ impl Decision {
             stages: stages.into_any().unbind(),
             planning_ms: record.planning_ms,
             grasp_planner_ms: record.grasp_planner_ms,
+            warnings: to_python(py, &record.warnings)?.unbind(),
+            diagnostics: to_python(py, &record.diagnostics)?.unbind(),
+            adjustments: record.adjustments.clone(),
             record: to_python(py, record)?.unbind(),
         })
     }
@@ -120,26 +130,28 @@ struct PlannerState {
 pub struct Planner {
     state: Mutex<PlannerState>,
     backends: Py<PyAny>,
-    max_range_m: f64,
 }
 
 #[pymethods]
 impl Planner {
     #[new]
     #[pyo3(signature = (target="lightbulb", *, env="tabletop", radius=None, polar=None, azimuth=None, config=None,
-        backends=None, seed=0, scale=1.0, max_range=None, target_hsv=None, grasp_check=None, cache_dir=None))]
+        backends=None, seed=0, scale=1.0, max_range=None, target_hsv=None, grasp_check=None, cache_dir=None,
+        worksurface="given"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>, target: &str, env: &str, radius: Option<f64>, polar: Option<[f64; 2]>,
         azimuth: Option<[f64; 2]>, config: Option<&Bound<'_, PyAny>>, backends: Option<&str>, seed: u64, scale: f64,
         max_range: Option<f64>, target_hsv: Option<[u8; 4]>, grasp_check: Option<&str>,
-        cache_dir: Option<&Bound<'_, PyAny>>,
+        cache_dir: Option<&Bound<'_, PyAny>>, worksurface: &str,
     ) -> PyResult<Self> {
         let mut setup = FramePlanSetup {
             planner: planner_config(config)?,
             backends: backend_choice(backends)?,
             seed,
             cache_dir: self::cache_dir(cache_dir)?,
+            worksurface: named(worksurface)?,
+            radius_from_camera: radius.is_none(),
             ..FramePlanSetup::default()
         };
         if let Some([h_min, h_max, s_min, v_min]) = target_hsv {
@@ -164,8 +176,7 @@ impl Planner {
             })
             .map_err(to_py)?;
         let backends = to_python(py, planner.backends())?.unbind();
-        let max_range_m = planner.max_range_m();
-        Ok(Planner { state: Mutex::new(PlannerState { planner, last_grasp: None }), backends, max_range_m })
+        Ok(Planner { state: Mutex::new(PlannerState { planner, last_grasp: None }), backends })
     }
 
     /// Takes one RGBD frame and returns what to do next.
@@ -185,7 +196,7 @@ impl Planner {
         let (depth, invalid_depth_pixels) = arrays::depth_image(depth, depth_scale)?;
         let (w, h) = (depth.width, depth.height);
         let intrinsics = arrays::intrinsics(intrinsics, w, h)?;
-        let world_from_camera = arrays::pose(T_world_camera, "T_world_camera")?;
+        let (world_from_camera, repair) = arrays::pose_with_repair(T_world_camera, "T_world_camera")?;
         let mask = mask.filter(|m| !m.is_none()).map(|m| arrays::mask(m, w, h)).transpose()?;
         let color = color.filter(|c| !c.is_none()).map(|c| arrays::color(c, w, h)).transpose()?;
         if mask.is_none() && color.is_none() {
@@ -200,8 +211,10 @@ impl Planner {
             world_from_camera,
             depth,
             invalid_depth_pixels,
+            sentinel_depth_pixels: 0,
             mask,
             color,
+            adjustments: repair.into_iter().collect(),
         };
         let planner = &mut state.planner;
         let record = py.detach(|| planner.observe(recorded, None)).map_err(to_py)?;
@@ -243,8 +256,26 @@ impl Planner {
 
     /// The map's max range, metres: farther returns carve free space only.
     #[getter]
-    fn max_range(&self) -> f64 {
-        self.max_range_m
+    fn max_range(&self) -> PyResult<f64> {
+        Ok(self.state.lock().map_err(|_| error("the planner failed in an earlier call"))?.planner.max_range_m())
+    }
+
+    /// Where the worksurface lies: placement, sphere radius, and with
+    /// worksurface="fit" the fit of the first frame's support plane.
+    #[getter]
+    fn worksurface(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        let state = self.state.lock().map_err(|_| error("the planner failed in an earlier call"))?;
+        Ok(to_python(py, &state.planner.worksurface())?.unbind())
+    }
+
+    /// With worksurface="fit", once a frame was observed: the planner's
+    /// world in the frames' world, 4x4 (decisions are in the planner's
+    /// world; this maps them back). None otherwise.
+    #[getter]
+    #[allow(non_snake_case)]
+    fn T_recording_world(&self, py: Python<'_>) -> PyResult<Option<Py<PyAny>>> {
+        let state = self.state.lock().map_err(|_| error("the planner failed in an earlier call"))?;
+        Ok(state.planner.recording_from_world().map(|t| arrays::pose_array(py, &t).into_any().unbind()))
     }
 }
 

@@ -123,7 +123,12 @@ impl Recording {
     }
 
     fn __repr__(&self) -> String {
-        format!("Recording({:?}, kind={:?}, frames={})", self.path.display().to_string(), self.inner.kind(), self.inner.len())
+        format!(
+            "Recording({:?}, kind={:?}, frames={})",
+            self.path.display().to_string(),
+            self.inner.kind(),
+            self.inner.len()
+        )
     }
 }
 

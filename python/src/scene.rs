@@ -7,8 +7,8 @@ use std::sync::Arc;
 use avplug::experiment::batch::{cell_scene, BatchSpec, SceneSource, Shard};
 use avplug::geometry::{SphericalAngles, View, ViewSphere};
 use avplug::render::color::color_image;
-use avplug::scene::{sample_scene, Environment, EnvironmentKind, ObjectSet, PoseDraw, SamplerOptions, SimScene};
 use avplug::scene::Scene as LibScene;
+use avplug::scene::{sample_scene, Environment, EnvironmentKind, ObjectSet, PoseDraw, SamplerOptions, SimScene};
 use avplug::sim::RolloutSetup;
 use nalgebra::Point3;
 use pyo3::prelude::*;
@@ -71,7 +71,11 @@ fn view_spec(obj: &Bound<'_, PyAny>, radius: f64) -> PyResult<ViewSpec> {
     if let Ok([polar_deg, azimuth_deg]) = obj.extract::<[f64; 2]>() {
         avplug::error::ensure_finite("view angles", &[polar_deg, azimuth_deg]).map_err(to_py)?;
         let sphere = ViewSphere::new(radius).map_err(to_py)?;
-        return Ok(ViewSpec::View(View::on_sphere(&sphere, SphericalAngles { polar_deg, azimuth_deg }, Point3::origin())));
+        return Ok(ViewSpec::View(View::on_sphere(
+            &sphere,
+            SphericalAngles { polar_deg, azimuth_deg },
+            Point3::origin(),
+        )));
     }
     if let Ok([p, f]) = obj.extract::<[[f64; 3]; 2]>() {
         let view = View { position: Point3::from(p), focal_point: Point3::from(f) };

@@ -30,8 +30,23 @@ pub fn look_at(eye: &Point3<f64>, target: &Point3<f64>, up_hint: &Vector3<f64>) 
     Ok(Isometry3::from_parts(Translation3::from(eye.coords), UnitQuaternion::from_rotation_matrix(&rot)))
 }
 
-/// Checks that a row-major 4x4 is a finite rigid transform.
-pub fn check_rigid(m: &[[f64; 4]; 4]) -> Result<()> {
+/// How far a rotation block may be from orthonormal (`max |R^T R - I|`)
+/// and still be taken as a rotation, re-orthonormalised to the nearest one.
+/// Poses printed to six digits or accumulated by a tracker are off by
+/// 1e-6 to 1e-4; beyond 1 % (tf2 refuses quaternions whose squared norm is
+/// that far from 1) the matrix holds a scale or shear, or rows in the
+/// wrong order, and is refused.
+pub const ROTATION_TOLERANCE: f64 = 1e-2;
+
+/// Deviation below which a rotation is taken as orthonormal as written (a
+/// matrix printed to six digits is off by up to a few 1e-6).
+pub const ORTHONORMAL_AS_WRITTEN: f64 = 1e-5;
+
+/// Checks that a row-major 4x4 is a finite rigid transform within
+/// [`ROTATION_TOLERANCE`]; returns its rotation block's deviation from
+/// orthonormal, `max |R^T R - I|` ([`isometry_of_rows`] takes the nearest
+/// rotation).
+pub fn check_rigid(m: &[[f64; 4]; 4]) -> Result<f64> {
     let flat: Vec<f64> = m.iter().flatten().copied().collect();
     crate::error::ensure_finite("transform", &flat)?;
     if m[3] != [0.0, 0.0, 0.0, 1.0] {
@@ -39,18 +54,37 @@ pub fn check_rigid(m: &[[f64; 4]; 4]) -> Result<()> {
     }
     let r = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
     let err = (r.transpose() * r - nalgebra::Matrix3::identity()).abs().max();
-    if err > 1e-6 || r.determinant() < 0.0 {
+    if err > ROTATION_TOLERANCE || r.determinant() <= 0.0 {
         return Err(Error::invalid(
             "transform",
-            format!("rotation part is not a rotation (|R^T R - I| = {err:.2e}, det = {:.3})", r.determinant()),
+            format!(
+                "rotation part is not a rotation (|R^T R - I| = {err:.2e}, det = {:.3}; rotations up to {ROTATION_TOLERANCE:.0e} off are re-orthonormalised)",
+                r.determinant()
+            ),
         ));
     }
-    Ok(())
+    Ok(err)
 }
 
-/// The rigid transform of a checked row-major 4x4.
+/// The sentence that reports a re-orthonormalised rotation of `what`, when
+/// its deviation `err` was more than rounding.
+pub fn reorthonormalised(what: &str, err: f64) -> Option<String> {
+    (err > ORTHONORMAL_AS_WRITTEN).then(|| {
+        format!("{what}'s rotation re-orthonormalised (|R^T R - I| = {err:.2e}, within {ROTATION_TOLERANCE:.0e})")
+    })
+}
+
+/// The rigid transform of a checked row-major 4x4 ([`check_rigid`]): its
+/// rotation block's nearest rotation.
 pub fn isometry_of_rows(m: &[[f64; 4]; 4]) -> nalgebra::Isometry3<f64> {
-    let r = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
+    let mut r = nalgebra::Matrix3::from_fn(|i, j| m[i][j]);
+    if (r.transpose() * r - nalgebra::Matrix3::identity()).abs().max() > ORTHONORMAL_AS_WRITTEN {
+        // The nearest rotation (polar decomposition): U V^T of the SVD.
+        let svd = r.svd(true, true);
+        if let (Some(u), Some(v_t)) = (svd.u, svd.v_t) {
+            r = u * v_t;
+        }
+    }
     // Shepperd's closed form, exact for any angle; the iterative
     // `from_matrix` starts from the identity and stalls near half turns
     // (an upside-down object came back tilted by a milliradian). The guess

@@ -19,7 +19,7 @@ use crate::geometry::{Polygon, View};
 use crate::grasp::SuctionGrasp;
 use crate::map::{Occupancy, OccupancyMap};
 use crate::planner::candidates::{candidate_views, choose, outward_directions, ApproachScorer, CandidateView};
-use crate::planner::grasps::{ClearanceCheck, GraspBook};
+use crate::planner::grasps::{ClearanceCheck, GraspBook, GraspDrops};
 use crate::planner::location::{estimate_location, Footprint};
 use crate::planner::points::ObservedPoints;
 use crate::planner::policy::{Decision, Policy, Reasons, StepPlan, Stopwatch};
@@ -194,6 +194,11 @@ impl Policy for Avplug {
         let choice = watch.time("grasp_check", || self.book.first_clear_from(view, self.config.psi_deg, &check))?;
         reasons.grasps_known = self.book.len();
         reasons.grasps_colliding = choice.colliding;
+        reasons.grasp_drops = GraspDrops {
+            below_threshold: grasps.iter().filter(|g| g.quality < self.config.quality_threshold).count(),
+            failed: self.book.failed_known(),
+            ..choice.drops
+        };
         if let Some((grasp, aligned)) = choice.chosen {
             reasons.branch = "grasp".into();
             if self.insight.is_some() {
@@ -310,7 +315,13 @@ impl Policy for Avplug {
                 Decision::Move { view: c.view }
             }
             None => {
-                reasons.note = format!("no unvisited clear view among {} candidates", candidates.len());
+                let drops = reasons.grasp_drops.phrases();
+                reasons.note = format!(
+                    "no unvisited clear view among {} candidates; no clear grasp among {} known{}",
+                    candidates.len(),
+                    reasons.grasps_known,
+                    if drops.is_empty() { String::new() } else { format!(" ({})", drops.join(", ")) }
+                );
                 Decision::Fail
             }
         };

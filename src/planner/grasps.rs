@@ -64,14 +64,59 @@ pub struct GraspBook {
 }
 
 /// The outcome of one evaluation pass over the book.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct GraspChoice {
     /// The first clear grasp and the view aligned with it.
     pub chosen: Option<(SuctionGrasp, View)>,
     /// Grasps the map declared colliding.
     pub colliding: usize,
-    /// Grasps whose aligned view lies outside the view bounds.
+    /// Grasps whose aligned view lies outside the view bounds, off the
+    /// view sphere, or too close to the contact.
     pub unreachable: usize,
+    /// Why each grasp tried was dropped.
+    pub drops: GraspDrops,
+}
+
+/// Why the grasps a planning call considered were not attempted, one count
+/// per reason.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct GraspDrops {
+    /// The planner G's grasps on this observation below the quality threshold.
+    pub below_threshold: usize,
+    /// Known grasps already attempted and failed.
+    pub failed: usize,
+    /// The approach line leaves the contact without meeting the view sphere
+    /// (the contact lies outside it).
+    pub off_sphere: usize,
+    /// The tool's start on the sphere lies outside the allowed views.
+    pub outside_bounds: usize,
+    /// The sphere is within the contact clearance of the contact.
+    pub too_close: usize,
+    /// The approach is blocked (map or observed points).
+    pub colliding: usize,
+}
+
+impl GraspDrops {
+    /// All grasps dropped.
+    pub fn total(&self) -> usize {
+        self.below_threshold + self.failed + self.off_sphere + self.outside_bounds + self.too_close + self.colliding
+    }
+
+    /// The non-zero counts as `N reason` phrases.
+    pub fn phrases(&self) -> Vec<String> {
+        [
+            (self.below_threshold, "below the quality threshold"),
+            (self.failed, "failed before"),
+            (self.off_sphere, "off the view sphere"),
+            (self.outside_bounds, "outside the view bounds"),
+            (self.too_close, "too close to the sphere"),
+            (self.colliding, "colliding"),
+        ]
+        .into_iter()
+        .filter(|(n, _)| *n > 0)
+        .map(|(n, what)| format!("{n} {what}"))
+        .collect()
+    }
 }
 
 /// Two grasps closer than this (metres, and radians between approaches) are the same.
@@ -107,6 +152,11 @@ impl GraspBook {
     /// Grasps known and not failed.
     pub fn open(&self) -> impl Iterator<Item = &SuctionGrasp> {
         self.known.iter().filter(|g| !self.failed.iter().any(|f| same(f, g)))
+    }
+
+    /// Known grasps that failed when attempted.
+    pub fn failed_known(&self) -> usize {
+        self.known.iter().filter(|g| self.failed.iter().any(|f| same(f, g))).count()
     }
 
     /// Number of grasps known and not failed.
@@ -206,19 +256,27 @@ impl<'a> ClearanceCheck<'a> {
     fn first_clear_of<'g>(&self, grasps: impl Iterator<Item = &'g SuctionGrasp>) -> Result<GraspChoice> {
         let (sphere, bounds, clearance, tool_radius, ring) =
             (self.sphere, self.bounds, self.clearance, self.tool_radius, self.ring);
-        let mut choice = GraspChoice { chosen: None, colliding: 0, unreachable: 0 };
+        let mut choice = GraspChoice::default();
         for g in grasps {
             let out = -g.approach.normalize();
             let Some((exit, range)) = sphere.exit_point(&g.contact, &out) else {
                 choice.unreachable += 1;
+                choice.drops.off_sphere += 1;
                 continue;
             };
-            if !bounds.contains(SphericalAngles::of(&exit.coords)?) || range <= clearance {
+            if !bounds.contains(SphericalAngles::of(&exit.coords)?) {
                 choice.unreachable += 1;
+                choice.drops.outside_bounds += 1;
+                continue;
+            }
+            if range <= clearance {
+                choice.unreachable += 1;
+                choice.drops.too_close += 1;
                 continue;
             }
             let Ok(view) = View::looking_along(exit, g.approach) else {
                 choice.unreachable += 1;
+                choice.drops.outside_bounds += 1;
                 continue;
             };
             let clear_in_map = match self.map {
@@ -255,6 +313,7 @@ impl<'a> ClearanceCheck<'a> {
                 return Ok(choice);
             }
             choice.colliding += 1;
+            choice.drops.colliding += 1;
         }
         Ok(choice)
     }

@@ -24,6 +24,7 @@ use nalgebra::Point3;
 use crate::geometry::View;
 use crate::geometry::{SphericalAngles, ViewBounds, ViewSphere};
 use crate::map::{MapFactory, OccupancyMap};
+use crate::planner::grasps::GraspDrops;
 use crate::planner::workspace::{MapInsert, Workspace};
 use crate::sensor::Frame;
 use crate::{Error, Result};
@@ -299,10 +300,15 @@ impl crate::planner::Policy for GridSearch {
             )?;
             watch.time("grasp_check", || self.book.first_clear(&check))?
         } else {
-            crate::planner::grasps::GraspChoice { chosen: None, colliding: 0, unreachable: 0 }
+            crate::planner::grasps::GraspChoice::default()
         };
         reasons.grasps_known = self.book.len();
         reasons.grasps_colliding = choice.colliding;
+        reasons.grasp_drops = GraspDrops {
+            below_threshold: executable.iter().filter(|g| g.quality < self.config.quality_threshold).count(),
+            failed: self.book.failed_known(),
+            ..choice.drops
+        };
         if let Some((grasp, view)) = choice.chosen {
             reasons.branch = "grasp".into();
             reasons.chosen_score = Some(grasp.quality);

@@ -9,6 +9,7 @@ pub mod grasps;
 pub mod gridsearch;
 pub mod insight;
 pub mod location;
+pub mod placement;
 pub mod points;
 pub mod policy;
 pub mod recorded;
@@ -25,6 +26,7 @@ pub use grasps::GraspCheck;
 pub use gridsearch::{GridSearch, GridSearchMap, GridSweep};
 pub use insight::StepInsight;
 pub use location::{estimate_location, Footprint, LocationDistribution};
+pub use placement::{fit_worksurface, WorksurfaceFit, WorksurfacePlacement};
 pub use points::ObservedPoints;
 pub use policy::{Decision, Policy, Reasons, StageTime, StepPlan, Stopwatch};
 pub use rollout::{

@@ -49,6 +49,9 @@ pub struct Reasons {
     pub grasps_known: usize,
     /// Of those, how many the map declared colliding.
     pub grasps_colliding: usize,
+    /// Why the grasps considered were not attempted, per reason.
+    #[serde(default)]
+    pub grasp_drops: crate::planner::grasps::GraspDrops,
     /// Feasible target-location cells (hidden branch).
     pub feasible_cells: usize,
     /// Candidate locations cast from.

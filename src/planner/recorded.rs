@@ -11,7 +11,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use nalgebra::{Point3, Vector3};
+use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::backends::{BackendChoice, BackendNames};
@@ -19,12 +19,13 @@ use crate::geometry::View;
 use crate::grasp::{
     default_cache_dir, plan_depth_grasps, DepthPlannerParams, GraspSetParams, SuctionCup, SuctionGrasp,
 };
+use crate::planner::placement::{fit_worksurface, PlaneFitParams, WorksurfaceFit, WorksurfacePlacement};
 use crate::planner::{Avplug, Decision, PlannerConfig, Policy, Scoring, StepPlan, TargetKnowledge, Workspace};
-use crate::planner::{PlanningCall, StepSink};
+use crate::planner::{PlanningCall, StepSink, TargetPrior};
 use crate::scene::file::ObjectSource;
 use crate::scene::PlaceableObject;
 use crate::sensor::color::HsvDetector;
-use crate::sensor::frames::{read_recorded_frame, FrameSelection, MaskSource, RecordedFrame};
+use crate::sensor::frames::{read_recorded_frame_with, FrameSelection, MaskSource, ReadOptions, RecordedFrame};
 #[cfg(feature = "rosbag")]
 use crate::sensor::rosbag::{open_bag, BagOptions, RosBag};
 use crate::sensor::tum::{is_tum_sequence, open_tum, PinholeParams, TumAssociation, TumOptions, TumSequence};
@@ -51,6 +52,17 @@ pub struct FramePlanSetup {
     pub seed: u64,
     /// The target detector for frames without a recorded mask.
     pub detector: HsvDetector,
+    /// Where the worksurface lies in the recording.
+    #[serde(default)]
+    pub worksurface: WorksurfacePlacement,
+    /// With [`WorksurfacePlacement::Fit`]: whether the view sphere's radius
+    /// becomes the first camera's distance from the fitted centre (when no
+    /// radius was given).
+    #[serde(default)]
+    pub radius_from_camera: bool,
+    /// How the support plane is fitted.
+    #[serde(default)]
+    pub plane_fit: PlaneFitParams,
 }
 
 impl Default for FramePlanSetup {
@@ -64,6 +76,9 @@ impl Default for FramePlanSetup {
             backends: BackendChoice::default(),
             seed: 0,
             detector: HsvDetector::default(),
+            worksurface: WorksurfacePlacement::Given,
+            radius_from_camera: false,
+            plane_fit: PlaneFitParams::default(),
         }
     }
 }
@@ -85,8 +100,17 @@ pub struct FrameRecord {
     pub stamp: Option<f64>,
     /// The camera state the frame was taken from.
     pub view: View,
-    /// Pixels without valid depth (NaN, +-inf, <= 0, or 0 in a depth PNG).
+    /// Pixels without valid depth (NaN, +-inf, <= 0, or 0 and the
+    /// no-return sentinels in 16-bit depth).
     pub invalid_depth_pixels: usize,
+    /// What reading did to make the frame usable, one sentence each.
+    #[serde(default)]
+    pub adjustments: Vec<String>,
+    /// What the frame holds against the workspace.
+    pub diagnostics: FrameDiagnostics,
+    /// Signs of a misconfiguration, each with the option that fixes it.
+    #[serde(default)]
+    pub warnings: Vec<FrameWarning>,
     /// Pixels of the target mask.
     pub target_pixels: usize,
     /// Where the target mask came from: `mask` (recorded) or `hsv` (detected).
@@ -101,6 +125,202 @@ pub struct FrameRecord {
     pub planning_ms: f64,
     /// The policy's decision, stage timings and reasons for this frame.
     pub plan: StepPlan,
+}
+
+/// What a frame holds against the workspace: the numbers behind an outcome
+/// that would otherwise be silent.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FrameDiagnostics {
+    /// Pixels with a depth return.
+    pub returns: usize,
+    /// Pixels holding a 16-bit no-return sentinel (counted as no return).
+    pub sentinel_pixels: usize,
+    /// Returns farther from the camera than the map's max range (they carve
+    /// free space only).
+    pub beyond_range: usize,
+    /// Median distance of the returns from the camera, metres.
+    pub median_range_m: Option<f64>,
+    /// Returns within range inside the worksurface box (the worksurface's
+    /// footprint up to the workspace height).
+    pub in_worksurface_box: usize,
+    /// The camera's distance from the view sphere's centre, metres.
+    pub camera_distance_m: f64,
+    /// The view sphere's radius, metres.
+    pub sphere_radius_m: f64,
+    /// Whether the camera's direction from the centre lies within the
+    /// allowed views.
+    pub camera_within_bounds: bool,
+}
+
+/// A sign that a frame or its setup is misconfigured.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FrameWarning {
+    /// Short name: `beyond_range`, `camera_off_sphere`,
+    /// `worksurface_box_nearly_empty`, `camera_outside_bounds`,
+    /// `depth_mostly_missing`.
+    pub code: String,
+    /// What was seen, in a sentence.
+    pub message: String,
+    /// The option or setting that fixes it.
+    pub fix: String,
+}
+
+/// Returns beyond range, of all returns, from which [`FrameWarning`]
+/// `beyond_range` is raised.
+pub const BEYOND_RANGE_WARNING: f64 = 0.5;
+/// Returns within range in the worksurface box, of all returns within
+/// range, below which `worksurface_box_nearly_empty` is raised.
+pub const BOX_EMPTY_WARNING: f64 = 0.1;
+/// Relative difference of the camera's distance from the sphere's radius
+/// beyond which `camera_off_sphere` is raised.
+pub const OFF_SPHERE_WARNING: f64 = 0.25;
+/// Pixels with a return, of all pixels, below which
+/// `depth_mostly_missing` is raised.
+pub const MISSING_DEPTH_WARNING: f64 = 0.1;
+
+/// The diagnostics of `observation` (planner world) against `workspace`
+/// with the map's `max_range_m` and box height `workspace_height`.
+pub fn diagnose(
+    observation: &Frame, sentinel_pixels: usize, workspace: &Workspace, max_range_m: f64, workspace_height: f64,
+) -> FrameDiagnostics {
+    let (w, h) = (observation.depth.width, observation.depth.height);
+    let [hx, hy] = workspace.half_size;
+    let mut ranges = Vec::new();
+    let (mut beyond_range, mut in_box) = (0, 0);
+    for y in 0..h {
+        for x in 0..w {
+            let d = observation.depth.depth[y * w + x];
+            if d == crate::sensor::DepthImage::NO_RETURN {
+                continue;
+            }
+            let p = Point3::from(observation.intrinsics.pixel_ray(x as f64, y as f64) * f64::from(d));
+            let range = p.coords.norm();
+            ranges.push(range);
+            if range > max_range_m {
+                beyond_range += 1;
+                continue;
+            }
+            let q = observation.world_from_camera * p;
+            if q.x.abs() <= hx && q.y.abs() <= hy && q.z >= -0.01 && q.z <= workspace_height {
+                in_box += 1;
+            }
+        }
+    }
+    let median_range_m = if ranges.is_empty() {
+        None
+    } else {
+        let mid = ranges.len() / 2;
+        Some(*ranges.select_nth_unstable_by(mid, f64::total_cmp).1)
+    };
+    let camera = observation.world_from_camera.translation.vector;
+    let camera_within_bounds =
+        crate::geometry::SphericalAngles::of(&camera).map(|a| workspace.bounds.contains(a)).unwrap_or(false);
+    FrameDiagnostics {
+        returns: ranges.len(),
+        sentinel_pixels,
+        beyond_range,
+        median_range_m,
+        in_worksurface_box: in_box,
+        camera_distance_m: camera.norm(),
+        sphere_radius_m: workspace.sphere.radius,
+        camera_within_bounds,
+    }
+}
+
+/// The warnings `d` raises for a frame of `pixels` pixels in `workspace`
+/// (the map's max range `max_range_m`).
+pub fn warnings_of(d: &FrameDiagnostics, pixels: usize, workspace: &Workspace, max_range_m: f64) -> Vec<FrameWarning> {
+    let mut out = Vec::new();
+    let warn = |code: &str, message: String, fix: String| FrameWarning { code: code.into(), message, fix };
+    let pct = |n: usize, of: usize| 100.0 * n as f64 / of.max(1) as f64;
+    if pixels > 0 && (d.returns as f64) < MISSING_DEPTH_WARNING * pixels as f64 {
+        out.push(warn(
+            "depth_mostly_missing",
+            format!("only {} of {pixels} pixels ({:.1} %) have a depth return", d.returns, pct(d.returns, pixels)),
+            "check the depth's units (depth_scale in camera.json) and the no-return values (--depth-no-return)".into(),
+        ));
+    }
+    if d.returns > 0 && d.beyond_range as f64 > BEYOND_RANGE_WARNING * d.returns as f64 {
+        let median = d.median_range_m.unwrap_or(0.0);
+        out.push(warn(
+            "beyond_range",
+            format!(
+                "{:.0} % of the returns lie beyond the map's {max_range_m:.2} m max range (median return {median:.2} m), so they mark nothing occupied",
+                pct(d.beyond_range, d.returns)
+            ),
+            format!("--max-range {:.1} (or max_range in --config), or bring the camera closer", (median * 1.5).max(max_range_m)),
+        ));
+    }
+    let within = d.returns - d.beyond_range;
+    if within > 0 && (d.in_worksurface_box as f64) < BOX_EMPTY_WARNING * within as f64 {
+        out.push(warn(
+            "worksurface_box_nearly_empty",
+            format!(
+                "only {} of the {within} returns within range ({:.1} %) lie in the worksurface box ({:.2} x {:.2} m centred on the world origin)",
+                d.in_worksurface_box,
+                pct(d.in_worksurface_box, within),
+                2.0 * workspace.half_size[0],
+                2.0 * workspace.half_size[1]
+            ),
+            "--worksurface fit (place it from the data), or poses whose world origin is the worksurface centre with z up (--world-frame for a bag, T_world_groundtruth for TUM), or --env with a larger worksurface".into(),
+        ));
+    }
+    let radius = d.sphere_radius_m;
+    if (d.camera_distance_m - radius).abs() > OFF_SPHERE_WARNING * radius {
+        out.push(warn(
+            "camera_off_sphere",
+            format!(
+                "the camera is {:.2} m from the view sphere's centre (the world origin), whose radius is {radius:.2} m",
+                d.camera_distance_m
+            ),
+            format!(
+                "--radius {:.2} if the worksurface centre is right, else --worksurface fit or poses centred on the worksurface",
+                d.camera_distance_m
+            ),
+        ));
+    }
+    if !d.camera_within_bounds {
+        let b = &workspace.bounds;
+        out.push(warn(
+            "camera_outside_bounds",
+            format!(
+                "the camera lies outside the allowed views (polar {:.0} to {:.0} deg, azimuth {:.0} to {:.0} deg); AVPLUG moves only within them",
+                b.polar_deg[0], b.polar_deg[1], b.azimuth_deg[0], b.azimuth_deg[1]
+            ),
+            "--polar MIN,MAX and --azimuth MIN,MAX (or --env) for the views the robot reaches".into(),
+        ));
+    }
+    out
+}
+
+/// `decision` (planner world) in the frame `frame_from_world` maps to.
+pub fn decision_in(frame_from_world: &Isometry3<f64>, decision: &Decision) -> Decision {
+    let view =
+        |v: &View| View { position: frame_from_world * v.position, focal_point: frame_from_world * v.focal_point };
+    match decision {
+        Decision::Move { view: v } => Decision::Move { view: view(v) },
+        Decision::Grasp { grasp, view: v } => Decision::Grasp {
+            grasp: SuctionGrasp {
+                contact: frame_from_world * grasp.contact,
+                approach: frame_from_world * grasp.approach,
+                quality: grasp.quality,
+            },
+            view: view(v),
+        },
+        Decision::Fail => Decision::Fail,
+    }
+}
+
+/// Where the worksurface was placed in a recording.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WorksurfaceReport {
+    /// `given` (the recording's world frame) or `fit`.
+    pub placement: WorksurfacePlacement,
+    /// The view sphere's radius used, metres.
+    pub sphere_radius_m: f64,
+    /// The fit, with `fit`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit: Option<WorksurfaceFit>,
 }
 
 /// The plan over a whole capture.
@@ -118,10 +338,15 @@ pub struct FramesPlan {
     /// For a ROS 2 bag: the topics and world frame read.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub topics: Option<BagTopics>,
+    /// Where the worksurface lies in the recording.
+    pub worksurface: WorksurfaceReport,
     /// One record per frame, in capture order.
     pub records: Vec<FrameRecord>,
-    /// The decision for the last frame: what to do next.
+    /// The decision for the last frame: what to do next (planner world).
     pub decision: Decision,
+    /// With a fitted worksurface: the decision in the recording's frame.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub decision_in_recording_frame: Option<Decision>,
 }
 
 /// The frame folders of `dir` in capture order (sorted by name); files and
@@ -180,8 +405,8 @@ pub fn depth_grasps(observation: &Frame, setup: &FramePlanSetup) -> Result<Vec<S
 /// A capture to plan on, read one frame at a time.
 #[derive(Debug, Clone)]
 pub enum Recording {
-    /// Frame folders in capture order.
-    Folders(Vec<PathBuf>),
+    /// Frame folders in capture order, and how their depth is read.
+    Folders(Vec<PathBuf>, ReadOptions),
     /// A TUM RGB-D sequence.
     Tum(TumSequence),
     /// A ROS 2 bag (the `rosbag` feature).
@@ -204,6 +429,10 @@ pub struct RecordingOptions {
     pub color_topic: Option<String>,
     /// The tf frame of the planner's world in a bag.
     pub world_frame: Option<String>,
+    /// A TUM sequence's camera trajectory instead of its `groundtruth.txt`.
+    pub trajectory: Option<PathBuf>,
+    /// How depth is read (the 16-bit no-return values).
+    pub read: ReadOptions,
 }
 
 impl Recording {
@@ -233,17 +462,23 @@ impl Recording {
             return Err(Error::bad_file(path, "does not exist or is not a folder"));
         }
         if is_tum_sequence(path) {
-            let tum = TumOptions { intrinsics: options.intrinsics, selection: options.selection };
+            let tum = TumOptions {
+                intrinsics: options.intrinsics,
+                selection: options.selection,
+                trajectory: options.trajectory.clone(),
+                read: options.read.clone(),
+            };
             return Ok(Recording::Tum(open_tum(path, &tum)?));
         }
         let frames = list_frames(path)?;
-        Ok(Recording::Folders(options.selection.select(frames).map_err(|e| Error::bad_file(path, e.to_string()))?))
+        let frames = options.selection.select(frames).map_err(|e| Error::bad_file(path, e.to_string()))?;
+        Ok(Recording::Folders(frames, options.read.clone()))
     }
 
     /// The kind's name in reports.
     pub fn kind(&self) -> &'static str {
         match self {
-            Recording::Folders(_) => "frames",
+            Recording::Folders(..) => "frames",
             Recording::Tum(_) => "tum",
             #[cfg(feature = "rosbag")]
             Recording::Bag(_) => "rosbag",
@@ -253,7 +488,7 @@ impl Recording {
     /// Frames in the recording.
     pub fn len(&self) -> usize {
         match self {
-            Recording::Folders(f) => f.len(),
+            Recording::Folders(f, _) => f.len(),
             Recording::Tum(t) => t.frames.len(),
             #[cfg(feature = "rosbag")]
             Recording::Bag(b) => b.frames.len(),
@@ -268,7 +503,7 @@ impl Recording {
     /// Reads frame `k` (capture order).
     pub fn read(&self, k: usize) -> Result<RecordedFrame> {
         match self {
-            Recording::Folders(f) => read_recorded_frame(&f[k]),
+            Recording::Folders(f, read) => read_recorded_frame_with(&f[k], read),
             Recording::Tum(t) => t.read(&t.frames[k]),
             #[cfg(feature = "rosbag")]
             Recording::Bag(b) => b.read(&b.frames[k]),
@@ -288,19 +523,30 @@ pub fn max_range(setup: &FramePlanSetup, workspace: &Workspace) -> f64 {
 pub fn plan_frames(
     frames: &[PathBuf], target: &TargetKnowledge, workspace: Workspace, setup: &FramePlanSetup,
 ) -> Result<FramesPlan> {
-    plan_recording(&Recording::Folders(frames.to_vec()), target, workspace, setup, None)
+    plan_recording(&Recording::Folders(frames.to_vec(), ReadOptions::default()), target, workspace, setup, None)
 }
 
 /// An AVPLUG policy that takes frames one at a time, as a robot's camera
 /// gives them, keeping its map between calls: what [`plan_recording`] runs
 /// over a recording, and what a robot loop runs in-process.
+///
+/// With [`WorksurfacePlacement::Fit`] the worksurface is fitted to the
+/// first frame and every frame's pose is taken into its frame; the policy
+/// starts then, on the fitted sphere.
 pub struct FramePlanner {
-    policy: Avplug,
+    policy: Option<Avplug>,
+    /// The policy's inputs until the first frame starts it (a fitted worksurface).
+    pending: Option<(TargetPrior, crate::backends::Backends)>,
     setup: FramePlanSetup,
+    workspace: Workspace,
     names: BackendNames,
     morphology: std::sync::Arc<dyn crate::geometry::ContourTracer>,
     max_range_m: f64,
     frames: usize,
+    inspect: bool,
+    /// `T_world_recording`: the planner's world from the recording's frame.
+    world_from_recording: Isometry3<f64>,
+    fit: Option<WorksurfaceFit>,
 }
 
 impl FramePlanner {
@@ -311,11 +557,52 @@ impl FramePlanner {
         let names = BackendNames { ray_caster: None, ..backends.names(setup.planner.location_sums) };
         let morphology = backends.contours.clone();
         let max_range_m = max_range(setup, &workspace);
-        let planner = PlannerConfig { max_range: Some(max_range_m), ..setup.planner.clone() };
-        planner.validate()?;
-        let policy =
-            Avplug::new(planner, workspace, target.prior.clone(), backends, Scoring::ExpectedQuality, setup.seed)?;
-        Ok(FramePlanner { policy, setup: setup.clone(), names, morphology, max_range_m, frames: 0 })
+        PlannerConfig { max_range: Some(max_range_m), ..setup.planner.clone() }.validate()?;
+        let mut planner = FramePlanner {
+            policy: None,
+            pending: Some((target.prior.clone(), backends)),
+            setup: setup.clone(),
+            workspace,
+            names,
+            morphology,
+            max_range_m,
+            frames: 0,
+            inspect: false,
+            world_from_recording: Isometry3::identity(),
+            fit: None,
+        };
+        if setup.worksurface == WorksurfacePlacement::Given {
+            planner.start_policy()?;
+        }
+        Ok(planner)
+    }
+
+    fn start_policy(&mut self) -> Result<()> {
+        if let Some((prior, backends)) = self.pending.take() {
+            let planner = PlannerConfig { max_range: Some(self.max_range_m), ..self.setup.planner.clone() };
+            let mut policy =
+                Avplug::new(planner, self.workspace, prior, backends, Scoring::ExpectedQuality, self.setup.seed)?;
+            policy.set_inspection(self.inspect);
+            self.policy = Some(policy);
+        }
+        Ok(())
+    }
+
+    /// Fits the worksurface to the first frame (recording frame) and takes
+    /// the sphere's radius from the camera when the setup says so.
+    fn place_worksurface(&mut self, first: &Frame) -> Result<()> {
+        let fit = fit_worksurface(first, &self.setup.plane_fit, self.setup.seed)?;
+        self.world_from_recording = fit.recording_from_world().inverse();
+        if self.setup.radius_from_camera {
+            let [hx, hy] = self.workspace.half_size;
+            // The sphere must clear the worksurface's corners.
+            if fit.camera_distance_m > (hx * hx + hy * hy).sqrt() {
+                self.workspace.sphere = crate::geometry::ViewSphere::new(fit.camera_distance_m)?;
+                self.max_range_m = max_range(&self.setup, &self.workspace);
+            }
+        }
+        self.fit = Some(fit);
+        Ok(())
     }
 
     /// Which implementation runs each component.
@@ -333,14 +620,36 @@ impl FramePlanner {
         self.frames
     }
 
-    /// The policy (its map, its inspection).
-    pub fn policy(&self) -> &Avplug {
-        &self.policy
+    /// The workspace planned in (a fitted worksurface's sphere once placed).
+    pub fn workspace(&self) -> &Workspace {
+        &self.workspace
+    }
+
+    /// Where the worksurface lies in the recording.
+    pub fn worksurface(&self) -> WorksurfaceReport {
+        WorksurfaceReport {
+            placement: self.setup.worksurface,
+            sphere_radius_m: self.workspace.sphere.radius,
+            fit: self.fit.clone(),
+        }
+    }
+
+    /// `T_recording_world` when the worksurface was fitted.
+    pub fn recording_from_world(&self) -> Option<Isometry3<f64>> {
+        self.fit.as_ref().map(WorksurfaceFit::recording_from_world)
+    }
+
+    /// The policy (its map, its inspection), once started.
+    pub fn policy(&self) -> Option<&Avplug> {
+        self.policy.as_ref()
     }
 
     /// Turns the policy's inspection on or off ([`Policy::set_inspection`]).
     pub fn set_inspection(&mut self, on: bool) {
-        self.policy.set_inspection(on);
+        self.inspect = on;
+        if let Some(policy) = self.policy.as_mut() {
+            policy.set_inspection(on);
+        }
     }
 
     /// Takes in `recorded`: settles its target mask (recorded, else the
@@ -352,18 +661,36 @@ impl FramePlanner {
             e @ (Error::BadFile { .. } | Error::Io { .. }) => e,
             other => Error::bad_file(source, other.to_string()),
         };
-        let (source, stamp, invalid_depth_pixels) =
-            (recorded.source.clone(), recorded.stamp, recorded.invalid_depth_pixels);
+        let (source, stamp, invalid_depth_pixels, sentinel_pixels) =
+            (recorded.source.clone(), recorded.stamp, recorded.invalid_depth_pixels, recorded.sentinel_depth_pixels);
+        let adjustments = recorded.adjustments.clone();
         let color = recorded.color.clone();
-        let (observation, mask_source) = recorded.into_frame(&self.setup.detector, self.morphology.as_ref())?;
+        let (mut observation, mask_source) = recorded.into_frame(&self.setup.detector, self.morphology.as_ref())?;
+        if self.pending.is_some() {
+            if self.setup.worksurface == WorksurfacePlacement::Fit {
+                self.place_worksurface(&observation).map_err(|e| in_frame(&source, e))?;
+            }
+            self.start_policy()?;
+        }
+        observation.world_from_camera = self.world_from_recording * observation.world_from_camera;
+        let diagnostics = diagnose(
+            &observation,
+            sentinel_pixels,
+            &self.workspace,
+            self.max_range_m,
+            self.setup.planner.workspace_height,
+        );
+        let pixels = observation.depth.width * observation.depth.height;
+        let warnings = warnings_of(&diagnostics, pixels, &self.workspace, self.max_range_m);
         let position = Point3::from(observation.world_from_camera.translation.vector);
         let axis = observation.world_from_camera.rotation * Vector3::z();
         let view = view_of_camera(position, axis).map_err(|e| in_frame(&source, e))?;
         let t = Instant::now();
         let grasps = depth_grasps(&observation, &self.setup).map_err(|e| in_frame(&source, e))?;
         let grasp_planner_ms = t.elapsed().as_secs_f64() * 1e3;
+        let policy = self.policy.as_mut().ok_or_else(|| Error::invalid("frame planner", "the policy did not start"))?;
         let t = Instant::now();
-        let plan = self.policy.plan(&view, &observation, &grasps, true).map_err(|e| in_frame(&source, e))?;
+        let plan = policy.plan(&view, &observation, &grasps, true).map_err(|e| in_frame(&source, e))?;
         let planning_ms = t.elapsed().as_secs_f64() * 1e3;
         let k = self.frames;
         self.frames += 1;
@@ -378,7 +705,7 @@ impl FramePlanner {
                 decision: &plan.decision,
                 reasons: &plan.reasons,
                 planning_ms,
-                policy: &self.policy,
+                policy,
             })?;
         }
         Ok(FrameRecord {
@@ -386,6 +713,9 @@ impl FramePlanner {
             stamp,
             view,
             invalid_depth_pixels,
+            adjustments,
+            diagnostics,
+            warnings,
             target_pixels: observation.target_mask.iter().filter(|&&m| m).count(),
             mask_source,
             grasps_found: grasps.len(),
@@ -399,14 +729,16 @@ impl FramePlanner {
     /// The grasp the last decision proposed failed when attempted: it is
     /// not proposed again.
     pub fn grasp_failed(&mut self, grasp: &SuctionGrasp) {
-        self.policy.grasp_failed(grasp);
+        if let Some(policy) = self.policy.as_mut() {
+            policy.grasp_failed(grasp);
+        }
     }
 
     /// Writes the map as an OctoMap `.bt` file.
     pub fn export_map(&self, path: &Path) -> Result<()> {
-        match self.policy.map() {
+        match self.policy.as_ref().and_then(|p| p.map()) {
             Some(map) => map.write_bt_file(path),
-            None => Err(Error::invalid("map export", "the policy keeps no map")),
+            None => Err(Error::invalid("map export", "the policy keeps no map yet (no frame observed)")),
         }
     }
 }
@@ -429,6 +761,7 @@ pub fn plan_recording(
         records.push(planner.observe(recording.read(k)?, sink.as_deref_mut().map(|s| s as &mut dyn StepSink))?);
     }
     let decision = records.last().map(|r| r.plan.decision).unwrap_or(Decision::Fail);
+    let decision_in_recording_frame = planner.recording_from_world().map(|t| decision_in(&t, &decision));
     let association = match recording {
         Recording::Tum(t) => Some(t.association),
         _ => None,
@@ -444,8 +777,10 @@ pub fn plan_recording(
         max_range_m: planner.max_range_m(),
         association,
         topics,
+        worksurface: planner.worksurface(),
         records,
         decision,
+        decision_in_recording_frame,
     })
 }
 

@@ -2,28 +2,35 @@
 //! `avplug render`.
 //!
 //! - `depth.png`: 16-bit greyscale in sensor units, `depth_scale` of them a
-//!   metre (camera.json; default 1000, millimetres), 0 = no return; or
-//!   `depth.npy`: float32 or float64 (either byte order, C order, shape
-//!   `(height, width)`), metres, with NaN, +-inf and values <= 0 no returns;
-//!   written as little-endian float32. When both exist `depth.npy` is read
-//!   (it is exact).
+//!   metre (camera.json; default 1000, millimetres), 0 and the sentinels of
+//!   [`ReadOptions::no_return_units`] (default 65535) = no return; or
+//!   `depth.npy`: float32 or float64 metres (NaN, +-inf and values <= 0 no
+//!   returns) or uint16 sensor units as in `depth.png`, either byte order, C
+//!   order, shape `(height, width)` or `(height, width, 1)`; written as
+//!   little-endian float32. When both exist `depth.npy` is read (it is exact).
 //! - `mask.png` (optional): 8- or 16-bit greyscale, non-zero = target.
-//! - `color.png` (optional): 8-bit RGB, the depth's size. Without `mask.png`
-//!   the planner finds the target in it with the HSV detector.
-//! - `camera.json`: `{"width", "height", "fx", "fy", "cx", "cy",
-//!   "T_world_camera", "depth_scale"}`, `T_world_camera` a 4x4 row-major
-//!   camera-to-world transform in OpenCV axes (x right, y down, z forward),
-//!   `depth_scale` optional. Other keys are ignored.
+//! - `color.png`, `color.jpg` or `color.jpeg` (optional): 8- or 16-bit RGB(A).
+//!   Without a mask the planner finds the target in it with the HSV detector.
+//! - Colour and mask at the depth's size or an exact multiple of it with the
+//!   same aspect ([`crate::sensor::resample`]).
+//! - `camera.json` ([`crate::sensor::camera_file`]): `width`, `height`, `fx`,
+//!   `fy`, `cx`, `cy` (or `K`), `T_world_camera` (4x4 row-major
+//!   camera-to-world in OpenCV axes: x right, y down, z forward; a rotation up
+//!   to [`crate::geometry::pose::ROTATION_TOLERANCE`] off orthonormal is
+//!   re-orthonormalised), `depth_scale` optional. Keys it does not use are
+//!   ignored and reported.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use image::{DynamicImage, ImageBuffer, Luma, RgbImage};
 use serde::{Deserialize, Serialize};
 
+pub use super::camera_file::check_depth_scale;
+use super::camera_file::CameraFile;
 use super::color::HsvDetector;
-use super::{DepthImage, Frame, Intrinsics};
-use crate::geometry::pose::{check_rigid, isometry_of_rows};
+use super::resample::{fit_color, fit_mask, GridFit};
+use super::{sentinel_pixels, DepthImage, Frame, Intrinsics, DEFAULT_NO_RETURN_UNITS};
 use crate::geometry::ContourTracer;
 use crate::{Error, Result};
 
@@ -129,12 +136,32 @@ pub struct RecordedFrame {
     pub world_from_camera: nalgebra::Isometry3<f64>,
     /// Depth in metres, [`DepthImage::NO_RETURN`] where there is none.
     pub depth: DepthImage,
-    /// Pixels the sensor gave no valid depth (NaN, +-inf, <= 0 and 0 itself).
+    /// Pixels the sensor gave no valid depth (NaN, +-inf, <= 0, 0 itself
+    /// and the no-return sentinels).
     pub invalid_depth_pixels: usize,
+    /// Of them, pixels holding a 16-bit no-return sentinel (65535 by default).
+    pub sentinel_depth_pixels: usize,
     /// A recorded target mask.
     pub mask: Option<Vec<bool>>,
     /// The colour image (8-bit RGB, the depth's size).
     pub color: Option<RgbImage>,
+    /// What reading did to make the recording usable, one sentence each: a
+    /// rotation re-orthonormalised, colour brought to the depth's grid, keys
+    /// ignored.
+    pub adjustments: Vec<String>,
+}
+
+/// How recorded frames are read besides their own files.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ReadOptions {
+    /// 16-bit depth values that mean no return besides 0.
+    pub no_return_units: Vec<u16>,
+}
+
+impl Default for ReadOptions {
+    fn default() -> Self {
+        ReadOptions { no_return_units: DEFAULT_NO_RETURN_UNITS.to_vec() }
+    }
 }
 
 impl RecordedFrame {
@@ -191,98 +218,196 @@ fn check_size(path: &Path, (iw, ih): (u32, u32), (w, h): (usize, usize)) -> Resu
     }
 }
 
-/// A 16-bit greyscale depth PNG in sensor units, `units_per_metre` a metre:
-/// depth in metres and the count of zeros (no return).
-pub fn read_depth_png(path: &Path, units_per_metre: f64) -> Result<(DepthImage, usize)> {
+/// A depth image read from a sensor's file: depth in metres, pixels without
+/// a return, and of them those holding a no-return sentinel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DepthReading {
+    /// Depth in metres.
+    pub depth: DepthImage,
+    /// Pixels without a return.
+    pub invalid: usize,
+    /// Of them, sentinel values.
+    pub sentinels: usize,
+}
+
+impl DepthReading {
+    fn of_units(
+        path: &Path, (w, h): (usize, usize), units: &[u16], units_per_metre: f64, no_return: &[u16],
+    ) -> Result<Self> {
+        let sentinels = sentinel_pixels(units, no_return);
+        let (depth, invalid) = DepthImage::from_sensor_units(w, h, units, units_per_metre, no_return)
+            .map_err(|e| Error::bad_file(path, e.to_string()))?;
+        Ok(DepthReading { depth, invalid, sentinels })
+    }
+}
+
+/// A 16-bit greyscale depth PNG in sensor units, `units_per_metre` a metre,
+/// 0 and `no_return` values no return.
+pub fn read_depth_png(path: &Path, units_per_metre: f64, no_return: &[u16]) -> Result<DepthReading> {
     let img = image::open(path).map_err(|e| Error::bad_file(path, e.to_string()))?;
     let DynamicImage::ImageLuma16(img) = img else {
-        return Err(Error::bad_file(path, "depth PNG must be 16-bit greyscale (0 = no return)"));
+        return Err(Error::bad_file(
+            path,
+            format!("depth PNG must be 16-bit greyscale (0 = no return), not {:?}", img.color()),
+        ));
     };
-    let (w, h) = (img.width() as usize, img.height() as usize);
-    DepthImage::from_sensor_units(w, h, img.as_raw(), units_per_metre).map_err(|e| Error::bad_file(path, e.to_string()))
+    let size = (img.width() as usize, img.height() as usize);
+    DepthReading::of_units(path, size, img.as_raw(), units_per_metre, no_return)
 }
 
-/// An 8-bit colour image (RGB, or RGBA whose alpha is dropped).
-pub fn read_color_png(path: &Path) -> Result<RgbImage> {
+/// A colour image as 8-bit RGB: 8-bit RGB as it is, RGBA without its alpha,
+/// 16-bit colour reduced to 8 bits. Any format `image` reads (PNG, JPEG).
+/// Greyscale is refused: the target detector needs hue.
+pub fn read_color_image(path: &Path) -> Result<RgbImage> {
     let img = image::open(path).map_err(|e| Error::bad_file(path, e.to_string()))?;
+    color_of_image(img).map_err(|problem| Error::bad_file(path, problem))
+}
+
+/// [`read_color_image`] of a decoded image.
+pub fn color_of_image(img: DynamicImage) -> std::result::Result<RgbImage, String> {
     match img {
         DynamicImage::ImageRgb8(rgb) => Ok(rgb),
-        DynamicImage::ImageRgba8(_) => Ok(img.to_rgb8()),
-        other => Err(Error::bad_file(path, format!("colour image must be 8-bit RGB, not {:?}", other.color()))),
+        DynamicImage::ImageRgba8(_)
+        | DynamicImage::ImageRgb16(_)
+        | DynamicImage::ImageRgba16(_)
+        | DynamicImage::ImageRgb32F(_)
+        | DynamicImage::ImageRgba32F(_) => Ok(img.to_rgb8()),
+        other => Err(format!(
+            "colour image is {:?}: the target detector needs colour (RGB); give mask.png instead",
+            other.color()
+        )),
     }
 }
 
-/// A greyscale mask PNG (8- or 16-bit, non-zero = target).
-fn read_mask_png(path: &Path, size: (usize, usize)) -> Result<Vec<bool>> {
+/// A colour image brought to the depth's grid `size` ([`GridFit`]), with
+/// the sentence reporting a resampling.
+pub fn color_on_depth_grid(path: &Path, color: RgbImage, size: (usize, usize)) -> Result<(RgbImage, Option<String>)> {
+    let own = (color.width() as usize, color.height() as usize);
+    match GridFit::of(own, size) {
+        Some(GridFit::Same) => Ok((color, None)),
+        Some(fit) => Ok((fit_color(&color, fit, size), fit.describe(&format!("{}", path.display()), own, size))),
+        None => Err(Error::bad_file(path, GridFit::refusal("colour image", own, size))),
+    }
+}
+
+/// A greyscale mask PNG (8- or 16-bit, non-zero = target) on the depth's
+/// grid `size`, with the sentence reporting a resampling.
+fn read_mask_png(path: &Path, size: (usize, usize)) -> Result<(Vec<bool>, Option<String>)> {
     let img = image::open(path).map_err(|e| Error::bad_file(path, e.to_string()))?;
-    match img {
-        DynamicImage::ImageLuma8(m) => {
-            check_size(path, m.dimensions(), size)?;
-            Ok(m.into_raw().into_iter().map(|v| v != 0).collect())
-        }
-        DynamicImage::ImageLuma16(m) => {
-            check_size(path, m.dimensions(), size)?;
-            Ok(m.into_raw().into_iter().map(|v| v != 0).collect())
-        }
-        _ => Err(Error::bad_file(path, "mask PNG must be greyscale (non-zero = target)")),
+    let own = (img.width() as usize, img.height() as usize);
+    let mask: Vec<bool> = match img {
+        DynamicImage::ImageLuma8(m) => m.into_raw().into_iter().map(|v| v != 0).collect(),
+        DynamicImage::ImageLuma16(m) => m.into_raw().into_iter().map(|v| v != 0).collect(),
+        _ => return Err(Error::bad_file(path, "mask PNG must be greyscale (non-zero = target)")),
+    };
+    match GridFit::of(own, size) {
+        Some(fit) => Ok((fit_mask(&mask, own, fit, size), fit.describe(&format!("{}", path.display()), own, size))),
+        None => Err(Error::bad_file(path, GridFit::refusal("mask", own, size))),
     }
 }
 
-/// Checks a depth scale read from `path`.
-pub fn check_depth_scale(path: &Path, scale: f64) -> Result<f64> {
-    if scale.is_finite() && scale > 0.0 {
-        Ok(scale)
-    } else {
-        Err(Error::bad_file(path, format!("depth_scale {scale} must be positive and finite (units per metre)")))
+/// The one file of `names` in `dir`, if any; an error naming both when two exist.
+fn one_of(dir: &Path, names: &[&str]) -> Result<Option<PathBuf>> {
+    let present: Vec<PathBuf> = names.iter().map(|n| dir.join(n)).filter(|p| p.is_file()).collect();
+    match &present[..] {
+        [] => Ok(None),
+        [one] => Ok(Some(one.clone())),
+        [a, b, ..] => Err(Error::bad_file(
+            dir,
+            format!(
+                "holds both {} and {}: keep one",
+                a.file_name().unwrap_or_default().to_string_lossy(),
+                b.file_name().unwrap_or_default().to_string_lossy()
+            ),
+        )),
     }
+}
+
+/// The `camera.json` keys a frame folder reads.
+const FRAME_CAMERA_KEYS: [&str; 9] = ["width", "height", "fx", "fy", "cx", "cy", "K", "T_world_camera", "depth_scale"];
+
+/// Reads the frame in `dir` with the default [`ReadOptions`].
+pub fn read_recorded_frame(dir: impl AsRef<Path>) -> Result<RecordedFrame> {
+    read_recorded_frame_with(dir, &ReadOptions::default())
 }
 
 /// Reads the frame in `dir`, checking that every file agrees with
-/// `camera.json`: depth (`depth.npy` or `depth.png`), `mask.png` and
-/// `color.png` where present.
-pub fn read_recorded_frame(dir: impl AsRef<Path>) -> Result<RecordedFrame> {
+/// `camera.json`: depth (`depth.npy` or `depth.png`), `mask.png` and the
+/// colour image where present.
+pub fn read_recorded_frame_with(dir: impl AsRef<Path>, options: &ReadOptions) -> Result<RecordedFrame> {
     let dir = dir.as_ref();
     let cam_path = dir.join("camera.json");
-    let text = std::fs::read_to_string(&cam_path).map_err(|e| Error::io(&cam_path, e))?;
-    let cam: CameraJson = serde_json::from_str(&text).map_err(|e| Error::bad_file(&cam_path, e.to_string()))?;
-    let intrinsics = cam.intrinsics;
+    if !cam_path.is_file() {
+        return Err(Error::bad_file(
+            dir,
+            "has no camera.json (a frame folder needs it: width, height, fx, fy, cx, cy, T_world_camera)",
+        ));
+    }
+    let cam = CameraFile::read(&cam_path)?;
+    let mut adjustments: Vec<String> = cam.ignored_keys(&FRAME_CAMERA_KEYS).into_iter().collect();
+    let missing = |key: &str| Error::bad_file(&cam_path, format!("has no {key}"));
+    let (width, height) = cam.size()?.ok_or_else(|| missing("width and height"))?;
+    let [fx, fy, cx, cy] = cam.pinhole()?.ok_or_else(|| missing("intrinsics (fx, fy, cx, cy, or K)"))?;
+    let intrinsics = Intrinsics { width, height, fx, fy, cx, cy };
     intrinsics.validate().map_err(|e| Error::bad_file(&cam_path, e.to_string()))?;
-    check_rigid(&cam.t_world_camera).map_err(|e| Error::bad_file(&cam_path, format!("T_world_camera: {e}")))?;
-    let world_from_camera = isometry_of_rows(&cam.t_world_camera);
+    let (world_from_camera, repair) = cam.transform("T_world_camera")?.ok_or_else(|| missing("T_world_camera"))?;
+    adjustments.extend(repair.map(|r| format!("{}: {r}", cam_path.display())));
     let size = (intrinsics.width, intrinsics.height);
     let npy = dir.join("depth.npy");
     let png = dir.join("depth.png");
-    let (depth, invalid_depth_pixels) = if npy.exists() {
-        let ((rows, cols), values) = read_npy_f32(&npy)?;
+    let no_return = &options.no_return_units;
+    let reading = if npy.exists() {
+        let array = read_npy(&npy)?;
+        let (rows, cols) = array.shape;
         check_size(&npy, (cols as u32, rows as u32), size)?;
-        DepthImage::from_sensor_metres(cols, rows, values).map_err(|e| Error::bad_file(&npy, e.to_string()))?
+        adjustments.extend(
+            array.squeezed.then(|| format!("{}: shape ({rows}, {cols}, 1) read as ({rows}, {cols})", npy.display())),
+        );
+        match array.values {
+            NpyValues::Float(values) => {
+                let (depth, invalid) = DepthImage::from_sensor_metres(cols, rows, values)
+                    .map_err(|e| Error::bad_file(&npy, e.to_string()))?;
+                DepthReading { depth, invalid, sentinels: 0 }
+            }
+            NpyValues::Units(units) => {
+                let scale = cam.depth_scale(DEFAULT_DEPTH_SCALE)?;
+                DepthReading::of_units(&npy, (cols, rows), &units, scale, no_return)?
+            }
+        }
     } else if png.exists() {
-        let scale = check_depth_scale(&cam_path, cam.depth_scale.unwrap_or(DEFAULT_DEPTH_SCALE))?;
-        let (depth, invalid) = read_depth_png(&png, scale)?;
-        check_size(&png, (depth.width as u32, depth.height as u32), size)?;
-        (depth, invalid)
+        let reading = read_depth_png(&png, cam.depth_scale(DEFAULT_DEPTH_SCALE)?, no_return)?;
+        check_size(&png, (reading.depth.width as u32, reading.depth.height as u32), size)?;
+        reading
     } else {
         return Err(Error::bad_file(dir, "no depth.npy or depth.png in the frame folder"));
     };
-    let mask_path = dir.join("mask.png");
-    let mask = if mask_path.exists() { Some(read_mask_png(&mask_path, size)?) } else { None };
-    let color_path = dir.join("color.png");
-    let color = if color_path.exists() {
-        let color = read_color_png(&color_path)?;
-        check_size(&color_path, color.dimensions(), size)?;
-        Some(color)
-    } else {
-        None
+    let mask = match one_of(dir, &["mask.png"])? {
+        Some(path) => {
+            let (mask, note) = read_mask_png(&path, size)?;
+            adjustments.extend(note);
+            Some(mask)
+        }
+        None => None,
+    };
+    let color = match one_of(dir, &["color.png", "color.jpg", "color.jpeg"])? {
+        Some(path) => {
+            let (color, note) = color_on_depth_grid(&path, read_color_image(&path)?, size)?;
+            adjustments.extend(note);
+            Some(color)
+        }
+        None => None,
     };
     Ok(RecordedFrame {
         source: dir.display().to_string(),
         stamp: None,
         intrinsics,
         world_from_camera,
-        depth,
-        invalid_depth_pixels,
+        depth: reading.depth,
+        invalid_depth_pixels: reading.invalid,
+        sentinel_depth_pixels: reading.sentinels,
         mask,
         color,
+        adjustments,
     })
 }
 
@@ -311,9 +436,30 @@ pub fn write_npy_f32(path: &Path, rows: usize, cols: usize, values: &[f32]) -> R
     file.write_all(&bytes).map_err(|e| Error::io(path, e))
 }
 
-/// Reads a 2-D `.npy` of float32 or float64 (either byte order, C order,
-/// any format version) with npyz: `((rows, cols), values)` as `f32`.
-pub fn read_npy_f32(path: &Path) -> Result<((usize, usize), Vec<f32>)> {
+/// The values of a depth `.npy`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum NpyValues {
+    /// float32 or float64, as `f32` (metres).
+    Float(Vec<f32>),
+    /// uint16 (sensor units).
+    Units(Vec<u16>),
+}
+
+/// A 2-D `.npy` array ([`read_npy`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NpyArray {
+    /// `(rows, cols)`.
+    pub shape: (usize, usize),
+    /// Whether the file's shape was `(rows, cols, 1)`.
+    pub squeezed: bool,
+    /// The values, row-major.
+    pub values: NpyValues,
+}
+
+/// Reads a `.npy` of float32, float64 or uint16 (either byte order, C order,
+/// any format version) with npyz, of shape `(rows, cols)` or `(rows, cols,
+/// 1)` (a single channel, as `perception`'s DepthImage saves).
+pub fn read_npy(path: &Path) -> Result<NpyArray> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let bad = |problem: String| Error::bad_file(path, problem);
     if bytes.len() < 6 || &bytes[..6] != b"\x93NUMPY" {
@@ -329,32 +475,44 @@ pub fn read_npy_f32(path: &Path) -> Result<((usize, usize), Vec<f32>)> {
         return Err(bad("Fortran-order arrays are not supported (save in C order)".into()));
     }
     let shape = header.shape().to_vec();
-    let [rows, cols] = shape[..] else {
-        return Err(bad(format!("shape {shape:?} is not 2-D (height, width)")));
+    let (rows, cols, squeezed) = match shape[..] {
+        [rows, cols] => (rows, cols, false),
+        [rows, cols, 1] => (rows, cols, true),
+        _ => return Err(bad(format!("shape {shape:?} is not 2-D (height, width) or (height, width, 1)"))),
     };
     let too_big = || bad(format!("shape ({rows}, {cols}) is too large"));
     let (rows, cols) = (usize::try_from(rows).map_err(|_| too_big())?, usize::try_from(cols).map_err(|_| too_big())?);
-    let item = match descr.as_str() {
-        "'<f4'" | "'>f4'" => 4,
-        "'<f8'" | "'>f8'" => 8,
-        _ => return Err(bad(format!("dtype {descr} is not float32 or float64 ('<f4', '>f4', '<f8', '>f8')"))),
+    let (item, kind) = match descr.as_str() {
+        "'<f4'" | "'>f4'" => (4, "float32"),
+        "'<f8'" | "'>f8'" => (8, "float64"),
+        "'<u2'" | "'>u2'" => (2, "uint16"),
+        _ => {
+            return Err(bad(format!(
+                "dtype {descr} is not float32, float64 (metres) or uint16 (sensor units) ('<f4', '>f4', '<f8', '>f8', '<u2', '>u2')"
+            )))
+        }
     };
     let expected = rows.checked_mul(cols).and_then(|n| n.checked_mul(item)).ok_or_else(too_big)?;
     if data.len() != expected {
-        return Err(bad(format!(
-            "{} data bytes for shape ({rows}, {cols}) of {}",
-            data.len(),
-            if item == 4 { "float32" } else { "float64" }
-        )));
+        return Err(bad(format!("{} data bytes for shape ({rows}, {cols}) of {kind}", data.len())));
     }
     let file = npyz::NpyFile::with_header(header, data);
-    let values: std::io::Result<Vec<f32>> = if item == 4 {
-        file.into_vec::<f32>()
-    } else {
-        file.into_vec::<f64>().map(|v| v.into_iter().map(|x| x as f32).collect())
+    let values = match item {
+        4 => file.into_vec::<f32>().map(NpyValues::Float),
+        8 => file.into_vec::<f64>().map(|v| NpyValues::Float(v.into_iter().map(|x| x as f32).collect())),
+        _ => file.into_vec::<u16>().map(NpyValues::Units),
     };
     let values = values.map_err(|e| bad(format!("bad .npy data: {e}")))?;
-    Ok(((rows, cols), values))
+    Ok(NpyArray { shape: (rows, cols), squeezed, values })
+}
+
+/// Reads a float32 or float64 `.npy` ([`read_npy`]) as `((rows, cols), values)`.
+pub fn read_npy_f32(path: &Path) -> Result<((usize, usize), Vec<f32>)> {
+    let array = read_npy(path)?;
+    match array.values {
+        NpyValues::Float(values) => Ok((array.shape, values)),
+        NpyValues::Units(_) => Err(Error::bad_file(path, "dtype uint16 where float32 or float64 is needed")),
+    }
 }
 
 /// Which frames of a recording to plan on: an index range of its frames in

@@ -9,10 +9,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::{Error, Result};
 
+pub mod camera_file;
 pub mod color;
 pub mod frame;
 pub mod frames;
 pub mod noise;
+pub mod resample;
 #[cfg(feature = "rosbag")]
 pub mod rosbag;
 pub mod tum;
@@ -20,6 +22,19 @@ pub mod tum;
 pub use frame::Frame;
 pub use frames::{read_frame, write_frame};
 pub use noise::DepthNoise;
+
+/// 16-bit depth values taken as no return besides 0: 65535, the "too far
+/// or invalid" sentinel of several drivers (a 65.5 m return at
+/// millimetres, 13.1 m at TUM's scale, that would carve free space).
+pub const DEFAULT_NO_RETURN_UNITS: [u16; 1] = [u16::MAX];
+
+/// Pixels of `units` holding one of the `no_return` sentinels.
+pub fn sentinel_pixels(units: &[u16], no_return: &[u16]) -> usize {
+    if no_return.is_empty() {
+        return 0;
+    }
+    units.iter().filter(|u| no_return.contains(u)).count()
+}
 
 /// Pinhole intrinsics in pixels.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -102,9 +117,10 @@ impl DepthImage {
 
     /// The depth image of 16-bit sensor units, `units_per_metre` of them a
     /// metre (1000 for millimetres, 5000 for TUM RGB-D), with the number of
-    /// zeros (no return).
+    /// pixels without a return: zeros, and the `no_return` values drivers
+    /// use as "too far / invalid" sentinels ([`DEFAULT_NO_RETURN_UNITS`]).
     pub fn from_sensor_units(
-        width: usize, height: usize, units: &[u16], units_per_metre: f64,
+        width: usize, height: usize, units: &[u16], units_per_metre: f64, no_return: &[u16],
     ) -> Result<(Self, usize)> {
         if !(units_per_metre.is_finite() && units_per_metre > 0.0) {
             return Err(Error::invalid(
@@ -112,7 +128,10 @@ impl DepthImage {
                 format!("{units_per_metre} units per metre must be positive and finite"),
             ));
         }
-        let metres = units.iter().map(|&u| (f64::from(u) / units_per_metre) as f32).collect();
+        let metres = units
+            .iter()
+            .map(|&u| if no_return.contains(&u) { 0.0 } else { (f64::from(u) / units_per_metre) as f32 })
+            .collect();
         Self::from_sensor_metres(width, height, metres)
     }
 

@@ -602,7 +602,8 @@ fn depth_of(image: &msg::Image) -> std::result::Result<(DepthImage, usize), Stri
                     })
                 })
                 .collect();
-            DepthImage::from_sensor_units(w, h, &units, 1000.0).map_err(|e| e.to_string())
+            DepthImage::from_sensor_units(w, h, &units, 1000.0, &super::DEFAULT_NO_RETURN_UNITS)
+                .map_err(|e| e.to_string())
         }
         "32FC1" => {
             let metres: Vec<f32> = rows(image, 4)?
@@ -673,8 +674,10 @@ impl RosBag {
             world_from_camera: frame.world_from_camera,
             depth,
             invalid_depth_pixels,
+            sentinel_depth_pixels: 0,
             mask: None,
             color,
+            adjustments: Vec::new(),
         })
     }
 }

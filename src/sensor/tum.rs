@@ -13,18 +13,26 @@
 //! `T_world_groundtruth` when the motion-capture frame is not the planner's
 //! worksurface frame.
 //!
-//! Depth is 16-bit, 5000 units per metre. An optional `camera.json` in the
-//! folder gives `fx`, `fy`, `cx`, `cy`, `depth_scale` and
-//! `T_world_groundtruth` (4x4 row-major); every key is optional.
+//! Depth is 16-bit, 5000 units per metre (0 and the no-return sentinels,
+//! default 65535, no return); colour any 8- or 16-bit RGB image `image`
+//! reads (PNG, JPEG), at the depth's size or an exact multiple of it. An
+//! optional `camera.json` in the folder ([`crate::sensor::camera_file`])
+//! gives `fx`, `fy`, `cx`, `cy` (or `K`), `width`, `height`, `depth_scale`
+//! and `T_world_groundtruth` (4x4 row-major); every key is optional, and
+//! keys the sequence does not use are ignored and reported. A tracker's
+//! trajectory in the same format can stand in for `groundtruth.txt`.
 
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-use super::frames::{check_depth_scale, read_color_png, read_depth_png, FrameSelection, RecordedFrame};
+use super::camera_file::CameraFile;
+pub use super::camera_file::PinholeParams;
+use super::frames::{
+    color_on_depth_grid, read_color_image, read_depth_png, FrameSelection, ReadOptions, RecordedFrame,
+};
 use super::Intrinsics;
-use crate::geometry::pose::{check_rigid, isometry_of_rows};
 use crate::{Error, Result};
 
 /// TUM RGB-D's depth units per metre.
@@ -33,32 +41,8 @@ pub const TUM_DEPTH_SCALE: f64 = 5000.0;
 /// TUM's association tolerance between streams, seconds.
 pub const TUM_MAX_DIFFERENCE: f64 = 0.02;
 
-/// Focal lengths and principal point `[fx, fy, cx, cy]`, pixels.
-pub type PinholeParams = [f64; 4];
-
-/// An optional `camera.json` beside a sequence's lists.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TumCamera {
-    /// Focal length along x.
-    pub fx: Option<f64>,
-    /// Focal length along y.
-    pub fy: Option<f64>,
-    /// Principal point x.
-    pub cx: Option<f64>,
-    /// Principal point y.
-    pub cy: Option<f64>,
-    /// Image size (checked against the images when given).
-    pub width: Option<usize>,
-    /// Image height.
-    pub height: Option<usize>,
-    /// Depth units per metre (default [`TUM_DEPTH_SCALE`]).
-    pub depth_scale: Option<f64>,
-    /// The planner's world (worksurface centre, z up) from the ground
-    /// truth's frame, 4x4 row-major (default: they are the same).
-    #[serde(rename = "T_world_groundtruth")]
-    pub t_world_groundtruth: Option<[[f64; 4]; 4]>,
-}
+/// The `camera.json` keys a TUM sequence reads.
+const TUM_CAMERA_KEYS: [&str; 8] = ["width", "height", "fx", "fy", "cx", "cy", "K", "depth_scale"];
 
 /// How a sequence is read besides its own files.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -67,6 +51,11 @@ pub struct TumOptions {
     pub intrinsics: Option<PinholeParams>,
     /// Which of the associated frames to use.
     pub selection: FrameSelection,
+    /// The camera trajectory (`timestamp tx ty tz qx qy qz qw` lines) to use
+    /// instead of the folder's `groundtruth.txt`.
+    pub trajectory: Option<PathBuf>,
+    /// How depth is read.
+    pub read: ReadOptions,
 }
 
 /// One associated frame of a sequence.
@@ -112,6 +101,13 @@ pub struct TumSequence {
     pub depth_scale: f64,
     /// The size camera.json gives, if any.
     pub size: Option<(usize, usize)>,
+    /// The trajectory the poses came from.
+    pub trajectory: PathBuf,
+    /// How depth is read.
+    pub read: ReadOptions,
+    /// What reading the sequence's files did to make them usable, for every
+    /// frame's record (ignored camera.json keys, a re-orthonormalised rotation).
+    pub adjustments: Vec<String>,
 }
 
 /// Whether `dir` looks like a TUM RGB-D sequence (it has `depth.txt`).
@@ -234,38 +230,52 @@ pub fn interpolate_pose(samples: &[(f64, Isometry3<f64>)], stamp: f64, max_diffe
 /// must come from `options` or camera.json.
 pub fn open_tum(dir: &Path, options: &TumOptions) -> Result<TumSequence> {
     let cam_path = dir.join("camera.json");
-    let camera: TumCamera = if cam_path.exists() {
-        let text = std::fs::read_to_string(&cam_path).map_err(|e| Error::io(&cam_path, e))?;
-        serde_json::from_str(&text).map_err(|e| Error::bad_file(&cam_path, e.to_string()))?
-    } else {
-        TumCamera::default()
-    };
-    let pinhole =
-        match (options.intrinsics, [camera.fx, camera.fy, camera.cx, camera.cy]) {
-            (Some(p), _) => p,
-            (None, [Some(fx), Some(fy), Some(cx), Some(cy)]) => [fx, fy, cx, cy],
-            (None, [None, None, None, None]) => return Err(Error::bad_file(
+    let camera = if cam_path.exists() { CameraFile::read(&cam_path)? } else { CameraFile::empty(&cam_path) };
+    let mut used = TUM_CAMERA_KEYS.to_vec();
+    used.push("T_world_groundtruth");
+    let mut adjustments: Vec<String> = camera.ignored_keys(&used).into_iter().collect();
+    let pinhole = match (options.intrinsics, camera.pinhole()?) {
+        (Some(p), _) => p,
+        (None, Some(p)) => p,
+        (None, None) => {
+            return Err(Error::bad_file(
                 dir,
-                "a TUM sequence needs intrinsics: give --intrinsics FX,FY,CX,CY or fx, fy, cx, cy in its camera.json",
-            )),
-            (None, _) => return Err(Error::bad_file(&cam_path, "gives only some of fx, fy, cx, cy")),
-        };
-    let depth_scale = check_depth_scale(&cam_path, camera.depth_scale.unwrap_or(TUM_DEPTH_SCALE))?;
-    let world_from_groundtruth = match &camera.t_world_groundtruth {
-        Some(m) => {
-            check_rigid(m).map_err(|e| Error::bad_file(&cam_path, format!("T_world_groundtruth: {e}")))?;
-            isometry_of_rows(m)
+                "a TUM sequence needs intrinsics: give --intrinsics FX,FY,CX,CY or fx, fy, cx, cy (or K) in its camera.json",
+            ))
+        }
+    };
+    let depth_scale = camera.depth_scale(TUM_DEPTH_SCALE)?;
+    let world_from_groundtruth = match camera.transform("T_world_groundtruth")? {
+        Some((pose, repair)) => {
+            adjustments.extend(repair.map(|r| format!("{}: {r}", cam_path.display())));
+            pose
         }
         None => Isometry3::identity(),
     };
-    let size = match (camera.width, camera.height) {
-        (Some(w), Some(h)) => Some((w, h)),
-        (None, None) => None,
-        _ => return Err(Error::bad_file(&cam_path, "gives only one of width and height")),
-    };
+    let size = camera.size()?;
+    for (list, holds) in [("depth.txt", "depth images"), ("rgb.txt", "colour images (the target detector needs them)")]
+    {
+        if !dir.join(list).is_file() {
+            return Err(Error::bad_file(
+                dir,
+                format!("has no {list}: a TUM sequence lists its {holds} there (`timestamp filename` per line)"),
+            ));
+        }
+    }
     let depth_list = image_list(&dir.join("depth.txt"))?;
     let rgb_list = image_list(&dir.join("rgb.txt"))?;
-    let gt_path = dir.join("groundtruth.txt");
+    let gt_path = options.trajectory.clone().unwrap_or_else(|| dir.join("groundtruth.txt"));
+    if !gt_path.is_file() {
+        return Err(Error::bad_file(
+            &gt_path,
+            if options.trajectory.is_some() {
+                "does not exist (--trajectory names the camera trajectory, `timestamp tx ty tz qx qy qz qw` per line)"
+                    .to_string()
+            } else {
+                "does not exist: a TUM sequence's camera poses come from it (`timestamp tx ty tz qx qy qz qw` per line); without motion capture, pass a tracker's trajectory in that format with --trajectory FILE".to_string()
+            },
+        ));
+    }
     let gt = groundtruth(&gt_path)?;
     if gt.is_empty() {
         return Err(Error::bad_file(&gt_path, "holds no poses"));
@@ -304,26 +314,25 @@ pub fn open_tum(dir: &Path, options: &TumOptions) -> Result<TumSequence> {
         ));
     }
     let frames = options.selection.select(frames).map_err(|e| Error::bad_file(dir, e.to_string()))?;
-    Ok(TumSequence { dir: dir.to_path_buf(), frames, association, pinhole, depth_scale, size })
+    Ok(TumSequence {
+        dir: dir.to_path_buf(),
+        frames,
+        association,
+        pinhole,
+        depth_scale,
+        size,
+        trajectory: gt_path,
+        read: options.read.clone(),
+        adjustments,
+    })
 }
 
 impl TumSequence {
     /// Reads one of the sequence's frames.
     pub fn read(&self, frame: &TumFrame) -> Result<RecordedFrame> {
-        let (depth, invalid_depth_pixels) = read_depth_png(&frame.depth, self.depth_scale)?;
-        let color = read_color_png(&frame.color)?;
-        let (w, h) = (depth.width, depth.height);
-        if (color.width() as usize, color.height() as usize) != (w, h) {
-            return Err(Error::bad_file(
-                &frame.color,
-                format!(
-                    "colour image is {}x{} but its depth image {} is {w}x{h}",
-                    color.width(),
-                    color.height(),
-                    frame.depth.display()
-                ),
-            ));
-        }
+        let reading = read_depth_png(&frame.depth, self.depth_scale, &self.read.no_return_units)?;
+        let (w, h) = (reading.depth.width, reading.depth.height);
+        let (color, resampled) = color_on_depth_grid(&frame.color, read_color_image(&frame.color)?, (w, h))?;
         if let Some((cw, ch)) = self.size {
             if (cw, ch) != (w, h) {
                 return Err(Error::bad_file(&frame.depth, format!("image is {w}x{h} but camera.json says {cw}x{ch}")));
@@ -332,15 +341,19 @@ impl TumSequence {
         let [fx, fy, cx, cy] = self.pinhole;
         let intrinsics = Intrinsics { width: w, height: h, fx, fy, cx, cy };
         intrinsics.validate().map_err(|e| Error::bad_file(&self.dir, e.to_string()))?;
+        let mut adjustments = self.adjustments.clone();
+        adjustments.extend(resampled);
         Ok(RecordedFrame {
             source: frame.depth.display().to_string(),
             stamp: Some(frame.stamp),
             intrinsics,
             world_from_camera: frame.world_from_camera,
-            depth,
-            invalid_depth_pixels,
+            depth: reading.depth,
+            invalid_depth_pixels: reading.invalid,
+            sentinel_depth_pixels: reading.sentinels,
             mask: None,
             color: Some(color),
+            adjustments,
         })
     }
 }

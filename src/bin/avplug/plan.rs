@@ -9,10 +9,11 @@ use avplug::geometry::{SphericalAngles, View};
 use avplug::planner::recorded::{
     plan_from_recording, prepare_target_source, FramePlanSetup, FrameRecord, RecordingOptions,
 };
-use avplug::planner::{Decision, PlannerConfig, Workspace};
+use avplug::planner::{Decision, PlannerConfig, Workspace, WorksurfacePlacement};
 use avplug::scene::file::ObjectSource;
 use avplug::scene::{Environment, EnvironmentKind};
 use avplug::sensor::color::{HsvDetector, HsvRange};
+use avplug::sensor::frames::ReadOptions;
 use avplug::sensor::frames::{FrameSelection, MaskSource};
 
 use crate::setup::{Pair, PairParser};
@@ -39,6 +40,20 @@ pub struct Args {
     /// them in its camera.json (overrides it).
     #[arg(long, value_name = "FX,FY,CX,CY", value_parser = pinhole)]
     intrinsics: Option<[f64; 4]>,
+    /// A TUM sequence's camera trajectory (`timestamp tx ty tz qx qy qz qw`
+    /// lines, e.g. a tracker's estimate) instead of its groundtruth.txt.
+    #[arg(long, value_name = "FILE")]
+    trajectory: Option<PathBuf>,
+    /// 16-bit depth values that mean "no return" besides 0 (drivers' "too
+    /// far / invalid" sentinels), comma-separated, or `none`.
+    #[arg(long, value_name = "VALUES", default_value = "65535", value_parser = no_return_values)]
+    depth_no_return: NoReturnValues,
+    /// Where the worksurface lies: `given` (the recording's world origin,
+    /// z up) or `fit` (the support plane below the target in the first
+    /// frame, centred on the target; without --radius the view sphere's
+    /// radius becomes the first camera's distance).
+    #[arg(long, default_value = "given", value_parser = crate::named::<WorksurfacePlacement>())]
+    worksurface: WorksurfacePlacement,
     /// Plan on frames A..B only (indices in capture order, half-open; A.. or ..B).
     #[arg(long, value_name = "A..B")]
     frames: Option<String>,
@@ -97,6 +112,25 @@ pub struct Args {
     json: bool,
 }
 
+/// The values of `--depth-no-return`.
+#[derive(Debug, Clone)]
+struct NoReturnValues(Vec<u16>);
+
+/// `none`, or comma-separated 16-bit values.
+fn no_return_values(text: &str) -> std::result::Result<NoReturnValues, String> {
+    if text.trim().eq_ignore_ascii_case("none") {
+        return Ok(NoReturnValues(Vec::new()));
+    }
+    text.split(',')
+        .map(|v| {
+            v.trim()
+                .parse::<u16>()
+                .map_err(|_| format!("{v:?} is not a 16-bit depth value (0 to 65535); give VALUES,... or none"))
+        })
+        .collect::<std::result::Result<Vec<u16>, String>>()
+        .map(NoReturnValues)
+}
+
 /// `FX,FY,CX,CY`: four finite numbers, pixels.
 fn pinhole(text: &str) -> std::result::Result<[f64; 4], String> {
     let values: Vec<f64> = text
@@ -126,15 +160,28 @@ fn describe(k: usize, r: &FrameRecord) -> String {
         MaskSource::Mask => "recorded mask",
         MaskSource::Hsv => "HSV detector",
     };
-    format!(
-        "frame {k} {}: camera {} ({})\n  {} target px ({mask}), {} px without depth\n  depth planner: {} grasps{q} ({:.1} ms)\n  branch {} | target px {} | grasps known {} ({} colliding) | feasible cells {} | locations {} | clear views {}\n  {}\n  planning {:.1} ms [{}]",
-        r.frame,
-        vec3(r.view.position.coords.as_slice()),
-        angles(&r.view),
-        r.target_pixels,
-        r.invalid_depth_pixels,
-        r.grasps_found,
-        r.grasp_planner_ms,
+    let d = &r.diagnostics;
+    let sentinels = if d.sentinel_pixels > 0 {
+        format!(" ({} of them no-return values)", d.sentinel_pixels)
+    } else {
+        String::new()
+    };
+    let drops = r.plan.reasons.grasp_drops;
+    let other_drops: Vec<String> = avplug::planner::grasps::GraspDrops { colliding: 0, ..drops }.phrases();
+    let dropped = if other_drops.is_empty() { String::new() } else { format!("; {}", other_drops.join(", ")) };
+    let mut lines = vec![
+        format!("frame {k} {}: camera {} ({})", r.frame, vec3(r.view.position.coords.as_slice()), angles(&r.view)),
+        format!("  {} target px ({mask}), {} px without depth{sentinels}", r.target_pixels, r.invalid_depth_pixels),
+        format!(
+            "  {} returns: {} beyond range, {} in the worksurface box; camera {:.3} m from the sphere's centre (radius {:.3} m)",
+            d.returns, d.beyond_range, d.in_worksurface_box, d.camera_distance_m, d.sphere_radius_m
+        ),
+    ];
+    lines.extend(r.adjustments.iter().map(|a| format!("  read: {a}")));
+    lines.extend(r.warnings.iter().map(|w| format!("  warning: {}; fix: {}", w.message, w.fix)));
+    lines.push(format!("  depth planner: {} grasps{q} ({:.1} ms)", r.grasps_found, r.grasp_planner_ms));
+    lines.push(format!(
+        "  branch {} | target px {} | grasps known {} ({} colliding{dropped}) | feasible cells {} | locations {} | clear views {}",
         r.plan.reasons.branch,
         r.plan.reasons.target_pixels,
         r.plan.reasons.grasps_known,
@@ -142,10 +189,31 @@ fn describe(k: usize, r: &FrameRecord) -> String {
         r.plan.reasons.feasible_cells,
         r.plan.reasons.candidate_locations,
         r.plan.reasons.candidate_views,
-        r.plan.reasons.note,
-        r.planning_ms,
-        stages.join(", ")
-    )
+    ));
+    lines.push(format!("  {}", r.plan.reasons.note));
+    lines.push(format!("  planning {:.1} ms [{}]", r.planning_ms, stages.join(", ")));
+    lines.join("\n")
+}
+
+/// The decision as the last line says it.
+fn next_step(decision: &Decision) -> String {
+    match decision {
+        Decision::Move { view } => format!(
+            "move the camera to {} looking at {} ({})",
+            vec3(view.position.coords.as_slice()),
+            vec3(view.focal_point.coords.as_slice()),
+            angles(view)
+        ),
+        Decision::Grasp { grasp, view } => format!(
+            "grasp at contact {} approaching along {} (q={:.3}); aligned view {} ({})",
+            vec3(grasp.contact.coords.as_slice()),
+            vec3(grasp.approach.as_slice()),
+            grasp.quality,
+            vec3(view.position.coords.as_slice()),
+            angles(view)
+        ),
+        Decision::Fail => "no candidate remains (no clear unvisited view and no clear grasp)".into(),
+    }
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -181,7 +249,11 @@ pub fn run(args: Args) -> Result<()> {
         info_topic: args.info_topic.clone(),
         color_topic: args.color_topic.clone(),
         world_frame: Some(args.world_frame.clone()),
+        trajectory: args.trajectory.clone(),
+        read: ReadOptions { no_return_units: args.depth_no_return.0.clone() },
     };
+    setup.worksurface = args.worksurface;
+    setup.radius_from_camera = args.radius.is_none();
     if let Some(b) = args.backends {
         setup.backends = b;
     }
@@ -225,25 +297,41 @@ pub fn run(args: Args) -> Result<()> {
             t.world_frame
         );
     }
+    if let Some(fit) = &plan.worksurface.fit {
+        let centre = [fit.t_recording_world[0][3], fit.t_recording_world[1][3], fit.t_recording_world[2][3]];
+        println!(
+            "worksurface: fitted to frame 0's support plane ({} of {} points within {:.0} mm, rms {:.1} mm), centred on the {} at {} with normal {} in the recording's frame; view sphere radius {:.3} m",
+            fit.inliers,
+            fit.points,
+            1e3 * setup.plane_fit.inlier_m,
+            1e3 * fit.rms_m,
+            match fit.centred_on {
+                avplug::planner::placement::FitCentre::Target => "target",
+                avplug::planner::placement::FitCentre::OpticalAxis => "optical axis",
+                avplug::planner::placement::FitCentre::Inliers => "plane's points",
+            },
+            vec3(&centre),
+            vec3(&fit.normal),
+            plan.worksurface.sphere_radius_m
+        );
+    }
     for (k, r) in plan.records.iter().enumerate() {
         println!("{}", describe(k, r));
     }
-    match plan.decision {
-        Decision::Move { view } => println!(
-            "next: move the camera to {} looking at {} ({})",
-            vec3(view.position.coords.as_slice()),
-            vec3(view.focal_point.coords.as_slice()),
-            angles(&view)
-        ),
-        Decision::Grasp { grasp, view } => println!(
-            "next: grasp at contact {} approaching along {} (q={:.3}); aligned view {} ({})",
-            vec3(grasp.contact.coords.as_slice()),
-            vec3(grasp.approach.as_slice()),
-            grasp.quality,
-            vec3(view.position.coords.as_slice()),
-            angles(&view)
-        ),
-        Decision::Fail => println!("next: no candidate remains (no clear unvisited view and no clear grasp)"),
+    let mut next = next_step(&plan.decision);
+    if plan.decision == Decision::Fail {
+        if let Some(last) = plan.records.last() {
+            let drops = last.plan.reasons.grasp_drops.phrases();
+            if !drops.is_empty() {
+                next.push_str(&format!("; grasps dropped: {}", drops.join(", ")));
+            }
+        }
+    }
+    println!("next: {next}");
+    if let Some(d) = &plan.decision_in_recording_frame {
+        if *d != Decision::Fail {
+            println!("  in the recording's frame: {}", next_step(d));
+        }
     }
     Ok(())
 }
