@@ -207,8 +207,8 @@ pub struct RecordingOptions {
 }
 
 impl Recording {
-    /// The recording at `path`: a ROS 2 bag (an `.mcap` file or a folder
-    /// with `metadata.yaml`), a TUM sequence (a folder with `depth.txt`), or
+    /// The recording at `path`: a ROS 2 bag (an `.mcap` or `.db3` file, or
+    /// a rosbag2 folder), a TUM sequence (a folder with `depth.txt`), or
     /// a folder of frame folders.
     pub fn open(path: &Path, options: &RecordingOptions) -> Result<Self> {
         #[cfg(not(feature = "rosbag"))]

@@ -216,9 +216,21 @@ pub struct BagTopics {
     pub world_frame: String,
 }
 
-/// Whether `path` is a ROS 2 bag: an `.mcap` file or a folder with
-/// `metadata.yaml`.
+/// Whether `path` is a ROS 2 bag: an `.mcap` or `.db3` file (maybe
+/// compressed whole, `.mcap.zstd`, `.db3.zstd`), or a rosbag2 folder: one
+/// with `metadata.yaml`, or with storage files only (a recording stopped
+/// before rosbag2 wrote its metadata).
 pub fn is_ros_bag(path: &std::path::Path) -> bool {
-    (path.is_file() && path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap")))
-        || (path.is_dir() && path.join("metadata.yaml").is_file())
+    let is_storage_file = |p: &std::path::Path| {
+        let name = p.file_name().map(|n| n.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
+        let name = name.strip_suffix(".zstd").unwrap_or(&name);
+        p.is_file() && (name.ends_with(".mcap") || name.ends_with(".db3"))
+    };
+    if path.is_file() {
+        return is_storage_file(path);
+    }
+    path.is_dir()
+        && (path.join("metadata.yaml").is_file()
+            || std::fs::read_dir(path)
+                .is_ok_and(|entries| entries.flatten().any(|entry| is_storage_file(&entry.path()))))
 }

@@ -1,18 +1,31 @@
-//! ROS 2 bags: a rosbag2 folder (`metadata.yaml` beside its `.mcap` files)
-//! or a single `.mcap` file, read with the `mcap` crate, messages decoded from
-//! CDR with the `cdr` crate into the ROS 2 message layouts of [`msg`].
+//! ROS 2 bags: a rosbag2 folder (`metadata.yaml` beside its storage files)
+//! or a single storage file, messages decoded from CDR with the `cdr` crate
+//! into the ROS 2 message layouts of [`msg`].
 //!
-//! A frame is one `sensor_msgs/msg/Image` on the depth topic (`16UC1`
-//! millimetres with 0 = no return, or `32FC1` metres with NaN = no return),
-//! the pinhole intrinsics of the latest `sensor_msgs/msg/CameraInfo` (its
-//! `K`; images are taken as rectified), the colour image of the colour topic
-//! nearest in stamp (at most 20 ms away, `rgb8`, `bgr8`, `rgba8` or
-//! `bgra8`, registered to the depth image: the same size), and the camera
-//! pose `T_world_camera` composed along the tf tree from the world frame to
-//! the image's `frame_id` at its stamp: `/tf_static` edges hold at all
-//! times, `/tf` edges are interpolated between the samples around the stamp
-//! (translation linearly, rotation by slerp; no extrapolation, as tf2). The
-//! image's `frame_id` is its optical frame (REP 103: x right, y down,
+//! Storage (in `storage`): MCAP (`.mcap`, rosbag2's default since Iron), read
+//! with the `mcap` crate, and sqlite3 (`.db3`, the default of Foxy, Galactic
+//! and Humble), opened read-only with `rusqlite`. A folder's split files
+//! (`name_0.db3`, `name_1.db3`, ...) are read in split order; a folder
+//! holding both kinds is read as its metadata.yaml's `storage_identifier`
+//! says. rosbag2's compression is undone: the message mode (each payload a
+//! zstd frame, recognised by its magic number) and the file mode
+//! (`.mcap.zstd`, `.db3.zstd`, decompressed in memory).
+//!
+//! A frame is one depth image on the depth topic: a `sensor_msgs/msg/Image`
+//! (`16UC1` millimetres with 0 = no return, or `32FC1` metres with NaN = no
+//! return) or a `sensor_msgs/msg/CompressedImage` of image_transport's
+//! `compressedDepth` transport (`16UC1` or `32FC1` as PNG or RVL, in
+//! `compressed`); the pinhole intrinsics of the latest
+//! `sensor_msgs/msg/CameraInfo` (its `K`; images are taken as rectified);
+//! the colour image of the colour topic nearest in stamp (at most 20 ms
+//! away, `rgb8`, `bgr8`, `rgba8` or `bgra8`, or a JPEG/PNG of the
+//! `compressed` transport; greyscale is refused, as the target detector
+//! needs colour; registered to the depth image: the same size); and the
+//! camera pose `T_world_camera` composed along the tf tree from the world
+//! frame to the image's `frame_id` at its stamp: `/tf_static` edges hold at
+//! all times, `/tf` edges are interpolated between the samples around the
+//! stamp (translation linearly, rotation by slerp; no extrapolation, as tf2).
+//! The image's `frame_id` is its optical frame (REP 103: x right, y down,
 //! z forward), which is OpenCV's.
 
 use std::collections::{BTreeMap, HashMap};
@@ -27,6 +40,11 @@ use super::tum::{associate, interpolate_pose, TUM_MAX_DIFFERENCE};
 use super::BagTopics;
 use super::{DepthImage, Intrinsics};
 use crate::{Error, Result};
+
+mod compressed;
+mod storage;
+
+use storage::{bag_files, for_each_message, StoredMessage};
 
 /// The ROS 2 messages read from bags, field for field in CDR order.
 pub mod msg {
@@ -176,8 +194,23 @@ pub mod msg {
         pub transforms: Vec<TransformStamped>,
     }
 
+    /// `sensor_msgs/msg/CompressedImage`, as image_transport's
+    /// `compressed` and `compressedDepth` transports write it.
+    #[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+    pub struct CompressedImage {
+        /// Stamp and optical frame.
+        pub header: Header,
+        /// Source encoding and codec (`rgb8; jpeg compressed bgr8`,
+        /// `16UC1; compressedDepth png`).
+        pub format: String,
+        /// The compressed image (after a 12-byte header for compressedDepth).
+        pub data: Vec<u8>,
+    }
+
     /// Schema names as bags record them.
     pub const IMAGE: &str = "sensor_msgs/msg/Image";
+    /// CompressedImage's schema name.
+    pub const COMPRESSED_IMAGE: &str = "sensor_msgs/msg/CompressedImage";
     /// CameraInfo's schema name.
     pub const CAMERA_INFO: &str = "sensor_msgs/msg/CameraInfo";
     /// TFMessage's schema name.
@@ -219,45 +252,73 @@ pub struct RosBag {
 pub struct BagFrame {
     /// The depth image's stamp, seconds.
     pub stamp: f64,
-    depth: msg::Image,
-    color: Option<msg::Image>,
+    depth: ImageMessage,
+    color: Option<ImageMessage>,
     intrinsics: Intrinsics,
     world_from_camera: Isometry3<f64>,
 }
 
-/// The `.mcap` files of a bag: the file itself, or a rosbag2 folder's
-/// `.mcap` files in split order (`name_0.mcap`, `name_1.mcap`, ...).
-fn bag_files(path: &Path) -> Result<Vec<PathBuf>> {
-    if path.is_file() {
-        return Ok(vec![path.to_path_buf()]);
-    }
-    let entries = std::fs::read_dir(path).map_err(|e| Error::io(path, e))?;
-    let mut files = Vec::new();
-    for entry in entries {
-        let p = entry.map_err(|e| Error::io(path, e))?.path();
-        if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap")) {
-            files.push(p);
-        }
-    }
-    if files.is_empty() {
-        return Err(Error::bad_file(
-            path,
-            "holds no .mcap file (only MCAP-stored bags are read: `ros2 bag record -s mcap`, the default since Iron)",
-        ));
-    }
-    // Split index as a number, so that _10 follows _9.
-    let split = |p: &PathBuf| {
-        let stem = p.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
-        let index = stem.rsplit_once('_').and_then(|(_, n)| n.parse::<u64>().ok());
-        (index, stem)
-    };
-    files.sort_by_key(split);
-    Ok(files)
+/// Decodes a stored CDR message.
+fn decode<T: for<'de> Deserialize<'de>>(message: &StoredMessage) -> Result<T> {
+    cdr::deserialize::<T>(message.data)
+        .map_err(|e| Error::bad_file(message.file, format!("{}: bad CDR message: {e}", message.name())))
 }
 
-/// Decodes a CDR message of `topic`.
-fn decode<T: for<'de> Deserialize<'de>>(file: &Path, topic: &str, data: &[u8]) -> Result<T> {
-    cdr::deserialize::<T>(data).map_err(|e| Error::bad_file(file, format!("topic {topic}: bad CDR message: {e}")))
+/// An image message as recorded: raw or compressed by image_transport.
+#[derive(Debug, Clone)]
+enum ImageMessage {
+    Raw(msg::Image),
+    Compressed(msg::CompressedImage),
+}
+
+impl ImageMessage {
+    fn header(&self) -> &msg::Header {
+        match self {
+            ImageMessage::Raw(m) => &m.header,
+            ImageMessage::Compressed(m) => &m.header,
+        }
+    }
+
+    /// Whether a topic whose first message this is holds depth.
+    fn is_depth(&self) -> bool {
+        match self {
+            ImageMessage::Raw(m) => DEPTH_ENCODINGS.contains(&m.encoding.as_str()),
+            ImageMessage::Compressed(m) => compressed::is_compressed_depth(&m.format),
+        }
+    }
+
+    /// Whether a topic whose first message this is holds colour.
+    fn is_color(&self) -> bool {
+        match self {
+            ImageMessage::Raw(m) => COLOR_ENCODINGS.contains(&m.encoding.as_str()),
+            ImageMessage::Compressed(m) => compressed::is_compressed_color(&m.format),
+        }
+    }
+
+    /// Width and height of a depth image (a compressed one's from its
+    /// codec's header).
+    fn depth_size(&self) -> std::result::Result<(u32, u32), String> {
+        match self {
+            ImageMessage::Raw(m) => Ok((m.width, m.height)),
+            ImageMessage::Compressed(m) => compressed::depth_size(m),
+        }
+    }
+
+    /// Depth in metres and its invalid pixels.
+    fn depth(&self) -> std::result::Result<(DepthImage, usize), String> {
+        match self {
+            ImageMessage::Raw(m) => depth_of(m),
+            ImageMessage::Compressed(m) => compressed::depth_of(m),
+        }
+    }
+
+    /// The 8-bit RGB colour image.
+    fn color(&self) -> std::result::Result<RgbImage, String> {
+        match self {
+            ImageMessage::Raw(m) => color_of(m),
+            ImageMessage::Compressed(m) => compressed::color_of(m),
+        }
+    }
 }
 
 /// A stamp as seconds.
@@ -392,52 +453,49 @@ impl TfTree {
 #[derive(Default)]
 struct BagContents {
     /// Per image topic: its messages (with the file they came from).
-    images: BTreeMap<String, Vec<(PathBuf, msg::Image)>>,
+    images: BTreeMap<String, Vec<(PathBuf, ImageMessage)>>,
     /// Per camera info topic: its messages.
     infos: BTreeMap<String, Vec<msg::CameraInfo>>,
     tf: TfTree,
 }
 
-fn read_contents(files: &[PathBuf]) -> Result<BagContents> {
+/// The message types read.
+const READ_TYPES: [&str; 4] = [msg::IMAGE, msg::COMPRESSED_IMAGE, msg::CAMERA_INFO, msg::TF_MESSAGE];
+
+fn read_contents(files: &[storage::StorageFile]) -> Result<BagContents> {
     let mut contents = BagContents::default();
-    for file in files {
-        let bytes = std::fs::read(file).map_err(|e| Error::io(file, e))?;
-        let stream = mcap::MessageStream::new(&bytes).map_err(|e| Error::bad_file(file, format!("not MCAP: {e}")))?;
-        for message in stream {
-            let message = message.map_err(|e| Error::bad_file(file, format!("bad MCAP record: {e}")))?;
-            let channel = &message.channel;
-            let Some(schema) = &channel.schema else { continue };
-            let topic = channel.topic.as_str();
-            let is_tf = schema.name == msg::TF_MESSAGE;
-            let known = schema.name == msg::IMAGE || schema.name == msg::CAMERA_INFO || is_tf;
-            if !known {
-                continue;
-            }
-            if channel.message_encoding != "cdr" {
+    for_each_message(
+        files,
+        |type_name| READ_TYPES.contains(&type_name),
+        |message| {
+            let (file, topic) = (message.file, message.topic);
+            if message.encoding != "cdr" {
                 return Err(Error::bad_file(
                     file,
-                    format!("topic {topic}: message encoding {:?} is not ROS 2's cdr", channel.message_encoding),
+                    format!("topic {topic}: message encoding {:?} is not ROS 2's cdr", message.encoding),
                 ));
             }
-            match schema.name.as_str() {
-                msg::IMAGE => {
-                    let image: msg::Image = decode(file, topic, &message.data)?;
-                    contents.images.entry(topic.to_string()).or_default().push((file.clone(), image));
-                }
+            let image = match message.type_name {
+                msg::IMAGE => ImageMessage::Raw(decode(message)?),
+                msg::COMPRESSED_IMAGE => ImageMessage::Compressed(decode(message)?),
                 msg::CAMERA_INFO => {
-                    let info: msg::CameraInfo = decode(file, topic, &message.data)?;
+                    let info: msg::CameraInfo = decode(message)?;
                     contents.infos.entry(topic.to_string()).or_default().push(info);
+                    return Ok(());
                 }
-                _ if topic == "/tf" || topic == "/tf_static" => {
-                    let tf: msg::TFMessage = decode(file, topic, &message.data)?;
+                msg::TF_MESSAGE if topic == "/tf" || topic == "/tf_static" => {
+                    let tf: msg::TFMessage = decode(message)?;
                     for t in &tf.transforms {
                         contents.tf.add(file, t, topic == "/tf_static")?;
                     }
+                    return Ok(());
                 }
-                _ => {}
-            }
-        }
-    }
+                _ => return Ok(()),
+            };
+            contents.images.entry(topic.to_string()).or_default().push((file.to_path_buf(), image));
+            Ok(())
+        },
+    )?;
     contents.tf.sort();
     Ok(contents)
 }
@@ -482,11 +540,9 @@ pub fn open_bag(path: &Path, options: &BagOptions) -> Result<RosBag> {
     let files = bag_files(path)?;
     let contents = read_contents(&files)?;
     let image_topics: Vec<&String> = contents.images.keys().collect();
-    let first_encoding = |t: &String| contents.images[t][0].1.encoding.clone();
-    let depth_candidates: Vec<&String> =
-        image_topics.iter().copied().filter(|t| DEPTH_ENCODINGS.contains(&first_encoding(t).as_str())).collect();
-    let color_candidates: Vec<&String> =
-        image_topics.iter().copied().filter(|t| COLOR_ENCODINGS.contains(&first_encoding(t).as_str())).collect();
+    let first = |t: &String| &contents.images[t][0].1;
+    let depth_candidates: Vec<&String> = image_topics.iter().copied().filter(|t| first(t).is_depth()).collect();
+    let color_candidates: Vec<&String> = image_topics.iter().copied().filter(|t| first(t).is_color()).collect();
     let depth_topic = pick_topic(
         path,
         "depth image",
@@ -498,7 +554,10 @@ pub fn open_bag(path: &Path, options: &BagOptions) -> Result<RosBag> {
     .ok_or_else(|| {
         Error::bad_file(
             path,
-            format!("has no depth image topic (sensor_msgs/msg/Image in {})", DEPTH_ENCODINGS.join(" or ")),
+            format!(
+                "has no depth image topic (sensor_msgs/msg/Image in {}, or a compressedDepth sensor_msgs/msg/CompressedImage)",
+                DEPTH_ENCODINGS.join(" or ")
+            ),
         )
     })?;
     let info_topics: Vec<&String> = contents.infos.keys().collect();
@@ -528,15 +587,15 @@ pub fn open_bag(path: &Path, options: &BagOptions) -> Result<RosBag> {
     let topics = BagTopics { depth: depth_topic, info: info_topic, color: color_topic, world_frame };
 
     let infos = &contents.infos[&topics.info];
-    let mut depth: Vec<(PathBuf, msg::Image)> = contents.images[&topics.depth].clone();
-    depth.sort_by(|a, b| stamp(&a.1.header).total_cmp(&stamp(&b.1.header)));
+    let mut depth: Vec<(PathBuf, ImageMessage)> = contents.images[&topics.depth].clone();
+    depth.sort_by(|a, b| stamp(a.1.header()).total_cmp(&stamp(b.1.header())));
     let depth_images = depth.len();
     let depth = options.selection.select(depth).map_err(|e| Error::bad_file(path, e.to_string()))?;
-    let mut colors: Vec<msg::Image> =
+    let mut colors: Vec<ImageMessage> =
         topics.color.as_ref().map(|t| contents.images[t].iter().map(|(_, m)| m.clone()).collect()).unwrap_or_default();
-    colors.sort_by(|a, b| stamp(&a.header).total_cmp(&stamp(&b.header)));
-    let depth_stamps: Vec<f64> = depth.iter().map(|(_, m)| stamp(&m.header)).collect();
-    let color_stamps: Vec<f64> = colors.iter().map(|m| stamp(&m.header)).collect();
+    colors.sort_by(|a, b| stamp(a.header()).total_cmp(&stamp(b.header())));
+    let depth_stamps: Vec<f64> = depth.iter().map(|(_, m)| stamp(m.header())).collect();
+    let color_stamps: Vec<f64> = colors.iter().map(|m| stamp(m.header())).collect();
     let mut color_of = vec![None; depth.len()];
     for (i, j) in associate(&depth_stamps, &color_stamps, TUM_MAX_DIFFERENCE) {
         color_of[i] = Some(j);
@@ -544,21 +603,23 @@ pub fn open_bag(path: &Path, options: &BagOptions) -> Result<RosBag> {
     let mut frames = Vec::with_capacity(depth.len());
     for (k, (file, image)) in depth.into_iter().enumerate() {
         let t = depth_stamps[k];
+        let frame_id = &image.header().frame_id;
         let at = |problem: String| {
-            Error::bad_file(&file, format!("topic {} at {t:.6} s ({}): {problem}", topics.depth, image.header.frame_id))
+            Error::bad_file(&file, format!("topic {} at {t:.6} s ({frame_id}): {problem}", topics.depth))
         };
         // The latest camera info at or before the image, else the first.
         let info = infos.iter().rev().find(|i| stamp(&i.header) <= t).unwrap_or(&infos[0]);
-        if (info.width, info.height) != (image.width, image.height) {
+        let (width, height) = image.depth_size().map_err(at)?;
+        if (info.width, info.height) != (width, height) {
             return Err(at(format!(
-                "image is {}x{} but camera info {} says {}x{}",
-                image.width, image.height, topics.info, info.width, info.height
+                "image is {width}x{height} but camera info {} says {}x{}",
+                topics.info, info.width, info.height
             )));
         }
         let [fx, _, cx, _, fy, cy, ..] = info.k;
-        let intrinsics = Intrinsics { width: image.width as usize, height: image.height as usize, fx, fy, cx, cy };
+        let intrinsics = Intrinsics { width: width as usize, height: height as usize, fx, fy, cx, cy };
         intrinsics.validate().map_err(|e| at(format!("camera info {}: {e}", topics.info)))?;
-        let world_from_camera = contents.tf.lookup(&topics.world_frame, &image.header.frame_id, t).map_err(at)?;
+        let world_from_camera = contents.tf.lookup(&topics.world_frame, frame_id, t).map_err(at)?;
         let color = color_of[k].map(|j| colors[j].clone());
         frames.push(BagFrame { stamp: t, depth: image, color, intrinsics, world_from_camera });
     }
@@ -644,23 +705,24 @@ impl RosBag {
     /// Decodes one of the bag's frames.
     pub fn read(&self, frame: &BagFrame) -> Result<RecordedFrame> {
         let source = format!("{}: {} at {:.6} s", self.path.display(), self.topics.depth, frame.stamp);
-        let (depth, invalid_depth_pixels) = depth_of(&frame.depth).map_err(|e| {
+        let (depth, invalid_depth_pixels) = frame.depth.depth().map_err(|e| {
             Error::bad_file(&self.path, format!("topic {} at {:.6} s: {e}", self.topics.depth, frame.stamp))
         })?;
         let color = match &frame.color {
             None => None,
             Some(c) => {
                 let topic = self.topics.color.as_deref().unwrap_or("?");
-                let bad =
-                    |e: String| Error::bad_file(&self.path, format!("topic {topic} at {:.6} s: {e}", stamp(&c.header)));
-                let rgb = color_of(c).map_err(bad)?;
-                if (rgb.width(), rgb.height()) != (frame.depth.width, frame.depth.height) {
+                let bad = |e: String| {
+                    Error::bad_file(&self.path, format!("topic {topic} at {:.6} s: {e}", stamp(c.header())))
+                };
+                let rgb = c.color().map_err(bad)?;
+                if (rgb.width() as usize, rgb.height() as usize) != (depth.width, depth.height) {
                     return Err(bad(format!(
                         "colour image is {}x{} but the depth image is {}x{} (record colour registered to depth)",
                         rgb.width(),
                         rgb.height(),
-                        frame.depth.width,
-                        frame.depth.height
+                        depth.width,
+                        depth.height
                     )));
                 }
                 Some(rgb)
