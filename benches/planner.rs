@@ -78,16 +78,23 @@ fn frame_planner(c: &mut Criterion) {
         )
         .unwrap();
         let frame = sim.render(&view).unwrap().frame;
+        let frame_copy = frame.clone();
         let recorded = RecordedFrame {
             source: format!("view {polar},{azimuth}"),
             stamp: None,
             intrinsics: frame.intrinsics,
             world_from_camera: frame.world_from_camera,
             invalid_depth_pixels: frame.depth.no_return_pixels(),
+            sentinel_depth_pixels: 0,
             depth: frame.depth,
             mask: Some(frame.target_mask),
             color: None,
+            adjustments: Vec::new(),
         };
+        // The per-frame diagnostics every record carries, alone.
+        group.bench_function(format!("diagnose_{polar}_{azimuth}"), |b| {
+            b.iter(|| avplug::planner::recorded::diagnose(&frame_copy, 0, &workspace, 1.2, 0.3))
+        });
         let mut planner = FramePlanner::new(&target, workspace.clone(), &setup).unwrap();
         planner.observe(recorded.clone(), None).unwrap();
         group.bench_function(format!("observe_{polar}_{azimuth}"), |b| {

@@ -10,7 +10,9 @@ use std::path::Path;
 
 use avplug::geometry::pose::{check_rigid, isometry_of_rows, rows_of_isometry, ROTATION_TOLERANCE};
 use avplug::planner::placement::{fit_worksurface, FitCentre, PlaneFitParams};
-use avplug::sensor::frames::{read_recorded_frame, write_frame, write_png16, DepthFormats};
+#[cfg(feature = "cli")]
+use avplug::sensor::frames::write_png16;
+use avplug::sensor::frames::{read_recorded_frame, write_frame, DepthFormats};
 use avplug::sensor::resample::{fit_color, fit_mask, GridFit};
 use avplug::sensor::{DepthImage, Frame, Intrinsics};
 use image::{Rgb, RgbImage};
@@ -228,7 +230,6 @@ fn camera_files_follow_one_policy() {
     assert!(e.contains("has no camera.json"), "{e}");
 }
 
-#[cfg(feature = "native")]
 #[test]
 fn the_worksurface_is_fitted_to_a_frame_whose_world_is_elsewhere() {
     use avplug::backends::Backends;
@@ -380,7 +381,7 @@ fn returns_beyond_range_and_cameras_outside_the_bounds_are_warned_of() {
     assert!(w.contains("beyond_range") && w.contains("--max-range"), "{w}");
     let d = &r["diagnostics"];
     assert!(d["beyond_range"].as_u64().unwrap() * 2 > d["returns"].as_u64().unwrap(), "{d}");
-    assert!(d["median_range_m"].as_f64().unwrap() > 2.0, "{d}");
+    assert!(d["median_depth_m"].as_f64().unwrap() > 2.0, "{d}");
 }
 
 #[cfg(feature = "cli")]

@@ -517,10 +517,19 @@ fn bad_bags_fail_naming_the_problem() {
     small_bag(&p("f.mcap"), |w| {
         w.write("/d", msg::IMAGE, 5.0, &image(OPTICAL, 5.0, "32FC1", 4, 3, 4));
         w.write("/d/camera_info", msg::CAMERA_INFO, 5.0, &info(5.0, 4, 3));
-        w.write("/c", msg::IMAGE, 5.0, &image(OPTICAL, 5.0, "bgr8", 8, 6, 3));
+        w.write("/c", msg::IMAGE, 5.0, &image(OPTICAL, 5.0, "bgr8", 8, 4, 3));
     });
     let e = plan_error(&p("f.mcap"), &[]);
-    assert!(e.contains("/c") && e.contains("colour image is 8x6 but the depth image is 4x3"), "{e}");
+    assert!(e.contains("/c") && e.contains("colour image is 8x4 but the depth image is 4x3"), "{e}");
+    // Colour at twice the depth's resolution is averaged onto its grid, and said so.
+    small_bag(&p("f2.mcap"), |w| {
+        w.write("/d", msg::IMAGE, 5.0, &image(OPTICAL, 5.0, "32FC1", 4, 3, 4));
+        w.write("/d/camera_info", msg::CAMERA_INFO, 5.0, &info(5.0, 4, 3));
+        w.write("/c", msg::IMAGE, 5.0, &image(OPTICAL, 5.0, "bgr8", 8, 6, 3));
+    });
+    let plan = plan_recording_json(&p("f2.mcap"), &[]);
+    let said = plan["records"][0]["adjustments"].to_string();
+    assert!(said.contains("colour /c 8x6 averaged 2x2 to the depth's 4x3"), "{said}");
     // Two depth topics: the user chooses.
     small_bag(&p("g.mcap"), |w| {
         w.write("/d", msg::IMAGE, 5.0, &image(OPTICAL, 5.0, "32FC1", 4, 3, 4));
@@ -806,8 +815,10 @@ fn compressed_depth_decodes_as_image_transport_encodes() {
         w.write("/d/camera_info", msg::CAMERA_INFO, 5.0, &info(5.0, 4, 3));
     });
     let (decoded, invalid) = small_bag_depth(&p("mm_rvl.mcap"));
-    assert_eq!(invalid, 5);
-    let expected: Vec<f32> = mm.iter().map(|&u| (f64::from(u) / 1000.0) as f32).collect();
+    // The zeros and the driver's 65535 sentinel are no returns.
+    assert_eq!(invalid, 6);
+    let expected: Vec<f32> =
+        mm.iter().map(|&u| if u == u16::MAX { 0.0 } else { (f64::from(u) / 1000.0) as f32 }).collect();
     assert_eq!(decoded, expected);
 }
 

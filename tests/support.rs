@@ -13,13 +13,17 @@ use std::path::{Path, PathBuf};
 #[cfg(feature = "cli")]
 use std::process::{Command, Output};
 
+#[cfg(feature = "native")]
 use avplug::geometry::look_at;
 use avplug::geometry::mesh::TriangleMesh;
 use avplug::geometry::View;
 use avplug::geometry::{SphericalAngles, ViewSphere};
+#[cfg(feature = "native")]
 use avplug::sensor::{DepthImage, Intrinsics};
 use avplug::Error;
-use nalgebra::{Point3, Vector3};
+use nalgebra::Point3;
+#[cfg(feature = "native")]
+use nalgebra::Vector3;
 
 // ---------------------------------------------------------------- files and views
 

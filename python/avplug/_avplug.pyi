@@ -168,7 +168,13 @@ class Frame:
         """4x4 camera pose (OpenCV axes) in the planner's world."""
     @property
     def invalid_depth_pixels(self) -> int:
-        """Pixels without valid depth as recorded (NaN, inf, <= 0)."""
+        """Pixels without valid depth as recorded (NaN, inf, <= 0, 0 and the no-return values in 16-bit depth)."""
+    @property
+    def sentinel_depth_pixels(self) -> int:
+        """Of them, 16-bit no-return sentinels (65535 by default)."""
+    @property
+    def adjustments(self) -> list[str]:
+        """What reading the frame adjusted, one sentence each (a rotation re-orthonormalised, colour brought to the depth's grid, keys ignored)."""
     def observe_args(self) -> dict[str, Any]:
         """The keyword arguments of `Planner.observe` for this frame."""
 
@@ -203,6 +209,8 @@ def open_recording(
     info_topic: Optional[str] = None,
     color_topic: Optional[str] = None,
     world_frame: str = "world",
+    trajectory: Optional[_StrPath] = None,
+    depth_no_return: Sequence[int] = (65535,),
 ) -> Recording:
     """Opens a recording: a folder of frame folders, a TUM RGB-D sequence or a ROS 2 bag (an .mcap file or a rosbag2 folder), with `avplug plan`'s options."""
 

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use avplug::planner::recorded::{Recording as LibRecording, RecordingOptions};
-use avplug::sensor::frames::{FrameSelection, RecordedFrame};
+use avplug::sensor::frames::{FrameSelection, ReadOptions, RecordedFrame};
 use avplug::sensor::tum::PinholeParams;
 use pyo3::exceptions::PyIndexError;
 use pyo3::prelude::*;
@@ -31,8 +31,14 @@ pub struct Frame {
     K: Py<PyAny>,
     /// 4x4 camera pose (OpenCV axes) in the planner's world.
     T_world_camera: Py<PyAny>,
-    /// Pixels without valid depth as recorded (NaN, inf, <= 0).
+    /// Pixels without valid depth as recorded (NaN, inf, <= 0, 0 and the
+    /// no-return values in 16-bit depth).
     invalid_depth_pixels: usize,
+    /// Of them, 16-bit no-return sentinels (65535 by default).
+    sentinel_depth_pixels: usize,
+    /// What reading the frame adjusted, one sentence each (a rotation
+    /// re-orthonormalised, colour brought to the depth's grid, keys ignored).
+    adjustments: Vec<String>,
 }
 
 #[pymethods]
@@ -65,6 +71,8 @@ impl Frame {
             K: arrays::k_array(py, &f.intrinsics).into_any().unbind(),
             T_world_camera: arrays::pose_array(py, &f.world_from_camera).into_any().unbind(),
             invalid_depth_pixels: f.invalid_depth_pixels,
+            sentinel_depth_pixels: f.sentinel_depth_pixels,
+            adjustments: f.adjustments,
         })
     }
 }
@@ -136,11 +144,12 @@ impl Recording {
 /// ROS 2 bag (an .mcap file or a rosbag2 folder), with `avplug plan`'s options.
 #[pyfunction]
 #[pyo3(signature = (path, *, intrinsics=None, frames=None, every=1, depth_topic=None, info_topic=None,
-    color_topic=None, world_frame="world"))]
+    color_topic=None, world_frame="world", trajectory=None, depth_no_return=vec![u16::MAX]))]
 #[allow(clippy::too_many_arguments)]
 fn open_recording(
     py: Python<'_>, path: PathBuf, intrinsics: Option<[f64; 4]>, frames: Option<&str>, every: usize,
     depth_topic: Option<String>, info_topic: Option<String>, color_topic: Option<String>, world_frame: &str,
+    trajectory: Option<PathBuf>, depth_no_return: Vec<u16>,
 ) -> PyResult<Recording> {
     let selection = match frames {
         Some(range) => FrameSelection::parse(range, every).map_err(to_py)?,
@@ -153,6 +162,8 @@ fn open_recording(
         info_topic,
         color_topic,
         world_frame: Some(world_frame.to_string()),
+        trajectory,
+        read: ReadOptions { no_return_units: depth_no_return },
     };
     if !path.exists() {
         return Err(error(format!("recording {} does not exist", path.display())));

@@ -184,3 +184,34 @@ def test_bad_planner_arguments():
         avplug.Planner(config=3)
     with pytest.raises(avplug.Error):
         avplug.Planner(polar=(80.0, 10.0))
+
+
+def test_a_robot_base_world_is_warned_of_and_the_fitted_worksurface_fixes_it(recorded):
+    root, _, _ = recorded
+    frame = avplug.open_recording(root)[0]
+    args = frame.observe_args()
+    # Calibrated to a robot base 0.36 m from the table's centre, 0.5 m below it,
+    # with the rotation printed to four digits.
+    base_from_world = np.eye(4)
+    base_from_world[:3, 3] = [0.36, 0.0, 0.5]
+    pose = base_from_world @ np.asarray(args["T_world_camera"])
+    pose[:3, :3] = np.round(pose[:3, :3], 4)
+    args["T_world_camera"] = pose
+    given = avplug.Planner(target="lightbulb", env="tabletop").observe(**args)
+    codes = {w["code"] for w in given.warnings}
+    assert {"worksurface_box_nearly_empty", "camera_off_sphere"} <= codes, given.warnings
+    assert given.diagnostics["in_worksurface_box"] == 0
+    assert any("re-orthonormalised" in a for a in given.adjustments), given.adjustments
+    planner = avplug.Planner(target="lightbulb", env="tabletop", worksurface="fit")
+    assert planner.T_recording_world is None
+    fitted = planner.observe(**args)
+    assert fitted.warnings == []
+    assert planner.worksurface["placement"] == "fit"
+    assert planner.worksurface["fit"]["centred_on"] in ("target", "optical_axis")
+    recording_from_world = planner.T_recording_world
+    assert recording_from_world.shape == (4, 4)
+    # The table's plane is z = 0.5 in the base's frame.
+    assert recording_from_world[2, 3] == pytest.approx(0.5, abs=0.01)
+    assert recording_from_world[:3, 2] == pytest.approx([0.0, 0.0, 1.0], abs=0.01)
+    with pytest.raises(avplug.Error, match="worksurface"):
+        avplug.Planner(target="lightbulb", worksurface="floor")

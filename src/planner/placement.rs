@@ -109,7 +109,7 @@ impl Plane {
     fn through(a: &Point3<f64>, b: &Point3<f64>, c: &Point3<f64>, camera: &Point3<f64>) -> Option<Plane> {
         let n = (b - a).cross(&(c - a));
         let len = n.norm();
-        if !(len > 1e-12) {
+        if len.is_nan() || len <= 1e-12 {
             return None;
         }
         let mut normal = n / len;

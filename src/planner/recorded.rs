@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use nalgebra::{Isometry3, Point3, Vector3};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::backends::{BackendChoice, BackendNames};
@@ -138,8 +139,9 @@ pub struct FrameDiagnostics {
     /// Returns farther from the camera than the map's max range (they carve
     /// free space only).
     pub beyond_range: usize,
-    /// Median distance of the returns from the camera, metres.
-    pub median_range_m: Option<f64>,
+    /// Median depth of the returns (along the optical axis), metres, to
+    /// the millimetre.
+    pub median_depth_m: Option<f64>,
     /// Returns within range inside the worksurface box (the worksurface's
     /// footprint up to the workspace height).
     pub in_worksurface_box: usize,
@@ -184,42 +186,85 @@ pub fn diagnose(
     observation: &Frame, sentinel_pixels: usize, workspace: &Workspace, max_range_m: f64, workspace_height: f64,
 ) -> FrameDiagnostics {
     let (w, h) = (observation.depth.width, observation.depth.height);
+    let k = &observation.intrinsics;
     let [hx, hy] = workspace.half_size;
-    let mut ranges = Vec::new();
-    let (mut beyond_range, mut in_box) = (0, 0);
-    for y in 0..h {
-        for x in 0..w {
-            let d = observation.depth.depth[y * w + x];
-            if d == crate::sensor::DepthImage::NO_RETURN {
-                continue;
-            }
-            let p = Point3::from(observation.intrinsics.pixel_ray(x as f64, y as f64) * f64::from(d));
-            let range = p.coords.norm();
-            ranges.push(range);
-            if range > max_range_m {
-                beyond_range += 1;
-                continue;
-            }
-            let q = observation.world_from_camera * p;
-            if q.x.abs() <= hx && q.y.abs() <= hy && q.z >= -0.01 && q.z <= workspace_height {
-                in_box += 1;
+    let rotation = observation.world_from_camera.rotation.to_rotation_matrix().into_inner();
+    let origin = observation.world_from_camera.translation.vector;
+    // Depths in millimetre bins for the median: exact to a millimetre
+    // without sorting a value per pixel.
+    const BIN_M: f64 = 1e-3;
+    let max_range_sq = max_range_m * max_range_m;
+    let bin_count = 1 + (2.0 * max_range_m.max(1.0) / BIN_M) as usize;
+    let columns: Vec<f64> = (0..w).map(|x| (x as f64 - k.cx) / k.fx).collect();
+    #[derive(Default)]
+    struct Tally {
+        returns: usize,
+        beyond_range: usize,
+        in_box: usize,
+        bins: Vec<usize>,
+        overflow: Vec<f64>,
+    }
+    const BAND_ROWS: usize = 32;
+    let band = |(i, rows): (usize, &[f32])| {
+        let mut t = Tally { bins: vec![0; bin_count], ..Tally::default() };
+        for (j, row) in rows.chunks_exact(w.max(1)).enumerate() {
+            let b = ((i * BAND_ROWS + j) as f64 - k.cy) / k.fy;
+            for (&d, &a) in row.iter().zip(&columns) {
+                if d == crate::sensor::DepthImage::NO_RETURN {
+                    continue;
+                }
+                t.returns += 1;
+                let d = f64::from(d);
+                match t.bins.get_mut((d / BIN_M) as usize) {
+                    Some(n) => *n += 1,
+                    None => t.overflow.push(d),
+                }
+                let p = Vector3::new(a * d, b * d, d);
+                if p.norm_squared() > max_range_sq {
+                    t.beyond_range += 1;
+                    continue;
+                }
+                let q = rotation * p + origin;
+                if q.x.abs() <= hx && q.y.abs() <= hy && q.z >= -0.01 && q.z <= workspace_height {
+                    t.in_box += 1;
+                }
             }
         }
-    }
-    let median_range_m = if ranges.is_empty() {
-        None
-    } else {
-        let mid = ranges.len() / 2;
-        Some(*ranges.select_nth_unstable_by(mid, f64::total_cmp).1)
+        t
     };
+    let pixels = &observation.depth.depth[..(w * h).min(observation.depth.depth.len())];
+    let Tally { returns, beyond_range, in_box, bins, mut overflow } =
+        pixels.par_chunks(BAND_ROWS * w.max(1)).enumerate().map(band).reduce(
+            || Tally { bins: vec![0; bin_count], ..Tally::default() },
+            |mut a, b| {
+                a.returns += b.returns;
+                a.beyond_range += b.beyond_range;
+                a.in_box += b.in_box;
+                a.bins.iter_mut().zip(&b.bins).for_each(|(x, y)| *x += y);
+                a.overflow.extend(b.overflow);
+                a
+            },
+        );
+    let median_depth_m = (returns > 0).then(|| {
+        let half = returns / 2;
+        let mut seen = 0;
+        for (i, n) in bins.iter().enumerate() {
+            seen += n;
+            if seen > half {
+                return (i as f64 + 0.5) * BIN_M;
+            }
+        }
+        overflow.sort_by(f64::total_cmp);
+        overflow[half - (seen)]
+    });
     let camera = observation.world_from_camera.translation.vector;
     let camera_within_bounds =
         crate::geometry::SphericalAngles::of(&camera).map(|a| workspace.bounds.contains(a)).unwrap_or(false);
     FrameDiagnostics {
-        returns: ranges.len(),
+        returns,
         sentinel_pixels,
         beyond_range,
-        median_range_m,
+        median_depth_m,
         in_worksurface_box: in_box,
         camera_distance_m: camera.norm(),
         sphere_radius_m: workspace.sphere.radius,
@@ -241,11 +286,11 @@ pub fn warnings_of(d: &FrameDiagnostics, pixels: usize, workspace: &Workspace, m
         ));
     }
     if d.returns > 0 && d.beyond_range as f64 > BEYOND_RANGE_WARNING * d.returns as f64 {
-        let median = d.median_range_m.unwrap_or(0.0);
+        let median = d.median_depth_m.unwrap_or(0.0);
         out.push(warn(
             "beyond_range",
             format!(
-                "{:.0} % of the returns lie beyond the map's {max_range_m:.2} m max range (median return {median:.2} m), so they mark nothing occupied",
+                "{:.0} % of the returns lie beyond the map's {max_range_m:.2} m max range (median depth {median:.2} m), so they mark nothing occupied",
                 pct(d.beyond_range, d.returns)
             ),
             format!("--max-range {:.1} (or max_range in --config), or bring the camera closer", (median * 1.5).max(max_range_m)),
@@ -455,6 +500,7 @@ impl Recording {
                 color_topic: options.color_topic.clone(),
                 world_frame: options.world_frame.clone(),
                 selection: options.selection,
+                read: options.read.clone(),
             };
             return Ok(Recording::Bag(open_bag(path, &bag)?));
         }

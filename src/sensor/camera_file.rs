@@ -75,7 +75,12 @@ impl CameraFile {
     fn count(&self, key: &str) -> Result<Option<usize>> {
         match self.object.get(key) {
             None | Some(Value::Null) => Ok(None),
-            Some(v) => match v.as_u64().and_then(|n| usize::try_from(n).ok()) {
+            // 640.0 is 640: JSON writers differ on integral floats.
+            Some(v) => match v
+                .as_u64()
+                .or_else(|| v.as_f64().filter(|x| x.fract() == 0.0 && *x >= 0.0 && *x < 1e15).map(|x| x as u64))
+                .and_then(|n| usize::try_from(n).ok())
+            {
                 Some(n) => Ok(Some(n)),
                 None => Err(self.bad(format!("{key} is {v}, not a whole number of pixels"))),
             },

@@ -12,15 +12,16 @@
 //! (`.mcap.zstd`, `.db3.zstd`, decompressed in memory).
 //!
 //! A frame is one depth image on the depth topic: a `sensor_msgs/msg/Image`
-//! (`16UC1` millimetres with 0 = no return, or `32FC1` metres with NaN = no
-//! return) or a `sensor_msgs/msg/CompressedImage` of image_transport's
+//! (`16UC1` millimetres with 0 and the [`ReadOptions`] sentinels, default
+//! 65535, no return, or `32FC1` metres with NaN = no return) or a `sensor_msgs/msg/CompressedImage` of image_transport's
 //! `compressedDepth` transport (`16UC1` or `32FC1` as PNG or RVL, in
 //! `compressed`); the pinhole intrinsics of the latest
 //! `sensor_msgs/msg/CameraInfo` (its `K`; images are taken as rectified);
 //! the colour image of the colour topic nearest in stamp (at most 20 ms
 //! away, `rgb8`, `bgr8`, `rgba8` or `bgra8`, or a JPEG/PNG of the
 //! `compressed` transport; greyscale is refused, as the target detector
-//! needs colour; registered to the depth image: the same size); and the
+//! needs colour; registered to the depth image: the same size, or an exact
+//! multiple of it brought to the depth's grid, [`super::resample`]); and the
 //! camera pose `T_world_camera` composed along the tf tree from the world
 //! frame to the image's `frame_id` at its stamp: `/tf_static` edges hold at
 //! all times, `/tf` edges are interpolated between the samples around the
@@ -35,7 +36,8 @@ use image::RgbImage;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use serde::Deserialize;
 
-use super::frames::{FrameSelection, RecordedFrame};
+use super::frames::{DepthReading, FrameSelection, ReadOptions, RecordedFrame};
+use super::resample::{fit_color, GridFit};
 use super::tum::{associate, interpolate_pose, TUM_MAX_DIFFERENCE};
 use super::BagTopics;
 use super::{DepthImage, Intrinsics};
@@ -232,6 +234,8 @@ pub struct BagOptions {
     pub world_frame: Option<String>,
     /// Which depth frames to use.
     pub selection: FrameSelection,
+    /// How 16-bit depth is read (its no-return values).
+    pub read: ReadOptions,
 }
 
 /// A bag's frames, indexed (messages kept raw until read).
@@ -245,6 +249,8 @@ pub struct RosBag {
     pub depth_images: usize,
     /// The selected frames, in stamp order.
     pub frames: Vec<BagFrame>,
+    /// How 16-bit depth is read.
+    pub read: ReadOptions,
 }
 
 /// One selected frame: its depth image, colour image and pose.
@@ -305,10 +311,10 @@ impl ImageMessage {
     }
 
     /// Depth in metres and its invalid pixels.
-    fn depth(&self) -> std::result::Result<(DepthImage, usize), String> {
+    fn depth(&self, no_return: &[u16]) -> std::result::Result<DepthReading, String> {
         match self {
-            ImageMessage::Raw(m) => depth_of(m),
-            ImageMessage::Compressed(m) => compressed::depth_of(m),
+            ImageMessage::Raw(m) => depth_of(m, no_return),
+            ImageMessage::Compressed(m) => compressed::depth_of(m, no_return),
         }
     }
 
@@ -623,7 +629,7 @@ pub fn open_bag(path: &Path, options: &BagOptions) -> Result<RosBag> {
         let color = color_of[k].map(|j| colors[j].clone());
         frames.push(BagFrame { stamp: t, depth: image, color, intrinsics, world_from_camera });
     }
-    Ok(RosBag { path: path.to_path_buf(), topics, depth_images, frames })
+    Ok(RosBag { path: path.to_path_buf(), topics, depth_images, frames, read: options.read.clone() })
 }
 
 /// The bytes of a `width`x`height` image of `bytes_per_pixel`, rows `step`
@@ -645,8 +651,8 @@ fn rows(image: &msg::Image, bytes_per_pixel: usize) -> std::result::Result<Vec<&
     Ok((0..h).map(|y| &image.data[y * step..y * step + row]).collect())
 }
 
-/// Depth in metres and its invalid pixels.
-fn depth_of(image: &msg::Image) -> std::result::Result<(DepthImage, usize), String> {
+/// Depth in metres, its invalid pixels and of them the 16-bit `no_return` values.
+fn depth_of(image: &msg::Image, no_return: &[u16]) -> std::result::Result<DepthReading, String> {
     let (w, h) = (image.width as usize, image.height as usize);
     let big = image.is_bigendian != 0;
     match image.encoding.as_str() {
@@ -663,8 +669,10 @@ fn depth_of(image: &msg::Image) -> std::result::Result<(DepthImage, usize), Stri
                     })
                 })
                 .collect();
-            DepthImage::from_sensor_units(w, h, &units, 1000.0, &super::DEFAULT_NO_RETURN_UNITS)
-                .map_err(|e| e.to_string())
+            let sentinels = super::sentinel_pixels(&units, no_return);
+            let (depth, invalid) =
+                DepthImage::from_sensor_units(w, h, &units, 1000.0, no_return).map_err(|e| e.to_string())?;
+            Ok(DepthReading { depth, invalid, sentinels })
         }
         "32FC1" => {
             let metres: Vec<f32> = rows(image, 4)?
@@ -680,7 +688,8 @@ fn depth_of(image: &msg::Image) -> std::result::Result<(DepthImage, usize), Stri
                     })
                 })
                 .collect();
-            DepthImage::from_sensor_metres(w, h, metres).map_err(|e| e.to_string())
+            let (depth, invalid) = DepthImage::from_sensor_metres(w, h, metres).map_err(|e| e.to_string())?;
+            Ok(DepthReading { depth, invalid, sentinels: 0 })
         }
         other => Err(format!("depth encoding {other:?} is not 16UC1 (millimetres) or 32FC1 (metres)")),
     }
@@ -706,9 +715,11 @@ impl RosBag {
     /// Decodes one of the bag's frames.
     pub fn read(&self, frame: &BagFrame) -> Result<RecordedFrame> {
         let source = format!("{}: {} at {:.6} s", self.path.display(), self.topics.depth, frame.stamp);
-        let (depth, invalid_depth_pixels) = frame.depth.depth().map_err(|e| {
+        let reading = frame.depth.depth(&self.read.no_return_units).map_err(|e| {
             Error::bad_file(&self.path, format!("topic {} at {:.6} s: {e}", self.topics.depth, frame.stamp))
         })?;
+        let depth = reading.depth;
+        let mut adjustments = Vec::new();
         let color = match &frame.color {
             None => None,
             Some(c) => {
@@ -717,16 +728,10 @@ impl RosBag {
                     Error::bad_file(&self.path, format!("topic {topic} at {:.6} s: {e}", stamp(c.header())))
                 };
                 let rgb = c.color().map_err(bad)?;
-                if (rgb.width() as usize, rgb.height() as usize) != (depth.width, depth.height) {
-                    return Err(bad(format!(
-                        "colour image is {}x{} but the depth image is {}x{} (record colour registered to depth)",
-                        rgb.width(),
-                        rgb.height(),
-                        depth.width,
-                        depth.height
-                    )));
-                }
-                Some(rgb)
+                let (own, size) = ((rgb.width() as usize, rgb.height() as usize), (depth.width, depth.height));
+                let fit = GridFit::of(own, size).ok_or_else(|| bad(GridFit::refusal("colour image", own, size)))?;
+                adjustments.extend(fit.describe(&format!("colour {topic}"), own, size));
+                Some(fit_color(&rgb, fit, size))
             }
         };
         Ok(RecordedFrame {
@@ -735,11 +740,11 @@ impl RosBag {
             intrinsics: frame.intrinsics,
             world_from_camera: frame.world_from_camera,
             depth,
-            invalid_depth_pixels,
-            sentinel_depth_pixels: 0,
+            invalid_depth_pixels: reading.invalid,
+            sentinel_depth_pixels: reading.sentinels,
             mask: None,
             color,
-            adjustments: Vec::new(),
+            adjustments,
         })
     }
 }

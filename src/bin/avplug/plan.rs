@@ -195,17 +195,19 @@ fn describe(k: usize, r: &FrameRecord) -> String {
     lines.join("\n")
 }
 
-/// The decision as the last line says it.
-fn next_step(decision: &Decision) -> String {
+/// The decision as the last line says it; the view's angles on the sphere
+/// only in the planner's world (`on_sphere`), where they mean something.
+fn next_step(decision: &Decision, on_sphere: bool) -> String {
+    let angles = |view: &View| if on_sphere { format!(" ({})", angles(view)) } else { String::new() };
     match decision {
         Decision::Move { view } => format!(
-            "move the camera to {} looking at {} ({})",
+            "move the camera to {} looking at {}{}",
             vec3(view.position.coords.as_slice()),
             vec3(view.focal_point.coords.as_slice()),
             angles(view)
         ),
         Decision::Grasp { grasp, view } => format!(
-            "grasp at contact {} approaching along {} (q={:.3}); aligned view {} ({})",
+            "grasp at contact {} approaching along {} (q={:.3}); aligned view {}{}",
             vec3(grasp.contact.coords.as_slice()),
             vec3(grasp.approach.as_slice()),
             grasp.quality,
@@ -318,7 +320,7 @@ pub fn run(args: Args) -> Result<()> {
     for (k, r) in plan.records.iter().enumerate() {
         println!("{}", describe(k, r));
     }
-    let mut next = next_step(&plan.decision);
+    let mut next = next_step(&plan.decision, true);
     if plan.decision == Decision::Fail {
         if let Some(last) = plan.records.last() {
             let drops = last.plan.reasons.grasp_drops.phrases();
@@ -330,7 +332,7 @@ pub fn run(args: Args) -> Result<()> {
     println!("next: {next}");
     if let Some(d) = &plan.decision_in_recording_frame {
         if *d != Decision::Fail {
-            println!("  in the recording's frame: {}", next_step(d));
+            println!("  in the recording's frame: {}", next_step(d, false));
         }
     }
     Ok(())

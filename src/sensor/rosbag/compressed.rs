@@ -12,6 +12,7 @@ use std::io::Cursor;
 use image::{DynamicImage, ImageFormat, ImageReader, RgbImage};
 
 use super::msg::CompressedImage;
+use crate::sensor::frames::DepthReading;
 use crate::sensor::DepthImage;
 
 /// The `ConfigHeader` compressedDepth puts before the PNG or RVL data:
@@ -168,7 +169,7 @@ pub(super) fn depth_size(image: &CompressedImage) -> Result<(u32, u32), String> 
 
 /// Depth in metres of a compressedDepth message, and its pixels without a
 /// return.
-pub(super) fn depth_of(image: &CompressedImage) -> Result<(DepthImage, usize), String> {
+pub(super) fn depth_of(image: &CompressedImage, no_return: &[u16]) -> Result<DepthReading, String> {
     let (values, codec) = depth_format(&image.format)?;
     let (quant_a, quant_b, data) = depth_parts(image)?;
     let (width, height, stored) = match codec {
@@ -192,14 +193,20 @@ pub(super) fn depth_of(image: &CompressedImage) -> Result<(DepthImage, usize), S
     };
     let (w, h) = (width as usize, height as usize);
     match values {
-        DepthValues::Millimetres => DepthImage::from_sensor_units(w, h, &stored, 1000.0).map_err(|e| e.to_string()),
+        DepthValues::Millimetres => {
+            let sentinels = crate::sensor::sentinel_pixels(&stored, no_return);
+            let (depth, invalid) =
+                DepthImage::from_sensor_units(w, h, &stored, 1000.0, no_return).map_err(|e| e.to_string())?;
+            Ok(DepthReading { depth, invalid, sentinels })
+        }
         DepthValues::InverseDepth => {
             // compressed_depth_image_transport codec.cpp
             // (decodeCompressedDepthImage): a stored value v != 0 is the depth
             // depthQuantA / (v - depthQuantB) in metres, v = 0 is no return (NaN).
             let metres =
                 stored.iter().map(|&v| if v == 0 { f32::NAN } else { quant_a / (f32::from(v) - quant_b) }).collect();
-            DepthImage::from_sensor_metres(w, h, metres).map_err(|e| e.to_string())
+            let (depth, invalid) = DepthImage::from_sensor_metres(w, h, metres).map_err(|e| e.to_string())?;
+            Ok(DepthReading { depth, invalid, sentinels: 0 })
         }
     }
 }
