@@ -91,16 +91,9 @@ fn tracked_rotations_are_reorthonormalised_within_the_tolerance_and_refused_beyo
     assert!(read_recorded_frame(dir.path()).unwrap().adjustments.is_empty());
 }
 
-/// A `.npy` of `descr` and `shape` holding `data`.
+/// A `.npy` (format 1.0) of `descr` and `shape` holding `data`.
 fn npy(descr: &str, shape: &str, data: &[u8]) -> Vec<u8> {
-    let mut header = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}");
-    header.push_str(&" ".repeat(64 - (10 + header.len() + 1) % 64));
-    header.push('\n');
-    let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
-    bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
-    bytes.extend_from_slice(header.as_bytes());
-    bytes.extend_from_slice(data);
-    bytes
+    crate::sensor::npy_bytes(descr, false, shape, data, false)
 }
 
 #[test]

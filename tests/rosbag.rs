@@ -663,15 +663,24 @@ fn a_sqlite3_bag_plans_like_the_mcap_bag() {
     assert_same_plan(&plan_recording_json(&bag, &[]), &from_mcap);
 }
 
+/// `avplug plan --json` on a bag file `file` in `dir` of the hidden scene
+/// from `views`, its depth and colour as given.
+fn plan_rendered_bag(
+    dir: &Path, file: &str, views: &[(f64, f64)], encoding: DepthEncoding, transport: ColorTransport,
+) -> serde_json::Value {
+    let stem = file.split('.').next().unwrap_or(file);
+    let messages = render_bag(&dir.join(stem), views, encoding, transport);
+    let bag = dir.join(file);
+    write_messages(&bag, &messages, false);
+    plan_recording_json(&bag, &[])
+}
+
 #[test]
 fn compressed_colour_plans_like_raw_colour() {
     let dir = tempfile::tempdir().unwrap();
     let views = [(60.0, 0.0)];
     let plan_of = |name: &str, transport: ColorTransport| {
-        let messages = render_bag(&dir.path().join(name), &views, DepthEncoding::Metres, transport);
-        let bag = dir.path().join(format!("{name}.mcap"));
-        write_messages(&bag, &messages, false);
-        plan_recording_json(&bag, &[])
+        plan_rendered_bag(dir.path(), &format!("{name}.mcap"), &views, DepthEncoding::Metres, transport)
     };
     let raw = plan_of("raw", ColorTransport::Raw);
     // PNG is lossless: the detector's mask, and so the plan, are the raw bag's.
@@ -693,10 +702,7 @@ fn compressed_depth_png_plans_like_raw_millimetres() {
     let dir = tempfile::tempdir().unwrap();
     let views = [(60.0, 0.0)];
     let plan_of = |name: &str, encoding: DepthEncoding| {
-        let messages = render_bag(&dir.path().join(name), &views, encoding, ColorTransport::Raw);
-        let bag = dir.path().join(format!("{name}.db3"));
-        write_messages(&bag, &messages, false);
-        plan_recording_json(&bag, &[])
+        plan_rendered_bag(dir.path(), &format!("{name}.db3"), &views, encoding, ColorTransport::Raw)
     };
     let raw = plan_of("raw", DepthEncoding::Millimetres);
     let compressed = plan_of("compressed", DepthEncoding::CompressedMillimetres);
@@ -822,6 +828,19 @@ fn compressed_depth_decodes_as_image_transport_encodes() {
     assert_eq!(decoded, expected);
 }
 
+/// A small bag of one 4x3 compressedDepth image of `format` holding `payload`.
+fn compressed_depth_bag(path: &Path, format: &str, payload: &[u8]) {
+    small_bag(path, |w| {
+        let depth = msg::CompressedImage {
+            header: header(5.0, OPTICAL),
+            format: format.into(),
+            data: compressed_depth_data(0.0, 0.0, payload),
+        };
+        w.write("/d/compressedDepth", msg::COMPRESSED_IMAGE, 5.0, &depth);
+        w.write("/d/camera_info", msg::CAMERA_INFO, 5.0, &info(5.0, 4, 3));
+    });
+}
+
 /// Asserts that `e` is one line naming all of `parts`.
 fn assert_one_line_naming(e: &str, parts: &[&str]) {
     assert_eq!(e.trim().lines().count(), 1, "{e}");
@@ -877,29 +896,13 @@ fn bad_storage_and_compressed_images_fail_naming_the_problem() {
     });
     assert_one_line_naming(&plan_error(&p("j.mcap"), &[]), &["j.mcap", "/c/compressed", "is greyscale"]);
     // A compressedDepth codec image_transport does not have.
-    small_bag(&p("k.mcap"), |w| {
-        let depth = msg::CompressedImage {
-            header: header(5.0, OPTICAL),
-            format: "16UC1; compressedDepth zstd".into(),
-            data: compressed_depth_data(0.0, 0.0, b"whatever"),
-        };
-        w.write("/d/compressedDepth", msg::COMPRESSED_IMAGE, 5.0, &depth);
-        w.write("/d/camera_info", msg::CAMERA_INFO, 5.0, &info(5.0, 4, 3));
-    });
+    compressed_depth_bag(&p("k.mcap"), "16UC1; compressedDepth zstd", b"whatever");
     assert_one_line_naming(
         &plan_error(&p("k.mcap"), &[]),
         &["k.mcap", "/d/compressedDepth at 5.000000 s", "\"16UC1; compressedDepth zstd\" is neither png nor rvl"],
     );
     // compressedDepth PNG data that is not a PNG.
-    small_bag(&p("l.mcap"), |w| {
-        let depth = msg::CompressedImage {
-            header: header(5.0, OPTICAL),
-            format: "16UC1; compressedDepth png".into(),
-            data: compressed_depth_data(0.0, 0.0, b"not a png"),
-        };
-        w.write("/d/compressedDepth", msg::COMPRESSED_IMAGE, 5.0, &depth);
-        w.write("/d/camera_info", msg::CAMERA_INFO, 5.0, &info(5.0, 4, 3));
-    });
+    compressed_depth_bag(&p("l.mcap"), "16UC1; compressedDepth png", b"not a png");
     assert_one_line_naming(&plan_error(&p("l.mcap"), &[]), &["l.mcap", "/d/compressedDepth", "is not a PNG image"]);
     // A rosbag2 folder whose storage files were left behind.
     let bare = p("bare");

@@ -156,7 +156,7 @@ fn bad_frames_get_errors_naming_the_file_and_pixel() {
 
 /// A `.npy` file with the given header fields and data bytes (format 1.0, or
 /// 2.0 with `wide`).
-fn npy_bytes(descr: &str, fortran: bool, shape: &str, data: &[u8], wide: bool) -> Vec<u8> {
+pub fn npy_bytes(descr: &str, fortran: bool, shape: &str, data: &[u8], wide: bool) -> Vec<u8> {
     let fortran = if fortran { "True" } else { "False" };
     let mut header = format!("{{'descr': '{descr}', 'fortran_order': {fortran}, 'shape': {shape}, }}");
     let before = if wide { 12 } else { 10 };
