@@ -212,7 +212,7 @@ def open_recording(
     trajectory: Optional[_StrPath] = None,
     depth_no_return: Sequence[int] = (65535,),
 ) -> Recording:
-    """Opens a recording: a folder of frame folders, a TUM RGB-D sequence or a ROS 2 bag (an .mcap file or a rosbag2 folder), with `avplug plan`'s options."""
+    """Opens a recording: a folder of frame folders, a TUM RGB-D sequence or a ROS 2 bag (a rosbag2 folder, or one .mcap or .db3 file), with `avplug plan`'s options."""
 
 # scene.rs
 

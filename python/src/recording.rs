@@ -141,7 +141,7 @@ impl Recording {
 }
 
 /// Opens a recording: a folder of frame folders, a TUM RGB-D sequence or a
-/// ROS 2 bag (an .mcap file or a rosbag2 folder), with `avplug plan`'s options.
+/// ROS 2 bag (a rosbag2 folder, or one .mcap or .db3 file), with `avplug plan`'s options.
 #[pyfunction]
 #[pyo3(signature = (path, *, intrinsics=None, frames=None, every=1, depth_topic=None, info_topic=None,
     color_topic=None, world_frame="world", trajectory=None, depth_no_return=vec![u16::MAX]))]

@@ -1,5 +1,6 @@
 //! `avplug plan RECORDING`: what AVPLUG would do next after the recorded
-//! frames (a folder of frame folders or a TUM RGB-D sequence).
+//! frames (a folder of frame folders, a TUM RGB-D sequence or a ROS 2 bag),
+//! with each frame's diagnostics and warnings.
 
 use std::path::PathBuf;
 
@@ -22,9 +23,10 @@ use crate::setup::{Pair, PairParser};
 #[derive(clap::Args)]
 pub struct Args {
     /// The recording: a folder with one sub-folder per frame (camera.json,
-    /// depth.npy or depth.png, mask.png and/or color.png), in capture order
-    /// by name; a TUM RGB-D sequence (rgb.txt, depth.txt, groundtruth.txt);
-    /// or a ROS 2 bag (a rosbag2 folder with metadata.yaml, or an .mcap file).
+    /// depth.npy or depth.png, mask.png and/or color.png or .jpg), in
+    /// capture order by name; a TUM RGB-D sequence (rgb.txt, depth.txt,
+    /// groundtruth.txt); or a ROS 2 bag (a rosbag2 folder, or one .mcap or
+    /// .db3 file).
     #[arg(value_name = "RECORDING")]
     recording: PathBuf,
     /// The target detector's colours for frames without mask.png:
