@@ -93,7 +93,15 @@ fn frame_planner(c: &mut Criterion) {
         };
         // The per-frame diagnostics every record carries, alone.
         group.bench_function(format!("diagnose_{polar}_{azimuth}"), |b| {
-            b.iter(|| avplug::planner::recorded::diagnose(&frame_copy, 0, &workspace, 1.2, 0.3))
+            b.iter(|| {
+                avplug::planner::recorded::diagnose(
+                    &frame_copy,
+                    0,
+                    &workspace,
+                    avplug::planner::recorded::max_range(&setup, &workspace),
+                    setup.planner.workspace_height,
+                )
+            })
         });
         let mut planner = FramePlanner::new(&target, workspace.clone(), &setup).unwrap();
         planner.observe(recorded.clone(), None).unwrap();

@@ -29,7 +29,7 @@ use serde::{Deserialize, Serialize};
 pub use super::camera_file::check_depth_scale;
 use super::camera_file::CameraFile;
 use super::color::HsvDetector;
-use super::resample::{fit_color, fit_mask, GridFit};
+use super::resample::{color_on_grid, fit_mask, GridFit};
 use super::{sentinel_pixels, DepthImage, Frame, Intrinsics, DEFAULT_NO_RETURN_UNITS};
 use crate::geometry::ContourTracer;
 use crate::{Error, Result};
@@ -282,12 +282,10 @@ pub fn color_of_image(img: DynamicImage) -> std::result::Result<RgbImage, String
 /// A colour image brought to the depth's grid `size` ([`GridFit`]), with
 /// the sentence reporting a resampling.
 pub fn color_on_depth_grid(path: &Path, color: RgbImage, size: (usize, usize)) -> Result<(RgbImage, Option<String>)> {
-    let own = (color.width() as usize, color.height() as usize);
-    match GridFit::of(own, size) {
-        Some(GridFit::Same) => Ok((color, None)),
-        Some(fit) => Ok((fit_color(&color, fit, size), fit.describe(&format!("{}", path.display()), own, size))),
-        None => Err(Error::bad_file(path, GridFit::refusal("colour image", own, size))),
+    if (color.width() as usize, color.height() as usize) == size {
+        return Ok((color, None));
     }
+    color_on_grid(&path.display().to_string(), &color, size).map_err(|problem| Error::bad_file(path, problem))
 }
 
 /// A greyscale mask PNG (8- or 16-bit, non-zero = target) on the depth's

@@ -90,3 +90,11 @@ pub fn fit_mask(mask: &[bool], (w, _h): (usize, usize), fit: GridFit, (dw, dh): 
         GridFit::Up(k) => (0..dw * dh).map(|i| mask[(i / dw / k) * w + (i % dw) / k]).collect(),
     }
 }
+
+/// `color` brought to the depth grid `size`, with the sentence reporting a
+/// resampling of the image `what` names; the reason when it cannot be.
+pub fn color_on_grid(what: &str, color: &RgbImage, size: (usize, usize)) -> Result<(RgbImage, Option<String>), String> {
+    let own = (color.width() as usize, color.height() as usize);
+    let fit = GridFit::of(own, size).ok_or_else(|| GridFit::refusal("colour image", own, size))?;
+    Ok((fit_color(color, fit, size), fit.describe(what, own, size)))
+}

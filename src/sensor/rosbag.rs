@@ -37,7 +37,7 @@ use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use serde::Deserialize;
 
 use super::frames::{DepthReading, FrameSelection, ReadOptions, RecordedFrame};
-use super::resample::{fit_color, GridFit};
+use super::resample::color_on_grid;
 use super::tum::{associate, interpolate_pose, TUM_MAX_DIFFERENCE};
 use super::BagTopics;
 use super::{DepthImage, Intrinsics};
@@ -728,10 +728,10 @@ impl RosBag {
                     Error::bad_file(&self.path, format!("topic {topic} at {:.6} s: {e}", stamp(c.header())))
                 };
                 let rgb = c.color().map_err(bad)?;
-                let (own, size) = ((rgb.width() as usize, rgb.height() as usize), (depth.width, depth.height));
-                let fit = GridFit::of(own, size).ok_or_else(|| bad(GridFit::refusal("colour image", own, size)))?;
-                adjustments.extend(fit.describe(&format!("colour {topic}"), own, size));
-                Some(fit_color(&rgb, fit, size))
+                let (rgb, resampled) =
+                    color_on_grid(&format!("colour {topic}"), &rgb, (depth.width, depth.height)).map_err(bad)?;
+                adjustments.extend(resampled);
+                Some(rgb)
             }
         };
         Ok(RecordedFrame {
