@@ -1,8 +1,10 @@
 //! The environments: the tabletop, the counter with its cabinet and back wall,
 //! and the shelf bay with its boards.
 
+use std::path::Path;
+
 use avplug::geometry::{SphericalAngles, ViewBounds, ViewSphere};
-use avplug::grasp::gripper::{GroundTruthChecker, GroundTruthParams, ToolModel};
+use avplug::grasp::gripper::{Extraction, ExtractionKind, GroundTruthChecker, GroundTruthParams, ToolModel};
 use avplug::render::bvh::MeshRayCaster;
 use avplug::render::Ray;
 use avplug::scene::environment::{box_mesh, SHELF_BOARD_CLEARANCE, SHELF_BOARD_THICKNESS, SHELF_CAMERA_CLEARANCE};
@@ -85,7 +87,8 @@ fn shelf_views_are_outside_its_boards_and_the_tool_reaches_into_the_bay() {
     assert_eq!((grid.len(), grid[0].len()), (7, 17));
     // A tiny stand-in target; the check below is of the environment alone.
     let target = box_mesh([-0.3, -0.3, 0.6], [-0.29, -0.29, 0.61]);
-    let params = GroundTruthParams { extraction_lift_m: 0.0, shaft_clears_target: false, ..Default::default() };
+    let params =
+        GroundTruthParams { extraction: Extraction::lift(0.0), shaft_clears_target: false, ..Default::default() };
     let checker = GroundTruthChecker::new(&caster, &target, ToolModel::default(), params).unwrap();
     let contacts = [Point3::new(0.0, 0.0, 0.03), Point3::new(0.0, 0.0, 0.11), Point3::new(0.0, 0.0, 0.2)];
     for (a, p) in shelf_camera_positions(&env) {
@@ -164,4 +167,83 @@ fn shelf_bounds_that_put_the_camera_at_a_board_are_refused() {
     refused(small, "front face");
     // The same rules hold for the scene sampler and the render.
     assert!(with([60.0, 90.0], [-60.0, 60.0]).pieces().is_err());
+}
+
+#[test]
+fn each_environment_has_its_extraction_and_a_scene_file_can_override_it() {
+    use avplug::scene::SceneFile;
+    let of = |kind| Environment::new(kind).extraction();
+    // The paper's straight lift where nothing hangs above the worksurface
+    // (and on the counter, whose Table I cells are the paper's) ...
+    for kind in [EnvironmentKind::Tabletop, EnvironmentKind::Counter] {
+        assert_eq!(of(kind), Extraction::lift(0.15), "{kind}");
+    }
+    // ... and either way out under the robot's cabinet and the shelf's board.
+    for kind in [EnvironmentKind::Robot, EnvironmentKind::Shelf] {
+        let e = of(kind);
+        assert_eq!(e.kind, ExtractionKind::Either, "{kind}");
+        assert_eq!(e.ways_out(), vec![Extraction::lift(0.15), Extraction::retreat(0.15, 0.0)], "{kind}");
+    }
+    // A scene file's extraction overrides the kind's and survives a round trip.
+    let text = format!(
+        "environment = \"robot\"\nextraction = {{ kind = \"lift\", lift_m = 0.05 }}\n{}",
+        crate::scene_files::GOOD_OBJECT
+    );
+    let file = SceneFile::parse(&text, Path::new("override.toml")).unwrap();
+    assert_eq!(file.environment().extraction(), Extraction::lift(0.05));
+    let again = SceneFile::parse(&file.to_toml().unwrap(), Path::new("again.toml")).unwrap();
+    assert_eq!(again.environment().extraction(), Extraction::lift(0.05));
+    let env =
+        Environment { extraction: Some(Extraction::retreat(0.1, 0.02)), ..Environment::new(EnvironmentKind::Tabletop) };
+    let written = SceneFile::new(&env, file.objects.clone()).to_toml().unwrap();
+    assert!(written.contains("retreat"), "{written}");
+    let read = SceneFile::parse(&written, Path::new("written.toml")).unwrap();
+    assert_eq!(read.environment(), env);
+    // Without one, a file names none and takes the kind's.
+    let plain = SceneFile::new(&Environment::new(EnvironmentKind::Shelf), file.objects.clone());
+    assert!(!plain.to_toml().unwrap().contains("extraction"));
+    assert_eq!(plain.environment().extraction(), of(EnvironmentKind::Shelf));
+    // A bad extraction is the file's error, not the check's.
+    for bad in [
+        "extraction = { kind = \"lift\", lift_m = -0.1 }",
+        "extraction = { kind = \"retreat\", retreat_m = nan, lift_m = 0.0 }",
+        "extraction = { kind = \"lift\", retreat_m = 0.1, lift_m = 0.1 }",
+        "extraction = { kind = \"sideways\", lift_m = 0.1 }",
+        "extraction = { kind = \"lift\", lift_m = 0.1, speed = 1.0 }",
+    ] {
+        let text = format!("environment = \"tabletop\"\n{bad}\n{}", crate::scene_files::GOOD_OBJECT);
+        let err = SceneFile::parse(&text, Path::new("bad.toml")).expect_err(bad).to_string();
+        assert!(err.contains("bad.toml"), "{bad}: {err}");
+    }
+    assert!(Environment { extraction: Some(Extraction::lift(f64::NAN)), ..Environment::new(EnvironmentKind::Robot) }
+        .validate()
+        .is_err());
+}
+
+#[test]
+fn under_the_robots_cabinet_a_grasp_the_lift_fails_goes_through_with_the_retreat() {
+    let env = Environment::new(EnvironmentKind::Robot);
+    let caster = env_caster(EnvironmentKind::Robot);
+    // A 40 mm box on the counter, grasped on top from polar 50 deg toward
+    // +x. The cabinet's underside is at 0.359 m; the shaft's upper edge
+    // leaves the 0.5 m sphere at 0.356 m, so the approach clears it, and
+    // the tool's upper end, at 0.212 m over the contact, lifted 0.15 m
+    // meets it. Retreating 0.15 m along the approach raises that end by
+    // only 0.15 cos 50 deg = 96 mm.
+    let target = box_mesh([-0.012, -0.012, 0.0], [0.012, 0.012, 0.04]);
+    let contact = Point3::new(0.0, 0.0, 0.04);
+    let p = 50f64.to_radians();
+    let approach = -Vector3::new(p.sin(), 0.0, p.cos());
+    let check = |extraction: Extraction| {
+        let params = GroundTruthParams { view_sphere_radius_m: env.sphere_radius, extraction, ..Default::default() };
+        GroundTruthChecker::new(&caster, &target, ToolModel::default(), params)
+            .unwrap()
+            .check(&contact, &approach)
+            .unwrap()
+    };
+    let lift = check(Extraction::lift(0.15));
+    assert_eq!((lift.approach_blocked, lift.target_blocked), (0, 0), "{lift:?}");
+    assert!(lift.extraction_blocked > 0, "{lift:?}");
+    let retreat = check(env.extraction());
+    assert!(retreat.is_clear(), "{retreat:?}");
 }

@@ -643,8 +643,10 @@ fn a_single_top_down_grasp_fills_the_bottom_polar_ring() {
     assert_eq!(map.values.len(), POLAR_BINS * AZIMUTH_BINS);
     // 4 pi / Omega(ring) * q with Omega(ring) = 2 pi (1 - cos 5 deg).
     let want = 2.0 * 0.8 / (1.0 - 5f64.to_radians().cos());
-    assert!((map.value(&-Vector3::z()).unwrap() - want).abs() < 1e-9);
-    assert!((map.value(&Vector3::new(0.05, 0.0, -1.0)).unwrap() - want).abs() < 1e-9);
+    assert!((map.peak_density - want).abs() < 1e-9 * want);
+    // Normalised: the ring holds the largest value, 1.
+    assert!((map.value(&-Vector3::z()).unwrap() - 1.0).abs() < 1e-12);
+    assert!((map.value(&Vector3::new(0.05, 0.0, -1.0)).unwrap() - 1.0).abs() < 1e-12);
     assert_eq!(map.value(&Vector3::z()).unwrap(), 0.0);
     assert_eq!(map.value(&Vector3::x()).unwrap(), 0.0);
     assert_eq!(map.max_value, map.value(&-Vector3::z()).unwrap());
@@ -655,8 +657,9 @@ fn a_single_top_down_grasp_fills_the_bottom_polar_ring() {
 #[test]
 fn perfect_grasps_facing_every_way_score_one_everywhere() {
     let map = QualityMap::compute(&synthetic_set(perfect_grasps_every_way(200_000)), &upright()).unwrap();
+    assert!((map.peak_density - 1.0).abs() < 0.05, "{}", map.peak_density);
     for v in &map.values {
-        assert!((v - 1.0).abs() < 0.05, "{v}");
+        assert!((v - 1.0).abs() < 0.05 && *v <= 1.0, "{v}");
     }
 }
 
@@ -688,8 +691,11 @@ fn the_map_is_yaw_invariant_and_weights_poses_by_probability() {
     }
     let flat = QualityMap::compute(&set, &[pose(UnitQuaternion::identity(), 1.0)]).unwrap();
     let mixed = QualityMap::compute(&set, &[pose(tilt, 3.0), pose(UnitQuaternion::identity(), 1.0)]).unwrap();
+    // Densities mix linearly; the stored values are each map's divided by its peak.
+    let density = |m: &QualityMap, k: usize| m.values[k] * m.peak_density;
     for k in 0..mixed.values.len() {
-        assert!((mixed.values[k] - (0.75 * base.values[k] + 0.25 * flat.values[k])).abs() < 1e-9);
+        let want = 0.75 * density(&base, k) + 0.25 * density(&flat, k);
+        assert!((density(&mixed, k) - want).abs() < 1e-9 * want.max(1.0));
     }
     assert!(QualityMap::compute(&set, &[]).is_err());
     assert!(QualityMap::compute(&set, &[pose(tilt, -1.0)]).is_err());
@@ -705,7 +711,11 @@ fn a_cube_map_peaks_at_its_faces_and_draws_red_to_green() {
     // (bins 85-90 and 90-95 share the side faces' exact 90 deg, which falls in 90-95).
     let top = map.value(&-Vector3::z()).unwrap();
     let side = map.value(&Vector3::new(1.0, 0.0, -1e-9)).unwrap();
-    assert!(top > 50.0 && side > 5.0 && top > side, "top {top}, side {side}");
+    let peak = map.peak_density;
+    assert!(top * peak > 50.0 && side * peak > 5.0 && top > side, "top {top}, side {side}, peak {peak}");
+    // An expected quality relative to the best direction: in [0, 1], 1 at the peak.
+    assert!(map.values.iter().all(|v| (0.0..=1.0).contains(v)));
+    assert_eq!(map.values.iter().cloned().fold(0.0, f64::max), 1.0);
     assert_eq!(map.value(&Vector3::new(1.0, 0.0, -1.0)).unwrap(), 0.0);
     let json = serde_json::to_string(&map).unwrap();
     let back: QualityMap = serde_json::from_str(&json).unwrap();
@@ -740,8 +750,9 @@ fn within_psi_a_face_is_worth_every_view_in_its_cone() {
         map.value(&Vector3::new(t.sin(), 0.0, t.cos())).unwrap()
     };
     // Bin centres 177.5, 172.5 and 167.5 deg lie within 15 deg of -z; 162.5 does not.
+    assert!((map.peak_density - want).abs() < 1e-9 * want, "{} vs {want}", map.peak_density);
     for polar in [177.5, 172.5, 167.5] {
-        assert!((at(polar) - want).abs() < 1e-9, "{polar}: {} vs {want}", at(polar));
+        assert!((at(polar) - 1.0).abs() < 1e-9, "{polar}: {}", at(polar));
     }
     assert_eq!(at(162.5), 0.0);
     assert_eq!(at(90.0), 0.0);

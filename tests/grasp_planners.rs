@@ -5,8 +5,8 @@
 use avplug::geometry::look_at;
 use avplug::geometry::mesh::TriangleMesh;
 use avplug::grasp::{
-    oracle_grasps, plan_depth_grasps, CheckTally, DepthPlannerParams, GroundTruthChecker, GroundTruthParams,
-    OracleParams, PointCloudCheckParams, PointCloudChecker, SuctionCup, SuctionGrasp, ToolModel,
+    oracle_grasps, plan_depth_grasps, CheckTally, DepthPlannerParams, Extraction, ExtractionKind, GroundTruthChecker,
+    GroundTruthParams, OracleParams, PointCloudCheckParams, PointCloudChecker, SuctionCup, SuctionGrasp, ToolModel,
 };
 use avplug::render::bvh::MeshRayCaster;
 use avplug::render::{RayCaster, RenderedFrame};
@@ -218,7 +218,7 @@ fn depth_planner_keeps_normals_within_ten_degrees_of_the_axis() {
     let intrinsics = Intrinsics::default();
     let camera = Isometry3::identity();
     let cup = SuctionCup::default();
-    let params = DepthPlannerParams::default();
+    let params = DepthPlannerParams { max_grasps: 100_000, ..DepthPlannerParams::default() };
     let centre = |u: usize, v: usize| (u as f64 - 319.5).abs() < 60.0 && (v as f64 - 239.5).abs() < 60.0;
     for (deg, expect) in [(5.0f64, true), (8.0, true), (12.0, false), (30.0, false)] {
         let n = Vector3::new(deg.to_radians().sin(), 0.0, -deg.to_radians().cos());
@@ -265,13 +265,14 @@ fn depth_planner_scores_a_step_under_the_ring_low_and_survives_real_sensor_defec
         .map(|g| g.grasp.quality)
         .collect();
     assert!(!near_step.is_empty() && !flat.is_empty());
-    // Ring straddling the step: an RMS of a millimetre or more.
+    // Rim straddling the step: whole sectors a step off their plane.
     eprintln!(
         "q with a 6 mm step under the ring: {:.2} to {:.2}",
         near_step.iter().cloned().fold(1.0, f64::min),
         near_step.iter().cloned().fold(0.0, f64::max)
     );
-    assert!(near_step.iter().all(|&q| q < 0.6), "{near_step:?}");
+    // Below the paper's 0.75 and the robot's 0.8.
+    assert!(near_step.iter().all(|&q| q < 0.75), "{near_step:?}");
     assert!(flat.iter().all(|&q| q > 0.99), "{flat:?}");
 
     // Noise, holes, NaN, infinities, negative values: still an answer, no panic.
@@ -316,6 +317,90 @@ fn graze_scene(gap: f64) -> (TriangleMesh, MeshRayCaster) {
     let target = block([-0.012, -0.012, 0.0], [0.012, 0.012, 0.05]);
     let neighbour = block([gap, -0.05, 0.0], [gap + 0.05, 0.05, 0.2]);
     (target, MeshRayCaster::new(&[neighbour, table()]).unwrap())
+}
+
+/// A 0.2 m disc of a sphere of `radius_m` (or a plane when infinite) facing
+/// the camera at 0.5 m, masked.
+fn sphere_cap_image(intrinsics: &Intrinsics, radius_m: f64) -> (DepthImage, Vec<bool>) {
+    let (w, h) = (intrinsics.width, intrinsics.height);
+    let (mut d, mut m) = (vec![0.0f32; w * h], vec![false; w * h]);
+    let centre = Vector3::new(0.0, 0.0, 0.5 + radius_m);
+    for v in 0..h {
+        for u in 0..w {
+            let r = intrinsics.pixel_ray(u as f64, v as f64);
+            let z = if radius_m.is_infinite() {
+                0.5
+            } else {
+                // Nearest intersection of the ray s r (|r| not 1) with the sphere.
+                let (a, b, c) = (r.norm_squared(), -2.0 * r.dot(&centre), centre.norm_squared() - radius_m * radius_m);
+                let disc = b * b - 4.0 * a * c;
+                if disc < 0.0 {
+                    continue;
+                }
+                (-b - disc.sqrt()) / (2.0 * a)
+            };
+            d[v * w + u] = z as f32;
+            m[v * w + u] = u.abs_diff(320) < 90 && v.abs_diff(240) < 90;
+        }
+    }
+    (DepthImage { width: w, height: h, depth: d }, m)
+}
+
+#[test]
+fn depth_planner_scores_geometry_not_the_noise_draw_or_the_millimetre_step() {
+    use avplug::grasp::depth_planner::detect_depth_quantum;
+    use avplug::sensor::DepthNoise;
+    let intrinsics = Intrinsics::default();
+    let camera = Isometry3::identity();
+    let cup = SuctionCup::default();
+    let params = DepthPlannerParams { max_grasps: 100_000, ..DepthPlannerParams::default() };
+    let plan = |depth: &DepthImage, mask: &[bool]| {
+        plan_depth_grasps(depth, mask, &intrinsics, &camera, &cup, &params).unwrap()
+    };
+    let share_good =
+        |g: &[avplug::grasp::DepthGrasp]| g.iter().filter(|g| g.grasp.quality >= 0.8).count() as f64 / g.len() as f64;
+    // A flat patch under Kinect-class noise (about 1.2 mm at 0.5 m): the
+    // plain residual of ~100 rim points sits near q = exp(-0.45 / 2) = 0.8,
+    // a coin toss at the robot's threshold; with the noise taken off nearly
+    // every candidate passes, on every draw.
+    let (flat, mask) = sphere_cap_image(&intrinsics, f64::INFINITY);
+    let noise = DepthNoise::default();
+    for seed in 0..3 {
+        let noisy = noise.apply(&flat, seed).unwrap();
+        let found = plan(&noisy, &mask);
+        assert!(found.len() > 500, "{} candidates", found.len());
+        assert!(share_good(&found) > 0.95, "draw {seed}: {:.3} of candidates at q >= 0.8", share_good(&found));
+        let raw = plan_depth_grasps(
+            &noisy,
+            &mask,
+            &intrinsics,
+            &camera,
+            &cup,
+            &DepthPlannerParams { subtract_noise: false, ..params },
+        )
+        .unwrap();
+        assert!(share_good(&raw) < share_good(&found), "{} vs {}", share_good(&raw), share_good(&found));
+    }
+    // A 30 mm sphere (the light bulb's glass) quantised to millimetres, as a
+    // 16-bit PNG holds it: the quantum is found, and the answer moves little.
+    let (bulb, mask) = sphere_cap_image(&intrinsics, 0.03);
+    let png = avplug::sim::depth_survey::quantised(&bulb, 0.001);
+    assert_eq!(detect_depth_quantum(&png, &mask), 0.001);
+    assert_eq!(detect_depth_quantum(&bulb, &mask), 0.0);
+    let (exact, mm) = (plan(&bulb, &mask), plan(&png, &mask));
+    assert!(!exact.is_empty() && !mm.is_empty());
+    let (qe, qm) = (exact[0].grasp.quality, mm[0].grasp.quality);
+    assert!((qe - qm).abs() <= 0.02, "best q {qe:.3} exact, {qm:.3} in millimetres");
+    let count = |g: &[avplug::grasp::DepthGrasp]| g.iter().filter(|g| g.grasp.quality >= 0.8).count() as f64;
+    let (ce, cm) = (count(&exact), count(&mm));
+    assert!((ce - cm).abs() <= 0.25 * ce.max(cm), "{ce} grasps exact, {cm} in millimetres");
+    // The contact lies on the surface and the approach along its normal.
+    // The candidate nearest the apex sits up to 2 px (2 mm) off it: the
+    // sphere's normal there is asin(2 / 30) = 3.8 deg off the axis.
+    let top = exact.iter().min_by(|a, b| a.axis_angle_deg.total_cmp(&b.axis_angle_deg)).unwrap();
+    assert!(top.axis_angle_deg < 4.0, "{}", top.axis_angle_deg);
+    let centre = Point3::new(0.0, 0.0, 0.53);
+    assert!(((top.grasp.contact - centre).norm() - 0.03).abs() < 2e-4);
 }
 
 #[test]
@@ -385,9 +470,157 @@ fn ground_truth_checks_the_extraction_of_tool_and_target() {
     assert_eq!(side.approach_blocked, 0, "{side:?}");
     assert!(side.extraction_blocked > 0, "{side:?}");
     // Without the lift it goes through.
-    let no_lift = GroundTruthParams { extraction_lift_m: 0.0, ..GroundTruthParams::default() };
+    let no_lift = GroundTruthParams { extraction: Extraction::lift(0.0), ..GroundTruthParams::default() };
     let check = GroundTruthChecker::new(&obstacles, &target, tool, no_lift).unwrap();
     assert!(check.check(&Point3::new(0.012, 0.0, 0.03), &Vector3::new(-1.0, 0.0, 0.0)).unwrap().is_clear());
+}
+
+/// The tool tilted 45 deg from vertical toward +x: into the target down
+/// and toward -x, so it retreats up and toward +x.
+fn tilted_45() -> Vector3<f64> {
+    Vector3::new(-1.0, 0.0, -1.0).normalize()
+}
+
+#[test]
+fn ground_truth_retreats_along_the_approach_under_an_overhang_that_blocks_the_lift() {
+    let tool = ToolModel::default();
+    let target = block([-0.012, -0.012, 0.0], [0.012, 0.012, 0.05]);
+    let contact = Point3::new(0.0, 0.0, 0.05);
+    let a = tilted_45();
+    // A slab at z in [0.12, 0.13] over x <= 30 mm covers the target. The
+    // tilted tool's lower edge at those heights is at x >= 49 mm (the axis
+    // at x = z - 0.05, less the shaft's 15 mm / cos 45 deg), so the approach
+    // clears it; the target lifted straight up meets it.
+    let slab = block([-0.06, -0.05, 0.12], [0.03, 0.05, 0.13]);
+    let obstacles = MeshRayCaster::new(&[slab.clone(), table()]).unwrap();
+    let with = |extraction: Extraction| {
+        let params = GroundTruthParams { extraction, ..GroundTruthParams::default() };
+        GroundTruthChecker::new(&obstacles, &target, tool, params).unwrap().check(&contact, &a).unwrap()
+    };
+    let lift = with(Extraction::lift(0.15));
+    assert_eq!((lift.approach_blocked, lift.target_blocked), (0, 0), "{lift:?}");
+    assert!(lift.extraction_blocked > 0, "{lift:?}");
+    // Retreating 0.15 m along the approach, the target's top reaches the
+    // slab's height (z = 0.12) only 70 mm along x, 28 mm past the slab.
+    let retreat = with(Extraction::retreat(0.15, 0.0));
+    assert!(retreat.is_clear(), "{retreat:?}");
+    // A lift after the retreat starts beside the slab and clears it too.
+    let retreat_lift = with(Extraction::retreat(0.15, 0.05));
+    assert!(retreat_lift.is_clear(), "{retreat_lift:?}");
+    // Lifted 0.2 m after a 30 mm retreat, the target (x <= 12 + 21 mm) still
+    // passes under the slab's edge at x = 30 mm: blocked.
+    assert!(with(Extraction::retreat(0.03, 0.2)).extraction_blocked > 0);
+    // Either way out: the retreat is clear, so the attempt is.
+    assert!(with(Extraction::either(0.15, 0.15)).is_clear());
+
+    // A low neighbour behind the target along -approach (x >= 30 mm, 30 mm
+    // tall): 23 mm under the tool's lowest point (the shaft's lip at x = 25
+    // mm, z = 53.5 mm), so the approach clears it, and beside the lift's
+    // path; the target's own retreat runs into it.
+    let neighbour = block([0.03, -0.05, 0.0], [0.06, 0.05, 0.03]);
+    let obstacles = MeshRayCaster::new(&[slab, neighbour, table()]).unwrap();
+    let with = |extraction: Extraction| {
+        let params = GroundTruthParams { extraction, ..GroundTruthParams::default() };
+        GroundTruthChecker::new(&obstacles, &target, tool, params).unwrap().check(&contact, &a).unwrap()
+    };
+    let blocked = with(Extraction::retreat(0.15, 0.0));
+    assert_eq!((blocked.approach_blocked, blocked.target_blocked), (0, 0), "{blocked:?}");
+    assert!(blocked.extraction_blocked > 0, "{blocked:?}");
+    // A 5 mm retreat stops short of it (the target's +x face reaches 16 mm).
+    assert!(with(Extraction::retreat(0.005, 0.0)).is_clear());
+    // With the slab above and the neighbour behind, neither way out is clear.
+    let neither = with(Extraction::either(0.15, 0.15));
+    assert!(neither.extraction_blocked > 0, "{neither:?}");
+    // Without the slab, the lift is clear while the retreat is not: either is clear.
+    let obstacles = MeshRayCaster::new(&[block([0.03, -0.05, 0.0], [0.06, 0.05, 0.03]), table()]).unwrap();
+    let params = GroundTruthParams { extraction: Extraction::either(0.15, 0.15), ..GroundTruthParams::default() };
+    let open = GroundTruthChecker::new(&obstacles, &target, tool, params).unwrap().check(&contact, &a).unwrap();
+    assert!(open.is_clear(), "{open:?}");
+}
+
+#[test]
+fn extraction_names_and_ranges() {
+    assert_eq!("retreat".parse::<ExtractionKind>().unwrap(), ExtractionKind::Retreat);
+    assert_eq!(ExtractionKind::Lift.to_string(), "lift");
+    assert!("sideways".parse::<ExtractionKind>().is_err());
+    assert_eq!(Extraction::default(), Extraction::lift(0.15));
+    assert!(Extraction::retreat(0.15, 0.0).validate().is_ok());
+    for bad in [
+        Extraction::lift(-0.01),
+        Extraction::lift(f64::NAN),
+        Extraction::retreat(f64::NAN, 0.0),
+        Extraction::retreat(-0.1, 0.0),
+        Extraction::retreat(0.1, f64::INFINITY),
+        Extraction::retreat(1.5, 0.0),
+        Extraction { retreat_m: 0.1, ..Extraction::lift(0.15) },
+    ] {
+        let err = bad.validate().expect_err(&format!("{bad:?}")).to_string();
+        assert!(err.contains("extraction"), "{err}");
+    }
+    // Bad extractions are refused by both checks, not met later.
+    let obstacles = MeshRayCaster::new(&[table()]).unwrap();
+    let target = block([-0.012, -0.012, 0.0], [0.012, 0.012, 0.05]);
+    let extraction = Extraction::retreat(-0.1, 0.0);
+    let truth = GroundTruthParams { extraction, ..GroundTruthParams::default() };
+    assert!(GroundTruthChecker::new(&obstacles, &target, ToolModel::default(), truth).is_err());
+    let cloud = PointCloudCheckParams { extraction, ..PointCloudCheckParams::default() };
+    assert!(PointCloudChecker::new(vec![], vec![], ToolModel::default(), cloud).is_err());
+    // JSON by name; a spec written before extractions had kinds reads as a lift.
+    let json = serde_json::to_value(PointCloudCheckParams::default()).unwrap();
+    assert_eq!(json["extraction"]["kind"], "lift");
+    let old = r#"{"clearance_m": 0.0, "extraction_lift_m": 0.1, "floor_m": 0.002,
+        "target_exclusion_m": 0.015, "view_sphere_radius_m": 0.6}"#;
+    let read: PointCloudCheckParams = serde_json::from_str(old).unwrap();
+    assert_eq!(read.extraction, Extraction::lift(0.1));
+    let back: PointCloudCheckParams = serde_json::from_value(json).unwrap();
+    assert_eq!(back, PointCloudCheckParams::default());
+    // `either` by name, and its two ways out.
+    let either: Extraction = serde_json::from_str(r#"{"kind": "either", "retreat_m": 0.1, "lift_m": 0.2}"#).unwrap();
+    assert_eq!(either, Extraction::either(0.1, 0.2));
+    assert_eq!(either.ways_out(), vec![Extraction::lift(0.2), Extraction::retreat(0.1, 0.0)]);
+}
+
+#[test]
+fn point_check_lifts_the_tool_from_where_it_retreated_to() {
+    let tool = ToolModel::default();
+    // A side grasp from +x: the tool's axis along +x at z = 30 mm, from the
+    // lip at x = 12 mm to its far end 0.25 m on.
+    let contact = Point3::new(0.012, 0.0, 0.03);
+    let a = Vector3::new(-1.0, 0.0, 0.0);
+    let run = |extraction: Extraction, p: [f64; 3]| {
+        let params = PointCloudCheckParams { extraction, ..PointCloudCheckParams::default() };
+        let c = PointCloudChecker::new(vec![Point3::from(p)], vec![false], tool, params).unwrap();
+        c.check(&contact, &a).unwrap()
+    };
+    let lift = Extraction::lift(0.05);
+    let retreat = Extraction::retreat(0.1, 0.05);
+    // 40 mm above the axis, 38 mm along it: in the tool lifted from the
+    // contact, not in the tool lifted after retreating 0.1 m.
+    let near = [0.05, 0.0, 0.07];
+    assert_eq!(run(lift, near).extraction_points, 1);
+    assert!(run(retreat, near).is_clear());
+    // 0.288 m along: past the lifted tool's far end, inside the retreated one's.
+    let far = [0.3, 0.0, 0.07];
+    assert!(run(lift, far).is_clear());
+    let hit = run(retreat, far);
+    assert_eq!((hit.approach_points, hit.extraction_points), (0, 1));
+    // Above the retreated lift: 10 mm over the lifted axis is inside the
+    // shaft's 15 mm, 20 mm is not.
+    assert_eq!(run(retreat, [0.2, 0.0, 0.09]).extraction_points, 1);
+    assert!(run(retreat, [0.2, 0.0, 0.10]).is_clear());
+    // Without the lift only the approach sweep counts.
+    assert!(run(Extraction::retreat(0.1, 0.0), far).is_clear());
+    // A retreat past the view sphere extends the approach sweep: on a 0.3 m
+    // sphere the axis leaves it 0.29 m from the contact, so the tool's far
+    // end reaches 0.54 m along it, and after a 0.5 m retreat 0.75 m.
+    let small = |extraction: Extraction| {
+        let params =
+            PointCloudCheckParams { extraction, view_sphere_radius_m: 0.3, ..PointCloudCheckParams::default() };
+        let c = PointCloudChecker::new(vec![Point3::new(0.612, 0.0, 0.03)], vec![false], tool, params).unwrap();
+        c.check(&contact, &a).unwrap()
+    };
+    assert!(small(Extraction::lift(0.0)).is_clear());
+    assert_eq!(small(Extraction::retreat(0.5, 0.0)).approach_points, 1);
 }
 
 #[test]
@@ -699,7 +932,32 @@ fn quality_map_command_writes_json_and_png() {
     assert_eq!(map["azimuth_bins"].as_u64(), Some(72));
     let values: Vec<f64> = serde_json::from_value(map["values"].clone()).unwrap();
     assert_eq!(values.len(), 36 * 72);
-    assert!(values.iter().all(|v| v.is_finite() && *v >= 0.0) && values.iter().any(|v| *v > 0.0));
+    // An expected quality relative to the best direction: in [0, 1], peaking at 1.
+    assert!(values.iter().all(|v| v.is_finite() && (0.0..=1.0).contains(v)));
+    assert_eq!(values.iter().cloned().fold(0.0, f64::max), 1.0);
+    assert_eq!(map["max_value"].as_f64(), Some(1.0));
+    assert!(map["peak_density"].as_f64().is_some_and(|p| p > 0.0));
     let img = image::open(&png).unwrap().to_rgb8();
     assert_eq!(img.height(), 36 * 8);
+}
+
+#[cfg(feature = "cli")]
+#[test]
+fn depth_survey_command_reports_answer_rates_and_refuses_unknown_targets() {
+    let out = avplug(&["depth-survey", "--targets", "lightbulb", "--draws", "1", "--json"]);
+    let surveys: serde_json::Value = serde_json::from_str(&ok(&out)).unwrap();
+    let s = &surveys[0];
+    assert_eq!(s["target"], "lightbulb");
+    let views = s["views"].as_u64().unwrap();
+    // The robot's 7 x 19 grid; the bulb alone shows from nearly all of it.
+    assert!(views > 100 && views <= 133, "{views}");
+    for kind in ["exact", "quantised", "noisy"] {
+        let rate = s[kind]["rate"].as_f64().unwrap();
+        assert!(rate > 0.5 && rate <= 1.0, "{kind}: {rate}");
+    }
+    assert_eq!(s["quantisation"]["views"].as_u64(), Some(views));
+    assert!(s["mesh"]["grasps"].as_u64().unwrap() > 0);
+    assert!(s["per_view"].as_array().unwrap().iter().all(|v| v["target_pixels"].as_u64().unwrap() >= 200));
+    let err = fails(&avplug(&["depth-survey", "--targets", "teapot"]));
+    assert!(err.contains("teapot"), "{err}");
 }

@@ -3,8 +3,9 @@
 //!
 //! * Ground truth ([`GroundTruthChecker`], simulation only): the attempt
 //!   succeeds only if the tool's swept volume on the way in (from the view
-//!   sphere down to the contact) and the upward extraction of tool and target
-//!   clear every other object and the environment. Implemented with
+//!   sphere down to the contact) and the extraction of tool and target
+//!   ([`Extraction`]: straight up, or back along the approach and up) clear
+//!   every other object and the environment. Implemented with
 //!   [`RayCaster`] occlusion segments against the true meshes.
 //! * Predicted, from what the robot has seen: the paper's octree ray
 //!   ([`octree_ray_check`], §IV-E) and a sub-voxel check of the tool's real
@@ -117,6 +118,112 @@ fn unit_approach(contact: &Point3<f64>, approach: &Vector3<f64>) -> Result<Vecto
     Ok(approach / n)
 }
 
+crate::named::named_enum! {
+    "extraction";
+    /// How the arm takes tool and target out of the clutter once the cup holds.
+    #[derive(Default)]
+    pub enum ExtractionKind {
+        /// Straight up by the lift height (the paper's simulation, §IV-E, Fig. 3(e)).
+        #[default]
+        Lift = "lift",
+        /// Back along the approach by the retreat distance, then straight up by
+        /// the lift height: what a real arm does under a cabinet or a board.
+        Retreat = "retreat",
+        /// Whichever is clear: straight up by the lift height, or back along
+        /// the approach by the retreat distance (nothing after it). An arm
+        /// whose motion planner may take either path out does this.
+        Either = "either",
+    }
+}
+
+/// The extraction of a grasp attempt: how far tool and target move, and where.
+///
+/// In scene files: `extraction = { kind = "retreat", retreat_m = 0.15, lift_m = 0.0 }`
+/// (`retreat_m` may be left out of a lift).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Extraction {
+    /// Straight up, or back along the approach and then up.
+    pub kind: ExtractionKind,
+    /// How far a retreat moves back along the approach (along `-approach`),
+    /// metres; 0 for a lift.
+    #[serde(default)]
+    pub retreat_m: f64,
+    /// How far tool and target then move straight up, metres (0: not at all).
+    pub lift_m: f64,
+}
+
+/// The longest retreat or lift accepted, metres: more than any arm's
+/// extraction from a 0.4 m worksurface needs, so a larger value is a typo.
+pub const MAX_EXTRACTION_M: f64 = 1.0;
+
+impl Default for Extraction {
+    /// A straight 0.15 m lift: more than the bulb's own height (0.11 m), so
+    /// the lifted bulb leaves the zone of the smaller clutter; taller
+    /// neighbours (spray bottle 0.24 m, extinguisher 0.27 m) still count
+    /// beside the path. The paper gives no height.
+    fn default() -> Self {
+        Extraction::lift(0.15)
+    }
+}
+
+impl Extraction {
+    /// Straight up by `lift_m`.
+    pub fn lift(lift_m: f64) -> Self {
+        Extraction { kind: ExtractionKind::Lift, retreat_m: 0.0, lift_m }
+    }
+
+    /// Back along the approach by `retreat_m`, then up by `lift_m`.
+    pub fn retreat(retreat_m: f64, lift_m: f64) -> Self {
+        Extraction { kind: ExtractionKind::Retreat, retreat_m, lift_m }
+    }
+
+    /// Straight up by `lift_m` or back along the approach by `retreat_m`,
+    /// whichever is clear.
+    pub fn either(retreat_m: f64, lift_m: f64) -> Self {
+        Extraction { kind: ExtractionKind::Either, retreat_m, lift_m }
+    }
+
+    /// How far the extraction moves back along the approach: `retreat_m`
+    /// for a retreat (or the retreat of `either`), 0 for a lift.
+    pub fn retreat_distance(&self) -> f64 {
+        match self.kind {
+            ExtractionKind::Lift => 0.0,
+            ExtractionKind::Retreat | ExtractionKind::Either => self.retreat_m,
+        }
+    }
+
+    /// The ways out it allows, each a lift or a retreat: one, or for
+    /// `either` the lift and the retreat (without a lift after it).
+    pub fn ways_out(&self) -> Vec<Extraction> {
+        match self.kind {
+            ExtractionKind::Lift | ExtractionKind::Retreat => vec![*self],
+            ExtractionKind::Either => vec![Extraction::lift(self.lift_m), Extraction::retreat(self.retreat_m, 0.0)],
+        }
+    }
+
+    /// Checks that both distances are finite and in `[0, 1]` m, and that a
+    /// lift has no retreat (it would be ignored, so the file would say
+    /// something the check does not do).
+    pub fn validate(&self) -> Result<()> {
+        for (what, v) in [("extraction retreat", self.retreat_m), ("extraction lift", self.lift_m)] {
+            if !(v.is_finite() && (0.0..=MAX_EXTRACTION_M).contains(&v)) {
+                return Err(Error::invalid(what, format!("{v} m must be in [0, {MAX_EXTRACTION_M}]")));
+            }
+        }
+        if self.kind == ExtractionKind::Lift && self.retreat_m != 0.0 {
+            return Err(Error::invalid(
+                "extraction retreat",
+                format!(
+                    "a lift moves straight up; its retreat ({} m) must be 0 (or use kind \"retreat\")",
+                    self.retreat_m
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Segments start this far (0.1 mm) from the surface they start on, so a
 /// surface that is only touched — the table under the target as it lifts,
 /// a neighbour the target leans on — does not count as a collision.
@@ -134,11 +241,12 @@ pub const START_GAP_M: f64 = 1e-4;
 /// deeper than `r (1 - cos(pi / 128))` — 0.005 mm on the 15 mm shaft — is
 /// caught, and so is any obstacle inside the volume whose cross-section holds
 /// a disc of diameter `interior_spacing_m`. Obstacles are watertight meshes,
-/// so a segment that enters one meets its surface. The extraction sweeps
-/// (straight up) start from points on the tool's and the target's upward
-/// facing surfaces at most `surface_spacing_m` apart, which covers the
-/// swept volume's side walls (traced by the silhouette) and its top with the
-/// same spacing.
+/// so a segment that enters one meets its surface. Each straight leg of the
+/// extraction (up for a lift; back along the approach, then up, for a
+/// retreat) sweeps segments along its direction from points on the tool's
+/// and the target's surfaces that face that direction, at most
+/// `surface_spacing_m` apart, which covers the leg's swept volume's side
+/// walls (traced by the silhouette) and its front with the same spacing.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GroundTruthParams {
     /// Radius of the view sphere the approach starts from, metres (0.6 in
@@ -151,12 +259,12 @@ pub struct GroundTruthParams {
     /// cabinet sits just above the highest allowed camera position, so the
     /// tool's 0.25 m behind that position would always meet it).
     pub beyond_sphere_m: f64,
-    /// Height of the upward extraction, metres (the paper gives none).
-    /// 0.15 m: more than the bulb's own height (0.11 m), so the lifted bulb
-    /// leaves the zone of the smaller clutter; taller neighbours (spray
-    /// bottle 0.24 m, extinguisher 0.27 m) still count beside the path. Set
-    /// it per scene: a counter's cabinet bounds it from above.
-    pub extraction_lift_m: f64,
+    /// How tool and target leave the clutter (default: straight up 0.15 m,
+    /// the paper's simulation). Simulated worlds take the environment's,
+    /// [`crate::scene::Environment::extraction`]: a cabinet or a board above
+    /// bounds the lift.
+    #[serde(default)]
+    pub extraction: Extraction,
     /// Segments on each cylinder's surface (at least 8).
     pub side_lines: usize,
     /// Largest spacing between interior segments of the approach sweep, metres.
@@ -174,7 +282,7 @@ impl Default for GroundTruthParams {
         GroundTruthParams {
             view_sphere_radius_m: 0.6,
             beyond_sphere_m: 0.0,
-            extraction_lift_m: 0.15,
+            extraction: Extraction::default(),
             side_lines: 128,
             interior_spacing_m: 0.0025,
             surface_spacing_m: 0.0025,
@@ -189,9 +297,7 @@ impl GroundTruthParams {
         if !(self.view_sphere_radius_m.is_finite() && self.view_sphere_radius_m > 0.0) {
             return Err(Error::invalid("view sphere radius", format!("{} m must be > 0", self.view_sphere_radius_m)));
         }
-        if !(self.extraction_lift_m.is_finite() && self.extraction_lift_m >= 0.0) {
-            return Err(Error::invalid("extraction lift", format!("{} m must be >= 0", self.extraction_lift_m)));
-        }
+        self.extraction.validate()?;
         if !(self.beyond_sphere_m.is_finite() && self.beyond_sphere_m >= 0.0) {
             return Err(Error::invalid("sweep past the sphere", format!("{} m must be >= 0", self.beyond_sphere_m)));
         }
@@ -214,7 +320,8 @@ pub struct GroundTruthVerdict {
     pub approach_blocked: usize,
     /// Shaft segments that met the target itself on the way in.
     pub target_blocked: usize,
-    /// Extraction segments (tool or target moving up) that met something.
+    /// Extraction segments (tool or target moving up, or back along the
+    /// approach and up) that met something.
     pub extraction_blocked: usize,
 }
 
@@ -234,6 +341,9 @@ impl GroundTruthVerdict {
 pub struct GroundTruthChecker<'a> {
     obstacles: &'a dyn RayCaster,
     target: MeshRayCaster,
+    /// The target's posed mesh: a retreat's sweep starts on its faces that
+    /// face the grasp's `-approach`, found per check.
+    target_mesh: TriangleMesh,
     target_top: Vec<Point3<f64>>,
     tool: ToolModel,
     params: GroundTruthParams,
@@ -259,8 +369,9 @@ impl<'a> GroundTruthChecker<'a> {
         params.validate()?;
         target_world.validate("target mesh")?;
         let target = MeshRayCaster::new(std::slice::from_ref(target_world))?;
-        let target_top = upward_surface_points(target_world, params.surface_spacing_m);
-        Ok(GroundTruthChecker { obstacles, target, target_top, tool, params })
+        let target_top = surface_points_facing(target_world, &Vector3::z(), params.surface_spacing_m);
+        let target_mesh = target_world.clone();
+        Ok(GroundTruthChecker { obstacles, target, target_mesh, target_top, tool, params })
     }
 
     /// The tool.
@@ -313,18 +424,52 @@ impl<'a> GroundTruthChecker<'a> {
         (cup, shaft)
     }
 
-    /// The extraction's segments: from the tool's and the target's upward
-    /// facing surfaces, straight up by the lift.
-    fn extraction_segments(&self, contact: &Point3<f64>, a: &Vector3<f64>) -> Vec<Ray> {
-        let lift = self.params.extraction_lift_m;
+    /// The extraction's segments. A lift: from the tool's and the target's
+    /// upward facing surfaces, straight up by the lift. A retreat: from
+    /// their surfaces facing `-approach`, back along it by the retreat; then
+    /// from their upward facing surfaces moved back by the retreat, up by
+    /// the lift. Empty when the extraction does not move.
+    fn extraction_segments(&self, leg: Extraction, contact: &Point3<f64>, a: &Vector3<f64>) -> Vec<Ray> {
+        let Extraction { kind, retreat_m, lift_m } = leg;
+        let spacing = self.params.surface_spacing_m;
         let up = Vector3::z();
-        let mut starts = tool_upward_points(&self.tool, contact, a, self.params.surface_spacing_m);
-        starts.extend_from_slice(&self.target_top);
-        starts.into_iter().map(|p| Ray { origin: p, direction: up, t_near: START_GAP_M, t_far: lift }).collect()
+        let sweep = |starts: Vec<Point3<f64>>, direction: Vector3<f64>, length: f64| {
+            starts.into_iter().map(move |p| Ray { origin: p, direction, t_near: START_GAP_M, t_far: length })
+        };
+        let mut rays = Vec::new();
+        match kind {
+            ExtractionKind::Lift => {
+                if lift_m > 0.0 {
+                    let mut starts = tool_points_facing(&self.tool, contact, a, &up, spacing);
+                    starts.extend_from_slice(&self.target_top);
+                    rays.extend(sweep(starts, up, lift_m));
+                }
+            }
+            ExtractionKind::Retreat | ExtractionKind::Either => {
+                let back = -a;
+                if retreat_m > 0.0 {
+                    // The tool retreats over the path it came in by, which the
+                    // approach sweep already cleared up to the view sphere; it
+                    // is cast anyway, so the check holds where the retreat
+                    // reaches past that sweep's end.
+                    let mut starts = tool_points_facing(&self.tool, contact, a, &back, spacing);
+                    starts.extend(surface_points_facing(&self.target_mesh, &back, spacing));
+                    rays.extend(sweep(starts, back, retreat_m));
+                }
+                if lift_m > 0.0 {
+                    let shift = back * retreat_m;
+                    let mut starts = tool_points_facing(&self.tool, contact, a, &up, spacing);
+                    starts.extend_from_slice(&self.target_top);
+                    rays.extend(sweep(starts.into_iter().map(|p| p + shift).collect(), up, lift_m));
+                }
+            }
+        }
+        rays
     }
 
     /// Checks one attempt: the tool along `approach` (world, into the target)
-    /// down to `contact` (world), then tool and target lifted straight up.
+    /// down to `contact` (world), then tool and target extracted (straight
+    /// up, or back along the approach and up, [`GroundTruthParams::extraction`]).
     pub fn check(&self, contact: &Point3<f64>, approach: &Vector3<f64>) -> Result<GroundTruthVerdict> {
         let a = unit_approach(contact, approach)?;
         let (cup, shaft) = self.approach_segments(contact, &a);
@@ -337,22 +482,28 @@ impl<'a> GroundTruthChecker<'a> {
         } else {
             0
         };
-        let extraction_blocked = if self.params.extraction_lift_m > 0.0 {
-            let rays = self.extraction_segments(contact, &a);
-            self.obstacles.occluded(&rays)?.into_iter().filter(|&h| h).count()
-        } else {
-            0
-        };
+        // The fewest blocked segments over the ways out the extraction allows.
+        let mut extraction_blocked = usize::MAX;
+        for leg in self.params.extraction.ways_out() {
+            let rays = self.extraction_segments(leg, contact, &a);
+            let blocked =
+                if rays.is_empty() { 0 } else { self.obstacles.occluded(&rays)?.into_iter().filter(|&h| h).count() };
+            extraction_blocked = extraction_blocked.min(blocked);
+            if blocked == 0 {
+                break;
+            }
+        }
         Ok(GroundTruthVerdict { approach_blocked, target_blocked, extraction_blocked })
     }
 }
 
-/// Points on the tool's surface whose outward normal does not point down,
-/// at most `spacing` apart (side walls and end discs).
-fn tool_upward_points(tool: &ToolModel, contact: &Point3<f64>, a: &Vector3<f64>, spacing: f64) -> Vec<Point3<f64>> {
+/// Points on the tool's surface whose outward normal does not point against
+/// unit `dir`, at most `spacing` apart (side walls and end discs).
+fn tool_points_facing(
+    tool: &ToolModel, contact: &Point3<f64>, a: &Vector3<f64>, dir: &Vector3<f64>, spacing: f64,
+) -> Vec<Point3<f64>> {
     let back = -a;
     let (u, w) = perpendicular_frame(a);
-    let up = Vector3::z();
     let mut out = Vec::new();
     for (r, t0, t1) in tool.cylinders() {
         let around = ((TAU * r / spacing).ceil() as usize).max(8);
@@ -360,7 +511,7 @@ fn tool_upward_points(tool: &ToolModel, contact: &Point3<f64>, a: &Vector3<f64>,
         for k in 0..around {
             let phi = TAU * k as f64 / around as f64;
             let radial = u * phi.cos() + w * phi.sin();
-            if radial.dot(&up) < -1e-9 {
+            if radial.dot(dir) < -1e-9 {
                 continue;
             }
             for j in 0..=along {
@@ -370,7 +521,7 @@ fn tool_upward_points(tool: &ToolModel, contact: &Point3<f64>, a: &Vector3<f64>,
         }
         // End discs (normals -back at t0, +back at t1).
         for (t, normal) in [(t0, -back), (t1, back)] {
-            if normal.dot(&up) < -1e-9 {
+            if normal.dot(dir) < -1e-9 {
                 continue;
             }
             let rings = (r / spacing).ceil() as usize;
@@ -387,16 +538,17 @@ fn tool_upward_points(tool: &ToolModel, contact: &Point3<f64>, a: &Vector3<f64>,
     out
 }
 
-/// Points on the triangles of `mesh` that face up (normal z >= 0), at most
-/// `spacing` apart: their vertices (each once) and, on triangles larger than
-/// `spacing`, a barycentric grid.
-fn upward_surface_points(mesh: &TriangleMesh, spacing: f64) -> Vec<Point3<f64>> {
+/// Points on the triangles of `mesh` that face `dir` (normal . dir >= 0),
+/// at most `spacing` apart: their vertices (each once) and, on triangles
+/// larger than `spacing`, a barycentric grid.
+fn surface_points_facing(mesh: &TriangleMesh, dir: &Vector3<f64>, spacing: f64) -> Vec<Point3<f64>> {
     let mut used = vec![false; mesh.vertices.len()];
     let mut out = Vec::new();
     for t in &mesh.triangles {
         let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
         let n = (b - a).cross(&(c - a));
-        if n.z.is_nan() || n.z < 0.0 || n.norm() == 0.0 {
+        let facing = n.dot(dir);
+        if facing.is_nan() || facing < 0.0 || n.norm() == 0.0 {
             continue;
         }
         for &i in t {
@@ -442,7 +594,9 @@ impl Default for OctreeRayParams {
 /// The paper's predicted check: a ray through the occupancy map from the
 /// contact outward along `-approach` (unknown cells do not block; only
 /// occupied ones do). Returns the map's answer: [`RayOutcome::Clear`] means
-/// the grasp is declared collision-free.
+/// the grasp is declared collision-free. The ray runs along the path a
+/// retreat takes back ([`ExtractionKind::Retreat`]), so it stands for that
+/// too; like the paper's, it models no lift.
 pub fn octree_ray_check(
     map: &dyn OccupancyMap, contact: &Point3<f64>, approach: &Vector3<f64>, params: &OctreeRayParams,
 ) -> Result<RayOutcome> {
@@ -460,7 +614,12 @@ pub fn octree_ray_check(
 }
 
 /// The sub-voxel predicted check's parameters.
+///
+/// Files written before extractions had kinds hold `extraction_lift_m`
+/// instead of `extraction` (old runs' `spec.json`, traces); it still reads,
+/// as a straight lift.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(from = "PointCloudCheckParamsFile")]
 pub struct PointCloudCheckParams {
     /// Extra clearance the tool needs beyond its radius, metres. 0 by
     /// default: simulated depth is exact to micrometres, and every margin
@@ -478,8 +637,36 @@ pub struct PointCloudCheckParams {
     /// Radius of the view sphere; the approach sweep ends where the axis
     /// leaves it (plus the tool's length), metres.
     pub view_sphere_radius_m: f64,
-    /// Height of the upward extraction of the tool, metres (0: no extraction test).
-    pub extraction_lift_m: f64,
+    /// The tool's extraction (a lift or lift height of 0: no extraction
+    /// test). The planners and the robot's depth planner take the
+    /// environment's ([`crate::scene::Environment::extraction`]).
+    pub extraction: Extraction,
+}
+
+/// [`PointCloudCheckParams`] as files hold it, old or new.
+#[derive(Deserialize)]
+struct PointCloudCheckParamsFile {
+    clearance_m: f64,
+    target_exclusion_m: f64,
+    floor_m: f64,
+    view_sphere_radius_m: f64,
+    #[serde(default)]
+    extraction: Option<Extraction>,
+    /// The straight lift's height, as files before [`Extraction`] wrote it.
+    #[serde(default)]
+    extraction_lift_m: Option<f64>,
+}
+
+impl From<PointCloudCheckParamsFile> for PointCloudCheckParams {
+    fn from(f: PointCloudCheckParamsFile) -> Self {
+        PointCloudCheckParams {
+            clearance_m: f.clearance_m,
+            target_exclusion_m: f.target_exclusion_m,
+            floor_m: f.floor_m,
+            view_sphere_radius_m: f.view_sphere_radius_m,
+            extraction: f.extraction.or(f.extraction_lift_m.map(Extraction::lift)).unwrap_or_default(),
+        }
+    }
 }
 
 impl Default for PointCloudCheckParams {
@@ -489,7 +676,7 @@ impl Default for PointCloudCheckParams {
             target_exclusion_m: 0.015,
             floor_m: 0.002,
             view_sphere_radius_m: 0.6,
-            extraction_lift_m: 0.15,
+            extraction: Extraction::default(),
         }
     }
 }
@@ -510,7 +697,7 @@ pub struct PointCloudChecker {
 pub struct PointCloudVerdict {
     /// Observed points inside the approach sweep.
     pub approach_points: usize,
-    /// Observed points in the tool's upward extraction sweep.
+    /// Observed points in the tool's extraction sweep.
     pub extraction_points: usize,
 }
 
@@ -532,12 +719,12 @@ impl PointCloudChecker {
             ("clearance", params.clearance_m),
             ("target exclusion", params.target_exclusion_m),
             ("floor", params.floor_m),
-            ("extraction lift", params.extraction_lift_m),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(Error::invalid(what, format!("{v} m must be >= 0")));
             }
         }
+        params.extraction.validate()?;
         ViewSphere::new(params.view_sphere_radius_m)?;
         let mut checker = PointCloudChecker { points: Vec::new(), is_target: Vec::new(), tool, params };
         checker.extend(points, is_target)?;
@@ -575,16 +762,31 @@ impl PointCloudChecker {
         let a = unit_approach(contact, approach)?;
         let back = -a;
         let sphere = ViewSphere { radius: self.params.view_sphere_radius_m };
-        let t_end = sphere.exit_point(contact, &back).map_or(0.0, |(_, s)| s) + self.tool.length();
+        let retreat = self.params.extraction.retreat_distance();
+        // A retreat moves the tool back over the line it came in by, so it
+        // stays inside the approach sweep as long as that sweep reaches as
+        // far; it is extended where the retreat goes past the view sphere.
+        let to_sphere = sphere.exit_point(contact, &back).map_or(0.0, |(_, s)| s);
+        let t_end = to_sphere.max(retreat) + self.tool.length();
         let c = self.params.clearance_m;
-        let lift = self.params.extraction_lift_m;
+        // `either`'s retreat has no lift after it and runs inside the approach
+        // sweep, so its way out is clear whenever the approach is: no lift
+        // is tested.
+        let lift = match self.params.extraction.kind {
+            ExtractionKind::Either => 0.0,
+            _ => self.params.extraction.lift_m,
+        };
         let excl2 = self.params.target_exclusion_m.powi(2);
-        // Box around the tool lifted straight up: points outside cannot be
-        // in its extraction sweep.
+        // The lift starts from the retreated tool (the contact moved back by
+        // the retreat; a lift's retreat is 0).
+        let shift = back * if self.params.extraction.kind == ExtractionKind::Retreat { retreat } else { 0.0 };
+        // Box around the retreated tool lifted straight up: points outside
+        // cannot be in its lift's sweep.
         let reach = self.tool.max_radius() + c;
-        let far = contact + back * self.tool.length();
-        let lo = contact.inf(&far) - Vector3::repeat(reach);
-        let hi = contact.sup(&far) + Vector3::new(reach, reach, reach + lift);
+        let near = contact + shift;
+        let far = near + back * self.tool.length();
+        let lo = near.inf(&far) - Vector3::repeat(reach);
+        let hi = near.sup(&far) + Vector3::new(reach, reach, reach + lift);
         let in_lift_box = |p: &Point3<f64>| (0..3).all(|i| p[i] >= lo[i] && p[i] <= hi[i]);
         let (mut approach_points, mut extraction_points) = (0, 0);
         for (p, &target) in self.points.iter().zip(&self.is_target) {
@@ -603,9 +805,10 @@ impl PointCloudChecker {
                     continue;
                 }
             }
-            // Extraction: the lifted tool meets p iff p - s z lies in the tool
-            // for some s in [0, lift]; target points move with the tool.
-            if lift > 0.0 && !target && in_lift_box(p) && self.in_lifted_tool(&d, &back, lift, c) {
+            // Extraction: the lifted tool meets p iff p - s z lies in the
+            // (retreated) tool for some s in [0, lift]; target points move
+            // with the tool.
+            if lift > 0.0 && !target && in_lift_box(p) && self.in_lifted_tool(&(d - shift), &back, lift, c) {
                 extraction_points += 1;
             }
         }

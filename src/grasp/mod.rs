@@ -38,8 +38,9 @@ pub use compare::{compare_models, spearman_rho, suctionnet_scored, ModelComparis
 pub use cup::SuctionCup;
 pub use depth_planner::{plan_depth_grasps, DepthGrasp, DepthPlannerParams};
 pub use gripper::{
-    compare_checks, octree_ray_check, CheckDisagreement, CheckTally, GroundTruthChecker, GroundTruthParams,
-    GroundTruthVerdict, OctreeRayParams, PointCloudCheckParams, PointCloudChecker, PointCloudVerdict, ToolModel,
+    compare_checks, octree_ray_check, CheckDisagreement, CheckTally, Extraction, ExtractionKind, GroundTruthChecker,
+    GroundTruthParams, GroundTruthVerdict, OctreeRayParams, PointCloudCheckParams, PointCloudChecker,
+    PointCloudVerdict, ToolModel,
 };
 pub use model::{Gravity, SampleOutcome, Seal, SealFailure, SuctionModel, WrenchCheck};
 pub use oracle::{oracle_grasps, OracleParams, VisibleGrasp};

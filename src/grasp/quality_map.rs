@@ -7,14 +7,14 @@
 //! [-180°, 180°)). AVPLUG scores a candidate view whose ray leaves the target
 //! along `d` by the bin of the approach `-d`.
 //!
-//! # What a bin's value is
+//! # What a bin holds
 //! With the object in stable pose `k` (probability `p_k`) and yaw `psi`
 //! (uniform), grasp `g` of the set (quality `q_g`, `N` grasps sampled
-//! area-uniformly) approaches along `Rz(psi) R_k a_g`. A bin's value is the
+//! area-uniformly) approaches along `Rz(psi) R_k a_g`. A bin's density is the
 //! expected quality mass of the grasps whose world approach falls in it, per
 //! steradian, relative to a uniform spread:
 //!
-//! `value(bin) = 4 pi / Omega(bin) * sum_k p_k * E_psi[ (1/N) sum_{g in bin} q_g ]`
+//! `density(bin) = 4 pi / Omega(bin) * sum_k p_k * E_psi[ (1/N) sum_{g in bin} q_g ]`
 //!
 //! where `Omega(bin)` is the bin's solid angle. It grows with both the
 //! number of grasps aligned with the bin (more surface facing that way, in
@@ -35,13 +35,22 @@
 //! the cone of half-angle psi around `d`, not only those in `d`'s 5° bin.
 //! [`QualityMap::compute_within`] scores each bin centre that way:
 //!
-//! `value(d) = 4 pi / Omega_psi * sum_k p_k * E_psi[ (1/N) sum_{angle(a_g, d) <= psi} q_g ]`
+//! `density(d) = 4 pi / Omega_psi * sum_k p_k * E_psi[ (1/N) sum_{angle(a_g, d) <= psi} q_g ]`
 //!
 //! with `Omega_psi = 2 pi (1 - cos psi)` the cone's solid angle (a sphere of
 //! q = 1 grasps still scores 1). Without it a flat-faced object puts all of a
 //! face's grasps in the one bin of its normal and every view a few degrees
 //! off scores 0, although the oracle would grasp that face from there.
 //! `psi = 0` is the plain per-bin map above.
+//!
+//! # Normalised to [0, 1]
+//! The density above exceeds 1 wherever more of the surface faces one way
+//! than a sphere's would (a box's top face: about 50), so the map stores it
+//! divided by its largest value ([`QualityMap::peak_density`], kept for
+//! reference): a bin's value is the expected quality mass of its direction
+//! relative to the best direction's, in [0, 1], 1 at the best. AVPLUG only
+//! ranks one target's candidate views by it, which the division does not
+//! change.
 //!
 //! The yaw average is exact, not sampled: a uniform yaw spreads each grasp's
 //! mass evenly over the 72 azimuth bins of its polar ring, so the map
@@ -76,8 +85,13 @@ pub struct QualityMap {
     pub azimuth_bins: usize,
     /// Bin values, polar-major: `values[polar * azimuth_bins + azimuth]`.
     pub values: Vec<f64>,
-    /// Largest bin value (0 when no grasp has positive quality).
+    /// Largest bin value: 1, or 0 when no grasp has positive quality.
     pub max_value: f64,
+    /// The largest density before normalising (quality mass per steradian
+    /// relative to a uniform spread of q = 1 grasps): above 1 where the
+    /// object's surface gathers in a direction, as on a box's faces.
+    #[serde(default)]
+    pub peak_density: f64,
 }
 
 impl QualityMap {
@@ -159,8 +173,19 @@ impl QualityMap {
                 values[i * AZIMUTH_BINS..(i + 1) * AZIMUTH_BINS].fill(4.0 * std::f64::consts::PI / cap * mass);
             }
         }
-        let max_value = values.iter().cloned().fold(0.0, f64::max);
-        Ok(QualityMap { bin_deg: BIN_DEG, polar_bins: POLAR_BINS, azimuth_bins: AZIMUTH_BINS, values, max_value })
+        let peak_density = values.iter().cloned().fold(0.0, f64::max);
+        if peak_density > 0.0 {
+            values.iter_mut().for_each(|v| *v /= peak_density);
+        }
+        let max_value = if peak_density > 0.0 { 1.0 } else { 0.0 };
+        Ok(QualityMap {
+            bin_deg: BIN_DEG,
+            polar_bins: POLAR_BINS,
+            azimuth_bins: AZIMUTH_BINS,
+            values,
+            max_value,
+            peak_density,
+        })
     }
 
     /// `(polar, azimuth)` bin indices of an approach direction.
@@ -177,7 +202,9 @@ impl QualityMap {
         Ok(self.values[i * self.azimuth_bins + j])
     }
 
-    /// [`QualityMap::value`] divided by the largest bin value (in [0, 1]).
+    /// [`QualityMap::value`] divided by the largest bin value (in [0, 1];
+    /// the value itself since the map is normalised, kept for maps read
+    /// from older files).
     pub fn normalized_value(&self, approach: &Vector3<f64>) -> Result<f64> {
         let v = self.value(approach)?;
         Ok(if self.max_value > 0.0 { v / self.max_value } else { 0.0 })

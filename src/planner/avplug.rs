@@ -286,14 +286,15 @@ impl Policy for Avplug {
         })?;
         watch.time("score", || self.score_candidates(&mut candidates))?;
         reasons.candidate_views = candidates.len();
-        let chosen = choose(
-            &candidates,
-            view,
-            &self.visited,
-            self.config.tie_break,
-            self.config.score_tolerance,
-            self.config.revisit_deg,
-        );
+        // Narrow the revisit radius until a candidate is left (or the floor is reached).
+        let mut radius = self.config.revisit_deg;
+        let mut chosen =
+            choose(&candidates, view, &self.visited, self.config.tie_break, self.config.score_tolerance, radius);
+        while chosen.is_none() && !candidates.is_empty() && radius * 0.5 >= self.config.revisit_min_deg {
+            radius *= 0.5;
+            chosen =
+                choose(&candidates, view, &self.visited, self.config.tie_break, self.config.score_tolerance, radius);
+        }
         if let Some(i) = self.insight.as_mut() {
             i.branch = reasons.branch.clone();
             i.candidate_locations = locations.clone();
@@ -312,12 +313,18 @@ impl Policy for Avplug {
                         c.score
                     );
                 }
+                if radius < self.config.revisit_deg {
+                    reasons
+                        .note
+                        .push_str(&format!("; every clear view near a visited one, revisit radius {radius} deg"));
+                }
                 Decision::Move { view: c.view }
             }
             None => {
                 let drops = reasons.grasp_drops.phrases();
                 reasons.note = format!(
-                    "no unvisited clear view among {} candidates; no clear grasp among {} known{}",
+                    "no unvisited clear view (revisit radius {} deg) among {} candidates; no clear grasp among {} known{}",
+                    radius,
                     candidates.len(),
                     reasons.grasps_known,
                     if drops.is_empty() { String::new() } else { format!(" ({})", drops.join(", ")) }

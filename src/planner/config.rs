@@ -112,6 +112,12 @@ pub struct PlannerConfig {
     /// Views closer than this (degrees, on the sphere) to a visited view are
     /// not proposed again.
     pub revisit_deg: f64,
+    /// When every clear candidate view lies within `revisit_deg` of a
+    /// visited one, the radius is halved, down to this (degrees), before
+    /// the policy gives up: in small view bounds the candidates of a
+    /// visible target cluster, and the paper's policy keeps moving until
+    /// its horizon. `revisit_deg` or more: never narrowed.
+    pub revisit_min_deg: f64,
     /// How the hidden-target location estimate rasterises its Minkowski
     /// sums; absent: the backends' own way (native: CGAL's exact polygon
     /// sums; pure: the decomposed fill).
@@ -157,6 +163,7 @@ impl Default for PlannerConfig {
             limit_to_workspace: true,
             workspace_height: 0.4,
             revisit_deg: 10.0,
+            revisit_min_deg: 1.25,
             location_sums: None,
             footprint_tolerance: 0.0005,
             max_range: None,
@@ -216,6 +223,9 @@ impl PlannerConfig {
         }
         if !(self.revisit_deg.is_finite() && self.revisit_deg >= 0.0) {
             return Err(Error::invalid("revisit_deg", format!("{} must be >= 0", self.revisit_deg)));
+        }
+        if !(self.revisit_min_deg.is_finite() && self.revisit_min_deg > 0.0) {
+            return Err(Error::invalid("revisit_min_deg", format!("{} must be > 0", self.revisit_min_deg)));
         }
         for (what, v) in [
             ("candidate_locations", self.candidate_locations),

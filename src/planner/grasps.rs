@@ -28,6 +28,44 @@ pub fn within_psi(grasps: &[SuctionGrasp], view: &View, psi_deg: f64) -> Vec<Suc
     grasps.iter().copied().filter(|g| axis_angle_deg(view, &g.approach) <= psi_deg).collect()
 }
 
+/// Where the tool starts for a grasp: on the view sphere, along the
+/// grasp's approach line out of the contact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Reach {
+    /// The aligned view lies in the bounds; `range` is its distance to the contact.
+    Reachable {
+        /// The view on the sphere looking along the approach.
+        view: View,
+        /// Distance from the contact to the view, metres.
+        range: f64,
+    },
+    /// The approach line leaves the contact without meeting the sphere.
+    OffSphere,
+    /// The aligned view lies outside the allowed views.
+    OutsideBounds,
+    /// The sphere is within `clearance` of the contact.
+    TooClose,
+}
+
+/// Whether the tool can start `grasp` from an allowed view: the point where
+/// the approach line leaves `sphere` must lie in `bounds`, more than
+/// `clearance` from the contact. The planners drop grasps that fail this,
+/// and a view is only called graspable for grasps that pass it.
+pub fn reach(grasp: &SuctionGrasp, sphere: &ViewSphere, bounds: &ViewBounds, clearance: f64) -> Result<Reach> {
+    let out = -grasp.approach.normalize();
+    let Some((exit, range)) = sphere.exit_point(&grasp.contact, &out) else { return Ok(Reach::OffSphere) };
+    if !bounds.contains(SphericalAngles::of(&exit.coords)?) {
+        return Ok(Reach::OutsideBounds);
+    }
+    if range <= clearance {
+        return Ok(Reach::TooClose);
+    }
+    Ok(match View::looking_along(exit, grasp.approach) {
+        Ok(view) => Reach::Reachable { view, range },
+        Err(_) => Reach::OutsideBounds,
+    })
+}
+
 crate::named::named_enum! {
     "grasp check";
     /// How a planner checks a grasp's approach before attempting it.
@@ -192,7 +230,10 @@ impl GraspBook {
 /// circle of that radius (the tool's body). With `points`, the tool swept
 /// through the observed points must be clear as well (or instead, without a
 /// map). Grasps whose tool position would fall outside `bounds` are
-/// unreachable.
+/// unreachable. The map's rays run along the approach, which is also the
+/// path a retreating extraction takes back
+/// ([`crate::grasp::ExtractionKind::Retreat`]), so they check that too; a
+/// lift they do not model (the paper's check); the points check both.
 pub struct ClearanceCheck<'a> {
     /// The occupancy map (`None`: the points alone decide).
     pub map: Option<&'a dyn OccupancyMap>,
@@ -259,25 +300,17 @@ impl<'a> ClearanceCheck<'a> {
         let mut choice = GraspChoice::default();
         for g in grasps {
             let out = -g.approach.normalize();
-            let Some((exit, range)) = sphere.exit_point(&g.contact, &out) else {
-                choice.unreachable += 1;
-                choice.drops.off_sphere += 1;
-                continue;
-            };
-            if !bounds.contains(SphericalAngles::of(&exit.coords)?) {
-                choice.unreachable += 1;
-                choice.drops.outside_bounds += 1;
-                continue;
-            }
-            if range <= clearance {
-                choice.unreachable += 1;
-                choice.drops.too_close += 1;
-                continue;
-            }
-            let Ok(view) = View::looking_along(exit, g.approach) else {
-                choice.unreachable += 1;
-                choice.drops.outside_bounds += 1;
-                continue;
+            let (view, range) = match reach(g, sphere, bounds, clearance)? {
+                Reach::Reachable { view, range } => (view, range),
+                unreachable => {
+                    choice.unreachable += 1;
+                    match unreachable {
+                        Reach::OffSphere => choice.drops.off_sphere += 1,
+                        Reach::TooClose => choice.drops.too_close += 1,
+                        _ => choice.drops.outside_bounds += 1,
+                    }
+                    continue;
+                }
             };
             let clear_in_map = match self.map {
                 None => true,

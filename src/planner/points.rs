@@ -19,11 +19,13 @@ pub struct ObservedPoints {
 
 impl ObservedPoints {
     /// No points yet; the check sweeps `config.point_check_tool` up to the
-    /// workspace's view sphere with `config.point_check_clearance`.
+    /// workspace's view sphere with `config.point_check_clearance` and
+    /// extracts it as the workspace's environment does.
     pub fn new(config: &PlannerConfig, workspace: &Workspace) -> Result<Self> {
         let params = PointCloudCheckParams {
             clearance_m: config.point_check_clearance,
             view_sphere_radius_m: workspace.sphere.radius,
+            extraction: workspace.extraction,
             ..PointCloudCheckParams::default()
         };
         Ok(ObservedPoints { checker: PointCloudChecker::new(Vec::new(), Vec::new(), config.point_check_tool, params)? })

@@ -321,6 +321,9 @@ impl RolloutRun {
                     let outcome = world.attempt(&grasp, &aligned)?;
                     result.times.attempt_ms += ms_since(t);
                     let success = outcome.success;
+                    if !success {
+                        tracing::debug!("attempt failed: {}", outcome.reason);
+                    }
                     record.attempt = Some(outcome);
                     on_record(&record, &RecordContext { policy: &*policy, observation: &observation, grasps: &grasps });
                     result.records.push(record);

@@ -4,6 +4,7 @@
 use nalgebra::Point3;
 
 use crate::geometry::{ViewBounds, ViewSphere};
+use crate::grasp::gripper::Extraction;
 use crate::map::{Aabb, InsertOptions, OccupancyMap};
 use crate::planner::PlannerConfig;
 use crate::scene::Environment;
@@ -20,6 +21,9 @@ pub struct Workspace {
     pub bounds: ViewBounds,
     /// Half extents of the worksurface (x, y), metres.
     pub half_size: [f64; 2],
+    /// How a grasped target leaves the clutter, for the point check
+    /// ([`crate::scene::Environment::extraction`]).
+    pub extraction: Extraction,
 }
 
 impl Workspace {
@@ -41,8 +45,8 @@ impl Workspace {
 }
 
 impl Workspace {
-    /// The planner's view of an environment: its worksurface, view sphere
-    /// and allowed views, with optional overrides (a real robot's sphere and
+    /// The planner's view of an environment: its worksurface, view sphere,
+    /// allowed views and extraction, with optional overrides (a real robot's sphere and
     /// reach). Errors if the bounds are invalid or the sphere does not clear
     /// the worksurface's corners.
     pub fn of_environment(
@@ -62,7 +66,12 @@ impl Workspace {
                 format!("{radius} m must be finite and clear the worksurface's corners ({half_diagonal:.3} m away)"),
             ));
         }
-        Ok(Workspace { sphere: ViewSphere::new(radius)?, bounds, half_size: [wx / 2.0, wy / 2.0] })
+        Ok(Workspace {
+            sphere: ViewSphere::new(radius)?,
+            bounds,
+            half_size: [wx / 2.0, wy / 2.0],
+            extraction: env.extraction(),
+        })
     }
 }
 

@@ -34,6 +34,7 @@ use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 
 use crate::geometry::{TriangleMesh, ViewBounds};
+use crate::grasp::gripper::Extraction;
 use crate::sensor::Intrinsics;
 use crate::{Error, Result};
 
@@ -73,6 +74,30 @@ impl EnvironmentKind {
         }
     }
 
+    /// How the ground truth and the planners' point checks extract a grasped
+    /// target here.
+    ///
+    /// Tabletop and counter: straight up 0.15 m, the paper's simulation
+    /// ("extracts the grasped target with an upward motion", §IV-E, Fig.
+    /// 3(e)); their Table I cells are the paper's.
+    ///
+    /// Robot and shelf: either way out, whichever is clear (a lift of
+    /// 0.15 m, or a 0.15 m retreat along the approach), as an arm whose
+    /// motion planner may take either path out. Neither alone fits: the
+    /// robot's cabinet and the shelf's board sit 5 mm and 30 mm above the
+    /// highest camera position, so a straight lift meets them at the
+    /// steeper approaches; a retreat drags the target's unseen lower part
+    /// through the clutter in front of it (in the noisy Table II run at
+    /// seed 0, 401 of the 435 failed attempts of tier 1 were the target's
+    /// retreat), and in the shelf's tier 3 example scene a retreat is
+    /// blocked from every grid view. docs/reproduction.md gives the runs.
+    pub fn default_extraction(self) -> Extraction {
+        match self {
+            EnvironmentKind::Tabletop | EnvironmentKind::Counter => Extraction::lift(0.15),
+            EnvironmentKind::Robot | EnvironmentKind::Shelf => Extraction::either(0.15, 0.15),
+        }
+    }
+
     /// Whether the environment is the counter with its back wall and cabinet.
     pub fn has_cabinet(self) -> bool {
         matches!(self, EnvironmentKind::Counter | EnvironmentKind::Robot)
@@ -93,6 +118,10 @@ pub struct Environment {
     pub view_bounds: ViewBounds,
     /// Camera intrinsics.
     pub intrinsics: Intrinsics,
+    /// The extraction, when a scene file sets one; `None`: the kind's
+    /// ([`EnvironmentKind::default_extraction`]). See [`Environment::extraction`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub extraction: Option<Extraction>,
 }
 
 /// The paper's worksurface: 0.4 m x 0.4 m.
@@ -145,10 +174,17 @@ impl Environment {
             sphere_radius: kind.default_sphere_radius(),
             view_bounds: kind.default_view_bounds(),
             intrinsics: Intrinsics::default(),
+            extraction: None,
         }
     }
 
-    /// Checks sizes, radius, bounds and intrinsics.
+    /// How a grasped target is extracted here: the scene's override, else
+    /// the kind's ([`EnvironmentKind::default_extraction`], which says why).
+    pub fn extraction(&self) -> Extraction {
+        self.extraction.unwrap_or_else(|| self.kind.default_extraction())
+    }
+
+    /// Checks sizes, radius, bounds, intrinsics and the extraction.
     pub fn validate(&self) -> Result<()> {
         let [wx, wy] = self.worksurface;
         if !(wx.is_finite() && wy.is_finite() && wx > 0.0 && wy > 0.0) {
@@ -169,6 +205,9 @@ impl Environment {
         }
         self.view_bounds.validate()?;
         self.intrinsics.validate()?;
+        if let Some(e) = &self.extraction {
+            e.validate()?;
+        }
         if self.kind.has_cabinet() && self.view_bounds.polar_deg[0] <= 0.0 {
             return Err(Error::invalid("view bounds", "a counter's cabinet needs a minimum polar angle above 0 deg"));
         }

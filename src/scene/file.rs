@@ -6,6 +6,7 @@
 //! sphere_radius = 0.6             # view sphere V, metres
 //! view_bounds = { polar_deg = [0.0, 85.0], azimuth_deg = [-90.0, 90.0] }
 //! intrinsics = { width = 640, height = 480, fx = 525.0, fy = 525.0, cx = 319.5, cy = 239.5 }
+//! extraction = { kind = "lift", lift_m = 0.15 }  # or { kind = "retreat", retreat_m = 0.15, lift_m = 0.0 }
 //!
 //! [[objects]]
 //! builtin = "lightbulb"           # or mesh = "meshes/mug.obj" (relative to this file), or box = [x, y, z]
@@ -63,6 +64,10 @@ pub struct SceneFile {
     /// Camera intrinsics.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub intrinsics: Option<Intrinsics>,
+    /// How a grasped target is extracted (default: the environment's,
+    /// [`crate::scene::EnvironmentKind::default_extraction`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub extraction: Option<crate::grasp::gripper::Extraction>,
     /// The objects, in geometry-id order (object `k` renders as id `k + 1`).
     pub objects: Vec<ObjectEntry>,
 }
@@ -203,10 +208,12 @@ impl SceneFile {
         if let Some(i) = self.intrinsics {
             env.intrinsics = i;
         }
+        env.extraction = self.extraction;
         env
     }
 
-    /// A file for `env` with every environment field written out.
+    /// A file for `env` with every environment field written out (the
+    /// extraction only when `env` overrides its kind's).
     pub fn new(env: &Environment, objects: Vec<ObjectEntry>) -> Self {
         SceneFile {
             environment: env.kind,
@@ -214,6 +221,7 @@ impl SceneFile {
             sphere_radius: Some(env.sphere_radius),
             view_bounds: Some(env.view_bounds),
             intrinsics: Some(env.intrinsics),
+            extraction: env.extraction,
             objects,
         }
     }

@@ -4,6 +4,7 @@
 //! and single-view judgements, and one rollout ([`run_rollout`]). The
 //! experiments ([`crate::experiment`]) run batches of these.
 
+pub mod depth_survey;
 pub mod episode;
 pub mod session;
 pub mod setup;

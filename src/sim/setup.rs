@@ -31,7 +31,7 @@ pub enum GraspPlanner {
         /// The depth planner.
         planner: DepthPlannerParams,
         /// The tool's check against the observed points (its view sphere
-        /// radius is the scene's).
+        /// radius and extraction are the scene's).
         check: PointCloudCheckParams,
         /// Observed points used by that check: every `stride`-th pixel in
         /// both directions.

@@ -3,9 +3,10 @@
 //!
 //! A view is *graspable* when the simulation's grasp oracle, from that view,
 //! returns a grasp within psi of its optical axis (executable without a move)
-//! of quality at least q whose approach and extraction the ground-truth tool
-//! check finds clear — the rollout would end there with a successful first
-//! attempt. This is what the paper's GridSearch looks for at
+//! of quality at least q, whose tool start on the view sphere lies in the
+//! view bounds (as the planners require, [`crate::planner::grasps::reach`]),
+//! and whose approach and extraction the ground-truth tool check finds
+//! clear — the rollout would end there with a successful first attempt. This is what the paper's GridSearch looks for at
 //! every grid point, judged without any map error, so the fraction of
 //! graspable views measures how hard a scene is for it.
 
@@ -17,6 +18,7 @@ use serde::{Deserialize, Serialize};
 use crate::geometry::SphericalAngles;
 use crate::geometry::View;
 use crate::grasp::SuctionGrasp;
+use crate::planner::grasps::{reach, Reach};
 use crate::planner::{rollout, GridSearch, GridSweep, ObservationUse, PixelUse, RolloutRules, TargetKnowledge, World};
 use crate::scene::SimScene;
 use crate::sim::setup::{InitialViewDraw, RolloutSetup};
@@ -41,6 +43,8 @@ pub struct ViewJudge<'a> {
     world: SimWorld<'a>,
     threshold: f64,
     psi_deg: f64,
+    workspace: crate::planner::Workspace,
+    clearance: f64,
     /// The target's good grasps placed in the scene, each with the ground
     /// truth's verdict once a view has needed it; `None` when the grasp
     /// planner's grasps are not the grasp set's (the robot's depth planner).
@@ -55,7 +59,20 @@ impl<'a> ViewJudge<'a> {
         // The oracle judges by geometry ids: a colour detector would change nothing.
         let world = SimWorld::with_true_mask(sim, obstacles, target, setup)?;
         let good = Some(world.placed_good_grasps().into_iter().map(|g| (g, None)).collect());
-        Ok(ViewJudge { world, threshold: setup.planner.quality_threshold, psi_deg: setup.planner.psi_deg, good })
+        Self::of(world, sim, setup, good)
+    }
+
+    fn of(
+        world: SimWorld<'a>, sim: &SimScene, setup: &RolloutSetup, good: Option<Vec<(SuctionGrasp, Option<bool>)>>,
+    ) -> Result<Self> {
+        Ok(ViewJudge {
+            world,
+            threshold: setup.planner.quality_threshold,
+            psi_deg: setup.planner.psi_deg,
+            workspace: workspace_of(sim)?,
+            clearance: setup.planner.contact_clearance,
+            good,
+        })
     }
 
     /// A judge that sees what the rollouts' pipeline sees: with the robot's
@@ -69,7 +86,13 @@ impl<'a> ViewJudge<'a> {
             return Self::new(sim, obstacles, setup, target);
         }
         let world = SimWorld::for_setup(sim, obstacles, target, setup)?.with_noise_seed(seed);
-        Ok(ViewJudge { world, threshold: setup.planner.quality_threshold, psi_deg: setup.planner.psi_deg, good: None })
+        Self::of(world, sim, setup, None)
+    }
+
+    /// Whether the tool can start `grasp` from an allowed view.
+    fn reachable(&self, grasp: &SuctionGrasp) -> Result<bool> {
+        let reach = reach(grasp, &self.workspace.sphere, &self.workspace.bounds, self.clearance)?;
+        Ok(matches!(reach, Reach::Reachable { .. }))
     }
 
     /// The verdict on `view`.
@@ -82,7 +105,7 @@ impl<'a> ViewJudge<'a> {
         let good: Vec<_> = executable.into_iter().filter(|g| g.quality >= self.threshold).collect();
         let mut graspable = false;
         for g in &good {
-            if self.world.attempt(g, view)?.success {
+            if self.reachable(g)? && self.world.attempt(g, view)?.success {
                 graspable = true;
                 break;
             }
@@ -102,7 +125,7 @@ impl<'a> ViewJudge<'a> {
         let observation = self.world.observe(view, &used)?;
         let grasps = self.world.plan_grasps(view, &observation)?;
         for g in crate::planner::grasps::within_psi(&grasps, view, self.psi_deg) {
-            if g.quality >= self.threshold && self.world.attempt(&g, view)?.success {
+            if g.quality >= self.threshold && self.reachable(&g)? && self.world.attempt(&g, view)?.success {
                 return Ok(true);
             }
         }
@@ -119,8 +142,12 @@ impl ViewJudge<'_> {
     /// the grasp set's (the robot's), every view can be.
     pub fn near_clear_grasp(&mut self, view: &View) -> Result<bool> {
         let Some(good) = self.good.as_mut() else { return Ok(true) };
+        let (sphere, bounds, clearance) = (&self.workspace.sphere, &self.workspace.bounds, self.clearance);
         for (g, verdict) in good.iter_mut() {
             if crate::planner::grasps::axis_angle_deg(view, &g.approach) > self.psi_deg {
+                continue;
+            }
+            if !matches!(reach(g, sphere, bounds, clearance)?, Reach::Reachable { .. }) {
                 continue;
             }
             // The ground truth does not depend on the view the attempt starts from.

@@ -123,7 +123,11 @@ impl<'a> SimWorld<'a> {
     ) -> Result<Self> {
         let scene = sim.scene();
         let target = scene.target();
-        let params = GroundTruthParams { view_sphere_radius_m: scene.environment.sphere_radius, ..Default::default() };
+        let params = GroundTruthParams {
+            view_sphere_radius_m: scene.environment.sphere_radius,
+            extraction: scene.environment.extraction(),
+            ..Default::default()
+        };
         let checker = GroundTruthChecker::new(obstacles, &target.world_mesh(), tool, params)?;
         let placed_approaches = grasps.grasps.iter().map(|g| (g.quality, target.pose.rotation * g.approach)).collect();
         Ok(SimWorld {
@@ -263,7 +267,9 @@ impl SimWorld<'_> {
         }
         let good_count = good.len();
         let (points, is_target) = observed_points(observation, stride)?;
-        let check = PointCloudCheckParams { view_sphere_radius_m: self.sim.scene().environment.sphere_radius, ..check };
+        let env = &self.sim.scene().environment;
+        let check =
+            PointCloudCheckParams { view_sphere_radius_m: env.sphere_radius, extraction: env.extraction(), ..check };
         let checker = PointCloudChecker::new(points, is_target, self.tool, check)?;
         let width = observation.intrinsics.width;
         let target_id = self.sim.target_id();

@@ -2,6 +2,7 @@
 
 mod compare;
 mod crosscheck;
+mod depth_survey;
 mod experiment;
 mod grasps;
 mod inspect;
@@ -68,6 +69,8 @@ enum Command {
     QualityMap(grasps::QualityMapArgs),
     /// From which grid views the target can be grasped at once: a scene's difficulty.
     Views(views::Args),
+    /// How the robot's depth grasp planner answers on exact, millimetre and noisy depth.
+    DepthSurvey(depth_survey::Args),
     /// Native against pure-Rust backends on the same inputs, per component.
     Crosscheck(crosscheck::Args),
     /// Pictures of one step of a rollout trace: the paper's Fig. 3 panels and a 3-D view.
@@ -95,6 +98,7 @@ fn main() -> Result<()> {
         Command::QualityMap(args) => grasps::run_quality_map(args),
         Command::Crosscheck(args) => crosscheck::run(args),
         Command::Views(args) => views::run(args),
+        Command::DepthSurvey(args) => depth_survey::run(args),
         Command::Show(args) => show::run(args),
     }
 }
