@@ -4,30 +4,29 @@
 //! surface (Dex-Net 3.0's planarity baseline).
 //!
 //! # The planarity score, robust to the sensor
-//! The rim is the annulus of the surface under the cup's lip: every masked
-//! pixel with a return whose point lies within the band around the cup's
-//! radius of the candidate, measured in the candidate's tangent plane. The
-//! annulus is split into angular sectors; each sector's level is the trimmed
-//! mean of its points' offsets from a plane fitted to the whole annulus,
-//! and a plane fitted to the sector levels leaves residuals `e_k`. What the
-//! sector levels deviate by has two parts: the surface's shape, and the
-//! sensor's noise averaged over the sector's `n_k` points. The second is
-//! estimated from the data itself, the spread `s_k` of each sector's points
-//! (its interquartile range), so
+//! Every masked pixel with a return under the cup (within its radius plus
+//! a band, in the candidate's tangent plane) is fitted by a quadric
+//! `z(u, v)`. On the rim, the circle of the cup's radius, a quadric is a
+//! constant, a first harmonic (the rim's tilt, which its plane takes) and a
+//! second harmonic that no plane takes: its RMS is the smooth surface's
+//! non-planarity (a sphere's or a plane's rim is planar). The fitted
+//! gradient gives the approach and the fitted offset the contact.
 //!
-//! `rms^2 = max(0, mean_k e_k^2 - (S - 3) / S * mean_k c s_k^2 / n_k)`
+//! What the quadric misses (a step or an edge under the lip) shows in the
+//! rim's residuals: they are split into `S` angular sectors, each levelled
+//! by a trimmed mean over its `n_k` points, and a plane through the levels
+//! (mean and first harmonic) leaves their mean square `e^2`. Part of it is
+//! the sensor's noise, estimated from the frame itself: the quadric's
+//! residual variance `s^2` gives `c s^2 / n_k` per level (`c` the trimmed
+//! mean's variance factor), and a sector whose points share `m_k` depth
+//! levels of a quantised image (step `q`) carries their rounding,
+//! `q^2 / (12 m_k)`. So
 //!
-//! with `c` the trimmed mean's variance factor and `S - 3` the degrees of
-//! freedom the plane leaves, is the rim's deviation from a plane by its
-//! shape alone (a variance-components estimate), and `q = exp(-rms / 2 mm)`.
-//! Noise, millimetre quantisation (which behaves like noise of variance
-//! 1/12 mm^2 wherever the surface crosses depth levels) and dropouts move
-//! it by far less than they moved a 16-point ring of 3x3 medians, whose
-//! residual carried the noise itself; a step or an edge under the lip still
-//! shows, since it moves whole sectors. The approach is the normal of the
-//! rim's plane, fitted to a hundred or more points instead of the 7x7
-//! window that lays the rim out. docs/reproduction.md argues the choice and
-//! gives the measurements.
+//! `rms^2 = harmonic^2 / 2 + max(0, e^2 - 2 (S - 3) / S * mean_k noise_k)`
+//!
+//! and `q = exp(-rms / 2 mm)`: noise and quantisation move it little, while
+//! a step under the lip moves whole sectors by far more than the noise
+//! term. docs/reproduction.md argues the choice and gives the measurements.
 //!
 //! It needs only a depth image, a mask and the intrinsics, so it runs on real
 //! frames: pixels without a return are skipped, and nothing in the input
@@ -46,13 +45,14 @@ use crate::{Error, Result};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct DepthPlannerParams {
-    /// Largest angle between a candidate's approach (the rim plane's
-    /// normal, negated) and the optical axis, degrees. 10 as in the paper.
+    /// Largest angle between a candidate's approach (the fitted surface's
+    /// normal at its centre, negated) and the optical axis, degrees. 10 as
+    /// in the paper.
     pub max_normal_angle_deg: f64,
     /// Candidates are masked pixels on a grid with this spacing, pixels.
     pub stride_px: usize,
     /// Half-size of the pixel window whose points the first normal is
-    /// fitted to, which lays the rim out in the tangent plane. 3 (7x7): at
+    /// fitted to, which lays the cup's disc out in the tangent plane. 3 (7x7): at
     /// 0.5 m with f = 525 px that is 6.7 mm, inside the cup.
     pub normal_window_px: usize,
     /// Angular sectors of the rim. 16: each spans about 3 mm of a 7.5 mm
@@ -74,9 +74,9 @@ pub struct DepthPlannerParams {
     /// deviates from its plane by that much scores 1/e. In metres without a
     /// scale, exp(-error) would stay near 1 for every rim.
     pub error_scale_m: f64,
-    /// Whether the sensor's noise in the sector levels, estimated from each
-    /// sector's spread, is subtracted (see the module docs). Off, the score
-    /// is the sector levels' plain RMS residual.
+    /// Whether the sensor's noise in the sector levels, estimated from the
+    /// quadric's residual variance and the depth quantum, is taken off (see
+    /// the module docs). Off, the sector levels' plain residual counts.
     pub subtract_noise: bool,
     /// The depth's quantum, metres: the step of the sensor's units (1 mm
     /// for a 16-bit PNG in millimetres, 0.2 mm for TUM's 1/5000 m). `None`
@@ -203,23 +203,13 @@ const TRIMMED_MEAN_VARIANCE_FACTOR: f64 = 1.2;
 /// on nearly every noise draw, while a step under the lip (residuals of a
 /// millimetre and more) still shows.
 const NOISE_MARGIN: f64 = 2.0;
-/// The interquartile range of a Gaussian in standard deviations.
-const IQR_PER_SIGMA: f64 = 1.349;
-
-/// The trimmed mean and the IQR-based standard deviation of `values`
-/// (sorted in place).
-fn trimmed_level(values: &mut [f64]) -> (f64, f64) {
+/// The trimmed mean of `values` (sorted in place).
+fn trimmed_level(values: &mut [f64]) -> f64 {
     values.sort_by(f64::total_cmp);
     let n = values.len();
     let cut = ((n as f64) * TRIM).floor() as usize;
     let kept = &values[cut..n - cut];
-    let mean = kept.iter().sum::<f64>() / kept.len() as f64;
-    let quantile = |p: f64| {
-        let x = p * (n - 1) as f64;
-        let (i, f) = (x.floor() as usize, x.fract());
-        values[i] + (values[(i + 1).min(n - 1)] - values[i]) * f
-    };
-    (mean, (quantile(0.75) - quantile(0.25)) / IQR_PER_SIGMA)
+    kept.iter().sum::<f64>() / kept.len() as f64
 }
 
 /// Quanta [`detect_depth_quantum`] tries, largest first: millimetres (16-bit
@@ -327,7 +317,7 @@ fn score_cup(
         if count < params.min_sector_points {
             continue;
         }
-        let (level, _) = trimmed_level(&mut residuals[k]);
+        let level = trimmed_level(&mut residuals[k]);
         let mut noise = TRIMMED_MEAN_VARIANCE_FACTOR * scatter / count as f64;
         if quantum > 0.0 {
             // Pixels on one depth level share its rounding (variance q^2 / 12);
@@ -405,7 +395,7 @@ pub fn plan_depth_grasps(
     };
     let point = |u: usize, v: usize, d: f64| intrinsics.pixel_ray(u as f64, v as f64) * d;
     let cos_max = params.max_normal_angle_deg.to_radians().cos();
-    // The window's normal only lays the rim out; the rim's own plane decides.
+    // The window's normal only lays the cup's disc out; the fitted surface decides.
     let cos_layout = (params.max_normal_angle_deg + 15.0).min(90.0).to_radians().cos();
     let win = params.normal_window_px as i64;
     let sectors = params.ring_sectors;

@@ -436,33 +436,24 @@ impl<'a> GroundTruthChecker<'a> {
         let sweep = |starts: Vec<Point3<f64>>, direction: Vector3<f64>, length: f64| {
             starts.into_iter().map(move |p| Ray { origin: p, direction, t_near: START_GAP_M, t_far: length })
         };
+        // A lift is a retreat of 0 (`Extraction::validate`); `ways_out` splits `either`.
+        let back = -a;
+        let retreat_m = if kind == ExtractionKind::Lift { 0.0 } else { retreat_m };
         let mut rays = Vec::new();
-        match kind {
-            ExtractionKind::Lift => {
-                if lift_m > 0.0 {
-                    let mut starts = tool_points_facing(&self.tool, contact, a, &up, spacing);
-                    starts.extend_from_slice(&self.target_top);
-                    rays.extend(sweep(starts, up, lift_m));
-                }
-            }
-            ExtractionKind::Retreat | ExtractionKind::Either => {
-                let back = -a;
-                if retreat_m > 0.0 {
-                    // The tool retreats over the path it came in by, which the
-                    // approach sweep already cleared up to the view sphere; it
-                    // is cast anyway, so the check holds where the retreat
-                    // reaches past that sweep's end.
-                    let mut starts = tool_points_facing(&self.tool, contact, a, &back, spacing);
-                    starts.extend(surface_points_facing(&self.target_mesh, &back, spacing));
-                    rays.extend(sweep(starts, back, retreat_m));
-                }
-                if lift_m > 0.0 {
-                    let shift = back * retreat_m;
-                    let mut starts = tool_points_facing(&self.tool, contact, a, &up, spacing);
-                    starts.extend_from_slice(&self.target_top);
-                    rays.extend(sweep(starts.into_iter().map(|p| p + shift).collect(), up, lift_m));
-                }
-            }
+        if retreat_m > 0.0 {
+            // The tool retreats over the path it came in by, which the
+            // approach sweep already cleared up to the view sphere; it is
+            // cast anyway, so the check holds where the retreat reaches past
+            // that sweep's end.
+            let mut starts = tool_points_facing(&self.tool, contact, a, &back, spacing);
+            starts.extend(surface_points_facing(&self.target_mesh, &back, spacing));
+            rays.extend(sweep(starts, back, retreat_m));
+        }
+        if lift_m > 0.0 {
+            let shift = back * retreat_m;
+            let mut starts = tool_points_facing(&self.tool, contact, a, &up, spacing);
+            starts.extend_from_slice(&self.target_top);
+            rays.extend(sweep(starts.into_iter().map(|p| p + shift).collect(), up, lift_m));
         }
         rays
     }
