@@ -296,7 +296,7 @@ fn rollout_stages_prints_the_median_of_each_stage_per_branch() {
     let out = avplug(&["rollout", &test_scene("hidden"), "--initial", "60,0", "--stages"]);
     let stdout = ok(&out);
     let summary: Vec<&str> =
-        stdout.lines().skip_while(|l| !l.starts_with("median planning time per stage over 2 steps")).collect();
+        stdout.lines().skip_while(|l| !l.starts_with("median planning time per stage over 2 planning calls")).collect();
     assert_eq!(summary.len(), 3, "{stdout}");
     let hidden = summary.iter().find(|l| l.trim_start().starts_with("hidden-target")).expect("hidden-target line");
     for stage in ["map_update", "slice", "location", "rays"] {

@@ -159,12 +159,11 @@ fn bad_frames_fail_naming_the_file() {
     let e = plan_error(&empty);
     assert!(e.contains("empty") && e.contains("no frame folders"), "{e}");
 
-    // A single frame folder instead of the folder of frames.
+    // A single frame folder is a recording of one frame.
     let frames = dir.path().join("frames");
     let frame = frames.join("000");
     render_frame(&test_scene("open"), "60,0", &frame);
-    let e = plan_error(&frame);
-    assert!(e.contains("single frame"), "{e}");
+    assert_eq!(crate::support::plan_recording_json(&frame, &[])["records"].as_array().unwrap().len(), 1);
 
     // A depth array of the wrong shape: the error names depth.npy and both sizes.
     let cam: serde_json::Value =

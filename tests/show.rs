@@ -115,7 +115,7 @@ mod replay {
     fn a_step_beyond_the_trace_is_a_clear_error() {
         let (dir, trace) = traced_rollout_in_temp();
         let err = fails(&show(&trace, "7", &dir.path().join("pics")));
-        assert!(err.contains("--step 7 is beyond the trace") && err.contains("steps 0 to 1"), "{err}");
+        assert!(err.contains("--step 7 is beyond the trace") && err.contains("steps 0 to 2"), "{err}");
     }
 
     #[test]

@@ -8,6 +8,9 @@ mod crosscheck;
 #[cfg(feature = "cli")]
 mod docs;
 mod environment;
+// Runs the `avplug` binary.
+#[cfg(feature = "cli")]
+mod first_hour;
 mod gltf_files;
 mod grasp;
 mod grasp_planners;

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use avplug::experiment::batch::{run_batch, BatchSpec, Progress, SceneSource, Shard};
+use avplug::experiment::batch::{run_batch, BatchOutcome, BatchSpec, Progress, SceneSource, Shard};
 use avplug::experiment::merge::{prepare_folder, ROWS_FILE};
 use avplug::experiment::RolloutRow;
 use avplug::grasp::{suctionnet_scored, GraspSet, GraspSetParams, SuctionCup, SuctionGrasp, SuctionModel};
@@ -164,8 +164,8 @@ fn experiment<'py>(
         cache_dir: self::cache_dir(cache_dir)?,
         ..RolloutSetup::default()
     };
-    let rows = py
-        .detach(|| -> avplug::Result<Vec<RolloutRow>> {
+    let outcome = py
+        .detach(|| -> avplug::Result<BatchOutcome> {
             match &out {
                 Some(dir) => {
                     prepare_folder(dir, &spec, &setup)?;
@@ -185,7 +185,12 @@ fn experiment<'py>(
             }
         })
         .map_err(to_py)?;
-    to_python(py, &rows)
+    // The other cells ran: their rows are returned, the missing ones warned about.
+    for missing in &outcome.missing {
+        let message = std::ffi::CString::new(missing.describe()).unwrap_or_default();
+        PyErr::warn(py, &py.get_type::<pyo3::exceptions::PyUserWarning>(), &message, 1)?;
+    }
+    to_python(py, &outcome.rows)
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

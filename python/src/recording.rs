@@ -163,7 +163,7 @@ fn open_recording(
         color_topic,
         world_frame: Some(world_frame.to_string()),
         trajectory,
-        read: ReadOptions { no_return_units: depth_no_return },
+        read: ReadOptions { no_return_units: depth_no_return, ..ReadOptions::default() },
     };
     if !path.exists() {
         return Err(error(format!("recording {} does not exist", path.display())));

@@ -50,8 +50,31 @@ impl Protocol {
 pub enum SceneSource {
     /// The paper's tiers.
     Tiers(Vec<u32>),
-    /// A user's object set file (reported as tier 0).
+    /// A user's object set file (tier 0 in rows, named by the file's stem).
     Objects(PathBuf),
+}
+
+impl SceneSource {
+    /// The object set's name (its file's stem), for a set.
+    pub fn set_name(&self) -> Option<String> {
+        match self {
+            SceneSource::Tiers(_) => None,
+            SceneSource::Objects(path) => Some(object_set_name(path)),
+        }
+    }
+}
+
+/// An object set's name in rows and tables: its file's stem.
+pub fn object_set_name(path: &Path) -> String {
+    path.file_stem().map_or_else(|| path.display().to_string(), |s| s.to_string_lossy().into_owned())
+}
+
+/// A cell's name: `counter tier 2`, or `counter set my_set` for an object set.
+pub fn cell_name(env: &str, tier: u32, objects: Option<&str>) -> String {
+    match objects {
+        Some(set) => format!("{env} set {set}"),
+        None => format!("{env} tier {tier}"),
+    }
 }
 
 /// What to run.
@@ -311,7 +334,11 @@ pub fn cell_start(
     spec: &BatchSpec, setup: &RolloutSetup, env: EnvironmentKind, tier: u32, index: usize, targets: &TargetCache,
 ) -> Result<CellStart> {
     let seed = derive_seed(spec.seed, &[env as u64, u64::from(tier), index as u64]);
-    let p = job_sim(spec, setup, &Job { env, tier, index, seed, start: None }, targets)?;
+    let job = Job { env, tier, index, seed, start: None };
+    let p = job_sim(spec, setup, &job, targets)?.map_err(|refused| {
+        let missing = missing_cell(spec, &job, &refused, setup);
+        Error::invalid("scene", missing.describe())
+    })?;
     Ok(CellStart { sim: p.sim, target: p.target, seed: p.seed, redraws: p.redraws, initial: p.initial })
 }
 
@@ -327,6 +354,77 @@ pub struct CellStart {
     pub redraws: usize,
     /// The initial view every policy starts from.
     pub initial: crate::sim::views::InitialView,
+}
+
+/// A cell the batch could not complete: one of its scenes could not be
+/// sampled, or made feasible within [`MAX_FEASIBILITY_REDRAWS`] redraws.
+/// The cell's scenes before that one ran; it and the later ones did not.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MissingCell {
+    /// Environment name.
+    pub env: String,
+    /// Tier (0 for an object set).
+    pub tier: u32,
+    /// The object set's name, for a set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub objects: Option<String>,
+    /// The first scene index that could not be made ready.
+    pub scene_index: usize,
+    /// Scenes the cell has rows for (indices below `scene_index`) of the
+    /// `rollouts` asked.
+    pub scenes_run: usize,
+    /// Scenes asked per cell.
+    pub rollouts: usize,
+    /// Scenes drawn for `scene_index` (the first and its redraws).
+    pub drawn: usize,
+    /// Why each drawn scene was refused, with how many were: the objects
+    /// did not fit on the worksurface, or a reason of
+    /// [`crate::sim::views::Infeasible`].
+    pub reasons: Vec<(String, usize)>,
+    /// Options that would help.
+    pub hints: Vec<String>,
+}
+
+impl MissingCell {
+    /// The cell's name ([`cell_name`]).
+    pub fn name(&self) -> String {
+        cell_name(&self.env, self.tier, self.objects.as_deref())
+    }
+
+    /// One paragraph: what is missing, why, and what would help.
+    pub fn describe(&self) -> String {
+        let reasons: Vec<String> = self.reasons.iter().map(|(r, n)| format!("{n} x {r}")).collect();
+        format!(
+            "{}: {} of {} scenes ran; scene {} could not be made ready ({} scenes drawn: {}). {}",
+            self.name(),
+            self.scenes_run,
+            self.rollouts,
+            self.scene_index,
+            self.drawn,
+            reasons.join("; "),
+            self.hints.join(" ")
+        )
+    }
+}
+
+/// What [`run_batch`] ran: the rows, and the cells it could not complete.
+#[derive(Debug, Clone, Default)]
+pub struct BatchOutcome {
+    /// Every row of the batch, in job order (rows of a missing cell's
+    /// scenes from its failed index on are left out).
+    pub rows: Vec<RolloutRow>,
+    /// Cells that could not be completed, in job order.
+    pub missing: Vec<MissingCell>,
+}
+
+/// Why a job's scene could not be made ready (tallied reasons), as
+/// opposed to an error that stops the batch.
+struct SceneRefused {
+    drawn: usize,
+    reasons: Vec<(String, usize)>,
+    /// Whether the objects never fit (no scene could be sampled).
+    unsampled: bool,
+    infeasible: Vec<crate::sim::views::Infeasible>,
 }
 
 /// Targets' knowledge prepared so far, by object name (the knowledge
@@ -358,9 +456,17 @@ fn ms_since(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
-/// The job's scene, ready to run.
-fn job_sim(spec: &BatchSpec, setup: &RolloutSetup, job: &Job, targets: &TargetCache) -> Result<PreparedScene> {
+/// The job's scene, ready to run; or why none could be made ready (the
+/// objects do not fit, or every redraw is infeasible).
+fn job_sim(
+    spec: &BatchSpec, setup: &RolloutSetup, job: &Job, targets: &TargetCache,
+) -> Result<std::result::Result<PreparedScene, SceneRefused>> {
     let mut times = StageTimes::default();
+    let mut refused = SceneRefused { drawn: 0, reasons: Vec::new(), unsampled: true, infeasible: Vec::new() };
+    let tally = |refused: &mut SceneRefused, reason: String| match refused.reasons.iter_mut().find(|r| r.0 == reason) {
+        Some(r) => r.1 += 1,
+        None => refused.reasons.push((reason, 1)),
+    };
     for redraw in 0..=MAX_FEASIBILITY_REDRAWS {
         let t = Instant::now();
         let attempt = if redraw == 0 {
@@ -368,7 +474,15 @@ fn job_sim(spec: &BatchSpec, setup: &RolloutSetup, job: &Job, targets: &TargetCa
         } else {
             Job { seed: derive_seed(job.seed, &[0xfea5_1b1e, redraw]), ..job.clone() }
         };
-        let (scene, seed) = job_scene(spec, &attempt)?;
+        refused.drawn += 1;
+        let (scene, seed) = match job_scene(spec, &attempt)? {
+            Ok(sampled) => sampled,
+            Err(problem) => {
+                tally(&mut refused, format!("the objects did not fit ({problem})"));
+                continue;
+            }
+        };
+        refused.unsampled = false;
         let target_name = scene.target().object.model.name.clone();
         let sim = SimScene::new(scene, setup.backends.backends()?.ray_casters)?;
         let cached = targets.0.lock().expect("target cache").iter().find(|t| t.0 == target_name).map(|t| t.1.clone());
@@ -386,38 +500,101 @@ fn job_sim(spec: &BatchSpec, setup: &RolloutSetup, job: &Job, targets: &TargetCa
         let initial = crate::sim::views::draw_initial_view(&sim, setup, &target, setup.initial_views, seed)?;
         times.initial_view_ms += ms_since(t);
         let t = Instant::now();
-        let feasible =
-            !spec.feasible_only || crate::sim::views::feasible_view(&sim, setup, &target, &initial.view)?.is_some();
+        let verdict = if spec.feasible_only {
+            crate::sim::views::feasibility(&sim, setup, &target, &initial.view)?
+        } else {
+            crate::sim::views::Feasibility::Feasible(initial.view)
+        };
         times.feasibility_ms += ms_since(t);
-        if feasible {
-            return Ok(PreparedScene { sim, target, seed, redraws: redraw as usize, initial, times });
+        match verdict {
+            crate::sim::views::Feasibility::Feasible(_) => {
+                return Ok(Ok(PreparedScene { sim, target, seed, redraws: redraw as usize, initial, times }));
+            }
+            crate::sim::views::Feasibility::Infeasible(why) => {
+                tracing::debug!(
+                    "{} scene {}: seed {seed} is infeasible ({}); redrawing",
+                    job_cell_name(spec, job),
+                    job.index,
+                    why.describe()
+                );
+                tally(&mut refused, why.describe().to_string());
+                if !refused.infeasible.contains(&why) {
+                    refused.infeasible.push(why);
+                }
+            }
         }
-        tracing::debug!(
-            "{} tier {} scene {}: seed {seed} gives GridSearch no grid view where it succeeds; redrawing",
-            job.env.name(),
-            job.tier,
-            job.index
+    }
+    Ok(Err(refused))
+}
+
+/// The cell name of `job` ([`cell_name`]).
+fn job_cell_name(spec: &BatchSpec, job: &Job) -> String {
+    cell_name(job.env.name(), job.tier, spec.scenes.set_name().as_deref())
+}
+
+/// The report on `job`'s cell, whose scene could not be made ready.
+fn missing_cell(spec: &BatchSpec, job: &Job, refused: &SceneRefused, setup: &RolloutSetup) -> MissingCell {
+    use crate::sim::views::Infeasible;
+    let env = Environment::new(job.env);
+    let mut hints = Vec::new();
+    if refused.unsampled {
+        hints.push(
+            "The set's objects do not fit on this worksurface: use fewer or smaller objects, or another environment."
+                .to_string(),
         );
     }
-    Err(Error::invalid(
-        "scene",
-        format!(
-            "{} tier {} scene {}: {} scenes in a row had no grid view, within the horizon of the initial view, \
-             from which GridSearch plans a grasp that succeeds",
+    if refused.infeasible.contains(&Infeasible::NoReachableGoodGrasp) {
+        let b = env.view_bounds;
+        let mut hint = format!(
+            "The target's good grasps (quality >= {}) all approach from outside the {}'s view bounds (polar {:.0} to {:.0} deg, azimuth {:.0} to {:.0} deg): \
+             a target with good grasps facing those views",
+            setup.planner.quality_threshold,
             job.env.name(),
-            job.tier,
-            job.index,
-            MAX_FEASIBILITY_REDRAWS + 1
-        ),
-    ))
+            b.polar_deg[0],
+            b.polar_deg[1],
+            b.azimuth_deg[0],
+            b.azimuth_deg[1]
+        );
+        if job.env != EnvironmentKind::Tabletop {
+            let t = Environment::new(EnvironmentKind::Tabletop).view_bounds;
+            hint.push_str(&format!(", or the tabletop (polar {:.0} to {:.0} deg)", t.polar_deg[0], t.polar_deg[1]));
+        }
+        hint.push('.');
+        hints.push(hint);
+    }
+    if refused.infeasible.contains(&Infeasible::NoClearGraspInReach) {
+        hints.push("The clutter blocks every good grasp: fewer or smaller occluders in the set.".to_string());
+    }
+    if !refused.unsampled {
+        hints.push(
+            "--all-scenes keeps infeasible scenes (policies then fail on them, and the cell's success rate says so)."
+                .to_string(),
+        );
+    }
+    let others: Vec<&str> = spec.envs.iter().filter(|e| **e != job.env).map(|e| e.name()).collect();
+    if !others.is_empty() {
+        hints.push(format!("--envs {} runs only the other environments.", others.join(",")));
+    }
+    MissingCell {
+        env: job.env.name().to_string(),
+        tier: job.tier,
+        objects: spec.scenes.set_name(),
+        scene_index: job.index,
+        scenes_run: job.index,
+        rollouts: spec.rollouts,
+        drawn: refused.drawn,
+        reasons: refused.reasons.clone(),
+        hints,
+    }
 }
 
 /// Samples the job's scene; when the objects do not fit, later derived seeds
-/// are tried (deterministically) before giving up.
-fn job_scene(spec: &BatchSpec, job: &Job) -> Result<(Scene, u64)> {
+/// are tried (deterministically) before giving up with the last sampling
+/// problem. Other errors (an unreadable object set) stop the batch.
+fn job_scene(spec: &BatchSpec, job: &Job) -> Result<std::result::Result<(Scene, u64), String>> {
     let env = Environment::new(job.env);
     let set = spec.object_set(job.tier)?;
-    let mut last = None;
+    let mut last = String::from("could not be sampled");
     for retry in 0..8u64 {
         let seed = if retry == 0 { job.seed } else { derive_seed(job.seed, &[retry]) };
         match sample_scene(
@@ -426,11 +603,12 @@ fn job_scene(spec: &BatchSpec, job: &Job) -> Result<(Scene, u64)> {
             seed,
             &SamplerOptions { occluder_poses: spec.occluder_poses, ..SamplerOptions::default() },
         ) {
-            Ok(file) => return Ok((Scene::from_file(file, Path::new(""), Path::new("sampled scene"))?, seed)),
-            Err(e) => last = Some(e),
+            Ok(file) => return Ok(Ok((Scene::from_file(file, Path::new(""), Path::new("sampled scene"))?, seed))),
+            Err(e @ Error::InvalidInput { .. }) => last = e.to_string(),
+            Err(e) => return Err(e),
         }
     }
-    Err(last.unwrap_or_else(|| Error::invalid("scene", "could not be sampled")))
+    Ok(Err(last))
 }
 
 /// Rows already in `path` (a missing file has none); a torn last line from an
@@ -490,13 +668,31 @@ pub trait Progress: Sync {
     fn resumed(&self, row: &RolloutRow) {
         let _ = row;
     }
+    /// Whether [`Progress::scene_ready`] wants every scene, also those whose
+    /// rollouts are all done already (they are then sampled again).
+    fn wants_scenes(&self) -> bool {
+        false
+    }
+    /// Scene `index` of the cell named `cell` ([`cell_name`]) is ready, as
+    /// its rollouts run it (once per scene; only when [`Progress::wants_scenes`]).
+    fn scene_ready(&self, cell: &str, index: usize, scene: &Scene) -> Result<()> {
+        let _ = (cell, index, scene);
+        Ok(())
+    }
 }
 
 /// Runs the batch, appending to `rows_path`; rollouts already recorded there
-/// are not run again. Returns every row of the batch (old and new), in job order.
+/// are not run again. Returns every row of the batch (old and new), in job
+/// order, and the cells it could not complete.
+///
+/// A cell is incomplete when one of its scenes cannot be made ready (the
+/// objects do not fit, or no redraw is feasible). Its scenes before the
+/// first such index run and are kept; that scene and the later ones are
+/// not run (or, when a parallel job already ran them, left out), so what a
+/// cell reports does not depend on the threads' timing. The other cells run.
 pub fn run_batch(
     spec: &BatchSpec, setup: &RolloutSetup, rows_path: &Path, progress: &dyn Progress,
-) -> Result<Vec<RolloutRow>> {
+) -> Result<BatchOutcome> {
     if spec.rollouts == 0 || spec.policies.is_empty() || spec.envs.is_empty() {
         return Err(Error::invalid("experiment", "needs at least one environment, policy and rollout"));
     }
@@ -525,17 +721,37 @@ pub fn run_batch(
     let targets = TargetCache::default();
     let scenes: SceneCache = Mutex::new(HashMap::new());
     let jobs = spec.jobs();
+    // The first scene index of each cell that could not be made ready, with its report.
+    let failed: Mutex<HashMap<(EnvironmentKind, u32), MissingCell>> = Mutex::new(HashMap::new());
+    let failed_before = |job: &Job| {
+        failed.lock().expect("failed cells").get(&(job.env, job.tier)).is_some_and(|m| m.scene_index <= job.index)
+    };
+    let refuse = |job: &Job, refused: SceneRefused| {
+        let report = missing_cell(spec, job, &refused, setup);
+        tracing::debug!("{}", report.describe());
+        let mut failed = failed.lock().expect("failed cells");
+        let slot = failed.entry((job.env, job.tier)).or_insert_with(|| report.clone());
+        if report.scene_index < slot.scene_index {
+            *slot = report;
+        }
+    };
     jobs.par_iter().try_for_each(|job| -> Result<()> {
         let pending: Vec<Run> = spec.runs().into_iter().filter(|&run| !done.contains(&key(job, run))).collect();
-        if pending.is_empty() {
+        let wants_scene = progress.wants_scenes() && job.start.is_none_or(|s| s == 0);
+        if (pending.is_empty() && !wants_scene) || failed_before(job) {
             return Ok(());
         }
         let (prepared, scene_times) = match job.start {
-            None => {
-                let p = job_sim(spec, setup, job, &targets)?;
-                let times = p.times;
-                (Arc::new(p), times)
-            }
+            None => match job_sim(spec, setup, job, &targets)? {
+                Ok(p) => {
+                    let times = p.times;
+                    (Arc::new(p), times)
+                }
+                Err(refused) => {
+                    refuse(job, refused);
+                    return Ok(());
+                }
+            },
             // A physical job is one start of a scene the other starts share:
             // the scene is sampled and checked once, its times charged once.
             Some(_) => {
@@ -544,16 +760,27 @@ pub fn run_batch(
                 let mut slot = slot.lock().expect("scene slot");
                 match slot.as_ref() {
                     Some(p) => (p.clone(), StageTimes::default()),
-                    None => {
-                        let p = Arc::new(job_sim(spec, setup, job, &targets)?);
-                        *slot = Some(p.clone());
-                        let times = p.times;
-                        (p, times)
-                    }
+                    None => match job_sim(spec, setup, job, &targets)? {
+                        Ok(p) => {
+                            let p = Arc::new(p);
+                            *slot = Some(p.clone());
+                            let times = p.times;
+                            (p, times)
+                        }
+                        // The scene's other starts refuse it again (a
+                        // refused scene is not cached); the report is the same.
+                        Err(refused) => {
+                            refuse(job, refused);
+                            return Ok(());
+                        }
+                    },
                 }
             }
         };
         let PreparedScene { sim, target, seed, redraws: scene_redraws, initial, .. } = prepared.as_ref();
+        if wants_scene {
+            progress.scene_ready(&job_cell_name(spec, job), job.index, sim.scene())?;
+        }
         let (seed, scene_redraws, initial) = (*seed, *scene_redraws, *initial);
         // Every policy of a start starts from the same view: Table I's is the
         // one the feasibility check started from; each of the physical
@@ -597,6 +824,7 @@ pub fn run_batch(
             let row = RolloutRow {
                 env: job.env.name().to_string(),
                 tier: job.tier,
+                objects: spec.scenes.set_name(),
                 policy: policy.name().to_string(),
                 scene_index: job.index,
                 seed,
@@ -624,10 +852,20 @@ pub fn run_batch(
         }
         Ok(())
     })?;
+    let failed = failed.into_inner().expect("failed cells");
     // Every row of this batch, in job order.
     let all = read_rows(rows_path)?;
     let mut ordered = Vec::new();
+    let mut missing: Vec<MissingCell> = Vec::new();
     for job in &jobs {
+        if let Some(m) = failed.get(&(job.env, job.tier)) {
+            if job.index >= m.scene_index {
+                if !missing.contains(m) {
+                    missing.push(m.clone());
+                }
+                continue;
+            }
+        }
         for run in spec.runs() {
             let k = key(job, run);
             if let Some(r) = all.iter().find(|r| row_key(r) == k) {
@@ -635,5 +873,5 @@ pub fn run_batch(
             }
         }
     }
-    Ok(ordered)
+    Ok(BatchOutcome { rows: ordered, missing })
 }

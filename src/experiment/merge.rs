@@ -342,6 +342,7 @@ mod tests {
         RolloutRow {
             env: "tabletop".into(),
             tier: 1,
+            objects: None,
             policy: policy.into(),
             scene_index: index,
             seed: index as u64,

@@ -14,7 +14,7 @@ pub mod trace;
 
 use serde::{Deserialize, Serialize};
 
-pub use batch::{run_batch, BatchSpec, Progress, SceneSource};
+pub use batch::{run_batch, BatchOutcome, BatchSpec, MissingCell, Progress, SceneSource};
 pub use summary::{summarize, SummaryRow};
 
 /// One finished rollout, as a row of `rollouts.jsonl`.
@@ -24,6 +24,10 @@ pub struct RolloutRow {
     pub env: String,
     /// Tier (0 for a user object set).
     pub tier: u32,
+    /// The object set's name (its file's stem) when the scenes come from
+    /// one instead of the tiers.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub objects: Option<String>,
     /// Policy name.
     pub policy: String,
     /// Index of the scene within its cell.

@@ -17,6 +17,9 @@ pub struct SummaryRow {
     pub env: String,
     /// Tier (0 for a user object set).
     pub tier: u32,
+    /// The object set's name, for a set's cells.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub objects: Option<String>,
     /// Policy name.
     pub policy: String,
     /// Rollouts run.
@@ -224,6 +227,7 @@ fn summarize_rows(rows: &[RolloutRow], options: &BootstrapOptions) -> Vec<Summar
                 failed_attempts: cell.iter().map(|r| r.attempts - usize::from(r.success && r.attempts > 0)).sum(),
                 attempts: cell.iter().map(|r| r.attempts).sum(),
                 scenes_replaced: cell.iter().map(|r| r.scene_redraws).sum(),
+                objects: cell.first().and_then(|r| r.objects.clone()),
                 env,
                 tier,
                 policy,
@@ -256,7 +260,7 @@ pub fn to_markdown(rows: &[SummaryRow]) -> String {
         s.push_str(&format!(
             "| {} | {} | {} | {} | {} | {} | {} | {}/{} ({:.0} %) | {:.2} | {:.1}, {:.1} | {} | {}, {} / {} | {} of {} | {} |\n",
             r.env,
-            r.tier,
+            r.objects.as_ref().map_or_else(|| r.tier.to_string(), |set| format!("set {set}")),
             r.policy,
             fmt_ci(r.steps_median, r.steps_median_lo, r.steps_median_hi, 1),
             fmt(r.steps_iqr, 1),

@@ -214,9 +214,24 @@ impl Trace {
         Ok(Trace { path: path.to_path_buf(), header, records, result })
     }
 
-    /// The last step the trace holds; an [`Error::BadFile`] when it holds none.
+    /// The last step the trace holds (an aligning move included); an
+    /// [`Error::BadFile`] when it holds none.
     pub fn last_step(&self) -> Result<usize> {
-        self.records.iter().map(|r| r.step).max().ok_or_else(|| Error::bad_file(&self.path, "the trace holds no steps"))
+        self.records
+            .iter()
+            .map(|r| r.align_step.unwrap_or(r.step).max(r.step))
+            .max()
+            .ok_or_else(|| Error::bad_file(&self.path, "the trace holds no steps"))
+    }
+
+    /// The step whose observation shows `step`: `step` itself, or, for an
+    /// aligning move beyond psi (which observes nothing), the step whose
+    /// grasp it aligned with. `None` when the trace holds no such step.
+    pub fn observed_step(&self, step: usize) -> Option<StepOfTrace> {
+        if self.records.iter().any(|r| r.step == step) {
+            return Some(StepOfTrace::Observed(step));
+        }
+        self.records.iter().find(|r| r.align_step == Some(step)).map(|r| StepOfTrace::Aligning { of: r.step })
     }
 
     /// Checks that the scene file the header names still has the bytes the
@@ -337,8 +352,31 @@ impl World for ReplayWorld<'_> {
     }
 }
 
+/// What a step of a trace is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StepOfTrace {
+    /// A step with its own observation.
+    Observed(usize),
+    /// The aligning move with the grasp planned at step `of` (beyond psi of
+    /// that view's axis): no observation of its own.
+    Aligning {
+        /// The step the grasp was planned at.
+        of: usize,
+    },
+}
+
+impl StepOfTrace {
+    /// The step whose observation and record stand for this one.
+    pub fn observed(self) -> usize {
+        match self {
+            StepOfTrace::Observed(k) | StepOfTrace::Aligning { of: k } => k,
+        }
+    }
+}
+
 /// Replays the traced rollout up to `step` (0 = the initial view) and returns
-/// that step's record and pictures.
+/// that step's record and pictures; an aligning move's are those of the step
+/// it aligned from ([`Trace::observed_step`]).
 ///
 /// Refuses a step the trace does not hold ([`Error::StepNotInTrace`]) and a
 /// scene file changed since the trace was written ([`Trace::check_scene`]);
@@ -347,9 +385,9 @@ impl World for ReplayWorld<'_> {
 pub fn replay_step(trace: &Trace, step: usize) -> Result<ReplayedStep> {
     let header = &trace.header;
     let last = trace.last_step()?;
-    if step > last {
+    let Some(step) = trace.observed_step(step).map(StepOfTrace::observed) else {
         return Err(Error::StepNotInTrace { path: trace.path.clone(), step, last });
-    }
+    };
     trace.check_scene()?;
     let kind = header.policy;
     let setup = &header.setup;

@@ -30,8 +30,8 @@ pub use placement::{fit_worksurface, WorksurfaceFit, WorksurfacePlacement};
 pub use points::ObservedPoints;
 pub use policy::{Decision, Policy, Reasons, StageTime, StepPlan, Stopwatch};
 pub use rollout::{
-    rollout, stage_medians, AttemptOutcome, BranchStages, NextStep, ObservationUse, PixelUse, Planned, RecordContext,
-    RolloutResult, RolloutRules, RolloutRun, RolloutTimes, StepRecord, World,
+    plural, rollout, stage_medians, AttemptOutcome, BranchStages, NextStep, ObservationUse, PixelUse, Planned,
+    RecordContext, RolloutResult, RolloutRules, RolloutRun, RolloutTimes, StepRecord, World,
 };
 pub use slice::{SliceGrid, WorksurfaceSlice};
 pub use target::TargetKnowledge;

@@ -395,7 +395,9 @@ pub struct FramesPlan {
 }
 
 /// The frame folders of `dir` in capture order (sorted by name); files and
-/// hidden entries are skipped. Errors if `dir` is missing or holds no folder.
+/// hidden entries are skipped. A frame folder itself (`camera.json` and no
+/// subfolders, as `avplug render` writes one) is a recording of one frame.
+/// Errors if `dir` is missing or holds neither.
 pub fn list_frames(dir: &Path) -> Result<Vec<PathBuf>> {
     let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
     let mut frames = Vec::new();
@@ -408,7 +410,7 @@ pub fn list_frames(dir: &Path) -> Result<Vec<PathBuf>> {
         }
     }
     if frames.is_empty() && dir.join("camera.json").exists() {
-        return Err(Error::bad_file(dir, "is a single frame; pass the folder that holds the frame folders"));
+        return Ok(vec![dir.to_path_buf()]);
     }
     if frames.is_empty() {
         return Err(Error::bad_file(

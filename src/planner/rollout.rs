@@ -36,7 +36,7 @@ pub struct AttemptOutcome {
 /// in it ([`Policy::observation_use`]), so that a simulator can leave out
 /// what cannot change the policy's decision. A robot's camera returns whole
 /// frames whatever this says.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ObservationUse {
     /// Only grasps within this angle of the optical axis, degrees (`None`: every grasp).
     pub grasps_within_deg: Option<f64>,
@@ -50,10 +50,39 @@ impl ObservationUse {
     /// Every pixel and every grasp.
     pub const EVERYTHING: ObservationUse =
         ObservationUse { grasps_within_deg: None, min_grasp_quality: None, pixels: PixelUse::All };
+
+    /// What is left out of the whole frame, for logs: `None` for everything.
+    pub fn describe_limits(&self) -> Option<String> {
+        let mut parts = Vec::new();
+        match self.pixels {
+            PixelUse::All => {}
+            PixelUse::Lattice(n) => parts.push(format!("every {}", nth_pixel(n))),
+            PixelUse::LatticeWithGrasps(n) => parts.push(format!("every {} if a usable grasp shows", nth_pixel(n))),
+            PixelUse::None => parts.push("only the usable grasps' pixels".to_string()),
+        }
+        match (self.grasps_within_deg, self.min_grasp_quality) {
+            (Some(deg), Some(q)) => parts.push(format!("grasps within {deg:.0} deg, q >= {q:.2}")),
+            (Some(deg), None) => parts.push(format!("grasps within {deg:.0} deg")),
+            (None, Some(q)) => parts.push(format!("grasps of q >= {q:.2}")),
+            (None, None) => {}
+        }
+        (!parts.is_empty()).then(|| format!("observes {}", parts.join(", ")))
+    }
+}
+
+/// `pixel`, `2nd pixel`, `3rd pixel`, `4th pixel`, ...
+fn nth_pixel(n: usize) -> String {
+    match n {
+        0 | 1 => "pixel".to_string(),
+        2 => "2nd pixel".to_string(),
+        3 => "3rd pixel".to_string(),
+        n => format!("{n}th pixel"),
+    }
 }
 
 /// The pixels of a frame a policy uses, besides those its grasps need.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum PixelUse {
     /// Every pixel.
     All,
@@ -79,7 +108,8 @@ pub trait World {
 /// One record of the per-step log.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StepRecord {
-    /// Steps taken before this record (0 = the initial view).
+    /// Steps taken before this record's observation (0 = the initial view;
+    /// docs/reproduction.md, "How a rollout is counted").
     pub step: usize,
     /// The view observed from.
     pub view: View,
@@ -97,6 +127,16 @@ pub struct StepRecord {
     pub reasons: Reasons,
     /// The attempt's outcome, for grasp decisions.
     pub attempt: Option<AttemptOutcome>,
+    /// For a grasp whose approach lies beyond psi of this view's axis: the
+    /// step its aligning move counted as (`step + 1` for the first attempt
+    /// from this view); `None` when the grasp was executed from here.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub align_step: Option<usize>,
+    /// What of the observation the policy asked for ([`Policy::observation_use`]):
+    /// a policy that asks for a lattice of pixels or only some grasps sees
+    /// fewer target pixels and grasps than the whole frame holds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub observed: Option<ObservationUse>,
 }
 
 /// The result of one rollout.
@@ -280,7 +320,8 @@ impl RolloutRun {
         let result = &mut self.result;
         let view = self.view;
         let t = Instant::now();
-        let observation = world.observe(&view, &policy.observation_use())?;
+        let used = policy.observation_use();
+        let observation = world.observe(&view, &used)?;
         result.times.observe_ms += ms_since(t);
         result.times.observations += 1;
         let t = Instant::now();
@@ -308,6 +349,8 @@ impl RolloutRun {
                 grasps_found: grasps.len(),
                 reasons: plan.reasons,
                 attempt: None,
+                align_step: None,
+                observed: Some(used),
             };
             let next = match plan.decision {
                 Decision::Grasp { grasp, view: aligned } => {
@@ -316,6 +359,7 @@ impl RolloutRun {
                         result.steps += 1;
                         result.align_steps += 1;
                         result.distance_m += view.distance_to(&aligned);
+                        record.align_step = Some(result.steps);
                     }
                     let t = Instant::now();
                     let outcome = world.attempt(&grasp, &aligned)?;
@@ -418,6 +462,42 @@ pub fn rollout(
         }
     }
     Ok(run.finish())
+}
+
+/// `1 step`, `2 steps`: a count and its noun, in the plural where it is one.
+pub fn plural(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("{n} {noun}")
+    } else if let Some(stem) = noun.strip_suffix('y').filter(|s| !s.ends_with(['a', 'e', 'o', 'u'])) {
+        format!("{n} {stem}ies")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
+impl RolloutResult {
+    /// Its steps in words (docs/reproduction.md, "How a rollout is counted"): `2 steps (1 move
+    /// to a new view, 1 aligning move beyond psi)`, `0 steps (from the
+    /// initial view)`.
+    pub fn steps_phrase(&self) -> String {
+        let moves = self.steps - self.align_steps.min(self.steps);
+        let moves_text =
+            |m: usize| if m == 1 { "1 move to a new view".to_string() } else { format!("{m} moves to new views") };
+        let align_text = |a: usize| {
+            if a == 1 {
+                "1 aligning move beyond psi".to_string()
+            } else {
+                format!("{a} aligning moves beyond psi")
+            }
+        };
+        let detail = match (moves, self.align_steps) {
+            (0, 0) => "from the initial view".to_string(),
+            (m, 0) => moves_text(m),
+            (0, a) => align_text(a),
+            (m, a) => format!("{}, {}", moves_text(m), align_text(a)),
+        };
+        format!("{} ({detail})", plural(self.steps, "step"))
+    }
 }
 
 /// The median planning times of one branch's steps.

@@ -98,13 +98,13 @@ pub struct RenderedFiles {
 pub fn write_rendered_frame(
     sim: &SimScene, view: &crate::geometry::View, dir: &std::path::Path, noise_seed: Option<u64>,
 ) -> Result<RenderedFiles> {
-    use crate::sensor::frames::{write_frame, write_png16, DepthFormats};
+    use crate::sensor::frames::{write_frame_with, write_png16, DepthFormats};
     let mut obs = sim.render(view)?;
     let color = crate::render::color::color_image(&obs.frame, &obs.ids, sim.target_id())?;
     if let Some(seed) = noise_seed {
         obs.frame.depth = crate::sensor::DepthNoise::default().apply(&obs.frame.depth, seed)?;
     }
-    write_frame(dir, &obs.frame, DepthFormats::default())?;
+    write_frame_with(dir, &obs.frame, DepthFormats::default(), Some(sim.scene().environment.kind.name()))?;
     let save = |image: &RgbImage, name: &str| -> Result<()> {
         let path = dir.join(name);
         image.save(&path).map_err(|e| crate::Error::bad_file(&path, format!("cannot write: {e}")))

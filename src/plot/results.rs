@@ -83,6 +83,8 @@ struct Cells {
     policies: Vec<String>,
     /// (env, tier, policy) -> rollouts run and the successful rollouts' rows.
     cells: HashMap<(String, u32, String), (usize, Vec<RolloutRow>)>,
+    /// The object set's name, when the tier-0 cells come from one.
+    set: Option<String>,
 }
 
 impl Cells {
@@ -108,7 +110,8 @@ impl Cells {
             }
         }
         tiers.sort_unstable();
-        Cells { envs, tiers, policies, cells }
+        let set = rows.iter().find_map(|r| r.objects.clone());
+        Cells { envs, tiers, policies, cells, set }
     }
 
     fn has_cell(&self, env: &str, tier: u32) -> bool {
@@ -116,8 +119,10 @@ impl Cells {
     }
 }
 
-fn panel_title(env: &str, tier: u32) -> String {
-    if tier == 0 {
+fn panel_title(env: &str, tier: u32, set: Option<&str>) -> String {
+    if let (0, Some(set)) = (tier, set) {
+        format!("{env}, set {set}")
+    } else if tier == 0 {
         format!("{env}, own objects")
     } else {
         format!("{env}, tier {tier}")
@@ -268,7 +273,10 @@ fn draw_distributions<DB: DrawingBackend>(
     for (e, env) in cells.envs.iter().enumerate() {
         for (t, &tier) in cells.tiers.iter().enumerate() {
             let panel = &panels[e * cells.tiers.len() + t];
-            let inner = panel.margin(4, 4, 4, 4).titled(&panel_title(env, tier), (FONT, 17)).map_err(msg)?;
+            let inner = panel
+                .margin(4, 4, 4, 4)
+                .titled(&panel_title(env, tier, cells.set.as_deref()), (FONT, 17))
+                .map_err(msg)?;
             if !cells.has_cell(env, tier) {
                 let (w, h) = inner.dim_in_pixel();
                 inner
@@ -432,6 +440,7 @@ mod tests {
         RolloutRow {
             env: env.into(),
             tier,
+            objects: None,
             policy: policy.into(),
             scene_index: index,
             seed: index as u64,
@@ -529,8 +538,10 @@ mod tests {
 
 /// [`crate::experiment::report::write_report`] and the figures: the summary
 /// files and `fig5_steps`, `distance` and `success` (PNG and SVG) in `dir`.
-pub fn write_report(dir: &Path, rows: &[RolloutRow], options: &BootstrapOptions) -> Result<Report> {
-    let mut report = crate::experiment::report::write_report(dir, rows, options)?;
+pub fn write_report(
+    dir: &Path, rows: &[RolloutRow], missing: &[crate::experiment::MissingCell], options: &BootstrapOptions,
+) -> Result<Report> {
+    let mut report = crate::experiment::report::write_report(dir, rows, missing, options)?;
     report.figures = write_figures(dir, rows)?;
     Ok(report)
 }

@@ -178,6 +178,10 @@ pub struct CheckedObject {
     /// The sampled grasp set's quality, when grasps were sampled.
     #[serde(flatten)]
     pub grasps: Option<GraspShare>,
+    /// Why the size looks wrong for a tabletop object, with the likely
+    /// `--scale` ([`crate::scene::mesh_io::implausible_size_warning`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub size_warning: Option<String>,
 }
 
 /// A sampled grasp set's quality.
@@ -244,6 +248,7 @@ pub fn check_object_file(path: &Path, load: &ObjectLoad, grasps: usize, seed: u6
             stable_poses: object.stable_poses()?.len(),
             distinct_poses: PlaceableObject::new(object.clone())?.poses.len(),
             grasps: share,
+            size_warning: crate::scene::mesh_io::implausible_size_warning(&size, load.mesh.scale),
         })
     };
     let file = path.display().to_string();

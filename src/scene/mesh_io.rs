@@ -13,7 +13,7 @@
 use std::collections::HashMap;
 use std::fs::File;
 use std::io::{BufReader, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
@@ -148,6 +148,34 @@ pub const WELD_TOLERANCE: f64 = 1e-7;
 /// unit mistake (millimetres read as metres) for an object on a table.
 pub const MAX_MESH_SIZE_M: f64 = 100.0;
 
+/// The largest extent, metres, of a plausible tabletop object: the paper's worksurface side.
+pub const PLAUSIBLE_OBJECT_MAX_M: f64 = 0.4;
+/// The smallest largest extent, metres, of a plausible tabletop object.
+pub const PLAUSIBLE_OBJECT_MIN_M: f64 = 0.003;
+
+/// A warning when an object of bounding-box `size` (metres, as read with
+/// `scale`) is implausible for a tabletop object — larger than the
+/// worksurface or smaller than a few millimetres — naming the `--scale` that
+/// would make it plausible (millimetres, centimetres or inches read as
+/// metres, or the reverse).
+pub fn implausible_size_warning(size: &nalgebra::Vector3<f64>, scale: f64) -> Option<String> {
+    let largest = size.amax();
+    if (PLAUSIBLE_OBJECT_MIN_M..=PLAUSIBLE_OBJECT_MAX_M).contains(&largest) {
+        return None;
+    }
+    let plausible = |f: f64| (PLAUSIBLE_OBJECT_MIN_M..=PLAUSIBLE_OBJECT_MAX_M).contains(&(largest * f));
+    let (what, factors): (&str, &[(f64, &str)]) = if largest > PLAUSIBLE_OBJECT_MAX_M {
+        ("larger than the worksurface", &[(0.001, "millimetres"), (0.01, "centimetres"), (0.0254, "inches")])
+    } else {
+        ("smaller than a few millimetres", &[(1000.0, "kilometres"), (100.0, "hectometres"), (10.0, "decimetres")])
+    };
+    let fix = factors.iter().find(|(f, _)| plausible(*f)).map_or_else(String::new, |(f, unit)| {
+        format!("; if the file is in {unit}, give --scale {} (scale = {} in an object set)", scale * f, scale * f)
+    });
+    let dims = size.iter().map(|v| format!("{:.1}", v * 1e3)).collect::<Vec<_>>().join(" x ");
+    Some(format!("is {dims} mm at scale {scale}, {what} for a tabletop object{fix}"))
+}
+
 /// [`load_mesh`] with options, returning the repairs. Refused: unreadable or
 /// empty files, indices out of range, non-finite coordinates, a size above
 /// [`MAX_MESH_SIZE_M`], no triangle left after the repairs, and in strict
@@ -190,13 +218,24 @@ pub fn load_mesh_with(path: impl AsRef<Path>, options: &MeshLoadOptions) -> Resu
             ),
         });
     }
+    if let Some(warning) = implausible_size_warning(&(hi - lo), scale) {
+        // Once per file and scale: scenes load their meshes again and again.
+        static WARNED: std::sync::Mutex<Vec<(PathBuf, u64)>> = std::sync::Mutex::new(Vec::new());
+        let key = (path.to_path_buf(), scale.to_bits());
+        let mut warned = WARNED.lock().unwrap_or_else(|e| e.into_inner());
+        if !warned.contains(&key) {
+            warned.push(key);
+            tracing::warn!("{name}: {warning}");
+        }
+    }
     let (mesh, mut repairs) = repair_mesh(&name, &exact)?;
     if repairs.repaired() && options.strict {
         return Err(Error::Mesh { name, problem: format!("needs repairs (strict mode): {repairs}") });
     }
     repairs.skipped_primitives = skipped_primitives;
     if !repairs.is_empty() {
-        tracing::warn!("{name}: {}: {repairs}", if repairs.repaired() { "repaired" } else { "loaded" });
+        // Reported where it matters (`objects check`, `stable-poses`, the row of an object set).
+        tracing::info!("{name}: {}: {repairs}", if repairs.repaired() { "repaired" } else { "loaded" });
     }
     Ok(LoadedMesh { mesh, repairs })
 }

@@ -196,21 +196,22 @@ pub struct SamplerOptions {
 
 crate::named::named_enum! {
     "pose draw";
-    /// How objects' resting poses are drawn.
+    /// How objects' resting poses are drawn (the default, `upright`, is
+    /// every command's and experiment's).
     #[derive(Default)]
     pub enum PoseDraw {
         /// A stable pose drawn by its quasi-static probability (most objects lie down).
-        #[default]
         Stable = "stable",
         /// Standing as modelled (object z up), as clutter stands on a counter or
         /// shelf; objects without such a stable pose fall back to `Stable`.
+        #[default]
         Upright = "upright",
     }
 }
 
 impl Default for SamplerOptions {
     fn default() -> Self {
-        SamplerOptions { tries_per_object: 300, backtracks: 1000, gap: 0.001, occluder_poses: PoseDraw::Stable }
+        SamplerOptions { tries_per_object: 300, backtracks: 1000, gap: 0.001, occluder_poses: PoseDraw::default() }
     }
 }
 

@@ -21,8 +21,19 @@ use crate::{Error, Result};
 pub type PinholeParams = [f64; 4];
 
 /// Every key a `camera.json` may hold, whichever reader reads it.
-pub const CAMERA_KEYS: [&str; 10] =
-    ["width", "height", "fx", "fy", "cx", "cy", "K", "depth_scale", "T_world_camera", "T_world_groundtruth"];
+pub const CAMERA_KEYS: [&str; 11] = [
+    "width",
+    "height",
+    "fx",
+    "fy",
+    "cx",
+    "cy",
+    "K",
+    "depth_scale",
+    "T_world_camera",
+    "T_world_groundtruth",
+    "environment",
+];
 
 /// A parsed `camera.json`.
 #[derive(Debug, Clone)]
@@ -100,6 +111,11 @@ impl CameraFile {
             Some(values) if values.iter().all(|x| x.is_finite()) => Ok(Some(values)),
             _ => Err(self.bad(format!("{key} is not an array of finite numbers"))),
         }
+    }
+
+    /// The string value of `key`, if it is one.
+    pub fn string(&self, key: &str) -> Option<String> {
+        self.object.get(key).and_then(Value::as_str).map(str::to_string)
     }
 
     /// The image size, when both `width` and `height` are given.

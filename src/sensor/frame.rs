@@ -65,6 +65,7 @@ impl Frame {
             intrinsics: self.intrinsics,
             t_world_camera: rows_of_isometry(&self.world_from_camera),
             depth_scale: None,
+            environment: None,
         }
     }
 }

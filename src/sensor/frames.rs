@@ -47,6 +47,10 @@ pub struct CameraJson {
     /// Units of `depth.png` per metre (default [`DEFAULT_DEPTH_SCALE`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub depth_scale: Option<f64>,
+    /// The environment a simulated frame was rendered in (`avplug render`
+    /// writes it; `avplug plan` takes it as its `--env` default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub environment: Option<String>,
 }
 
 /// Units per metre of a frame folder's `depth.png` unless `camera.json`
@@ -80,6 +84,14 @@ fn depth_to_mm(d: f32) -> u16 {
 
 /// Writes `frame` into `dir` (created if missing).
 pub fn write_frame(dir: impl AsRef<Path>, frame: &Frame, formats: DepthFormats) -> Result<()> {
+    write_frame_with(dir, frame, formats, None)
+}
+
+/// [`write_frame`], naming in `camera.json` the `environment` the frame was
+/// rendered in.
+pub fn write_frame_with(
+    dir: impl AsRef<Path>, frame: &Frame, formats: DepthFormats, environment: Option<&str>,
+) -> Result<()> {
     let dir = dir.as_ref();
     frame.validate()?;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
@@ -98,8 +110,29 @@ pub fn write_frame(dir: impl AsRef<Path>, frame: &Frame, formats: DepthFormats) 
         .save(&path)
         .map_err(|e| Error::bad_file(&path, e.to_string()))?;
     let path = dir.join("camera.json");
-    let json = serde_json::to_string_pretty(&frame.camera_json()).map_err(|e| Error::bad_file(&path, e.to_string()))?;
+    let camera = CameraJson { environment: environment.map(str::to_string), ..frame.camera_json() };
+    let json = serde_json::to_string_pretty(&camera).map_err(|e| Error::bad_file(&path, e.to_string()))?;
     std::fs::write(&path, json + "\n").map_err(|e| Error::io(&path, e))
+}
+
+/// The environment a recording's frames say they were rendered in
+/// (`camera.json`'s `environment`): of the folder itself, or of its first
+/// frame folder. `None` when no such file names one (real recordings).
+pub fn recorded_environment(path: &Path) -> Option<String> {
+    let read = |dir: &Path| -> Option<String> {
+        let text = std::fs::read_to_string(dir.join("camera.json")).ok()?;
+        let cam = CameraFile::parse(&dir.join("camera.json"), &text).ok()?;
+        cam.string("environment")
+    };
+    if !path.is_dir() {
+        return None;
+    }
+    read(path).or_else(|| {
+        let mut dirs: Vec<PathBuf> =
+            std::fs::read_dir(path).ok()?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.is_dir()).collect();
+        dirs.sort();
+        dirs.first().and_then(|d| read(d))
+    })
 }
 
 /// Writes a 16-bit greyscale PNG.
@@ -156,11 +189,14 @@ pub struct RecordedFrame {
 pub struct ReadOptions {
     /// 16-bit depth values that mean no return besides 0.
     pub no_return_units: Vec<u16>,
+    /// Leave frame folders' `mask.png` unread, so the target is detected in
+    /// the colour image as in frames without one.
+    pub ignore_mask: bool,
 }
 
 impl Default for ReadOptions {
     fn default() -> Self {
-        ReadOptions { no_return_units: DEFAULT_NO_RETURN_UNITS.to_vec() }
+        ReadOptions { no_return_units: DEFAULT_NO_RETURN_UNITS.to_vec(), ignore_mask: false }
     }
 }
 
@@ -322,7 +358,8 @@ fn one_of(dir: &Path, names: &[&str]) -> Result<Option<PathBuf>> {
 }
 
 /// The `camera.json` keys a frame folder reads.
-const FRAME_CAMERA_KEYS: [&str; 9] = ["width", "height", "fx", "fy", "cx", "cy", "K", "T_world_camera", "depth_scale"];
+const FRAME_CAMERA_KEYS: [&str; 10] =
+    ["width", "height", "fx", "fy", "cx", "cy", "K", "T_world_camera", "depth_scale", "environment"];
 
 /// Reads the frame in `dir` with the default [`ReadOptions`].
 pub fn read_recorded_frame(dir: impl AsRef<Path>) -> Result<RecordedFrame> {
@@ -379,7 +416,7 @@ pub fn read_recorded_frame_with(dir: impl AsRef<Path>, options: &ReadOptions) ->
     } else {
         return Err(Error::bad_file(dir, "no depth.npy or depth.png in the frame folder"));
     };
-    let mask = match one_of(dir, &["mask.png"])? {
+    let mask = match one_of(dir, &["mask.png"])?.filter(|_| !options.ignore_mask) {
         Some(path) => {
             let (mask, note) = read_mask_png(&path, size)?;
             adjustments.extend(note);

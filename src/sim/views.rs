@@ -36,6 +36,13 @@ pub struct ViewVerdict {
     pub good_grasps: usize,
     /// Whether one of them is clear of collisions (ground truth).
     pub graspable: bool,
+    /// Visible grasps beyond psi of the axis with quality >= q.
+    #[serde(default)]
+    pub good_grasps_beyond_psi: usize,
+    /// Whether, the view not being graspable, one of those is reachable and
+    /// clear: a policy grasps it after one aligning move (a step).
+    #[serde(default)]
+    pub graspable_after_align: bool,
 }
 
 /// Judges single views of one scene.
@@ -49,6 +56,9 @@ pub struct ViewJudge<'a> {
     /// truth's verdict once a view has needed it; `None` when the grasp
     /// planner's grasps are not the grasp set's (the robot's depth planner).
     good: Option<Vec<(SuctionGrasp, Option<bool>)>>,
+    /// The ground truth's verdicts on grasps [`ViewJudge::judge`] has
+    /// attempted, by contact and approach (it does not depend on the view).
+    verdicts: std::collections::HashMap<[u64; 6], bool>,
 }
 
 impl<'a> ViewJudge<'a> {
@@ -72,6 +82,7 @@ impl<'a> ViewJudge<'a> {
             workspace: workspace_of(sim)?,
             clearance: setup.planner.contact_clearance,
             good,
+            verdicts: Default::default(),
         })
     }
 
@@ -89,6 +100,19 @@ impl<'a> ViewJudge<'a> {
         Self::of(world, sim, setup, None)
     }
 
+    /// The ground truth's verdict on `grasp`, attempted from `view` once.
+    fn clear(&mut self, grasp: &SuctionGrasp, view: &View) -> Result<bool> {
+        let c = grasp.contact.coords;
+        let a = grasp.approach;
+        let key = [c.x, c.y, c.z, a.x, a.y, a.z].map(f64::to_bits);
+        if let Some(&clear) = self.verdicts.get(&key) {
+            return Ok(clear);
+        }
+        let clear = self.world.attempt(grasp, view)?.success;
+        self.verdicts.insert(key, clear);
+        Ok(clear)
+    }
+
     /// Whether the tool can start `grasp` from an allowed view.
     fn reachable(&self, grasp: &SuctionGrasp) -> Result<bool> {
         let reach = reach(grasp, &self.workspace.sphere, &self.workspace.bounds, self.clearance)?;
@@ -101,16 +125,34 @@ impl<'a> ViewJudge<'a> {
         let observation = self.world.observe(view, &ObservationUse::EVERYTHING)?;
         let target_pixels = observation.target_mask.iter().filter(|&&m| m).count();
         let grasps = self.world.plan_grasps(view, &observation)?;
-        let executable = crate::planner::grasps::within_psi(&grasps, view, self.psi_deg);
-        let good: Vec<_> = executable.into_iter().filter(|g| g.quality >= self.threshold).collect();
+        let (good, beyond): (Vec<&SuctionGrasp>, Vec<&SuctionGrasp>) = grasps
+            .iter()
+            .filter(|g| g.quality >= self.threshold)
+            .partition(|g| crate::planner::grasps::axis_angle_deg(view, &g.approach) <= self.psi_deg);
         let mut graspable = false;
         for g in &good {
-            if self.reachable(g)? && self.world.attempt(g, view)?.success {
+            if self.reachable(g)? && self.clear(g, view)? {
                 graspable = true;
                 break;
             }
         }
-        Ok(ViewVerdict { angles, target_pixels, good_grasps: good.len(), graspable })
+        let mut graspable_after_align = false;
+        if !graspable {
+            for g in &beyond {
+                if self.reachable(g)? && self.clear(g, view)? {
+                    graspable_after_align = true;
+                    break;
+                }
+            }
+        }
+        Ok(ViewVerdict {
+            angles,
+            target_pixels,
+            good_grasps: good.len(),
+            graspable,
+            good_grasps_beyond_psi: beyond.len(),
+            graspable_after_align,
+        })
     }
 
     /// Whether `view` is graspable, as [`ViewJudge::judge`] decides it, from
@@ -212,6 +254,55 @@ pub fn reachable_grid_views(sim: &SimScene, setup: &RolloutSetup, initial: &View
 pub fn feasible_view(
     sim: &SimScene, setup: &RolloutSetup, target: &TargetKnowledge, initial: &View,
 ) -> Result<Option<View>> {
+    Ok(match feasibility(sim, setup, target, initial)? {
+        Feasibility::Feasible(view) => Some(view),
+        Feasibility::Infeasible(_) => None,
+    })
+}
+
+/// Whether a rollout from an initial view can succeed ([`feasible_view`]), and if not, why.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Feasibility {
+    /// GridSearch succeeds at this view, within the horizon.
+    Feasible(View),
+    /// It succeeds nowhere within the horizon.
+    Infeasible(Infeasible),
+}
+
+/// Why a scene is infeasible from its initial view.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Infeasible {
+    /// No good grasp of the target (quality q) can be approached from a view
+    /// within the environment's bounds: no scene with the target in this
+    /// pose can be feasible there.
+    NoReachableGoodGrasp,
+    /// Good grasps are reachable, but none within the horizon of the
+    /// initial view is clear of the clutter (ground truth).
+    NoClearGraspInReach,
+    /// Views near a clear grasp exist within the horizon, but GridSearch's
+    /// own pipeline (its grasp planner and map check) plans no grasp that
+    /// succeeds at any of them.
+    GridSearchFails,
+}
+
+impl Infeasible {
+    /// What it means, in a phrase.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Infeasible::NoReachableGoodGrasp => {
+                "no good grasp of the target can be approached from a view within the environment's bounds"
+            }
+            Infeasible::NoClearGraspInReach => "no good grasp within the horizon is clear of the clutter",
+            Infeasible::GridSearchFails => "GridSearch's grasp check refuses every clear grasp within the horizon",
+        }
+    }
+}
+
+/// [`feasible_view`], with the reason when there is no such view.
+pub fn feasibility(
+    sim: &SimScene, setup: &RolloutSetup, target: &TargetKnowledge, initial: &View,
+) -> Result<Feasibility> {
     let obstacles = sim.obstacle_caster()?;
     let mut judge = ViewJudge::new(sim, obstacles, setup, target)?;
     if !setup.grasp_planner.is_oracle() {
@@ -225,12 +316,32 @@ pub fn feasible_view(
             tried += 1;
             if gridsearch_succeeds_at(&mut world, sim, setup, &v)? {
                 tracing::debug!("feasible: GridSearch succeeds at the {tried}. view near a clear grasp");
-                return Ok(Some(v));
+                return Ok(Feasibility::Feasible(v));
             }
         }
     }
     tracing::debug!("infeasible: GridSearch succeeds at none of {tried} views near a clear grasp");
-    Ok(None)
+    if tried > 0 {
+        return Ok(Feasibility::Infeasible(Infeasible::GridSearchFails));
+    }
+    let any_reachable = match &judge.good {
+        Some(good) => {
+            let mut any = false;
+            for (g, _) in good {
+                if judge.reachable(g)? {
+                    any = true;
+                    break;
+                }
+            }
+            any
+        }
+        None => true,
+    };
+    Ok(Feasibility::Infeasible(if any_reachable {
+        Infeasible::NoClearGraspInReach
+    } else {
+        Infeasible::NoReachableGoodGrasp
+    }))
 }
 
 /// Whether some grid view of `sim` is graspable (by the oracle and the

@@ -4,13 +4,14 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use avplug::experiment::batch::{run_batch, BatchSpec, Progress, SceneSource, Shard};
 use avplug::experiment::bootstrap::BootstrapOptions;
 use avplug::experiment::merge::{prepare_folder, ROWS_FILE};
 use avplug::experiment::physical::{physical_batch, physical_setup, ProtocolKind, PAPER_REPEATS, PAPER_STARTS};
 use avplug::experiment::report::Report;
-use avplug::experiment::RolloutRow;
+use avplug::experiment::{MissingCell, RolloutRow};
+use avplug::planner::plural;
 use avplug::plot::results::write_report;
 use avplug::scene::{EnvironmentKind, PoseDraw};
 use avplug::sensor::color::HsvDetector;
@@ -86,6 +87,11 @@ pub struct Args {
     /// Print where the time went: each stage summed over the rows (also in `summary.json`).
     #[arg(long)]
     profile: bool,
+    /// Also write every scene of the experiment, as its rollouts run it, as
+    /// a scene file into this folder (`counter_tier3_scene007.toml`;
+    /// `avplug rollout`, `views`, `render` and `inspect` read them).
+    #[arg(long, value_name = "DIR")]
+    write_scenes: Option<PathBuf>,
 }
 
 /// Prints the table and where the reports went.
@@ -99,9 +105,27 @@ pub fn print_report(report: &Report) {
 struct Bars {
     overall: ProgressBar,
     new: std::sync::atomic::AtomicUsize,
+    write_scenes: Option<PathBuf>,
+}
+
+/// The file a scene of an experiment is written to: `counter_tier3_scene007.toml`.
+pub fn scene_file_name(cell: &str, index: usize) -> String {
+    let cell: String = cell.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect();
+    format!("{}_scene{index:03}.toml", cell.replace("_tier_", "_tier").replace("_set_", "_set-"))
 }
 
 impl Progress for Bars {
+    fn wants_scenes(&self) -> bool {
+        self.write_scenes.is_some()
+    }
+
+    fn scene_ready(&self, cell: &str, index: usize, scene: &avplug::scene::Scene) -> avplug::Result<()> {
+        if let Some(dir) = &self.write_scenes {
+            scene.file.write(dir.join(scene_file_name(cell, index)))?;
+        }
+        Ok(())
+    }
+
     fn resumed(&self, _row: &RolloutRow) {
         self.overall.inc(1);
     }
@@ -109,7 +133,8 @@ impl Progress for Bars {
     fn finished(&self, row: &RolloutRow) {
         self.new.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         self.overall.inc(1);
-        self.overall.set_message(format!("last: {} {} tier {} -> {} steps", row.env, row.policy, row.tier, row.steps));
+        let cell = avplug::experiment::batch::cell_name(&row.env, row.tier, row.objects.as_deref());
+        self.overall.set_message(format!("last: {cell} {} -> {}", row.policy, plural(row.steps, "step")));
     }
 }
 
@@ -169,12 +194,20 @@ pub fn run(args: Args) -> Result<()> {
         overall.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     let start = Instant::now();
-    let bars = Bars { overall: overall.clone(), new: Default::default() };
-    let rows = run_batch(&spec, &setup, &args.out.join(ROWS_FILE), &bars)?;
+    if let Some(dir) = &args.write_scenes {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    let bars = Bars { overall: overall.clone(), new: Default::default(), write_scenes: args.write_scenes.clone() };
+    let outcome = run_batch(&spec, &setup, &args.out.join(ROWS_FILE), &bars)?;
+    let rows = outcome.rows;
     let new = bars.new.load(std::sync::atomic::Ordering::Relaxed);
     overall.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
-    let report = write_report(&args.out, &rows, &bootstrap)?;
+    if rows.is_empty() {
+        report_missing_cells(&outcome.missing)?;
+        bail!("no rollout ran");
+    }
+    let report = write_report(&args.out, &rows, &outcome.missing, &bootstrap)?;
     print_report(&report);
     println!(
         "{} rollouts ({} run now, {} resumed) in {:.1} s ({:.2} rollouts/s); results in {}",
@@ -188,5 +221,24 @@ pub fn run(args: Args) -> Result<()> {
     if args.profile {
         print!("{}", avplug::experiment::profile::to_text(&avplug::experiment::profile::profile(&rows)));
     }
-    Ok(())
+    if let Some(dir) = &args.write_scenes {
+        println!("scenes written to {} (one file per scene: <cell>_sceneNNN.toml)", dir.display());
+    }
+    report_missing_cells(&outcome.missing)
+}
+
+/// Says which cells are incomplete and why (stderr), and fails if any is.
+pub fn report_missing_cells(missing: &[MissingCell]) -> Result<()> {
+    if missing.is_empty() {
+        return Ok(());
+    }
+    for m in missing {
+        eprintln!("incomplete: {}", m.describe());
+    }
+    let names: Vec<String> = missing.iter().map(|m| m.name()).collect();
+    bail!(
+        "{} incomplete: {} (the other cells' results are in the report)",
+        plural(missing.len(), "cell"),
+        names.join(", ")
+    )
 }

@@ -5,6 +5,8 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use avplug::experiment::bootstrap::BootstrapOptions;
 use avplug::experiment::merge::{merge_dirs, merge_inputs, write_merged, ROWS_FILE};
+use avplug::experiment::report::read_missing;
+use avplug::experiment::MissingCell;
 use avplug::plot::results::write_report;
 
 use crate::experiment::print_report;
@@ -33,6 +35,21 @@ pub struct Args {
 
 /// The rows of missing rollouts printed before "... and N more".
 const MISSING_SHOWN: usize = 20;
+
+/// The folders' incomplete cells, each cell once, from its lowest failed scene index.
+fn joined_missing_cells(dirs: &[PathBuf]) -> Result<Vec<MissingCell>> {
+    let mut joined: Vec<MissingCell> = Vec::new();
+    for dir in dirs {
+        for m in read_missing(dir)? {
+            match joined.iter_mut().find(|j| j.env == m.env && j.tier == m.tier) {
+                Some(j) if m.scene_index < j.scene_index => *j = m,
+                Some(_) => {}
+                None => joined.push(m),
+            }
+        }
+    }
+    Ok(joined)
+}
 
 pub fn run(args: Args) -> Result<()> {
     let (dirs, joined_out) = merge_inputs(&args.dirs, &args.out);
@@ -74,7 +91,15 @@ pub fn run(args: Args) -> Result<()> {
     let bootstrap = BootstrapOptions { resamples: args.bootstrap, ..BootstrapOptions::with_seed(seed) };
     bootstrap.check()?;
     write_merged(&args.out, &merged).with_context(|| format!("cannot write into {}", args.out.display()))?;
-    let report = write_report(&args.out, &merged.rows, &bootstrap)?;
+    let missing_cells = joined_missing_cells(&dirs)?;
+    let rows: Vec<_> = merged
+        .rows
+        .iter()
+        .filter(|r| !missing_cells.iter().any(|m| m.env == r.env && m.tier == r.tier && r.scene_index >= m.scene_index))
+        .cloned()
+        .collect();
+    let report = write_report(&args.out, &rows, &missing_cells, &bootstrap)?;
+    crate::experiment::report_missing_cells(&missing_cells)?;
     print_report(&report);
     println!(
         "{} rollouts from {} folders ({} duplicates dropped); results in {}",

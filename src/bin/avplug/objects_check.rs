@@ -64,11 +64,21 @@ pub fn run(args: Args) -> Result<()> {
                     share(o.grasps.map(|g| g.mean_quality)),
                     o.repairs
                 );
+                if let Some(w) = &o.size_warning {
+                    println!("{:40} warning: {w}", "");
+                }
             }
             None => println!("{name:40} {:>5}  {}", "NO", r.error.as_deref().unwrap_or("?")),
         }
     }
     let refused = rows.iter().filter(|r| !r.loads).count();
-    println!("{} files, {} load, {} refused", rows.len(), rows.len() - refused, refused);
+    let implausible = rows.iter().filter(|r| r.object.as_ref().is_some_and(|o| o.size_warning.is_some())).count();
+    println!(
+        "{} files, {} load, {} refused{}",
+        rows.len(),
+        rows.len() - refused,
+        refused,
+        if implausible > 0 { format!(", {implausible} of implausible size (wrong units?)") } else { String::new() }
+    );
     Ok(())
 }

@@ -34,6 +34,10 @@ pub struct Args {
     /// [0,255]); H_MIN > H_MAX wraps through 0, as red needs.
     #[arg(long, value_name = "H_MIN,H_MAX,S_MIN,V_MIN", default_value_t = HsvRange::default())]
     target_hsv: HsvRange,
+    /// Detect the target by colour (--target-hsv) also in frames that have
+    /// mask.png, as in frames without one.
+    #[arg(long)]
+    ignore_mask: bool,
     /// Returns farther than this from the camera carve free space only,
     /// metres (default: the config's max_range, else the view sphere's diameter).
     #[arg(long, value_name = "METRES")]
@@ -80,9 +84,11 @@ pub struct Args {
     /// Scale of a mesh target's vertices (e.g. 0.001 for millimetres).
     #[arg(long, default_value_t = 1.0)]
     scale: f64,
-    /// Environment: tabletop, counter, robot or shelf (worksurface, view sphere, view bounds).
-    #[arg(long, default_value = "tabletop", value_parser = crate::named::<EnvironmentKind>())]
-    env: EnvironmentKind,
+    /// Environment: tabletop, counter, robot or shelf (worksurface, view
+    /// sphere, view bounds, extraction); default: the one `camera.json`
+    /// names (frames of `avplug render`), else tabletop.
+    #[arg(long, value_parser = crate::named::<EnvironmentKind>())]
+    env: Option<EnvironmentKind>,
     /// View sphere radius, metres (overrides the environment's).
     #[arg(long)]
     radius: Option<f64>,
@@ -181,7 +187,11 @@ fn describe(k: usize, r: &FrameRecord) -> String {
     ];
     lines.extend(r.adjustments.iter().map(|a| format!("  read: {a}")));
     lines.extend(r.warnings.iter().map(|w| format!("  warning: {}; fix: {}", w.message, w.fix)));
-    lines.push(format!("  depth planner: {} grasps{q} ({:.1} ms)", r.grasps_found, r.grasp_planner_ms));
+    lines.push(format!(
+        "  depth planner: {}{q} ({:.1} ms)",
+        avplug::planner::plural(r.grasps_found, "grasp"),
+        r.grasp_planner_ms
+    ));
     lines.push(format!(
         "  branch {} | target px {} | grasps known {} ({} colliding{dropped}) | feasible cells {} | locations {} | clear views {}",
         r.plan.reasons.branch,
@@ -254,14 +264,27 @@ pub fn run(args: Args) -> Result<()> {
         color_topic: args.color_topic.clone(),
         world_frame: Some(args.world_frame.clone()),
         trajectory: args.trajectory.clone(),
-        read: ReadOptions { no_return_units: args.depth_no_return.0.clone() },
+        read: ReadOptions { no_return_units: args.depth_no_return.0.clone(), ignore_mask: args.ignore_mask },
     };
     setup.worksurface = args.worksurface;
     setup.radius_from_camera = args.radius.is_none();
     if let Some(b) = args.backends {
         setup.backends = b;
     }
-    let env = Environment::new(args.env);
+    let recorded = avplug::sensor::frames::recorded_environment(&args.recording);
+    let recorded_kind = recorded.as_deref().and_then(|name| name.parse::<EnvironmentKind>().ok());
+    let (kind, env_source) = match (args.env, recorded_kind) {
+        (Some(kind), Some(rec)) if kind != rec => {
+            eprintln!(
+                "warning: the frames were rendered in the {rec} environment; planning in the {kind} as --env says"
+            );
+            (kind, "--env")
+        }
+        (Some(kind), _) => (kind, "--env"),
+        (None, Some(rec)) => (rec, "the recording's camera.json"),
+        (None, None) => (EnvironmentKind::Tabletop, "the default; --env names another"),
+    };
+    let env = Environment::new(kind);
     let polar = args.polar.map(|Pair(a, b)| [a, b]);
     let azimuth = args.azimuth.map(|Pair(a, b)| [a, b]);
     let workspace = Workspace::of_environment(&env, args.radius, polar, azimuth)?;
@@ -282,6 +305,7 @@ pub fn run(args: Args) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&plan)?);
         return Ok(());
     }
+    println!("environment: {kind} ({env_source})");
     if let Some(a) = &plan.association {
         println!(
             "TUM sequence: {} depth images, {} without colour within 20 ms, {} without ground truth; {} associated, {} planned on",

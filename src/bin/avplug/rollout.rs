@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use avplug::experiment::trace::{TraceHeader, TraceWriter};
 use avplug::geometry::SphericalAngles;
-use avplug::planner::{stage_medians, Decision, RecordContext, RolloutResult, StepRecord};
+use avplug::planner::{plural, stage_medians, Decision, RecordContext, RolloutResult, StepRecord};
 use avplug::scene::SimScene;
 use avplug::sim::session::{MapExport, RolloutObserver, RolloutSession, SinkObserver};
 use avplug::sim::{prepare_target, workspace_of, PolicyKind};
@@ -64,7 +64,9 @@ pub struct Args {
     stages: bool,
 }
 
-fn describe(r: &StepRecord) -> String {
+/// The record's log lines; `observed` says what of the frame the policy
+/// observed when that differs from the whole frame and from the last line's.
+fn describe(r: &StepRecord, observed: Option<String>) -> String {
     let angles = SphericalAngles::of(&r.view.position.coords)
         .map_or(String::new(), |a| format!("view ({:5.1}, {:6.1}) deg", a.polar_deg, a.azimuth_deg));
     let stages: Vec<String> = r.stages.iter().map(|s| format!("{} {:.1}", s.stage, s.ms)).collect();
@@ -76,15 +78,17 @@ fn describe(r: &StepRecord) -> String {
         }
         Decision::Fail => "give up".into(),
     };
+    let align = r.align_step.map_or(String::new(), |k| format!(" beyond psi: step {k} aligns with it"));
     let attempt = r
         .attempt
         .as_ref()
         .map_or(String::new(), |a| format!(" -> {} ({})", if a.success { "SUCCESS" } else { "failed" }, a.reason));
+    let observed = observed.map_or(String::new(), |o| format!(" | {o} (not the whole frame)"));
     format!(
-        "step {:3} {angles} | target px {:6} | G: {} grasps | {:13} | {decision}{attempt}\n         {} | {:.1} ms [{}]",
+        "step {:3} {angles} | target px {:6} | G: {} | {:13} | {decision}{align}{attempt}\n         {}{observed} | {:.1} ms [{}]",
         r.step,
         r.reasons.target_pixels,
-        r.grasps_found,
+        plural(r.grasps_found, "grasp"),
         r.reasons.branch,
         r.reasons.note,
         r.planning_ms,
@@ -93,11 +97,18 @@ fn describe(r: &StepRecord) -> String {
 }
 
 /// Prints each step's log line as the rollout runs.
-struct StepLog;
+#[derive(Default)]
+struct StepLog {
+    /// The last record's observation limits (said once, when they change).
+    observed: Option<String>,
+}
 
 impl RolloutObserver for StepLog {
     fn record(&mut self, record: &StepRecord, _context: &RecordContext) -> avplug::Result<()> {
-        println!("{}", describe(record));
+        let observed = record.observed.and_then(|o| o.describe_limits());
+        let changed = observed.is_some() && observed != self.observed;
+        println!("{}", describe(record, if changed { observed.clone() } else { None }));
+        self.observed = observed;
         Ok(())
     }
 }
@@ -122,7 +133,7 @@ pub fn run(args: Args) -> Result<()> {
     let session = RolloutSession::new(&sim, kind, &setup, &target, args.seed, initial)?;
     let mut observers: Vec<Box<dyn RolloutObserver>> = Vec::new();
     if !args.json {
-        observers.push(Box::new(StepLog));
+        observers.push(Box::new(StepLog::default()));
     }
     if let Some(path) = &args.trace {
         let header = TraceHeader::new(&args.scene, kind, args.seed, session.initial, setup.clone())?;
@@ -141,22 +152,25 @@ pub fn run(args: Args) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
         println!(
-            "{}: {} after {} steps ({} aligning with a grasp beyond psi), {:.2} m travelled, {} attempts; {}",
+            "{}: {} after {}, {:.2} m travelled, {}; {}",
             result.policy,
             if result.success { "success" } else { "failure" },
-            result.steps,
-            result.align_steps,
+            result.steps_phrase(),
             result.distance_m,
-            result.attempts,
+            plural(result.attempts, "attempt"),
             result.ended
         );
     }
     if args.stages && !result.records.is_empty() {
         let say = |line: &str| if args.json { eprintln!("{line}") } else { println!("{line}") };
-        say(&format!("median planning time per stage over {} steps, by branch:", result.records.len()));
+        say(&format!(
+            "median planning time per stage over {}, by branch:",
+            plural(result.records.len(), "planning call")
+        ));
         for b in stage_medians(&result.records) {
             let stages: Vec<String> = b.stages.iter().map(|(name, ms)| format!("{name} {ms:.1}")).collect();
-            say(&format!("  {:14} {:3} steps | step {:.1} ms [{}]", b.branch, b.steps, b.step_ms, stages.join(", ")));
+            let steps = plural(b.steps, "call");
+            say(&format!("  {:14} {steps:>9} | step {:.1} ms [{}]", b.branch, b.step_ms, stages.join(", ")));
         }
     }
     Ok(())

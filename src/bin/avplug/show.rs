@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use anyhow::{anyhow, Result};
-use avplug::experiment::trace::{replay_step, Trace};
+use avplug::experiment::trace::{replay_step, StepOfTrace, Trace};
 use avplug::plot::step::{write_step_figures, Panel};
 use avplug::plot::Format;
 
@@ -13,7 +13,8 @@ use avplug::plot::Format;
 pub struct Args {
     /// A trace written by `avplug rollout SCENE --trace FILE`.
     trace: PathBuf,
-    /// The step to draw (0 = the initial view).
+    /// The step to draw (0 = the initial view; an aligning move beyond psi
+    /// draws the step it aligned from; docs/reproduction.md, "How a rollout is counted").
     #[arg(long, default_value_t = 0)]
     step: usize,
     /// Output folder (default: next to the trace, `<trace stem>_show`).
@@ -38,9 +39,16 @@ pub fn run(args: Args) -> Result<()> {
     };
     let (record, figure) = (&replayed.record, &replayed.figure);
     let written = write_step_figures(figure, &out, &Format::ALL)?;
+    if let Some(StepOfTrace::Aligning { of }) = trace.observed_step(args.step) {
+        println!(
+            "step {} of {} is the aligning move with the grasp planned at step {of} (its approach lies beyond psi): drawing step {of}",
+            args.step,
+            args.trace.display()
+        );
+    }
     println!(
         "step {} of {} ({}, {}): {}",
-        args.step,
+        record.step,
         args.trace.display(),
         figure.policy,
         record.reasons.branch,
@@ -48,9 +56,9 @@ pub fn run(args: Args) -> Result<()> {
     );
     if let Some(result) = &trace.result {
         println!(
-            "  the rollout: {} after {} steps ({})",
+            "  the rollout: {} after {}; {}",
             if result.success { "success" } else { "failure" },
-            result.steps,
+            result.steps_phrase(),
             result.ended
         );
     }

@@ -18,8 +18,11 @@ pub struct Args {
     #[arg(long, default_value = "tabletop", conflicts_with = "scene", value_parser = crate::named::<EnvironmentKind>())]
     env: EnvironmentKind,
     /// The cell's tier.
-    #[arg(long, default_value_t = 1, conflicts_with = "scene")]
+    #[arg(long, default_value_t = 1, conflicts_with_all = ["scene", "objects"])]
     tier: u32,
+    /// The cell of this object set file instead of a tier (as `avplug experiment --objects`).
+    #[arg(long, conflicts_with = "scene")]
+    objects: Option<PathBuf>,
     /// Scenes of the cell to survey (scene indices 0..COUNT).
     #[arg(long, default_value_t = 10, conflicts_with = "scene")]
     count: usize,
@@ -70,9 +73,14 @@ pub fn run(args: Args) -> Result<()> {
         Some(path) => vec![(path.display().to_string(), SimScene::load(path, setup.backends.backends()?.ray_casters)?)],
         None => {
             let env = args.env;
+            let (scenes, tier) = match &args.objects {
+                Some(path) => (SceneSource::Objects(path.clone()), 0),
+                None => (SceneSource::Tiers(vec![args.tier]), args.tier),
+            };
+            let cell = avplug::experiment::batch::cell_name(env.name(), tier, scenes.set_name().as_deref());
             let spec = BatchSpec {
                 envs: vec![env],
-                scenes: SceneSource::Tiers(vec![args.tier]),
+                scenes,
                 policies: vec![PolicyKind::Gridsearch],
                 rollouts: args.count,
                 seed: args.seed,
@@ -83,11 +91,8 @@ pub fn run(args: Args) -> Result<()> {
             };
             (0..args.count)
                 .map(|k| -> Result<(String, SimScene)> {
-                    let (scene, _) = cell_scene(&spec, &setup, env, args.tier, k)?;
-                    Ok((
-                        format!("{} tier {} scene {k}", args.env, args.tier),
-                        SimScene::new(scene, setup.backends.backends()?.ray_casters)?,
-                    ))
+                    let (scene, _) = cell_scene(&spec, &setup, env, tier, k)?;
+                    Ok((format!("{cell} scene {k}"), SimScene::new(scene, setup.backends.backends()?.ray_casters)?))
                 })
                 .collect::<Result<_>>()?
         }
