@@ -25,14 +25,15 @@ pub enum Error {
         /// The library's own message.
         message: String,
     },
-    /// Reading or writing a file failed.
-    #[error("{}: {source}", path.display())]
+    /// Reading or writing a file failed. The message holds the I/O error's,
+    /// so it is not also given as the error's source (which would print it
+    /// a second time, alone, under "Caused by").
+    #[error("{}: {error}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// The underlying I/O error.
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A file was read but its contents are malformed.
     #[error("{}: {problem}", path.display())]
@@ -99,7 +100,7 @@ impl Error {
 
     /// An [`Error::Io`] for `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        Error::Io { path: path.into(), source }
+        Error::Io { path: path.into(), error: source }
     }
 
     /// An [`Error::BadFile`] for `path`.

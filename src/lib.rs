@@ -37,6 +37,7 @@
 pub mod backends;
 pub mod error;
 pub mod experiment;
+pub mod files;
 pub mod geometry;
 pub mod grasp;
 pub mod map;

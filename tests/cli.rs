@@ -449,6 +449,46 @@ fn cli_rejects_bad_scene_files_and_arguments_clearly() {
     }
 }
 
+/// Every command that writes a file creates its folders first, as `render
+/// --out` does, and an error in writing names the path.
+#[test]
+fn written_files_get_their_folders_and_write_errors_name_the_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("new_folder/deeper/scene.toml");
+    let stdout = ok(&avplug(&["scene", "sample", "--tier", "1", "--out", scene.to_str().unwrap()]));
+    assert!(stdout.contains("scene.toml") && Scene::load(&scene).is_ok(), "{stdout}");
+    // A file where a folder must go.
+    let blocked = dir.path().join("new_folder/deeper/scene.toml/x.toml");
+    let err = fails(&avplug(&["scene", "sample", "--tier", "1", "--out", blocked.to_str().unwrap()]));
+    assert!(err.contains("scene.toml"), "{err}");
+    // The I/O error is said once, with the path, not again alone under "Caused by".
+    assert!(!err.contains("Caused by"), "{err}");
+}
+
+#[test]
+fn objects_check_on_a_missing_path_says_it_does_not_exist() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("missing_folder");
+    let err = fails(&avplug(&["objects", "check", missing.to_str().unwrap()]));
+    assert!(err.contains("missing_folder") && err.contains("no such file or folder"), "{err}");
+    assert!(!err.contains("mesh format"), "{err}");
+}
+
+/// `render` cannot render without a view: its help says `--view` is required,
+/// and leaving it out is clap's usage error, not a failure after loading.
+#[test]
+fn render_help_and_behaviour_agree_that_the_view_is_required() {
+    let help = ok(&avplug(&["render", "--help"]));
+    let usage = help.lines().find(|l| l.starts_with("Usage:")).unwrap_or_else(|| panic!("{help}"));
+    let options = usage.split("[OPTIONS]").nth(1).unwrap_or(usage);
+    assert!(options.contains("--view <POLAR,AZIMUTH>") && !options.contains("[--view"), "{usage}");
+    let dir = tempfile::tempdir().unwrap();
+    let out = avplug(&["render", &test_scene("open"), "--out", dir.path().to_str().unwrap()]);
+    let err = fails(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("required") && err.contains("--view"), "{err}");
+}
+
 /// `rollout --json` names the implementation of every component that ran:
 /// the pure set runs no native code and fills the decomposed sums, the
 /// native set sums with CGAL, and `location_sums` overrides either.

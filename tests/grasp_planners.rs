@@ -866,7 +866,8 @@ mod octree {
 fn grasps_command_prints_statistics_json_and_a_picture() {
     let dir = tempfile::tempdir().unwrap();
     let cache = dir.path().join("cache");
-    let png = dir.path().join("grasps.png");
+    // In folders that do not exist yet.
+    let png = dir.path().join("pictures/new/grasps.png");
     let (cache_s, png_s) = (cache.to_str().unwrap(), png.to_str().unwrap());
     let out = avplug(&["grasps", "lightbulb", "--count", "150", "--cache", cache_s, "--json", "--png", png_s]);
     ok(&out);
@@ -883,12 +884,16 @@ fn grasps_command_prints_statistics_json_and_a_picture() {
         assert!(c[0].abs() <= 0.031 && c[1].abs() <= 0.031 && (-0.001..=0.111).contains(&c[2]), "{c:?}");
     }
     assert_eq!(std::fs::read_dir(&cache).unwrap().count(), 1);
-    // The picture: two 400 px panels with red and green dots on a grey bulb.
+    // The picture: two 400 px panels with red and green dots on a grey bulb,
+    // under a title band and beside a quality scale from red to green.
     let img = image::open(&png).unwrap().to_rgb8();
-    assert_eq!(img.dimensions(), (800, 400));
-    let green = img.pixels().filter(|p| p[1] > 150 && p[0] < 100).count();
-    let red = img.pixels().filter(|p| p[0] > 180 && p[1] < 60).count();
+    let (w, h) = img.dimensions();
+    assert!(w > 800 + 60 && h > 400 + 30, "{w} x {h}");
+    let panels = image::imageops::crop_imm(&img, 0, h - 400, 800, 400).to_image();
+    let green = panels.pixels().filter(|p| p[1] > 150 && p[0] < 100).count();
+    let red = panels.pixels().filter(|p| p[0] > 180 && p[1] < 60).count();
     assert!(green > 200 && red > 50, "green {green} red {red}");
+    assert_scale_beside(&img, 800);
     // Statistics from the cache: same grasps, histogram of 10 bins summing to the count.
     let out = avplug(&["grasps", "lightbulb", "--count", "150", "--cache", cache_s]);
     let text = ok(&out);
@@ -937,8 +942,33 @@ fn quality_map_command_writes_json_and_png() {
     assert_eq!(values.iter().cloned().fold(0.0, f64::max), 1.0);
     assert_eq!(map["max_value"].as_f64(), Some(1.0));
     assert!(map["peak_density"].as_f64().is_some_and(|p| p > 0.0));
+    // Cells of 8 px, with axes and their labels around them and the colour scale beside.
     let img = image::open(&png).unwrap().to_rgb8();
-    assert_eq!(img.height(), 36 * 8);
+    let (w, h) = img.dimensions();
+    assert!(w > 72 * 8 + 100 && h > 36 * 8 + 60, "{w} x {h}");
+    let dark = |x0: u32, y0: u32, x1: u32, y1: u32| {
+        (y0..y1)
+            .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+            .filter(|&(x, y)| img.get_pixel(x, y).0.iter().all(|&c| c < 90))
+            .count()
+    };
+    // Tick labels and the axis names: dark text left of and below the cells.
+    assert!(dark(0, 0, 50, h) > 200 && dark(0, h - 40, w, h) > 200, "no axis labels");
+    assert_scale_beside(&img, w - 100);
+}
+
+/// A colour scale right of column `x0`: a strip holding both the red of q = 0 and the green of q = 1.
+#[cfg(feature = "cli")]
+fn assert_scale_beside(img: &image::RgbImage, x0: u32) {
+    use avplug::grasp::quality_map::quality_colour;
+    let (w, h) = img.dimensions();
+    let strip: Vec<[u8; 3]> =
+        (0..h).flat_map(|y| (x0..w).map(move |x| (x, y))).map(|(x, y)| img.get_pixel(x, y).0).collect();
+    for q in [0.0, 1.0] {
+        let want = quality_colour(q).0;
+        let near = strip.iter().filter(|p| p.iter().zip(&want).all(|(a, b)| a.abs_diff(*b) <= 12)).count();
+        assert!(near > 50, "q = {q}: {near} pixels of its colour in the scale");
+    }
 }
 
 #[cfg(feature = "cli")]

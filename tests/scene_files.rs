@@ -133,3 +133,40 @@ fn shipped_scenes_load() {
         assert_eq!(scene.target().label, "lightbulb", "{name}");
     }
 }
+
+/// The sampler gives absolute mesh paths; a written scene file stores them
+/// relative to its own folder (created if missing), so the folder, moved
+/// with its meshes, still loads.
+#[test]
+fn written_scene_files_keep_mesh_paths_relative_and_survive_a_move() {
+    use avplug::scene::environment::box_mesh;
+    let root = tempfile::tempdir().unwrap();
+    let project = root.path().join("project");
+    std::fs::create_dir_all(project.join("meshes")).unwrap();
+    avplug::scene::write_obj(project.join("meshes/block.obj"), &box_mesh([-0.025, -0.015, 0.0], [0.025, 0.015, 0.08]))
+        .unwrap();
+    write(
+        &project.join("set.toml"),
+        "[[objects]]\nmesh = \"meshes/block.obj\"\ntarget = true\n[[objects]]\nbuiltin = \"cfl\"\ncount = 2\n",
+    );
+    let set = ObjectSet::read(project.join("set.toml")).unwrap();
+    let env = Environment::new(EnvironmentKind::Tabletop);
+    let file = sample_scene(&env, &set, 3, &SamplerOptions::default()).unwrap();
+    assert!(file.objects[0].mesh.as_ref().unwrap().is_absolute());
+    // Two folders that do not exist yet.
+    let path = project.join("scenes/new/s.toml");
+    file.write(&path).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains("mesh = \"../../meshes/block.obj\""), "{text}");
+    assert!(!text.contains(project.to_str().unwrap()), "an absolute path is left: {text}");
+    let moved = root.path().join("moved");
+    std::fs::rename(&project, &moved).unwrap();
+    let scene = Scene::load(moved.join("scenes/new/s.toml")).unwrap();
+    assert_eq!(scene.objects.len(), 3);
+    let size = scene.target().object.model.size();
+    assert!((size.z - 0.08).abs() < 1e-6, "{size:?}");
+    // The same scene as sampled, the mesh now found in its new place.
+    let again = SceneFile::read(moved.join("scenes/new/s.toml")).unwrap();
+    assert_eq!(again.objects[1..], file.objects[1..]);
+    assert_eq!(again.objects[0].pose, file.objects[0].pose);
+}

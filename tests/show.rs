@@ -134,6 +134,42 @@ mod replay {
         assert!(err.contains("does not match the trace") && err.contains("step 1"), "{err}");
     }
 
+    /// The trace checks the scene's content, not its bytes: comments,
+    /// blank lines and another spelling of the same numbers pass.
+    #[test]
+    fn a_comment_or_formatting_edit_of_the_scene_file_is_not_a_change() {
+        let (dir, trace) = traced_rollout_in_temp();
+        let scene = dir.path().join("hidden.toml");
+        let text = std::fs::read_to_string(&scene).unwrap();
+        let edited =
+            format!("# my notes on this scene\n\n{}\n# the end\n", text.replace("x = -0.12", "x   =   -0.120"));
+        assert_ne!(edited, text);
+        std::fs::write(&scene, edited).unwrap();
+        let shown = ok(&show(&trace, "1", &dir.path().join("pics")));
+        assert!(shown.contains("step 1 of"), "{shown}");
+    }
+
+    /// The trace stores the scene relative to its own folder (created if
+    /// missing): the two moved together still replay.
+    #[test]
+    fn a_trace_and_its_scene_moved_together_still_replay() {
+        let root = tempfile::tempdir().unwrap();
+        let project = root.path().join("project");
+        std::fs::create_dir_all(&project).unwrap();
+        let scene = project.join("hidden.toml");
+        std::fs::copy(test_scene("hidden"), &scene).unwrap();
+        let trace = project.join("traces/new/trace.jsonl");
+        let (s, t) = (scene.to_str().unwrap(), trace.to_str().unwrap());
+        ok(&avplug(&["rollout", s, "--initial", "60,0", "--trace", t, "--json"]));
+        let header: serde_json::Value =
+            serde_json::from_str(std::fs::read_to_string(&trace).unwrap().lines().next().unwrap()).unwrap();
+        assert_eq!(header["scene"], "../../hidden.toml");
+        let moved = root.path().join("moved");
+        std::fs::rename(&project, &moved).unwrap();
+        let shown = ok(&show(&moved.join("traces/new/trace.jsonl"), "1", &moved.join("pics")));
+        assert!(shown.contains("step 1 of"), "{shown}");
+    }
+
     #[test]
     fn a_changed_scene_file_is_a_clear_error() {
         let (dir, trace) = traced_rollout_in_temp();

@@ -163,9 +163,22 @@ fn the_views_command_maps_the_grid_and_rollouts_start_occluded() {
         .and_then(|t| t.trim().parse().ok())
         .unwrap_or_else(|| panic!("no percentage in {text}"));
     assert!(percent > 0.0 && percent < 100.0, "{text}");
-    // 7 polar rows of 37 views each, drawn as a map.
-    assert_eq!(text.lines().filter(|l| l.trim_start().starts_with("polar")).count(), 7, "{text}");
+    // 7 polar rows of 37 views each, drawn as a map under an azimuth ruler
+    // (the ends and every 45 deg) and above a legend.
+    let rows: Vec<&str> = text.lines().filter(|l| l.trim_start().starts_with("polar")).collect();
+    assert_eq!(rows.len(), 7, "{text}");
+    assert!(rows.iter().all(|r| r.len() == rows[0].len()) && rows[0].starts_with("  polar   55 |"), "{text}");
     assert!(text.contains('#'), "{text}");
+    let lines: Vec<&str> = text.lines().collect();
+    let ruler = lines.iter().position(|l| l.starts_with("  azimuth")).unwrap_or_else(|| panic!("{text}"));
+    let labels: Vec<&str> = lines[ruler].split_whitespace().skip(1).collect();
+    assert_eq!(labels, ["-90", "-45", "0", "45", "90"], "{text}");
+    // One tick per label, under the columns of those azimuths (5 deg a column from -90).
+    let ticks: Vec<usize> = lines[ruler + 1].match_indices('\'').map(|(k, _)| k).collect();
+    let cells = rows[0].find('|').unwrap() + 1;
+    assert_eq!(ticks, [0, 9, 18, 27, 36].map(|c| cells + c), "{text}");
+    assert!(lines[ruler + 2].starts_with("  polar"), "{text}");
+    assert!(text.contains("# graspable") && text.contains("blank: hidden"), "{text}");
 
     let path = test_scene("hidden");
 
@@ -215,11 +228,72 @@ fn the_partial_graspable_test_agrees_with_the_whole_frame_verdict() {
     let (mut graspable, mut agree) = (0, 0);
     with_judge(&sim, &setup, |judge, _| {
         for v in views.iter().step_by(3) {
-            let whole = judge.judge(v).unwrap().graspable;
+            let whole = judge.judge_whole_frame(v).unwrap().graspable;
             assert_eq!(judge.graspable(v).unwrap(), whole, "{:?}", v.angles());
             graspable += usize::from(whole);
             agree += 1;
         }
     });
     assert!(graspable > 0 && graspable < agree, "{graspable} of {agree} graspable");
+}
+
+/// The judge renders only the target's window and the pixels around the
+/// good grasps' contacts; its verdicts are those of the whole frame, in the
+/// gap scene and in a cluttered one.
+#[test]
+fn the_judge_from_windows_gives_the_whole_frame_verdicts() {
+    use avplug::scene::{sample_scene, Environment, EnvironmentKind, ObjectSet, SamplerOptions, Scene};
+    let setup = setup();
+    let env = Environment::new(EnvironmentKind::Counter);
+    let file = sample_scene(&env, &ObjectSet::tier(3).unwrap(), 4, &SamplerOptions::default()).unwrap();
+    let sampled = Scene::from_file(file, "".as_ref(), "sampled".as_ref()).unwrap();
+    let clutter = SimScene::new(sampled, Backends::default().ray_casters).unwrap();
+    for (sim, every) in [(scene("gap"), 1), (clutter, 3)] {
+        let views = avplug::sim::views::grid_views(&sim, setup.planner.grid_step_deg).unwrap();
+        let (mut seen, mut graspable) = (0, 0);
+        with_judge(&sim, &setup, |judge, _| {
+            for v in views.iter().step_by(every) {
+                let whole = judge.judge_whole_frame(v).unwrap();
+                assert_eq!(judge.judge(v).unwrap(), whole, "{:?}", v.angles());
+                seen += usize::from(whole.target_pixels > 0);
+                graspable += usize::from(whole.graspable);
+            }
+        });
+        assert!(seen > 0 && graspable > 0, "{seen} views see the target, {graspable} graspable");
+    }
+}
+
+/// Over a cell's scenes, each scene gets its map under its name, then the
+/// summary; the scenes run in parallel and the verdicts do not depend on
+/// the thread count.
+#[cfg(feature = "cli")]
+#[test]
+#[cfg(feature = "native")]
+fn the_views_command_maps_every_scene_of_a_cell_the_same_on_any_thread_count() {
+    use crate::support::{avplug_command, ok};
+    let args = ["views", "--env", "counter", "--tier", "1", "--count", "2", "--all-scenes"];
+    let text = ok(&avplug_command().args(args).output().unwrap());
+    let names: Vec<&str> = text.lines().filter(|l| l.starts_with("counter tier 1 scene")).collect();
+    assert_eq!(names.len(), 2, "{text}");
+    assert_eq!(text.matches("  azimuth").count(), 2, "{text}");
+    assert_eq!(text.matches("# graspable").count(), 2, "{text}");
+    let last = text.lines().last().unwrap();
+    assert!(last.starts_with("graspable views over 2 scenes"), "{text}");
+    // Each map follows its scene's line.
+    let at = |needle: &str| text.find(needle).unwrap();
+    assert!(at("scene 0:") < at("  azimuth") && text.rfind("  azimuth").unwrap() > at("scene 1:"), "{text}");
+    let brief = ok(&avplug_command().args(args).arg("--brief").output().unwrap());
+    assert_eq!(brief.lines().count(), 3, "{brief}");
+    assert!(brief.lines().zip(names.iter()).all(|(a, b)| a == *b), "{brief}");
+    // One thread: the same verdicts, in the same order.
+    let one = avplug_command().args(args).arg("--json").env("RAYON_NUM_THREADS", "1").output().unwrap();
+    let surveys: serde_json::Value = serde_json::from_str(&ok(&one)).unwrap();
+    let surveys = surveys.as_array().unwrap();
+    assert_eq!(surveys.len(), 2);
+    for (survey, name) in surveys.iter().zip(&names) {
+        let percent = 100.0 * survey["graspable_fraction"].as_f64().unwrap();
+        let views = survey["views"].as_array().unwrap().len();
+        let line = format!("{}: {percent:.1} % of {views} grid views graspable", survey["scene"].as_str().unwrap());
+        assert_eq!(&line, name);
+    }
 }

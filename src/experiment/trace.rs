@@ -74,9 +74,13 @@ pub struct StepFigure {
 pub struct TraceHeader {
     /// Trace format version (the key that marks the line as a header).
     pub avplug_trace: u32,
-    /// The scene file, absolute.
+    /// The scene file. The trace stores it relative to the trace's folder
+    /// (traces written before stored it absolute); [`Trace::read`] resolves
+    /// it against that folder.
     pub scene: PathBuf,
-    /// SHA-256 of the scene file's bytes, hex.
+    /// SHA-256 of the scene's content, hex: of the scene file as parsed and
+    /// written out again ([`scene_sha256`]), so comments and formatting do
+    /// not count. Traces written before hold the hash of the file's bytes.
     pub scene_sha256: String,
     /// The policy.
     pub policy: PolicyKind,
@@ -90,12 +94,12 @@ pub struct TraceHeader {
 
 impl TraceHeader {
     /// The header of a rollout of `policy` in the scene file `scene` (made
-    /// absolute, and hashed as it is now).
+    /// absolute, and its content hashed as it is now).
     pub fn new(scene: &Path, policy: PolicyKind, seed: u64, initial: View, setup: RolloutSetup) -> Result<TraceHeader> {
         let scene = std::fs::canonicalize(scene).map_err(|e| Error::io(scene, e))?;
         Ok(TraceHeader {
             avplug_trace: TRACE_VERSION,
-            scene_sha256: file_sha256(&scene)?,
+            scene_sha256: scene_sha256(&scene)?,
             scene,
             policy,
             seed,
@@ -108,7 +112,18 @@ impl TraceHeader {
 /// SHA-256 of a file's bytes, hex.
 pub fn file_sha256(path: &Path) -> Result<String> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    Ok(Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
+    Ok(hex_sha256(&bytes))
+}
+
+/// SHA-256 of the scene file `path`'s content, hex: of the file parsed and
+/// written out again as TOML, so that two files that differ only in
+/// comments, whitespace or the formatting of their values hash alike.
+pub fn scene_sha256(path: &Path) -> Result<String> {
+    Ok(hex_sha256(crate::scene::SceneFile::read(path)?.to_toml()?.as_bytes()))
+}
+
+fn hex_sha256(bytes: &[u8]) -> String {
+    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// Writes a trace line by line: the header on creation, then
@@ -119,11 +134,13 @@ pub struct TraceWriter {
 }
 
 impl TraceWriter {
-    /// Creates (or truncates) the trace file `path` and writes `header`.
+    /// Creates (or truncates) the trace file `path`, and its folders, and
+    /// writes `header` with the scene's path relative to the trace's folder.
     pub fn create(path: &Path, header: &TraceHeader) -> Result<TraceWriter> {
-        let file = File::create(path).map_err(|e| Error::io(path, e))?;
+        let file = crate::files::create(path)?;
+        let scene = crate::files::relative_to(&header.scene, &crate::files::folder_of(path))?;
         let mut writer = TraceWriter { path: path.to_path_buf(), out: BufWriter::new(file) };
-        writer.line(header)?;
+        writer.line(&TraceHeader { scene, ..header.clone() })?;
         Ok(writer)
     }
 
@@ -186,8 +203,11 @@ impl Trace {
                     .into(),
             ));
         }
-        let header: TraceHeader =
+        let mut header: TraceHeader =
             serde_json::from_value(first).map_err(|e| bad(format!("the trace's header line is malformed: {e}")))?;
+        if header.scene.is_relative() {
+            header.scene = crate::files::folder_of(path).join(&header.scene);
+        }
         if header.avplug_trace != TRACE_VERSION {
             return Err(bad(format!(
                 "the trace has format version {}; this avplug reads version {TRACE_VERSION}",
@@ -219,17 +239,20 @@ impl Trace {
         self.records.iter().map(|r| r.step).max().ok_or_else(|| Error::bad_file(&self.path, "the trace holds no steps"))
     }
 
-    /// Checks that the scene file the header names still has the bytes the
-    /// trace was written with (otherwise a replay would not be the traced rollout).
+    /// Checks that the scene file the header names still has the content the
+    /// trace was written with (otherwise a replay would not be the traced
+    /// rollout); edits of comments or formatting alone pass. A trace written
+    /// before holds the hash of the file's bytes, which passes too.
     pub fn check_scene(&self) -> Result<()> {
         let header = &self.header;
-        let sha = file_sha256(&header.scene).map_err(|e| {
+        let unreadable = |e: Error| {
             Error::bad_file(
                 &self.path,
                 format!("the trace's scene file {} cannot be read ({e})", header.scene.display()),
             )
-        })?;
-        if sha != header.scene_sha256 {
+        };
+        let sha = scene_sha256(&header.scene).map_err(unreadable)?;
+        if sha != header.scene_sha256 && file_sha256(&header.scene).map_err(unreadable)? != header.scene_sha256 {
             return Err(Error::bad_file(
                 &header.scene,
                 format!(

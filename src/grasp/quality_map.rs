@@ -252,9 +252,13 @@ impl QualityMap {
         Ok(img)
     }
 
-    /// Writes [`QualityMap::to_image`] as a PNG.
+    /// Writes [`QualityMap::to_image`] as a PNG (creating its folders): the
+    /// bare raster; `plot::grasps::write_quality_map_figure` (the `figures`
+    /// feature) draws it with labelled axes and a colour scale.
     pub fn write_png(&self, path: &Path, cell_px: u32) -> Result<()> {
-        self.to_image(cell_px)?
+        let image = self.to_image(cell_px)?;
+        crate::files::create_parent_dirs(path)?;
+        image
             .save_with_format(path, image::ImageFormat::Png)
             .map_err(|e| Error::io(path, std::io::Error::other(e.to_string())))
     }

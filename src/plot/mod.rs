@@ -76,6 +76,61 @@ pub fn draw_error<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> Error + '_
     move |e| Error::Figure { path: path.to_path_buf(), message: e.to_string() }
 }
 
+/// Width of a [`colour_bar`] strip beside a chart, pixels.
+#[cfg(feature = "figures")]
+pub const COLOUR_BAR_WIDTH: u32 = 90;
+
+/// Splits `area` into the chart's part and a [`COLOUR_BAR_WIDTH`] strip on
+/// its right for the chart's [`colour_bar`].
+#[cfg(feature = "figures")]
+pub fn beside_colour_bar<DB: plotters::prelude::DrawingBackend>(
+    area: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+) -> [plotters::prelude::DrawingArea<DB, plotters::coord::Shift>; 2] {
+    let (w, _) = area.dim_in_pixel();
+    let (chart, bar) = area.split_horizontally(w.saturating_sub(COLOUR_BAR_WIDTH));
+    [chart, bar]
+}
+
+/// Draws a vertical colour scale into `area` (a strip beside a chart, see
+/// [`beside_colour_bar`]): `colour(v)` for `v` from `lo` at the bottom to
+/// `hi` at the top, `label` (what the colour shows, with its unit) along its
+/// left side and ticks on its right. `top` and `bottom` are the pixels left
+/// free above and below it, so that it can stand beside the chart's
+/// plotting area.
+#[cfg(feature = "figures")]
+pub fn colour_bar<DB: plotters::prelude::DrawingBackend>(
+    area: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>, (lo, hi): (f64, f64), label: &str,
+    (top, bottom): (u32, u32), colour: impl Fn(f64) -> plotters::style::RGBColor,
+) -> std::result::Result<(), plotters::drawing::DrawingAreaErrorKind<DB::ErrorType>> {
+    use plotters::prelude::*;
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
+    let hi = if hi > lo { hi } else { lo + 1.0 };
+    // plotters draws a right-hand axis description outside the area, so the
+    // label is drawn here, on the left, as a left-hand one would be.
+    const LABEL: u32 = 24;
+    let (_, h) = area.dim_in_pixel();
+    let middle = top as i32 + (h.saturating_sub(top + bottom) / 2) as i32;
+    let style = TextStyle::from((FONT, 12).into_font())
+        .transform(FontTransform::Rotate270)
+        .pos(Pos::new(HPos::Center, VPos::Top));
+    area.draw_text(label, &style, (4, middle))?;
+    let mut chart = ChartBuilder::on(area)
+        .margin_top(top)
+        .margin_bottom(bottom)
+        .margin_left(LABEL)
+        .right_y_label_area_size(44)
+        .build_cartesian_2d(0.0..1.0, lo..hi)?;
+    chart.configure_mesh().disable_mesh().disable_x_axis().y_labels(6).label_style((FONT, 11)).draw()?;
+    const LEVELS: usize = 64;
+    let at = |k: usize| lo + (hi - lo) * k as f64 / LEVELS as f64;
+    chart.draw_series(
+        (0..LEVELS)
+            .map(|k| Rectangle::new([(0.0, at(k)), (1.0, at(k + 1))], colour((at(k) + at(k + 1)) / 2.0).filled())),
+    )?;
+    chart.draw_series(std::iter::once(Rectangle::new([(0.0, lo), (1.0, hi)], BLACK.stroke_width(1))))?;
+    Ok(())
+}
+
 #[cfg(all(test, feature = "figures"))]
 mod tests {
     use super::*;

@@ -37,16 +37,18 @@ const TITLE_BAND: u32 = 50;
 type DrawResult = std::result::Result<(), String>;
 
 /// A linear axis with ticks exactly where the figure wants them (plotters'
-/// `with_key_points` loses the label formatting of `f64` ranges).
+/// `with_key_points` loses the label formatting of `f64` ranges). `lo` is
+/// drawn at the axis's start (left, bottom) and `hi` at its end; `lo > hi`
+/// runs the values the other way (polar angles down a picture).
 #[derive(Clone)]
-struct TickedAxis {
+pub(crate) struct TickedAxis {
     lo: f64,
     hi: f64,
     ticks: Vec<f64>,
 }
 
 impl TickedAxis {
-    fn new(lo: f64, hi: f64, ticks: Vec<f64>) -> TickedAxis {
+    pub(crate) fn new(lo: f64, hi: f64, ticks: Vec<f64>) -> TickedAxis {
         TickedAxis { lo, hi, ticks }
     }
 }
@@ -57,7 +59,7 @@ impl Ranged for TickedAxis {
 
     fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
         let span = limit.1 - limit.0;
-        if span == 0 || self.hi <= self.lo {
+        if span == 0 || self.hi == self.lo || !(self.hi - self.lo).is_finite() {
             return limit.1;
         }
         limit.0 + (span as f64 * (value - self.lo) / (self.hi - self.lo) + 1e-3).floor() as i32

@@ -5,8 +5,10 @@
 //! with the candidate locations U; (d) the candidate views (sphere exit
 //! points of the clear rays) coloured by score; (e) the expected grasp
 //! quality map; and the scene in 3-D with the camera path and the map's
-//! occupied voxels. Each panel is written alone (PNG and SVG) and all of them
-//! together in one composite figure. Raster panels are drawn as runs of equal
+//! occupied voxels. Every panel has labelled axes, and those that colour a
+//! value (depth, probability, score, quality) a colour scale beside them.
+//! Each panel is written alone (PNG and SVG) and all of them together in one
+//! composite figure. Raster panels are drawn as runs of equal
 //! colour, so the SVGs stay small.
 
 use std::path::{Path, PathBuf};
@@ -20,7 +22,7 @@ use crate::geometry::SphericalAngles;
 use crate::grasp::SuctionGrasp;
 use crate::map::Occupancy;
 use crate::planner::Decision;
-use crate::plot::{draw_error, ensure_fonts, path_for, Format, FONT};
+use crate::plot::{beside_colour_bar, colour_bar, draw_error, ensure_fonts, path_for, Format, FONT};
 use crate::sensor::{DepthImage, Intrinsics};
 use crate::{Error, Result};
 
@@ -281,36 +283,57 @@ const CAMERA: RGBColor = RGBColor(30, 90, 220);
 const CHOSEN: RGBColor = RGBColor(0, 160, 60);
 const GRASP: RGBColor = RGBColor(230, 0, 200);
 
-/// (a) the depth image (near bright), the target mask in red, the chosen grasp.
+/// Pixels above and below a panel's plotting area (caption, axis labels):
+/// where its colour bar leaves room to stand beside the plotting area.
+const PLOT_INSET: (u32, u32) = (38, 40);
+
+/// Grey level of depth `d` between `near` (bright) and `near + span` (dark), in 40 steps.
+fn depth_grey(d: f64, near: f64, span: f64) -> u8 {
+    let level = ((1.0 - (d - near) / span).clamp(0.0, 1.0) * 40.0).round() / 40.0;
+    (40.0 + 200.0 * level) as u8
+}
+
+/// (a) the depth image (near bright) with pixel axes and a depth scale, the
+/// target mask in red, the chosen grasp.
 fn depth_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigure) -> Drawn<DB> {
     let o = &fig.observation;
     let (w, h) = (o.intrinsics.width, o.intrinsics.height);
     let (wf, hf) = (w as f64, h as f64);
-    let mut chart = ChartBuilder::on(area)
-        .caption("(a) depth, target mask (red), chosen grasp", caption_style())
-        .margin(8)
-        .build_cartesian_2d(0.0..wf, 0.0..hf)?;
+    let [area, bar] = beside_colour_bar(area);
+    // Image coordinates: v runs down from the top row, as in the image.
+    let mut chart = plane_chart_labelled(
+        &area,
+        "(a) depth, no return (navy), target (red), grasp",
+        (0.0..wf, hf..0.0),
+        ("u (px)", "v (px)"),
+        Some(&|p| format!("{p:.0}")),
+    )?;
     let returns: Vec<f64> =
         o.depth.depth.iter().copied().filter(|d| *d != DepthImage::NO_RETURN).map(f64::from).collect();
     let near = returns.iter().copied().fold(f64::INFINITY, f64::min);
     let far = returns.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let span = (far - near).max(1e-6);
+    if near.is_finite() {
+        colour_bar(&bar, (near, near + span), "depth (m)", PLOT_INSET, |d| {
+            let g = depth_grey(d, near, span);
+            RGBColor(g, g, g)
+        })?;
+    }
     let stride = w.div_ceil(320).max(1);
     let (cols, rows) = (w.div_ceil(stride), h.div_ceil(stride));
-    // Row r of the raster is image row r * stride, drawn from the top down.
-    raster(&mut chart, cols, rows, (0.0, hf), (stride as f64, -(stride as f64)), |c, r| {
+    // Row r of the raster is image row r * stride.
+    raster(&mut chart, cols, rows, (0.0, 0.0), (stride as f64, stride as f64), |c, r| {
         let k = (r * stride).min(h - 1) * w + (c * stride).min(w - 1);
         let d = o.depth.depth[k];
         if d == DepthImage::NO_RETURN {
             return Some(NO_RETURN);
         }
-        let level = ((1.0 - (f64::from(d) - near) / span) * 40.0).round() / 40.0;
-        let g = (40.0 + 200.0 * level) as u8;
+        let g = depth_grey(f64::from(d), near, span);
         Some(if o.target_mask[k] { RGBColor(200u8.saturating_add(g / 5), g / 4, g / 4) } else { RGBColor(g, g, g) })
     })?;
     chart.draw_series(std::iter::once(Rectangle::new([(0.0, 0.0), (wf, hf)], BLACK.stroke_width(1))))?;
     if let Some(grasp) = fig.grasp() {
-        let to_plot = |p: &Point3<f64>| project(p, &o.intrinsics, &o.world_from_camera).map(|(u, v)| (u, hf - v));
+        let to_plot = |p: &Point3<f64>| project(p, &o.intrinsics, &o.world_from_camera);
         let tail = grasp.contact - grasp.approach.normalize() * 0.08;
         if let (Some(c), Some(t)) = (to_plot(&grasp.contact), to_plot(&tail)) {
             chart.draw_series(std::iter::once(PathElement::new(vec![t, c], GRASP.stroke_width(3))))?;
@@ -349,8 +372,16 @@ fn slice_chart<'a, DB: DrawingBackend>(
 
 /// A panel's chart over `x` by `y` with its caption and axis labels.
 fn plane_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>, caption: &str, ranges: (std::ops::Range<f64>, std::ops::Range<f64>),
+    descs: (&str, &str),
+) -> std::result::Result<PlaneChart<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
+    plane_chart_labelled(area, caption, ranges, descs, None)
+}
+
+/// [`plane_chart`] with both axes' tick labels written by `label` (plotters' own without).
+fn plane_chart_labelled<'a, DB: DrawingBackend>(
     area: &'a DrawingArea<DB, Shift>, caption: &str, (x, y): (std::ops::Range<f64>, std::ops::Range<f64>),
-    (x_desc, y_desc): (&str, &str),
+    (x_desc, y_desc): (&str, &str), label: Option<&dyn Fn(&f64) -> String>,
 ) -> std::result::Result<PlaneChart<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
     let mut chart = ChartBuilder::on(area)
         .caption(caption, caption_style())
@@ -358,14 +389,12 @@ fn plane_chart<'a, DB: DrawingBackend>(
         .x_label_area_size(32)
         .y_label_area_size(44)
         .build_cartesian_2d(x, y)?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc(x_desc)
-        .y_desc(y_desc)
-        .label_style((FONT, 12))
-        .axis_desc_style((FONT, 13))
-        .draw()?;
+    let mut mesh = chart.configure_mesh();
+    mesh.disable_mesh().x_desc(x_desc).y_desc(y_desc).label_style((FONT, 12)).axis_desc_style((FONT, 13));
+    if let Some(f) = label {
+        mesh.x_label_formatter(f).y_label_formatter(f);
+    }
+    mesh.draw()?;
     Ok(chart)
 }
 
@@ -425,7 +454,12 @@ fn location_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepF
     } else {
         "(c) candidate location: visible target centroid"
     };
-    let mut chart = slice_chart(area, caption, g)?;
+    // A distribution gets its colour scale; a bare candidate location has none.
+    let split = insight.location.is_some().then(|| beside_colour_bar(area));
+    if let Some([_, bar]) = &split {
+        colour_bar(bar, (0.0, 1.0), "probability / its peak", PLOT_INSET, probability_colour)?;
+    }
+    let mut chart = slice_chart(split.as_ref().map_or(area, |[a, _]| a), caption, g)?;
     let peak = insight.location.as_ref().map_or(0.0, |d| d.probability.iter().copied().fold(0.0, f64::max));
     raster(&mut chart, g.width, g.height, (g.min.x, g.min.y), (g.cell, g.cell), |i, j| {
         let k = j * g.width + i;
@@ -454,9 +488,6 @@ fn location_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepF
             .label("location of the chosen view")
             .legend(|(x, y)| Circle::new((x + 5, y), 5, CHOSEN.stroke_width(2)));
     }
-    if insight.location.is_some() {
-        legend_entry(&mut chart, "probability (darker = higher)", probability_colour(1.0))?;
-    }
     draw_legend(&mut chart)
 }
 
@@ -470,15 +501,15 @@ fn score_colour(v: f64) -> RGBColor {
 fn views_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigure) -> Drawn<DB> {
     let Some(insight) = fig.insight.as_ref() else { return Ok(()) };
     let b = fig.view_bounds;
-    let mut chart = ChartBuilder::on(area)
-        .caption(
-            if fig.policy == "visibility" {
-                "(d) candidate views by information gain"
-            } else {
-                "(d) candidate views by expected quality"
-            },
-            caption_style(),
-        )
+    let [area, bar] = beside_colour_bar(area);
+    let (caption, scale) = if fig.policy == "visibility" {
+        ("(d) candidate views by information gain", "information gain / the best")
+    } else {
+        ("(d) candidate views by expected quality", "expected quality / the best")
+    };
+    colour_bar(&bar, (0.0, 1.0), scale, PLOT_INSET, score_colour)?;
+    let mut chart = ChartBuilder::on(&area)
+        .caption(caption, caption_style())
         .margin(8)
         .x_label_area_size(32)
         .y_label_area_size(44)
@@ -490,6 +521,8 @@ fn views_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigu
         .configure_mesh()
         .x_desc("azimuth (deg)")
         .y_desc("polar (deg)")
+        .x_label_formatter(&|a| format!("{a:.0}"))
+        .y_label_formatter(&|a| format!("{a:.0}"))
         .label_style((FONT, 12))
         .axis_desc_style((FONT, 13))
         .light_line_style(RGBColor(235, 235, 235))
@@ -505,7 +538,7 @@ fn views_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigu
     });
     chart
         .draw_series(dots)?
-        .label(format!("{} clear views (red low, green high)", insight.candidates.len()))
+        .label(format!("{} clear views", insight.candidates.len()))
         .legend(|(x, y)| Circle::new((x + 5, y), 4, score_colour(1.0).filled()));
     let path: Vec<(f64, f64)> = fig.camera_path.iter().filter_map(angles).collect();
     chart
@@ -529,11 +562,14 @@ fn views_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigu
 /// (e) the expected quality map over approach directions (polar x azimuth bins).
 fn quality_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigure) -> Drawn<DB> {
     let Some(map) = fig.quality_map.as_ref() else { return Ok(()) };
-    let mut chart = plane_chart(
-        area,
+    let [area, bar] = beside_colour_bar(area);
+    colour_bar(&bar, (0.0, 1.0), "expected quality (1 = best)", PLOT_INSET, score_colour)?;
+    let mut chart = plane_chart_labelled(
+        &area,
         "(e) expected quality over approach directions",
         (-180.0..180.0, 180.0..0.0),
         ("approach azimuth (deg)", "approach polar (deg)"),
+        Some(&|a| format!("{a:.0}")),
     )?;
     raster(&mut chart, map.azimuth_bins, map.polar_bins, (-180.0, 0.0), (map.bin_deg, map.bin_deg), |j, i| {
         let v = map.values[i * map.azimuth_bins + j];
@@ -586,6 +622,15 @@ fn scene_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, fig: &StepFigu
         .draw()?;
     // Chart axes: (x, up, y) of the world.
     let at = |p: &Point3<f64>| (p.x, p.z, p.y);
+    // plotters names no 3-D axis. From this projection the x ticks run along
+    // the floor's edge at y = +r, the y ticks along its edge at x = +r and the
+    // z ticks up the corner x = -r, y = +r: each name stands beyond its ticks.
+    let name = TextStyle::from((FONT, 13).into_font());
+    chart.draw_series([
+        Text::new("x (m)", (0.0, 0.0, r * 1.45), name.clone()),
+        Text::new("y (m)", (r * 1.4, 0.0, 0.0), name.clone()),
+        Text::new("z (m)", (-r, r * 1.1, r), name),
+    ])?;
     let [hx, hy] = fig.worksurface_half;
     let table = vec![(-hx, 0.0, -hy), (hx, 0.0, -hy), (hx, 0.0, hy), (-hx, 0.0, hy), (-hx, 0.0, -hy)];
     chart.draw_series(std::iter::once(PathElement::new(table, RGBColor(90, 90, 160).stroke_width(2))))?;

@@ -192,10 +192,16 @@ pub struct GraspShare {
 }
 
 /// Mesh files under `paths`: folders searched recursively (files sorted
-/// within each folder, then its subfolders), files as given.
+/// within each folder, then its subfolders), files as given. A path that
+/// does not exist is an [`Error::Io`] naming it (not a row that blames its
+/// format).
 pub fn mesh_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for path in paths {
+        if !path.exists() {
+            let missing = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file or folder");
+            return Err(Error::io(path, missing));
+        }
         if path.is_dir() {
             let mut entries: Vec<PathBuf> = std::fs::read_dir(path)
                 .map_err(|e| Error::io(path, e))?

@@ -246,11 +246,28 @@ impl SceneFile {
         toml::to_string(self).map_err(|e| Error::invalid("scene file", e.to_string()))
     }
 
-    /// Writes the file to `path`.
+    /// Writes the file to `path`, creating its folders. Absolute mesh paths
+    /// (the sampler's) are written relative to `path`'s folder, as they are
+    /// read, so the scene file and its meshes can move together; relative
+    /// ones are written as they are.
     pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
         let path = path.as_ref();
         self.check(path)?;
-        std::fs::write(path, self.to_toml()?).map_err(|e| Error::io(path, e))
+        // The folder first: the relative paths are taken from it as it is on the disk.
+        crate::files::create_parent_dirs(path)?;
+        let stored = self.with_meshes_relative_to(&crate::files::folder_of(path))?;
+        crate::files::write(path, stored.to_toml()?)
+    }
+
+    /// This file with its absolute mesh paths made relative to the folder `dir`.
+    pub fn with_meshes_relative_to(&self, dir: &Path) -> Result<SceneFile> {
+        let mut file = self.clone();
+        for o in &mut file.objects {
+            if let Some(mesh) = o.mesh.as_mut().filter(|m| m.is_absolute()) {
+                *mesh = crate::files::relative_to(mesh, dir)?;
+            }
+        }
+        Ok(file)
     }
 
     /// Checks everything that needs no mesh: environment data, one target,

@@ -215,7 +215,8 @@ impl Default for SamplerOptions {
 }
 
 /// Samples a scene in `env` from `set` with `seed` (ChaCha8). Mesh paths are
-/// written absolute, so the scene file can be saved anywhere. Objects are
+/// absolute, so the scene file can be saved anywhere ([`SceneFile::write`]
+/// stores them relative to the file's folder). Objects are
 /// listed in set order (the target where the set lists it); larger ones are
 /// placed first.
 pub fn sample_scene(env: &Environment, set: &ObjectSet, seed: u64, options: &SamplerOptions) -> Result<SceneFile> {

@@ -10,6 +10,7 @@
 //! every grid point, judged without any map error, so the fraction of
 //! graspable views measures how hard a scene is for it.
 
+use nalgebra::Point3;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -19,8 +20,9 @@ use crate::geometry::SphericalAngles;
 use crate::geometry::View;
 use crate::grasp::SuctionGrasp;
 use crate::planner::grasps::{reach, Reach};
+use crate::planner::Workspace;
 use crate::planner::{rollout, GridSearch, GridSweep, ObservationUse, PixelUse, RolloutRules, TargetKnowledge, World};
-use crate::scene::SimScene;
+use crate::scene::{Environment, SimScene};
 use crate::sim::setup::{InitialViewDraw, RolloutSetup};
 use crate::sim::world::{workspace_of, SimWorld};
 use crate::Result;
@@ -41,6 +43,11 @@ pub struct ViewVerdict {
 /// Judges single views of one scene.
 pub struct ViewJudge<'a> {
     world: SimWorld<'a>,
+    sim: &'a SimScene,
+    /// The corners of the target's world-frame bounding box, when the
+    /// world's target mask is the true one (a view's target pixels then lie
+    /// in their image), else `None`.
+    target_box: Option<[Point3<f64>; 8]>,
     threshold: f64,
     psi_deg: f64,
     workspace: crate::planner::Workspace,
@@ -59,14 +66,23 @@ impl<'a> ViewJudge<'a> {
         // The oracle judges by geometry ids: a colour detector would change nothing.
         let world = SimWorld::with_true_mask(sim, obstacles, target, setup)?;
         let good = Some(world.placed_good_grasps().into_iter().map(|g| (g, None)).collect());
-        Self::of(world, sim, setup, good)
+        let (lo, hi) = sim.scene().target().world_mesh().bounds();
+        let corner = |k: usize| {
+            let pick = |bit: usize, a: f64, b: f64| if k & bit == 0 { a } else { b };
+            Point3::new(pick(1, lo.x, hi.x), pick(2, lo.y, hi.y), pick(4, lo.z, hi.z))
+        };
+        let mut judge = Self::of(world, sim, setup, good)?;
+        judge.target_box = Some(std::array::from_fn(corner));
+        Ok(judge)
     }
 
     fn of(
-        world: SimWorld<'a>, sim: &SimScene, setup: &RolloutSetup, good: Option<Vec<(SuctionGrasp, Option<bool>)>>,
+        world: SimWorld<'a>, sim: &'a SimScene, setup: &RolloutSetup, good: Option<Vec<(SuctionGrasp, Option<bool>)>>,
     ) -> Result<Self> {
         Ok(ViewJudge {
             world,
+            sim,
+            target_box: None,
             threshold: setup.planner.quality_threshold,
             psi_deg: setup.planner.psi_deg,
             workspace: workspace_of(sim)?,
@@ -95,8 +111,46 @@ impl<'a> ViewJudge<'a> {
         Ok(matches!(reach, Reach::Reachable { .. }))
     }
 
-    /// The verdict on `view`.
+    /// The verdict on `view`: [`ViewJudge::judge_whole_frame`]'s, from two
+    /// small renders where the judge's mask is the true one
+    /// ([`ViewJudge::new`]): the target pixels counted in the window of the
+    /// target's bounding box, the grasps from the pixels around the
+    /// contacts of the good grasps within psi (as [`ViewJudge::graspable`]
+    /// reads them). Each rendered pixel is the whole frame's, and no pixel
+    /// outside those windows changes the verdict.
     pub fn judge(&mut self, view: &View) -> Result<ViewVerdict> {
+        let Some(target_box) = self.target_box else { return self.judge_whole_frame(view) };
+        let angles = SphericalAngles::of(&view.position.coords)?;
+        let target_pixels = match target_window(&target_box, view, &self.sim.scene().environment.intrinsics)? {
+            Some(window) => self.sim.render_partial(view, None, window)?,
+            None => self.sim.render(view)?,
+        }
+        .frame
+        .target_mask
+        .iter()
+        .filter(|&&m| m)
+        .count();
+        let used = ObservationUse {
+            grasps_within_deg: Some(self.psi_deg),
+            min_grasp_quality: Some(self.threshold),
+            pixels: PixelUse::None,
+        };
+        let observation = self.world.observe(view, &used)?;
+        let grasps = self.world.plan_grasps(view, &observation)?;
+        let executable = crate::planner::grasps::within_psi(&grasps, view, self.psi_deg);
+        let good: Vec<_> = executable.into_iter().filter(|g| g.quality >= self.threshold).collect();
+        let mut graspable = false;
+        for g in &good {
+            if self.reachable(g)? && self.world.attempt(g, view)?.success {
+                graspable = true;
+                break;
+            }
+        }
+        Ok(ViewVerdict { angles, target_pixels, good_grasps: good.len(), graspable })
+    }
+
+    /// The verdict on `view` from its whole rendered frame.
+    pub fn judge_whole_frame(&mut self, view: &View) -> Result<ViewVerdict> {
         let angles = SphericalAngles::of(&view.position.coords)?;
         let observation = self.world.observe(view, &ObservationUse::EVERYTHING)?;
         let target_pixels = observation.target_mask.iter().filter(|&&m| m).count();
@@ -131,6 +185,35 @@ impl<'a> ViewJudge<'a> {
         }
         Ok(false)
     }
+}
+
+/// Pixels of a frame: columns and rows, half-open ranges.
+type PixelWindow = ([usize; 2], [usize; 2]);
+
+/// The pixels (columns, rows: half-open) that can show the target whose
+/// world bounding box has `corners`, seen from `view` with `intrinsics`:
+/// the box's image, one pixel wider; `Some(None)` when that misses the
+/// image, `None` when a corner is not in front of the camera (the box's
+/// image is then unbounded).
+fn target_window(
+    corners: &[Point3<f64>; 8], view: &View, intrinsics: &crate::sensor::Intrinsics,
+) -> Result<Option<Option<PixelWindow>>> {
+    let pose = view.pose()?;
+    let (mut u, mut v) = ((f64::INFINITY, f64::NEG_INFINITY), (f64::INFINITY, f64::NEG_INFINITY));
+    for p in corners {
+        let c = pose.inverse_transform_point(p);
+        if c.z <= 1e-6 {
+            return Ok(None);
+        }
+        let (x, y) = (intrinsics.fx * c.x / c.z + intrinsics.cx, intrinsics.fy * c.y / c.z + intrinsics.cy);
+        (u, v) = ((u.0.min(x), u.1.max(x)), (v.0.min(y), v.1.max(y)));
+    }
+    // Pixel (x, y)'s ray passes through image point (x, y).
+    let span = |(lo, hi): (f64, f64), size: usize| {
+        let (a, b) = ((lo.floor() - 1.0).max(0.0), (hi.ceil() + 2.0).min(size as f64));
+        (a < b).then_some([a as usize, b as usize])
+    };
+    Ok(Some(span(u, intrinsics.width).zip(span(v, intrinsics.height))))
 }
 
 impl ViewJudge<'_> {
@@ -244,16 +327,38 @@ pub fn graspable_grid_view(sim: &SimScene, setup: &RolloutSetup, target: &Target
 /// The grid views of `sim`'s environment, row by row (polar), each looking at
 /// the worksurface centre.
 pub fn grid_views(sim: &SimScene, grid_step_deg: f64) -> Result<Vec<View>> {
-    let workspace = workspace_of(sim)?;
+    grid_views_of(&sim.scene().environment, grid_step_deg)
+}
+
+/// The grid views of `env`, row by row (polar), each looking at the
+/// worksurface centre (those of every scene in `env`).
+pub fn grid_views_of(env: &Environment, grid_step_deg: f64) -> Result<Vec<View>> {
+    let workspace = Workspace::of_environment(env, None, None, None)?;
     let views = workspace.bounds.grid(grid_step_deg)?.into_iter().flatten();
     Ok(views.map(|a| View::on_sphere(&workspace.sphere, a, nalgebra::Point3::origin())).collect())
 }
 
 /// The verdict on every grid view of `sim`.
 pub fn survey_views(sim: &SimScene, setup: &RolloutSetup, target: &TargetKnowledge) -> Result<Vec<ViewVerdict>> {
+    survey_views_observed(sim, setup, target, &|_| {})
+}
+
+/// [`survey_views`], calling `judged` with each verdict as it is made (for
+/// progress bars).
+pub fn survey_views_observed(
+    sim: &SimScene, setup: &RolloutSetup, target: &TargetKnowledge, judged: &(dyn Fn(&ViewVerdict) + Sync),
+) -> Result<Vec<ViewVerdict>> {
     let obstacles = sim.obstacle_caster()?;
     let mut judge = ViewJudge::new(sim, obstacles, setup, target)?;
-    grid_views(sim, setup.planner.grid_step_deg)?.iter().map(|v| judge.judge(v)).collect()
+    let views = grid_views(sim, setup.planner.grid_step_deg)?;
+    views
+        .iter()
+        .map(|v| {
+            let verdict = judge.judge(v)?;
+            judged(&verdict);
+            Ok(verdict)
+        })
+        .collect()
 }
 
 /// A drawn initial view.
@@ -314,9 +419,18 @@ pub fn survey_scenes(scenes: &[(String, SimScene)], setup: &RolloutSetup) -> Res
         .par_iter()
         .map(|(name, sim)| {
             let target = crate::sim::prepare_target(sim, setup)?;
-            let views = survey_views(sim, setup, &target).map_err(|e| e.context(format!("surveying {name}")))?;
-            let graspable_fraction = views.iter().filter(|v| v.graspable).count() as f64 / views.len().max(1) as f64;
-            Ok(SceneSurvey { scene: name.clone(), graspable_fraction, views })
+            survey_scene(name, sim, setup, &target, &|_| {})
         })
         .collect()
+}
+
+/// Surveys the grid views of the scene `sim` named `name`, whose target's
+/// knowledge is `target`; `judged` is called with each verdict as it is made.
+pub fn survey_scene(
+    name: &str, sim: &SimScene, setup: &RolloutSetup, target: &TargetKnowledge, judged: &(dyn Fn(&ViewVerdict) + Sync),
+) -> Result<SceneSurvey> {
+    let views =
+        survey_views_observed(sim, setup, target, judged).map_err(|e| e.context(format!("surveying {name}")))?;
+    let graspable_fraction = views.iter().filter(|v| v.graspable).count() as f64 / views.len().max(1) as f64;
+    Ok(SceneSurvey { scene: name.to_string(), graspable_fraction, views })
 }

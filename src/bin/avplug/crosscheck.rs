@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use avplug::backends::conformance::Tolerances;
 use avplug::experiment::crosscheck::{run_crosscheck, CrosscheckOptions};
 
@@ -28,7 +28,7 @@ pub fn run(args: Args) -> Result<()> {
     let report = run_crosscheck(&options)?;
     let json = serde_json::to_string_pretty(&report)?;
     if let Some(path) = &args.out {
-        std::fs::write(path, &json).with_context(|| format!("writing {}", path.display()))?;
+        avplug::files::write(path, &json)?;
     }
     if args.json {
         println!("{json}");

@@ -3,13 +3,13 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use avplug::grasp::compare::share;
 use avplug::grasp::{
     compare_models, suctionnet_scored, GraspSet, GraspSetParams, QualityMap, ScoreStats, SuctionCup, SuctionGrasp,
     SuctionModel, WeightedPose,
 };
-use avplug::plot::grasps::grasp_set_picture;
+use avplug::plot::grasps::{write_grasp_set_figure, write_quality_map_figure};
 use avplug::scene::ObjectModel;
 
 use crate::stable_poses::{load_object, MeshObjectArgs};
@@ -65,8 +65,8 @@ pub struct GraspsArgs {
     /// with --compare-models the comparison.
     #[arg(long)]
     json: bool,
-    /// Write a picture of the grasps on the mesh (two views, contacts coloured
-    /// red = 0 to green = 1 by quality).
+    /// Write a picture of the grasps on the mesh (two views with the mesh's
+    /// axes, contacts coloured red = 0 to green = 1 by quality, with its scale).
     #[arg(long)]
     png: Option<PathBuf>,
 }
@@ -76,7 +76,7 @@ pub struct GraspsArgs {
 pub struct QualityMapArgs {
     #[command(flatten)]
     set: SetArgs,
-    /// Write the map as a PNG heat map.
+    /// Write the map as a PNG heat map (azimuth and polar axes, colour scale).
     #[arg(long)]
     png: Option<PathBuf>,
     /// Pixels per 5 deg bin in the PNG.
@@ -146,9 +146,12 @@ pub fn run_grasps(args: GraspsArgs) -> Result<()> {
         Some(scored) => scored.iter().map(|s| s.grasp).collect(),
     };
     if let Some(path) = &args.png {
-        grasp_set_picture(&object, &grasps)?
-            .save_with_format(path, image::ImageFormat::Png)
-            .with_context(|| format!("writing {}", path.display()))?;
+        let model = match args.model {
+            QualityModel::Dexnet => "Dex-Net 3.0 quality",
+            QualityModel::Suctionnet => "SuctionNet seal score",
+        };
+        let title = format!("{}: {} grasps, contacts coloured by {model}", object.name, grasps.len());
+        write_grasp_set_figure(&object, &grasps, &title, path)?;
     }
     if args.json {
         match &scored {
@@ -219,7 +222,8 @@ pub fn run_quality_map(args: QualityMapArgs) -> Result<()> {
         object.stable_poses()?.iter().map(|p| WeightedPose { probability: p.probability, pose: p.transform }).collect();
     let map = QualityMap::compute_within(&set, &poses, args.psi)?;
     if let Some(path) = &args.png {
-        map.write_png(path, args.cell_px)?;
+        let title = format!("{}: expected grasp quality over approach directions (psi {} deg)", object.name, args.psi);
+        write_quality_map_figure(&map, &title, args.cell_px, path)?;
     }
     println!("{}", serde_json::to_string(&map)?);
     Ok(())
