@@ -302,7 +302,7 @@ fn rollout_stages_prints_the_median_of_each_stage_per_branch() {
     for stage in ["map_update", "slice", "location", "rays"] {
         assert!(hidden.contains(&format!("{stage} ")), "{stage} missing: {hidden}");
     }
-    assert!(summary.iter().any(|l| l.trim_start().starts_with("grasp ") && l.contains("1 steps")), "{stdout}");
+    assert!(summary.iter().any(|l| l.trim_start().starts_with("grasp ") && l.contains("1 call")), "{stdout}");
 }
 
 #[test]

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use avplug::experiment::batch::{run_batch, BatchSpec, Progress, SceneSource, Shard};
 use avplug::experiment::bootstrap::BootstrapOptions;
 use avplug::experiment::merge::{prepare_folder, ROWS_FILE};
@@ -194,9 +194,6 @@ pub fn run(args: Args) -> Result<()> {
         overall.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     let start = Instant::now();
-    if let Some(dir) = &args.write_scenes {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    }
     let bars = Bars { overall: overall.clone(), new: Default::default(), write_scenes: args.write_scenes.clone() };
     let outcome = run_batch(&spec, &setup, &args.out.join(ROWS_FILE), &bars)?;
     let rows = outcome.rows;

@@ -98,9 +98,6 @@ fn sample(args: SampleArgs) -> Result<()> {
             cell_scene(&spec, &setup, args.env, tier, index)?.0.file
         }
     };
-    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    }
     file.write(&args.out)?;
     // Read back what was written: a scene file that does not load is a bug.
     let scene = Scene::load(&args.out).with_context(|| format!("re-reading {}", args.out.display()))?;
