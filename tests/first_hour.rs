@@ -29,16 +29,9 @@ fn an_own_target_runs_the_cells_it_can_and_names_the_others() {
     let set = dir.path().join("my_set.toml");
     write(&set, "[[objects]]\nmesh = \"box.obj\"\ntarget = true\n[[objects]]\nbuiltin = \"spray_bottle\"\ncount = 2\n");
     let out_dir = dir.path().join("out");
-    let out = avplug(&[
-        "experiment",
-        "--objects",
-        set.to_str().unwrap(),
-        "--rollouts",
-        "1",
-        "--out",
-        out_dir.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let args =
+        ["experiment", "--objects", set.to_str().unwrap(), "--rollouts", "1", "--out", out_dir.to_str().unwrap(), "--quiet"];
+    let out = avplug(&args);
     // The lying box has good grasps only on its top, which the counter's
     // side views cannot reach: that cell is reported, the tabletop's runs.
     let err = fails(&out);
@@ -59,16 +52,7 @@ fn an_own_target_runs_the_cells_it_can_and_names_the_others() {
     let rows = std::fs::read_to_string(out_dir.join("rollouts.jsonl")).unwrap();
     assert!(rows.lines().all(|l| l.contains("\"objects\":\"my_set\"") && l.contains("\"env\":\"tabletop\"")), "{rows}");
     // Rerun: the tabletop rows resume, the counter is reported again.
-    let again = avplug(&[
-        "experiment",
-        "--objects",
-        set.to_str().unwrap(),
-        "--rollouts",
-        "1",
-        "--out",
-        out_dir.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let again = avplug(&args);
     let err = fails(&again);
     assert!(err.contains("counter set my_set"), "{err}");
     assert!(String::from_utf8_lossy(&again.stdout).contains("(0 run now, 2 resumed)"));
