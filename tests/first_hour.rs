@@ -29,8 +29,16 @@ fn an_own_target_runs_the_cells_it_can_and_names_the_others() {
     let set = dir.path().join("my_set.toml");
     write(&set, "[[objects]]\nmesh = \"box.obj\"\ntarget = true\n[[objects]]\nbuiltin = \"spray_bottle\"\ncount = 2\n");
     let out_dir = dir.path().join("out");
-    let args =
-        ["experiment", "--objects", set.to_str().unwrap(), "--rollouts", "1", "--out", out_dir.to_str().unwrap(), "--quiet"];
+    let args = [
+        "experiment",
+        "--objects",
+        set.to_str().unwrap(),
+        "--rollouts",
+        "1",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--quiet",
+    ];
     let out = avplug(&args);
     // The lying box has good grasps only on its top, which the counter's
     // side views cannot reach: that cell is reported, the tabletop's runs.

@@ -477,9 +477,10 @@ fn job_sim(
         refused.drawn += 1;
         let (scene, seed) = match job_scene(spec, &attempt)? {
             Ok(sampled) => sampled,
+            // `job_scene` has already tried its derived seeds: more redraws would only repeat that.
             Err(problem) => {
                 tally(&mut refused, format!("the objects did not fit ({problem})"));
-                continue;
+                return Ok(Err(refused));
             }
         };
         refused.unsampled = false;
